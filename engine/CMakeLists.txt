@@ -1,0 +1,21 @@
+# dem_core: the DEM engine (no SQLite, no HTTP, no threads, no HDF5).
+# dem_io: HDF5 output of engine data (links HDF5; dem_core never does).
+set(DEM_CORE_SOURCES
+  src/status.cpp
+  src/rng.cpp
+  src/world.cpp
+  src/neighbor_list.cpp
+  src/snapshot.cpp
+  src/scenes.cpp
+  src/protocol.cpp
+  src/moduli.cpp
+  src/angular.cpp
+)
+add_library(dem_core STATIC ${DEM_CORE_SOURCES})
+target_include_directories(dem_core PUBLIC include PRIVATE src)
+target_link_libraries(dem_core PRIVATE gs_options)
+target_compile_definitions(dem_core PRIVATE GS_VERSION="${PROJECT_VERSION}" GS_GIT_COMMIT="${GS_GIT_COMMIT}")
+
+add_library(dem_io STATIC io/hdf5_file.cpp)
+target_include_directories(dem_io PUBLIC io)
+target_link_libraries(dem_io PUBLIC dem_core PkgConfig::HDF5 PRIVATE gs_options)
