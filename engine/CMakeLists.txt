@@ -2,6 +2,7 @@
 # dem_io: HDF5 output of engine data (links HDF5; dem_core never does).
 set(DEM_CORE_SOURCES
   src/status.cpp
+  src/version.cpp
   src/rng.cpp
   src/world.cpp
   src/neighbor_list.cpp
