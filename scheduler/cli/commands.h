@@ -1,0 +1,18 @@
+// The subcommands of the grainsweep binary, one registration function each.
+//
+// Each Add*Command registers its subcommand(s) on `app`; when the subcommand runs, its callback
+// stores the process exit status in `exit_code`: 0 success, 2 bad usage or invalid input
+// (message on stderr naming the field), 1 runtime failure.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace gs::cli {
+
+void AddSimulateCommand(CLI::App& app, int& exit_code);   // cmd_simulate.cpp
+void AddBenchCommand(CLI::App& app, int& exit_code);      // cmd_bench.cpp
+void AddFitCommand(CLI::App& app, int& exit_code);        // cmd_fit.cpp
+// run, serve, submit, status, cancel, resume, fits
+void AddCampaignCommands(CLI::App& app, int& exit_code);  // cmd_campaign.cpp
+
+}  // namespace gs::cli
