@@ -1,0 +1,546 @@
+#include "dem/protocol.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "bytes.h"
+#include "rng.h"
+
+namespace dem {
+namespace {
+
+constexpr double kWallDiameter = 1.0;
+constexpr std::int64_t kGrowthCheckEvery = 50;
+constexpr int kPlacementTries = 100000;
+
+double SpeciesArea(int n, double shrink) {
+  double a = 0;
+  for (int k = 0; k < n; ++k) {
+    const double d = FullDiameter(static_cast<std::uint32_t>(k)) - shrink;
+    a += std::numbers::pi * d * d / 4;
+  }
+  return a;
+}
+
+// Random sequential placement without overlap in the grains' own region L0 x L0.
+Result<std::vector<Particle>> PlaceRandomly(int n, double l0, double shrink, std::uint64_t seed) {
+  Rng rng(seed);
+  const double cell = 1.0;
+  const int nc = std::max(1, static_cast<int>(std::floor(l0 / cell)));
+  const double cw = l0 / nc;
+  std::vector<std::vector<int>> grid(static_cast<std::size_t>(nc) * nc);
+  std::vector<Particle> out;
+  out.reserve(n);
+  for (int k = 0; k < n; ++k) {
+    const double d_full = FullDiameter(static_cast<std::uint32_t>(k));
+    const double r = 0.5 * (d_full - shrink);
+    bool placed = false;
+    for (int attempt = 0; attempt < kPlacementTries && !placed; ++attempt) {
+      const double x = rng.Uniform(0, l0);
+      const double y = rng.Uniform(-0.5 * l0 + r, 0.5 * l0 - r);
+      const int cx = std::min(nc - 1, static_cast<int>(x / cw));
+      const int cy = std::min(nc - 1, static_cast<int>((y + 0.5 * l0) / cw));
+      bool clear = true;
+      for (int oy = -1; oy <= 1 && clear; ++oy) {
+        const int gy = cy + oy;
+        if (gy < 0 || gy >= nc) continue;
+        for (int ox = -1; ox <= 1 && clear; ++ox) {
+          const int gx = (cx + ox + nc) % nc;
+          for (int q : grid[static_cast<std::size_t>(gy) * nc + gx]) {
+            double dx = x - out[q].x;
+            dx -= l0 * std::round(dx / l0);
+            const double dy = y - out[q].y;
+            const double sr = r + out[q].radius;
+            if (dx * dx + dy * dy < sr * sr) {
+              clear = false;
+              break;
+            }
+          }
+        }
+      }
+      if (!clear) continue;
+      Particle p;
+      p.x = x;
+      p.y = y;
+      p.radius = r;
+      p.mass = d_full * d_full;                      // m = d^2 of the full-size grain
+      p.inertia = p.mass * d_full * d_full / 8;      // I = m d^2 / 8
+      grid[static_cast<std::size_t>(cy) * nc + cx].push_back(k);
+      out.push_back(p);
+      placed = true;
+    }
+    if (!placed) {
+      return Status::ResourceExhausted("random placement: no room for grain " + std::to_string(k) +
+                                       " after " + std::to_string(kPlacementTries) + " tries");
+    }
+  }
+  return out;
+}
+
+int IncrementsFor(int n, double l0, double phi_ini, double increment) {
+  int best = 0;
+  double best_err = HUGE_VAL;
+  for (int m = 0; m * increment < 0.69; ++m) {
+    const double err = std::abs(SpeciesArea(n, m * increment) / (l0 * l0) - phi_ini);
+    if (err < best_err) {
+      best_err = err;
+      best = m;
+    }
+  }
+  return best;
+}
+
+void PutJob(ByteWriter& w, const JobParams& job) { w.Put(job); }
+
+}  // namespace
+
+double FullDiameter(std::uint32_t id) { return 1.0 - 0.1 * static_cast<double>(id % 4); }
+
+double BoxLengthForN(int n, double phi_full) { return std::sqrt(SpeciesArea(n, 0) / phi_full); }
+
+// --- Preparation -----------------------------------------------------------------------------
+
+Result<Preparation> Preparation::Start(const JobParams& job) {
+  if (job.N < 4 || job.N % 4 != 0) return Status::InvalidArgument("N must be a multiple of 4");
+  Preparation p;
+  p.job_ = job;
+  p.l0_ = BoxLengthForN(job.N);
+  p.increments_total_ = IncrementsFor(job.N, p.l0_, job.prep.phi_ini, job.prep.growth_increment);
+  auto placed = PlaceRandomly(job.N, p.l0_, p.increments_total_ * job.prep.growth_increment,
+                              job.seed);
+  if (!placed.ok()) return placed.status();
+  WorldParams wp;
+  wp.contact.mu = job.prep.mu_growth;
+  wp.dt = job.prep.dt;
+  wp.lx = p.l0_;
+  wp.periodic_x = true;
+  wp.walls = WallMode::kFixed;
+  wp.wall_disks = std::max(1, static_cast<int>(std::lround(p.l0_ / kWallDiameter)));
+  wp.wall_diameter = kWallDiameter;
+  wp.wall_mass = wp.wall_disks * 1.0;
+  wp.wall_damping = 1.0;
+  wp.pressure = job.pressure_hat;
+  const double yw = 0.5 * (p.l0_ + kWallDiameter);
+  auto world = World::Create(wp, *placed, -yw, yw);
+  if (!world.ok()) return world.status();
+  p.world_ = std::move(*world);
+  if (p.increments_total_ == 0) p.stage_ = Stage::kCompression;
+  return p;
+}
+
+const char* Preparation::stage_name() const {
+  switch (stage_) {
+    case Stage::kGrowth: return "growth";
+    case Stage::kCompression: return "compression";
+    case Stage::kDone: return "prepared";
+  }
+  return "?";
+}
+
+double Preparation::progress() const {
+  if (stage_ == Stage::kDone) return 1.0;
+  if (stage_ == Stage::kGrowth) {
+    return 0.7 * increments_done_ / std::max(1, increments_total_);
+  }
+  return 0.7 + 0.3 * std::min(0.99, static_cast<double>(compression_steps_) /
+                                         static_cast<double>(job_.prep.compress_step_cap / 20 + 1));
+}
+
+Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {
+  const PreparationParams& pp = job_.prep;
+  while (*used < max_steps && stage_ == Stage::kGrowth) {
+    if (relax_steps_ == 0) {
+      // Start of an increment: set every radius exactly, so no rounding accumulates.
+      const double shrink = (increments_total_ - increments_done_ - 1) * pp.growth_increment;
+      std::vector<double> radius(job_.N);
+      for (int k = 0; k < job_.N; ++k) {
+        radius[k] = 0.5 * (FullDiameter(static_cast<std::uint32_t>(k)) - shrink);
+      }
+      world_.SetRadii(radius);
+    }
+    const std::int64_t chunk = std::min<std::int64_t>(kGrowthCheckEvery - 1, max_steps - *used);
+    world_.Step(chunk);
+    const Observables o = world_.StepObserved();
+    *used += chunk + 1;
+    relax_steps_ += chunk + 1;
+    growth_steps_ += chunk + 1;
+    if (o.vn / job_.N < pp.growth_vn_tol) {
+      ++increments_done_;
+      relax_steps_ = 0;
+      if (increments_done_ == increments_total_) {
+        stage_ = Stage::kCompression;
+        world_.SetFriction(pp.mu_compression);
+        world_.SetWallMode(WallMode::kPressure);
+        world_.SetPressure(job_.pressure_hat);
+      }
+    } else if (relax_steps_ >= pp.growth_relax_cap) {
+      return Status::ResourceExhausted(
+          "growth relaxation " + std::to_string(increments_done_ + 1) + "/" +
+          std::to_string(increments_total_) + " did not reach Vn/N < " +
+          std::to_string(pp.growth_vn_tol) + " within growth_relax_cap = " +
+          std::to_string(pp.growth_relax_cap) + " steps (Vn/N = " + std::to_string(o.vn / job_.N) +
+          ")");
+    }
+  }
+  return Status::Ok();
+}
+
+Status Preparation::AdvanceCompression(std::int64_t max_steps, std::int64_t* used) {
+  const PreparationParams& pp = job_.prep;
+  while (*used < max_steps && stage_ == Stage::kCompression) {
+    const std::int64_t left = pp.compress_window - window_steps_;
+    const std::int64_t chunk = std::min(left - 1, max_steps - *used);
+    if (chunk > 0) {
+      world_.Step(chunk);
+      *used += chunk;
+      window_steps_ += chunk;
+      compression_steps_ += chunk;
+      continue;
+    }
+    const Observables o = world_.StepObserved();
+    ++*used;
+    ++compression_steps_;
+    window_steps_ = 0;
+    const double v0 = std::abs(world_.wall(0).vy), v1 = std::abs(world_.wall(1).vy);
+    const bool settled = last_window_vn_ > 0 && o.vn > 0 &&
+                         std::abs(o.vn - last_window_vn_) / o.vn < pp.compress_vn_rel_tol &&
+                         v0 < pp.compress_wall_speed_tol && v1 < pp.compress_wall_speed_tol;
+    last_window_vn_ = o.vn;
+    if (settled) {
+      stage_ = Stage::kDone;
+    } else if (compression_steps_ >= pp.compress_step_cap) {
+      return Status::ResourceExhausted(
+          "compression did not converge within compress_step_cap = " +
+          std::to_string(pp.compress_step_cap) + " steps (last Vn = " + std::to_string(o.vn) +
+          ", wall speeds " + std::to_string(v0) + ", " + std::to_string(v1) + ")");
+    }
+  }
+  return Status::Ok();
+}
+
+Status Preparation::Advance(std::int64_t max_steps, bool* done) {
+  std::int64_t used = 0;
+  if (stage_ == Stage::kGrowth) DEM_RETURN_IF_ERROR(AdvanceGrowth(max_steps, &used));
+  if (stage_ == Stage::kCompression) DEM_RETURN_IF_ERROR(AdvanceCompression(max_steps, &used));
+  DEM_RETURN_IF_ERROR(world_.CheckHealth());
+  *done = stage_ == Stage::kDone;
+  return Status::Ok();
+}
+
+namespace {
+constexpr char kPrepMagic[8] = {'G', 'S', 'P', 'R', 'E', 'P', '0', '1'};
+constexpr char kShearMagic[8] = {'G', 'S', 'S', 'H', 'E', 'A', 'R', '1'};
+}  // namespace
+
+std::string Preparation::Save() const {
+  ByteWriter w;
+  w.Put(kPrepMagic);
+  PutJob(w, job_);
+  w.Put(stage_);
+  w.Put(l0_);
+  w.Put(increments_total_);
+  w.Put(increments_done_);
+  w.Put(relax_steps_);
+  w.Put(growth_steps_);
+  w.Put(compression_steps_);
+  w.Put(window_steps_);
+  w.Put(last_window_vn_);
+  w.PutString(world_.Save());
+  return std::move(w.buffer());
+}
+
+Result<Preparation> Preparation::Load(std::string_view bytes) {
+  ByteReader r(bytes);
+  char magic[8];
+  if (!r.Get(&magic) || std::memcmp(magic, kPrepMagic, 8) != 0) {
+    return Status::Corruption("not a preparation state (bad magic)");
+  }
+  Preparation p;
+  r.Get(&p.job_);
+  r.Get(&p.stage_);
+  r.Get(&p.l0_);
+  r.Get(&p.increments_total_);
+  r.Get(&p.increments_done_);
+  r.Get(&p.relax_steps_);
+  r.Get(&p.growth_steps_);
+  r.Get(&p.compression_steps_);
+  r.Get(&p.window_steps_);
+  r.Get(&p.last_window_vn_);
+  std::string world;
+  r.GetString(&world);
+  if (!r.ok() || !r.at_end()) return Status::Corruption("preparation state truncated");
+  auto wl = World::Load(world);
+  if (!wl.ok()) return wl.status();
+  p.world_ = std::move(*wl);
+  return p;
+}
+
+// --- Shear -----------------------------------------------------------------------------------
+
+Result<Shear> Shear::Start(const JobParams& job, World prepared, double box_length) {
+  const ShearParams& sp = job.shear;
+  if (sp.samples_per_cycle < 8 || sp.samples_per_cycle % 4 != 0) {
+    return Status::InvalidArgument("protocol.samples_per_cycle must be a multiple of 4, >= 8");
+  }
+  if (!(job.omega_hat_over_2pi > 0)) return Status::InvalidArgument("omega_hat_over_2pi <= 0");
+  Shear s;
+  s.job_ = job;
+  s.l0_ = box_length;
+  const double period = 1.0 / job.omega_hat_over_2pi;
+  const double blocks = std::ceil(period / (sp.dt * sp.samples_per_cycle) - 1e-9);
+  const double spc = blocks * sp.samples_per_cycle;
+  if (spc > 2e9) return Status::InvalidArgument("a period needs more than 2e9 steps");
+  s.steps_per_cycle_ = static_cast<int>(spc);
+  s.stride_ = s.steps_per_cycle_ / sp.samples_per_cycle;
+  s.world_ = std::move(prepared);
+  s.world_.SetDt(period / s.steps_per_cycle_);
+  s.world_.SetFriction(job.mu);
+  s.world_.SetWallMode(WallMode::kPressure);
+  s.world_.SetPressure(job.pressure_hat);
+  Drive d;
+  d.on = true;
+  d.amplitude = 0.5 * job.gamma0_eff * box_length;
+  d.omega = 2 * std::numbers::pi * job.omega_hat_over_2pi;
+  d.start_step = s.world_.step_count();
+  s.world_.SetDrive(d);
+  s.start_step_ = d.start_step;
+  for (auto& z : s.zeta_sum_) z.assign(sp.angular_bins, 0.0);
+  return s;
+}
+
+int Shear::cycles_total() const { return job_.shear.cycles_discard + job_.shear.cycles_average; }
+std::int64_t Shear::steps_total() const {
+  return static_cast<std::int64_t>(cycles_total()) * steps_per_cycle_;
+}
+std::int64_t Shear::steps_done() const { return done_; }
+double Shear::progress() const {
+  return steps_total() > 0 ? static_cast<double>(done_) / static_cast<double>(steps_total()) : 1;
+}
+int Shear::cycle() const {
+  return static_cast<int>(std::min<std::int64_t>(done_ / steps_per_cycle_ + 1, cycles_total()));
+}
+
+void Shear::TakeSample(std::int64_t k, const Observables& o) {
+  const double dt = world_.params().dt;
+  const double t = static_cast<double>(k - static_cast<std::int64_t>(job_.shear.cycles_discard) *
+                                                steps_per_cycle_) * dt;
+  const double phase = 2 * std::numbers::pi * static_cast<double>(k % steps_per_cycle_) /
+                       steps_per_cycle_;
+  const double lx = world_.params().lx;
+  samples_.push_back({t, job_.gamma0_eff * std::sin(phase), o.sigma_xy, o.sigma_xx, o.sigma_yy,
+                      o.coupled_stress, o.ly, o.phi, o.z, o.vn, o.pw_top, o.pw_bottom,
+                      -o.wall_fx_top / lx, o.wall_fx_bottom / lx});
+}
+
+void Shear::TakeAngular(bool strain_max) {
+  const std::vector<ContactRecord> contacts = world_.Contacts();
+  std::vector<ContactForceSample> cs;
+  cs.reserve(contacts.size());
+  const auto n = static_cast<std::uint32_t>(world_.size());
+  for (const ContactRecord& c : contacts) {
+    if (c.j >= n) continue;  // grain-grain contacts only, as the seed's distributions
+    cs.push_back({std::atan2(c.ny, c.nx), c.f_n, -c.f_t});
+  }
+  const AngularDistribution a = ComputeAngularDistribution(cs, job_.shear.angular_bins);
+  const int base = strain_max ? 2 : 0;
+  for (std::size_t k = 0; k < a.zeta_n.size() && k < zeta_sum_[base].size(); ++k) {
+    zeta_sum_[base][k] += a.zeta_n[k];
+    zeta_sum_[base + 1][k] += a.zeta_t[k];
+  }
+  bc_[base].push_back(a.b);
+  bc_[base + 1].push_back(a.c);
+  ++angular_count_[strain_max ? 1 : 0];
+}
+
+void Shear::TakeSnapshot(double phase) {
+  SnapshotFrame f;
+  f.phase = phase;
+  for (const Particle& p : world_.ParticlesById()) {
+    f.x.push_back(p.x);
+    f.y.push_back(p.y);
+    f.diameter.push_back(2 * p.radius);
+  }
+  f.contacts = world_.Contacts();
+  snapshots_.push_back(std::move(f));
+}
+
+Status Shear::Advance(std::int64_t max_steps, bool* done) {
+  const std::int64_t total = steps_total();
+  const std::int64_t discard = static_cast<std::int64_t>(job_.shear.cycles_discard) *
+                               steps_per_cycle_;
+  const std::int64_t last_cycle = total - steps_per_cycle_;
+  const int snaps = job_.shear.snapshots;
+  std::int64_t budget = max_steps;
+  while (budget > 0 && done_ < total) {
+    const std::int64_t within = done_ % steps_per_cycle_;
+    if (within % stride_ == 0) {
+      if (done_ >= discard && (within == 0 || within == steps_per_cycle_ / 4)) {
+        TakeAngular(within != 0);
+      }
+      if (done_ >= last_cycle && snaps > 0 && within % (steps_per_cycle_ / 4) == 0 &&
+          within / (steps_per_cycle_ / 4) < snaps) {
+        TakeSnapshot(2 * std::numbers::pi * static_cast<double>(within) / steps_per_cycle_);
+      }
+      TakeSample(done_, world_.StepObserved());
+      ++done_;
+      --budget;
+      continue;
+    }
+    // Plain steps up to the next sample.
+    const std::int64_t run = std::min(budget, stride_ - within % stride_);
+    world_.Step(run);
+    done_ += run;
+    budget -= run;
+  }
+  DEM_RETURN_IF_ERROR(world_.CheckHealth());
+  *done = done_ >= total;
+  return Status::Ok();
+}
+
+ShearResult Shear::Measurements() const {
+  ShearResult r;
+  const int s = job_.shear.samples_per_cycle;
+  r.steps_per_cycle = steps_per_cycle_;
+  r.dt = world_.params().dt;
+  r.box_length = l0_;
+  r.amplitude = 0.5 * job_.gamma0_eff * l0_;
+  r.samples = samples_;
+  const double omega = 2 * std::numbers::pi * job_.omega_hat_over_2pi;
+  const std::size_t first = static_cast<std::size_t>(job_.shear.cycles_discard) * s;
+  for (int c = 0; c < job_.shear.cycles_average; ++c) {
+    const std::size_t b = first + static_cast<std::size_t>(c) * s;
+    if (b + s > samples_.size()) break;
+    std::vector<double> sigma(s), rr(s), phi(s), ly(s), z(s), syy(s), tw(s);
+    for (int k = 0; k < s; ++k) {
+      const ShearSample& q = samples_[b + k];
+      sigma[k] = q.sigma_xy;
+      rr[k] = q.coupled_stress;
+      phi[k] = q.phi;
+      ly[k] = q.ly;
+      z[k] = q.z;
+      syy[k] = -q.sigma_yy;
+      tw[k] = 0.5 * (q.wall_shear_top + q.wall_shear_bottom);
+    }
+    r.cycles.push_back(AnalyzeCycle(sigma, job_.gamma0_eff, omega));
+    auto mean = [](const std::vector<double>& v) {
+      double a = 0;
+      for (double q : v) a += q;
+      return a / static_cast<double>(v.size());
+    };
+    auto amplitude = [](const std::vector<double>& v) {
+      const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+      return 0.5 * (*hi - *lo);
+    };
+    const double sbar = mean(sigma), rbar = mean(rr), twbar = mean(tw);
+    r.mu_macro.push_back(amplitude(sigma) / job_.pressure_hat);
+    // sigma~ at Omega t = pi/4, interpolated when S is not a multiple of 8.
+    const double pos = s / 8.0;
+    const int k0 = static_cast<int>(std::floor(pos));
+    const double frac = pos - k0;
+    const double s45 = (1 - frac) * sigma[k0] + frac * sigma[(k0 + 1) % s] - sbar;
+    double rmax = 0, dev = 0;
+    for (int k = 0; k < s; ++k) {
+      rmax = std::max(rmax, std::abs(rr[k] - rbar));
+      dev = std::max(dev, std::abs((tw[k] - twbar) - (sigma[k] - sbar)));
+    }
+    r.coupled_stress_ratio_max.push_back(s45 != 0 ? rmax / std::abs(s45) : 0.0);
+    const double samp = amplitude(sigma);
+    r.wall_shear_deviation.push_back(samp > 0 ? dev / samp : 0.0);
+    r.phi_mean.push_back(mean(phi));
+    r.phi_amplitude.push_back(amplitude(phi));
+    r.ly_mean.push_back(mean(ly));
+    r.ly_amplitude.push_back(amplitude(ly));
+    r.z_mean.push_back(mean(z));
+    r.z_amplitude.push_back(amplitude(z));
+    r.minus_sigma_yy_mean.push_back(mean(syy));
+  }
+  const int bins = job_.shear.angular_bins;
+  auto finish = [&](int base, int count, AngularDistribution* a, std::vector<double>* bs,
+                    std::vector<double>* cs) {
+    a->theta.resize(bins);
+    a->zeta_n.resize(bins);
+    a->zeta_t.resize(bins);
+    for (int k = 0; k < bins; ++k) {
+      a->theta[k] = 2 * std::numbers::pi * (k + 0.5) / bins;
+      a->zeta_n[k] = count ? zeta_sum_[base][k] / count : 0;
+      a->zeta_t[k] = count ? zeta_sum_[base + 1][k] / count : 0;
+    }
+    *bs = bc_[base];
+    *cs = bc_[base + 1];
+    a->a0 = 1.0 / (2 * std::numbers::pi);
+    a->b = MeanAndStandardError(*bs).mean;
+    a->c = MeanAndStandardError(*cs).mean;
+  };
+  finish(0, angular_count_[0], &r.angular_strain_zero, &r.b_strain_zero, &r.c_strain_zero);
+  finish(2, angular_count_[1], &r.angular_strain_max, &r.b_strain_max, &r.c_strain_max);
+  r.snapshots = snapshots_;
+  return r;
+}
+
+std::string Shear::Save() const {
+  ByteWriter w;
+  w.Put(kShearMagic);
+  PutJob(w, job_);
+  w.Put(l0_);
+  w.Put(steps_per_cycle_);
+  w.Put(stride_);
+  w.Put(start_step_);
+  w.Put(done_);
+  w.PutVector(samples_);
+  for (const auto& z : zeta_sum_) w.PutVector(z);
+  for (const auto& b : bc_) w.PutVector(b);
+  w.Put(angular_count_);
+  w.Put<std::uint64_t>(snapshots_.size());
+  for (const SnapshotFrame& f : snapshots_) {
+    w.Put(f.phase);
+    w.PutVector(f.x);
+    w.PutVector(f.y);
+    w.PutVector(f.diameter);
+    w.PutVector(f.contacts);
+  }
+  w.PutString(world_.Save());
+  return std::move(w.buffer());
+}
+
+Result<Shear> Shear::Load(std::string_view bytes) {
+  ByteReader r(bytes);
+  char magic[8];
+  if (!r.Get(&magic) || std::memcmp(magic, kShearMagic, 8) != 0) {
+    return Status::Corruption("not a shear state (bad magic)");
+  }
+  Shear s;
+  r.Get(&s.job_);
+  r.Get(&s.l0_);
+  r.Get(&s.steps_per_cycle_);
+  r.Get(&s.stride_);
+  r.Get(&s.start_step_);
+  r.Get(&s.done_);
+  r.GetVector(&s.samples_);
+  for (auto& z : s.zeta_sum_) r.GetVector(&z);
+  for (auto& b : s.bc_) r.GetVector(&b);
+  r.Get(&s.angular_count_);
+  std::uint64_t nsnap = 0;
+  if (r.Get(&nsnap) && nsnap <= 64) {
+    s.snapshots_.resize(nsnap);
+    for (SnapshotFrame& f : s.snapshots_) {
+      r.Get(&f.phase);
+      r.GetVector(&f.x);
+      r.GetVector(&f.y);
+      r.GetVector(&f.diameter);
+      r.GetVector(&f.contacts);
+    }
+  } else {
+    return Status::Corruption("shear state: bad snapshot count");
+  }
+  std::string world;
+  r.GetString(&world);
+  if (!r.ok() || !r.at_end()) return Status::Corruption("shear state truncated");
+  if (s.steps_per_cycle_ <= 0 || s.stride_ <= 0) return Status::Corruption("shear state: bad cycle");
+  auto wl = World::Load(world);
+  if (!wl.ok()) return wl.status();
+  s.world_ = std::move(*wl);
+  return s;
+}
+
+}  // namespace dem

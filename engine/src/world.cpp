@@ -1,0 +1,832 @@
+#include "dem/world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <utility>
+
+#include "bytes.h"
+#include "neighbor_list.h"
+
+namespace dem {
+namespace {
+
+constexpr int kWallSlots = 3;  // a grain can touch at most 3 disks of a row spaced ~d0
+constexpr std::uint32_t kNoDisk = 0xffffffffu;
+
+struct Accum {
+  double sxx = 0, sxy = 0, syy = 0, r = 0, vn = 0, vt = 0;
+  std::int64_t grain_contacts = 0, wall_contacts = 0;
+};
+
+}  // namespace
+
+struct World::Impl {
+  WorldParams p;
+  // Particle state, slot order (re-sorted by cell at every neighbour rebuild).
+  std::vector<double> x, y, vx, vy, om, fx, fy, tq;
+  std::vector<double> rad, inv_mass, inv_inertia, mass, inertia;
+  std::vector<std::uint32_t> id;
+  std::vector<std::uint32_t> slot_of_id;
+  // Verlet list and the positions it was built at.
+  PairList pairs;
+  std::vector<double> x_ref, y_ref;
+  double wall_y_ref[2] = {0, 0};
+  bool needs_rebuild = true;
+  std::int64_t rebuilds = 0;
+  // Grains near each wall, and per candidate up to kWallSlots (disk, delta_t) histories.
+  std::vector<std::uint32_t> wall_cand[2];
+  std::vector<std::uint32_t> wall_disk[2];
+  std::vector<double> wall_hist[2];
+  WallState wall[2];
+  double wall_f[2][2] = {{0, 0}, {0, 0}};  // force of grains on wall side: x, y
+  Drive drive;
+  std::int64_t step = 0;
+  double time = 0;
+  double grain_area = 0;
+  NeighborBuilder builder;
+  std::vector<std::uint32_t> order_scratch;
+  std::vector<double> permute_scratch;
+
+  int n() const { return static_cast<int>(x.size()); }
+  bool has_walls() const { return p.walls != WallMode::kNone; }
+  double wall_spacing() const { return p.lx / p.wall_disks; }
+  double wall_radius() const { return 0.5 * p.wall_diameter; }
+  double box_ly() const { return has_walls() ? wall[1].y - wall[0].y : p.ly; }
+  double volume() const {
+    const double ly = box_ly();
+    return (p.lx > 0 ? p.lx : 1.0) * (ly > 0 ? ly : 1.0);
+  }
+  BoxGeometry box() const { return {p.lx, p.ly, p.periodic_x, p.periodic_y}; }
+
+  void Rebuild();
+  void Permute(const std::vector<std::uint32_t>& order);
+  void UpdateDriveWalls();
+  template <bool kFriction, bool kObserve>
+  void Forces(Accum* acc);
+  template <bool kFriction, bool kObserve>
+  void WallForces(int side, Accum* acc);
+  bool Integrate();
+  void ForcePass(Accum* acc, bool observe);
+  Observables Finish(const Accum& acc) const;
+  void CollectContacts(std::vector<ContactRecord>* out) const;
+};
+
+namespace {
+
+template <class T>
+void ApplyOrder(std::vector<T>& v, const std::vector<std::uint32_t>& order,
+                std::vector<T>& scratch) {
+  scratch.resize(v.size());
+  for (std::size_t k = 0; k < order.size(); ++k) scratch[k] = v[order[k]];
+  v.swap(scratch);
+}
+
+std::uint64_t PairKey(std::uint32_t a, std::uint32_t b) {
+  if (a > b) std::swap(a, b);
+  return (static_cast<std::uint64_t>(a) << 32) | b;
+}
+
+}  // namespace
+
+void World::Impl::Permute(const std::vector<std::uint32_t>& order) {
+  for (auto* v : {&x, &y, &vx, &vy, &om, &rad, &inv_mass, &inv_inertia, &mass, &inertia}) {
+    ApplyOrder(*v, order, permute_scratch);
+  }
+  std::vector<std::uint32_t> scratch;
+  ApplyOrder(id, order, scratch);
+  for (int k = 0; k < n(); ++k) slot_of_id[id[k]] = static_cast<std::uint32_t>(k);
+}
+
+void World::Impl::Rebuild() {
+  // History of touching pairs, keyed by stable ids so it survives the re-sort.
+  std::vector<std::pair<std::uint64_t, double>> old;
+  old.reserve(pairs.size() / 2);
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    if (pairs.delta_t[k] != 0.0) old.emplace_back(PairKey(id[pairs.i[k]], id[pairs.j[k]]),
+                                                  pairs.delta_t[k]);
+  }
+  std::sort(old.begin(), old.end());
+  struct WallHist {
+    std::uint64_t key;  // side, id
+    std::uint32_t disk;
+    double delta_t;
+  };
+  std::vector<WallHist> old_wall;
+  for (int s = 0; s < 2; ++s) {
+    for (std::size_t c = 0; c < wall_cand[s].size(); ++c) {
+      for (int m = 0; m < kWallSlots; ++m) {
+        const std::size_t k = c * kWallSlots + m;
+        if (wall_disk[s][k] != kNoDisk) {
+          old_wall.push_back({(static_cast<std::uint64_t>(s) << 32) | id[wall_cand[s][c]],
+                              wall_disk[s][k], wall_hist[s][k]});
+        }
+      }
+    }
+  }
+  std::stable_sort(old_wall.begin(), old_wall.end(),
+                   [](const WallHist& a, const WallHist& b) { return a.key < b.key; });
+
+  if (p.periodic_x) {
+    for (auto& a : x) a -= p.lx * std::floor(a / p.lx);
+  }
+  if (p.periodic_y) {
+    for (auto& a : y) a -= p.ly * std::floor(a / p.ly);
+  }
+  double max_radius = 0;
+  for (double r : rad) max_radius = std::max(max_radius, r);
+  builder.SortOrder(x, y, max_radius, p.skin, box(), &order_scratch);
+  Permute(order_scratch);
+  builder.Build(x, y, rad, p.skin, box(), &pairs);
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const std::uint64_t key = PairKey(id[pairs.i[k]], id[pairs.j[k]]);
+    auto it = std::lower_bound(old.begin(), old.end(), std::make_pair(key, -HUGE_VAL));
+    if (it != old.end() && it->first == key) pairs.delta_t[k] = it->second;
+  }
+
+  if (has_walls()) {
+    const double reach = wall_radius() + p.skin;
+    for (int s = 0; s < 2; ++s) {
+      wall_cand[s].clear();
+      for (int k = 0; k < n(); ++k) {
+        if (std::abs(y[k] - wall[s].y) < rad[k] + reach) {
+          wall_cand[s].push_back(static_cast<std::uint32_t>(k));
+        }
+      }
+      wall_disk[s].assign(wall_cand[s].size() * kWallSlots, kNoDisk);
+      wall_hist[s].assign(wall_cand[s].size() * kWallSlots, 0.0);
+      for (std::size_t c = 0; c < wall_cand[s].size(); ++c) {
+        const std::uint64_t key = (static_cast<std::uint64_t>(s) << 32) | id[wall_cand[s][c]];
+        auto it = std::lower_bound(old_wall.begin(), old_wall.end(), key,
+                                   [](const WallHist& a, std::uint64_t k) { return a.key < k; });
+        for (int m = 0; m < kWallSlots && it != old_wall.end() && it->key == key; ++m, ++it) {
+          wall_disk[s][c * kWallSlots + m] = it->disk;
+          wall_hist[s][c * kWallSlots + m] = it->delta_t;
+        }
+      }
+      wall_y_ref[s] = wall[s].y;
+    }
+  }
+  x_ref = x;
+  y_ref = y;
+  needs_rebuild = false;
+  ++rebuilds;
+}
+
+void World::Impl::UpdateDriveWalls() {
+  if (!drive.on) {
+    wall[0].vx = wall[1].vx = 0;
+    return;
+  }
+  auto offset = [&](std::int64_t s) {
+    return drive.amplitude * std::sin(drive.omega * static_cast<double>(s - drive.start_step) * p.dt);
+  };
+  const double now = offset(step);
+  // Backward difference: the velocity that moved the row from step-1 to step, the same
+  // meaning the grains' velocities have under symplectic Euler.
+  const double vel = step > drive.start_step ? (now - offset(step - 1)) / p.dt : 0.0;
+  wall[1].x = now;
+  wall[1].vx = vel;
+  wall[0].x = -now;
+  wall[0].vx = -vel;
+}
+
+template <bool kFriction, bool kObserve>
+void World::Impl::Forces(Accum* acc) {
+  const ContactParams& c = p.contact;
+  const double kn = c.kn, eta_n = c.eta_n, kt = c.kt, eta_t = c.eta_t, mu = c.mu, dt = p.dt;
+  const double lx = p.lx, ly = p.ly;
+  const std::size_t np = pairs.size();
+  const std::uint32_t* pi = pairs.i.data();
+  const std::uint32_t* pj = pairs.j.data();
+  const std::int8_t* imx = pairs.image_x.data();
+  const std::int8_t* imy = pairs.image_y.data();
+  double* hist = pairs.delta_t.data();
+  const double* px = x.data();
+  const double* py = y.data();
+  const double* pvx = vx.data();
+  const double* pvy = vy.data();
+  const double* pom = om.data();
+  const double* prad = rad.data();
+  double* pfx = fx.data();
+  double* pfy = fy.data();
+  double* ptq = tq.data();
+  for (std::size_t k = 0; k < np; ++k) {
+    const std::uint32_t i = pi[k], j = pj[k];
+    const double dx = px[i] - px[j] + imx[k] * lx;
+    const double dy = py[i] - py[j] + imy[k] * ly;
+    const double r2 = dx * dx + dy * dy;
+    const double sr = prad[i] + prad[j];
+    if (r2 >= sr * sr) {
+      if constexpr (kFriction) hist[k] = 0.0;
+      continue;
+    }
+    const double r = std::sqrt(r2);
+    const double inv_r = 1.0 / r;
+    const double nx = dx * inv_r, ny = dy * inv_r;
+    const double delta = sr - r;
+    const double dvx = pvx[i] - pvx[j], dvy = pvy[i] - pvy[j];
+    const double fn = kn * delta - eta_n * (dvx * nx + dvy * ny);
+    double ft = 0;
+    if constexpr (kFriction) {
+      const double ct = dvy * nx - dvx * ny - (prad[i] * pom[i] + prad[j] * pom[j]);
+      double ht = hist[k] + ct * dt;
+      ft = -kt * ht - eta_t * ct;
+      const double cap = mu * std::abs(fn);
+      if (std::abs(ft) > cap) {
+        ft = std::copysign(cap, ft);
+        ht = -(ft + eta_t * ct) / kt;
+      }
+      hist[k] = ht;
+      ptq[i] -= prad[i] * ft;
+      ptq[j] -= prad[j] * ft;
+    }
+    const double fxk = fn * nx - ft * ny;
+    const double fyk = fn * ny + ft * nx;
+    pfx[i] += fxk;
+    pfy[i] += fyk;
+    pfx[j] -= fxk;
+    pfy[j] -= fyk;
+    if constexpr (kObserve) {
+      acc->sxx += dx * fxk;
+      acc->syy += dy * fyk;
+      acc->sxy += dx * fyk + dy * fxk;
+      acc->r += dx * fyk - dy * fxk;
+      acc->vn += delta * delta;
+      if constexpr (kFriction) acc->vt += hist[k] * hist[k];
+      ++acc->grain_contacts;
+    }
+  }
+}
+
+template <bool kFriction, bool kObserve>
+void World::Impl::WallForces(int side, Accum* acc) {
+  const ContactParams& c = p.contact;
+  const double kn = c.kn, eta_n = c.eta_n, kt = c.kt, eta_t = c.eta_t, mu = c.mu, dt = p.dt;
+  const double spacing = wall_spacing(), rw = wall_radius();
+  const WallState& w = wall[side];
+  const auto nw = static_cast<std::int64_t>(p.wall_disks);
+  double wfx = 0, wfy = 0;
+  std::uint32_t new_disk[kWallSlots];
+  double new_hist[kWallSlots];
+  const std::vector<std::uint32_t>& cand = wall_cand[side];
+  std::uint32_t* disks = wall_disk[side].data();
+  double* hists = wall_hist[side].data();
+  for (std::size_t ci = 0; ci < cand.size(); ++ci) {
+    const std::uint32_t i = cand[ci];
+    const double u = x[i] - w.x;
+    const double dy = y[i] - w.y;
+    const auto q = static_cast<std::int64_t>(std::floor(u / spacing));
+    int m_new = 0;
+    for (std::int64_t kd = q - 1; kd <= q + 1; ++kd) {
+      const double dx = u - (static_cast<double>(kd) + 0.5) * spacing;
+      const double r2 = dx * dx + dy * dy;
+      const double sr = rad[i] + rw;
+      if (r2 >= sr * sr) continue;
+      const double r = std::sqrt(r2);
+      const double nx = dx / r, ny = dy / r;
+      const double delta = sr - r;
+      const double dvx = vx[i] - w.vx, dvy = vy[i] - w.vy;
+      const double fn = kn * delta - eta_n * (dvx * nx + dvy * ny);
+      double ft = 0;
+      const auto disk = static_cast<std::uint32_t>(((kd % nw) + nw) % nw);
+      if constexpr (kFriction) {
+        double ht = 0;
+        for (int m = 0; m < kWallSlots; ++m) {
+          if (disks[ci * kWallSlots + m] == disk) ht = hists[ci * kWallSlots + m];
+        }
+        const double ct = dvy * nx - dvx * ny - rad[i] * om[i];
+        ht += ct * dt;
+        ft = -kt * ht - eta_t * ct;
+        const double cap = mu * std::abs(fn);
+        if (std::abs(ft) > cap) {
+          ft = std::copysign(cap, ft);
+          ht = -(ft + eta_t * ct) / kt;
+        }
+        new_disk[m_new] = disk;
+        new_hist[m_new] = ht;
+        ++m_new;
+        tq[i] -= rad[i] * ft;
+        if constexpr (kObserve) acc->vt += ht * ht;
+      }
+      const double fxk = fn * nx - ft * ny;
+      const double fyk = fn * ny + ft * nx;
+      fx[i] += fxk;
+      fy[i] += fyk;
+      wfx -= fxk;
+      wfy -= fyk;
+      if constexpr (kObserve) {
+        acc->sxx += dx * fxk;
+        acc->syy += dy * fyk;
+        acc->sxy += dx * fyk + dy * fxk;
+        acc->r += dx * fyk - dy * fxk;
+        acc->vn += delta * delta;
+        ++acc->wall_contacts;
+      }
+    }
+    if constexpr (kFriction) {
+      for (int m = 0; m < kWallSlots; ++m) {
+        disks[ci * kWallSlots + m] = m < m_new ? new_disk[m] : kNoDisk;
+        hists[ci * kWallSlots + m] = m < m_new ? new_hist[m] : 0.0;
+      }
+    }
+  }
+  wall_f[side][0] = wfx;
+  wall_f[side][1] = wfy;
+}
+
+void World::Impl::ForcePass(Accum* acc, bool observe) {
+  if (needs_rebuild) Rebuild();
+  UpdateDriveWalls();
+  std::fill(fx.begin(), fx.end(), 0.0);
+  std::fill(fy.begin(), fy.end(), 0.0);
+  std::fill(tq.begin(), tq.end(), 0.0);
+  const bool friction = p.contact.mu > 0;
+  if (friction) {
+    observe ? Forces<true, true>(acc) : Forces<true, false>(acc);
+  } else {
+    observe ? Forces<false, true>(acc) : Forces<false, false>(acc);
+  }
+  if (has_walls()) {
+    for (int s = 0; s < 2; ++s) {
+      if (friction) {
+        observe ? WallForces<true, true>(s, acc) : WallForces<true, false>(s, acc);
+      } else {
+        observe ? WallForces<false, true>(s, acc) : WallForces<false, false>(s, acc);
+      }
+    }
+  }
+}
+
+bool World::Impl::Integrate() {
+  const double dt = p.dt;
+  const double half_skin2 = 0.25 * p.skin * p.skin;
+  double max_d2 = 0;
+  const int nn = n();
+  for (int k = 0; k < nn; ++k) {
+    vx[k] += fx[k] * inv_mass[k] * dt;
+    vy[k] += fy[k] * inv_mass[k] * dt;
+    om[k] += tq[k] * inv_inertia[k] * dt;
+    x[k] += vx[k] * dt;
+    y[k] += vy[k] * dt;
+    const double ddx = x[k] - x_ref[k], ddy = y[k] - y_ref[k];
+    max_d2 = std::max(max_d2, ddx * ddx + ddy * ddy);
+  }
+  bool rebuild = max_d2 > half_skin2;
+  if (p.walls == WallMode::kPressure) {
+    for (int s = 0; s < 2; ++s) {
+      const double sign = s == 1 ? 1.0 : -1.0;
+      // Outward push of the grains per length: +Fy on the top wall, -Fy on the bottom one.
+      const double pw = sign * wall_f[s][1] / p.lx;
+      const double force = sign * (pw - p.pressure) * p.lx - p.wall_damping * wall[s].vy;
+      wall[s].vy += force / p.wall_mass * dt;
+      wall[s].y += wall[s].vy * dt;
+      if (std::abs(wall[s].y - wall_y_ref[s]) > 0.5 * p.skin) rebuild = true;
+    }
+  }
+  ++step;
+  time += dt;
+  return rebuild;
+}
+
+Observables World::Impl::Finish(const Accum& acc) const {
+  Observables o;
+  const double v = volume();
+  o.sigma_xx = -acc.sxx / v;
+  o.sigma_yy = -acc.syy / v;
+  o.sigma_xy = -acc.sxy / (2 * v);
+  o.coupled_stress = acc.r / v;
+  o.vn = p.contact.kn * acc.vn;
+  o.vt = 0.5 * p.contact.kt * acc.vt;
+  o.grain_contacts = acc.grain_contacts;
+  o.wall_contacts = acc.wall_contacts;
+  o.z = n() > 0 ? static_cast<double>(2 * acc.grain_contacts + acc.wall_contacts) / n() : 0;
+  if (has_walls()) {
+    o.pw_top = wall_f[1][1] / p.lx;
+    o.pw_bottom = -wall_f[0][1] / p.lx;
+    o.wall_fx_top = wall_f[1][0];
+    o.wall_fx_bottom = wall_f[0][0];
+    o.ly = box_ly();
+    o.phi = grain_area / (p.lx * (o.ly - p.wall_diameter));
+  } else {
+    o.ly = p.ly;
+    o.phi = p.lx * p.ly > 0 ? grain_area / (p.lx * p.ly) : 0;
+  }
+  double ke = 0;
+  for (int k = 0; k < n(); ++k) {
+    ke += 0.5 * mass[k] * (vx[k] * vx[k] + vy[k] * vy[k]) + 0.5 * inertia[k] * om[k] * om[k];
+  }
+  o.kinetic = ke;
+  return o;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+World::World() : impl_(std::make_unique<Impl>()) {}
+World::World(World&&) noexcept = default;
+World& World::operator=(World&&) noexcept = default;
+World::World(const World& o) : impl_(std::make_unique<Impl>(*o.impl_)) {}
+World& World::operator=(const World& o) {
+  if (this != &o) impl_ = std::make_unique<Impl>(*o.impl_);
+  return *this;
+}
+World::~World() = default;
+
+Result<World> World::Create(const WorldParams& params, std::span<const Particle> particles,
+                            double wall_y_bottom, double wall_y_top) {
+  const ContactParams& c = params.contact;
+  auto finite_nonneg = [](double v) { return std::isfinite(v) && v >= 0; };
+  if (!(std::isfinite(c.kn) && c.kn > 0)) return Status::InvalidArgument("contact.kn must be > 0");
+  if (!finite_nonneg(c.eta_n) || !finite_nonneg(c.eta_t) || !finite_nonneg(c.mu)) {
+    return Status::InvalidArgument("contact: eta_n, eta_t and mu must be finite and >= 0");
+  }
+  if (c.mu > 0 && !(c.kt > 0)) return Status::InvalidArgument("contact.kt must be > 0 when mu > 0");
+  if (!(std::isfinite(params.dt) && params.dt > 0)) return Status::InvalidArgument("dt must be > 0");
+  if (!(params.skin > 0)) return Status::InvalidArgument("skin must be > 0");
+  if (params.periodic_x && !(params.lx > 0)) return Status::InvalidArgument("lx must be > 0");
+  if (params.periodic_y && !(params.ly > 0)) return Status::InvalidArgument("ly must be > 0");
+  if (params.walls != WallMode::kNone) {
+    if (params.periodic_y) return Status::InvalidArgument("walls need a non-periodic y");
+    if (!params.periodic_x) return Status::InvalidArgument("walls need a periodic x");
+    if (params.wall_disks < 1) return Status::InvalidArgument("wall_disks must be >= 1");
+    if (!(params.wall_mass > 0)) return Status::InvalidArgument("wall_mass must be > 0");
+    if (!(wall_y_top > wall_y_bottom)) return Status::InvalidArgument("wall_y_top <= wall_y_bottom");
+  }
+  if (particles.empty()) return Status::InvalidArgument("no particles");
+  World w;
+  Impl& m = *w.impl_;
+  m.p = params;
+  const std::size_t n = particles.size();
+  double max_r = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Particle& q = particles[k];
+    if (!(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.vx) &&
+          std::isfinite(q.vy) && std::isfinite(q.omega))) {
+      return Status::InvalidArgument("particle " + std::to_string(k) + " is not finite");
+    }
+    if (!(q.radius > 0 && q.mass > 0)) {
+      return Status::InvalidArgument("particle " + std::to_string(k) + " needs radius, mass > 0");
+    }
+    max_r = std::max(max_r, q.radius);
+    m.x.push_back(q.x);
+    m.y.push_back(q.y);
+    m.vx.push_back(q.vx);
+    m.vy.push_back(q.vy);
+    m.om.push_back(q.omega);
+    m.rad.push_back(q.radius);
+    m.mass.push_back(q.mass);
+    const double inertia = q.inertia > 0 ? q.inertia : q.mass * (2 * q.radius) * (2 * q.radius) / 8;
+    m.inertia.push_back(inertia);
+    m.inv_mass.push_back(1.0 / q.mass);
+    m.inv_inertia.push_back(1.0 / inertia);
+    m.id.push_back(static_cast<std::uint32_t>(k));
+    m.grain_area += std::numbers::pi * q.radius * q.radius;
+  }
+  const double reach = 2 * (2 * max_r + params.skin);
+  if (params.periodic_x && params.lx < reach) return Status::InvalidArgument("lx too small");
+  if (params.periodic_y && params.ly < reach) return Status::InvalidArgument("ly too small");
+  m.fx.assign(n, 0);
+  m.fy.assign(n, 0);
+  m.tq.assign(n, 0);
+  m.slot_of_id.resize(n);
+  for (std::size_t k = 0; k < n; ++k) m.slot_of_id[k] = static_cast<std::uint32_t>(k);
+  m.wall[0].y = wall_y_bottom;
+  m.wall[1].y = wall_y_top;
+  return w;
+}
+
+void World::Step(std::int64_t n) {
+  Impl& m = *impl_;
+  Accum acc;
+  for (std::int64_t s = 0; s < n; ++s) {
+    m.ForcePass(&acc, false);
+    if (m.Integrate()) m.needs_rebuild = true;
+  }
+}
+
+Observables World::StepObserved() {
+  Impl& m = *impl_;
+  Accum acc;
+  m.ForcePass(&acc, true);
+  Observables o = m.Finish(acc);
+  if (m.Integrate()) m.needs_rebuild = true;
+  return o;
+}
+
+Observables World::Measure() const {
+  // A copy keeps the measurement from touching the state (history updates, rebuilds).
+  Impl copy = *impl_;
+  Accum acc;
+  copy.ForcePass(&acc, true);
+  return copy.Finish(acc);
+}
+
+void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
+  Impl copy = *this;
+  Accum acc;
+  copy.ForcePass(&acc, false);
+  const double mu = p.contact.mu;
+  for (std::size_t k = 0; k < copy.pairs.size(); ++k) {
+    const std::uint32_t i = copy.pairs.i[k], j = copy.pairs.j[k];
+    const double dx = copy.x[i] - copy.x[j] + copy.pairs.image_x[k] * p.lx;
+    const double dy = copy.y[i] - copy.y[j] + copy.pairs.image_y[k] * p.ly;
+    const double sr = copy.rad[i] + copy.rad[j];
+    const double r = std::sqrt(dx * dx + dy * dy);
+    if (r >= sr) continue;
+    const double nx = dx / r, ny = dy / r;
+    const double dvx = copy.vx[i] - copy.vx[j], dvy = copy.vy[i] - copy.vy[j];
+    const double fn = p.contact.kn * (sr - r) - p.contact.eta_n * (dvx * nx + dvy * ny);
+    double ft = 0;
+    if (mu > 0) {
+      // The history after this force pass already holds the spring that produced f_t.
+      const double ct = dvy * nx - dvx * ny - (copy.rad[i] * copy.om[i] + copy.rad[j] * copy.om[j]);
+      ft = -p.contact.kt * copy.pairs.delta_t[k] - p.contact.eta_t * ct;
+      const double cap = mu * std::abs(fn);
+      if (std::abs(ft) > cap) ft = std::copysign(cap, ft);
+    }
+    out->push_back({copy.id[i], copy.id[j], nx, ny, fn, ft});
+  }
+  if (!has_walls()) return;
+  const auto n_grains = static_cast<std::uint32_t>(n());
+  for (int s = 0; s < 2; ++s) {
+    const WallState& w = copy.wall[s];
+    for (std::size_t ci = 0; ci < copy.wall_cand[s].size(); ++ci) {
+      const std::uint32_t i = copy.wall_cand[s][ci];
+      const double u = copy.x[i] - w.x, dy = copy.y[i] - w.y;
+      const auto q = static_cast<std::int64_t>(std::floor(u / wall_spacing()));
+      for (std::int64_t kd = q - 1; kd <= q + 1; ++kd) {
+        const double dx = u - (static_cast<double>(kd) + 0.5) * wall_spacing();
+        const double sr = copy.rad[i] + wall_radius();
+        const double r = std::sqrt(dx * dx + dy * dy);
+        if (r >= sr) continue;
+        const double nx = dx / r, ny = dy / r;
+        const double dvx = copy.vx[i] - w.vx, dvy = copy.vy[i] - w.vy;
+        const double fn = p.contact.kn * (sr - r) - p.contact.eta_n * (dvx * nx + dvy * ny);
+        const auto nw = static_cast<std::int64_t>(p.wall_disks);
+        const auto disk = static_cast<std::uint32_t>(((kd % nw) + nw) % nw);
+        double ft = 0;
+        if (mu > 0) {
+          double ht = 0;
+          for (int m = 0; m < kWallSlots; ++m) {
+            if (copy.wall_disk[s][ci * kWallSlots + m] == disk) {
+              ht = copy.wall_hist[s][ci * kWallSlots + m];
+            }
+          }
+          const double ct = dvy * nx - dvx * ny - copy.rad[i] * copy.om[i];
+          ft = -p.contact.kt * ht - p.contact.eta_t * ct;
+          const double cap = mu * std::abs(fn);
+          if (std::abs(ft) > cap) ft = std::copysign(cap, ft);
+        }
+        out->push_back({copy.id[i], n_grains + static_cast<std::uint32_t>(s * p.wall_disks) + disk,
+                        nx, ny, fn, ft});
+      }
+    }
+  }
+}
+
+std::vector<ContactRecord> World::Contacts() const {
+  std::vector<ContactRecord> out;
+  impl_->CollectContacts(&out);
+  return out;
+}
+
+Status World::CheckHealth(double max_speed) const {
+  const Impl& m = *impl_;
+  const double max2 = max_speed * max_speed;
+  for (int k = 0; k < m.n(); ++k) {
+    const double v2 = m.vx[k] * m.vx[k] + m.vy[k] * m.vy[k];
+    if (!std::isfinite(m.x[k]) || !std::isfinite(m.y[k]) || !std::isfinite(v2) ||
+        !std::isfinite(m.om[k])) {
+      return Status::Internal("particle " + std::to_string(m.id[k]) + " has a non-finite state at step " +
+                              std::to_string(m.step));
+    }
+    if (v2 > max2) {
+      return Status::Internal("particle " + std::to_string(m.id[k]) + " moves at " +
+                              std::to_string(std::sqrt(v2)) + " > " + std::to_string(max_speed) +
+                              " (blow-up) at step " + std::to_string(m.step));
+    }
+  }
+  for (int s = 0; s < 2; ++s) {
+    if (!std::isfinite(m.wall[s].y) || !std::isfinite(m.wall[s].vy)) {
+      return Status::Internal("wall has a non-finite state at step " + std::to_string(m.step));
+    }
+  }
+  if (m.has_walls()) {
+    for (int k = 0; k < m.n(); ++k) {
+      if (m.y[k] < m.wall[0].y || m.y[k] > m.wall[1].y) {
+        return Status::Internal("particle " + std::to_string(m.id[k]) +
+                                " escaped through a wall at step " + std::to_string(m.step));
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+int World::size() const { return impl_->n(); }
+
+Particle World::ParticleById(std::uint32_t pid) const {
+  const Impl& m = *impl_;
+  const std::uint32_t k = m.slot_of_id[pid];
+  return {m.x[k], m.y[k], m.vx[k], m.vy[k], m.om[k], m.rad[k], m.mass[k], m.inertia[k]};
+}
+
+std::vector<Particle> World::ParticlesById() const {
+  std::vector<Particle> out;
+  out.reserve(size());
+  for (int k = 0; k < size(); ++k) out.push_back(ParticleById(static_cast<std::uint32_t>(k)));
+  return out;
+}
+
+const WorldParams& World::params() const { return impl_->p; }
+WallState World::wall(int side) const { return impl_->wall[side]; }
+std::int64_t World::step_count() const { return impl_->step; }
+double World::time() const { return impl_->time; }
+double World::grain_area() const { return impl_->grain_area; }
+const Drive& World::drive() const { return impl_->drive; }
+std::int64_t World::neighbor_rebuilds() const { return impl_->rebuilds; }
+
+void World::SetFriction(double mu) {
+  impl_->p.contact.mu = mu;
+  // A frictionless stage leaves no tangential springs behind.
+  if (mu == 0) {
+    std::fill(impl_->pairs.delta_t.begin(), impl_->pairs.delta_t.end(), 0.0);
+    for (int s = 0; s < 2; ++s) {
+      std::fill(impl_->wall_hist[s].begin(), impl_->wall_hist[s].end(), 0.0);
+      std::fill(impl_->wall_disk[s].begin(), impl_->wall_disk[s].end(), kNoDisk);
+    }
+  }
+}
+void World::SetContactParams(const ContactParams& contact) {
+  const double mu = contact.mu;
+  impl_->p.contact = contact;
+  SetFriction(mu);
+}
+void World::SetWallMode(WallMode mode) {
+  if (mode != WallMode::kPressure) impl_->wall[0].vy = impl_->wall[1].vy = 0;
+  impl_->p.walls = mode;
+}
+void World::SetPressure(double pressure) { impl_->p.pressure = pressure; }
+void World::SetDrive(const Drive& drive) { impl_->drive = drive; }
+void World::SetDt(double dt) { impl_->p.dt = dt; }
+void World::GrowRadii(double delta) {
+  Impl& m = *impl_;
+  m.grain_area = 0;
+  for (auto& r : m.rad) {
+    r += delta;
+    m.grain_area += std::numbers::pi * r * r;
+  }
+  m.needs_rebuild = true;
+}
+void World::SetRadii(std::span<const double> radius_by_id) {
+  Impl& m = *impl_;
+  m.grain_area = 0;
+  for (int k = 0; k < m.n(); ++k) {
+    m.rad[k] = radius_by_id[m.id[k]];
+    m.grain_area += std::numbers::pi * m.rad[k] * m.rad[k];
+  }
+  m.needs_rebuild = true;
+}
+void World::SetWallY(double y_bottom, double y_top) {
+  impl_->wall[0].y = y_bottom;
+  impl_->wall[1].y = y_top;
+  impl_->needs_rebuild = true;
+}
+void World::SetVelocitiesToZero() {
+  Impl& m = *impl_;
+  std::fill(m.vx.begin(), m.vx.end(), 0.0);
+  std::fill(m.vy.begin(), m.vy.end(), 0.0);
+  std::fill(m.om.begin(), m.om.end(), 0.0);
+  m.wall[0].vy = m.wall[1].vy = 0;
+}
+
+void World::Momentum(double* px, double* py, double* lz) const {
+  const Impl& m = *impl_;
+  double a = 0, b = 0, l = 0;
+  for (int k = 0; k < m.n(); ++k) {
+    a += m.mass[k] * m.vx[k];
+    b += m.mass[k] * m.vy[k];
+    l += m.mass[k] * (m.x[k] * m.vy[k] - m.y[k] * m.vx[k]) + m.inertia[k] * m.om[k];
+  }
+  *px = a;
+  *py = b;
+  *lz = l;
+}
+
+// --- persistence -----------------------------------------------------------------------------
+
+namespace {
+constexpr char kWorldMagic[8] = {'G', 'S', 'W', 'O', 'R', 'L', 'D', '1'};
+}
+
+std::string World::Save() const {
+  const Impl& m = *impl_;
+  ByteWriter w;
+  w.Put(kWorldMagic);
+  w.Put(m.p);
+  for (auto* v : {&m.x, &m.y, &m.vx, &m.vy, &m.om, &m.rad, &m.inv_mass, &m.inv_inertia, &m.mass,
+                  &m.inertia, &m.x_ref, &m.y_ref}) {
+    w.PutVector(*v);
+  }
+  w.PutVector(m.id);
+  w.PutVector(m.pairs.i);
+  w.PutVector(m.pairs.j);
+  w.PutVector(m.pairs.image_x);
+  w.PutVector(m.pairs.image_y);
+  w.PutVector(m.pairs.delta_t);
+  for (int s = 0; s < 2; ++s) {
+    w.PutVector(m.wall_cand[s]);
+    w.PutVector(m.wall_disk[s]);
+    w.PutVector(m.wall_hist[s]);
+    w.Put(m.wall[s]);
+    w.Put(m.wall_y_ref[s]);
+  }
+  w.Put(m.drive);
+  w.Put(m.step);
+  w.Put(m.time);
+  w.Put(m.grain_area);
+  w.Put(static_cast<std::uint8_t>(m.needs_rebuild));
+  w.Put(m.rebuilds);
+  const std::uint32_t crc = Crc32(w.buffer());
+  w.Put(crc);
+  return std::move(w.buffer());
+}
+
+Result<World> World::Load(std::string_view bytes) {
+  if (bytes.size() < sizeof(kWorldMagic) + 4) return Status::Corruption("world snapshot too short");
+  std::uint32_t stored = 0;
+  std::memcpy(&stored, bytes.data() + bytes.size() - 4, 4);
+  if (Crc32(bytes.substr(0, bytes.size() - 4)) != stored) {
+    return Status::Corruption("world snapshot checksum mismatch");
+  }
+  ByteReader r(bytes.substr(0, bytes.size() - 4));
+  char magic[8];
+  if (!r.Get(&magic) || std::memcmp(magic, kWorldMagic, 8) != 0) {
+    return Status::Corruption("not a world snapshot (bad magic)");
+  }
+  World w;
+  Impl& m = *w.impl_;
+  r.Get(&m.p);
+  for (auto* v : {&m.x, &m.y, &m.vx, &m.vy, &m.om, &m.rad, &m.inv_mass, &m.inv_inertia, &m.mass,
+                  &m.inertia, &m.x_ref, &m.y_ref}) {
+    r.GetVector(v);
+  }
+  r.GetVector(&m.id);
+  r.GetVector(&m.pairs.i);
+  r.GetVector(&m.pairs.j);
+  r.GetVector(&m.pairs.image_x);
+  r.GetVector(&m.pairs.image_y);
+  r.GetVector(&m.pairs.delta_t);
+  for (int s = 0; s < 2; ++s) {
+    r.GetVector(&m.wall_cand[s]);
+    r.GetVector(&m.wall_disk[s]);
+    r.GetVector(&m.wall_hist[s]);
+    r.Get(&m.wall[s]);
+    r.Get(&m.wall_y_ref[s]);
+  }
+  r.Get(&m.drive);
+  r.Get(&m.step);
+  r.Get(&m.time);
+  r.Get(&m.grain_area);
+  std::uint8_t rebuild = 0;
+  r.Get(&rebuild);
+  r.Get(&m.rebuilds);
+  m.needs_rebuild = rebuild != 0;
+  if (!r.ok() || !r.at_end()) return Status::Corruption("world snapshot truncated or malformed");
+  const std::size_t n = m.x.size();
+  for (auto* v : {&m.y, &m.vx, &m.vy, &m.om, &m.rad, &m.inv_mass, &m.inv_inertia, &m.mass,
+                  &m.inertia}) {
+    if (v->size() != n) return Status::Corruption("world snapshot: inconsistent array sizes");
+  }
+  const std::size_t np = m.pairs.i.size();
+  if (m.id.size() != n || m.pairs.j.size() != np || m.pairs.image_x.size() != np ||
+      m.pairs.image_y.size() != np || m.pairs.delta_t.size() != np) {
+    return Status::Corruption("world snapshot: inconsistent pair arrays");
+  }
+  for (std::size_t k = 0; k < np; ++k) {
+    if (m.pairs.i[k] >= n || m.pairs.j[k] >= n) return Status::Corruption("pair out of range");
+  }
+  m.slot_of_id.assign(n, 0);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (m.id[k] >= n) return Status::Corruption("world snapshot: id out of range");
+    m.slot_of_id[m.id[k]] = static_cast<std::uint32_t>(k);
+  }
+  for (int s = 0; s < 2; ++s) {
+    for (auto c : m.wall_cand[s]) {
+      if (c >= n) return Status::Corruption("wall candidate out of range");
+    }
+    if (m.wall_disk[s].size() != m.wall_cand[s].size() * kWallSlots ||
+        m.wall_hist[s].size() != m.wall_disk[s].size()) {
+      return Status::Corruption("world snapshot: inconsistent wall arrays");
+    }
+  }
+  if (!m.x_ref.empty() && (m.x_ref.size() != n || m.y_ref.size() != n)) {
+    return Status::Corruption("world snapshot: inconsistent reference positions");
+  }
+  if (m.x_ref.empty()) m.needs_rebuild = true;
+  m.fx.assign(n, 0);
+  m.fy.assign(n, 0);
+  m.tq.assign(n, 0);
+  return w;
+}
+
+}  // namespace dem

@@ -1,0 +1,6 @@
+gs_add_gtest(NAME engine_contact_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_contact_test.cpp
+             LIBS dem_core LABEL unit)
+gs_add_gtest(NAME engine_world_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_world_test.cpp
+             LIBS dem_core LABEL unit)
+gs_add_gtest(NAME engine_physics_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_physics_test.cpp
+             LIBS dem_core LABEL physics TIMEOUT 1800)
