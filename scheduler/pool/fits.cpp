@@ -1,0 +1,145 @@
+#include "pool/fits.h"
+
+#include <map>
+#include <string>
+
+namespace gs::pool {
+namespace {
+
+nlohmann::json GroupStub(const store::FitGroup& g, const char* status, const std::string& reason) {
+  return {{"mu", g.mu},
+          {"omega_hat_over_2pi", g.omega_hat_over_2pi},
+          {"N", g.n},
+          {"status", status},
+          {"reason", reason}};
+}
+
+// The entry of `fit` (a list of groups, or one group) for group `g`.
+nlohmann::json PickGroup(const nlohmann::json& fit, const store::FitGroup& g) {
+  if (fit.is_object()) return fit;
+  if (!fit.is_array() || fit.empty()) return nullptr;
+  for (const auto& entry : fit) {
+    if (entry.is_object() && entry.value("N", -1) == g.n && entry.value("mu", -1.0) == g.mu &&
+        entry.value("omega_hat_over_2pi", -1.0) == g.omega_hat_over_2pi) {
+      return entry;
+    }
+  }
+  return fit.front();
+}
+
+std::vector<std::int64_t> IdsOf(const std::vector<store::ResultRow>& rows) {
+  std::vector<std::int64_t> ids;
+  ids.reserve(rows.size());
+  for (const auto& r : rows) ids.push_back(r.job_id);
+  return ids;
+}
+
+nlohmann::json Fit(const Fitter& fitter, const std::vector<store::ResultRow>& rows,
+                   const store::FitGroup& g, const FitRequest& request) {
+  nlohmann::json entry;
+  try {
+    entry = PickGroup(fitter(rows, request), g);
+  } catch (const std::exception& e) {
+    entry = GroupStub(g, "cannot_fit", std::string("fit failed: ") + e.what());
+  }
+  if (!entry.is_object()) entry = GroupStub(g, "cannot_fit", "the fit returned no group");
+  if (request.provisional && entry.value("status", "") == "final") entry["status"] = "provisional";
+  return entry;
+}
+
+void AddCounts(nlohmann::json& entry, const store::FitGroup& g) {
+  entry["jobs_done"] = g.counts.done;
+  entry["jobs_total"] = g.counts.total();
+}
+
+}  // namespace
+
+FitRequest FitRequestOf(const store::Campaign& campaign) {
+  FitRequest r;
+  auto spec = nlohmann::json::parse(campaign.spec_json, nullptr, false);
+  if (spec.is_object() && spec.contains("fit") && spec["fit"].is_object()) {
+    const auto& range = spec["fit"].value("beta_range", nlohmann::json());
+    if (range.is_array() && range.size() == 2 && range[0].is_number() && range[1].is_number()) {
+      r.beta_min = range[0].get<double>();
+      r.beta_max = range[1].get<double>();
+    }
+  }
+  return r;
+}
+
+dem::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const Fitter& fitter) {
+  if (!fitter || job.kind != store::JobKind::kShear) return dem::Status::Ok();
+  auto campaigns = store.CampaignsOfJob(job.id);
+  if (!campaigns.ok()) return campaigns.status();
+  for (std::int64_t c : *campaigns) {
+    auto groups = store.CampaignGroups(c);
+    if (!groups.ok()) return groups.status();
+    for (const store::FitGroup& g : *groups) {
+      if (g.mu != job.point.mu || g.omega_hat_over_2pi != job.point.omega_hat_over_2pi ||
+          g.n != job.point.n) {
+        continue;
+      }
+      if (g.counts.pending + g.counts.running > 0 || g.counts.done == 0) continue;
+      auto campaign = store.GetCampaign(c);
+      if (!campaign.ok()) return campaign.status();
+      auto rows = store.GroupResults(c, g.mu, g.omega_hat_over_2pi, g.n);
+      if (!rows.ok()) return rows.status();
+      FitRequest request = FitRequestOf(*campaign);
+      request.provisional = g.counts.done < g.counts.total();
+      nlohmann::json entry = Fit(fitter, *rows, g, request);
+      store::FitRow row;
+      row.campaign_id = c;
+      row.group_key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n);
+      row.mu = g.mu;
+      row.omega_hat_over_2pi = g.omega_hat_over_2pi;
+      row.n = g.n;
+      std::string status = entry.value("status", "cannot_fit");
+      if (status != "final" && status != "provisional") status = "cannot_fit";
+      row.status = status;
+      row.fit_json = entry.dump();
+      row.job_ids = IdsOf(*rows);
+      DEM_RETURN_IF_ERROR(store.StoreFit(row));
+    }
+  }
+  return dem::Status::Ok();
+}
+
+dem::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
+                                             const Fitter& fitter) {
+  auto campaign = store.GetCampaign(campaign_id);
+  if (!campaign.ok()) return campaign.status();
+  auto groups = store.CampaignGroups(campaign_id);
+  if (!groups.ok()) return groups.status();
+  auto stored = store.CampaignFits(campaign_id);
+  if (!stored.ok()) return stored.status();
+  std::map<std::string, const store::FitRow*> by_key;
+  for (const auto& f : *stored) by_key[f.group_key] = &f;
+
+  nlohmann::json out = nlohmann::json::array();
+  for (const store::FitGroup& g : *groups) {
+    auto rows = store.GroupResults(campaign_id, g.mu, g.omega_hat_over_2pi, g.n);
+    if (!rows.ok()) return rows.status();
+    const bool complete = g.counts.pending + g.counts.running == 0;
+    auto it = by_key.find(store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n));
+    nlohmann::json entry;
+    if (complete && it != by_key.end() && it->second->job_ids == IdsOf(*rows)) {
+      entry = nlohmann::json::parse(it->second->fit_json, nullptr, false);
+    }
+    if (!entry.is_object()) {
+      if (rows->empty()) {
+        entry = GroupStub(g, "provisional", "no results yet");
+      } else if (!fitter) {
+        entry = GroupStub(g, "provisional", "no fitter configured");
+      } else {
+        FitRequest request = FitRequestOf(*campaign);
+        request.provisional = !complete || g.counts.done < g.counts.total();
+        entry = Fit(fitter, *rows, g, request);
+      }
+    }
+    AddCounts(entry, g);
+    out.push_back(std::move(entry));
+  }
+  return out;
+}
+
+}  // namespace gs::pool

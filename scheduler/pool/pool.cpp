@@ -1,0 +1,459 @@
+#include "pool/pool.h"
+
+#include <pthread.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+#include "spec/spec.h"
+
+namespace gs::pool {
+
+namespace fs = std::filesystem;
+
+// ---------------------------------------------------------------------------------------------
+// Owners
+
+namespace {
+
+std::string HostName() {
+  char buf[256] = {};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "localhost";
+  return buf;
+}
+
+// Field 22 of /proc/<pid>/stat: the start time in clock ticks after boot; "" if gone.
+std::string ProcessStartTime(long pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  if (!in) return "";
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // The command name (field 2) is in parentheses and may hold spaces: start after the last ')'.
+  auto close = text.rfind(')');
+  if (close == std::string::npos) return "";
+  std::istringstream rest(text.substr(close + 1));
+  std::string field;
+  for (int i = 3; i <= 22; ++i) {
+    if (!(rest >> field)) return "";
+  }
+  return field;
+}
+
+}  // namespace
+
+std::string MakeOwnerId() {
+  const long pid = static_cast<long>(getpid());
+  return HostName() + ":" + std::to_string(pid) + ":" + ProcessStartTime(pid);
+}
+
+bool OwnerIsDead(const std::string& owner) {
+  // host:pid:start; the host may itself hold no ':'.
+  auto last = owner.rfind(':');
+  if (last == std::string::npos || last == 0) return false;
+  auto mid = owner.rfind(':', last - 1);
+  if (mid == std::string::npos) return false;
+  const std::string host = owner.substr(0, mid);
+  const std::string pid_text = owner.substr(mid + 1, last - mid - 1);
+  const std::string start = owner.substr(last + 1);
+  if (host != HostName()) return false;
+  char* end = nullptr;
+  long pid = std::strtol(pid_text.c_str(), &end, 10);
+  if (pid_text.empty() || *end != '\0' || pid <= 0) return false;
+  const std::string now = ProcessStartTime(pid);
+  return now.empty() || now != start;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Results
+
+namespace {
+
+std::optional<double> Number(const nlohmann::json& doc, const char* key) {
+  auto it = doc.find(key);
+  if (it == doc.end() || !it->is_number()) return std::nullopt;
+  return it->get<double>();
+}
+
+}  // namespace
+
+dem::Result<store::ResultColumns> CheckResult(const nlohmann::json& result) {
+  if (!result.is_object()) return dem::Status::Internal("the result is not a JSON object");
+  store::ResultColumns c;
+  for (const char* key : {"storage_modulus", "loss_modulus"}) {
+    auto v = Number(result, key);
+    if (!v) return dem::Status::Internal(std::string("the result has no number ") + key);
+    if (!std::isfinite(*v))
+      return dem::Status::Internal(std::string("the result's ") + key + " is not finite");
+  }
+  c.storage_modulus = Number(result, "storage_modulus");
+  c.loss_modulus = Number(result, "loss_modulus");
+  c.storage_modulus_err = Number(result, "storage_modulus_err");
+  c.loss_modulus_err = Number(result, "loss_modulus_err");
+  c.storage_modulus_h1 = Number(result, "storage_modulus_h1");
+  c.loss_modulus_h1 = Number(result, "loss_modulus_h1");
+  c.phi_mean = Number(result, "phi_mean");
+  c.z_mean = Number(result, "z_mean");
+  c.mu_macro = Number(result, "mu_macro");
+  c.coupled_stress_ratio_max = Number(result, "coupled_stress_ratio_max");
+  return c;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The pool
+
+enum class StopReason : int { kNone = 0, kCancelRequested, kShutdown, kLeaseLost };
+
+struct WorkerPool::Active {
+  std::int64_t job_id = 0;
+  std::string checkpoint_path;
+  std::atomic<bool> cancel{false};
+  std::atomic<int> reason{static_cast<int>(StopReason::kNone)};
+  std::mutex mu;
+  JobProgress progress;  // guarded by mu
+
+  void Stop(StopReason why) {
+    int none = static_cast<int>(StopReason::kNone);
+    reason.compare_exchange_strong(none, static_cast<int>(why));
+    cancel.store(true);
+  }
+  StopReason Reason() const { return static_cast<StopReason>(reason.load()); }
+};
+
+WorkerPool::WorkerPool(store::Store& store, JobRunner runner, PoolOptions options, Fitter fitter)
+    : store_(store),
+      runner_(std::move(runner)),
+      options_(std::move(options)),
+      fitter_(std::move(fitter)) {
+  if (options_.workers <= 0) {
+    options_.workers = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  }
+  if (options_.owner.empty()) options_.owner = MakeOwnerId();
+}
+
+WorkerPool::~WorkerPool() {
+  Shutdown();
+}
+
+void WorkerPool::Log(const std::string& message) const {
+  if (options_.log) {
+    options_.log(message);
+  } else {
+    std::fprintf(stderr, "grainsweep: %s\n", message.c_str());
+  }
+}
+
+dem::Status WorkerPool::Start() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (started_) return dem::Status::FailedPrecondition("the pool is started already");
+  }
+  auto dead = store_.ReclaimOwners(
+      [this](const std::string& owner) { return owner != options_.owner && OwnerIsDead(owner); },
+      "owner process gone; reclaimed at start-up");
+  if (!dead.ok()) return dead.status();
+  if (*dead > 0) Log("reclaimed " + std::to_string(*dead) + " jobs of a stopped process");
+  auto expired = store_.ReclaimExpired();
+  if (!expired.ok()) return expired.status();
+  if (*expired > 0) Log("reclaimed " + std::to_string(*expired) + " jobs with expired leases");
+
+  std::error_code ec;
+  fs::create_directories(fs::path(options_.data_dir) / "jobs", ec);
+  fs::create_directories(fs::path(options_.data_dir) / "prepared", ec);
+  if (ec) return dem::Status::IOError("create " + options_.data_dir + ": " + ec.message());
+
+  std::lock_guard<std::mutex> lock(mu_);
+  started_ = true;
+  worker_clocks_.assign(static_cast<std::size_t>(options_.workers), std::nullopt);
+  for (int i = 0; i < options_.workers; ++i) {
+    threads_.emplace_back([this, i] {
+      clockid_t clock{};
+      if (pthread_getcpuclockid(pthread_self(), &clock) == 0) {
+        std::lock_guard<std::mutex> l(mu_);
+        worker_clocks_[static_cast<std::size_t>(i)] = clock;
+      }
+      WorkerMain();
+      timespec ts{};
+      std::lock_guard<std::mutex> l(mu_);
+      if (clock_gettime(clock, &ts) == 0) {
+        finished_worker_cpu_s_ +=
+            static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+      }
+      worker_clocks_[static_cast<std::size_t>(i)].reset();
+    });
+  }
+  heartbeat_ = std::thread([this] { HeartbeatMain(); });
+  return dem::Status::Ok();
+}
+
+void WorkerPool::Notify() {
+  std::lock_guard<std::mutex> lock(mu_);
+  ++generation_;
+  beat_now_ = true;
+  work_cv_.notify_all();
+  beat_cv_.notify_all();
+}
+
+void WorkerPool::Shutdown() {
+  std::lock_guard<std::mutex> once(shutdown_mu_);
+  std::vector<std::thread> threads;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stopping_ = true;
+    for (auto& [id, active] : active_) active->Stop(StopReason::kShutdown);
+    work_cv_.notify_all();
+    threads.swap(threads_);
+  }
+  for (auto& t : threads) {
+    if (t.joinable()) t.join();
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    beat_stop_ = true;
+    beat_cv_.notify_all();
+  }
+  if (heartbeat_.joinable()) heartbeat_.join();
+}
+
+void WorkerPool::WorkerMain() {
+  for (;;) {
+    std::uint64_t seen = 0;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (stopping_) return;
+      seen = generation_;
+    }
+    auto claimed = store_.ClaimNext(options_.owner, options_.lease_seconds, options_.campaign);
+    if (claimed.ok() && claimed->has_value()) {
+      RunOne(**claimed);
+      continue;
+    }
+    if (!claimed.ok()) Log("claiming a job: " + claimed.status().ToString());
+    std::unique_lock<std::mutex> lock(mu_);
+    work_cv_.wait_for(lock, std::chrono::duration<double>(options_.idle_poll_seconds),
+                      [&] { return stopping_ || generation_ != seen; });
+  }
+}
+
+void WorkerPool::RunOne(const store::Job& job) {
+  auto active = std::make_shared<Active>();
+  active->job_id = job.id;
+  const fs::path job_dir = fs::path(options_.data_dir) / "jobs" / job.key;
+  active->checkpoint_path = (job_dir / "checkpoint").string();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    active_[job.id] = active;
+    if (stopping_) active->Stop(StopReason::kShutdown);
+  }
+
+  dem::Status status;
+  nlohmann::json result;
+  bool have_result = false;
+  auto params = ParseJobSpec(job.params_json);
+  if (!params.ok()) {
+    status = dem::Status::InvalidArgument("stored parameters do not parse: " +
+                                          FormatProblems(params.problems));
+  } else {
+    std::error_code ec;
+    fs::create_directories(job_dir, ec);
+    JobPaths paths{job_dir.string(), (fs::path(options_.data_dir) / "prepared").string()};
+    RunControl control;
+    control.cancel = &active->cancel;
+    control.resume = true;
+    control.progress = [active](const JobProgress& p) {
+      std::lock_guard<std::mutex> lock(active->mu);
+      active->progress = p;
+    };
+    try {
+      if (ec) {
+        status = dem::Status::IOError("create " + job_dir.string() + ": " + ec.message());
+      } else if (job.kind == store::JobKind::kPrep) {
+        status = runner_.prepare(params.value, paths, options_.checkpoint, control);
+      } else {
+        auto r = runner_.shear(params.value, paths, options_.checkpoint, control);
+        status = r.status();
+        if (r.ok()) {
+          result = std::move(r).value();
+          have_result = true;
+        }
+      }
+    } catch (const std::exception& e) {
+      status = dem::Status::Internal(std::string("exception: ") + e.what());
+    } catch (...) {
+      status = dem::Status::Internal("unknown exception");
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    active_.erase(job.id);
+  }
+  Finish(job, *active, status, have_result ? &result : nullptr);
+}
+
+void WorkerPool::Finish(const store::Job& job, Active& active, dem::Status status,
+                        const nlohmann::json* result) {
+  const std::string name =
+      std::string(store::KindName(job.kind)) + " job " + std::to_string(job.id);
+  const StopReason reason = active.Reason();
+  if (reason == StopReason::kLeaseLost) {
+    Log(name + ": lease lost to another owner; outcome dropped");
+    return;
+  }
+  store::ResultColumns columns;
+  if (status.ok() && job.kind == store::JobKind::kShear) {
+    if (!result) {
+      status = dem::Status::Internal("the runner returned no result");
+    } else {
+      auto checked = CheckResult(*result);
+      if (checked.ok()) {
+        columns = *checked;
+      } else {
+        status = checked.status();
+      }
+    }
+  }
+  if (status.ok()) {
+    dem::Status s =
+        store_.CompleteJob(job.id, options_.owner, result ? result->dump() : "", columns);
+    if (!s.ok()) {
+      Log(name + ": recording completion: " + s.ToString());
+      return;
+    }
+    ++jobs_done_;
+    if (job.kind == store::JobKind::kShear) {
+      dem::Status f = UpdateFitsAfterJob(store_, job, fitter_);
+      if (!f.ok()) Log(name + ": fit: " + f.ToString());
+    }
+    Notify();  // dependants may be runnable now
+    return;
+  }
+  if (status.code() == dem::StatusCode::kAborted && reason == StopReason::kShutdown) {
+    dem::Status s = store_.ReleaseJob(job.id, options_.owner,
+                                      "stopped at shutdown; resumes from its checkpoint");
+    if (!s.ok()) Log(name + ": releasing: " + s.ToString());
+    ++jobs_released_;
+    return;
+  }
+  if (status.code() == dem::StatusCode::kAborted && reason == StopReason::kCancelRequested) {
+    dem::Status s = store_.FinishCancelled(job.id, options_.owner, "cancelled at a checkpoint");
+    if (!s.ok()) Log(name + ": recording cancellation: " + s.ToString());
+    ++jobs_cancelled_;
+    return;
+  }
+  auto failed = store_.FailAttempt(job.id, options_.owner, status.ToString());
+  ++attempts_failed_;
+  if (!failed.ok()) {
+    Log(name + ": recording failure: " + failed.status().ToString());
+    return;
+  }
+  Log(name + " attempt " + std::to_string(job.attempts) + " failed: " + status.ToString() +
+      (failed->state == store::JobState::kFailed ? " (failed for good)" : " (will retry)"));
+  if (failed->dependants_failed > 0) {
+    Log(name + ": " + std::to_string(failed->dependants_failed) + " shear jobs failed with it");
+  }
+  Notify();
+}
+
+std::vector<store::Heartbeat> WorkerPool::CollectBeats() {
+  std::vector<std::shared_ptr<Active>> actives;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (auto& [id, a] : active_) actives.push_back(a);
+  }
+  std::vector<store::Heartbeat> beats;
+  for (auto& a : actives) {
+    store::Heartbeat b;
+    b.job_id = a->job_id;
+    {
+      std::lock_guard<std::mutex> lock(a->mu);
+      b.progress = a->progress.fraction;
+      b.stage = a->progress.stage;
+      b.steps_per_s = a->progress.steps_per_s;
+      if (a->progress.eta_s > 0) b.eta_s = a->progress.eta_s;
+    }
+    std::error_code ec;
+    if (fs::exists(a->checkpoint_path, ec)) b.checkpoint = a->checkpoint_path;
+    beats.push_back(std::move(b));
+  }
+  return beats;
+}
+
+void WorkerPool::HeartbeatMain() {
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      beat_cv_.wait_for(lock, std::chrono::duration<double>(options_.heartbeat_seconds),
+                        [&] { return beat_now_ || beat_stop_; });
+      beat_now_ = false;
+      if (beat_stop_) return;
+    }
+    auto renewal = store_.RenewLeases(options_.owner, options_.lease_seconds, CollectBeats());
+    if (!renewal.ok()) {
+      Log("renewing leases: " + renewal.status().ToString());
+    } else {
+      std::lock_guard<std::mutex> lock(mu_);
+      for (std::int64_t id : renewal->cancel_requested) {
+        auto it = active_.find(id);
+        if (it != active_.end()) it->second->Stop(StopReason::kCancelRequested);
+      }
+      for (std::int64_t id : renewal->lost) {
+        auto it = active_.find(id);
+        if (it != active_.end()) it->second->Stop(StopReason::kLeaseLost);
+      }
+    }
+    auto expired = store_.ReclaimExpired();
+    if (!expired.ok()) {
+      Log("reclaiming expired leases: " + expired.status().ToString());
+    } else if (*expired > 0) {
+      Log("reclaimed " + std::to_string(*expired) + " jobs with expired leases");
+      std::lock_guard<std::mutex> lock(mu_);
+      ++generation_;
+      work_cv_.notify_all();
+    }
+  }
+}
+
+double WorkerPool::WorkerCpuSeconds() const {
+  double total = finished_worker_cpu_s_;
+  for (const auto& clock : worker_clocks_) {
+    timespec ts{};
+    if (clock && clock_gettime(*clock, &ts) == 0) {
+      total += static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+    }
+  }
+  return total;
+}
+
+PoolMetrics WorkerPool::Metrics() const {
+  PoolMetrics m;
+  std::vector<std::shared_ptr<Active>> actives;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    m.workers = options_.workers;
+    m.busy = static_cast<int>(active_.size());
+    m.worker_cpu_s = WorkerCpuSeconds();
+    for (auto& [id, a] : active_) actives.push_back(a);
+  }
+  for (auto& a : actives) {
+    std::lock_guard<std::mutex> lock(a->mu);
+    m.steps_per_s += a->progress.steps_per_s;
+  }
+  rusage usage{};
+  if (getrusage(RUSAGE_SELF, &usage) == 0) {
+    m.process_cpu_s = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                      1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  }
+  m.scheduler_cpu_s = std::max(0.0, m.process_cpu_s - m.worker_cpu_s);
+  m.jobs_done = jobs_done_.load();
+  m.attempts_failed = attempts_failed_.load();
+  m.jobs_cancelled = jobs_cancelled_.load();
+  m.jobs_released = jobs_released_.load();
+  return m;
+}
+
+}  // namespace gs::pool

@@ -1,0 +1,129 @@
+// The worker pool: N threads that take runnable jobs from the store, run them through a
+// JobRunner with checkpoints, and record the outcome.
+//
+// Order: preparations first, then shear jobs whose preparation is done, by ascending id (the
+// store's ClaimNext). Each running job holds a lease (lease_seconds) that a heartbeat thread
+// renews every heartbeat_seconds, writing the job's progress; the same thread reclaims jobs
+// whose lease expired and passes on cancellations requested in the store (CancelCampaign) to
+// the runner's cancel flag, so a cancelled job stops at its next checkpoint.
+//
+// Outcomes: ok -> done (shear results checked for finite moduli, then the fit of each group
+// that just completed is computed and stored); a non-ok Status, an exception or a non-finite
+// modulus -> a failed attempt, retried until the job's max_attempts; kAborted after a
+// cancellation -> cancelled; kAborted at Shutdown() -> pending again without counting the
+// attempt, to be continued from its checkpoint by the next pool on this database.
+//
+// At Start(), running jobs of dead owners (same host, process gone) are reclaimed at once.
+// Owner ids are hostname:pid:start-time (the process start time from /proc).
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <ctime>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "dem/status.h"
+#include "pool/fits.h"
+#include "pool/job_runner.h"
+#include "store/store.h"
+
+namespace gs::pool {
+
+struct PoolOptions {
+  int workers = 0;  // 0: std::thread::hardware_concurrency()
+  std::string data_dir = "grainsweep-data";
+  std::string owner;  // "": MakeOwnerId()
+  double lease_seconds = 30;
+  double heartbeat_seconds = 2;
+  double idle_poll_seconds = 0.5;  // how often an idle worker looks for work
+  CheckpointPolicy checkpoint;
+  std::optional<std::int64_t> campaign;         // only this campaign's jobs (grainsweep run)
+  std::function<void(const std::string&)> log;  // one line per event worth telling; stderr if unset
+};
+
+struct PoolMetrics {
+  int workers = 0;
+  int busy = 0;                // workers running a job now
+  double worker_cpu_s = 0;     // CPU time of the worker threads so far
+  double process_cpu_s = 0;    // CPU time of the whole process (getrusage)
+  double scheduler_cpu_s = 0;  // process minus workers: store, heartbeat, HTTP, ...
+  std::int64_t jobs_done = 0;  // by this pool
+  std::int64_t attempts_failed = 0;
+  std::int64_t jobs_cancelled = 0;
+  std::int64_t jobs_released = 0;  // handed back at shutdown
+  double steps_per_s = 0;          // sum over running jobs, as last reported
+};
+
+class WorkerPool {
+ public:
+  WorkerPool(store::Store& store, JobRunner runner, PoolOptions options, Fitter fitter = {});
+  ~WorkerPool();  // Shutdown()
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  // Reclaims jobs of dead owners and expired leases, then starts the threads.
+  dem::Status Start();
+  // Something changed in the store (a submission, a cancel, a resume): look now.
+  void Notify();
+  // Stops: running jobs are asked to checkpoint and stop, then handed back as pending.
+  // Waits for every thread. Idempotent.
+  void Shutdown();
+
+  PoolMetrics Metrics() const;
+  const std::string& owner() const { return options_.owner; }
+  int workers() const { return options_.workers; }
+
+ private:
+  struct Active;
+  void WorkerMain();
+  void HeartbeatMain();
+  void RunOne(const store::Job& job);
+  void Finish(const store::Job& job, Active& active, dem::Status status,
+              const nlohmann::json* result);
+  std::vector<store::Heartbeat> CollectBeats();
+  void Log(const std::string& message) const;
+  double WorkerCpuSeconds() const;
+
+  store::Store& store_;
+  JobRunner runner_;
+  PoolOptions options_;
+  Fitter fitter_;
+
+  mutable std::mutex mu_;
+  std::condition_variable work_cv_;  // workers wait here for work
+  std::condition_variable beat_cv_;  // the heartbeat thread waits here
+  std::uint64_t generation_ = 0;     // bumped by Notify()
+  bool started_ = false;
+  bool stopping_ = false;
+  bool beat_now_ = false;
+  bool beat_stop_ = false;  // set once the workers have ended
+  std::mutex shutdown_mu_;  // serialises Shutdown() callers
+  std::map<std::int64_t, std::shared_ptr<Active>> active_;
+  std::vector<std::thread> threads_;
+  std::thread heartbeat_;
+  std::vector<std::optional<clockid_t>> worker_clocks_;  // one per live worker thread
+  double finished_worker_cpu_s_ = 0;  // CPU time of worker threads that have ended
+
+  std::atomic<std::int64_t> jobs_done_{0}, attempts_failed_{0}, jobs_cancelled_{0},
+      jobs_released_{0};
+};
+
+// hostname:pid:start-time of this process.
+std::string MakeOwnerId();
+// True when `owner` names a process on this host that is not running any more. Owners on other
+// hosts are never called dead here (their leases expire instead).
+bool OwnerIsDead(const std::string& owner);
+
+// Checks a shear result: storage_modulus and loss_modulus present and finite; fills the indexed
+// columns from the keys of DESIGN.md §2.
+dem::Result<store::ResultColumns> CheckResult(const nlohmann::json& result);
+
+}  // namespace gs::pool

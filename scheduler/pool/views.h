@@ -1,0 +1,35 @@
+// JSON views of the store's rows, shared by `grainsweep status/fits --json` and the HTTP API,
+// and the Prometheus text of /metrics. Pure functions of their arguments.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "pool/pool.h"
+#include "store/store.h"
+
+namespace gs::pool {
+
+// {"id","name","state","cancelled","created_at","progress","eta_s","jobs":{"total","pending",
+//  "running","done","failed","cancelled"},"shear_jobs":{...}}
+nlohmann::json CampaignJson(const store::CampaignSummary& summary);
+nlohmann::json CountsJson(const store::JobCounts& counts);
+
+// {"id","kind","key","state","params":{...},"progress","stage","attempts","max_attempts",
+//  "interruptions","error","prep_job_id","lease_owner","lease_expires_at","steps_per_s","eta_s",
+//  "checkpoint","created_at","started_at","finished_at","run_seconds"}
+nlohmann::json JobJson(const store::Job& job);
+
+// {"job_id","key","params":{...},"result":{...}} plus the indexed moduli at the top level.
+nlohmann::json ResultJson(const store::ResultRow& row);
+
+// One line per campaign: "id name state done/total progress% ETA".
+std::string FormatCampaignLine(const store::CampaignSummary& summary);
+std::string FormatDuration(double seconds);
+
+// Prometheus text exposition: jobs by state, queue depth, steps/s, CPU seconds.
+std::string MetricsText(const store::JobCounts& counts, std::int64_t queue_depth,
+                        double stored_steps_per_s, const std::optional<PoolMetrics>& pool);
+
+}  // namespace gs::pool

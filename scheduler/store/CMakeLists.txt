@@ -1,0 +1,19 @@
+# gs_store: the SQLite job store (campaigns, jobs, results, fits, events) and its migrations.
+# The migrations in schema/*.sql are embedded into the library at build time, so the binary
+# carries exactly the migration set it was built and tested with.
+file(GLOB GS_SCHEMA_SQL CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/[0-9][0-9][0-9][0-9]_*.sql)
+list(SORT GS_SCHEMA_SQL)
+set(GS_SCHEMA_CPP ${CMAKE_CURRENT_BINARY_DIR}/schema_sql.cpp)
+add_custom_command(
+  OUTPUT ${GS_SCHEMA_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${GS_SCHEMA_CPP} -DNAMESPACE=gs::store -DSYMBOL=kMigrationFiles
+          -DHEADER=store/migrations.h "-DFILES=${GS_SCHEMA_SQL}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_files.cmake
+  DEPENDS ${GS_SCHEMA_SQL} ${CMAKE_CURRENT_SOURCE_DIR}/embed_files.cmake
+  COMMENT "Embedding schema migrations"
+  VERBATIM)
+
+add_library(gs_store STATIC store.cpp migrations.cpp submit.cpp ${GS_SCHEMA_CPP})
+target_include_directories(gs_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(gs_store PUBLIC SQLite::SQLite3 dem_core gs_spec nlohmann_json::nlohmann_json
+                               PRIVATE gs_options)

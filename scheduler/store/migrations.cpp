@@ -1,0 +1,99 @@
+#include "store/migrations.h"
+
+#include <algorithm>
+#include <cstdlib>
+
+namespace gs::store {
+namespace {
+
+dem::Status Exec(sqlite3* db, const std::string& sql, const std::string& what) {
+  char* err = nullptr;
+  int rc = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err);
+  if (rc == SQLITE_OK) return dem::Status::Ok();
+  std::string message = what + ": " + (err ? err : sqlite3_errstr(rc));
+  sqlite3_free(err);
+  if ((rc & 0xff) == SQLITE_FULL) return dem::Status::ResourceExhausted(message);
+  return dem::Status::IOError(message);
+}
+
+std::vector<Migration> LoadMigrations() {
+  std::vector<Migration> out;
+  for (int i = 0; i < kMigrationFiles_count; ++i) {
+    Migration m;
+    m.name = kMigrationFiles[i].name;
+    m.version = std::atoi(m.name.c_str());
+    m.sql = kMigrationFiles[i].text;
+    out.push_back(std::move(m));
+  }
+  std::sort(out.begin(), out.end(),
+            [](const Migration& a, const Migration& b) { return a.version < b.version; });
+  return out;
+}
+
+}  // namespace
+
+const std::vector<Migration>& Migrations() {
+  static const std::vector<Migration> migrations = LoadMigrations();
+  return migrations;
+}
+
+int LatestSchemaVersion() {
+  return Migrations().empty() ? 0 : Migrations().back().version;
+}
+
+dem::Result<int> SchemaVersion(sqlite3* db) {
+  sqlite3_stmt* stmt = nullptr;
+  int rc = sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &stmt, nullptr);
+  if (rc != SQLITE_OK)
+    return dem::Status::IOError(std::string("user_version: ") + sqlite3_errmsg(db));
+  int version = 0;
+  rc = sqlite3_step(stmt);
+  if (rc == SQLITE_ROW) version = sqlite3_column_int(stmt, 0);
+  sqlite3_finalize(stmt);
+  if (rc != SQLITE_ROW) {
+    return dem::Status::IOError(std::string("user_version: ") + sqlite3_errstr(rc));
+  }
+  return version;
+}
+
+dem::Status ApplyMigrations(sqlite3* db) {
+  const auto& migrations = Migrations();
+  for (std::size_t i = 0; i < migrations.size(); ++i) {
+    if (migrations[i].version != static_cast<int>(i) + 1) {
+      return dem::Status::Internal("embedded migrations are not numbered 1..n: " +
+                                   migrations[i].name);
+    }
+  }
+  const int latest = LatestSchemaVersion();
+  for (const Migration& m : migrations) {
+    // Re-read the version inside the write transaction: another process may have migrated.
+    DEM_RETURN_IF_ERROR(Exec(db, "BEGIN IMMEDIATE", "begin migration " + m.name));
+    auto current = SchemaVersion(db);
+    if (!current.ok()) {
+      (void)Exec(db, "ROLLBACK", "rollback");
+      return current.status();
+    }
+    if (*current > latest) {
+      (void)Exec(db, "ROLLBACK", "rollback");
+      return dem::Status::FailedPrecondition("database schema version " + std::to_string(*current) +
+                                             " is newer than this binary's (" +
+                                             std::to_string(latest) + "); use a newer grainsweep");
+    }
+    if (*current >= m.version) {
+      DEM_RETURN_IF_ERROR(Exec(db, "ROLLBACK", "rollback"));
+      continue;
+    }
+    dem::Status s = Exec(db, m.sql, "migration " + m.name);
+    if (s.ok()) {
+      s = Exec(db, "PRAGMA user_version = " + std::to_string(m.version), "set user_version");
+    }
+    if (s.ok()) s = Exec(db, "COMMIT", "commit migration " + m.name);
+    if (!s.ok()) {
+      (void)Exec(db, "ROLLBACK", "rollback");
+      return s;
+    }
+  }
+  return dem::Status::Ok();
+}
+
+}  // namespace gs::store

@@ -1,0 +1,1415 @@
+#include "store/store.h"
+
+#include <sqlite3.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <unordered_map>
+#include <utility>
+
+#include "store/migrations.h"
+
+namespace gs::store {
+
+// ---------------------------------------------------------------------------------------------
+// Names
+
+const char* KindName(JobKind kind) {
+  return kind == JobKind::kPrep ? "prep" : "shear";
+}
+
+const char* StateName(JobState state) {
+  switch (state) {
+    case JobState::kPending:
+      return "pending";
+    case JobState::kRunning:
+      return "running";
+    case JobState::kDone:
+      return "done";
+    case JobState::kFailed:
+      return "failed";
+    case JobState::kCancelled:
+      return "cancelled";
+  }
+  return "unknown";
+}
+
+std::optional<JobState> ParseState(std::string_view name) {
+  for (JobState s : {JobState::kPending, JobState::kRunning, JobState::kDone, JobState::kFailed,
+                     JobState::kCancelled}) {
+    if (name == StateName(s)) return s;
+  }
+  return std::nullopt;
+}
+
+std::optional<JobKind> ParseKind(std::string_view name) {
+  if (name == "prep") return JobKind::kPrep;
+  if (name == "shear") return JobKind::kShear;
+  return std::nullopt;
+}
+
+std::int64_t JobCounts::Of(JobState state) const {
+  switch (state) {
+    case JobState::kPending:
+      return pending;
+    case JobState::kRunning:
+      return running;
+    case JobState::kDone:
+      return done;
+    case JobState::kFailed:
+      return failed;
+    case JobState::kCancelled:
+      return cancelled;
+  }
+  return 0;
+}
+
+namespace {
+
+void AddToCounts(JobCounts& counts, std::string_view state, std::int64_t n) {
+  if (state == "pending") counts.pending += n;
+  if (state == "running") counts.running += n;
+  if (state == "done") counts.done += n;
+  if (state == "failed") counts.failed += n;
+  if (state == "cancelled") counts.cancelled += n;
+}
+
+std::string FormatDouble(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+std::string GroupKey(double mu, double omega_hat_over_2pi, int n) {
+  return "mu=" + FormatDouble(mu) + ";omega_hat_over_2pi=" + FormatDouble(omega_hat_over_2pi) +
+         ";N=" + std::to_string(n);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Connections and statements
+
+namespace {
+
+dem::Status SqlStatus(int rc, const std::string& what, sqlite3* db) {
+  std::string message = what + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
+  switch (rc & 0xff) {
+    case SQLITE_FULL:
+      return dem::Status::ResourceExhausted("database or disk is full (" + message + ")");
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+      return dem::Status::ResourceExhausted("database is busy (" + message + ")");
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB:
+      return dem::Status::Corruption(message);
+    case SQLITE_CONSTRAINT:
+      return dem::Status::FailedPrecondition(message);
+    default:
+      return dem::Status::IOError(message);
+  }
+}
+
+}  // namespace
+
+class Store::Connection {
+ public:
+  explicit Connection(sqlite3* db) : db_(db) {}
+  ~Connection() {
+    for (auto& [sql, stmt] : cache_) sqlite3_finalize(stmt);
+    sqlite3_close_v2(db_);
+  }
+  sqlite3* db() const { return db_; }
+
+  dem::Status Exec(const std::string& sql) {
+    char* err = nullptr;
+    int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err);
+    sqlite3_free(err);
+    if (rc != SQLITE_OK) return SqlStatus(rc, sql.substr(0, 60), db_);
+    return dem::Status::Ok();
+  }
+
+  sqlite3_stmt* Prepare(const char* sql, dem::Status& status) {
+    auto it = cache_.find(sql);
+    if (it != cache_.end()) return it->second;
+    sqlite3_stmt* stmt = nullptr;
+    int rc = sqlite3_prepare_v3(db_, sql, -1, SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
+    if (rc != SQLITE_OK) {
+      status = SqlStatus(rc, std::string("prepare: ") + sql, db_);
+      return nullptr;
+    }
+    cache_.emplace(sql, stmt);
+    return stmt;
+  }
+
+ private:
+  sqlite3* db_;
+  std::unordered_map<std::string, sqlite3_stmt*> cache_;
+};
+
+namespace {
+
+// One use of a cached prepared statement: bind, step, read; reset on destruction. Errors are
+// sticky: after the first, every call does nothing and status() reports it.
+class Stmt {
+ public:
+  Stmt(Store::Connection& c, const char* sql) : db_(c.db()), sql_(sql) {
+    stmt_ = c.Prepare(sql, status_);
+  }
+  ~Stmt() {
+    if (stmt_) {
+      sqlite3_reset(stmt_);
+      sqlite3_clear_bindings(stmt_);
+    }
+  }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  Stmt& Bind(std::int64_t v) { return Check(sqlite3_bind_int64(stmt_, Next(), v)); }
+  Stmt& Bind(int v) { return Bind(static_cast<std::int64_t>(v)); }
+  Stmt& Bind(double v) {
+    if (!std::isfinite(v)) return Null();
+    return Check(sqlite3_bind_double(stmt_, Next(), v));
+  }
+  Stmt& Bind(const std::string& v) {
+    return Check(
+        sqlite3_bind_text(stmt_, Next(), v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  }
+  Stmt& Bind(const char* v) { return Bind(std::string(v)); }
+  Stmt& Bind(std::optional<double> v) { return v ? Bind(*v) : Null(); }
+  Stmt& Bind(std::optional<std::int64_t> v) { return v ? Bind(*v) : Null(); }
+  Stmt& Null() { return Check(sqlite3_bind_null(stmt_, Next())); }
+
+  // True when a row is there; false at the end or on error (see status()).
+  bool Step() {
+    if (!status_.ok()) return false;
+    int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc != SQLITE_DONE) status_ = SqlStatus(rc, std::string("step: ") + Short(), db_);
+    return false;
+  }
+  dem::Status Run() {
+    while (Step()) {
+    }
+    return status_;
+  }
+  const dem::Status& status() const { return status_; }
+
+  std::int64_t Int(int col) const { return sqlite3_column_int64(stmt_, col); }
+  int Int32(int col) const { return sqlite3_column_int(stmt_, col); }
+  double Real(int col) const { return sqlite3_column_double(stmt_, col); }
+  bool IsNull(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
+  std::optional<double> OptReal(int col) const {
+    return IsNull(col) ? std::nullopt : std::optional<double>(Real(col));
+  }
+  std::optional<std::int64_t> OptInt(int col) const {
+    return IsNull(col) ? std::nullopt : std::optional<std::int64_t>(Int(col));
+  }
+  std::string Text(int col) const {
+    const unsigned char* t = sqlite3_column_text(stmt_, col);
+    if (!t) return {};
+    return std::string(reinterpret_cast<const char*>(t),
+                       static_cast<std::size_t>(sqlite3_column_bytes(stmt_, col)));
+  }
+
+ private:
+  int Next() { return ++index_; }
+  Stmt& Check(int rc) {
+    if (status_.ok() && stmt_ && rc != SQLITE_OK) {
+      status_ = SqlStatus(rc, std::string("bind: ") + Short(), db_);
+    }
+    return *this;
+  }
+  std::string Short() const { return std::string(sql_).substr(0, 60); }
+
+  sqlite3* db_;
+  const char* sql_;
+  sqlite3_stmt* stmt_ = nullptr;
+  dem::Status status_;
+  int index_ = 0;
+};
+
+constexpr const char* kJobColumns =
+    "j.id, j.kind, j.key, j.params_json, j.prep_job_id, j.n, j.seed, j.mu, j.pressure_hat, "
+    "j.gamma0_eff, j.omega_hat_over_2pi, j.state, j.attempts, j.max_attempts, j.interruptions, "
+    "j.lease_owner, j.lease_expires_at, j.cancel_requested, j.progress, j.stage, j.steps_per_s, "
+    "j.eta_s, j.checkpoint, j.error, j.created_at, j.started_at, j.finished_at, j.run_seconds";
+
+Job ReadJob(const Stmt& s) {
+  Job j;
+  j.id = s.Int(0);
+  j.kind = ParseKind(s.Text(1)).value_or(JobKind::kShear);
+  j.key = s.Text(2);
+  j.params_json = s.Text(3);
+  j.prep_job_id = s.OptInt(4);
+  j.point = {s.Int32(5), s.Int(6), s.Real(7), s.Real(8), s.Real(9), s.Real(10)};
+  j.state = ParseState(s.Text(11)).value_or(JobState::kPending);
+  j.attempts = s.Int32(12);
+  j.max_attempts = s.Int32(13);
+  j.interruptions = s.Int32(14);
+  j.lease_owner = s.Text(15);
+  j.lease_expires_at = s.Real(16);
+  j.cancel_requested = s.Int(17) != 0;
+  j.progress = s.Real(18);
+  j.stage = s.Text(19);
+  j.steps_per_s = s.Real(20);
+  j.eta_s = s.OptReal(21);
+  j.checkpoint = s.Text(22);
+  j.error = s.Text(23);
+  j.created_at = s.Real(24);
+  j.started_at = s.OptReal(25);
+  j.finished_at = s.OptReal(26);
+  j.run_seconds = s.Real(27);
+  return j;
+}
+
+// SQL with the job columns spliced in, built once per call site.
+struct JobSql {
+  std::string text;
+  JobSql(const char* before, const char* after) : text(std::string(before) + kJobColumns + after) {}
+  const char* c_str() const { return text.c_str(); }
+};
+
+constexpr const char* kCampaignColumns =
+    "c.id, c.name, c.spec_json, c.cancelled, c.created_at, c.updated_at";
+
+Campaign ReadCampaign(const Stmt& s) {
+  Campaign c;
+  c.id = s.Int(0);
+  c.name = s.Text(1);
+  c.spec_json = s.Text(2);
+  c.cancelled = s.Int(3) != 0;
+  c.created_at = s.Real(4);
+  c.updated_at = s.Real(5);
+  return c;
+}
+
+double WallClock() {
+  using namespace std::chrono;
+  return duration<double>(system_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Impl: the writer and the reader pool
+
+struct Store::Impl {
+  std::mutex writer_mu;
+  std::unique_ptr<Connection> writer;
+  std::mutex readers_mu;
+  std::vector<std::unique_ptr<Connection>> idle_readers;
+  std::string path;
+  StoreOptions options;
+
+  static dem::Result<std::unique_ptr<Connection>> OpenConnection(const std::string& path,
+                                                                 const StoreOptions& options,
+                                                                 bool writer) {
+    sqlite3* db = nullptr;
+    int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX | (writer ? SQLITE_OPEN_CREATE : 0);
+    int rc = sqlite3_open_v2(path.c_str(), &db, flags, nullptr);
+    if (rc != SQLITE_OK) {
+      dem::Status s = SqlStatus(rc, "open " + path, db);
+      sqlite3_close_v2(db);
+      return s;
+    }
+    auto c = std::make_unique<Connection>(db);
+    sqlite3_busy_timeout(db, options.busy_timeout_ms);
+    sqlite3_extended_result_codes(db, 1);
+    DEM_RETURN_IF_ERROR(c->Exec("PRAGMA foreign_keys = ON"));
+    if (writer) {
+      // WAL: readers run beside the one writer. FULL: a commit is on disk when it returns.
+      DEM_RETURN_IF_ERROR(c->Exec("PRAGMA journal_mode = WAL"));
+      DEM_RETURN_IF_ERROR(c->Exec("PRAGMA synchronous = FULL"));
+    } else {
+      DEM_RETURN_IF_ERROR(c->Exec("PRAGMA query_only = ON"));
+    }
+    return c;
+  }
+
+  template <class F>
+  dem::Status Write(F&& body) {
+    std::lock_guard<std::mutex> lock(writer_mu);
+    Connection& c = *writer;
+    DEM_RETURN_IF_ERROR(c.Exec("BEGIN IMMEDIATE"));
+    dem::Status s = body(c);
+    if (s.ok()) s = c.Exec("COMMIT");
+    if (!s.ok() && !sqlite3_get_autocommit(c.db())) (void)c.Exec("ROLLBACK");
+    return s;
+  }
+
+  template <class F>
+  dem::Status Read(F&& body) {
+    std::unique_ptr<Connection> c;
+    {
+      std::lock_guard<std::mutex> lock(readers_mu);
+      if (!idle_readers.empty()) {
+        c = std::move(idle_readers.back());
+        idle_readers.pop_back();
+      }
+    }
+    if (!c) {
+      auto opened = OpenConnection(path, options, false);
+      if (!opened.ok()) return opened.status();
+      c = std::move(opened).value();
+    }
+    // One read transaction: every query of `body` sees the same snapshot.
+    dem::Status s = c->Exec("BEGIN");
+    if (s.ok()) {
+      s = body(*c);
+      if (!sqlite3_get_autocommit(c->db())) {
+        dem::Status end = c->Exec("COMMIT");
+        if (s.ok()) s = end;
+      }
+    }
+    std::lock_guard<std::mutex> lock(readers_mu);
+    if (static_cast<int>(idle_readers.size()) < options.read_connections) {
+      idle_readers.push_back(std::move(c));
+    }
+    return s;
+  }
+};
+
+Store::Store(std::string path, StoreOptions options)
+    : path_(std::move(path)), options_(std::move(options)), impl_(std::make_unique<Impl>()) {
+  if (!options_.clock) options_.clock = WallClock;
+  impl_->path = path_;
+  impl_->options = options_;
+}
+
+Store::~Store() = default;
+
+double Store::Now() const {
+  return options_.clock();
+}
+
+dem::Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions options) {
+  std::unique_ptr<Store> store(new Store(path, std::move(options)));
+  auto writer = Impl::OpenConnection(path, store->options_, true);
+  if (!writer.ok()) return writer.status();
+  store->impl_->writer = std::move(writer).value();
+  DEM_RETURN_IF_ERROR(ApplyMigrations(store->impl_->writer->db()));
+  return store;
+}
+
+dem::Result<int> Store::SchemaVersion() {
+  std::lock_guard<std::mutex> lock(impl_->writer_mu);
+  return gs::store::SchemaVersion(impl_->writer->db());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Events
+
+namespace {
+
+dem::Status AddEvent(Store::Connection& c, double at, std::optional<std::int64_t> job_id,
+                     std::optional<std::int64_t> campaign_id, const char* from, const char* to,
+                     const std::string& reason, const std::string& owner = {}) {
+  Stmt s(c,
+         "INSERT INTO events (at, job_id, campaign_id, from_state, to_state, reason, owner) "
+         "VALUES (?, ?, ?, ?, ?, ?, ?)");
+  s.Bind(at).Bind(job_id).Bind(campaign_id);
+  if (from) {
+    s.Bind(from);
+  } else {
+    s.Null();
+  }
+  s.Bind(to).Bind(reason);
+  if (owner.empty()) {
+    s.Null();
+  } else {
+    s.Bind(owner);
+  }
+  return s.Run();
+}
+
+// Fails the not yet finished dependants of a preparation that failed for good.
+dem::Result<std::int64_t> FailDependants(Store::Connection& c, double now, std::int64_t prep_id,
+                                         const std::string& reason) {
+  {
+    Stmt ev(c,
+            "INSERT INTO events (at, job_id, from_state, to_state, reason) "
+            "SELECT ?, id, state, 'failed', ? FROM jobs "
+            "WHERE prep_job_id = ? AND state IN ('pending', 'cancelled')");
+    DEM_RETURN_IF_ERROR(ev.Bind(now).Bind(reason).Bind(prep_id).Run());
+  }
+  Stmt up(c,
+          "UPDATE jobs SET state = 'failed', error = ?, finished_at = ? "
+          "WHERE prep_job_id = ? AND state IN ('pending', 'cancelled')");
+  DEM_RETURN_IF_ERROR(up.Bind(reason).Bind(now).Bind(prep_id).Run());
+  return static_cast<std::int64_t>(sqlite3_changes(c.db()));
+}
+
+// The running job `id` held by `owner`: its attempts, max_attempts, kind, key, attempt start.
+struct Owned {
+  int attempts = 0, max_attempts = 0, interruptions = 0;
+  JobKind kind = JobKind::kShear;
+  std::string key;
+  double attempt_started_at = 0;
+};
+
+dem::Result<Owned> LoadOwned(Store::Connection& c, std::int64_t id, const std::string& owner) {
+  Stmt s(c,
+         "SELECT attempts, max_attempts, interruptions, kind, key, attempt_started_at, state, "
+         "lease_owner FROM jobs WHERE id = ?");
+  s.Bind(id);
+  if (!s.Step()) {
+    if (!s.status().ok()) return s.status();
+    return dem::Status::NotFound("job " + std::to_string(id) + " does not exist");
+  }
+  if (s.Text(6) != "running" || s.Text(7) != owner) {
+    return dem::Status::FailedPrecondition("job " + std::to_string(id) + " is " + s.Text(6) +
+                                           (s.Text(6) == "running" ? " under " + s.Text(7) : "") +
+                                           ", not running under " + owner);
+  }
+  Owned o;
+  o.attempts = s.Int32(0);
+  o.max_attempts = s.Int32(1);
+  o.interruptions = s.Int32(2);
+  o.kind = ParseKind(s.Text(3)).value_or(JobKind::kShear);
+  o.key = s.Text(4);
+  o.attempt_started_at = s.IsNull(5) ? 0 : s.Real(5);
+  return o;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Campaigns
+
+dem::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
+                                                const std::string& spec_canonical,
+                                                const std::string& spec_json,
+                                                const std::vector<NewJob>& jobs, int max_attempts) {
+  if (max_attempts < 1) return dem::Status::InvalidArgument("max_attempts must be at least 1");
+  SubmitResult out;
+  const double now = Now();
+  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+    {
+      Stmt find(c, "SELECT id FROM campaigns WHERE name = ? AND spec_canonical = ?");
+      find.Bind(name).Bind(spec_canonical);
+      if (find.Step()) {
+        out.campaign_id = find.Int(0);
+      }
+      DEM_RETURN_IF_ERROR(find.status());
+    }
+    if (out.campaign_id != 0) {
+      // The same campaign again: nothing changes.
+      Stmt count(c, "SELECT COUNT(*) FROM campaign_jobs WHERE campaign_id = ?");
+      count.Bind(out.campaign_id);
+      if (count.Step()) out.jobs_total = count.Int(0);
+      return count.status();
+    }
+    out.created = true;
+    {
+      Stmt ins(c,
+               "INSERT INTO campaigns (name, spec_canonical, spec_json, created_at, updated_at) "
+               "VALUES (?, ?, ?, ?, ?)");
+      DEM_RETURN_IF_ERROR(
+          ins.Bind(name).Bind(spec_canonical).Bind(spec_json).Bind(now).Bind(now).Run());
+      out.campaign_id = sqlite3_last_insert_rowid(c.db());
+    }
+    std::unordered_map<std::string, std::int64_t> ids;
+    ids.reserve(jobs.size());
+    // Preparations first, so that every shear job finds its preparation's id.
+    for (JobKind pass : {JobKind::kPrep, JobKind::kShear}) {
+      for (const NewJob& job : jobs) {
+        if (job.kind != pass || ids.count(job.key)) continue;
+        std::optional<std::int64_t> prep_id;
+        if (job.kind == JobKind::kShear) {
+          auto it = ids.find(job.prep_key);
+          if (it == ids.end()) {
+            Stmt find(c, "SELECT id FROM jobs WHERE key = ? AND kind = 'prep'");
+            find.Bind(job.prep_key);
+            if (find.Step()) prep_id = find.Int(0);
+            DEM_RETURN_IF_ERROR(find.status());
+            if (!prep_id) {
+              return dem::Status::InvalidArgument("shear job " + job.key +
+                                                  " names an unknown preparation " + job.prep_key);
+            }
+          } else {
+            prep_id = it->second;
+          }
+        }
+        Stmt ins(c,
+                 "INSERT INTO jobs (kind, key, params_json, prep_job_id, n, seed, mu, "
+                 "pressure_hat, gamma0_eff, omega_hat_over_2pi, max_attempts, created_at) "
+                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (key) DO NOTHING");
+        ins.Bind(KindName(job.kind)).Bind(job.key).Bind(job.params_json).Bind(prep_id);
+        ins.Bind(job.point.n).Bind(job.point.seed).Bind(job.point.mu).Bind(job.point.pressure_hat);
+        ins.Bind(job.point.gamma0_eff).Bind(job.point.omega_hat_over_2pi).Bind(max_attempts);
+        DEM_RETURN_IF_ERROR(ins.Bind(now).Run());
+        std::int64_t id = 0;
+        if (sqlite3_changes(c.db()) == 1) {
+          id = sqlite3_last_insert_rowid(c.db());
+          ++out.jobs_new;
+        } else {
+          Stmt find(c, "SELECT id, state, kind FROM jobs WHERE key = ?");
+          find.Bind(job.key);
+          if (!find.Step()) {
+            DEM_RETURN_IF_ERROR(find.status());
+            return dem::Status::Internal("job " + job.key + " vanished during submission");
+          }
+          id = find.Int(0);
+          std::string state = find.Text(1);
+          if (find.Text(2) != KindName(job.kind)) {
+            return dem::Status::FailedPrecondition("key " + job.key +
+                                                   " is stored as a job of another kind");
+          }
+          if (state == "failed" || state == "cancelled") {
+            const std::string reason =
+                "requeued by new campaign " + std::to_string(out.campaign_id);
+            DEM_RETURN_IF_ERROR(
+                AddEvent(c, now, id, out.campaign_id, state.c_str(), "pending", reason));
+            Stmt up(c,
+                    "UPDATE jobs SET state = 'pending', attempts = 0, interruptions = 0, "
+                    "error = NULL, cancel_requested = 0, finished_at = NULL WHERE id = ?");
+            DEM_RETURN_IF_ERROR(up.Bind(id).Run());
+            ++out.jobs_requeued;
+          }
+        }
+        ids.emplace(job.key, id);
+        Stmt link(c, "INSERT OR IGNORE INTO campaign_jobs (campaign_id, job_id) VALUES (?, ?)");
+        DEM_RETURN_IF_ERROR(link.Bind(out.campaign_id).Bind(id).Run());
+      }
+    }
+    out.jobs_total = static_cast<std::int64_t>(ids.size());
+    return AddEvent(c, now, std::nullopt, out.campaign_id, nullptr, "created",
+                    "submitted: " + std::to_string(out.jobs_total) + " jobs, " +
+                        std::to_string(out.jobs_new) + " new");
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<std::optional<std::int64_t>> Store::FindCampaign(const std::string& name,
+                                                             const std::string& spec_canonical) {
+  std::optional<std::int64_t> id;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    Stmt find(c, "SELECT id FROM campaigns WHERE name = ? AND spec_canonical = ?");
+    find.Bind(name).Bind(spec_canonical);
+    if (find.Step()) id = find.Int(0);
+    return find.status();
+  });
+  if (!s.ok()) return s;
+  return id;
+}
+
+namespace {
+
+dem::Result<Campaign> LoadCampaign(Store::Connection& c, std::int64_t id) {
+  static const std::string sql =
+      std::string("SELECT ") + kCampaignColumns + " FROM campaigns c WHERE c.id = ?";
+  Stmt s(c, sql.c_str());
+  s.Bind(id);
+  if (s.Step()) return ReadCampaign(s);
+  if (!s.status().ok()) return s.status();
+  return dem::Status::NotFound("campaign " + std::to_string(id) + " does not exist");
+}
+
+dem::Result<CampaignSummary> LoadSummary(Store::Connection& c, std::int64_t id, double now) {
+  auto campaign = LoadCampaign(c, id);
+  if (!campaign.ok()) return campaign.status();
+  CampaignSummary out;
+  out.campaign = std::move(campaign).value();
+  Stmt s(c,
+         "SELECT j.kind, j.state, COUNT(*), TOTAL(j.progress), MIN(j.started_at) "
+         "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ? "
+         "GROUP BY j.kind, j.state");
+  s.Bind(id);
+  double progress_sum = 0;
+  while (s.Step()) {
+    std::string kind = s.Text(0), state = s.Text(1);
+    std::int64_t n = s.Int(2);
+    AddToCounts(out.counts, state, n);
+    if (kind == "shear") AddToCounts(out.shear_counts, state, n);
+    if (state == "done") progress_sum += static_cast<double>(n);
+    if (state == "running") progress_sum += std::clamp(s.Real(3), 0.0, static_cast<double>(n));
+    if (!s.IsNull(4)) {
+      double started = s.Real(4);
+      if (!out.first_started_at || started < *out.first_started_at) out.first_started_at = started;
+    }
+  }
+  DEM_RETURN_IF_ERROR(s.status());
+  const JobCounts& k = out.counts;
+  const std::int64_t total = k.total();
+  out.progress = total > 0 ? progress_sum / static_cast<double>(total) : 1.0;
+  const bool active = k.pending + k.running > 0;
+  if (active && out.first_started_at && out.progress > 0) {
+    double elapsed = std::max(0.0, now - *out.first_started_at);
+    out.eta_s = elapsed * (1 - out.progress) / out.progress;
+  }
+  const bool cancelled = out.campaign.cancelled;
+  if (k.running > 0) {
+    out.state = cancelled ? "cancelling" : "running";
+  } else if (k.pending > 0) {
+    out.state = cancelled ? "cancelled" : "pending";
+  } else if (k.done == total) {
+    out.state = "done";
+  } else if (cancelled || k.cancelled > 0) {
+    out.state = "cancelled";
+  } else {
+    out.state = "failed";
+  }
+  return out;
+}
+
+}  // namespace
+
+dem::Result<Campaign> Store::GetCampaign(std::int64_t id) {
+  std::optional<Campaign> out;
+  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+    auto r = LoadCampaign(c, id);
+    if (!r.ok()) return r.status();
+    out = std::move(r).value();
+    return dem::Status::Ok();
+  });
+  if (!s.ok()) return s;
+  return *out;
+}
+
+dem::Result<std::vector<Campaign>> Store::ListCampaigns() {
+  std::vector<Campaign> out;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    static const std::string sql =
+        std::string("SELECT ") + kCampaignColumns + " FROM campaigns c ORDER BY c.id";
+    Stmt q(c, sql.c_str());
+    while (q.Step()) out.push_back(ReadCampaign(q));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<CampaignSummary> Store::Summarize(std::int64_t id) {
+  std::optional<CampaignSummary> out;
+  const double now = Now();
+  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+    auto r = LoadSummary(c, id, now);
+    if (!r.ok()) return r.status();
+    out = std::move(r).value();
+    return dem::Status::Ok();
+  });
+  if (!s.ok()) return s;
+  return *out;
+}
+
+dem::Result<std::vector<CampaignSummary>> Store::SummarizeAll() {
+  std::vector<CampaignSummary> out;
+  const double now = Now();
+  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+    std::vector<std::int64_t> ids;
+    {
+      Stmt q(c, "SELECT id FROM campaigns ORDER BY id");
+      while (q.Step()) ids.push_back(q.Int(0));
+      DEM_RETURN_IF_ERROR(q.status());
+    }
+    for (std::int64_t id : ids) {
+      auto r = LoadSummary(c, id, now);
+      if (!r.ok()) return r.status();
+      out.push_back(std::move(r).value());
+    }
+    return dem::Status::Ok();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+// Jobs of campaign ?1 that no other, not cancelled, campaign also holds.
+#define GS_UNSHARED_JOBS_OF_CAMPAIGN                                                  \
+  "SELECT cj.job_id FROM campaign_jobs cj WHERE cj.campaign_id = ?1 AND NOT EXISTS (" \
+  "SELECT 1 FROM campaign_jobs o JOIN campaigns oc ON oc.id = o.campaign_id "         \
+  "WHERE o.job_id = cj.job_id AND o.campaign_id <> ?1 AND oc.cancelled = 0)"
+
+dem::Status Store::CancelCampaign(std::int64_t id, const std::string& reason) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> dem::Status {
+    auto summary = LoadSummary(c, id, now);
+    if (!summary.ok()) return summary.status();
+    if (summary->counts.pending + summary->counts.running == 0) {
+      return dem::Status::FailedPrecondition("campaign " + std::to_string(id) + " is " +
+                                             summary->state + ": nothing to cancel");
+    }
+    {
+      Stmt ev(c,
+              "INSERT INTO events (at, job_id, campaign_id, from_state, to_state, reason) "
+              "SELECT ?2, id, ?1, state, 'cancelled', ?3 FROM jobs WHERE state = 'pending' AND "
+              "id IN (" GS_UNSHARED_JOBS_OF_CAMPAIGN ")");
+      DEM_RETURN_IF_ERROR(ev.Bind(id).Bind(now).Bind(reason).Run());
+    }
+    {
+      Stmt up(c,
+              "UPDATE jobs SET state = 'cancelled', error = ?3, finished_at = ?2 "
+              "WHERE state = 'pending' AND id IN (" GS_UNSHARED_JOBS_OF_CAMPAIGN ")");
+      DEM_RETURN_IF_ERROR(up.Bind(id).Bind(now).Bind(reason).Run());
+    }
+    {
+      Stmt up(c,
+              "UPDATE jobs SET cancel_requested = 1 "
+              "WHERE state = 'running' AND id IN (" GS_UNSHARED_JOBS_OF_CAMPAIGN ")");
+      DEM_RETURN_IF_ERROR(up.Bind(id).Run());
+    }
+    {
+      Stmt up(c, "UPDATE campaigns SET cancelled = 1, updated_at = ? WHERE id = ?");
+      DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Run());
+    }
+    return AddEvent(c, now, std::nullopt, id, summary->state.c_str(), "cancelled", reason);
+  });
+}
+
+dem::Status Store::ResumeCampaign(std::int64_t id, const std::string& reason) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> dem::Status {
+    auto summary = LoadSummary(c, id, now);
+    if (!summary.ok()) return summary.status();
+    const JobCounts& k = summary->counts;
+    if (k.failed + k.cancelled == 0 && !summary->campaign.cancelled) {
+      return dem::Status::FailedPrecondition("campaign " + std::to_string(id) + " is " +
+                                             summary->state + ": nothing to resume");
+    }
+    if (k.failed + k.cancelled == 0 && k.pending + k.running == 0) {
+      return dem::Status::FailedPrecondition("campaign " + std::to_string(id) +
+                                             " is done: nothing to resume");
+    }
+    {
+      Stmt ev(c,
+              "INSERT INTO events (at, job_id, campaign_id, from_state, to_state, reason) "
+              "SELECT ?2, j.id, ?1, j.state, 'pending', ?3 FROM jobs j JOIN campaign_jobs cj "
+              "ON cj.job_id = j.id WHERE cj.campaign_id = ?1 AND j.state IN ('failed', "
+              "'cancelled')");
+      DEM_RETURN_IF_ERROR(ev.Bind(id).Bind(now).Bind(reason).Run());
+    }
+    {
+      Stmt up(c,
+              "UPDATE jobs SET state = 'pending', attempts = 0, interruptions = 0, error = NULL, "
+              "cancel_requested = 0, finished_at = NULL WHERE state IN ('failed', 'cancelled') "
+              "AND id IN (SELECT job_id FROM campaign_jobs WHERE campaign_id = ?)");
+      DEM_RETURN_IF_ERROR(up.Bind(id).Run());
+    }
+    {
+      Stmt up(c,
+              "UPDATE jobs SET cancel_requested = 0 WHERE state = 'running' "
+              "AND id IN (SELECT job_id FROM campaign_jobs WHERE campaign_id = ?)");
+      DEM_RETURN_IF_ERROR(up.Bind(id).Run());
+    }
+    {
+      Stmt up(c, "UPDATE campaigns SET cancelled = 0, updated_at = ? WHERE id = ?");
+      DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Run());
+    }
+    return AddEvent(c, now, std::nullopt, id, summary->state.c_str(), "resumed", reason);
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Jobs
+
+dem::Result<Job> Store::GetJob(std::int64_t id) {
+  std::optional<Job> out;
+  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+    static const JobSql sql("SELECT ", " FROM jobs j WHERE j.id = ?");
+    Stmt q(c, sql.c_str());
+    q.Bind(id);
+    if (q.Step()) out = ReadJob(q);
+    DEM_RETURN_IF_ERROR(q.status());
+    if (!out) return dem::Status::NotFound("job " + std::to_string(id) + " does not exist");
+    return dem::Status::Ok();
+  });
+  if (!s.ok()) return s;
+  return *out;
+}
+
+dem::Result<std::optional<Job>> Store::FindJobByKey(const std::string& key) {
+  std::optional<Job> out;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    static const JobSql sql("SELECT ", " FROM jobs j WHERE j.key = ?");
+    Stmt q(c, sql.c_str());
+    q.Bind(key);
+    if (q.Step()) out = ReadJob(q);
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<JobPage> Store::ListCampaignJobs(std::int64_t campaign_id,
+                                             std::optional<JobState> state, std::int64_t offset,
+                                             std::int64_t limit) {
+  JobPage out;
+  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+    auto campaign = LoadCampaign(c, campaign_id);
+    if (!campaign.ok()) return campaign.status();
+    const std::string state_name = state ? StateName(*state) : "";
+    {
+      Stmt q(c,
+             "SELECT COUNT(*) FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
+             "WHERE cj.campaign_id = ?1 AND (?2 = '' OR j.state = ?2)");
+      q.Bind(campaign_id).Bind(state_name);
+      if (q.Step()) out.total = q.Int(0);
+      DEM_RETURN_IF_ERROR(q.status());
+    }
+    static const JobSql sql("SELECT ",
+                            " FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
+                            "WHERE cj.campaign_id = ?1 AND (?2 = '' OR j.state = ?2) "
+                            "ORDER BY j.id LIMIT ?3 OFFSET ?4");
+    Stmt q(c, sql.c_str());
+    q.Bind(campaign_id).Bind(state_name).Bind(limit).Bind(offset);
+    while (q.Step()) out.jobs.push_back(ReadJob(q));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<std::vector<std::int64_t>> Store::CampaignsOfJob(std::int64_t job_id) {
+  std::vector<std::int64_t> out;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c, "SELECT campaign_id FROM campaign_jobs WHERE job_id = ? ORDER BY campaign_id");
+    q.Bind(job_id);
+    while (q.Step()) out.push_back(q.Int(0));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<std::optional<Job>> Store::ClaimNext(const std::string& owner, double lease_seconds,
+                                                 std::optional<std::int64_t> campaign) {
+  std::optional<Job> out;
+  const double now = Now();
+  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+    std::optional<std::int64_t> id;
+    {
+      Stmt q(c,
+             "SELECT j.id FROM jobs j WHERE j.state = 'pending' AND (j.kind = 'prep' OR EXISTS ("
+             "SELECT 1 FROM jobs p WHERE p.id = j.prep_job_id AND p.state = 'done')) "
+             "AND (?1 IS NULL OR EXISTS (SELECT 1 FROM campaign_jobs cj "
+             "WHERE cj.job_id = j.id AND cj.campaign_id = ?1)) "
+             "ORDER BY j.kind, j.id LIMIT 1");
+      q.Bind(campaign);
+      if (q.Step()) id = q.Int(0);
+      DEM_RETURN_IF_ERROR(q.status());
+    }
+    if (!id) return dem::Status::Ok();
+    {
+      Stmt up(c,
+              "UPDATE jobs SET state = 'running', lease_owner = ?, lease_expires_at = ?, "
+              "attempts = attempts + 1, cancel_requested = 0, "
+              "started_at = COALESCE(started_at, ?), attempt_started_at = ? "
+              "WHERE id = ? AND state = 'pending'");
+      DEM_RETURN_IF_ERROR(
+          up.Bind(owner).Bind(now + lease_seconds).Bind(now).Bind(now).Bind(*id).Run());
+    }
+    static const JobSql sql("SELECT ", " FROM jobs j WHERE j.id = ?");
+    Stmt q(c, sql.c_str());
+    q.Bind(*id);
+    if (q.Step()) out = ReadJob(q);
+    DEM_RETURN_IF_ERROR(q.status());
+    return AddEvent(c, now, *id, std::nullopt, "pending", "running",
+                    "claimed, attempt " + std::to_string(out ? out->attempts : 0), owner);
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<LeaseRenewal> Store::RenewLeases(const std::string& owner, double lease_seconds,
+                                             const std::vector<Heartbeat>& beats) {
+  LeaseRenewal stop;
+  if (beats.empty()) return stop;
+  const double now = Now();
+  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+    for (const Heartbeat& b : beats) {
+      Stmt up(c,
+              "UPDATE jobs SET lease_expires_at = ?, progress = ?, stage = ?, steps_per_s = ?, "
+              "eta_s = ?, checkpoint = COALESCE(NULLIF(?, ''), checkpoint) "
+              "WHERE id = ? AND state = 'running' AND lease_owner = ? "
+              "RETURNING cancel_requested");
+      up.Bind(now + lease_seconds).Bind(std::clamp(b.progress, 0.0, 1.0)).Bind(b.stage);
+      up.Bind(b.steps_per_s).Bind(b.eta_s).Bind(b.checkpoint).Bind(b.job_id).Bind(owner);
+      bool found = false, cancel = false;
+      while (up.Step()) {
+        found = true;
+        cancel = up.Int(0) != 0;
+      }
+      DEM_RETURN_IF_ERROR(up.status());
+      if (!found) stop.lost.push_back(b.job_id);
+      if (found && cancel) stop.cancel_requested.push_back(b.job_id);
+    }
+    return dem::Status::Ok();
+  });
+  if (!s.ok()) return s;
+  return stop;
+}
+
+dem::Status Store::CompleteJob(std::int64_t id, const std::string& owner,
+                               const std::string& result_json, const ResultColumns& r) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> dem::Status {
+    auto owned = LoadOwned(c, id, owner);
+    if (!owned.ok()) return owned.status();
+    {
+      Stmt up(c,
+              "UPDATE jobs SET state = 'done', progress = 1, lease_owner = NULL, "
+              "lease_expires_at = NULL, cancel_requested = 0, error = NULL, finished_at = ?1, "
+              "eta_s = 0, run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, "
+              "?1)) WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
+      DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Run());
+    }
+    if (owned->kind == JobKind::kShear) {
+      Stmt ins(c,
+               "INSERT OR REPLACE INTO results (job_id, result_json, storage_modulus, "
+               "loss_modulus, storage_modulus_err, loss_modulus_err, storage_modulus_h1, "
+               "loss_modulus_h1, phi_mean, z_mean, mu_macro, coupled_stress_ratio_max, "
+               "created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      ins.Bind(id).Bind(result_json).Bind(r.storage_modulus).Bind(r.loss_modulus);
+      ins.Bind(r.storage_modulus_err).Bind(r.loss_modulus_err).Bind(r.storage_modulus_h1);
+      ins.Bind(r.loss_modulus_h1).Bind(r.phi_mean).Bind(r.z_mean).Bind(r.mu_macro);
+      DEM_RETURN_IF_ERROR(ins.Bind(r.coupled_stress_ratio_max).Bind(now).Run());
+    }
+    return AddEvent(c, now, id, std::nullopt, "running", "done",
+                    "finished, attempt " + std::to_string(owned->attempts), owner);
+  });
+}
+
+dem::Result<FailOutcome> Store::FailAttempt(std::int64_t id, const std::string& owner,
+                                            const std::string& reason) {
+  FailOutcome out;
+  const double now = Now();
+  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+    auto owned = LoadOwned(c, id, owner);
+    if (!owned.ok()) return owned.status();
+    const bool final = owned->attempts >= owned->max_attempts;
+    out.state = final ? JobState::kFailed : JobState::kPending;
+    const std::string text = "attempt " + std::to_string(owned->attempts) + "/" +
+                             std::to_string(owned->max_attempts) + " failed: " + reason;
+    {
+      Stmt up(c,
+              "UPDATE jobs SET state = ?1, lease_owner = NULL, lease_expires_at = NULL, "
+              "cancel_requested = 0, error = ?2, "
+              "finished_at = CASE WHEN ?1 = 'failed' THEN ?3 ELSE NULL END, "
+              "run_seconds = run_seconds + MAX(0, ?3 - COALESCE(attempt_started_at, ?3)) "
+              "WHERE id = ?4 AND state = 'running' AND lease_owner = ?5");
+      DEM_RETURN_IF_ERROR(
+          up.Bind(StateName(out.state)).Bind(text).Bind(now).Bind(id).Bind(owner).Run());
+    }
+    DEM_RETURN_IF_ERROR(AddEvent(c, now, id, std::nullopt, "running", StateName(out.state),
+                                 text + (final ? "" : "; will retry"), owner));
+    if (final && owned->kind == JobKind::kPrep) {
+      auto n = FailDependants(c, now, id,
+                              "preparation job " + std::to_string(id) + " failed: " + reason);
+      if (!n.ok()) return n.status();
+      out.dependants_failed = *n;
+    }
+    return dem::Status::Ok();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Status Store::ReleaseJob(std::int64_t id, const std::string& owner,
+                              const std::string& reason) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> dem::Status {
+    auto owned = LoadOwned(c, id, owner);
+    if (!owned.ok()) return owned.status();
+    Stmt up(c,
+            "UPDATE jobs SET state = 'pending', lease_owner = NULL, lease_expires_at = NULL, "
+            "cancel_requested = 0, attempts = MAX(0, attempts - 1), "
+            "run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, ?1)) "
+            "WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
+    DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Run());
+    return AddEvent(c, now, id, std::nullopt, "running", "pending", reason, owner);
+  });
+}
+
+dem::Status Store::FinishCancelled(std::int64_t id, const std::string& owner,
+                                   const std::string& reason) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> dem::Status {
+    auto owned = LoadOwned(c, id, owner);
+    if (!owned.ok()) return owned.status();
+    Stmt up(c,
+            "UPDATE jobs SET state = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, "
+            "cancel_requested = 0, error = ?4, finished_at = ?1, "
+            "run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, ?1)) "
+            "WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
+    DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Bind(reason).Run());
+    return AddEvent(c, now, id, std::nullopt, "running", "cancelled", reason, owner);
+  });
+}
+
+namespace {
+
+// Running jobs in `ids` go back to pending as interrupted; too many interruptions fail them.
+dem::Result<std::int64_t> Interrupt(Store::Connection& c, double now,
+                                    const std::vector<std::int64_t>& ids,
+                                    const std::string& reason) {
+  std::int64_t n = 0;
+  for (std::int64_t id : ids) {
+    int interruptions = 0;
+    std::string kind, owner;
+    {
+      Stmt q(
+          c,
+          "SELECT interruptions, kind, lease_owner FROM jobs WHERE id = ? AND state = 'running'");
+      q.Bind(id);
+      if (!q.Step()) {
+        DEM_RETURN_IF_ERROR(q.status());
+        continue;
+      }
+      interruptions = q.Int32(0) + 1;
+      kind = q.Text(1);
+      owner = q.Text(2);
+    }
+    const bool fail = interruptions >= Store::kMaxInterruptions;
+    const std::string text =
+        fail ? "interrupted " + std::to_string(interruptions) + " times; last: " + reason : reason;
+    {
+      Stmt up(c,
+              "UPDATE jobs SET state = ?1, lease_owner = NULL, lease_expires_at = NULL, "
+              "cancel_requested = 0, attempts = MAX(0, attempts - 1), interruptions = ?2, "
+              "error = CASE WHEN ?1 = 'failed' THEN ?3 ELSE error END, "
+              "finished_at = CASE WHEN ?1 = 'failed' THEN ?4 ELSE NULL END WHERE id = ?5");
+      DEM_RETURN_IF_ERROR(up.Bind(fail ? "failed" : "pending")
+                              .Bind(interruptions)
+                              .Bind(text)
+                              .Bind(now)
+                              .Bind(id)
+                              .Run());
+    }
+    DEM_RETURN_IF_ERROR(
+        AddEvent(c, now, id, std::nullopt, "running", fail ? "failed" : "pending", text, owner));
+    if (fail && kind == "prep") {
+      auto d =
+          FailDependants(c, now, id, "preparation job " + std::to_string(id) + " failed: " + text);
+      if (!d.ok()) return d.status();
+    }
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace
+
+dem::Result<std::int64_t> Store::ReclaimExpired() {
+  std::int64_t n = 0;
+  const double now = Now();
+  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+    std::vector<std::int64_t> ids;
+    {
+      Stmt q(c, "SELECT id FROM jobs WHERE state = 'running' AND lease_expires_at < ? ORDER BY id");
+      q.Bind(now);
+      while (q.Step()) ids.push_back(q.Int(0));
+      DEM_RETURN_IF_ERROR(q.status());
+    }
+    auto r = Interrupt(c, now, ids, "lease expired; reclaimed");
+    if (!r.ok()) return r.status();
+    n = *r;
+    return dem::Status::Ok();
+  });
+  if (!s.ok()) return s;
+  return n;
+}
+
+dem::Result<std::int64_t> Store::ReclaimOwners(
+    const std::function<bool(const std::string&)>& is_dead, const std::string& reason) {
+  std::int64_t n = 0;
+  const double now = Now();
+  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+    std::vector<std::int64_t> ids;
+    {
+      Stmt q(c, "SELECT id, lease_owner FROM jobs WHERE state = 'running' ORDER BY id");
+      while (q.Step()) {
+        if (is_dead(q.Text(1))) ids.push_back(q.Int(0));
+      }
+      DEM_RETURN_IF_ERROR(q.status());
+    }
+    auto r = Interrupt(c, now, ids, reason);
+    if (!r.ok()) return r.status();
+    n = *r;
+    return dem::Status::Ok();
+  });
+  if (!s.ok()) return s;
+  return n;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Results and fits
+
+namespace {
+
+constexpr const char* kResultSelect =
+    "SELECT j.id, j.key, j.params_json, j.n, j.seed, j.mu, j.pressure_hat, j.gamma0_eff, "
+    "j.omega_hat_over_2pi, r.result_json, r.storage_modulus, r.loss_modulus, "
+    "r.storage_modulus_err, r.loss_modulus_err, r.storage_modulus_h1, r.loss_modulus_h1, "
+    "r.phi_mean, r.z_mean, r.mu_macro, r.coupled_stress_ratio_max "
+    "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id JOIN results r ON r.job_id = j.id "
+    "WHERE cj.campaign_id = ?1 AND j.state = 'done' ";
+
+ResultRow ReadResult(const Stmt& s) {
+  ResultRow r;
+  r.job_id = s.Int(0);
+  r.key = s.Text(1);
+  r.params_json = s.Text(2);
+  r.point = {s.Int32(3), s.Int(4), s.Real(5), s.Real(6), s.Real(7), s.Real(8)};
+  r.result_json = s.Text(9);
+  ResultColumns& c = r.columns;
+  c.storage_modulus = s.OptReal(10);
+  c.loss_modulus = s.OptReal(11);
+  c.storage_modulus_err = s.OptReal(12);
+  c.loss_modulus_err = s.OptReal(13);
+  c.storage_modulus_h1 = s.OptReal(14);
+  c.loss_modulus_h1 = s.OptReal(15);
+  c.phi_mean = s.OptReal(16);
+  c.z_mean = s.OptReal(17);
+  c.mu_macro = s.OptReal(18);
+  c.coupled_stress_ratio_max = s.OptReal(19);
+  return r;
+}
+
+}  // namespace
+
+dem::Result<std::vector<ResultRow>> Store::CampaignResults(std::int64_t campaign_id) {
+  std::vector<ResultRow> out;
+  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+    auto campaign = LoadCampaign(c, campaign_id);
+    if (!campaign.ok()) return campaign.status();
+    static const std::string sql = std::string(kResultSelect) + "ORDER BY j.id";
+    Stmt q(c, sql.c_str());
+    q.Bind(campaign_id);
+    while (q.Step()) out.push_back(ReadResult(q));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<std::vector<FitGroup>> Store::CampaignGroups(std::int64_t campaign_id) {
+  std::vector<FitGroup> out;
+  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+    auto campaign = LoadCampaign(c, campaign_id);
+    if (!campaign.ok()) return campaign.status();
+    Stmt q(c,
+           "SELECT j.mu, j.omega_hat_over_2pi, j.n, j.state, COUNT(*) FROM campaign_jobs cj "
+           "JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ? AND j.kind = 'shear' "
+           "GROUP BY j.mu, j.omega_hat_over_2pi, j.n, j.state "
+           "ORDER BY j.mu, j.omega_hat_over_2pi, j.n");
+    q.Bind(campaign_id);
+    while (q.Step()) {
+      double mu = q.Real(0), omega = q.Real(1);
+      int n = q.Int32(2);
+      if (out.empty() || out.back().mu != mu || out.back().omega_hat_over_2pi != omega ||
+          out.back().n != n) {
+        out.push_back(FitGroup{mu, omega, n, {}});
+      }
+      AddToCounts(out.back().counts, q.Text(3), q.Int(4));
+    }
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<std::vector<ResultRow>> Store::GroupResults(std::int64_t campaign_id, double mu,
+                                                        double omega_hat_over_2pi, int n) {
+  std::vector<ResultRow> out;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    static const std::string sql = std::string(kResultSelect) +
+                                   "AND j.mu = ?2 AND j.omega_hat_over_2pi = ?3 AND j.n = ?4 "
+                                   "ORDER BY j.id";
+    Stmt q(c, sql.c_str());
+    q.Bind(campaign_id).Bind(mu).Bind(omega_hat_over_2pi).Bind(n);
+    while (q.Step()) out.push_back(ReadResult(q));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+namespace {
+
+std::string IdsToJson(const std::vector<std::int64_t>& ids) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    if (i) out += ",";
+    out += std::to_string(ids[i]);
+  }
+  return out + "]";
+}
+
+std::vector<std::int64_t> IdsFromJson(const std::string& text) {
+  std::vector<std::int64_t> out;
+  std::int64_t v = 0;
+  bool in = false;
+  for (char ch : text) {
+    if (ch >= '0' && ch <= '9') {
+      v = v * 10 + (ch - '0');
+      in = true;
+    } else if (in) {
+      out.push_back(v);
+      v = 0;
+      in = false;
+    }
+  }
+  if (in) out.push_back(v);
+  return out;
+}
+
+}  // namespace
+
+dem::Status Store::StoreFit(const FitRow& fit) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> dem::Status {
+    Stmt ins(c,
+             "INSERT INTO fits (campaign_id, group_key, mu, omega_hat_over_2pi, n, status, "
+             "fit_json, job_ids_json, created_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
+             "ON CONFLICT (campaign_id, group_key) DO UPDATE SET status = ?6, fit_json = ?7, "
+             "job_ids_json = ?8, created_at = ?9");
+    ins.Bind(fit.campaign_id).Bind(fit.group_key).Bind(fit.mu).Bind(fit.omega_hat_over_2pi);
+    ins.Bind(fit.n).Bind(fit.status).Bind(fit.fit_json).Bind(IdsToJson(fit.job_ids)).Bind(now);
+    DEM_RETURN_IF_ERROR(ins.Run());
+    return AddEvent(c, now, std::nullopt, fit.campaign_id, nullptr, "fit",
+                    fit.group_key + ": " + fit.status + " from " +
+                        std::to_string(fit.job_ids.size()) + " jobs");
+  });
+}
+
+dem::Result<std::vector<FitRow>> Store::CampaignFits(std::int64_t campaign_id) {
+  std::vector<FitRow> out;
+  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+    auto campaign = LoadCampaign(c, campaign_id);
+    if (!campaign.ok()) return campaign.status();
+    Stmt q(c,
+           "SELECT campaign_id, group_key, mu, omega_hat_over_2pi, n, status, fit_json, "
+           "job_ids_json, created_at FROM fits WHERE campaign_id = ? "
+           "ORDER BY mu, omega_hat_over_2pi, n");
+    q.Bind(campaign_id);
+    while (q.Step()) {
+      FitRow f;
+      f.campaign_id = q.Int(0);
+      f.group_key = q.Text(1);
+      f.mu = q.Real(2);
+      f.omega_hat_over_2pi = q.Real(3);
+      f.n = q.Int32(4);
+      f.status = q.Text(5);
+      f.fit_json = q.Text(6);
+      f.job_ids = IdsFromJson(q.Text(7));
+      f.created_at = q.Real(8);
+      out.push_back(std::move(f));
+    }
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Events and metrics
+
+namespace {
+
+Event ReadEvent(const Stmt& q) {
+  Event e;
+  e.id = q.Int(0);
+  e.at = q.Real(1);
+  e.job_id = q.OptInt(2);
+  e.campaign_id = q.OptInt(3);
+  e.from_state = q.Text(4);
+  e.to_state = q.Text(5);
+  e.reason = q.Text(6);
+  e.owner = q.Text(7);
+  return e;
+}
+
+}  // namespace
+
+dem::Result<std::vector<Event>> Store::JobEvents(std::int64_t job_id) {
+  std::vector<Event> out;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c,
+           "SELECT id, at, job_id, campaign_id, from_state, to_state, reason, owner FROM events "
+           "WHERE job_id = ? ORDER BY id");
+    q.Bind(job_id);
+    while (q.Step()) out.push_back(ReadEvent(q));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<std::vector<Event>> Store::CampaignEvents(std::int64_t campaign_id,
+                                                      std::int64_t limit) {
+  std::vector<Event> out;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c,
+           "SELECT id, at, job_id, campaign_id, from_state, to_state, reason, owner FROM events "
+           "WHERE campaign_id = ? ORDER BY id DESC LIMIT ?");
+    q.Bind(campaign_id).Bind(limit);
+    while (q.Step()) out.push_back(ReadEvent(q));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<JobCounts> Store::CountAllJobs() {
+  JobCounts out;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c, "SELECT state, COUNT(*) FROM jobs GROUP BY state");
+    while (q.Step()) AddToCounts(out, q.Text(0), q.Int(1));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<std::int64_t> Store::QueueDepth() {
+  std::int64_t out = 0;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c,
+           "SELECT COUNT(*) FROM jobs j WHERE j.state = 'pending' AND (j.kind = 'prep' OR "
+           "EXISTS (SELECT 1 FROM jobs p WHERE p.id = j.prep_job_id AND p.state = 'done'))");
+    if (q.Step()) out = q.Int(0);
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Result<double> Store::TotalStepsPerSecond() {
+  double out = 0;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c, "SELECT TOTAL(steps_per_s) FROM jobs WHERE state = 'running'");
+    if (q.Step()) out = q.Real(0);
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+dem::Status Store::ExecForTest(const std::string& sql) {
+  std::lock_guard<std::mutex> lock(impl_->writer_mu);
+  return impl_->writer->Exec(sql);
+}
+
+dem::Result<std::string> Store::QueryTextForTest(const std::string& sql) {
+  std::lock_guard<std::mutex> lock(impl_->writer_mu);
+  sqlite3_stmt* stmt = nullptr;
+  int rc = sqlite3_prepare_v2(impl_->writer->db(), sql.c_str(), -1, &stmt, nullptr);
+  if (rc != SQLITE_OK) return SqlStatus(rc, sql, impl_->writer->db());
+  std::string out;
+  while ((rc = sqlite3_step(stmt)) == SQLITE_ROW) {
+    if (!out.empty()) out += "\n";
+    for (int i = 0; i < sqlite3_column_count(stmt); ++i) {
+      if (i) out += "|";
+      const unsigned char* t = sqlite3_column_text(stmt, i);
+      if (t) out += reinterpret_cast<const char*>(t);
+    }
+  }
+  sqlite3_finalize(stmt);
+  if (rc != SQLITE_DONE) return SqlStatus(rc, sql, impl_->writer->db());
+  return out;
+}
+
+}  // namespace gs::store

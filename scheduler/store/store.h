@@ -1,0 +1,305 @@
+// The job store: campaigns, jobs, results, fits and the event log in one SQLite database.
+//
+// Open() applies the embedded migrations (PRAGMA user_version) and sets WAL mode, foreign keys
+// and a busy timeout. All writes go through one writer connection serialised by a mutex; every
+// state change is one BEGIN IMMEDIATE transaction that also appends to `events`, so a kill -9
+// at any moment leaves a consistent database. Reads use a small pool of read connections and
+// never wait for the writer (WAL). Nothing here knows about threads of workers, HTTP or the
+// engine: callers pass owner ids and the store enforces ownership with guarded SQL
+// (`... WHERE state = 'running' AND lease_owner = ?`), reporting a lost race as
+// kFailedPrecondition.
+//
+// Job states: pending -> running -> done | failed | cancelled, running -> pending (retry,
+// interruption, lease expiry), failed | cancelled -> pending (resume).
+//
+// Errors: SQLITE_FULL (disk or database full) is kResourceExhausted and rolls the transaction
+// back, so nothing committed is lost; SQLITE_BUSY past the timeout is kResourceExhausted too;
+// unknown ids are kNotFound; a state that forbids the operation is kFailedPrecondition.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "dem/status.h"
+
+struct sqlite3;
+
+namespace gs::store {
+
+enum class JobKind { kPrep, kShear };
+enum class JobState { kPending, kRunning, kDone, kFailed, kCancelled };
+
+const char* KindName(JobKind kind);     // "prep", "shear"
+const char* StateName(JobState state);  // "pending", "running", "done", "failed", "cancelled"
+std::optional<JobState> ParseState(std::string_view name);
+std::optional<JobKind> ParseKind(std::string_view name);
+
+// The physical point of a job, copied into indexed columns (a prep job has the point of the
+// shear job that first asked for it; only N, seed, P matter for it).
+struct JobPoint {
+  int n = 0;
+  std::int64_t seed = 0;
+  double mu = 0;
+  double pressure_hat = 0;
+  double gamma0_eff = 0;
+  double omega_hat_over_2pi = 0;
+};
+
+// A job to be created by SubmitCampaign.
+struct NewJob {
+  JobKind kind = JobKind::kShear;
+  std::string key;          // content key; a job whose key is stored already is linked, not added
+  std::string prep_key;     // shear jobs: the key of their preparation (in the batch or stored)
+  std::string params_json;  // the flat job spec
+  JobPoint point;
+};
+
+struct Job {
+  std::int64_t id = 0;
+  JobKind kind = JobKind::kShear;
+  std::string key;
+  std::string params_json;
+  std::optional<std::int64_t> prep_job_id;
+  JobPoint point;
+  JobState state = JobState::kPending;
+  int attempts = 0;
+  int max_attempts = 3;
+  int interruptions = 0;
+  std::string lease_owner;
+  double lease_expires_at = 0;
+  bool cancel_requested = false;
+  double progress = 0;
+  std::string stage;
+  double steps_per_s = 0;
+  std::optional<double> eta_s;
+  std::string checkpoint;
+  std::string error;
+  double created_at = 0;
+  std::optional<double> started_at;
+  std::optional<double> finished_at;
+  double run_seconds = 0;
+};
+
+struct Campaign {
+  std::int64_t id = 0;
+  std::string name;
+  std::string spec_json;
+  bool cancelled = false;
+  double created_at = 0;
+  double updated_at = 0;
+};
+
+struct JobCounts {
+  std::int64_t pending = 0, running = 0, done = 0, failed = 0, cancelled = 0;
+  std::int64_t total() const { return pending + running + done + failed + cancelled; }
+  std::int64_t Of(JobState state) const;
+};
+
+// A campaign with its job counts and progress.
+struct CampaignSummary {
+  Campaign campaign;
+  JobCounts counts;             // prep and shear jobs together
+  JobCounts shear_counts;       // shear jobs only
+  double progress = 0;          // 0..1: done jobs count 1, running ones their own progress
+  std::optional<double> eta_s;  // from the rate since the first job started; none before
+  std::optional<double> first_started_at;
+  // "pending", "running", "done", "failed" (finished with failures), "cancelled".
+  std::string state;
+};
+
+struct SubmitResult {
+  std::int64_t campaign_id = 0;
+  bool created = false;            // false: the same name and spec was there already
+  std::int64_t jobs_total = 0;     // jobs linked to the campaign (prep + shear)
+  std::int64_t jobs_new = 0;       // rows added to `jobs`
+  std::int64_t jobs_requeued = 0;  // failed/cancelled shared jobs put back to pending
+};
+
+// What a worker reports about one running job at a heartbeat.
+struct Heartbeat {
+  std::int64_t job_id = 0;
+  double progress = 0;
+  std::string stage;
+  double steps_per_s = 0;
+  std::optional<double> eta_s;
+  std::string checkpoint;  // "" when there is none yet
+};
+
+struct LeaseRenewal {
+  std::vector<std::int64_t> cancel_requested;
+  std::vector<std::int64_t> lost;  // not running under this owner any more
+};
+
+// The indexed columns of `results`; absent values stay NULL.
+struct ResultColumns {
+  std::optional<double> storage_modulus, loss_modulus, storage_modulus_err, loss_modulus_err,
+      storage_modulus_h1, loss_modulus_h1, phi_mean, z_mean, mu_macro, coupled_stress_ratio_max;
+};
+
+struct ResultRow {
+  std::int64_t job_id = 0;
+  std::string key;
+  std::string params_json;
+  JobPoint point;
+  std::string result_json;
+  ResultColumns columns;
+};
+
+struct FitRow {
+  std::int64_t campaign_id = 0;
+  std::string group_key;  // GroupKey(mu, omega, N)
+  double mu = 0, omega_hat_over_2pi = 0;
+  int n = 0;
+  std::string status;  // "final", "provisional", "cannot_fit"
+  std::string fit_json;
+  std::vector<std::int64_t> job_ids;
+  double created_at = 0;
+};
+
+// A fit group of a campaign: its shear jobs with the same (mu, omega, N).
+struct FitGroup {
+  double mu = 0, omega_hat_over_2pi = 0;
+  int n = 0;
+  JobCounts counts;
+};
+std::string GroupKey(double mu, double omega_hat_over_2pi, int n);
+
+struct Event {
+  std::int64_t id = 0;
+  double at = 0;
+  std::optional<std::int64_t> job_id, campaign_id;
+  std::string from_state, to_state, reason, owner;
+};
+
+struct JobPage {
+  std::int64_t total = 0;  // matching jobs, all pages
+  std::vector<Job> jobs;
+};
+
+// What happened to a job whose attempt failed.
+struct FailOutcome {
+  JobState state = JobState::kPending;  // pending (will retry) or failed (for good)
+  std::int64_t dependants_failed = 0;   // shear jobs failed with their preparation
+};
+
+struct StoreOptions {
+  int busy_timeout_ms = 10'000;
+  int read_connections = 8;  // kept open for readers; more are opened on demand
+  // The clock of every timestamp and lease, Unix seconds; tests replace it.
+  std::function<double()> clock;
+};
+
+class Store {
+ public:
+  // Opens (creating if needed) and migrates the database at `path`.
+  static dem::Result<std::unique_ptr<Store>> Open(const std::string& path,
+                                                  StoreOptions options = {});
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  const std::string& path() const { return path_; }
+  double Now() const;
+  dem::Result<int> SchemaVersion();
+
+  // ---- campaigns ----
+
+  // Creates the campaign (or finds the one with the same name and spec_canonical) and links
+  // `jobs`, adding those whose key is not stored yet. Shared jobs that had failed or were
+  // cancelled are put back to pending. One transaction: all or nothing.
+  dem::Result<SubmitResult> SubmitCampaign(const std::string& name,
+                                           const std::string& spec_canonical,
+                                           const std::string& spec_json,
+                                           const std::vector<NewJob>& jobs, int max_attempts);
+  dem::Result<std::optional<std::int64_t>> FindCampaign(const std::string& name,
+                                                        const std::string& spec_canonical);
+  dem::Result<Campaign> GetCampaign(std::int64_t id);
+  dem::Result<std::vector<Campaign>> ListCampaigns();
+  dem::Result<CampaignSummary> Summarize(std::int64_t id);
+  dem::Result<std::vector<CampaignSummary>> SummarizeAll();
+
+  // Cancels the campaign: its pending jobs become cancelled and its running ones are asked to
+  // stop (cancel_requested), except jobs that another, not cancelled, campaign also holds.
+  // kFailedPrecondition when the campaign has nothing pending or running.
+  dem::Status CancelCampaign(std::int64_t id, const std::string& reason);
+  // Puts the campaign's failed and cancelled jobs back to pending with attempts reset, and
+  // clears its cancelled flag. kFailedPrecondition when there is nothing to resume.
+  dem::Status ResumeCampaign(std::int64_t id, const std::string& reason);
+
+  // ---- jobs ----
+
+  dem::Result<Job> GetJob(std::int64_t id);
+  dem::Result<std::optional<Job>> FindJobByKey(const std::string& key);
+  dem::Result<JobPage> ListCampaignJobs(std::int64_t campaign_id, std::optional<JobState> state,
+                                        std::int64_t offset, std::int64_t limit);
+  dem::Result<std::vector<std::int64_t>> CampaignsOfJob(std::int64_t job_id);
+
+  // Claims the next runnable job for `owner` with a lease of lease_seconds: preparations first,
+  // then shear jobs whose preparation is done, by ascending id; only jobs of `campaign` when
+  // given. Counts an attempt. nullopt when nothing is runnable.
+  dem::Result<std::optional<Job>> ClaimNext(const std::string& owner, double lease_seconds,
+                                            std::optional<std::int64_t> campaign = {});
+  // Renews the leases of `beats` (owned by `owner`) and records their progress. Reports the
+  // jobs whose cancellation was requested and those this owner no longer holds.
+  dem::Result<LeaseRenewal> RenewLeases(const std::string& owner, double lease_seconds,
+                                        const std::vector<Heartbeat>& beats);
+  // running -> done, storing the result. kFailedPrecondition when `owner` does not hold it.
+  dem::Status CompleteJob(std::int64_t id, const std::string& owner, const std::string& result_json,
+                          const ResultColumns& columns);
+  // running -> pending (attempts left) or failed; a preparation failed for good fails its
+  // pending dependants with a reason naming it.
+  dem::Result<FailOutcome> FailAttempt(std::int64_t id, const std::string& owner,
+                                       const std::string& reason);
+  // running -> pending without counting the attempt (the owner stops: shutdown, lost lease).
+  dem::Status ReleaseJob(std::int64_t id, const std::string& owner, const std::string& reason);
+  // running -> cancelled (its cancellation was requested and it stopped at a checkpoint).
+  dem::Status FinishCancelled(std::int64_t id, const std::string& owner, const std::string& reason);
+  // Running jobs whose lease expired go back to pending (an interruption, not an attempt).
+  // Returns how many.
+  dem::Result<std::int64_t> ReclaimExpired();
+  // Running jobs whose owner `is_dead` says is gone go back to pending. Returns how many.
+  dem::Result<std::int64_t> ReclaimOwners(const std::function<bool(const std::string&)>& is_dead,
+                                          const std::string& reason);
+  // A job interrupted this many times fails for good (a job that kills its process every time).
+  static constexpr int kMaxInterruptions = 20;
+
+  // ---- results and fits ----
+
+  dem::Result<std::vector<ResultRow>> CampaignResults(std::int64_t campaign_id);
+  dem::Result<std::vector<FitGroup>> CampaignGroups(std::int64_t campaign_id);
+  dem::Result<std::vector<ResultRow>> GroupResults(std::int64_t campaign_id, double mu,
+                                                   double omega_hat_over_2pi, int n);
+  dem::Status StoreFit(const FitRow& fit);
+  dem::Result<std::vector<FitRow>> CampaignFits(std::int64_t campaign_id);
+
+  // ---- events and metrics ----
+
+  dem::Result<std::vector<Event>> JobEvents(std::int64_t job_id);
+  dem::Result<std::vector<Event>> CampaignEvents(std::int64_t campaign_id, std::int64_t limit);
+  dem::Result<JobCounts> CountAllJobs();
+  // Pending jobs that could start now (preparations, shear jobs whose preparation is done).
+  dem::Result<std::int64_t> QueueDepth();
+  dem::Result<double> TotalStepsPerSecond();  // over running jobs, as last reported
+
+  // Runs SQL on the writer connection outside any transaction (tests: simulate a full disk with
+  // PRAGMA max_page_count, inspect with PRAGMA integrity_check).
+  dem::Status ExecForTest(const std::string& sql);
+  dem::Result<std::string> QueryTextForTest(const std::string& sql);
+
+  class Connection;
+
+ private:
+  Store(std::string path, StoreOptions options);
+  struct Impl;
+  std::string path_;
+  StoreOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace gs::store

@@ -1,0 +1,26 @@
+// From a validated sweep spec to stored jobs: the job graph of a campaign.
+//
+// Expansion (gs::Expand) gives the shear jobs; each names its preparation by gs::PrepKey, and
+// one preparation job is made per distinct PrepKey. Jobs are identified by gs::JobKey, so a
+// job already stored by any campaign is linked, not created again.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "dem/status.h"
+#include "spec/spec.h"
+#include "store/store.h"
+
+namespace gs::store {
+
+// The preparation jobs (first, in order of first use) and the shear jobs of `spec`.
+std::vector<NewJob> JobsOfSpec(const SweepSpec& spec);
+
+// The identity of a spec within its name: the submitted JSON with keys sorted.
+std::string CanonicalSpec(const SweepSpec& spec);
+
+// Stores the campaign of a validated spec (the same name and spec give the same campaign).
+dem::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int max_attempts = 3);
+
+}  // namespace gs::store
