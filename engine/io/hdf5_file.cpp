@@ -1,0 +1,680 @@
+#include "hdf5_file.h"
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <array>
+#include <filesystem>
+#include <system_error>
+#include <type_traits>
+#include <utility>
+
+namespace dem::h5 {
+
+static_assert(std::is_same_v<hid_t, std::int64_t>, "File keeps its hid_t as std::int64_t");
+
+std::mutex& Mutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
+namespace {
+
+// Above this a dataset is chunked and deflated; chunks aim at kChunkBytes.
+constexpr std::size_t kCompressAboveBytes = 64 * 1024;
+constexpr std::size_t kChunkBytes = 256 * 1024;
+constexpr unsigned kDeflateLevel = 4;
+
+// Holds Mutex() for one public call. Also starts each call with an empty error stack, so that
+// a failure's message is about this call only, and keeps HDF5 from printing to stderr.
+class Guard {
+ public:
+  Guard() : lock_(Mutex()) {
+    static const bool silenced = H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr) >= 0;
+    (void)silenced;
+    H5Eclear2(H5E_DEFAULT);
+  }
+
+ private:
+  std::lock_guard<std::mutex> lock_;
+};
+
+// Owns one HDF5 identifier. Only ever lives inside a Guard's scope.
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Handle() = default;
+  Handle(hid_t id, Closer close) : id_(id), close_(close) {}
+  Handle(Handle&& other) noexcept
+      : id_(std::exchange(other.id_, H5I_INVALID_HID)), close_(other.close_) {}
+  Handle& operator=(Handle&& other) noexcept {
+    if (this != &other) {
+      if (id_ >= 0) close_(id_);
+      id_ = std::exchange(other.id_, H5I_INVALID_HID);
+      close_ = other.close_;
+    }
+    return *this;
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  ~Handle() {
+    if (id_ >= 0) close_(id_);
+  }
+
+  hid_t get() const { return id_; }
+  bool valid() const { return id_ >= 0; }
+
+ private:
+  hid_t id_ = H5I_INVALID_HID;
+  Closer close_ = nullptr;
+};
+
+struct ErrorTrail {
+  std::string outermost, innermost;
+};
+
+herr_t CollectError(unsigned n, const H5E_error2_t* error, void* data) {
+  auto* trail = static_cast<ErrorTrail*>(data);
+  const std::string desc = error->desc != nullptr ? error->desc : "";
+  if (n == 0) trail->outermost = desc;
+  trail->innermost = desc;
+  return 0;
+}
+
+// The API-level and the innermost description on HDF5's error stack, e.g. "unable to open
+// file: truncated file: eof = 800, ...".
+std::string Hdf5Reason() {
+  ErrorTrail trail;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, CollectError, &trail);
+  H5Eclear2(H5E_DEFAULT);
+  if (trail.outermost.empty()) return "unknown HDF5 error";
+  if (trail.innermost == trail.outermost) return trail.outermost;
+  return trail.outermost + ": " + trail.innermost;
+}
+
+Status Failure(StatusCode code, const std::string& file, const std::string& what,
+               std::string_view object, const std::string& reason) {
+  std::string message = "hdf5 '" + file + "': " + what;
+  if (!object.empty()) message += " '" + std::string(object) + "'";
+  return {code, message + ": " + reason};
+}
+
+// "a/b" and "/a/b/" both mean "/a/b"; an empty path is invalid.
+std::string Normalize(std::string_view path) {
+  if (path.empty()) return {};
+  std::string p;
+  if (path.front() != '/') p.push_back('/');
+  p.append(path);
+  while (p.size() > 1 && p.back() == '/') p.pop_back();
+  return p;
+}
+
+// H5Lexists needs every parent to exist, so walk the path one component at a time.
+bool ObjectExists(hid_t file, const std::string& path) {
+  if (path == "/") return true;
+  for (std::size_t pos = path.find('/', 1); pos != std::string::npos;
+       pos = path.find('/', pos + 1)) {
+    if (H5Lexists(file, path.substr(0, pos).c_str(), H5P_DEFAULT) <= 0) return false;
+  }
+  return H5Lexists(file, path.c_str(), H5P_DEFAULT) > 0 &&
+         H5Oexists_by_name(file, path.c_str(), H5P_DEFAULT) > 0;
+}
+
+Handle IntermediateGroupsLcpl() {
+  Handle lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
+  if (lcpl.valid()) H5Pset_create_intermediate_group(lcpl.get(), 1);
+  return lcpl;
+}
+
+H5I_type_t ObjectType(hid_t file, const std::string& path) {
+  Handle object(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose);
+  return object.valid() ? H5Iget_type(object.get()) : H5I_BADID;
+}
+
+Handle Utf8StringType() {
+  Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+  if (type.valid()) {
+    H5Tset_size(type.get(), H5T_VARIABLE);
+    H5Tset_cset(type.get(), H5T_CSET_UTF8);
+  }
+  return type;
+}
+
+std::size_t ElementCount(hid_t space) {
+  const hssize_t n = H5Sget_simple_extent_npoints(space);
+  return n > 0 ? static_cast<std::size_t>(n) : 0;
+}
+
+// Chunk shape for a dataset of the given shape: whole rows where they fit in kChunkBytes.
+std::vector<hsize_t> ChunkShape(const std::vector<hsize_t>& dims, std::size_t element_bytes) {
+  const hsize_t budget = std::max<hsize_t>(1, kChunkBytes / element_bytes);
+  std::vector<hsize_t> chunk(dims.size(), 1);
+  hsize_t inner = 1;
+  for (std::size_t i = dims.size(); i-- > 0;) {
+    chunk[i] = std::clamp<hsize_t>(budget / inner, 1, std::max<hsize_t>(dims[i], 1));
+    inner *= chunk[i];
+  }
+  return chunk;
+}
+
+Handle DatasetCreationList(const std::vector<hsize_t>& dims, std::size_t element_bytes) {
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  hsize_t count = 1;
+  for (hsize_t d : dims) count *= d;
+  const bool large = count * element_bytes > kCompressAboveBytes;
+  if (dcpl.valid() && large && H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) {
+    const std::vector<hsize_t> chunk = ChunkShape(dims, element_bytes);
+    H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data());
+    H5Pset_shuffle(dcpl.get());
+    H5Pset_deflate(dcpl.get(), kDeflateLevel);
+  }
+  return dcpl;
+}
+
+struct TypePair {
+  hid_t file;
+  hid_t memory;
+};
+
+}  // namespace
+
+// ---- Lifetime ----------------------------------------------------------------------------
+
+Result<File> File::Create(const std::string& path) {
+  Guard guard;
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  // Proceed on file systems without flock (some network mounts) instead of failing.
+  if (fapl.valid()) H5Pset_file_locking(fapl.get(), 1, 1);
+  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
+  if (id < 0) return Failure(StatusCode::kIOError, path, "cannot create file", "", Hdf5Reason());
+  return File(id, path, true);
+}
+
+Result<File> File::Open(const std::string& path) {
+  Guard guard;
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) {
+    return Failure(StatusCode::kNotFound, path, "cannot open file", "", "no such file");
+  }
+  const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
+  if (is_hdf5 < 0) return Failure(StatusCode::kIOError, path, "cannot read file", "", Hdf5Reason());
+  if (is_hdf5 == 0) {
+    return Failure(StatusCode::kCorruption, path, "cannot open file", "",
+                   "not an HDF5 file (no superblock signature)");
+  }
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  if (fapl.valid()) H5Pset_file_locking(fapl.get(), 1, 1);
+  const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get());
+  if (id < 0) return Failure(StatusCode::kCorruption, path, "cannot open file", "", Hdf5Reason());
+  return File(id, path, false);
+}
+
+File::File(File&& other) noexcept
+    : id_(std::exchange(other.id_, H5I_INVALID_HID)),
+      path_(std::move(other.path_)),
+      writable_(other.writable_) {}
+
+File& File::operator=(File&& other) noexcept {
+  if (this != &other) {
+    (void)Close();
+    id_ = std::exchange(other.id_, H5I_INVALID_HID);
+    path_ = std::move(other.path_);
+    writable_ = other.writable_;
+  }
+  return *this;
+}
+
+File::~File() {
+  (void)Close();
+}
+
+Status File::Flush() {
+  Guard guard;
+  if (!is_open()) return Failure(StatusCode::kFailedPrecondition, path_, "flush", "", "closed");
+  if (H5Fflush(id_, H5F_SCOPE_GLOBAL) < 0) {
+    return Failure(StatusCode::kIOError, path_, "cannot flush file", "", Hdf5Reason());
+  }
+  return Status::Ok();
+}
+
+Status File::Close() {
+  if (!is_open()) return Status::Ok();
+  Guard guard;
+  const herr_t rc = H5Fclose(std::exchange(id_, H5I_INVALID_HID));
+  if (rc < 0) return Failure(StatusCode::kIOError, path_, "cannot close file", "", Hdf5Reason());
+  return Status::Ok();
+}
+
+// ---- Shared checks -----------------------------------------------------------------------
+
+namespace {
+
+// Checks common to every call that touches an object at `path`.
+Status CheckAccess(const File& file, const std::string& path, std::string_view raw_path, bool write,
+                   bool writable) {
+  if (!file.is_open()) {
+    return Failure(StatusCode::kFailedPrecondition, file.path(), "access", raw_path,
+                   "file is closed");
+  }
+  if (path.empty()) {
+    return Failure(StatusCode::kInvalidArgument, file.path(), "access", raw_path, "empty path");
+  }
+  if (write && !writable) {
+    return Failure(StatusCode::kFailedPrecondition, file.path(), "write", path,
+                   "file is open read-only");
+  }
+  return Status::Ok();
+}
+
+// HDF5's own message for a dataset in the middle of a path is obscure ("message type not
+// found"), so say it plainly before creating anything below it.
+Status CheckParentsAreGroups(hid_t file, const std::string& file_path, const std::string& path) {
+  for (std::size_t pos = path.find('/', 1); pos != std::string::npos;
+       pos = path.find('/', pos + 1)) {
+    const std::string parent = path.substr(0, pos);
+    if (!ObjectExists(file, parent)) return Status::Ok();
+    if (ObjectType(file, parent) != H5I_GROUP) {
+      return Failure(StatusCode::kInvalidArgument, file_path, "cannot write", path,
+                     "'" + parent + "' is not a group");
+    }
+  }
+  return Status::Ok();
+}
+
+// Removes a dataset that a write is about to replace; a group in the way is an error, since
+// replacing it would drop everything below it.
+Status MakeRoomForDataset(hid_t file, const std::string& file_path, const std::string& path) {
+  DEM_RETURN_IF_ERROR(CheckParentsAreGroups(file, file_path, path));
+  if (!ObjectExists(file, path)) return Status::Ok();
+  if (ObjectType(file, path) != H5I_DATASET) {
+    return Failure(StatusCode::kAlreadyExists, file_path, "cannot write dataset", path,
+                   "a group of that name exists");
+  }
+  if (H5Ldelete(file, path.c_str(), H5P_DEFAULT) < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot replace dataset", path, Hdf5Reason());
+  }
+  return Status::Ok();
+}
+
+Status WriteArray(hid_t file, const std::string& file_path, const std::string& path, TypePair types,
+                  std::size_t element_bytes, const std::vector<hsize_t>& dims, const void* data) {
+  DEM_RETURN_IF_ERROR(MakeRoomForDataset(file, file_path, path));
+  Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
+  Handle dcpl = DatasetCreationList(dims, element_bytes);
+  Handle lcpl = IntermediateGroupsLcpl();
+  Handle dataset(
+      H5Dcreate2(file, path.c_str(), types.file, space.get(), lcpl.get(), dcpl.get(), H5P_DEFAULT),
+      H5Dclose);
+  if (!dataset.valid()) {
+    return Failure(StatusCode::kIOError, file_path, "cannot create dataset", path, Hdf5Reason());
+  }
+  if (ElementCount(space.get()) > 0 &&
+      H5Dwrite(dataset.get(), types.memory, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot write dataset", path, Hdf5Reason());
+  }
+  return Status::Ok();
+}
+
+// Opens the object at path, creating it as a group (with its parents) when missing.
+Result<Handle> OpenOrCreateObject(hid_t file, const std::string& file_path,
+                                  const std::string& path) {
+  DEM_RETURN_IF_ERROR(CheckParentsAreGroups(file, file_path, path));
+  if (!ObjectExists(file, path)) {
+    Handle lcpl = IntermediateGroupsLcpl();
+    Handle group(H5Gcreate2(file, path.c_str(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    if (!group.valid()) {
+      return Failure(StatusCode::kIOError, file_path, "cannot create group", path, Hdf5Reason());
+    }
+  }
+  Handle object(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose);
+  if (!object.valid()) {
+    return Failure(StatusCode::kIOError, file_path, "cannot open object", path, Hdf5Reason());
+  }
+  return object;
+}
+
+Status WriteScalarAttribute(hid_t file, const std::string& file_path, const std::string& path,
+                            std::string_view name, TypePair types, const void* value) {
+  Result<Handle> object = OpenOrCreateObject(file, file_path, path);
+  if (!object.ok()) return object.status();
+  const std::string attr_name(name);
+  const std::string where = path + "@" + attr_name;
+  if (attr_name.empty()) {
+    return Failure(StatusCode::kInvalidArgument, file_path, "write attribute", where, "empty name");
+  }
+  if (H5Aexists(object->get(), attr_name.c_str()) > 0 &&
+      H5Adelete(object->get(), attr_name.c_str()) < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot replace attribute", where,
+                   Hdf5Reason());
+  }
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  Handle attr(H5Acreate2(object->get(), attr_name.c_str(), types.file, space.get(), H5P_DEFAULT,
+                         H5P_DEFAULT),
+              H5Aclose);
+  if (!attr.valid() || H5Awrite(attr.get(), types.memory, value) < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot write attribute", where, Hdf5Reason());
+  }
+  return Status::Ok();
+}
+
+// An open attribute together with the object it belongs to (closed in reverse order).
+struct OpenAttribute {
+  Handle object;
+  Handle attr;
+  Handle type;
+  std::string where;
+};
+
+Result<OpenAttribute> OpenAttributeAt(hid_t file, const std::string& file_path,
+                                      const std::string& path, std::string_view name) {
+  const std::string attr_name(name);
+  const std::string where = path + "@" + attr_name;
+  if (!ObjectExists(file, path)) {
+    return Failure(StatusCode::kNotFound, file_path, "cannot read attribute", where,
+                   "no such object");
+  }
+  Handle object(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose);
+  if (!object.valid() || H5Aexists(object.get(), attr_name.c_str()) <= 0) {
+    return Failure(StatusCode::kNotFound, file_path, "cannot read attribute", where,
+                   "no such attribute");
+  }
+  Handle attr(H5Aopen(object.get(), attr_name.c_str(), H5P_DEFAULT), H5Aclose);
+  Handle type(attr.valid() ? H5Aget_type(attr.get()) : H5I_INVALID_HID, H5Tclose);
+  if (!type.valid()) {
+    return Failure(StatusCode::kIOError, file_path, "cannot open attribute", where, Hdf5Reason());
+  }
+  Handle space(H5Aget_space(attr.get()), H5Sclose);
+  if (ElementCount(space.get()) != 1) {
+    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read attribute", where,
+                   "not a single value");
+  }
+  return OpenAttribute{std::move(object), std::move(attr), std::move(type), where};
+}
+
+template <class T>
+Result<T> ReadNumericAttribute(hid_t file, const std::string& file_path, const std::string& path,
+                               std::string_view name, H5T_class_t expected, hid_t memory_type,
+                               const char* kind) {
+  Result<OpenAttribute> a = OpenAttributeAt(file, file_path, path, name);
+  if (!a.ok()) return a.status();
+  if (H5Tget_class(a->type.get()) != expected) {
+    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read attribute", a->where,
+                   std::string("not ") + kind);
+  }
+  T value{};
+  if (H5Aread(a->attr.get(), memory_type, &value) < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot read attribute", a->where,
+                   Hdf5Reason());
+  }
+  return value;
+}
+
+// Reads a fixed-length string buffer of `count` strings of `size` bytes, cut at the first NUL.
+std::vector<std::string> SplitFixedStrings(const std::vector<char>& buffer, std::size_t count,
+                                           std::size_t size) {
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < count; ++i) {
+    const char* begin = buffer.data() + i * size;
+    out.emplace_back(begin, std::find(begin, begin + size, '\0'));
+  }
+  return out;
+}
+
+Result<std::string> ReadStringAttribute(const OpenAttribute& a, const std::string& file_path) {
+  if (H5Tget_class(a.type.get()) != H5T_STRING) {
+    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read attribute", a.where,
+                   "not a string");
+  }
+  if (H5Tis_variable_str(a.type.get()) > 0) {
+    Handle memory = Utf8StringType();
+    char* text = nullptr;
+    if (H5Aread(a.attr.get(), memory.get(), &text) < 0) {
+      return Failure(StatusCode::kIOError, file_path, "cannot read attribute", a.where,
+                     Hdf5Reason());
+    }
+    std::string value = text != nullptr ? text : "";
+    H5free_memory(text);
+    return value;
+  }
+  const std::size_t size = H5Tget_size(a.type.get());
+  std::vector<char> buffer(std::max<std::size_t>(size, 1), '\0');
+  if (H5Aread(a.attr.get(), a.type.get(), buffer.data()) < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot read attribute", a.where, Hdf5Reason());
+  }
+  return SplitFixedStrings(buffer, 1, size).front();
+}
+
+struct OpenDataset {
+  Handle dataset;
+  Handle type;
+  Handle space;
+  std::vector<hsize_t> dims;
+  std::size_t count = 0;
+};
+
+Result<OpenDataset> OpenDatasetAt(hid_t file, const std::string& file_path,
+                                  const std::string& path) {
+  if (!ObjectExists(file, path)) {
+    return Failure(StatusCode::kNotFound, file_path, "cannot read dataset", path, "no such object");
+  }
+  if (ObjectType(file, path) != H5I_DATASET) {
+    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read dataset", path,
+                   "not a dataset");
+  }
+  OpenDataset d{Handle(H5Dopen2(file, path.c_str(), H5P_DEFAULT), H5Dclose), {}, {}, {}, 0};
+  if (d.dataset.valid()) {
+    d.type = Handle(H5Dget_type(d.dataset.get()), H5Tclose);
+    d.space = Handle(H5Dget_space(d.dataset.get()), H5Sclose);
+  }
+  const int rank = d.space.valid() ? H5Sget_simple_extent_ndims(d.space.get()) : -1;
+  if (!d.type.valid() || rank < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot open dataset", path, Hdf5Reason());
+  }
+  d.dims.resize(rank);
+  H5Sget_simple_extent_dims(d.space.get(), d.dims.data(), nullptr);
+  d.count = ElementCount(d.space.get());
+  return d;
+}
+
+template <class T>
+Result<std::vector<T>> ReadNumericDataset(const OpenDataset& d, const std::string& file_path,
+                                          const std::string& path, H5T_class_t expected,
+                                          hid_t memory_type, const char* kind) {
+  if (H5Tget_class(d.type.get()) != expected) {
+    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read dataset", path,
+                   std::string("not ") + kind);
+  }
+  std::vector<T> values(d.count);
+  if (d.count > 0 &&
+      H5Dread(d.dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot read dataset", path, Hdf5Reason());
+  }
+  return values;
+}
+
+Result<std::vector<std::string>> ReadVariableStrings(const OpenDataset& d,
+                                                     const std::string& file_path,
+                                                     const std::string& path) {
+  Handle memory = Utf8StringType();
+  std::vector<char*> texts(d.count, nullptr);
+  if (d.count > 0 &&
+      H5Dread(d.dataset.get(), memory.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, texts.data()) < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot read dataset", path, Hdf5Reason());
+  }
+  std::vector<std::string> values;
+  for (const char* text : texts) values.emplace_back(text != nullptr ? text : "");
+  if (d.count > 0) H5Dvlen_reclaim(memory.get(), d.space.get(), H5P_DEFAULT, texts.data());
+  return values;
+}
+
+Result<std::vector<std::string>> ReadFixedStrings(const OpenDataset& d,
+                                                  const std::string& file_path,
+                                                  const std::string& path) {
+  const std::size_t size = H5Tget_size(d.type.get());
+  std::vector<char> buffer(std::max<std::size_t>(d.count * size, 1), '\0');
+  if (d.count > 0 &&
+      H5Dread(d.dataset.get(), d.type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()) < 0) {
+    return Failure(StatusCode::kIOError, file_path, "cannot read dataset", path, Hdf5Reason());
+  }
+  return SplitFixedStrings(buffer, d.count, size);
+}
+
+}  // namespace
+
+// ---- Writes ------------------------------------------------------------------------------
+
+Status File::WriteAttribute(std::string_view object_path, std::string_view name, double value) {
+  Guard guard;
+  const std::string path = Normalize(object_path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
+  return WriteScalarAttribute(id_, path_, path, name, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, &value);
+}
+
+Status File::WriteAttribute(std::string_view object_path, std::string_view name,
+                            std::int64_t value) {
+  Guard guard;
+  const std::string path = Normalize(object_path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
+  return WriteScalarAttribute(id_, path_, path, name, {H5T_STD_I64LE, H5T_NATIVE_INT64}, &value);
+}
+
+Status File::WriteAttribute(std::string_view object_path, std::string_view name,
+                            std::string_view value) {
+  Guard guard;
+  const std::string path = Normalize(object_path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
+  const std::string text(value);
+  const char* data = text.c_str();
+  Handle type = Utf8StringType();
+  return WriteScalarAttribute(id_, path_, path, name, {type.get(), type.get()}, &data);
+}
+
+Status File::WriteDataset(std::string_view path, std::span<const double> values) {
+  Guard guard;
+  const std::string p = Normalize(path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
+  return WriteArray(id_, path_, p, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, sizeof(double),
+                    {values.size()}, values.data());
+}
+
+Status File::WriteDataset(std::string_view path, std::span<const std::int64_t> values) {
+  Guard guard;
+  const std::string p = Normalize(path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
+  return WriteArray(id_, path_, p, {H5T_STD_I64LE, H5T_NATIVE_INT64}, sizeof(std::int64_t),
+                    {values.size()}, values.data());
+}
+
+Status File::WriteStringDataset(std::string_view path, std::span<const std::string> values) {
+  Guard guard;
+  const std::string p = Normalize(path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
+  std::vector<const char*> texts;
+  for (const std::string& v : values) texts.push_back(v.c_str());
+  Handle type = Utf8StringType();
+  // Deflate would only see the heap pointers of variable-length strings, so skip it.
+  return WriteArray(id_, path_, p, {type.get(), type.get()}, 1, {values.size()}, texts.data());
+}
+
+Status File::WriteMatrix(std::string_view path, std::size_t rows, std::size_t cols,
+                         std::span<const double> data) {
+  Guard guard;
+  const std::string p = Normalize(path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
+  if (data.size() != rows * cols) {
+    return Failure(StatusCode::kInvalidArgument, path_, "cannot write matrix", p,
+                   std::to_string(data.size()) + " values for " + std::to_string(rows) + " x " +
+                       std::to_string(cols));
+  }
+  return WriteArray(id_, path_, p, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, sizeof(double),
+                    {rows, cols}, data.data());
+}
+
+// ---- Reads -------------------------------------------------------------------------------
+
+Result<double> File::ReadAttributeDouble(std::string_view object_path,
+                                         std::string_view name) const {
+  Guard guard;
+  const std::string path = Normalize(object_path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
+  return ReadNumericAttribute<double>(id_, path_, path, name, H5T_FLOAT, H5T_NATIVE_DOUBLE,
+                                      "floating-point");
+}
+
+Result<std::int64_t> File::ReadAttributeInt(std::string_view object_path,
+                                            std::string_view name) const {
+  Guard guard;
+  const std::string path = Normalize(object_path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
+  return ReadNumericAttribute<std::int64_t>(id_, path_, path, name, H5T_INTEGER, H5T_NATIVE_INT64,
+                                            "an integer");
+}
+
+Result<std::string> File::ReadAttributeString(std::string_view object_path,
+                                              std::string_view name) const {
+  Guard guard;
+  const std::string path = Normalize(object_path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
+  Result<OpenAttribute> a = OpenAttributeAt(id_, path_, path, name);
+  if (!a.ok()) return a.status();
+  return ReadStringAttribute(*a, path_);
+}
+
+Result<std::vector<double>> File::ReadDataset(std::string_view path) const {
+  Guard guard;
+  const std::string p = Normalize(path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
+  Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+  if (!d.ok()) return d.status();
+  return ReadNumericDataset<double>(*d, path_, p, H5T_FLOAT, H5T_NATIVE_DOUBLE, "floating-point");
+}
+
+Result<std::vector<std::int64_t>> File::ReadDatasetInt(std::string_view path) const {
+  Guard guard;
+  const std::string p = Normalize(path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
+  Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+  if (!d.ok()) return d.status();
+  return ReadNumericDataset<std::int64_t>(*d, path_, p, H5T_INTEGER, H5T_NATIVE_INT64,
+                                          "an integer");
+}
+
+Result<std::vector<std::string>> File::ReadStringDataset(std::string_view path) const {
+  Guard guard;
+  const std::string p = Normalize(path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
+  Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+  if (!d.ok()) return d.status();
+  if (H5Tget_class(d->type.get()) != H5T_STRING) {
+    return Failure(StatusCode::kInvalidArgument, path_, "cannot read dataset", p, "not strings");
+  }
+  if (H5Tis_variable_str(d->type.get()) > 0) return ReadVariableStrings(*d, path_, p);
+  return ReadFixedStrings(*d, path_, p);
+}
+
+Result<Matrix> File::ReadMatrix(std::string_view path) const {
+  Guard guard;
+  const std::string p = Normalize(path);
+  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
+  Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+  if (!d.ok()) return d.status();
+  if (d->dims.size() != 2) {
+    return Failure(StatusCode::kInvalidArgument, path_, "cannot read matrix", p,
+                   "rank " + std::to_string(d->dims.size()) + ", not 2");
+  }
+  Result<std::vector<double>> values =
+      ReadNumericDataset<double>(*d, path_, p, H5T_FLOAT, H5T_NATIVE_DOUBLE, "floating-point");
+  if (!values.ok()) return values.status();
+  return Matrix{d->dims[0], d->dims[1], std::move(values).value()};
+}
+
+bool File::Exists(std::string_view path) const {
+  Guard guard;
+  const std::string p = Normalize(path);
+  if (!is_open() || p.empty()) return false;
+  const bool exists = ObjectExists(id_, p);
+  H5Eclear2(H5E_DEFAULT);
+  return exists;
+}
+
+}  // namespace dem::h5
