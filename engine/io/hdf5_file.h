@@ -30,6 +30,10 @@ namespace dem::h5 {
 // The process-wide lock around every HDF5 call.
 std::mutex& Mutex();
 
+// Integer types other than int64 and bool.
+template <class T>
+concept OtherInteger = std::integral<T> && !std::same_as<T, std::int64_t> && !std::same_as<T, bool>;
+
 struct Matrix {
   std::size_t rows = 0;
   std::size_t cols = 0;
@@ -58,9 +62,9 @@ class File {
   Status WriteAttribute(std::string_view object_path, std::string_view name, const char* value) {
     return WriteAttribute(object_path, name, std::string_view(value));
   }
-  template <std::integral T>
-  requires(!std::same_as<T, std::int64_t> && !std::same_as<T, bool>) Status
-      WriteAttribute(std::string_view object_path, std::string_view name, T value) {
+  // Other integer types (int, std::size_t, ...) are stored as int64.
+  template <OtherInteger T>
+  Status WriteAttribute(std::string_view object_path, std::string_view name, T value) {
     return WriteAttribute(object_path, name, static_cast<std::int64_t>(value));
   }
 
