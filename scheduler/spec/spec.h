@@ -1,14 +1,43 @@
 // Sweep specs and job specs: parse, validate completely, expand, and key.
 //
 // Validation never stops at the first problem: every problem is listed with its field path
-// (e.g. "grid.mu[0]", "system.N") and a reason. Nothing here touches a database or a file.
+// (e.g. "grid.mu[0]", "grid.gamma0_eff.logspace.num", "system.N", "protocol.dt") and a
+// reason. Nothing here touches a database or a file. The documents are described by
+// schema/sweep-spec.schema.json and schema/job-spec.schema.json; SweepSpecFields() and
+// JobSpecFields() list what the parsers know, so that a test keeps the schemas in step.
+//
+// Sweep spec (DESIGN.md §2):
+//   {"name": "quick-mu1",                       required, 1..200 characters, no control chars
+//    "grid": {"pressure_hat": [2e-4, 5e-4],      0 < P <= 0.1
+//             "gamma0_eff": {"logspace": {"from": 1e-5, "to": 1.0, "num": 11}},  0 < g <= 10
+//             "omega_hat_over_2pi": [1e-3],      0 < f <= 0.1
+//             "mu": [1.0]},                      0 <= mu <= 100
+//    "system": {"N": 512, "seeds": [1]},         N: multiple of 4 in 16..1e6; seeds >= 0
+//    "protocol": {"cycles_discard": 2, "cycles_average": 3, "dt": 0.05},
+//    "fit": {"beta_range": [0.5, 2.0]}}          0 < lo < hi <= 5
+// An axis is a number, a non-empty list of numbers, or {"logspace": {"from", "to", "num"}} /
+// {"linspace": {...}} (from and to are the end values themselves, both included; num >= 1;
+// logspace needs from, to > 0). "gamma0_over_pressure" may stand instead of "gamma0_eff"
+// (exactly one of the two): each value is multiplied by each pressure_hat. An axis must not
+// repeat a value (the same job would run twice); system.N may be a number or a list, seeds
+// a list (default [1]). Integers may be written 3.0, not 3.5.
+//
+// "protocol" (every field optional, defaults from dem/protocol_params.h): cycles_discard,
+// cycles_average, samples_per_cycle, angular_bins, snapshots, dt (sets the shear's and the
+// preparation's dt) and "preparation": {phi_ini, growth_increment, growth_vn_tol,
+// growth_relax_cap, compress_vn_rel_tol, compress_window, compress_wall_speed_tol,
+// compress_step_cap, mu_growth, mu_compression, dt}. mu_growth and mu_compression are a
+// number or "job": the job's own mu, resolved by Expand / ParseJobSpec.
+//
+// Job spec of `grainsweep simulate`: {"N", "seed" (default 1), "mu", "pressure_hat",
+// "gamma0_eff", "omega_hat_over_2pi", "protocol": {...as above...}}, one value each.
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "dem/protocol_params.h"
 #include "dem/status.h"
@@ -16,7 +45,7 @@
 namespace gs {
 
 struct Problem {
-  std::string field;   // JSON path of the offending field, "" for the document itself
+  std::string field;  // JSON path of the offending field, "" for the document itself
   std::string reason;
 };
 
@@ -35,42 +64,80 @@ struct SpecLimits {
 struct SweepSpec {
   std::string name;
   std::vector<double> pressure_hat;
-  std::vector<double> gamma0_eff;              // empty when gamma0_over_pressure is used
-  std::vector<double> gamma0_over_pressure;    // empty when gamma0_eff is used
+  std::vector<double> gamma0_eff;            // empty when gamma0_over_pressure is used
+  std::vector<double> gamma0_over_pressure;  // empty when gamma0_eff is used
   std::vector<double> omega_hat_over_2pi;
   std::vector<double> mu;
-  std::vector<int> N;                          // system.N: a number or a list
+  std::vector<int> N;  // system.N: a number or a list
   std::vector<std::uint64_t> seeds;
-  dem::PreparationParams prep;                 // from "protocol"/"preparation" fields
+  dem::PreparationParams prep;  // from "protocol"/"preparation" fields
   dem::ShearParams shear;
-  double beta_min = 0.5, beta_max = 2.0;       // fit.beta_range
-  nlohmann::json source;                       // the spec as submitted
+  bool mu_growth_from_job = false;        // preparation.mu_growth was "job"
+  bool mu_compression_from_job = false;   // preparation.mu_compression was "job"
+  double beta_min = 0.5, beta_max = 2.0;  // fit.beta_range
+  nlohmann::json source;                  // the spec as submitted
 };
 
-// text: the JSON document. Syntax errors, numbers that overflow a double (1e999), unknown
-// fields, wrong types, empty axes, non-finite or out-of-range values and a grid larger than
-// limits.max_jobs are all reported as problems.
+// text: the JSON document. Syntax errors, numbers that overflow a double (1e999), repeated
+// keys, unknown fields, wrong types, empty axes, repeated axis values, non-finite or
+// out-of-range values and a grid larger than limits.max_jobs are all reported as problems.
+// (A string literal is text: the const char* overloads keep it from becoming a JSON string.)
 Validated<SweepSpec> ParseSweepSpec(const std::string& text, const SpecLimits& limits = {});
+Validated<SweepSpec> ParseSweepSpec(const char* text, const SpecLimits& limits = {});
 Validated<SweepSpec> ParseSweepSpec(const nlohmann::json& doc, const SpecLimits& limits = {});
 
-// The flat job spec of `grainsweep simulate` (DESIGN.md §2).
+// The flat job spec of `grainsweep simulate` (DESIGN.md §2), with the same checks.
 Validated<dem::JobParams> ParseJobSpec(const std::string& text);
+Validated<dem::JobParams> ParseJobSpec(const char* text);
 Validated<dem::JobParams> ParseJobSpec(const nlohmann::json& doc);
 
-// The Cartesian product of the axes, in a fixed documented order.
+// The Cartesian product of the axes. Order, outermost first: N, seed, pressure_hat, mu,
+// omega_hat_over_2pi, gamma0 (so consecutive jobs share a prepared packing). "job" in
+// mu_growth / mu_compression becomes the job's mu.
 std::vector<dem::JobParams> Expand(const SweepSpec& spec);
+std::int64_t JobCount(const SweepSpec& spec);  // Expand(spec).size(), without expanding
 
-// Canonical JSON of everything that changes a result (numbers normalised so 1 and 1.0 agree,
-// keys sorted) and the engine version; JobKey/PrepKey are hex content hashes of it.
+// Canonical JSON of everything that changes a result, keys sorted, plus "engine":
+// dem::kEngineVersion. CanonicalJob holds every field of JobParams ("preparation" and
+// "shear" nested). CanonicalPreparation holds N, seed, pressure_hat and "preparation" only:
+// mu enters it only through the resolved mu_growth / mu_compression, so with a frictionless
+// preparation one packing serves every mu, gamma0 and omega at a pressure.
 nlohmann::json CanonicalJob(const dem::JobParams& job);
-nlohmann::json CanonicalPreparation(const dem::JobParams& job);  // mu only if prep is frictional
+nlohmann::json CanonicalPreparation(const dem::JobParams& job);
+
+// The text that is hashed: no whitespace, keys sorted, integers as integers and doubles in
+// their shortest round-trip form (so 1, 1.0 and 1e0 read into a double agree, as do 2e-3
+// and 0.002; -0.0 is written as 0). Independent of the JSON library's number formatting.
+std::string CanonicalDump(const nlohmann::json& canonical);
+
+// Lowercase hex SHA-256 of CanonicalDump(CanonicalJob(job)) / (CanonicalPreparation(job)).
 std::string JobKey(const dem::JobParams& job);
 std::string PrepKey(const dem::JobParams& job);
 
-// The job as the flat JSON job spec (round-trips through ParseJobSpec).
+// The job as the flat JSON job spec, every protocol field written out (round-trips through
+// ParseJobSpec).
 nlohmann::json JobToJson(const dem::JobParams& job);
 
-// "field: reason; field: reason" for messages on stderr.
+// "field: reason; field: reason" for messages on stderr (a problem of the whole document
+// shows its reason alone).
 std::string FormatProblems(const std::vector<Problem>& problems);
+
+// The values a numeric field accepts, as the parsers check them.
+struct NumberRange {
+  double min = 0, max = 0;  // +-infinity: unbounded
+  bool min_exclusive = false, max_exclusive = false;
+  bool integer = false;  // 3.0 is an integer, 3.5 is not
+  std::int64_t multiple_of = 1;
+};
+
+// A field the parser knows, as a dotted path ("grid.mu", "grid.mu.logspace.num",
+// "protocol.preparation.dt"); range is set for numbers (for lists and axes: each value).
+struct FieldRule {
+  std::string path;
+  std::optional<NumberRange> range;
+  bool job_allowed = false;  // the string "job" is accepted too
+};
+std::vector<FieldRule> SweepSpecFields();
+std::vector<FieldRule> JobSpecFields();
 
 }  // namespace gs

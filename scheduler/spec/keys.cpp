@@ -1,0 +1,135 @@
+// The canonical form of a job, its content keys, and the job as a job spec.
+#include <charconv>
+#include <cmath>
+
+#include "dem/version.h"
+#include "spec/fields.h"
+#include "spec/sha256.h"
+#include "spec/spec.h"
+
+namespace gs {
+namespace {
+
+using nlohmann::json;
+using spec_internal::Protocol;
+using spec_internal::ProtocolField;
+
+template <std::size_t n>
+json FieldsToJson(const std::array<ProtocolField, n>& fields, const Protocol& p) {
+  json out = json::object();
+  for (const ProtocolField& f : fields) out[std::string(f.key)] = f.get(p);
+  return out;
+}
+
+Protocol ProtocolOf(const dem::JobParams& job) {
+  return {job.prep, job.shear, false, false};
+}
+
+void DumpNumber(double v, std::string& out) {
+  if (!std::isfinite(v)) {
+    out += "null";
+    return;
+  }
+  if (v == 0) v = 0;  // -0.0 and 0.0 are the same setting
+  char buffer[64];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, v);
+  out.append(buffer, result.ptr);
+}
+
+void Dump(const json& v, std::string& out) {
+  switch (v.type()) {
+    case json::value_t::object: {
+      out += '{';
+      bool first = true;
+      for (const auto& [key, value] : v.items()) {  // nlohmann::json keeps keys sorted
+        if (!first) out += ',';
+        first = false;
+        out += json(key).dump();
+        out += ':';
+        Dump(value, out);
+      }
+      out += '}';
+      return;
+    }
+    case json::value_t::array: {
+      out += '[';
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        if (i > 0) out += ',';
+        Dump(v[i], out);
+      }
+      out += ']';
+      return;
+    }
+    case json::value_t::number_float:
+      return DumpNumber(v.get<double>(), out);
+    case json::value_t::number_integer:
+      out += std::to_string(v.get<std::int64_t>());
+      return;
+    case json::value_t::number_unsigned:
+      out += std::to_string(v.get<std::uint64_t>());
+      return;
+    default:
+      out += v.dump();  // strings, booleans, null
+  }
+}
+
+}  // namespace
+
+json CanonicalJob(const dem::JobParams& job) {
+  const Protocol p = ProtocolOf(job);
+  return {{"engine", dem::kEngineVersion},
+          {"N", job.N},
+          {"seed", job.seed},
+          {"mu", job.mu},
+          {"pressure_hat", job.pressure_hat},
+          {"gamma0_eff", job.gamma0_eff},
+          {"omega_hat_over_2pi", job.omega_hat_over_2pi},
+          {"preparation", FieldsToJson(spec_internal::kPreparationFields, p)},
+          {"shear", FieldsToJson(spec_internal::kShearFields, p)}};
+}
+
+json CanonicalPreparation(const dem::JobParams& job) {
+  return {{"engine", dem::kEngineVersion},
+          {"N", job.N},
+          {"seed", job.seed},
+          {"pressure_hat", job.pressure_hat},
+          {"preparation", FieldsToJson(spec_internal::kPreparationFields, ProtocolOf(job))}};
+}
+
+std::string CanonicalDump(const json& canonical) {
+  std::string out;
+  Dump(canonical, out);
+  return out;
+}
+
+std::string JobKey(const dem::JobParams& job) {
+  return Sha256Hex(CanonicalDump(CanonicalJob(job)));
+}
+
+std::string PrepKey(const dem::JobParams& job) {
+  return Sha256Hex(CanonicalDump(CanonicalPreparation(job)));
+}
+
+json JobToJson(const dem::JobParams& job) {
+  const Protocol p = ProtocolOf(job);
+  json protocol = FieldsToJson(spec_internal::kShearFields, p);
+  protocol["preparation"] = FieldsToJson(spec_internal::kPreparationFields, p);
+  return {{"N", job.N},
+          {"seed", job.seed},
+          {"mu", job.mu},
+          {"pressure_hat", job.pressure_hat},
+          {"gamma0_eff", job.gamma0_eff},
+          {"omega_hat_over_2pi", job.omega_hat_over_2pi},
+          {"protocol", std::move(protocol)}};
+}
+
+std::string FormatProblems(const std::vector<Problem>& problems) {
+  std::string out;
+  for (const Problem& p : problems) {
+    if (!out.empty()) out += "; ";
+    out += p.field.empty() ? p.reason : p.field + ": " + p.reason;
+  }
+  return out;
+}
+
+}  // namespace gs
