@@ -1,0 +1,109 @@
+// Pieces of a group's fit: per-pressure curves, plateaus, G'_res(P), the derived quantities
+// (bending point, G'' peak, tails, x_c, G''_0) and the exponent analysis with its errors.
+// Internal to the fit module (and its tests); the rules are documented in fit.h.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "fit/collapse.h"
+
+namespace gs::fit::detail {
+
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// One seed-averaged amplitude of one pressure.
+struct Amplitude {
+  double gamma0 = 0;
+  double storage = 0, storage_err = 0;
+  double loss = 0, loss_err = 0;
+  int seeds = 1;
+};
+
+struct PressureCurve {
+  double pressure_hat = 0;
+  std::vector<Amplitude> amps;  // ascending gamma0
+};
+
+struct Estimate {
+  double value = kNaN, error = kNaN;
+  bool ok() const;
+};
+
+struct Plateau {
+  Estimate estimate;
+  std::string rule;  // "mean_below_x_max" | "smallest_amplitude"; "" if none
+  int points = 0;
+};
+
+// G'_res of one pressure (fit.h, "Plateau").
+Plateau StoragePlateau(const PressureCurve& curve, double x_max);
+
+// Inverse-variance mean, its error widened by sqrt(chi2/dof) when > 1.
+Estimate WeightedMean(const std::vector<double>& values, const std::vector<double>& errors);
+
+// Weighted linear least squares y = A c with standard errors; the covariance is widened by
+// chi2/dof when that exceeds 1 (and dof > 0), or, with errors_from_residuals (unit weights),
+// scaled by chi2/dof whatever its size (no errors when dof = 0).
+struct LinearFit {
+  bool ok = false;
+  std::vector<double> coeffs, errors;
+  double chi2 = 0;
+  int dof = 0;
+};
+LinearFit WeightedLeastSquares(const std::vector<std::vector<double>>& rows,
+                               const std::vector<double>& y, const std::vector<double>& sigma,
+                               bool errors_from_residuals = false);
+
+// G'_res/kn = G'_mu + a sqrt(P): coeffs {offset, sqrt_coeff}.
+LinearFit FitResidualModulus(const std::vector<double>& pressure_hat,
+                             const std::vector<Estimate>& plateaus);
+
+// Per-pressure derived quantities, in units of gamma0/P; NaN when not determinable.
+struct CurveFeatures {
+  Estimate bending_point;
+  double peak_x = kNaN, peak_height = kNaN;
+  Estimate storage_tail_slope, loss_tail_slope;
+  double x_c = kNaN;
+  Estimate loss_plateau;
+};
+CurveFeatures AnalyseCurve(const PressureCurve& curve, const Estimate& g_res, double tail_level);
+
+// The paper's crossover (0.4 <= d ln G''/d ln gamma0 <= 0.8) from neighbouring amplitudes
+// below the G'' peak; NaN if either crossing is outside the data.
+double LossCrossover(const PressureCurve& curve);
+
+struct ExponentOptions {
+  double beta_min = 0.5, beta_max = 2.0;
+  double plateau_x_max = 0.1;
+  int steps = 600;
+  int bootstrap_replicas = 64;
+  std::uint64_t seed = 1;
+};
+
+struct Variant {
+  std::string window;
+  double beta = kNaN;
+};
+
+struct Exponent {
+  CollapseMinimum minimum;
+  double bootstrap_error = kNaN, jackknife_error = kNaN, systematic_error = kNaN;
+  double error = kNaN;  // the reported statistical error (fit.h, "Errors")
+  std::vector<Variant> variants;
+};
+
+struct Exponents {
+  Exponent storage, loss;  // beta', beta''
+};
+
+// Both exponents of a group whose every curve has a plateau.
+Exponents FitExponents(const std::vector<PressureCurve>& curves, const ExponentOptions& options);
+
+// The collapse data for G'/G'_res (loss = false) or G''/G'_res (loss = true).
+std::vector<CollapseCurve> CollapseData(const std::vector<PressureCurve>& curves,
+                                        const std::vector<double>& g_res, bool loss);
+
+}  // namespace gs::fit::detail

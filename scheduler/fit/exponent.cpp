@@ -1,0 +1,247 @@
+// beta' and beta'' of one group: the collapse minimum and its statistical and systematic errors.
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <numbers>
+#include <random>
+
+#include "fit/analysis.h"
+
+namespace gs::fit::detail {
+namespace {
+
+struct Window {
+  std::string name;
+  double log_x_lo = -INFINITY, log_x_hi = INFINITY;  // ln(gamma0/P) kept
+  double plateau_x_max = 0;
+};
+
+// Standard normal deviates from a fixed generator, the same on every platform.
+class Normal {
+ public:
+  explicit Normal(std::uint64_t seed) : engine_(seed) {}
+  double operator()() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    const double u1 = (static_cast<double>(engine_() >> 11) + 0.5) * 0x1.0p-53;
+    const double u2 = static_cast<double>(engine_() >> 11) * 0x1.0p-53;
+    const double r = std::sqrt(-2 * std::log(u1));
+    spare_ = r * std::sin(2 * std::numbers::pi * u2);
+    has_spare_ = true;
+    return r * std::cos(2 * std::numbers::pi * u2);
+  }
+
+ private:
+  std::mt19937_64 engine_;
+  double spare_ = 0;
+  bool has_spare_ = false;
+};
+
+std::vector<double> Plateaus(const std::vector<PressureCurve>& curves, double x_max) {
+  std::vector<double> g_res;
+  for (const PressureCurve& c : curves) g_res.push_back(StoragePlateau(c, x_max).estimate.value);
+  return g_res;
+}
+
+std::vector<PressureCurve> Restrict(const std::vector<PressureCurve>& curves, const Window& w) {
+  std::vector<PressureCurve> out;
+  for (const PressureCurve& c : curves) {
+    PressureCurve r{c.pressure_hat, {}};
+    for (const Amplitude& a : c.amps) {
+      const double lx = std::log(a.gamma0 / c.pressure_hat);
+      if (lx >= w.log_x_lo && lx <= w.log_x_hi) r.amps.push_back(a);
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+// The collapse of restricted curves normalised by plateaus of the full curves.
+std::vector<CollapseCurve> WindowData(const std::vector<PressureCurve>& curves, const Window& w,
+                                      bool loss) {
+  const std::vector<double> g_res = Plateaus(curves, w.plateau_x_max);
+  const std::vector<PressureCurve> kept = Restrict(curves, w);
+  std::vector<CollapseCurve> data = CollapseData(kept, g_res, loss);
+  std::erase_if(data, [](const CollapseCurve& c) { return c.log_gamma0.size() < 2; });
+  return data;
+}
+
+double StdDev(const std::vector<double>& v) {
+  if (v.size() < 2) return kNaN;
+  double mean = 0;
+  for (double x : v) mean += x;
+  mean /= static_cast<double>(v.size());
+  double ss = 0;
+  for (double x : v) ss += (x - mean) * (x - mean);
+  return std::sqrt(ss / static_cast<double>(v.size() - 1));
+}
+
+double Widening(const CollapseMinimum& m) {
+  return std::sqrt(std::max(1.0, m.quality));
+}
+
+// Replicas with every modulus redrawn log-normally within its error and the plateaus
+// re-estimated, each minimised in a window around the main minimum.
+void Bootstrap(const std::vector<PressureCurve>& curves, const ExponentOptions& o, Exponents& e) {
+  if (o.bootstrap_replicas < 2) return;
+  Normal normal(o.seed);
+  auto window = [&](const CollapseMinimum& m) {
+    const double step = (o.beta_max - o.beta_min) / o.steps;
+    const double sigma = std::isfinite(m.curvature_error) ? m.curvature_error : step;
+    const double half =
+        std::clamp(12 * sigma * Widening(m), 6 * step, 0.25 * (o.beta_max - o.beta_min));
+    return std::pair{std::max(o.beta_min, m.beta - half), std::min(o.beta_max, m.beta + half)};
+  };
+  const auto [s_lo, s_hi] = window(e.storage.minimum);
+  const auto [l_lo, l_hi] = window(e.loss.minimum);
+  std::vector<double> storage, loss;
+  for (int r = 0; r < o.bootstrap_replicas; ++r) {
+    // Each modulus redrawn within its relative error, which the replica keeps.
+    std::vector<PressureCurve> replica = curves;
+    for (PressureCurve& c : replica) {
+      for (Amplitude& a : c.amps) {
+        const double rs = a.storage_err / a.storage, rl = a.loss_err / a.loss;
+        a.storage *= std::exp(rs * normal());
+        a.loss *= std::exp(rl * normal());
+        a.storage_err = rs * a.storage;
+        a.loss_err = rl * a.loss;
+      }
+    }
+    const std::vector<double> g_res = Plateaus(replica, o.plateau_x_max);
+    const CollapseMinimum ms = MinimiseQuality(CollapseData(replica, g_res, false), s_lo, s_hi, 40);
+    const CollapseMinimum ml = MinimiseQuality(CollapseData(replica, g_res, true), l_lo, l_hi, 40);
+    if (ms.ok) storage.push_back(ms.beta);
+    if (ml.ok) loss.push_back(ml.beta);
+  }
+  e.storage.bootstrap_error = StdDev(storage);
+  e.loss.bootstrap_error = StdDev(loss);
+}
+
+// Leave one pressure out (needs at least three pressures, so two remain to collapse).
+void Jackknife(const std::vector<PressureCurve>& curves, const ExponentOptions& o, Exponents& e) {
+  const std::size_t n = curves.size();
+  if (n < 3) return;
+  std::vector<double> storage, loss;
+  for (std::size_t drop = 0; drop < n; ++drop) {
+    std::vector<PressureCurve> rest;
+    for (std::size_t p = 0; p < n; ++p) {
+      if (p != drop) rest.push_back(curves[p]);
+    }
+    const std::vector<double> g_res = Plateaus(rest, o.plateau_x_max);
+    const CollapseMinimum ms =
+        MinimiseQuality(CollapseData(rest, g_res, false), o.beta_min, o.beta_max, o.steps);
+    const CollapseMinimum ml =
+        MinimiseQuality(CollapseData(rest, g_res, true), o.beta_min, o.beta_max, o.steps);
+    if (ms.ok && !ms.at_edge) storage.push_back(ms.beta);
+    if (ml.ok && !ml.at_edge) loss.push_back(ml.beta);
+  }
+  auto spread = [n](const std::vector<double>& b) {
+    if (b.size() != n) return kNaN;  // a failed leave-out: no honest jackknife
+    double mean = 0;
+    for (double x : b) mean += x;
+    mean /= static_cast<double>(n);
+    double ss = 0;
+    for (double x : b) ss += (x - mean) * (x - mean);
+    return std::sqrt(ss * static_cast<double>(n - 1) / static_cast<double>(n));
+  };
+  e.storage.jackknife_error = spread(storage);
+  e.loss.jackknife_error = spread(loss);
+}
+
+std::vector<Window> Variants(const std::vector<PressureCurve>& curves, double plateau_x_max) {
+  double lo = INFINITY, hi = -INFINITY;
+  for (const PressureCurve& c : curves) {
+    for (const Amplitude& a : c.amps) {
+      const double lx = std::log(a.gamma0 / c.pressure_hat);
+      lo = std::min(lo, lx);
+      hi = std::max(hi, lx);
+    }
+  }
+  const double quarter = 0.25 * (hi - lo);
+  return {
+      {"without the lowest quarter of ln(gamma0/P)", lo + quarter, INFINITY, plateau_x_max},
+      {"without the highest quarter of ln(gamma0/P)", -INFINITY, hi - quarter, plateau_x_max},
+      {"plateau_x_max / 3", -INFINITY, INFINITY, plateau_x_max / 3},
+      {"plateau_x_max * 3", -INFINITY, INFINITY, plateau_x_max * 3},
+  };
+}
+
+void Systematics(const std::vector<PressureCurve>& curves, const ExponentOptions& o, Exponents& e) {
+  for (Exponent* x : {&e.storage, &e.loss}) x->systematic_error = 0;
+  for (const Window& w : Variants(curves, o.plateau_x_max)) {
+    for (bool loss : {false, true}) {
+      Exponent& x = loss ? e.loss : e.storage;
+      const std::vector<CollapseCurve> data = WindowData(curves, w, loss);
+      Variant v{w.name, kNaN};
+      if (data.size() >= 2) {
+        const CollapseMinimum m = MinimiseQuality(data, o.beta_min, o.beta_max, o.steps);
+        if (m.ok && !m.at_edge) v.beta = m.beta;
+      }
+      if (std::isfinite(v.beta)) {
+        x.systematic_error = std::max(x.systematic_error, std::abs(v.beta - x.minimum.beta));
+      }
+      x.variants.push_back(v);
+    }
+  }
+}
+
+// The jackknife of n pressures is itself uncertain by about 1/sqrt(2(n-1)); it replaces the
+// (widened) statistical error only when larger beyond twice that, i.e. when the pressures
+// disagree more than the point errors allow.
+void CombineErrors(Exponent& x, std::size_t pressures) {
+  const CollapseMinimum& m = x.minimum;
+  double stat = m.curvature_error;
+  if (std::isfinite(x.bootstrap_error)) {
+    stat = std::isfinite(stat) ? std::max(stat, x.bootstrap_error) : x.bootstrap_error;
+  }
+  stat *= Widening(m);
+  if (std::isfinite(x.jackknife_error) && pressures >= 3) {
+    const double noise = 1 / std::sqrt(2.0 * static_cast<double>(pressures - 1));
+    if (!std::isfinite(stat) || x.jackknife_error > (1 + 2 * noise) * stat) {
+      stat = x.jackknife_error;
+    }
+  }
+  x.error = stat;
+}
+
+}  // namespace
+
+std::vector<CollapseCurve> CollapseData(const std::vector<PressureCurve>& curves,
+                                        const std::vector<double>& g_res, bool loss) {
+  std::vector<CollapseCurve> out;
+  for (std::size_t p = 0; p < curves.size(); ++p) {
+    CollapseCurve c;
+    c.log_p = std::log(curves[p].pressure_hat);
+    for (const Amplitude& a : curves[p].amps) {
+      const double g = loss ? a.loss : a.storage;
+      const double rel = (loss ? a.loss_err : a.storage_err) / g;
+      c.log_gamma0.push_back(std::log(a.gamma0));
+      c.log_y.push_back(std::log(g / g_res[p]));
+      c.var_log_y.push_back(rel * rel);
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+Exponents FitExponents(const std::vector<PressureCurve>& curves, const ExponentOptions& o) {
+  Exponents e;
+  const std::vector<double> g_res = Plateaus(curves, o.plateau_x_max);
+  e.storage.minimum =
+      MinimiseQuality(CollapseData(curves, g_res, false), o.beta_min, o.beta_max, o.steps);
+  e.loss.minimum =
+      MinimiseQuality(CollapseData(curves, g_res, true), o.beta_min, o.beta_max, o.steps);
+  if (!e.storage.minimum.ok || !e.loss.minimum.ok) return e;
+  Bootstrap(curves, o, e);
+  Jackknife(curves, o, e);
+  Systematics(curves, o, e);
+  CombineErrors(e.storage, curves.size());
+  CombineErrors(e.loss, curves.size());
+  return e;
+}
+
+}  // namespace gs::fit::detail

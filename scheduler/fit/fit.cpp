@@ -1,0 +1,511 @@
+#include "fit/fit.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "fit/analysis.h"
+
+namespace gs::fit {
+namespace {
+
+using detail::Amplitude;
+using detail::Estimate;
+using detail::PressureCurve;
+using nlohmann::json;
+
+json Num(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
+json Est(const Estimate& e) {
+  return {{"value", Num(e.value)}, {"error", Num(e.error)}};
+}
+
+bool Same(double a, double b) {
+  return a == b || std::abs(a - b) <= 1e-9 * std::max(std::abs(a), std::abs(b));
+}
+
+std::string Describe(const ModulusPoint& p) {
+  std::ostringstream s;
+  s << "point";
+  if (!p.job_id.empty()) s << " " << p.job_id;
+  s << " (pressure_hat=" << p.pressure_hat << ", gamma0_eff=" << p.gamma0_eff << ", seed=" << p.seed
+    << ")";
+  return s.str();
+}
+
+// "" when the point can enter a fit, else why not.
+std::string Problem(const ModulusPoint& p) {
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  auto bad_error = [](double e) { return !std::isnan(e) && !(std::isfinite(e) && e > 0); };
+  std::string what;
+  if (!positive(p.pressure_hat))
+    what = "pressure_hat is not a positive number";
+  else if (!positive(p.gamma0_eff))
+    what = "gamma0_eff is not a positive number";
+  else if (!std::isfinite(p.storage_modulus))
+    what = "storage_modulus is not finite (NaN)";
+  else if (!std::isfinite(p.loss_modulus))
+    what = "loss_modulus is not finite (NaN)";
+  else if (!(p.storage_modulus > 0))
+    what = "storage_modulus is not positive";
+  else if (!(p.loss_modulus > 0))
+    what = "loss_modulus is not positive";
+  else if (bad_error(p.storage_modulus_err))
+    what = "storage_modulus_err is not positive";
+  else if (bad_error(p.loss_modulus_err))
+    what = "loss_modulus_err is not positive";
+  return what.empty() ? what : Describe(p) + ": " + what;
+}
+
+struct ErrorBook {
+  int assumed = 0, seed_averaged = 0, max_seeds = 1;
+  std::set<double> assumed_levels;
+};
+
+// Seed average of one (P, gamma0) (fit.h, "Seeds"); `value`/`error` pick storage or loss.
+void Average(const std::vector<const ModulusPoint*>& pts, double default_rel, bool loss,
+             double& mean, double& err, ErrorBook& book) {
+  const double n = static_cast<double>(pts.size());
+  double sum = 0, own2 = 0;
+  bool measured = true;
+  for (const ModulusPoint* p : pts) {
+    const double v = loss ? p->loss_modulus : p->storage_modulus;
+    double e = loss ? p->loss_modulus_err : p->storage_modulus_err;
+    const bool given = !std::isnan(e) && std::isnan(p->assumed_relative_error);
+    if (std::isnan(e)) e = default_rel * v;
+    if (!given) {
+      measured = false;
+      book.assumed_levels.insert(std::isnan(p->assumed_relative_error) ? default_rel
+                                                                       : p->assumed_relative_error);
+    }
+    sum += v;
+    own2 += e * e;
+  }
+  mean = sum / n;
+  const double own = std::sqrt(own2) / n;
+  double sem = 0;
+  if (pts.size() >= 2) {
+    double ss = 0;
+    for (const ModulusPoint* p : pts) {
+      const double v = loss ? p->loss_modulus : p->storage_modulus;
+      ss += (v - mean) * (v - mean);
+    }
+    sem = std::sqrt(ss / (n - 1) / n);
+  }
+  if (pts.size() >= 2 && !measured && sem > 0) {
+    err = sem;  // the seed-to-seed spread replaces an assumed error
+  } else {
+    err = std::max(sem, own);
+    if (!measured && !loss) ++book.assumed;
+  }
+}
+
+std::vector<PressureCurve> Curves(const std::vector<const ModulusPoint*>& pts, double default_rel,
+                                  ErrorBook& book) {
+  std::vector<const ModulusPoint*> sorted = pts;
+  std::sort(sorted.begin(), sorted.end(), [](const ModulusPoint* a, const ModulusPoint* b) {
+    return a->pressure_hat != b->pressure_hat ? a->pressure_hat < b->pressure_hat
+                                              : a->gamma0_eff < b->gamma0_eff;
+  });
+  std::vector<PressureCurve> curves;
+  for (std::size_t i = 0; i < sorted.size();) {
+    std::size_t j = i;
+    while (j < sorted.size() && Same(sorted[j]->pressure_hat, sorted[i]->pressure_hat) &&
+           Same(sorted[j]->gamma0_eff, sorted[i]->gamma0_eff)) {
+      ++j;
+    }
+    const std::vector<const ModulusPoint*> same(sorted.begin() + static_cast<std::ptrdiff_t>(i),
+                                                sorted.begin() + static_cast<std::ptrdiff_t>(j));
+    if (curves.empty() || !Same(curves.back().pressure_hat, sorted[i]->pressure_hat)) {
+      curves.push_back({sorted[i]->pressure_hat, {}});
+    }
+    Amplitude a;
+    a.gamma0 = sorted[i]->gamma0_eff;
+    a.seeds = static_cast<int>(same.size());
+    Average(same, default_rel, false, a.storage, a.storage_err, book);
+    Average(same, default_rel, true, a.loss, a.loss_err, book);
+    if (a.seeds > 1) ++book.seed_averaged;
+    book.max_seeds = std::max(book.max_seeds, a.seeds);
+    curves.back().amps.push_back(a);
+    i = j;
+  }
+  return curves;
+}
+
+json ExponentJson(const detail::Exponent& x) {
+  const detail::CollapseMinimum& m = x.minimum;
+  json variants = json::array();
+  for (const detail::Variant& v : x.variants) {
+    variants.push_back({{"window", v.window}, {"value", Num(v.beta)}});
+  }
+  return {{"value", Num(m.beta)},
+          {"error", Num(x.error)},
+          {"quality", Num(m.quality)},
+          {"curvature_error", Num(m.curvature_error)},
+          {"bootstrap_error", Num(x.bootstrap_error)},
+          {"jackknife_error", Num(x.jackknife_error)},
+          {"systematic_error", Num(x.systematic_error)},
+          {"terms", m.terms},
+          {"variants", variants}};
+}
+
+// Inverse-variance mean of per-pressure estimates, in ln when `log` (positive quantities).
+Estimate Combine(const std::vector<Estimate>& per_pressure, bool log) {
+  std::vector<double> v, e;
+  for (const Estimate& x : per_pressure) {
+    if (!x.ok() || !(x.error > 0) || (log && !(x.value > 0))) continue;
+    v.push_back(log ? std::log(x.value) : x.value);
+    e.push_back(log ? x.error / x.value : x.error);
+  }
+  if (v.empty()) return {};
+  const Estimate m = detail::WeightedMean(v, e);
+  if (!log) return m;
+  return {std::exp(m.value), std::exp(m.value) * m.error};
+}
+
+// Geometric mean and its standard error (from the spread) of positive values.
+Estimate GeometricMean(const std::vector<double>& values) {
+  std::vector<double> l;
+  for (double v : values) {
+    if (std::isfinite(v) && v > 0) l.push_back(std::log(v));
+  }
+  if (l.empty()) return {};
+  double mean = 0;
+  for (double x : l) mean += x;
+  mean /= static_cast<double>(l.size());
+  double ss = 0;
+  for (double x : l) ss += (x - mean) * (x - mean);
+  const double n = static_cast<double>(l.size());
+  const double se = l.size() >= 2 ? std::sqrt(ss / (n - 1) / n) : detail::kNaN;
+  return {std::exp(mean), std::exp(mean) * se};
+}
+
+struct GroupResult {
+  json doc;
+  // Per pressure, for the across-Omega fits: (pressure_hat, G''_0, x_c).
+  std::vector<std::array<double, 3>> loss_points;
+};
+
+// Derived quantities (fit.h): per pressure in gamma0/P, and moved onto the collapse variable
+// gamma0/P^beta (x P^(1 - beta)) where they describe the master curve.
+void Derived(const std::vector<PressureCurve>& curves, const std::vector<Estimate>& g_res,
+             const detail::Exponents& ex, const FitOptions& o, GroupResult& r) {
+  std::vector<Estimate> bend, bend_master, s_slope, l_slope, g0;
+  std::vector<double> peak_x, peak_master, peak_h, peak_rel, x_c;
+  json bend_pp = json::array(), peak_pp = json::array(), g0_pp = json::array(),
+       xc_pp = json::array();
+  for (std::size_t p = 0; p < curves.size(); ++p) {
+    const double ph = curves[p].pressure_hat;
+    const detail::CurveFeatures f = detail::AnalyseCurve(curves[p], g_res[p], o.tail_level);
+    bend.push_back(f.bending_point);
+    const double to_master = std::pow(ph, 1 - ex.storage.minimum.beta);
+    bend_master.push_back({f.bending_point.value * to_master, f.bending_point.error * to_master});
+    peak_master.push_back(f.peak_x * std::pow(ph, 1 - ex.loss.minimum.beta));
+    s_slope.push_back(f.storage_tail_slope);
+    l_slope.push_back(f.loss_tail_slope);
+    g0.push_back(f.loss_plateau);
+    peak_x.push_back(f.peak_x);
+    peak_h.push_back(f.peak_height);
+    peak_rel.push_back(f.peak_height / g_res[p].value);
+    x_c.push_back(f.x_c);
+    bend_pp.push_back({{"pressure_hat", ph},
+                       {"value", Num(f.bending_point.value)},
+                       {"error", Num(f.bending_point.error)}});
+    peak_pp.push_back({{"pressure_hat", ph}, {"x", Num(f.peak_x)}, {"height", Num(f.peak_height)}});
+    g0_pp.push_back({{"pressure_hat", ph},
+                     {"value", Num(f.loss_plateau.value)},
+                     {"error", Num(f.loss_plateau.error)}});
+    xc_pp.push_back({{"pressure_hat", ph}, {"value", Num(f.x_c)}});
+    r.loss_points.push_back({ph, f.loss_plateau.value, f.x_c});
+  }
+  json bending = Est(Combine(bend, true));
+  bending["units"] = "gamma0_eff/pressure_hat";
+  bending["collapsed"] = Est(Combine(bend_master, true));
+  bending["collapsed"]["units"] = "gamma0_eff/pressure_hat^beta_prime";
+  bending["per_pressure"] = bend_pp;
+  r.doc["bending_point"] = bending;
+  const Estimate px = GeometricMean(peak_x), hx = GeometricMean(peak_h),
+                 rx = GeometricMean(peak_rel);
+  r.doc["loss_peak"] = {{"x", Num(px.value)},
+                        {"x_error", Num(px.error)},
+                        {"height", Num(hx.value)},
+                        {"height_error", Num(hx.error)},
+                        {"height_over_g_res", Est(rx)},
+                        {"units", "gamma0_eff/pressure_hat"},
+                        {"collapsed_x", Est(GeometricMean(peak_master))},
+                        {"per_pressure", peak_pp}};
+  r.doc["large_amplitude_slopes"] = {{"storage", Est(Combine(s_slope, false))},
+                                     {"loss", Est(Combine(l_slope, false))}};
+  json plateau = Est(Combine(g0, false));
+  plateau["per_pressure"] = g0_pp;
+  r.doc["g_loss_plateau"] = plateau;
+  json xc = Est(GeometricMean(x_c));
+  xc["units"] = "gamma0_eff/pressure_hat";
+  xc["per_pressure"] = xc_pp;
+  r.doc["x_c"] = xc;
+}
+
+void CannotFit(GroupResult& r, const std::string& reason) {
+  r.doc["status"] = "cannot_fit";
+  r.doc["reason"] = reason;
+}
+
+std::string Pressures(const std::vector<PressureCurve>& curves) {
+  std::ostringstream s;
+  for (std::size_t i = 0; i < curves.size(); ++i) s << (i ? ", " : "") << curves[i].pressure_hat;
+  return s.str();
+}
+
+// Keeps the pressures that can be normalised; the others are listed with the reason.
+std::vector<PressureCurve> Usable(const std::vector<PressureCurve>& curves, const FitOptions& o,
+                                  std::vector<Estimate>& g_res, json& doc) {
+  std::vector<PressureCurve> kept;
+  json skipped = json::array(), plateaus = json::array();
+  for (const PressureCurve& c : curves) {
+    std::string why;
+    const detail::Plateau pl = detail::StoragePlateau(c, o.plateau_x_max);
+    if (static_cast<int>(c.amps.size()) < o.min_amplitudes_per_pressure) {
+      why = "only " + std::to_string(c.amps.size()) + " amplitude(s), fewer than " +
+            std::to_string(o.min_amplitudes_per_pressure);
+    } else if (!pl.estimate.ok()) {
+      why = "no amplitude with gamma0_eff/pressure_hat <= 1 for the G'_res plateau";
+    }
+    if (!why.empty()) {
+      skipped.push_back({{"pressure_hat", c.pressure_hat}, {"reason", why}});
+      continue;
+    }
+    kept.push_back(c);
+    g_res.push_back(pl.estimate);
+    plateaus.push_back({{"pressure_hat", c.pressure_hat},
+                        {"value", Num(pl.estimate.value)},
+                        {"error", Num(pl.estimate.error)},
+                        {"rule", pl.rule},
+                        {"points", pl.points}});
+  }
+  doc["skipped_pressures"] = skipped;
+  doc["g_res"]["plateaus"] = plateaus;
+  return kept;
+}
+
+std::string ExponentProblem(const char* name, const detail::CollapseMinimum& m,
+                            const FitOptions& o) {
+  std::ostringstream s;
+  if (!m.ok) {
+    s << name << ": " << m.problem;
+  } else if (m.flat) {
+    s << name << ": the collapse quality hardly changes over beta_range [" << o.beta_min << ", "
+      << o.beta_max << "], so the data do not determine the exponent (no amplitude past the "
+      << "bending point?)";
+  } else if (m.at_edge) {
+    s << name << ": the collapse quality is smallest at the edge of beta_range [" << o.beta_min
+      << ", " << o.beta_max << "]";
+  }
+  return s.str();
+}
+
+void FitGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& o, GroupResult& r) {
+  json& doc = r.doc;
+  ErrorBook book;
+  const std::vector<PressureCurve> all = Curves(pts, o.default_relative_error, book);
+  json levels = json::array();
+  for (double l : book.assumed_levels) levels.push_back(l);
+  doc["errors"] = {{"assumed_relative_error",
+                    levels.size() == 1 ? levels[0] : (levels.empty() ? json(nullptr) : levels)},
+                   {"amplitudes_with_assumed_error", book.assumed},
+                   {"seed_averaged_amplitudes", book.seed_averaged},
+                   {"max_seeds", book.max_seeds}};
+  std::vector<Estimate> g_res;
+  const std::vector<PressureCurve> curves = Usable(all, o, g_res, doc);
+  if (curves.size() < 2) {
+    CannotFit(r, curves.empty() ? "no pressure with enough amplitudes and a G'_res plateau"
+                                : "only one usable pressure (" + Pressures(curves) +
+                                      "); a collapse needs at least two");
+    return;
+  }
+  std::vector<double> ph;
+  for (const PressureCurve& c : curves) ph.push_back(c.pressure_hat);
+  const detail::LinearFit gf = detail::FitResidualModulus(ph, g_res);
+  if (gf.ok) {
+    doc["g_res"]["offset"] = Est({gf.coeffs[0], gf.errors[0]});
+    doc["g_res"]["sqrt_coeff"] = Est({gf.coeffs[1], gf.errors[1]});
+    doc["g_res"]["chi2"] = gf.chi2;
+    doc["g_res"]["dof"] = gf.dof;
+  }
+  detail::ExponentOptions eo;
+  eo.beta_min = o.beta_min;
+  eo.beta_max = o.beta_max;
+  eo.plateau_x_max = o.plateau_x_max;
+  eo.steps = o.beta_scan_steps;
+  eo.bootstrap_replicas = o.bootstrap_replicas;
+  eo.seed = o.bootstrap_seed;
+  const detail::Exponents ex = detail::FitExponents(curves, eo);
+  std::string why = ExponentProblem("beta'", ex.storage.minimum, o);
+  if (why.empty()) why = ExponentProblem("beta''", ex.loss.minimum, o);
+  if (!why.empty()) {
+    CannotFit(r, why);
+    return;
+  }
+  doc["beta_prime"] = ExponentJson(ex.storage);
+  doc["beta_double_prime"] = ExponentJson(ex.loss);
+  doc["pressures"] = curves.size();
+  Derived(curves, g_res, ex, o, r);
+  doc["status"] = o.provisional ? "provisional" : "final";
+  doc["reason"] = o.provisional ? json("the campaign's grid is not complete yet") : json(nullptr);
+}
+
+json EmptyGroup(const ModulusPoint& key, const std::vector<const ModulusPoint*>& pts) {
+  std::set<std::string> ids;
+  for (const ModulusPoint* p : pts) {
+    if (!p->job_id.empty()) ids.insert(p->job_id);
+  }
+  json doc = {
+      {"mu", Num(key.mu)},
+      {"omega_hat_over_2pi", Num(key.omega_hat_over_2pi)},
+      {"N", key.N},
+      {"status", "cannot_fit"},
+      {"reason", nullptr},
+      {"beta_prime", nullptr},
+      {"beta_double_prime", nullptr},
+      {"g_res", {{"offset", nullptr}, {"sqrt_coeff", nullptr}, {"plateaus", json::array()}}},
+      {"bending_point", nullptr},
+      {"loss_peak", nullptr},
+      {"large_amplitude_slopes", nullptr},
+      {"g_loss_plateau", nullptr},
+      {"x_c", nullptr},
+      {"across_omega", nullptr},
+      {"job_ids", json(std::vector<std::string>(ids.begin(), ids.end()))},
+      {"points", pts.size()}};
+  return doc;
+}
+
+// ln y = a_P + s ln Omega_hat, one intercept per pressure seen at >= 2 Omegas (fit.h).
+json AcrossOmegaFit(const std::vector<std::array<double, 3>>& pts, bool x_c) {
+  std::vector<double> pressures;
+  std::map<std::size_t, std::set<double>> omegas;  // pressure index -> Omegas
+  std::vector<std::array<double, 3>> used;         // (pressure index, omega_hat, value)
+  json points = json::array();
+  for (const auto& [omega2pi, ph, value] : pts) {
+    if (!(std::isfinite(value) && value > 0)) continue;
+    std::size_t k = 0;
+    while (k < pressures.size() && !Same(pressures[k], ph)) ++k;
+    if (k == pressures.size()) pressures.push_back(ph);
+    const double omega_hat = 2 * std::numbers::pi * omega2pi;
+    omegas[k].insert(omega_hat);
+    used.push_back({static_cast<double>(k), omega_hat, value});
+    points.push_back({{"omega_hat_over_2pi", omega2pi}, {"pressure_hat", ph}, {"value", value}});
+  }
+  std::vector<std::size_t> column(pressures.size(), SIZE_MAX);
+  std::size_t columns = 0;
+  for (std::size_t k = 0; k < pressures.size(); ++k) {
+    if (omegas[k].size() >= 2) column[k] = columns++;
+  }
+  std::vector<std::vector<double>> rows;
+  std::vector<double> y, s, ratio;
+  for (const auto& [kd, omega_hat, value] : used) {
+    ratio.push_back(value / omega_hat);
+    const std::size_t k = static_cast<std::size_t>(kd);
+    if (column[k] == SIZE_MAX) continue;
+    std::vector<double> row(columns + 1, 0.0);
+    row[column[k]] = 1;
+    row[columns] = std::log(omega_hat);
+    rows.push_back(row);
+    y.push_back(std::log(value));
+    s.push_back(1.0);
+  }
+  Estimate exponent;
+  if (columns > 0) {
+    // Unit weights: the error comes from the residuals alone.
+    const detail::LinearFit f = detail::WeightedLeastSquares(rows, y, s, true);
+    if (f.ok) exponent = {f.coeffs[columns], f.errors[columns]};
+  }
+  return {{"exponent", Est(exponent)},
+          {x_c ? "x_c_over_omega_hat" : "value_over_omega_hat", Est(GeometricMean(ratio))},
+          {"points", points}};
+}
+
+void AcrossOmega(std::vector<GroupResult>& groups) {
+  std::map<std::pair<double, int>, std::vector<std::size_t>> sets;  // (mu, N) -> groups
+  for (std::size_t i = 0; i < groups.size(); ++i) {
+    const json& d = groups[i].doc;
+    if (d["status"] == "cannot_fit" || !d["mu"].is_number()) continue;
+    sets[{d["mu"].get<double>(), d["N"].get<int>()}].push_back(i);
+  }
+  for (const auto& [key, members] : sets) {
+    std::set<double> omegas;
+    std::vector<std::array<double, 3>> g0, xc;
+    for (std::size_t i : members) {
+      const double w = groups[i].doc["omega_hat_over_2pi"].get<double>();
+      omegas.insert(w);
+      for (const auto& [ph, plateau, x] : groups[i].loss_points) {
+        g0.push_back({w, ph, plateau});
+        xc.push_back({w, ph, x});
+      }
+    }
+    if (omegas.size() < 2) continue;
+    const json across = {{"omegas", json(std::vector<double>(omegas.begin(), omegas.end()))},
+                         {"g_loss_plateau", AcrossOmegaFit(g0, false)},
+                         {"x_c", AcrossOmegaFit(xc, true)}};
+    for (std::size_t i : members) groups[i].doc["across_omega"] = across;
+  }
+}
+
+bool KeyLess(const ModulusPoint* a, const ModulusPoint* b) {
+  if (a->mu != b->mu) return a->mu < b->mu;
+  if (a->omega_hat_over_2pi != b->omega_hat_over_2pi) {
+    return a->omega_hat_over_2pi < b->omega_hat_over_2pi;
+  }
+  return a->N < b->N;
+}
+
+bool SameKey(const ModulusPoint* a, const ModulusPoint* b) {
+  return Same(a->mu, b->mu) && Same(a->omega_hat_over_2pi, b->omega_hat_over_2pi) && a->N == b->N;
+}
+
+}  // namespace
+
+json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options) {
+  std::vector<const ModulusPoint*> valid_key, bad_key;
+  for (const ModulusPoint& p : points) {
+    (std::isfinite(p.mu) && std::isfinite(p.omega_hat_over_2pi) ? valid_key : bad_key)
+        .push_back(&p);
+  }
+  std::stable_sort(valid_key.begin(), valid_key.end(), KeyLess);
+  std::vector<GroupResult> groups;
+  for (std::size_t i = 0; i < valid_key.size();) {
+    std::size_t j = i;
+    while (j < valid_key.size() && SameKey(valid_key[i], valid_key[j])) ++j;
+    const std::vector<const ModulusPoint*> pts(valid_key.begin() + static_cast<std::ptrdiff_t>(i),
+                                               valid_key.begin() + static_cast<std::ptrdiff_t>(j));
+    GroupResult r{EmptyGroup(*pts.front(), pts), {}};
+    std::string problem;
+    for (const ModulusPoint* p : pts) {
+      problem = Problem(*p);
+      if (!problem.empty()) break;
+    }
+    if (!problem.empty()) {
+      CannotFit(r, problem);
+    } else {
+      FitGroup(pts, options, r);
+    }
+    groups.push_back(std::move(r));
+    i = j;
+  }
+  AcrossOmega(groups);
+  json out = json::array();
+  for (GroupResult& g : groups) out.push_back(std::move(g.doc));
+  if (!bad_key.empty()) {
+    json doc = EmptyGroup(*bad_key.front(), bad_key);
+    doc["reason"] = Describe(*bad_key.front()) + ": mu or omega_hat_over_2pi is not finite";
+    out.push_back(std::move(doc));
+  }
+  return out;
+}
+
+}  // namespace gs::fit

@@ -1,0 +1,121 @@
+// Collapse fits of the storage and loss moduli of a campaign (seed paper Sec. III: eqs. sgs1-sgs4,
+// greseq, sgl1-sgl3, gls, gll; Appendix "Angular frequency dependence").
+//
+// A fit group is the shear jobs with the same (mu, Omega, N). The rules, each a choice made here:
+//
+// * Seeds. Points with the same (P, gamma0) are averaged over seeds. The averaged point's error is
+//   the standard error of the mean over seeds (the seed-to-seed spread / sqrt(n)); when the points
+//   carry their own errors, the larger of that and the propagated own errors. A point with one
+//   seed and no error gets default_relative_error * value; the output records that assumption.
+// * Validity. Every modulus must be finite and > 0 and every P, gamma0 finite and > 0, else the
+//   group is "cannot_fit" with a reason naming the point. Pressures with fewer than
+//   min_amplitudes_per_pressure amplitudes are left out (listed under "skipped_pressures"); fewer
+//   than two pressures left is "cannot_fit".
+// * Plateau G'_res(P). Weighted mean of G' over the amplitudes with gamma0/P <= plateau_x_max
+//   (0.1: an order of magnitude below the paper's bending point 1 < gamma0/P < 2); without such an
+//   amplitude, G' at the smallest amplitude if that has gamma0/P <= 1, else the pressure is left
+//   out. Its error is that of the weighted mean, widened by sqrt(chi2/dof) when the plateau points
+//   scatter more than their errors.
+// * G'_res/kn = G'_mu + a P^(1/2) (greseq; kn = 1): weighted least squares over the plateaus;
+//   standard errors from the covariance, widened by sqrt(chi2/dof) when that exceeds 1.
+// * Collapse. Each pressure's curve is normalised by its own plateau: y = G'/G'_res(P) (and
+//   G''/G'_res(P) for beta''), plotted as ln y against ln x, x = gamma0 / P^beta. Quality
+//   (Houdayer-Hartmann): for each point j of curve p, every other curve q whose x-range covers
+//   x_pj is interpolated there (linear in ln x of ln y, and of the variance with the same
+//   weights); Y_pj is the inverse-variance mean of those interpolants, dY_pj^2 its variance, and
+//   S = (1/N_terms) sum (ln y_pj - Y_pj)^2 / (d ln y_pj^2 + dY_pj^2) over the points that have at
+//   least one interpolant. S = 1 is ideal; beta values where fewer than half of the best overlap's
+//   terms exist are not considered.
+// * Minimum. A dense scan of S over [beta_min, beta_max] (beta_scan_steps steps), then a finer
+//   scan around the best grid point and a least-squares parabola through the fine points within
+//   ~3 sigma of the minimum: its vertex is beta, S there is "quality", and its curvature gives
+//   curvature_error = 1/sqrt(N_terms c2) (S ~ S_min + c2 (beta - beta*)^2, i.e. delta chi2 = 1).
+//   A minimum on the edge of the range, or an S that changes by less than delta chi2 = 4 over
+//   the whole range (no information on beta), is "cannot_fit".
+// * Errors. bootstrap_error: the spread of beta over replicas with every point redrawn within its
+//   error and the plateaus re-estimated (this carries the normalisation's uncertainty, which the
+//   curvature does not). jackknife_error: leave one pressure out (>= 3 pressures). The reported
+//   "error" is sqrt(max(1, S_min)) * max(curvature_error, bootstrap_error): when the curves do
+//   not collapse within their error bars (S_min > 1) the stated errors are too small by about
+//   sqrt(S_min). The jackknife replaces it when it is larger beyond its own uncertainty (by a
+//   factor above 1 + 2/sqrt(2(n-1)) for n pressures): then the pressures disagree with each
+//   other more than the point errors allow. systematic_error: the largest change of beta when the
+//   fitting window is changed (the lowest or the highest quarter of the ln(gamma0/P) range dropped,
+//   plateau_x_max divided or multiplied by 3); each variant is listed.
+// * Derived, per pressure and in units of gamma0/P (so they can be set beside the paper's
+//   values): the bending point of G' = where the plateau meets the x^-1 tail (G' = C P/gamma0,
+//   fitted with slope fixed to -1 on the points with G'/G'_res <= tail_level); the peak of G''
+//   (parabola in ln-ln through the largest interior point and its neighbours) and its height;
+//   the large-amplitude slopes of ln G', ln G'' against ln gamma0 (free slope on the tail points:
+//   G'/G'_res <= tail_level, and beyond the G'' peak G'' <= tail_level * peak); the crossover
+//   x_c (the geometric middle of the gamma0/P range where d ln G''/d ln gamma0 rises from 0.4 to
+//   0.8, the paper's definition, from slopes between neighbouring amplitudes below the peak); the
+//   G'' plateau G''_0 = the intercept of G'' = G''_0 + b gamma0 fitted on gamma0/P <= 2 x_c
+//   (regimes (i) + (ii)). Group values are inverse-variance means over pressures.
+// * Across Omega (groups of one (mu, N) with >= 2 Omegas): ln G''_0 and ln x_c against ln Omega
+//   with one intercept per pressure and a common slope (the paper: both proportional to Omega),
+//   and x_c / Omega_hat, G''_0 / Omega_hat (paper: x_c ~ Omega_hat xi_n with xi_n = 1).
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "dem/status.h"
+
+namespace gs::fit {
+
+inline constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+
+struct ModulusPoint {
+  double mu = 1, omega_hat_over_2pi = 1e-4;
+  int N = 0;
+  std::uint64_t seed = 0;
+  double pressure_hat = NaN, gamma0_eff = NaN, storage_modulus = NaN, loss_modulus = NaN;
+  double storage_modulus_err = NaN, loss_modulus_err = NaN;  // NaN: unknown
+  std::string job_id;
+  // Set (finite) when the errors above were not measured but assumed at this relative level,
+  // e.g. by ReadModuliCsv for a table without error columns; recorded in the fit output.
+  double assumed_relative_error = NaN;
+};
+
+struct FitOptions {
+  double beta_min = 0.5, beta_max = 2.0;
+  double default_relative_error = 0.05;
+  bool provisional = false;
+  double plateau_x_max = 0.1;  // gamma0/P below which G' counts as the plateau
+  double tail_level = 0.25;    // G'/G'_res (or G''/peak) below which a point is in the x^-1 tail
+  int min_amplitudes_per_pressure = 3;
+  int beta_scan_steps = 600;
+  int bootstrap_replicas = 64;  // 0: no bootstrap
+  std::uint64_t bootstrap_seed = 20240611;
+};
+
+// One JSON object per (mu, omega_hat_over_2pi, N) group, sorted; shape of DESIGN.md §2:
+// {"mu","omega_hat_over_2pi","N","status":"final"|"provisional"|"cannot_fit","reason",
+//  "beta_prime":{"value","error","quality","jackknife_error","systematic_error"},"beta_double_prime":{...},
+//  "g_res":{"offset":{"value","error"},"sqrt_coeff":{"value","error"},
+//  "plateaus":[{"pressure_hat","value","error"}]}, "bending_point", "loss_peak":{"x","height"},
+//  "large_amplitude_slopes":{...}, "g_loss_plateau", "x_c", "across_omega": {...}  (G''_0 and x_c
+//  against Omega across the groups of the same (mu, N), when >= 2 Omegas), "job_ids":[...],
+//  "points": n}
+// Exponent objects also hold "curvature_error", "bootstrap_error", "terms", "variants"; a value
+// that cannot be determined is null. "errors" records how point errors were obtained.
+nlohmann::json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options);
+
+// CSV with a header line naming the columns (any order): pressure_hat, gamma0_eff,
+// storage_modulus, loss_modulus; optionally mu, omega_hat_over_2pi, N, storage_modulus_err,
+// loss_modulus_err, seed, job_id. Without an error column (or with an empty cell) the error is
+// default_relative_error * value and the point records that. Blank lines and lines starting with
+// '#' are skipped. Errors name the line and column.
+dem::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
+                                                     double default_relative_error = 0.05);
+
+// Human-readable, with the paper's values beside: beta' = 1.00 ± 0.03, beta'' = 1.05 ± 0.01,
+// G'_mu = 0.26 ± 0.01, a = 1.49 ± 0.12.
+std::string FormatFitTable(const nlohmann::json& groups);
+
+}  // namespace gs::fit

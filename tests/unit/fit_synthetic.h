@@ -1,0 +1,88 @@
+// Synthetic moduli tables from known master curves, for the fit tests.
+//
+// G'  = G'_res(P) g1(x),  g1(x) = (1 + (x/1.5)^2)^(-1/2): a plateau bending into x^-1 at x = 1.5;
+// G'' = G'_res(P) g2(x),  g2(x) = (g0 + c x) / (1 + (x/4)^2): a plateau g0, a linear rise c x
+//       (crossover at x = g0/c), a peak at x ~ 4 and an x^-1 tail;
+// x = gamma0 / P^beta, G'_res = G'_mu + a sqrt(P). Every pressure shares one gamma0 grid, so the
+// scaled grids interleave as in a real sweep. Noise is multiplicative, log-normal.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "fit/fit.h"
+
+namespace gs::fit::testing {
+
+struct Synthetic {
+  double beta = 1.0;
+  double g_mu = 0.26, a = 1.49;  // G'_res = g_mu + a sqrt(P)
+  double bend = 1.5, peak = 4.0;
+  double g0 = 0.002, rise = 0.1;  // G'' plateau and linear-rise coefficient (over G'_res)
+  std::vector<double> pressures = {1e-4, 2.5e-4, 6e-4, 1.5e-3, 3.2e-3};
+  double gamma0_from = 1e-6, gamma0_to = 1e-1;
+  int amplitudes = 16;
+  double noise = 0.03;  // relative
+  bool with_errors = true;
+  double mu = 1, omega_hat_over_2pi = 1e-4;
+  int N = 512;
+  std::vector<std::uint64_t> seeds = {1};
+};
+
+inline double StorageMaster(const Synthetic& s, double x) {
+  return 1 / std::sqrt(1 + (x / s.bend) * (x / s.bend));
+}
+
+inline double LossMaster(const Synthetic& s, double x) {
+  return (s.g0 + s.rise * x) / (1 + (x / s.peak) * (x / s.peak));
+}
+
+// Normal deviates independent of the standard library's distribution implementation.
+class Gaussian {
+ public:
+  explicit Gaussian(std::uint64_t seed) : engine_(seed) {}
+  double operator()() {
+    const double u1 = (static_cast<double>(engine_() >> 11) + 0.5) * 0x1.0p-53;
+    const double u2 = static_cast<double>(engine_() >> 11) * 0x1.0p-53;
+    return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
+  }
+
+ private:
+  std::mt19937_64 engine_;
+};
+
+inline std::vector<ModulusPoint> Generate(const Synthetic& s, std::uint64_t rng_seed) {
+  Gaussian gauss(rng_seed);
+  std::vector<ModulusPoint> out;
+  for (std::uint64_t seed : s.seeds) {
+    for (double p : s.pressures) {
+      const double g_res = s.g_mu + s.a * std::sqrt(p);
+      for (int i = 0; i < s.amplitudes; ++i) {
+        const double gamma0 = s.gamma0_from * std::pow(s.gamma0_to / s.gamma0_from,
+                                                       static_cast<double>(i) / (s.amplitudes - 1));
+        const double x = gamma0 / std::pow(p, s.beta);
+        ModulusPoint m;
+        m.mu = s.mu;
+        m.omega_hat_over_2pi = s.omega_hat_over_2pi;
+        m.N = s.N;
+        m.seed = seed;
+        m.pressure_hat = p;
+        m.gamma0_eff = gamma0;
+        m.storage_modulus = g_res * StorageMaster(s, x) * std::exp(s.noise * gauss());
+        m.loss_modulus = g_res * LossMaster(s, x) * std::exp(s.noise * gauss());
+        if (s.with_errors) {
+          m.storage_modulus_err = s.noise * m.storage_modulus;
+          m.loss_modulus_err = s.noise * m.loss_modulus;
+        }
+        m.job_id = "p" + std::to_string(p) + "-g" + std::to_string(i) + "-s" + std::to_string(seed);
+        out.push_back(m);
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace gs::fit::testing

@@ -1,0 +1,7 @@
+#include "fit/fit.h"
+
+#include <gtest/gtest.h>
+
+TEST(Fit, Placeholder) {
+  SUCCEED();
+}
