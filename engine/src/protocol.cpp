@@ -150,7 +150,8 @@ double Preparation::progress() const {
 Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {
   const PreparationParams& pp = job_.prep;
   while (*used < max_steps && stage_ == Stage::kGrowth) {
-    if (relax_steps_ == 0) {
+    if (relax_steps_ == 0 && !radii_set_) {
+      radii_set_ = true;
       // Start of an increment: set every radius exactly, so no rounding accumulates.
       const double shrink = (increments_total_ - increments_done_ - 1) * pp.growth_increment;
       std::vector<double> radius(job_.N);
@@ -159,15 +160,25 @@ Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {
       }
       world_.SetRadii(radius);
     }
-    const std::int64_t chunk = std::min<std::int64_t>(kGrowthCheckEvery - 1, max_steps - *used);
-    world_.Step(chunk);
+    // Checks sit at fixed step counts within a relaxation, so that chunking (checkpoints,
+    // progress) never changes the trajectory.
+    const std::int64_t to_check = kGrowthCheckEvery - 1 - relax_steps_ % kGrowthCheckEvery;
+    const std::int64_t chunk = std::min(to_check, max_steps - *used);
+    if (chunk > 0) {
+      world_.Step(chunk);
+      *used += chunk;
+      relax_steps_ += chunk;
+      growth_steps_ += chunk;
+      continue;
+    }
     const Observables o = world_.StepObserved();
-    *used += chunk + 1;
-    relax_steps_ += chunk + 1;
-    growth_steps_ += chunk + 1;
+    ++*used;
+    ++relax_steps_;
+    ++growth_steps_;
     if (o.vn / job_.N < pp.growth_vn_tol) {
       ++increments_done_;
       relax_steps_ = 0;
+      radii_set_ = false;
       if (increments_done_ == increments_total_) {
         stage_ = Stage::kCompression;
         world_.SetFriction(pp.mu_compression);
@@ -246,6 +257,7 @@ std::string Preparation::Save() const {
   w.Put(compression_steps_);
   w.Put(window_steps_);
   w.Put(last_window_vn_);
+  w.Put(static_cast<std::uint8_t>(radii_set_));
   w.PutString(world_.Save());
   return std::move(w.buffer());
 }
@@ -267,6 +279,9 @@ Result<Preparation> Preparation::Load(std::string_view bytes) {
   r.Get(&p.compression_steps_);
   r.Get(&p.window_steps_);
   r.Get(&p.last_window_vn_);
+  std::uint8_t radii_set = 0;
+  r.Get(&radii_set);
+  p.radii_set_ = radii_set != 0;
   std::string world;
   r.GetString(&world);
   if (!r.ok() || !r.at_end()) return Status::Corruption("preparation state truncated");

@@ -62,6 +62,7 @@ class Preparation {
   std::int64_t compression_steps_ = 0;
   std::int64_t window_steps_ = 0;
   double last_window_vn_ = -1;
+  bool radii_set_ = false;            // the current increment's radii are in place
 };
 
 // One time sample of the shear stage.

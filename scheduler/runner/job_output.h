@@ -1,0 +1,33 @@
+// What a finished job leaves behind: result.json (the summary, with units) and job.h5 (every
+// parameter as attributes; time series, moduli, angular distributions and snapshots as
+// datasets). The layout is documented in README.md ("Files").
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "dem/protocol.h"
+#include "dem/status.h"
+
+namespace gs {
+
+struct PreparationInfo {
+  std::string prep_key;
+  std::int64_t growth_steps = 0, compression_steps = 0;
+};
+
+nlohmann::json ResultJson(const dem::JobParams& job, const std::string& job_key,
+                          const PreparationInfo& prep, const dem::ShearResult& r);
+
+// Writes path via path.tmp and a rename.
+dem::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
+                       const std::string& job_key, const PreparationInfo& prep,
+                       const dem::ShearResult& r, const nlohmann::json& result);
+
+// The prepared packing as a readable HDF5 file (positions, diameters, walls).
+dem::Status WritePreparedH5(const std::string& path, const dem::JobParams& job,
+                            const std::string& prep_key, const dem::World& world,
+                            double box_length, const PreparationInfo& prep);
+
+}  // namespace gs
