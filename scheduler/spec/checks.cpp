@@ -27,7 +27,7 @@ std::size_t EditDistance(std::string_view a, std::string_view b) {
 }
 
 // Strings here are built with append: operator+ chains trip GCC 12's -Wrestrict at -O3.
-std::string UnknownFieldReason(std::string_view key, const std::vector<std::string_view>& known) {
+std::string UnknownFieldReason(std::string_view key, std::span<const std::string_view> known) {
   std::string reason = "unknown field";
   for (std::string_view k : known) {
     if (EditDistance(key, k) <= 2)
@@ -86,7 +86,7 @@ void Checker::Add(std::string field, std::string reason) {
 }
 
 const json* Checker::ReadObject(const json& v, const std::string& path,
-                                const std::vector<std::string_view>& known) {
+                                std::span<const std::string_view> known) {
   if (!v.is_object()) {
     Add(path, "must be an object, got " + TypeOf(v));
     return nullptr;

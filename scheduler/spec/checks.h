@@ -4,6 +4,7 @@
 #include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -26,7 +27,7 @@ class Checker {
 
   // The object itself, or nullptr; unknown keys are problems.
   const nlohmann::json* ReadObject(const nlohmann::json& v, const std::string& path,
-                                   const std::vector<std::string_view>& known);
+                                   std::span<const std::string_view> known);
   std::optional<double> ReadNumber(const nlohmann::json& v, const std::string& path,
                                    const NumberRange& range);
   std::optional<std::string> ReadString(const nlohmann::json& v, const std::string& path);

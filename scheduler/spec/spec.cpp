@@ -1,5 +1,6 @@
 #include "spec/spec.h"
 
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <string_view>
@@ -22,11 +23,12 @@ using spec_internal::ProtocolField;
 
 constexpr std::size_t kMaxNameLength = 200;
 
-const std::vector<std::string_view> kSweepKeys = {"name", "grid", "system", "protocol", "fit"};
-const std::vector<std::string_view> kSystemKeys = {"N", "seeds"};
-const std::vector<std::string_view> kFitKeys = {"beta_range"};
-const std::vector<std::string_view> kSpaceKinds = {"logspace", "linspace"};
-const std::vector<std::string_view> kSpaceKeys = {"from", "to", "num"};
+constexpr std::array<std::string_view, 5> kSweepKeys = {"name", "grid", "system", "protocol",
+                                                        "fit"};
+constexpr std::array<std::string_view, 2> kSystemKeys = {"N", "seeds"};
+constexpr std::array<std::string_view, 1> kFitKeys = {"beta_range"};
+constexpr std::array<std::string_view, 2> kSpaceKinds = {"logspace", "linspace"};
+constexpr std::array<std::string_view, 3> kSpaceKeys = {"from", "to", "num"};
 
 // The job spec's own fields; "protocol" is read like a sweep spec's.
 struct JobField {
