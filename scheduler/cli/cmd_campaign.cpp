@@ -1,0 +1,565 @@
+// grainsweep run | serve | submit | status | cancel | resume | fits: campaigns over the job
+// store, in this process (run, serve, --db) or through a server's HTTP API (--server).
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "api/client.h"
+#include "api/server.h"
+#include "cli/commands.h"
+#include "fit/fit.h"
+#include "pool/fits.h"
+#include "pool/job_runner.h"
+#include "pool/pool.h"
+#include "pool/views.h"
+#include "spec/spec.h"
+#include "store/store.h"
+#include "store/submit.h"
+
+namespace gs::cli {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kDefaultDb = "grainsweep.db";
+constexpr const char* kDefaultData = "grainsweep-data";
+
+std::atomic<bool> g_stop{false};
+
+void OnStopSignal(int) {
+  g_stop.store(true);
+}
+
+void InstallStopHandlers() {
+  g_stop.store(false);
+  struct sigaction sa {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+}
+
+bool ReadFile(const std::string& path, std::string& out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::stringstream s;
+  s << in.rdbuf();
+  out = s.str();
+  return true;
+}
+
+// ---- runner and fitter of this binary --------------------------------------------------------
+
+// GRAINSWEEP_FAKE_RUNNER=1 (test-only) swaps the engine for the deterministic fake runner;
+// GRAINSWEEP_FAKE_RUNNER_MS sets its time per job (default 300 ms).
+pool::JobRunner ProductionRunner() {
+  const char* fake = std::getenv("GRAINSWEEP_FAKE_RUNNER");
+  if (fake && std::string(fake) == "1") {
+    pool::FakeRunnerOptions o;
+    if (const char* ms = std::getenv("GRAINSWEEP_FAKE_RUNNER_MS")) {
+      o.duration = std::chrono::milliseconds(std::max(1L, std::atol(ms)));
+    } else {
+      o.duration = std::chrono::milliseconds(300);
+    }
+    o.steps = 5;
+    return pool::FakeRunner(o);
+  }
+  return pool::EngineRunner();
+}
+
+json FitRows(const std::vector<store::ResultRow>& rows, const pool::FitRequest& request) {
+  std::vector<fit::ModulusPoint> points;
+  points.reserve(rows.size());
+  for (const store::ResultRow& r : rows) {
+    fit::ModulusPoint p;
+    p.mu = r.point.mu;
+    p.omega_hat_over_2pi = r.point.omega_hat_over_2pi;
+    p.N = r.point.n;
+    p.seed = static_cast<std::uint64_t>(r.point.seed);
+    p.pressure_hat = r.point.pressure_hat;
+    p.gamma0_eff = r.point.gamma0_eff;
+    p.storage_modulus = r.columns.storage_modulus.value_or(fit::NaN);
+    p.loss_modulus = r.columns.loss_modulus.value_or(fit::NaN);
+    p.storage_modulus_err = r.columns.storage_modulus_err.value_or(fit::NaN);
+    p.loss_modulus_err = r.columns.loss_modulus_err.value_or(fit::NaN);
+    p.job_id = std::to_string(r.job_id);
+    points.push_back(std::move(p));
+  }
+  fit::FitOptions options;
+  options.beta_min = request.beta_min;
+  options.beta_max = request.beta_max;
+  options.provisional = request.provisional;
+  return fit::FitGroups(points, options);
+}
+
+pool::Fitter ProductionFitter() {
+  return FitRows;
+}
+
+// ---- shared options ----------------------------------------------------------------------------
+
+struct Target {
+  std::string server;  // http://host:port, or "" for the database
+  std::string db = kDefaultDb;
+  std::string token_file;
+};
+
+void AddTargetOptions(CLI::App* cmd, Target& t) {
+  auto* server =
+      cmd->add_option("--server", t.server, "URL of a grainsweep serve (http://host:port)");
+  auto* db = cmd->add_option("--db", t.db, "the SQLite database (when no --server)")
+                 ->capture_default_str();
+  server->excludes(db);
+  cmd->add_option("--token-file", t.token_file, "file holding the server's bearer token");
+}
+
+// Exit status of a Status: invalid input and unknown ids 2, everything else 1.
+int ExitOf(const dem::Status& s) {
+  if (s.ok()) return 0;
+  if (s.code() == dem::StatusCode::kInvalidArgument || s.code() == dem::StatusCode::kNotFound) {
+    return 2;
+  }
+  return 1;
+}
+
+int ExitOfHttp(int status) {
+  if (status >= 200 && status < 300) return 0;
+  if (status == 400 || status == 404 || status == 413 || status == 422) return 2;
+  return 1;
+}
+
+int Fail(const std::string& cmd, const dem::Status& s) {
+  std::cerr << "grainsweep " << cmd << ": " << s.message() << "\n";
+  return ExitOf(s);
+}
+
+dem::Result<std::unique_ptr<store::Store>> OpenStore(const std::string& path) {
+  return store::Store::Open(path);
+}
+
+dem::Result<std::unique_ptr<api::ApiClient>> MakeClient(const Target& t) {
+  std::string token;
+  if (!t.token_file.empty()) {
+    auto read = api::ReadTokenFile(t.token_file);
+    if (!read.ok()) return read.status();
+    token = *read;
+  }
+  return std::make_unique<api::ApiClient>(t.server, token);
+}
+
+// Parses SPEC.json; on problems prints them (naming the fields) and returns nullopt.
+std::optional<SweepSpec> LoadSpec(const std::string& cmd, const std::string& path,
+                                  std::string* text_out = nullptr) {
+  std::string text;
+  if (!ReadFile(path, text)) {
+    std::cerr << "grainsweep " << cmd << ": cannot read " << path << "\n";
+    return std::nullopt;
+  }
+  auto spec = ParseSweepSpec(text);
+  if (!spec.ok()) {
+    std::cerr << "grainsweep " << cmd << ": invalid sweep spec " << path << ":\n";
+    for (const Problem& p : spec.problems) {
+      std::cerr << "  " << (p.field.empty() ? "(document)" : p.field) << ": " << p.reason << "\n";
+    }
+    return std::nullopt;
+  }
+  if (text_out) *text_out = text;
+  return std::move(spec.value);
+}
+
+void PrintFits(const json& fits, bool as_json) {
+  if (as_json) {
+    std::cout << fits.dump(2) << "\n";
+  } else {
+    std::cout << fit::FormatFitTable(fits);
+  }
+}
+
+// ---- run
+// ------------------------------------------------------------------------------------------
+
+struct RunOptions {
+  std::string spec_file;
+  std::string db = kDefaultDb;
+  std::string data = kDefaultData;
+  int workers = 0;
+  int max_attempts = 3;
+};
+
+std::string StageOf(store::Store& store, std::int64_t campaign) {
+  auto running = store.ListCampaignJobs(campaign, store::JobState::kRunning, 0, 1);
+  if (!running.ok() || running->jobs.empty()) return "";
+  const store::Job& j = running->jobs.front();
+  return std::string(store::KindName(j.kind)) + (j.stage.empty() ? "" : "/" + j.stage);
+}
+
+int Run(const RunOptions& o) {
+  auto spec = LoadSpec("run", o.spec_file);
+  if (!spec) return 2;
+  auto opened = OpenStore(o.db);
+  if (!opened.ok()) return Fail("run", opened.status());
+  store::Store& store = **opened;
+  auto submitted = store::SubmitSpec(store, *spec, o.max_attempts);
+  if (!submitted.ok()) return Fail("run", submitted.status());
+  const std::int64_t id = submitted->campaign_id;
+  if (submitted->created) {
+    std::cerr << "campaign " << id << " (" << spec->name << "): " << submitted->jobs_total
+              << " jobs, " << submitted->jobs_new << " new\n";
+  } else {
+    dem::Status resumed = store.ResumeCampaign(id, "grainsweep run again");
+    std::cerr << "campaign " << id << " (" << spec->name << "): resuming"
+              << (resumed.ok() ? " (failed and cancelled jobs re-queued)" : "") << "\n";
+  }
+
+  InstallStopHandlers();
+  pool::PoolOptions po;
+  po.workers = o.workers;
+  po.data_dir = o.data;
+  po.campaign = id;
+  pool::WorkerPool workers(store, ProductionRunner(), po, ProductionFitter());
+  dem::Status started = workers.Start();
+  if (!started.ok()) return Fail("run", started);
+
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  std::int64_t last_done = -1;
+  auto last_line = std::chrono::steady_clock::now() - std::chrono::hours(1);
+  std::optional<store::CampaignSummary> summary;
+  for (;;) {
+    auto s = store.Summarize(id);
+    if (s.ok()) {
+      summary = *s;
+      const auto now = std::chrono::steady_clock::now();
+      const bool finished = s->counts.pending + s->counts.running == 0;
+      std::string line = "[" + StageOf(store, id) + "] " + std::to_string(s->counts.done) + "/" +
+                         std::to_string(s->counts.total()) + " jobs done";
+      char pct[32];
+      std::snprintf(pct, sizeof pct, "  %5.1f%%", 100.0 * s->progress);
+      line += pct;
+      line += "  ETA " + (s->eta_s ? pool::FormatDuration(*s->eta_s) : std::string("-"));
+      if (s->counts.failed) line += "  failed " + std::to_string(s->counts.failed);
+      if (tty) {
+        std::cerr << "\r\033[K" << line << std::flush;
+      } else if (s->counts.done != last_done || now - last_line > std::chrono::seconds(30) ||
+                 finished) {
+        std::cerr << line << "\n";
+        last_line = now;
+      }
+      last_done = s->counts.done;
+      if (finished) break;
+    }
+    if (g_stop.load()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(tty ? 250 : 500));
+  }
+  if (tty) std::cerr << "\n";
+  const bool interrupted = g_stop.load();
+  if (interrupted) std::cerr << "stopping: running jobs write a checkpoint...\n";
+  workers.Shutdown();
+  if (interrupted) {
+    std::cerr << "interrupted; campaign " << id << " keeps what is done. Run the same command "
+              << "again to resume:\n  grainsweep run " << o.spec_file << " --db " << o.db
+              << " --data " << o.data << "\n";
+    return 1;
+  }
+  auto fits = pool::CampaignFitsJson(store, id, ProductionFitter());
+  if (fits.ok()) PrintFits(*fits, false);
+  auto final_summary = store.Summarize(id);
+  if (final_summary.ok()) summary = *final_summary;
+  if (summary && summary->counts.failed > 0) {
+    std::cerr << "campaign " << id << ": " << summary->counts.failed << " jobs failed:\n";
+    auto failed = store.ListCampaignJobs(id, store::JobState::kFailed, 0, 10);
+    if (failed.ok()) {
+      for (const auto& j : failed->jobs) {
+        std::cerr << "  job " << j.id << " (" << store::KindName(j.kind) << "): " << j.error
+                  << "\n";
+      }
+    }
+    std::cerr << "re-run them with: grainsweep resume " << id << " --db " << o.db
+              << " and grainsweep run again\n";
+    return 1;
+  }
+  return 0;
+}
+
+// ---- serve
+// ----------------------------------------------------------------------------------------
+
+struct ServeOptions {
+  std::string db = kDefaultDb;
+  std::string data = kDefaultData;
+  int workers = 0;
+  std::string bind = "127.0.0.1";
+  int port = 8321;
+  std::string token_file;
+  int max_attempts = 3;
+};
+
+int Serve(const ServeOptions& o) {
+  api::ApiOptions ao;
+  if (!o.token_file.empty()) {
+    auto token = api::ReadTokenFile(o.token_file);
+    if (!token.ok()) return Fail("serve", token.status());
+    ao.token = *token;
+  }
+  auto opened = OpenStore(o.db);
+  if (!opened.ok()) return Fail("serve", opened.status());
+  store::Store& store = **opened;
+  InstallStopHandlers();
+  pool::PoolOptions po;
+  po.workers = o.workers;
+  po.data_dir = o.data;
+  pool::WorkerPool workers(store, ProductionRunner(), po, ProductionFitter());
+  dem::Status started = workers.Start();
+  if (!started.ok()) return Fail("serve", started);
+  ao.bind = o.bind;
+  ao.port = o.port;
+  ao.max_attempts = o.max_attempts;
+  ao.fitter = ProductionFitter();
+  api::ApiServer server(store, &workers, ao);
+  started = server.Start();
+  if (!started.ok()) {
+    workers.Shutdown();
+    return Fail("serve", started);
+  }
+  std::cerr << "grainsweep serve: http://" << o.bind << ":" << server.port() << "/ (db " << o.db
+            << ", data " << o.data << ", " << workers.workers() << " workers"
+            << (ao.token.empty() ? "" : ", token required") << ")" << std::endl;
+  while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  std::cerr << "grainsweep serve: stopping; running jobs write a checkpoint..." << std::endl;
+  server.Stop();
+  workers.Shutdown();
+  std::cerr << "grainsweep serve: stopped" << std::endl;
+  return 0;
+}
+
+// ---- client commands
+// ------------------------------------------------------------------------------
+
+int Submit(const std::string& spec_file, const Target& t) {
+  std::string text;
+  if (!t.server.empty()) {
+    if (!ReadFile(spec_file, text)) {
+      std::cerr << "grainsweep submit: cannot read " << spec_file << "\n";
+      return 2;
+    }
+    auto client = MakeClient(t);
+    if (!client.ok()) return Fail("submit", client.status());
+    auto reply = (*client)->Post("/api/campaigns", text);
+    if (!reply.ok()) return Fail("submit", reply.status());
+    if (reply->status != 200 && reply->status != 201) {
+      std::cerr << "grainsweep submit: " << api::ReplyError(*reply) << "\n";
+      return ExitOfHttp(reply->status);
+    }
+    std::cout << reply->json.value("id", 0LL) << "\n";
+    return 0;
+  }
+  auto spec = LoadSpec("submit", spec_file);
+  if (!spec) return 2;
+  auto opened = OpenStore(t.db);
+  if (!opened.ok()) return Fail("submit", opened.status());
+  auto submitted = store::SubmitSpec(**opened, *spec);
+  if (!submitted.ok()) return Fail("submit", submitted.status());
+  std::cout << submitted->campaign_id << "\n";
+  return 0;
+}
+
+// GET `path` from the server, or compute `local` from the database.
+int Show(const std::string& cmd, const Target& t, const std::string& path,
+         const std::function<dem::Result<json>(store::Store&)>& local, json& out) {
+  if (!t.server.empty()) {
+    auto client = MakeClient(t);
+    if (!client.ok()) return Fail(cmd, client.status());
+    auto reply = (*client)->Get(path);
+    if (!reply.ok()) return Fail(cmd, reply.status());
+    if (reply->status != 200) {
+      std::cerr << "grainsweep " << cmd << ": " << api::ReplyError(*reply) << "\n";
+      return ExitOfHttp(reply->status);
+    }
+    out = reply->json;
+    return 0;
+  }
+  auto opened = OpenStore(t.db);
+  if (!opened.ok()) return Fail(cmd, opened.status());
+  auto r = local(**opened);
+  if (!r.ok()) return Fail(cmd, r.status());
+  out = std::move(r).value();
+  return 0;
+}
+
+void PrintCampaignLine(const json& c) {
+  char buf[512];
+  const json& jobs = c["jobs"];
+  std::snprintf(
+      buf, sizeof buf, "%-5lld %-24s %-10s %6lld/%-6lld %5.1f%%  ETA %s", c.value("id", 0LL),
+      c.value("name", std::string()).c_str(), c.value("state", std::string()).c_str(),
+      jobs.value("done", 0LL), jobs.value("total", 0LL), 100.0 * c.value("progress", 0.0),
+      c["eta_s"].is_number() ? pool::FormatDuration(c["eta_s"].get<double>()).c_str() : "-");
+  std::cout << buf;
+  if (jobs.value("failed", 0LL)) std::cout << "  failed " << jobs.value("failed", 0LL);
+  if (jobs.value("cancelled", 0LL)) std::cout << "  cancelled " << jobs.value("cancelled", 0LL);
+  std::cout << "\n";
+}
+
+int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
+  json out;
+  int rc = 0;
+  if (id) {
+    rc = Show(
+        "status", t, "/api/campaigns/" + std::to_string(*id),
+        [&](store::Store& s) -> dem::Result<json> {
+          auto summary = s.Summarize(*id);
+          if (!summary.ok()) return summary.status();
+          return pool::CampaignJson(*summary);
+        },
+        out);
+  } else {
+    rc = Show(
+        "status", t, "/api/campaigns",
+        [&](store::Store& s) -> dem::Result<json> {
+          auto all = s.SummarizeAll();
+          if (!all.ok()) return all.status();
+          json list = json::array();
+          for (const auto& c : *all) list.push_back(pool::CampaignJson(c));
+          return json{{"campaigns", list}};
+        },
+        out);
+  }
+  if (rc != 0) return rc;
+  if (as_json) {
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  if (id) {
+    PrintCampaignLine(out);
+  } else {
+    if (out["campaigns"].empty()) std::cout << "no campaigns\n";
+    for (const auto& c : out["campaigns"]) PrintCampaignLine(c);
+  }
+  return 0;
+}
+
+int Action(const std::string& cmd, std::int64_t id, const Target& t) {
+  json out;
+  if (!t.server.empty()) {
+    auto client = MakeClient(t);
+    if (!client.ok()) return Fail(cmd, client.status());
+    auto reply = (*client)->Post("/api/campaigns/" + std::to_string(id) + "/" + cmd, "");
+    if (!reply.ok()) return Fail(cmd, reply.status());
+    if (reply->status != 200) {
+      std::cerr << "grainsweep " << cmd << ": " << api::ReplyError(*reply) << "\n";
+      return ExitOfHttp(reply->status);
+    }
+    out = reply->json;
+  } else {
+    auto opened = OpenStore(t.db);
+    if (!opened.ok()) return Fail(cmd, opened.status());
+    store::Store& s = **opened;
+    dem::Status done = cmd == "cancel" ? s.CancelCampaign(id, "grainsweep cancel")
+                                       : s.ResumeCampaign(id, "grainsweep resume");
+    if (!done.ok()) return Fail(cmd, done);
+    auto summary = s.Summarize(id);
+    if (!summary.ok()) return Fail(cmd, summary.status());
+    out = pool::CampaignJson(*summary);
+  }
+  PrintCampaignLine(out);
+  return 0;
+}
+
+int Fits(std::int64_t id, bool as_json, const Target& t) {
+  json out;
+  int rc = Show(
+      "fits", t, "/api/campaigns/" + std::to_string(id) + "/fits",
+      [&](store::Store& s) { return pool::CampaignFitsJson(s, id, ProductionFitter()); }, out);
+  if (rc != 0) return rc;
+  PrintFits(out, as_json);
+  return 0;
+}
+
+}  // namespace
+
+void AddCampaignCommands(CLI::App& app, int& exit_code) {
+  {
+    auto o = std::make_shared<RunOptions>();
+    CLI::App* cmd = app.add_subcommand(
+        "run", "submit or resume a campaign, work to the end in this process, print the fits");
+    cmd->add_option("SPEC.json", o->spec_file, "the sweep spec")->required();
+    cmd->add_option("--db", o->db, "the SQLite database")->capture_default_str();
+    cmd->add_option("--data", o->data, "the data directory")->capture_default_str();
+    cmd->add_option("--workers", o->workers, "worker threads (default: cores)")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+    cmd->callback([o, &exit_code] { exit_code = Run(*o); });
+  }
+  {
+    auto o = std::make_shared<ServeOptions>();
+    CLI::App* cmd = app.add_subcommand("serve", "run workers and the HTTP API");
+    cmd->add_option("--db", o->db, "the SQLite database")->capture_default_str();
+    cmd->add_option("--data", o->data, "the data directory")->capture_default_str();
+    cmd->add_option("--workers", o->workers, "worker threads (default: cores)")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--bind", o->bind, "address to listen on")->capture_default_str();
+    cmd->add_option("--port", o->port, "port to listen on")
+        ->check(CLI::Range(0, 65535))
+        ->capture_default_str();
+    cmd->add_option("--token-file", o->token_file,
+                    "file with a bearer token required on every mutating route");
+    cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+    cmd->callback([o, &exit_code] { exit_code = Serve(*o); });
+  }
+  {
+    auto spec = std::make_shared<std::string>();
+    auto t = std::make_shared<Target>();
+    CLI::App* cmd = app.add_subcommand("submit", "submit a campaign; prints its id");
+    cmd->add_option("SPEC.json", *spec, "the sweep spec")->required();
+    AddTargetOptions(cmd, *t);
+    cmd->callback([spec, t, &exit_code] { exit_code = Submit(*spec, *t); });
+  }
+  {
+    auto id = std::make_shared<std::optional<std::int64_t>>();
+    auto as_json = std::make_shared<bool>(false);
+    auto t = std::make_shared<Target>();
+    CLI::App* cmd = app.add_subcommand("status", "campaigns, or one campaign, and their progress");
+    cmd->add_option("ID", *id, "a campaign id");
+    cmd->add_flag("--json", *as_json, "JSON output");
+    AddTargetOptions(cmd, *t);
+    cmd->callback([id, as_json, t, &exit_code] { exit_code = Status(*id, *as_json, *t); });
+  }
+  for (const char* name : {"cancel", "resume"}) {
+    auto id = std::make_shared<std::int64_t>(0);
+    auto t = std::make_shared<Target>();
+    const std::string action = name;
+    CLI::App* cmd = app.add_subcommand(
+        name, action == "cancel" ? "cancel a campaign: running jobs stop at their next checkpoint"
+                                 : "re-queue a campaign's unfinished, cancelled and failed jobs");
+    cmd->add_option("ID", *id, "the campaign id")->required();
+    AddTargetOptions(cmd, *t);
+    cmd->callback([id, t, action, &exit_code] { exit_code = Action(action, *id, *t); });
+  }
+  {
+    auto id = std::make_shared<std::int64_t>(0);
+    auto as_json = std::make_shared<bool>(false);
+    auto t = std::make_shared<Target>();
+    CLI::App* cmd = app.add_subcommand("fits", "the fits of a campaign's groups");
+    cmd->add_option("ID", *id, "the campaign id")->required();
+    cmd->add_flag("--json", *as_json, "JSON output");
+    AddTargetOptions(cmd, *t);
+    cmd->callback([id, as_json, t, &exit_code] { exit_code = Fits(*id, *as_json, *t); });
+  }
+}
+
+}  // namespace gs::cli

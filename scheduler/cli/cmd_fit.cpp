@@ -1,0 +1,61 @@
+// grainsweep fit TABLE.csv [--json]: the collapse fit of a table of moduli (gs::fit).
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "cli/commands.h"
+#include "fit/fit.h"
+
+namespace gs::cli {
+namespace {
+
+struct FitCommandOptions {
+  std::string table;
+  bool json = false;
+  double beta_min = 0.5, beta_max = 2.0;
+  double relative_error = 0.05;
+};
+
+int RunFit(const FitCommandOptions& o) {
+  if (!(o.beta_min < o.beta_max)) {
+    std::cerr << "grainsweep fit: --beta-min must be below --beta-max\n";
+    return 2;
+  }
+  auto points = fit::ReadModuliCsv(o.table, o.relative_error);
+  if (!points.ok()) {
+    std::cerr << "grainsweep fit: " << points.status().message() << "\n";
+    return points.status().code() == dem::StatusCode::kIOError ? 1 : 2;
+  }
+  fit::FitOptions options;
+  options.beta_min = o.beta_min;
+  options.beta_max = o.beta_max;
+  options.default_relative_error = o.relative_error;
+  nlohmann::json groups = fit::FitGroups(*points, options);
+  if (o.json) {
+    std::cout << groups.dump(2) << "\n";
+  } else {
+    std::cout << fit::FormatFitTable(groups);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddFitCommand(CLI::App& app, int& exit_code) {
+  auto o = std::make_shared<FitCommandOptions>();
+  CLI::App* cmd = app.add_subcommand("fit", "collapse fit of a table of moduli");
+  cmd->add_option("TABLE.csv", o->table,
+                  "columns pressure_hat,gamma0_eff,storage_modulus,loss_modulus; optionally "
+                  "mu,omega_hat_over_2pi,N,storage_modulus_err,loss_modulus_err")
+      ->required();
+  cmd->add_flag("--json", o->json, "JSON output (a list of fit groups)");
+  cmd->add_option("--beta-min", o->beta_min, "lower end of the beta scan")->capture_default_str();
+  cmd->add_option("--beta-max", o->beta_max, "upper end of the beta scan")->capture_default_str();
+  cmd->add_option("--relative-error", o->relative_error,
+                  "relative error assumed for points without an error column")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->callback([o, &exit_code] { exit_code = RunFit(*o); });
+}
+
+}  // namespace gs::cli
