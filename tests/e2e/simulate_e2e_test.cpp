@@ -1,0 +1,131 @@
+// `grainsweep simulate` as a user runs it: a real process, killed with SIGKILL mid-run and
+// resumed, gives bit-identical results; bad specs exit 2 naming the field; a finished output
+// directory is not overwritten.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "hdf5_file.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int RunToExit(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = Spawn(args, log);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+struct Dirs {
+  fs::path root;
+  Dirs() {
+    root = fs::temp_directory_path() / ("gs_sim_e2e_" + std::to_string(::getpid()));
+    fs::remove_all(root);
+    fs::create_directories(root);
+  }
+  ~Dirs() { fs::remove_all(root); }
+  std::string operator/(const std::string& s) const { return (root / s).string(); }
+};
+
+const char* kJob = R"({"N": 256, "seed": 3, "mu": 1.0, "pressure_hat": 2e-3, "gamma0_eff": 4e-3,
+  "omega_hat_over_2pi": 1e-3, "protocol": {"cycles_discard": 2, "cycles_average": 3}})";
+
+TEST(SimulateE2E, KilledAndResumedIsBitIdentical) {
+  Dirs d;
+  std::ofstream(d / "job.json") << kJob;
+  const std::string bin = GRAINSWEEP_BIN;
+  ASSERT_EQ(RunToExit({bin, "simulate", d / "job.json", "--out", d / "straight"}, d / "log"), 0)
+      << Slurp(d / "log");
+  // Kill -9 at staggered moments, resuming each time, until it finishes.
+  int kills = 0;
+  for (int round = 0; round < 40; ++round) {
+    const pid_t pid = Spawn({bin, "simulate", d / "job.json", "--out", d / "killed", "--resume",
+                             "--checkpoint-every", "0.1"},
+                            d / "log2");
+    std::this_thread::sleep_for(std::chrono::milliseconds(300 + 150 * (round % 4)));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    if (WIFEXITED(status)) {
+      ASSERT_EQ(WEXITSTATUS(status), 0) << Slurp(d / "log2");
+      break;
+    }
+    ++kills;
+  }
+  EXPECT_GE(kills, 2);
+  ASSERT_EQ(RunToExit({bin, "simulate", d / "job.json", "--out", d / "killed", "--resume"},
+                      d / "log2"),
+            0)
+      << Slurp(d / "log2");
+  EXPECT_EQ(Slurp(d / "straight/result.json"), Slurp(d / "killed/result.json"));
+  auto a = dem::h5::File::Open(d / "straight/job.h5");
+  auto b = dem::h5::File::Open(d / "killed/job.h5");
+  ASSERT_TRUE(a.ok() && b.ok());
+  for (const char* s : {"t", "sigma_xy", "sigma_yy", "R", "Ly", "phi", "z", "Vn", "Pw_top"}) {
+    const std::string path = std::string("/series/") + s;
+    EXPECT_EQ(*a->ReadDataset(path), *b->ReadDataset(path)) << path;
+  }
+}
+
+TEST(SimulateE2E, RefusesToOverwriteAndRejectsBadSpecs) {
+  Dirs d;
+  const std::string bin = GRAINSWEEP_BIN;
+  fs::create_directories(d / "out");
+  std::ofstream(d / "out/result.json") << "{}";
+  std::ofstream(d / "job.json") << kJob;
+  EXPECT_EQ(RunToExit({bin, "simulate", d / "job.json", "--out", d / "out"}, d / "log"), 2);
+  EXPECT_NE(Slurp(d / "log").find("--resume"), std::string::npos);
+  EXPECT_EQ(Slurp(d / "out/result.json"), "{}");
+  struct Bad {
+    const char* spec;
+    const char* field;
+  } bad[] = {
+      {R"({"N": 250, "mu": 1, "pressure_hat": 1e-3, "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3})", "N"},
+      {R"({"N": 256, "mu": -1, "pressure_hat": 1e-3, "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3})", "mu"},
+      {R"({"N": 256, "mu": 1, "pressure_hat": 1e-3, "gamma0_eff": 0, "omega_hat_over_2pi": 1e-3})", "gamma0_eff"},
+      {R"({"N": 256, "mu": 1, "pressure_hat": "NaN", "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3})", "pressure_hat"},
+      {R"({"N": 256, "mu": 1, "pressure_hat": 1e-3, "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3, "colour": 1})", "colour"},
+  };
+  for (const Bad& b : bad) {
+    std::ofstream(d / "bad.json") << b.spec;
+    fs::remove(d / "log");
+    EXPECT_EQ(RunToExit({bin, "simulate", d / "bad.json", "--out", d / "badout"}, d / "log"), 2)
+        << b.spec;
+    EXPECT_NE(Slurp(d / "log").find(b.field), std::string::npos) << Slurp(d / "log");
+    EXPECT_FALSE(fs::exists(d / "badout/result.json"));
+  }
+}
+
+}  // namespace
