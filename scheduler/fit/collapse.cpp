@@ -141,7 +141,9 @@ CollapseMinimum MinimiseQuality(std::span<const CollapseCurve> curves, double lo
   for (std::size_t i = 0; i < coarse.size(); ++i) {
     if (ok[i]) s_max = std::max(s_max, coarse[i].s);
   }
-  out.flat = s_max - coarse[ib].s < 4.0 * std::max(1.0, coarse[ib].s) / coarse[ib].terms;
+  // Noise alone moves S by ~sqrt(2/N) as the curves slide past each other; a collapse that
+  // constrains beta makes S at least double somewhere in the range.
+  out.flat = s_max - coarse[ib].s < std::max(1.0, coarse[ib].s);
   // Window: where S stays within ~3 sigma (delta chi2 = 9, widened like the error) of the grid
   // minimum, and at least two grid steps either side.
   const double s_min = coarse[ib].s;

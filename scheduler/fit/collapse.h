@@ -31,7 +31,7 @@ struct CollapseMinimum {
   double curvature_error = 0;  // 1/sqrt(N_terms c2); NaN if the parabola is not convex
   int terms = 0;
   bool at_edge = false;  // the best grid point is an end of [lo, hi]
-  bool flat = false;     // S changes by less than ~2 sigma over the whole range: no information
+  bool flat = false;     // S never doubles over the range: the data carry no information on beta
 };
 
 // Dense scan of [lo, hi] in `steps` steps, finer scan around the best point, parabola through

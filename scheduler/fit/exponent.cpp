@@ -5,7 +5,6 @@
 #include <cstdint>
 #include <functional>
 #include <numbers>
-#include <random>
 
 #include "fit/analysis.h"
 
@@ -18,17 +17,17 @@ struct Window {
   double plateau_x_max = 0;
 };
 
-// Standard normal deviates from a fixed generator, the same on every platform.
+// Standard normal deviates (Box-Muller on SplitMix64): the same on every platform and library.
 class Normal {
  public:
-  explicit Normal(std::uint64_t seed) : engine_(seed) {}
+  explicit Normal(std::uint64_t seed) : state_(seed) {}
   double operator()() {
     if (has_spare_) {
       has_spare_ = false;
       return spare_;
     }
-    const double u1 = (static_cast<double>(engine_() >> 11) + 0.5) * 0x1.0p-53;
-    const double u2 = static_cast<double>(engine_() >> 11) * 0x1.0p-53;
+    const double u1 = (static_cast<double>(Next() >> 11) + 0.5) * 0x1.0p-53;
+    const double u2 = static_cast<double>(Next() >> 11) * 0x1.0p-53;
     const double r = std::sqrt(-2 * std::log(u1));
     spare_ = r * std::sin(2 * std::numbers::pi * u2);
     has_spare_ = true;
@@ -36,7 +35,14 @@ class Normal {
   }
 
  private:
-  std::mt19937_64 engine_;
+  std::uint64_t Next() {
+    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+
+  std::uint64_t state_;
   double spare_ = 0;
   bool has_spare_ = false;
 };

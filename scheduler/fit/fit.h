@@ -30,8 +30,9 @@
 //   scan around the best grid point and a least-squares parabola through the fine points within
 //   ~3 sigma of the minimum: its vertex is beta, S there is "quality", and its curvature gives
 //   curvature_error = 1/sqrt(N_terms c2) (S ~ S_min + c2 (beta - beta*)^2, i.e. delta chi2 = 1).
-//   A minimum on the edge of the range, or an S that changes by less than delta chi2 = 4 over
-//   the whole range (no information on beta), is "cannot_fit".
+//   A minimum on the edge of the range, or an S that never reaches twice max(1, S_min) over
+//   the range (the data carry no information on beta, e.g. all amplitudes on the plateau), is
+//   "cannot_fit".
 // * Errors. bootstrap_error: the spread of beta over replicas with every point redrawn within its
 //   error and the plateaus re-estimated (this carries the normalisation's uncertainty, which the
 //   curvature does not). jackknife_error: leave one pressure out (>= 3 pressures). The reported

@@ -51,7 +51,7 @@ std::string Pad(std::string s, std::size_t width) {
   // Width counted in characters: "±" is two bytes in UTF-8.
   std::size_t chars = 0;
   for (unsigned char c : s) chars += (c & 0xC0) != 0x80;
-  if (chars < width) s.append(width - chars, ' ');
+  s.append(chars + 2 < width ? width - chars : 2, ' ');
   return s;
 }
 
@@ -63,7 +63,11 @@ void Exponent(std::ostringstream& out, const char* name, const json& x, const ch
   if (!x.is_object()) return;
   std::string s = std::string(name) + " = " + Pm(x);
   const double sys = Get(x, "systematic_error");
-  if (std::isfinite(sys)) s += " (sys " + PlusMinus(sys, NAN) + ")";
+  if (std::isfinite(sys)) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, " (sys %.2g)", sys);
+    s += buf;
+  }
   const double q = Get(x, "quality");
   if (std::isfinite(q)) s += "  S_min = " + Fixed(q, 2);
   Line(out, s, paper);

@@ -9,8 +9,9 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <numbers>
-#include <random>
+#include <string>
 #include <vector>
 
 #include "fit/fit.h"
@@ -40,18 +41,25 @@ inline double LossMaster(const Synthetic& s, double x) {
   return (s.g0 + s.rise * x) / (1 + (x / s.peak) * (x / s.peak));
 }
 
-// Normal deviates independent of the standard library's distribution implementation.
+// Normal deviates (Box-Muller on SplitMix64), the same on every platform and library.
 class Gaussian {
  public:
-  explicit Gaussian(std::uint64_t seed) : engine_(seed) {}
+  explicit Gaussian(std::uint64_t seed) : state_(seed) {}
   double operator()() {
-    const double u1 = (static_cast<double>(engine_() >> 11) + 0.5) * 0x1.0p-53;
-    const double u2 = static_cast<double>(engine_() >> 11) * 0x1.0p-53;
+    const double u1 = (static_cast<double>(Next() >> 11) + 0.5) * 0x1.0p-53;
+    const double u2 = static_cast<double>(Next() >> 11) * 0x1.0p-53;
     return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
   }
 
  private:
-  std::mt19937_64 engine_;
+  std::uint64_t Next() {
+    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+
+  std::uint64_t state_;
 };
 
 inline std::vector<ModulusPoint> Generate(const Synthetic& s, std::uint64_t rng_seed) {
@@ -77,7 +85,10 @@ inline std::vector<ModulusPoint> Generate(const Synthetic& s, std::uint64_t rng_
           m.storage_modulus_err = s.noise * m.storage_modulus;
           m.loss_modulus_err = s.noise * m.loss_modulus;
         }
-        m.job_id = "p" + std::to_string(p) + "-g" + std::to_string(i) + "-s" + std::to_string(seed);
+        char id[64];
+        std::snprintf(id, sizeof id, "p%g-g%02d-s%llu", p, i,
+                      static_cast<unsigned long long>(seed));
+        m.job_id = std::string(id);
         out.push_back(m);
       }
     }
