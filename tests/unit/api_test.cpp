@@ -1,0 +1,369 @@
+// The HTTP API in-process on a loopback port, through httplib::Client: every route and the
+// status codes 200/201/400/401/404/409/413/422, pagination and the bearer token.
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "api/client.h"
+#include "api/server.h"
+#include "pool/job_runner.h"
+#include "pool/pool.h"
+#include "store/store.h"
+
+namespace gs::api {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+class TempDir {
+ public:
+  TempDir() {
+    std::string tmpl = (fs::temp_directory_path() / "gs-api-XXXXXX").string();
+    path_ = mkdtemp(tmpl.data());
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string File(const std::string& name) const { return (fs::path(path_) / name).string(); }
+
+ private:
+  std::string path_;
+};
+
+std::string SpecText(const std::string& name, const std::string& gammas = "[1e-5, 1e-4, 1e-3]") {
+  return R"({"name": ")" + name + R"(", "grid": {"pressure_hat": [1e-3, 2e-3], "gamma0_eff": )" +
+         gammas +
+         R"(, "omega_hat_over_2pi": [1e-3], "mu": [1.0]}, "system": {"N": 64, "seeds": [1]},
+            "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
+}
+
+json Body(const httplib::Result& r) {
+  if (!r) return nullptr;
+  auto j = json::parse(r->body, nullptr, false);
+  return j.is_discarded() ? json(nullptr) : j;
+}
+
+// A store, optionally a pool with the fake runner, and the server on a free port.
+class ApiTest : public ::testing::Test {
+ protected:
+  void Start(bool with_pool, std::string token = {}) {
+    auto s = store::Store::Open(dir_.File("db"));
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    store_ = std::move(s).value();
+    if (with_pool) {
+      pool::PoolOptions o;
+      o.workers = 2;
+      o.data_dir = dir_.File("data");
+      o.heartbeat_seconds = 0.05;
+      o.idle_poll_seconds = 0.05;
+      o.log = [](const std::string&) {};
+      pool_ = std::make_unique<pool::WorkerPool>(
+          *store_, pool::FakeRunner({std::chrono::milliseconds(20), 2}), o);
+      ASSERT_TRUE(pool_->Start().ok());
+    }
+    ApiOptions ao;
+    ao.port = 0;
+    ao.token = std::move(token);
+    ao.max_body_bytes = 64 * 1024;
+    ao.fitter = [](const std::vector<store::ResultRow>& rows, const pool::FitRequest& r) {
+      return json::array({{{"mu", rows.front().point.mu},
+                           {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
+                           {"N", rows.front().point.n},
+                           {"status", r.provisional ? "provisional" : "final"},
+                           {"points", rows.size()}}});
+    };
+    server_ = std::make_unique<ApiServer>(*store_, pool_.get(), ao);
+    ASSERT_TRUE(server_->Start().ok());
+    client_ = std::make_unique<httplib::Client>("127.0.0.1", server_->port());
+    client_->set_read_timeout(10);
+  }
+
+  void TearDown() override {
+    if (server_) server_->Stop();
+    if (pool_) pool_->Shutdown();
+  }
+
+  httplib::Result PostSpec(const std::string& text, const httplib::Headers& h = {}) {
+    return client_->Post("/api/campaigns", h, text, "application/json");
+  }
+
+  std::int64_t SubmitOk(const std::string& text, const httplib::Headers& h = {}) {
+    auto r = PostSpec(text, h);
+    EXPECT_TRUE(r);
+    if (!r) return 0;
+    EXPECT_EQ(r->status, 201) << r->body;
+    return Body(r).value("id", 0LL);
+  }
+
+  bool WaitDone(std::int64_t id, double timeout_s = 20) {
+    auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < until) {
+      auto r = client_->Get(("/api/campaigns/" + std::to_string(id)).c_str());
+      if (r && Body(r).value("state", "") == "done") return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  }
+
+  std::string Count(const std::string& table) {
+    return *store_->QueryTextForTest("SELECT COUNT(*) FROM " + table);
+  }
+
+  TempDir dir_;
+  std::unique_ptr<store::Store> store_;
+  std::unique_ptr<pool::WorkerPool> pool_;
+  std::unique_ptr<ApiServer> server_;
+  std::unique_ptr<httplib::Client> client_;
+};
+
+TEST_F(ApiTest, HealthMetricsAndTheStatusPage) {
+  Start(true);
+  auto health = client_->Get("/api/health");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+  EXPECT_EQ(Body(health)["status"], "ok");
+  EXPECT_EQ(Body(health)["workers"], 2);
+  auto metrics = client_->Get("/metrics");
+  ASSERT_TRUE(metrics);
+  EXPECT_EQ(metrics->status, 200);
+  EXPECT_NE(metrics->get_header_value("Content-Type").find("text/plain"), std::string::npos);
+  for (const char* name : {"grainsweep_jobs{state=\"pending\"}", "grainsweep_queue_depth",
+                           "grainsweep_steps_per_second", "grainsweep_worker_cpu_seconds_total",
+                           "grainsweep_scheduler_cpu_seconds_total"}) {
+    EXPECT_NE(metrics->body.find(name), std::string::npos) << name;
+  }
+  auto page = client_->Get("/");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  EXPECT_NE(page->get_header_value("Content-Type").find("text/html"), std::string::npos);
+  EXPECT_NE(page->body.find("/api/campaigns"), std::string::npos);
+}
+
+TEST_F(ApiTest, SubmitWatchAndReadResultsAndFits) {
+  Start(true);
+  auto r = PostSpec(SpecText("flow"));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 201);
+  const auto id = Body(r)["id"].get<std::int64_t>();
+  EXPECT_EQ(Body(r)["jobs"], 8);
+  // The same spec again is the same campaign.
+  auto again = PostSpec(SpecText("flow"));
+  EXPECT_EQ(again->status, 200);
+  EXPECT_EQ(Body(again)["id"], id);
+  ASSERT_TRUE(WaitDone(id));
+  auto one = Body(client_->Get(("/api/campaigns/" + std::to_string(id)).c_str()));
+  EXPECT_EQ(one["jobs"]["done"], 8);
+  EXPECT_EQ(one["jobs"]["total"], 8);
+  EXPECT_EQ(one["progress"], 1.0);
+  EXPECT_TRUE(one.contains("eta_s"));
+  auto list = Body(client_->Get("/api/campaigns"));
+  ASSERT_EQ(list["campaigns"].size(), 1u);
+  EXPECT_EQ(list["campaigns"][0]["name"], "flow");
+  auto results = Body(client_->Get(("/api/campaigns/" + std::to_string(id) + "/results").c_str()));
+  ASSERT_EQ(results["results"].size(), 6u);
+  const json& first = results["results"][0];
+  EXPECT_TRUE(first["storage_modulus"].is_number());
+  EXPECT_TRUE(first["loss_modulus"].is_number());
+  EXPECT_TRUE(first["result"]["storage_modulus_h1"].is_number());
+  EXPECT_EQ(first["params"]["N"], 64);
+  auto fits = Body(client_->Get(("/api/campaigns/" + std::to_string(id) + "/fits").c_str()));
+  ASSERT_TRUE(fits.is_array());
+  ASSERT_EQ(fits.size(), 1u);
+  EXPECT_EQ(fits[0]["status"], "final");
+  EXPECT_EQ(fits[0]["jobs_done"], 6);
+}
+
+TEST_F(ApiTest, BadJsonIs400AndAnInvalidSpecIs422WithEveryProblemAndWritesNothing) {
+  Start(false);
+  auto bad = PostSpec("{\"name\": ");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400);
+  EXPECT_TRUE(Body(bad)["error"].is_string());
+  auto overflow = PostSpec(R"({"name": "x", "grid": {"pressure_hat": [1e999]}})");
+  EXPECT_EQ(overflow->status, 400);
+  auto invalid = PostSpec(R"({"name": "x", "grid": {"pressure_hat": [-1], "gamma0_eff": [1e-4],
+      "omega_hat_over_2pi": [1e-3], "mu": ["one"]}, "system": {"N": 64, "seeds": [1]},
+      "bogus": 1})");
+  ASSERT_TRUE(invalid);
+  EXPECT_EQ(invalid->status, 422);
+  json body = Body(invalid);
+  EXPECT_TRUE(body["error"].is_string());
+  ASSERT_TRUE(body["problems"].is_array());
+  EXPECT_GE(body["problems"].size(), 3u);
+  std::string fields;
+  for (const auto& p : body["problems"]) {
+    EXPECT_TRUE(p["field"].is_string());
+    EXPECT_TRUE(p["reason"].is_string());
+    fields += p["field"].get<std::string>() + " ";
+  }
+  EXPECT_NE(fields.find("grid.mu[0]"), std::string::npos) << fields;
+  EXPECT_NE(fields.find("grid.pressure_hat[0]"), std::string::npos) << fields;
+  EXPECT_EQ(Count("campaigns"), "0");
+  EXPECT_EQ(Count("jobs"), "0");
+  EXPECT_EQ(Count("events"), "0");
+}
+
+TEST_F(ApiTest, ABodyOverTheLimitIs413) {
+  Start(false);
+  std::string huge = SpecText("huge");
+  huge.insert(huge.size() - 1, ", \"pad\": \"" + std::string(100 * 1024, 'x') + "\"");
+  auto r = PostSpec(huge);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413);
+  EXPECT_TRUE(Body(r)["error"].is_string()) << r->body;
+  EXPECT_EQ(Count("campaigns"), "0");
+}
+
+TEST_F(ApiTest, UnknownIdsAndRoutesAre404Json) {
+  Start(false);
+  for (const char* path :
+       {"/api/campaigns/42", "/api/campaigns/42/jobs", "/api/jobs/42", "/api/campaigns/42/results",
+        "/api/campaigns/42/fits", "/api/campaigns/abc", "/api/nothing", "/nothing"}) {
+    auto r = client_->Get(path);
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, 404) << path;
+    EXPECT_TRUE(Body(r)["error"].is_string()) << path << ": " << r->body;
+  }
+  auto cancel = client_->Post("/api/campaigns/42/cancel", "", "application/json");
+  EXPECT_EQ(cancel->status, 404);
+  auto resume = client_->Post("/api/campaigns/42/resume", "", "application/json");
+  EXPECT_EQ(resume->status, 404);
+}
+
+TEST_F(ApiTest, JobsArePaginatedAndFilteredByState) {
+  Start(false);
+  const auto id =
+      SubmitOk(SpecText("pages", R"({"logspace": {"from": 1e-5, "to": 1, "num": 12}})"));
+  const std::string base = "/api/campaigns/" + std::to_string(id) + "/jobs";
+  auto all = Body(client_->Get(base.c_str()));
+  EXPECT_EQ(all["total"], 26);
+  EXPECT_EQ(all["jobs"].size(), 26u);
+  auto page = Body(client_->Get((base + "?offset=5&limit=10").c_str()));
+  EXPECT_EQ(page["total"], 26);
+  EXPECT_EQ(page["offset"], 5);
+  EXPECT_EQ(page["limit"], 10);
+  ASSERT_EQ(page["jobs"].size(), 10u);
+  EXPECT_EQ(page["jobs"][0]["id"], all["jobs"][5]["id"]);
+  auto tail = Body(client_->Get((base + "?offset=20&limit=10").c_str()));
+  EXPECT_EQ(tail["jobs"].size(), 6u);
+  // Run the two preparations by hand: two done, the rest pending.
+  for (int i = 0; i < 2; ++i) {
+    auto job = store_->ClaimNext("t", 30);
+    ASSERT_TRUE(job.ok() && job->has_value());
+    ASSERT_TRUE(store_->CompleteJob((*job)->id, "t", "", {}).ok());
+  }
+  auto done = Body(client_->Get((base + "?state=done").c_str()));
+  EXPECT_EQ(done["total"], 2);
+  EXPECT_EQ(done["jobs"][0]["kind"], "prep");
+  auto pending = Body(client_->Get((base + "?state=pending&limit=3").c_str()));
+  EXPECT_EQ(pending["total"], 24);
+  EXPECT_EQ(pending["jobs"].size(), 3u);
+  for (const char* q : {"?state=bogus", "?limit=0", "?limit=100000", "?offset=-1", "?limit=x"}) {
+    auto r = client_->Get((base + q).c_str());
+    EXPECT_EQ(r->status, 400) << q;
+    EXPECT_TRUE(Body(r)["error"].is_string()) << q;
+  }
+  // One job: parameters, progress, attempts, error, events.
+  const auto job_id = pending["jobs"][0]["id"].get<std::int64_t>();
+  auto job = Body(client_->Get(("/api/jobs/" + std::to_string(job_id)).c_str()));
+  EXPECT_EQ(job["state"], "pending");
+  EXPECT_EQ(job["kind"], "shear");
+  EXPECT_EQ(job["params"]["N"], 64);
+  EXPECT_TRUE(job["params"]["gamma0_eff"].is_number());
+  EXPECT_EQ(job["attempts"], 0);
+  EXPECT_EQ(job["max_attempts"], 3);
+  EXPECT_TRUE(job["error"].is_null());
+  EXPECT_EQ(job["progress"], 0.0);
+  EXPECT_EQ(job["campaigns"], json::array({id}));
+  EXPECT_TRUE(job["events"].is_array());
+}
+
+TEST_F(ApiTest, CancelAndResumeAnswer409WhenTheStateForbidsThem) {
+  Start(false);
+  const auto id = SubmitOk(SpecText("states"));
+  const std::string base = "/api/campaigns/" + std::to_string(id);
+  auto resume = client_->Post((base + "/resume").c_str(), "", "application/json");
+  EXPECT_EQ(resume->status, 409) << resume->body;
+  auto cancel = client_->Post((base + "/cancel").c_str(), "", "application/json");
+  EXPECT_EQ(cancel->status, 200) << cancel->body;
+  EXPECT_EQ(Body(cancel)["state"], "cancelled");
+  EXPECT_EQ(Body(cancel)["jobs"]["cancelled"], 8);
+  auto twice = client_->Post((base + "/cancel").c_str(), "", "application/json");
+  EXPECT_EQ(twice->status, 409);
+  EXPECT_TRUE(Body(twice)["error"].is_string());
+  resume = client_->Post((base + "/resume").c_str(), "", "application/json");
+  EXPECT_EQ(resume->status, 200);
+  EXPECT_EQ(Body(resume)["jobs"]["pending"], 8);
+  auto fits = Body(client_->Get((base + "/fits").c_str()));
+  ASSERT_EQ(fits.size(), 1u);
+  EXPECT_EQ(fits[0]["status"], "provisional");
+  EXPECT_EQ(fits[0]["jobs_done"], 0);
+}
+
+TEST_F(ApiTest, ATokenGuardsEveryMutatingRouteAndChangesNothingWithoutIt) {
+  Start(false, "s3cret");
+  auto none = PostSpec(SpecText("tok"));
+  ASSERT_TRUE(none);
+  EXPECT_EQ(none->status, 401);
+  EXPECT_TRUE(Body(none)["error"].is_string());
+  auto wrong = PostSpec(SpecText("tok"), {{"Authorization", "Bearer nope"}});
+  EXPECT_EQ(wrong->status, 401);
+  EXPECT_EQ(Count("campaigns"), "0");
+  const httplib::Headers good = {{"Authorization", "Bearer s3cret"}};
+  const auto id = SubmitOk(SpecText("tok"), good);
+  ASSERT_GT(id, 0);
+  const std::string base = "/api/campaigns/" + std::to_string(id);
+  const std::string events = Count("events");
+  for (const char* action : {"/cancel", "/resume"}) {
+    auto r = client_->Post((base + action).c_str(), "", "application/json");
+    EXPECT_EQ(r->status, 401) << action;
+    auto w = client_->Post((base + action).c_str(), {{"Authorization", "Bearer x"}}, "",
+                           "application/json");
+    EXPECT_EQ(w->status, 401) << action;
+  }
+  EXPECT_EQ(Count("events"), events);
+  EXPECT_EQ(*store_->QueryTextForTest("SELECT COUNT(*) FROM jobs WHERE state = 'pending'"), "8");
+  // Reads need no token.
+  EXPECT_EQ(client_->Get(base.c_str())->status, 200);
+  EXPECT_EQ(client_->Get("/metrics")->status, 200);
+  auto cancel = client_->Post((base + "/cancel").c_str(), good, "", "application/json");
+  EXPECT_EQ(cancel->status, 200);
+  // The client class sends the token too.
+  ApiClient with("http://127.0.0.1:" + std::to_string(server_->port()), "s3cret");
+  auto resumed = with.Post(base + "/resume", "");
+  ASSERT_TRUE(resumed.ok());
+  EXPECT_EQ(resumed->status, 200);
+  ApiClient without("http://127.0.0.1:" + std::to_string(server_->port()));
+  auto refused = without.Post(base + "/cancel", "");
+  ASSERT_TRUE(refused.ok());
+  EXPECT_EQ(refused->status, 401);
+  EXPECT_NE(ReplyError(*refused).find("401"), std::string::npos);
+}
+
+TEST(ApiClient, AnUnreachableServerIsAnIOError) {
+  ApiClient client("http://127.0.0.1:1");
+  auto r = client.Get("/api/health");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), dem::StatusCode::kIOError);
+}
+
+TEST(ApiToken, TokenFilesAreTrimmedAndMustNotBeEmpty) {
+  TempDir dir;
+  { std::ofstream(dir.File("t")) << "  abc\n"; }
+  { std::ofstream(dir.File("e")) << "\n"; }
+  EXPECT_EQ(*ReadTokenFile(dir.File("t")), "abc");
+  EXPECT_FALSE(ReadTokenFile(dir.File("e")).ok());
+  EXPECT_FALSE(ReadTokenFile(dir.File("missing")).ok());
+}
+
+}  // namespace
+}  // namespace gs::api

@@ -1,0 +1,521 @@
+// The worker pool with a scriptable fake runner: order, retries, failures, cancel/resume,
+// shutdown and restart, dead owners, no double completion, fits when a group completes.
+#include "pool/pool.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "pool/fits.h"
+#include "pool/views.h"
+#include "spec/spec.h"
+#include "store/store.h"
+#include "store/submit.h"
+
+namespace gs::pool {
+namespace {
+
+namespace fs = std::filesystem;
+using store::JobState;
+
+class TempDir {
+ public:
+  TempDir() {
+    std::string tmpl = (fs::temp_directory_path() / "gs-pool-XXXXXX").string();
+    path_ = mkdtemp(tmpl.data());
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string File(const std::string& name) const { return (fs::path(path_) / name).string(); }
+
+ private:
+  std::string path_;
+};
+
+std::string SpecText(const std::string& name, const std::string& pressures,
+                     const std::string& gammas, const std::string& seeds = "[1]") {
+  return R"({"name": ")" + name + R"(", "grid": {"pressure_hat": )" + pressures +
+         R"(, "gamma0_eff": )" + gammas +
+         R"(, "omega_hat_over_2pi": [1e-3], "mu": [1.0]}, "system": {"N": 64, "seeds": )" + seeds +
+         R"(}, "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
+}
+
+std::int64_t Submit(store::Store& s, const std::string& text, int max_attempts = 3) {
+  auto spec = ParseSweepSpec(text);
+  EXPECT_TRUE(spec.ok()) << FormatProblems(spec.problems);
+  auto r = store::SubmitSpec(s, spec.value, max_attempts);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  return r.ok() ? r->campaign_id : 0;
+}
+
+// What the fake runner does with the job whose key is in a set, and what it saw.
+struct Script {
+  std::mutex mu;
+  std::set<std::string> always_fail, hang, nan_result, throws;
+  std::map<std::string, int> fail_first;  // fail this many attempts, then succeed
+  std::map<std::string, int> attempts;
+  std::map<std::string, int> completions;
+  std::vector<std::pair<std::string, bool>> started;  // (key, is_prep) in start order
+  std::map<std::string, bool> resumed_from_checkpoint;
+  std::atomic<int> running{0}, max_running{0};
+  std::chrono::milliseconds work{5};
+  std::atomic<bool> release_hang{false};
+
+  dem::Status Step(const std::string& key, bool prep, const JobPaths& paths,
+                   const RunControl& control) {
+    const fs::path checkpoint = fs::path(paths.job_dir) / "checkpoint";
+    bool hang_this = false, fail_this = false, throw_this = false;
+    {
+      std::lock_guard<std::mutex> l(mu);
+      started.emplace_back(key, prep);
+      int n = ++attempts[key];
+      fail_this = always_fail.count(key) || (fail_first.count(key) && n <= fail_first[key]);
+      hang_this = hang.count(key) > 0;
+      throw_this = throws.count(key) > 0;
+      resumed_from_checkpoint[key] = control.resume && fs::exists(checkpoint);
+    }
+    int now = ++running;
+    int prev = max_running.load();
+    while (now > prev && !max_running.compare_exchange_weak(prev, now)) {
+    }
+    struct Done {
+      std::atomic<int>& r;
+      ~Done() { --r; }
+    } done{running};
+    if (control.progress) control.progress({"shear", 0.5, 1, 1000, 1});
+    std::this_thread::sleep_for(work);
+    if (hang_this) {
+      { std::ofstream(checkpoint) << "1\n"; }
+      while (!control.cancel->load() && !release_hang.load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+      if (control.cancel->load()) return dem::Status::Aborted("cancelled");
+    }
+    if (throw_this) throw std::runtime_error("runner threw");
+    if (fail_this) return dem::Status::Internal("scripted failure of " + key);
+    return dem::Status::Ok();
+  }
+
+  JobRunner Runner() {
+    JobRunner r;
+    r.prepare = [this](const dem::JobParams&, const JobPaths& paths, const CheckpointPolicy&,
+                       const RunControl& control) {
+      const std::string key = fs::path(paths.job_dir).filename().string();
+      dem::Status s = Step(key, true, paths, control);
+      if (s.ok()) {
+        std::lock_guard<std::mutex> l(mu);
+        ++completions[key];
+      }
+      return s;
+    };
+    r.shear = [this](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
+                     const RunControl& control) -> dem::Result<nlohmann::json> {
+      const std::string key = fs::path(paths.job_dir).filename().string();
+      dem::Status s = Step(key, false, paths, control);
+      if (!s.ok()) return s;
+      nlohmann::json result = FakeResult(job);
+      std::lock_guard<std::mutex> l(mu);
+      if (nan_result.count(key))
+        result["storage_modulus"] = std::numeric_limits<double>::quiet_NaN();
+      ++completions[key];
+      return result;
+    };
+    return r;
+  }
+};
+
+PoolOptions FastOptions(const TempDir& dir, int workers, const std::string& owner = "pool-a") {
+  PoolOptions o;
+  o.workers = workers;
+  o.data_dir = dir.File("data");
+  o.owner = owner;
+  o.heartbeat_seconds = 0.02;
+  o.idle_poll_seconds = 0.02;
+  o.lease_seconds = 30;
+  o.log = [](const std::string&) {};
+  return o;
+}
+
+// Waits until the campaign has no pending or running job (or the timeout).
+bool WaitFinished(store::Store& s, std::int64_t id, double timeout_s = 20) {
+  auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < until) {
+    auto sum = s.Summarize(id);
+    if (sum.ok() && sum->counts.pending + sum->counts.running == 0) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+template <class F>
+bool WaitFor(F&& condition, double timeout_s = 10) {
+  auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < until) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+std::string KeyOfState(store::Store& s, std::int64_t campaign, const char* kind, int index = 0) {
+  auto page = s.ListCampaignJobs(campaign, std::nullopt, 0, 1000);
+  int seen = 0;
+  for (const auto& j : page->jobs) {
+    if (std::string(store::KindName(j.kind)) == kind && seen++ == index) return j.key;
+  }
+  return "";
+}
+
+std::unique_ptr<store::Store> Open(const TempDir& dir) {
+  auto s = store::Store::Open(dir.File("db"));
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return std::move(s).value();
+}
+
+TEST(Pool, RunsPreparationsFirstThenShearJobs) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("order", "[1e-3, 2e-3, 5e-3]", "[1e-5, 1e-4]"));
+  Script script;
+  WorkerPool pool(*s, script.Runner(), FastOptions(dir, 1));
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id));
+  pool.Shutdown();
+  ASSERT_EQ(script.started.size(), 9u);
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_TRUE(script.started[i].second) << i;
+  for (std::size_t i = 3; i < 9; ++i) EXPECT_FALSE(script.started[i].second) << i;
+  auto sum = s->Summarize(id);
+  EXPECT_EQ(sum->counts.done, 9);
+  EXPECT_EQ(sum->state, "done");
+  EXPECT_EQ(sum->progress, 1.0);
+  EXPECT_EQ(s->CampaignResults(id)->size(), 6u);
+  EXPECT_EQ(pool.Metrics().jobs_done, 9);
+}
+
+TEST(Pool, ShearJobsStartOnlyWhenTheirPreparationIsDone) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("dep", "[1e-3, 2e-3]", "[1e-5, 1e-4]"));
+  Script script;
+  script.work = std::chrono::milliseconds(20);
+  WorkerPool pool(*s, script.Runner(), FastOptions(dir, 4));
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id));
+  pool.Shutdown();
+  // Every shear job's first event comes after its preparation's 'done' event.
+  auto page = s->ListCampaignJobs(id, std::nullopt, 0, 100);
+  for (const auto& j : page->jobs) {
+    if (j.kind != store::JobKind::kShear) continue;
+    auto prep_events = s->JobEvents(*j.prep_job_id);
+    auto events = s->JobEvents(j.id);
+    ASSERT_FALSE(events->empty());
+    EXPECT_GT(events->front().id, prep_events->back().id);
+    EXPECT_EQ(prep_events->back().to_state, "done");
+  }
+}
+
+TEST(Pool, RetriesUpToMaxAttemptsThenFailsWithTheReason) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("retry", "[1e-3]", "[1e-5, 1e-4, 1e-3]"));
+  Script script;
+  const std::string bad = KeyOfState(*s, id, "shear", 0);
+  const std::string flaky = KeyOfState(*s, id, "shear", 1);
+  script.always_fail.insert(bad);
+  script.fail_first[flaky] = 2;
+  WorkerPool pool(*s, script.Runner(), FastOptions(dir, 2));
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id));
+  pool.Shutdown();
+  auto bad_job = s->FindJobByKey(bad);
+  EXPECT_EQ((*bad_job)->state, JobState::kFailed);
+  EXPECT_EQ((*bad_job)->attempts, 3);
+  EXPECT_EQ(script.attempts[bad], 3);
+  EXPECT_NE((*bad_job)->error.find("scripted failure"), std::string::npos) << (*bad_job)->error;
+  auto flaky_job = s->FindJobByKey(flaky);
+  EXPECT_EQ((*flaky_job)->state, JobState::kDone);
+  EXPECT_EQ((*flaky_job)->attempts, 3);
+  auto sum = s->Summarize(id);
+  EXPECT_EQ(sum->counts.done, 3);  // prep + flaky + the third one
+  EXPECT_EQ(sum->counts.failed, 1);
+  EXPECT_EQ(sum->state, "failed");
+  EXPECT_EQ(pool.Metrics().attempts_failed, 5);
+}
+
+TEST(Pool, ExceptionsAndNonFiniteModuliAreFailedAttempts) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("nan", "[1e-3]", "[1e-5, 1e-4]"), 1);
+  Script script;
+  const std::string throws = KeyOfState(*s, id, "shear", 0);
+  const std::string nan = KeyOfState(*s, id, "shear", 1);
+  script.throws.insert(throws);
+  script.nan_result.insert(nan);
+  WorkerPool pool(*s, script.Runner(), FastOptions(dir, 2));
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id));
+  pool.Shutdown();
+  auto t = s->FindJobByKey(throws);
+  EXPECT_EQ((*t)->state, JobState::kFailed);
+  EXPECT_NE((*t)->error.find("runner threw"), std::string::npos) << (*t)->error;
+  auto n = s->FindJobByKey(nan);
+  EXPECT_EQ((*n)->state, JobState::kFailed);
+  EXPECT_NE((*n)->error.find("not finite"), std::string::npos) << (*n)->error;
+  EXPECT_TRUE(s->CampaignResults(id)->empty());
+}
+
+TEST(Pool, APreparationFailedForGoodFailsItsDependants) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("prepfail", "[1e-3, 2e-3]", "[1e-5, 1e-4]"), 2);
+  Script script;
+  const std::string prep = KeyOfState(*s, id, "prep", 0);
+  script.always_fail.insert(prep);
+  WorkerPool pool(*s, script.Runner(), FastOptions(dir, 2));
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id));
+  pool.Shutdown();
+  auto sum = s->Summarize(id);
+  EXPECT_EQ(sum->counts.failed, 3);  // the prep and its two shear jobs
+  EXPECT_EQ(sum->counts.done, 3);    // the other prep and its two shear jobs
+  auto failed = s->ListCampaignJobs(id, JobState::kFailed, 0, 10);
+  int dependants = 0;
+  for (const auto& j : failed->jobs) {
+    if (j.kind == store::JobKind::kShear) {
+      ++dependants;
+      EXPECT_NE(j.error.find("preparation job"), std::string::npos) << j.error;
+      EXPECT_EQ(j.attempts, 0);  // never started
+    }
+  }
+  EXPECT_EQ(dependants, 2);
+}
+
+TEST(Pool, CancelStopsRunningJobsAtTheirCheckpointAndResumeFinishesThem) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("cancel", "[1e-3]", "[1e-5, 1e-4, 1e-3]"));
+  Script script;
+  for (int i = 0; i < 3; ++i) script.hang.insert(KeyOfState(*s, id, "shear", i));
+  WorkerPool pool(*s, script.Runner(), FastOptions(dir, 2));
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return s->Summarize(id)->counts.running == 2; }));
+  ASSERT_TRUE(s->CancelCampaign(id, "test").ok());
+  pool.Notify();
+  ASSERT_TRUE(WaitFinished(*s, id, 10));
+  auto sum = s->Summarize(id);
+  EXPECT_EQ(sum->counts.done, 1);       // the preparation is kept
+  EXPECT_EQ(sum->counts.cancelled, 3);  // two stopped at their checkpoint, one never started
+  EXPECT_EQ(sum->state, "cancelled");
+  EXPECT_EQ(pool.Metrics().jobs_cancelled, 2);
+  // Resume: all three run again, the two from their checkpoints.
+  script.release_hang = true;
+  ASSERT_TRUE(s->ResumeCampaign(id, "test").ok());
+  pool.Notify();
+  ASSERT_TRUE(WaitFinished(*s, id, 10));
+  pool.Shutdown();
+  sum = s->Summarize(id);
+  EXPECT_EQ(sum->counts.done, 4);
+  EXPECT_EQ(sum->state, "done");
+  int resumed = 0;
+  for (auto& [key, from_checkpoint] : script.resumed_from_checkpoint) resumed += from_checkpoint;
+  EXPECT_EQ(resumed, 2);
+}
+
+TEST(Pool, ShutdownHandsJobsBackAndTheNextPoolContinuesThem) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("restart", "[1e-3]", "[1e-5, 1e-4]"));
+  Script script;
+  script.hang.insert(KeyOfState(*s, id, "shear", 0));
+  script.hang.insert(KeyOfState(*s, id, "shear", 1));
+  {
+    WorkerPool pool(*s, script.Runner(), FastOptions(dir, 2, "first"));
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFor([&] { return s->Summarize(id)->counts.running == 2; }));
+    pool.Shutdown();
+    EXPECT_EQ(pool.Metrics().jobs_released, 2);
+  }
+  auto sum = s->Summarize(id);
+  EXPECT_EQ(sum->counts.pending, 2);
+  EXPECT_EQ(sum->counts.done, 1);
+  auto page = s->ListCampaignJobs(id, JobState::kPending, 0, 10);
+  for (const auto& j : page->jobs) EXPECT_EQ(j.attempts, 0) << "a shutdown is not an attempt";
+  script.release_hang = true;
+  WorkerPool second(*s, script.Runner(), FastOptions(dir, 2, "second"));
+  ASSERT_TRUE(second.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id));
+  second.Shutdown();
+  EXPECT_EQ(s->Summarize(id)->counts.done, 3);
+  for (auto& [key, n] : script.completions) EXPECT_EQ(n, 1) << key;
+}
+
+TEST(Pool, ReclaimsRunningJobsOfADeadOwnerAtStart) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("dead", "[1e-3]", "[1e-5]"));
+  // A process on this host that no longer exists held the preparation.
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  const std::string dead = std::string(host) + ":999999999:12345";
+  EXPECT_TRUE(OwnerIsDead(dead));
+  EXPECT_FALSE(OwnerIsDead(MakeOwnerId()));
+  EXPECT_FALSE(OwnerIsDead("elsewhere:1:1"));
+  auto claimed = s->ClaimNext(dead, 3600);
+  ASSERT_TRUE(claimed.ok() && claimed->has_value());
+  Script script;
+  WorkerPool pool(*s, script.Runner(), FastOptions(dir, 1, MakeOwnerId()));
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id));
+  pool.Shutdown();
+  EXPECT_EQ(s->Summarize(id)->counts.done, 2);
+  auto job = s->GetJob((*claimed)->id);
+  EXPECT_EQ(job->interruptions, 1);
+  EXPECT_EQ(job->attempts, 1);
+}
+
+TEST(Pool, NoJobIsCompletedTwiceWithManyWorkers) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("many", "[1e-3, 2e-3, 3e-3, 4e-3]",
+                                R"({"logspace": {"from": 1e-5, "to": 1e-1, "num": 10}})"));
+  Script script;
+  script.work = std::chrono::milliseconds(1);
+  // Two pools on the same database, four workers each.
+  WorkerPool a(*s, script.Runner(), FastOptions(dir, 4, "a"));
+  auto s2 = Open(dir);
+  WorkerPool b(*s2, script.Runner(), FastOptions(dir, 4, "b"));
+  ASSERT_TRUE(a.Start().ok());
+  ASSERT_TRUE(b.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id, 30));
+  a.Shutdown();
+  b.Shutdown();
+  EXPECT_EQ(s->Summarize(id)->counts.done, 44);
+  EXPECT_EQ(script.completions.size(), 44u);
+  for (auto& [key, n] : script.completions) EXPECT_EQ(n, 1) << key;
+  EXPECT_GT(script.max_running.load(), 1);
+  auto done_events = s->QueryTextForTest(
+      "SELECT COUNT(*) FROM events WHERE to_state = 'done' GROUP BY job_id HAVING COUNT(*) > 1");
+  EXPECT_EQ(*done_events, "");
+}
+
+TEST(Pool, StoresTheFitWhenAGroupCompletesAndShowsProvisionalFitsBefore) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("fit", "[1e-3, 2e-3]", "[1e-5, 1e-4]"));
+  std::mutex mu;
+  std::vector<std::pair<std::size_t, bool>> calls;  // (points, provisional)
+  Fitter fitter = [&](const std::vector<store::ResultRow>& rows, const FitRequest& r) {
+    std::lock_guard<std::mutex> l(mu);
+    calls.emplace_back(rows.size(), r.provisional);
+    nlohmann::json ids = nlohmann::json::array();
+    for (const auto& row : rows) ids.push_back(row.job_id);
+    return nlohmann::json::array(
+        {{{"mu", rows.front().point.mu},
+          {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
+          {"N", rows.front().point.n},
+          {"status", r.provisional ? "provisional" : "final"},
+          {"beta_prime", {{"value", 1.0}, {"error", 0.1}, {"quality", 1.0}}},
+          {"beta_range", {r.beta_min, r.beta_max}},
+          {"job_ids", ids}}});
+  };
+  Script script;
+  const std::string last = KeyOfState(*s, id, "shear", 3);
+  script.hang.insert(last);
+  WorkerPool pool(*s, script.Runner(), FastOptions(dir, 2), fitter);
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFor([&] { return s->Summarize(id)->counts.done == 5; }));
+  // Incomplete group: no stored fit, a provisional one on demand.
+  EXPECT_TRUE(s->CampaignFits(id)->empty());
+  auto fits = CampaignFitsJson(*s, id, fitter);
+  ASSERT_TRUE(fits.ok());
+  ASSERT_EQ(fits->size(), 1u);
+  EXPECT_EQ((*fits)[0]["status"], "provisional");
+  EXPECT_EQ((*fits)[0]["jobs_done"], 3);
+  EXPECT_EQ((*fits)[0]["jobs_total"], 4);
+  script.release_hang = true;
+  ASSERT_TRUE(WaitFinished(*s, id));
+  ASSERT_TRUE(WaitFor([&] { return s->CampaignFits(id)->size() == 1; }));
+  pool.Shutdown();
+  auto stored = s->CampaignFits(id);
+  EXPECT_EQ((*stored)[0].status, "final");
+  EXPECT_EQ((*stored)[0].job_ids.size(), 4u);
+  fits = CampaignFitsJson(*s, id, fitter);
+  EXPECT_EQ((*fits)[0]["status"], "final");
+  EXPECT_EQ((*fits)[0]["jobs_done"], 4);
+  EXPECT_EQ((*fits)[0]["beta_range"], nlohmann::json::array({0.5, 2.0}));
+}
+
+TEST(Pool, MeasuresWorkerAndSchedulerCpu) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("cpu", "[1e-3]", "[1e-5, 1e-4]"));
+  JobRunner busy;
+  auto spin = [] {
+    auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(100);
+    volatile double x = 0;
+    while (std::chrono::steady_clock::now() < until) x = x + std::sqrt(x + 1.0);
+  };
+  busy.prepare = [spin](const dem::JobParams&, const JobPaths&, const CheckpointPolicy&,
+                        const RunControl&) {
+    spin();
+    return dem::Status::Ok();
+  };
+  busy.shear = [spin](const dem::JobParams& job, const JobPaths&, const CheckpointPolicy&,
+                      const RunControl&) -> dem::Result<nlohmann::json> {
+    spin();
+    return FakeResult(job);
+  };
+  WorkerPool pool(*s, busy, FastOptions(dir, 1));
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id));
+  PoolMetrics m = pool.Metrics();
+  pool.Shutdown();
+  EXPECT_GT(m.worker_cpu_s, 0.2);
+  EXPECT_GE(m.process_cpu_s, m.worker_cpu_s);
+  EXPECT_GE(m.scheduler_cpu_s, 0.0);
+  auto text = MetricsText(*s->CountAllJobs(), *s->QueueDepth(), 0, m);
+  EXPECT_NE(text.find("grainsweep_jobs{state=\"done\"} 3"), std::string::npos) << text;
+  EXPECT_NE(text.find("grainsweep_worker_cpu_seconds_total"), std::string::npos);
+  EXPECT_NE(text.find("grainsweep_scheduler_cpu_seconds_total"), std::string::npos);
+}
+
+TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameResult) {
+  TempDir dir;
+  JobRunner fake = FakeRunner({std::chrono::milliseconds(100), 10});
+  dem::JobParams job;
+  JobPaths paths{dir.File("job"), dir.File("prepared")};
+  std::atomic<bool> cancel{false};
+  RunControl control;
+  control.cancel = &cancel;
+  std::thread stopper([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(35));
+    cancel = true;
+  });
+  auto first = fake.shear(job, paths, {}, control);
+  stopper.join();
+  ASSERT_FALSE(first.ok());
+  EXPECT_EQ(first.status().code(), dem::StatusCode::kAborted);
+  EXPECT_TRUE(fs::exists(fs::path(paths.job_dir) / "checkpoint"));
+  cancel = false;
+  auto second = fake.shear(job, paths, {}, control);
+  ASSERT_TRUE(second.ok());
+  EXPECT_EQ(second->dump(), FakeResult(job).dump());
+}
+
+}  // namespace
+}  // namespace gs::pool

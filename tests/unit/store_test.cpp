@@ -1,0 +1,559 @@
+// The job store: migrations, the job graph of a spec, state transitions, leases, dedup,
+// cancel/resume, a full disk and kill -9 consistency.
+#include "store/store.h"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "spec/spec.h"
+#include "store/migrations.h"
+#include "store/submit.h"
+
+namespace gs::store {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TempDir {
+ public:
+  TempDir() {
+    std::string tmpl = (fs::temp_directory_path() / "gs-store-XXXXXX").string();
+    path_ = mkdtemp(tmpl.data());
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string File(const std::string& name) const { return (fs::path(path_) / name).string(); }
+
+ private:
+  std::string path_;
+};
+
+std::string SpecText(const std::string& name, const std::string& pressures,
+                     const std::string& gammas, const std::string& seeds = "[1]",
+                     const std::string& mus = "[1.0]") {
+  return R"({"name": ")" + name + R"(", "grid": {"pressure_hat": )" + pressures +
+         R"(, "gamma0_eff": )" + gammas + R"(, "omega_hat_over_2pi": [1e-3], "mu": )" + mus +
+         R"(}, "system": {"N": 64, "seeds": )" + seeds +
+         R"(}, "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
+}
+
+SweepSpec Spec(const std::string& text) {
+  auto spec = ParseSweepSpec(text);
+  EXPECT_TRUE(spec.ok()) << FormatProblems(spec.problems);
+  return spec.value;
+}
+
+// A clock the test moves by hand.
+struct FakeClock {
+  std::shared_ptr<std::atomic<double>> now = std::make_shared<std::atomic<double>>(1.0e9);
+  std::function<double()> Fn() const {
+    auto n = now;
+    return [n] { return n->load(); };
+  }
+  void Advance(double s) { now->store(now->load() + s); }
+};
+
+std::unique_ptr<Store> OpenOrDie(const std::string& path, StoreOptions o = {}) {
+  auto s = Store::Open(path, std::move(o));
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return s.ok() ? std::move(s).value() : nullptr;
+}
+
+std::int64_t Count(Store& s, const std::string& table) {
+  auto r = s.QueryTextForTest("SELECT COUNT(*) FROM " + table);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  return r.ok() ? std::stoll(*r) : -1;
+}
+
+std::string Integrity(Store& s) {
+  auto r = s.QueryTextForTest("PRAGMA integrity_check");
+  return r.ok() ? *r : r.status().ToString();
+}
+
+std::string SchemaDump(Store& s) {
+  auto r = s.QueryTextForTest("SELECT type, name, sql FROM sqlite_master ORDER BY type, name");
+  return r.ok() ? *r : r.status().ToString();
+}
+
+TEST(Migrations, ApplyOnceAndSetUserVersion) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto v = s->SchemaVersion();
+  ASSERT_TRUE(v.ok());
+  EXPECT_EQ(*v, LatestSchemaVersion());
+  EXPECT_GE(LatestSchemaVersion(), 1);
+  for (const char* table : {"campaigns", "jobs", "campaign_jobs", "results", "fits", "events"}) {
+    EXPECT_EQ(Count(*s, table), 0) << table;
+  }
+  EXPECT_EQ(*s->QueryTextForTest("PRAGMA journal_mode"), "wal");
+  EXPECT_EQ(*s->QueryTextForTest("PRAGMA foreign_keys"), "1");
+}
+
+TEST(Migrations, ReopeningIsIdempotent) {
+  TempDir dir;
+  std::string first;
+  {
+    auto s = OpenOrDie(dir.File("db"));
+    ASSERT_TRUE(s);
+    first = SchemaDump(*s);
+  }
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  EXPECT_EQ(SchemaDump(*s), first);
+  EXPECT_EQ(*s->SchemaVersion(), LatestSchemaVersion());
+  // Applying again directly changes nothing either.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(dir.File("db").c_str(), &db), SQLITE_OK);
+  EXPECT_TRUE(ApplyMigrations(db).ok());
+  sqlite3_close(db);
+  EXPECT_EQ(SchemaDump(*s), first);
+}
+
+TEST(Migrations, StepByStepEqualsFresh) {
+  // Each migration applied alone, in order, gives the schema that a fresh open gives.
+  TempDir dir;
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(dir.File("steps").c_str(), &db), SQLITE_OK);
+  for (const Migration& m : Migrations()) {
+    ASSERT_EQ(sqlite3_exec(db, m.sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << m.name;
+  }
+  sqlite3_exec(db, ("PRAGMA user_version = " + std::to_string(LatestSchemaVersion())).c_str(),
+               nullptr, nullptr, nullptr);
+  sqlite3_close(db);
+  auto stepped = OpenOrDie(dir.File("steps"));
+  auto fresh = OpenOrDie(dir.File("fresh"));
+  ASSERT_TRUE(stepped && fresh);
+  EXPECT_EQ(SchemaDump(*stepped), SchemaDump(*fresh));
+}
+
+TEST(Migrations, RefusesNewerDatabase) {
+  TempDir dir;
+  {
+    auto s = OpenOrDie(dir.File("db"));
+    ASSERT_TRUE(s);
+    ASSERT_TRUE(s->ExecForTest("PRAGMA user_version = 999").ok());
+  }
+  auto s = Store::Open(dir.File("db"));
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), dem::StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.status().message().find("newer"), std::string::npos);
+}
+
+TEST(Submit, ExpansionMakesOnePreparationPerPackingAndItsShearJobs) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  // 2 pressures x 3 amplitudes x 2 seeds: 4 packings, 12 shear jobs.
+  SweepSpec spec = Spec(SpecText("expand", "[1e-3, 2e-3]", "[1e-5, 1e-4, 1e-3]", "[1, 2]"));
+  auto r = SubmitSpec(*s, spec);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(r->created);
+  EXPECT_EQ(r->jobs_total, 16);
+  EXPECT_EQ(r->jobs_new, 16);
+  EXPECT_EQ(*s->QueryTextForTest("SELECT COUNT(*) FROM jobs WHERE kind = 'prep'"), "4");
+  EXPECT_EQ(*s->QueryTextForTest("SELECT COUNT(*) FROM jobs WHERE kind = 'shear'"), "12");
+  // Every shear job depends on the preparation of its (N, seed, P).
+  EXPECT_EQ(*s->QueryTextForTest("SELECT COUNT(*) FROM jobs s JOIN jobs p ON p.id = s.prep_job_id "
+                                 "WHERE s.kind = 'shear' AND p.kind = 'prep' AND p.seed = s.seed "
+                                 "AND p.pressure_hat = s.pressure_hat AND p.n = s.n"),
+            "12");
+  auto summary = s->Summarize(r->campaign_id);
+  ASSERT_TRUE(summary.ok());
+  EXPECT_EQ(summary->counts.pending, 16);
+  EXPECT_EQ(summary->shear_counts.pending, 12);
+  EXPECT_EQ(summary->state, "pending");
+  EXPECT_EQ(summary->progress, 0.0);
+  EXPECT_FALSE(summary->eta_s.has_value());
+}
+
+TEST(Submit, SameNameAndSpecIsTheSameCampaign) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  SweepSpec spec = Spec(SpecText("same", "[1e-3]", "[1e-5, 1e-4]"));
+  auto a = SubmitSpec(*s, spec);
+  auto b = SubmitSpec(*s, spec);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->campaign_id, b->campaign_id);
+  EXPECT_FALSE(b->created);
+  EXPECT_EQ(b->jobs_total, 3);
+  EXPECT_EQ(Count(*s, "campaigns"), 1);
+  EXPECT_EQ(Count(*s, "jobs"), 3);
+  // Another name is another campaign, over the same jobs.
+  auto c = SubmitSpec(*s, Spec(SpecText("other", "[1e-3]", "[1e-5, 1e-4]")));
+  ASSERT_TRUE(c.ok());
+  EXPECT_NE(c->campaign_id, a->campaign_id);
+  EXPECT_EQ(c->jobs_new, 0);
+  EXPECT_EQ(Count(*s, "jobs"), 3);
+}
+
+TEST(Submit, IdenticalJobsAreSharedAcrossCampaigns) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto a = SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5, 1e-4]")));
+  // Overlaps in (1e-3, 1e-4); 1.0e-3 written differently is the same job.
+  auto b = SubmitSpec(*s, Spec(SpecText("b", "[0.001, 2e-3]", "[1e-4, 1e-3]")));
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->jobs_new, 3);
+  EXPECT_EQ(b->jobs_total, 6);
+  EXPECT_EQ(b->jobs_new, 4);  // prep(2e-3) + 3 shear; prep(1e-3) and (1e-3, 1e-4) are shared
+  auto shared = s->QueryTextForTest(
+      "SELECT COUNT(*) FROM (SELECT job_id FROM campaign_jobs GROUP BY job_id "
+      "HAVING COUNT(*) = 2)");
+  EXPECT_EQ(*shared, "2");
+  // A job done in campaign a is done for campaign b without running again.
+  auto claimed = s->ClaimNext("w", 30, a->campaign_id);
+  ASSERT_TRUE(claimed.ok() && claimed->has_value());
+  ASSERT_EQ((*claimed)->kind, JobKind::kPrep);
+  ASSERT_TRUE(s->CompleteJob((*claimed)->id, "w", "", {}).ok());
+  auto sb = s->Summarize(b->campaign_id);
+  ASSERT_TRUE(sb.ok());
+  EXPECT_EQ(sb->counts.done, 1);
+  auto campaigns = s->CampaignsOfJob((*claimed)->id);
+  ASSERT_TRUE(campaigns.ok());
+  EXPECT_EQ(campaigns->size(), 2u);
+}
+
+TEST(Submit, AFailedBatchWritesNothing) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5]"))).ok());
+  const auto campaigns = Count(*s, "campaigns"), jobs = Count(*s, "jobs"),
+             links = Count(*s, "campaign_jobs"), events = Count(*s, "events");
+  std::vector<NewJob> bad = JobsOfSpec(Spec(SpecText("b", "[5e-3]", "[1e-5, 1e-4]")));
+  bad.back().prep_key = "no-such-preparation";
+  auto r = s->SubmitCampaign("b", "{}", "{}", bad, 3);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), dem::StatusCode::kInvalidArgument);
+  EXPECT_EQ(Count(*s, "campaigns"), campaigns);
+  EXPECT_EQ(Count(*s, "jobs"), jobs);
+  EXPECT_EQ(Count(*s, "campaign_jobs"), links);
+  EXPECT_EQ(Count(*s, "events"), events);
+}
+
+TEST(Submit, RejectedSpecLeavesTheDatabaseByteIdentical) {
+  TempDir dir;
+  const std::string path = dir.File("db");
+  {
+    auto s = OpenOrDie(path);
+    ASSERT_TRUE(s);
+    ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5]"))).ok());
+    ASSERT_TRUE(s->ExecForTest("PRAGMA wal_checkpoint(TRUNCATE)").ok());
+  }
+  auto bytes = [&] {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  const std::string before = bytes();
+  // The caller validates first and writes only a valid spec: a rejected one never reaches
+  // the store.
+  auto spec = ParseSweepSpec(SpecText("bad", "[-1]", "[1e-5]", "[1]", "[\"x\"]"));
+  ASSERT_FALSE(spec.ok());
+  EXPECT_GE(spec.problems.size(), 2u);
+  EXPECT_EQ(bytes(), before);
+}
+
+TEST(Jobs, PreparationsFirstThenShearOnlyAfterItsPreparation) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto c = SubmitSpec(*s, Spec(SpecText("order", "[1e-3, 2e-3]", "[1e-5, 1e-4]")));
+  ASSERT_TRUE(c.ok());
+  auto p1 = s->ClaimNext("w", 30);
+  auto p2 = s->ClaimNext("w", 30);
+  ASSERT_TRUE(p1.ok() && p1->has_value() && p2.ok() && p2->has_value());
+  EXPECT_EQ((*p1)->kind, JobKind::kPrep);
+  EXPECT_EQ((*p2)->kind, JobKind::kPrep);
+  EXPECT_LT((*p1)->id, (*p2)->id);
+  EXPECT_EQ((*p1)->attempts, 1);
+  // No shear job is runnable while its preparation runs.
+  auto none = s->ClaimNext("w", 30);
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none->has_value());
+  EXPECT_EQ(*s->QueueDepth(), 0);
+  ASSERT_TRUE(s->CompleteJob((*p2)->id, "w", "", {}).ok());
+  EXPECT_EQ(*s->QueueDepth(), 2);
+  auto shear = s->ClaimNext("w", 30);
+  ASSERT_TRUE(shear.ok() && shear->has_value());
+  EXPECT_EQ((*shear)->kind, JobKind::kShear);
+  EXPECT_EQ((*shear)->prep_job_id, (*p2)->id);
+  EXPECT_EQ((*shear)->state, JobState::kRunning);
+  EXPECT_EQ((*shear)->lease_owner, "w");
+}
+
+TEST(Jobs, CompletionIsGuardedByOwnerAndState) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("guard", "[1e-3]", "[1e-5]"))).ok());
+  auto prep = s->ClaimNext("w1", 30);
+  ASSERT_TRUE(prep.ok() && prep->has_value());
+  auto wrong = s->CompleteJob((*prep)->id, "w2", "", {});
+  EXPECT_EQ(wrong.code(), dem::StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(s->CompleteJob((*prep)->id, "w1", "", {}).ok());
+  auto twice = s->CompleteJob((*prep)->id, "w1", "", {});
+  EXPECT_EQ(twice.code(), dem::StatusCode::kFailedPrecondition);
+  auto shear = s->ClaimNext("w1", 30);
+  ASSERT_TRUE(shear.ok() && shear->has_value());
+  ResultColumns cols;
+  cols.storage_modulus = 0.3;
+  cols.loss_modulus = 0.01;
+  ASSERT_TRUE(s->CompleteJob((*shear)->id, "w1", R"({"storage_modulus":0.3})", cols).ok());
+  auto job = s->GetJob((*shear)->id);
+  ASSERT_TRUE(job.ok());
+  EXPECT_EQ(job->state, JobState::kDone);
+  EXPECT_EQ(job->progress, 1.0);
+  EXPECT_TRUE(job->lease_owner.empty());
+  EXPECT_TRUE(job->finished_at.has_value());
+  EXPECT_EQ(Count(*s, "results"), 1);
+  auto events = s->JobEvents((*shear)->id);
+  ASSERT_TRUE(events.ok());
+  ASSERT_EQ(events->size(), 2u);
+  EXPECT_EQ((*events)[0].to_state, "running");
+  EXPECT_EQ((*events)[1].to_state, "done");
+  EXPECT_EQ(s->GetJob(999).status().code(), dem::StatusCode::kNotFound);
+}
+
+TEST(Jobs, FailedAttemptsRetryUpToMaxThenFailWithReason) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("retry", "[1e-3]", "[1e-5]")), 2).ok());
+  auto a1 = s->ClaimNext("w", 30);
+  ASSERT_TRUE(a1.ok() && a1->has_value());
+  auto f1 = s->FailAttempt((*a1)->id, "w", "relaxation cap hit");
+  ASSERT_TRUE(f1.ok());
+  EXPECT_EQ(f1->state, JobState::kPending);
+  auto a2 = s->ClaimNext("w", 30);
+  ASSERT_TRUE(a2.ok() && a2->has_value());
+  EXPECT_EQ((*a2)->id, (*a1)->id);
+  EXPECT_EQ((*a2)->attempts, 2);
+  auto f2 = s->FailAttempt((*a2)->id, "w", "relaxation cap hit again");
+  ASSERT_TRUE(f2.ok());
+  EXPECT_EQ(f2->state, JobState::kFailed);
+  // The preparation failed for good: its shear job fails with a reason naming it.
+  EXPECT_EQ(f2->dependants_failed, 1);
+  auto prep = s->GetJob((*a1)->id);
+  EXPECT_EQ(prep->state, JobState::kFailed);
+  EXPECT_NE(prep->error.find("relaxation cap hit again"), std::string::npos);
+  EXPECT_NE(prep->error.find("2/2"), std::string::npos);
+  auto shear = s->QueryTextForTest("SELECT state, error FROM jobs WHERE kind = 'shear'");
+  EXPECT_NE(shear->find("failed|preparation job"), std::string::npos) << *shear;
+  auto summary = s->Summarize(1);
+  EXPECT_EQ(summary->state, "failed");
+}
+
+TEST(Jobs, ExpiredLeasesAreReclaimedWithoutCountingAnAttempt) {
+  TempDir dir;
+  FakeClock clock;
+  StoreOptions o;
+  o.clock = clock.Fn();
+  auto s = OpenOrDie(dir.File("db"), o);
+  ASSERT_TRUE(s);
+  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("lease", "[1e-3]", "[1e-5]"))).ok());
+  auto job = s->ClaimNext("w", 30);
+  ASSERT_TRUE(job.ok() && job->has_value());
+  clock.Advance(20);
+  auto renewed = s->RenewLeases("w", 30, {{(*job)->id, 0.5, "compression", 100, 10.0, ""}});
+  ASSERT_TRUE(renewed.ok());
+  EXPECT_TRUE(renewed->lost.empty());
+  clock.Advance(20);  // 40 s after the claim, 20 s after the renewal: still held
+  EXPECT_EQ(*s->ReclaimExpired(), 0);
+  EXPECT_EQ(s->GetJob((*job)->id)->progress, 0.5);
+  EXPECT_EQ(s->GetJob((*job)->id)->stage, "compression");
+  clock.Advance(11);
+  EXPECT_EQ(*s->ReclaimExpired(), 1);
+  auto after = s->GetJob((*job)->id);
+  EXPECT_EQ(after->state, JobState::kPending);
+  EXPECT_EQ(after->attempts, 0);
+  EXPECT_EQ(after->interruptions, 1);
+  // The old owner's heartbeat and completion are refused now.
+  auto late = s->RenewLeases("w", 30, {{(*job)->id, 0.6, "", 0, std::nullopt, ""}});
+  ASSERT_TRUE(late.ok());
+  EXPECT_EQ(late->lost, std::vector<std::int64_t>{(*job)->id});
+  EXPECT_EQ(s->CompleteJob((*job)->id, "w", "", {}).code(), dem::StatusCode::kFailedPrecondition);
+  auto again = s->ClaimNext("w2", 30);
+  ASSERT_TRUE(again.ok() && again->has_value());
+  EXPECT_EQ((*again)->id, (*job)->id);
+  EXPECT_EQ((*again)->attempts, 1);
+}
+
+TEST(Jobs, RunningJobsOfDeadOwnersAreReclaimed) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("dead", "[1e-3, 2e-3]", "[1e-5]"))).ok());
+  auto a = s->ClaimNext("alive", 30);
+  auto b = s->ClaimNext("dead", 30);
+  ASSERT_TRUE(a.ok() && b.ok() && a->has_value() && b->has_value());
+  auto n = s->ReclaimOwners([](const std::string& owner) { return owner == "dead"; }, "gone");
+  ASSERT_TRUE(n.ok());
+  EXPECT_EQ(*n, 1);
+  EXPECT_EQ(s->GetJob((*a)->id)->state, JobState::kRunning);
+  EXPECT_EQ(s->GetJob((*b)->id)->state, JobState::kPending);
+}
+
+TEST(Campaigns, CancelStopsPendingAndFlagsRunningThenResumeRequeues) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto c = SubmitSpec(*s, Spec(SpecText("cancel", "[1e-3]", "[1e-5, 1e-4]")));
+  ASSERT_TRUE(c.ok());
+  auto prep = s->ClaimNext("w", 30);
+  ASSERT_TRUE(prep.ok() && prep->has_value());
+  ASSERT_TRUE(s->CancelCampaign(c->campaign_id, "test").ok());
+  auto summary = s->Summarize(c->campaign_id);
+  EXPECT_EQ(summary->counts.cancelled, 2);
+  EXPECT_EQ(summary->counts.running, 1);
+  EXPECT_EQ(summary->state, "cancelling");
+  auto beat = s->RenewLeases("w", 30, {{(*prep)->id, 0.2, "growth", 0, std::nullopt, ""}});
+  ASSERT_TRUE(beat.ok());
+  EXPECT_EQ(beat->cancel_requested, std::vector<std::int64_t>{(*prep)->id});
+  ASSERT_TRUE(s->FinishCancelled((*prep)->id, "w", "cancelled at a checkpoint").ok());
+  summary = s->Summarize(c->campaign_id);
+  EXPECT_EQ(summary->state, "cancelled");
+  EXPECT_EQ(s->CancelCampaign(c->campaign_id, "again").code(),
+            dem::StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(s->ResumeCampaign(c->campaign_id, "test").ok());
+  summary = s->Summarize(c->campaign_id);
+  EXPECT_EQ(summary->counts.pending, 3);
+  EXPECT_EQ(summary->state, "pending");
+  EXPECT_EQ(s->GetJob((*prep)->id)->attempts, 0);
+  EXPECT_EQ(s->ResumeCampaign(c->campaign_id, "nothing").code(),
+            dem::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(s->CancelCampaign(42, "x").code(), dem::StatusCode::kNotFound);
+}
+
+TEST(Campaigns, CancelSparesJobsAnotherActiveCampaignHolds) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto a = SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5, 1e-4]")));
+  auto b = SubmitSpec(*s, Spec(SpecText("b", "[1e-3]", "[1e-4, 1e-3]")));
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE(s->CancelCampaign(a->campaign_id, "test").ok());
+  // prep and (1e-3, 1e-4) belong to b too and stay pending; (1e-3, 1e-5) is cancelled.
+  EXPECT_EQ(s->Summarize(a->campaign_id)->counts.cancelled, 1);
+  EXPECT_EQ(s->Summarize(a->campaign_id)->counts.pending, 2);
+  EXPECT_EQ(s->Summarize(b->campaign_id)->counts.pending, 3);
+}
+
+TEST(Store, FullDiskIsAStatusAndLosesNothingCommitted) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto first = SubmitSpec(*s, Spec(SpecText("small", "[1e-3]", "[1e-5, 1e-4]")));
+  ASSERT_TRUE(first.ok());
+  const auto jobs = Count(*s, "jobs");
+  // Cap the database at its current size: the next large write cannot fit.
+  auto pages = s->QueryTextForTest("PRAGMA page_count");
+  ASSERT_TRUE(pages.ok());
+  ASSERT_TRUE(s->ExecForTest("PRAGMA max_page_count = " + *pages).ok());
+  auto big = SubmitSpec(
+      *s, Spec(SpecText("big", "[1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 6e-4]",
+                        R"({"logspace": {"from": 1e-6, "to": 1, "num": 60}})", "[1, 2, 3, 4]")));
+  ASSERT_FALSE(big.ok());
+  EXPECT_EQ(big.status().code(), dem::StatusCode::kResourceExhausted);
+  EXPECT_NE(big.status().message().find("full"), std::string::npos);
+  EXPECT_EQ(Count(*s, "jobs"), jobs);
+  EXPECT_EQ(Count(*s, "campaigns"), 1);
+  EXPECT_EQ(Integrity(*s), "ok");
+  // The store still works for what fits, and after the cap is lifted.
+  auto claimed = s->ClaimNext("w", 30);
+  EXPECT_TRUE(claimed.ok()) << claimed.status().ToString();
+  ASSERT_TRUE(s->ExecForTest("PRAGMA max_page_count = 1073741823").ok());
+  EXPECT_TRUE(SubmitSpec(*s, Spec(SpecText("big2", "[1e-4, 2e-4]", "[1e-5, 1e-4]"))).ok());
+}
+
+TEST(Store, KillNineAtAnyMomentLeavesAConsistentDatabase) {
+  TempDir dir;
+  const std::string path = dir.File("db");
+  {
+    auto s = OpenOrDie(path);
+    ASSERT_TRUE(s);
+  }
+  std::mt19937 rng(7);
+  for (int round = 0; round < 6; ++round) {
+    pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      // Child: submit, claim, heartbeat, complete, fail, cancel, resume as fast as it can.
+      auto opened = Store::Open(path);
+      if (!opened.ok()) _exit(3);
+      Store& st = **opened;
+      for (int i = 0;; ++i) {
+        std::string name = "k";
+        name += std::to_string(round);
+        name += '-';
+        name += std::to_string(i);
+        auto spec = ParseSweepSpec(SpecText(name, "[1e-3, 2e-3]", "[1e-5, 1e-4, 1e-3]"));
+        auto c = SubmitSpec(st, spec.value);
+        if (!c.ok()) _exit(4);
+        for (int k = 0; k < 4; ++k) {
+          auto job = st.ClaimNext("child", 30);
+          if (!job.ok()) _exit(5);
+          if (!job->has_value()) break;
+          (void)st.RenewLeases("child", 30, {{(*job)->id, 0.5, "shear", 1, 1.0, ""}});
+          if (k % 3 == 2) {
+            (void)st.FailAttempt((*job)->id, "child", "boom");
+          } else {
+            ResultColumns cols;
+            cols.storage_modulus = 0.1;
+            cols.loss_modulus = 0.01;
+            (void)st.CompleteJob((*job)->id, "child", "{}", cols);
+          }
+        }
+        if (i % 4 == 3) {
+          (void)st.CancelCampaign(c->campaign_id, "x");
+          (void)st.ResumeCampaign(c->campaign_id, "y");
+        }
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100 + rng() % 300));
+    kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "child exited early with " << WEXITSTATUS(status);
+    auto s = OpenOrDie(path);
+    ASSERT_TRUE(s);
+    EXPECT_EQ(Integrity(*s), "ok");
+    EXPECT_EQ(*s->QueryTextForTest("PRAGMA foreign_key_check"), "");
+    // Invariants: running jobs have an owner; done shear jobs have a result and vice versa;
+    // every job belongs to a campaign.
+    EXPECT_EQ(*s->QueryTextForTest(
+                  "SELECT COUNT(*) FROM jobs WHERE state = 'running' AND lease_owner IS NULL"),
+              "0");
+    EXPECT_EQ(*s->QueryTextForTest("SELECT COUNT(*) FROM jobs j WHERE j.kind = 'shear' AND "
+                                   "(j.state = 'done') <> EXISTS (SELECT 1 FROM results r "
+                                   "WHERE r.job_id = j.id)"),
+              "0");
+    EXPECT_EQ(*s->QueryTextForTest("SELECT COUNT(*) FROM jobs j WHERE NOT EXISTS (SELECT 1 FROM "
+                                   "campaign_jobs cj WHERE cj.job_id = j.id)"),
+              "0");
+    // The dead child's jobs can be reclaimed.
+    auto n = s->ReclaimOwners([](const std::string& o) { return o == "child"; }, "killed");
+    EXPECT_TRUE(n.ok());
+  }
+}
+
+}  // namespace
+}  // namespace gs::store
