@@ -9,6 +9,7 @@
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "fit/analysis.h"
 
@@ -31,6 +32,25 @@ bool Same(double a, double b) {
   return a == b || std::abs(a - b) <= 1e-9 * std::max(std::abs(a), std::abs(b));
 }
 
+// Values equal within rounding map to the first (smallest) of their run, so that sorting and
+// grouping can then compare exactly.
+class Canonical {
+ public:
+  explicit Canonical(std::vector<double> values) : sorted_(std::move(values)) {
+    std::sort(sorted_.begin(), sorted_.end());
+    for (double v : sorted_) {
+      rep_.push_back(!rep_.empty() && Same(v, rep_.back()) ? rep_.back() : v);
+    }
+  }
+  double operator()(double v) const {
+    const auto it = std::lower_bound(sorted_.begin(), sorted_.end(), v);
+    return rep_[static_cast<std::size_t>(it - sorted_.begin())];
+  }
+
+ private:
+  std::vector<double> sorted_, rep_;
+};
+
 std::string Describe(const ModulusPoint& p) {
   std::ostringstream s;
   s << "point";
@@ -43,25 +63,21 @@ std::string Describe(const ModulusPoint& p) {
 // "" when the point can enter a fit, else why not.
 std::string Problem(const ModulusPoint& p) {
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
-  auto bad_error = [](double e) { return !std::isnan(e) && !(std::isfinite(e) && e > 0); };
-  std::string what;
-  if (!positive(p.pressure_hat))
-    what = "pressure_hat is not a positive number";
-  else if (!positive(p.gamma0_eff))
-    what = "gamma0_eff is not a positive number";
-  else if (!std::isfinite(p.storage_modulus))
-    what = "storage_modulus is not finite (NaN)";
-  else if (!std::isfinite(p.loss_modulus))
-    what = "loss_modulus is not finite (NaN)";
-  else if (!(p.storage_modulus > 0))
-    what = "storage_modulus is not positive";
-  else if (!(p.loss_modulus > 0))
-    what = "loss_modulus is not positive";
-  else if (bad_error(p.storage_modulus_err))
-    what = "storage_modulus_err is not positive";
-  else if (bad_error(p.loss_modulus_err))
-    what = "loss_modulus_err is not positive";
-  return what.empty() ? what : Describe(p) + ": " + what;
+  auto error_ok = [&](double e) { return std::isnan(e) || positive(e); };  // NaN: unknown
+  const std::pair<bool, const char*> checks[] = {
+      {positive(p.pressure_hat), "pressure_hat is not a positive number"},
+      {positive(p.gamma0_eff), "gamma0_eff is not a positive number"},
+      {std::isfinite(p.storage_modulus), "storage_modulus is not finite (NaN)"},
+      {std::isfinite(p.loss_modulus), "loss_modulus is not finite (NaN)"},
+      {p.storage_modulus > 0, "storage_modulus is not positive"},
+      {p.loss_modulus > 0, "loss_modulus is not positive"},
+      {error_ok(p.storage_modulus_err), "storage_modulus_err is not positive"},
+      {error_ok(p.loss_modulus_err), "loss_modulus_err is not positive"},
+  };
+  for (const auto& [ok, what] : checks) {
+    if (!ok) return Describe(p) + ": " + what;
+  }
+  return "";
 }
 
 struct ErrorBook {
@@ -69,7 +85,7 @@ struct ErrorBook {
   std::set<double> assumed_levels;
 };
 
-// Seed average of one (P, gamma0) (fit.h, "Seeds"); `value`/`error` pick storage or loss.
+// Seed average of the storage (or loss) modulus at one (P, gamma0) (fit.h, "Seeds").
 void Average(const std::vector<const ModulusPoint*>& pts, double default_rel, bool loss,
              double& mean, double& err, ErrorBook& book) {
   const double n = static_cast<double>(pts.size());
@@ -107,27 +123,36 @@ void Average(const std::vector<const ModulusPoint*>& pts, double default_rel, bo
   }
 }
 
+// Points by (pressure, gamma0), pressures equal within rounding filed under one value.
+std::vector<std::pair<double, const ModulusPoint*>> ByPressure(
+    const std::vector<const ModulusPoint*>& pts) {
+  std::vector<double> pressures;
+  for (const ModulusPoint* p : pts) pressures.push_back(p->pressure_hat);
+  const Canonical canonical(pressures);
+  std::vector<std::pair<double, const ModulusPoint*>> filed;
+  for (const ModulusPoint* p : pts) filed.emplace_back(canonical(p->pressure_hat), p);
+  std::stable_sort(filed.begin(), filed.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first < b.first : a.second->gamma0_eff < b.second->gamma0_eff;
+  });
+  return filed;
+}
+
 std::vector<PressureCurve> Curves(const std::vector<const ModulusPoint*>& pts, double default_rel,
                                   ErrorBook& book) {
-  std::vector<const ModulusPoint*> sorted = pts;
-  std::sort(sorted.begin(), sorted.end(), [](const ModulusPoint* a, const ModulusPoint* b) {
-    return a->pressure_hat != b->pressure_hat ? a->pressure_hat < b->pressure_hat
-                                              : a->gamma0_eff < b->gamma0_eff;
-  });
+  const std::vector<std::pair<double, const ModulusPoint*>> filed = ByPressure(pts);
   std::vector<PressureCurve> curves;
-  for (std::size_t i = 0; i < sorted.size();) {
+  for (std::size_t i = 0; i < filed.size();) {
     std::size_t j = i;
-    while (j < sorted.size() && Same(sorted[j]->pressure_hat, sorted[i]->pressure_hat) &&
-           Same(sorted[j]->gamma0_eff, sorted[i]->gamma0_eff)) {
-      ++j;
+    std::vector<const ModulusPoint*> same;  // the seeds of one (P, gamma0)
+    while (j < filed.size() && filed[j].first == filed[i].first &&
+           Same(filed[j].second->gamma0_eff, filed[i].second->gamma0_eff)) {
+      same.push_back(filed[j++].second);
     }
-    const std::vector<const ModulusPoint*> same(sorted.begin() + static_cast<std::ptrdiff_t>(i),
-                                                sorted.begin() + static_cast<std::ptrdiff_t>(j));
-    if (curves.empty() || !Same(curves.back().pressure_hat, sorted[i]->pressure_hat)) {
-      curves.push_back({sorted[i]->pressure_hat, {}});
+    if (curves.empty() || curves.back().pressure_hat != filed[i].first) {
+      curves.push_back({filed[i].first, {}});
     }
     Amplitude a;
-    a.gamma0 = sorted[i]->gamma0_eff;
+    a.gamma0 = filed[i].second->gamma0_eff;
     a.seeds = static_cast<int>(same.size());
     Average(same, default_rel, false, a.storage, a.storage_err, book);
     Average(same, default_rel, true, a.loss, a.loss_err, book);
@@ -310,17 +335,45 @@ std::string ExponentProblem(const char* name, const detail::CollapseMinimum& m,
   return s.str();
 }
 
+json ErrorsJson(const ErrorBook& book) {
+  json levels = json::array();
+  for (double l : book.assumed_levels) levels.push_back(l);
+  return {{"assumed_relative_error",
+           levels.size() == 1 ? levels[0] : (levels.empty() ? json(nullptr) : levels)},
+          {"amplitudes_with_assumed_error", book.assumed},
+          {"seed_averaged_amplitudes", book.seed_averaged},
+          {"max_seeds", book.max_seeds}};
+}
+
+// greseq: G'_res/kn = G'_mu + a sqrt(P) over the plateaus.
+void ResidualModulus(const std::vector<PressureCurve>& curves, const std::vector<Estimate>& g_res,
+                     json& doc) {
+  std::vector<double> ph;
+  for (const PressureCurve& c : curves) ph.push_back(c.pressure_hat);
+  const detail::LinearFit f = detail::FitResidualModulus(ph, g_res);
+  if (!f.ok) return;
+  doc["g_res"]["offset"] = Est({f.coeffs[0], f.errors[0]});
+  doc["g_res"]["sqrt_coeff"] = Est({f.coeffs[1], f.errors[1]});
+  doc["g_res"]["chi2"] = f.chi2;
+  doc["g_res"]["dof"] = f.dof;
+}
+
+detail::ExponentOptions ExponentSettings(const FitOptions& o) {
+  detail::ExponentOptions eo;
+  eo.beta_min = o.beta_min;
+  eo.beta_max = o.beta_max;
+  eo.plateau_x_max = o.plateau_x_max;
+  eo.steps = o.beta_scan_steps;
+  eo.bootstrap_replicas = o.bootstrap_replicas;
+  eo.seed = o.bootstrap_seed;
+  return eo;
+}
+
 void FitGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& o, GroupResult& r) {
   json& doc = r.doc;
   ErrorBook book;
   const std::vector<PressureCurve> all = Curves(pts, o.default_relative_error, book);
-  json levels = json::array();
-  for (double l : book.assumed_levels) levels.push_back(l);
-  doc["errors"] = {{"assumed_relative_error",
-                    levels.size() == 1 ? levels[0] : (levels.empty() ? json(nullptr) : levels)},
-                   {"amplitudes_with_assumed_error", book.assumed},
-                   {"seed_averaged_amplitudes", book.seed_averaged},
-                   {"max_seeds", book.max_seeds}};
+  doc["errors"] = ErrorsJson(book);
   std::vector<Estimate> g_res;
   const std::vector<PressureCurve> curves = Usable(all, o, g_res, doc);
   if (curves.size() < 2) {
@@ -329,23 +382,8 @@ void FitGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& o, 
                                       "); a collapse needs at least two");
     return;
   }
-  std::vector<double> ph;
-  for (const PressureCurve& c : curves) ph.push_back(c.pressure_hat);
-  const detail::LinearFit gf = detail::FitResidualModulus(ph, g_res);
-  if (gf.ok) {
-    doc["g_res"]["offset"] = Est({gf.coeffs[0], gf.errors[0]});
-    doc["g_res"]["sqrt_coeff"] = Est({gf.coeffs[1], gf.errors[1]});
-    doc["g_res"]["chi2"] = gf.chi2;
-    doc["g_res"]["dof"] = gf.dof;
-  }
-  detail::ExponentOptions eo;
-  eo.beta_min = o.beta_min;
-  eo.beta_max = o.beta_max;
-  eo.plateau_x_max = o.plateau_x_max;
-  eo.steps = o.beta_scan_steps;
-  eo.bootstrap_replicas = o.bootstrap_replicas;
-  eo.seed = o.bootstrap_seed;
-  const detail::Exponents ex = detail::FitExponents(curves, eo);
+  ResidualModulus(curves, g_res, doc);
+  const detail::Exponents ex = detail::FitExponents(curves, ExponentSettings(o));
   std::string why = ExponentProblem("beta'", ex.storage.minimum, o);
   if (why.empty()) why = ExponentProblem("beta''", ex.loss.minimum, o);
   if (!why.empty()) {
@@ -456,16 +494,57 @@ void AcrossOmega(std::vector<GroupResult>& groups) {
   }
 }
 
-bool KeyLess(const ModulusPoint* a, const ModulusPoint* b) {
-  if (a->mu != b->mu) return a->mu < b->mu;
-  if (a->omega_hat_over_2pi != b->omega_hat_over_2pi) {
-    return a->omega_hat_over_2pi < b->omega_hat_over_2pi;
+// "" when the options can be used, else the first problem.
+std::string OptionsProblem(const FitOptions& o) {
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  const std::pair<bool, const char*> checks[] = {
+      {positive(o.beta_min) && std::isfinite(o.beta_max) && o.beta_max > o.beta_min,
+       "fit options: beta_range must be two positive numbers, the first smaller"},
+      {positive(o.default_relative_error), "fit options: default_relative_error must be > 0"},
+      {positive(o.plateau_x_max), "fit options: plateau_x_max must be > 0"},
+      {o.tail_level > 0 && o.tail_level < 1, "fit options: tail_level must lie in (0, 1)"},
+      {o.min_amplitudes_per_pressure >= 2, "fit options: min_amplitudes_per_pressure must be >= 2"},
+      {o.beta_scan_steps >= 50, "fit options: beta_scan_steps must be >= 50"},
+  };
+  for (const auto& [ok, what] : checks) {
+    if (!ok) return what;
   }
-  return a->N < b->N;
+  return "";
 }
 
-bool SameKey(const ModulusPoint* a, const ModulusPoint* b) {
-  return Same(a->mu, b->mu) && Same(a->omega_hat_over_2pi, b->omega_hat_over_2pi) && a->N == b->N;
+struct Keyed {
+  double mu, omega;
+  int N;
+  const ModulusPoint* point;
+};
+
+// Points with a finite (mu, Omega), sorted by their canonical (mu, Omega, N).
+std::vector<Keyed> ByGroup(const std::vector<const ModulusPoint*>& pts) {
+  std::vector<double> mus, omegas;
+  for (const ModulusPoint* p : pts) {
+    mus.push_back(p->mu);
+    omegas.push_back(p->omega_hat_over_2pi);
+  }
+  const Canonical mu(mus), omega(omegas);
+  std::vector<Keyed> keyed;
+  for (const ModulusPoint* p : pts)
+    keyed.push_back({mu(p->mu), omega(p->omega_hat_over_2pi), p->N, p});
+  std::stable_sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
+    return std::tie(a.mu, a.omega, a.N) < std::tie(b.mu, b.omega, b.N);
+  });
+  return keyed;
+}
+
+GroupResult FitOneGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& options) {
+  GroupResult r{EmptyGroup(*pts.front(), pts), {}};
+  std::string problem = OptionsProblem(options);
+  for (std::size_t k = 0; k < pts.size() && problem.empty(); ++k) problem = Problem(*pts[k]);
+  if (problem.empty()) {
+    FitGroup(pts, options, r);
+  } else {
+    CannotFit(r, problem);
+  }
+  return r;
 }
 
 }  // namespace
@@ -476,26 +555,15 @@ json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options) 
     (std::isfinite(p.mu) && std::isfinite(p.omega_hat_over_2pi) ? valid_key : bad_key)
         .push_back(&p);
   }
-  std::stable_sort(valid_key.begin(), valid_key.end(), KeyLess);
+  const std::vector<Keyed> keyed = ByGroup(valid_key);
   std::vector<GroupResult> groups;
-  for (std::size_t i = 0; i < valid_key.size();) {
-    std::size_t j = i;
-    while (j < valid_key.size() && SameKey(valid_key[i], valid_key[j])) ++j;
-    const std::vector<const ModulusPoint*> pts(valid_key.begin() + static_cast<std::ptrdiff_t>(i),
-                                               valid_key.begin() + static_cast<std::ptrdiff_t>(j));
-    GroupResult r{EmptyGroup(*pts.front(), pts), {}};
-    std::string problem;
-    for (const ModulusPoint* p : pts) {
-      problem = Problem(*p);
-      if (!problem.empty()) break;
+  for (std::size_t i = 0; i < keyed.size();) {
+    std::vector<const ModulusPoint*> pts;
+    const auto key = std::tie(keyed[i].mu, keyed[i].omega, keyed[i].N);
+    for (; i < keyed.size() && std::tie(keyed[i].mu, keyed[i].omega, keyed[i].N) == key; ++i) {
+      pts.push_back(keyed[i].point);
     }
-    if (!problem.empty()) {
-      CannotFit(r, problem);
-    } else {
-      FitGroup(pts, options, r);
-    }
-    groups.push_back(std::move(r));
-    i = j;
+    groups.push_back(FitOneGroup(pts, options));
   }
   AcrossOmega(groups);
   json out = json::array();

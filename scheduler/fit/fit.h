@@ -52,7 +52,11 @@
 //   x_c (the geometric middle of the gamma0/P range where d ln G''/d ln gamma0 rises from 0.4 to
 //   0.8, the paper's definition, from slopes between neighbouring amplitudes below the peak); the
 //   G'' plateau G''_0 = the intercept of G'' = G''_0 + b gamma0 fitted on gamma0/P <= 2 x_c
-//   (regimes (i) + (ii)). Group values are inverse-variance means over pressures.
+//   (regimes (i) + (ii)). Group values are inverse-variance means over pressures (of ln for
+//   positive quantities), or geometric means with the spread's standard error where a pressure
+//   has no error of its own (peak, x_c). The bending point and the peak position are also moved
+//   onto the collapse variable gamma0/P^beta ("collapsed", "collapsed_x"), where they describe
+//   the master curve; in gamma0/P they drift with P unless beta = 1.
 // * Across Omega (groups of one (mu, N) with >= 2 Omegas): ln G''_0 and ln x_c against ln Omega
 //   with one intercept per pressure and a common slope (the paper: both proportional to Omega),
 //   and x_c / Omega_hat, G''_0 / Omega_hat (paper: x_c ~ Omega_hat xi_n with xi_n = 1).
@@ -103,8 +107,12 @@ struct FitOptions {
 //  "large_amplitude_slopes":{...}, "g_loss_plateau", "x_c", "across_omega": {...}  (G''_0 and x_c
 //  against Omega across the groups of the same (mu, N), when >= 2 Omegas), "job_ids":[...],
 //  "points": n}
-// Exponent objects also hold "curvature_error", "bootstrap_error", "terms", "variants"; a value
-// that cannot be determined is null. "errors" records how point errors were obtained.
+// Exponent objects also hold "curvature_error", "bootstrap_error", "terms" and "variants" (the
+// systematic windows); a value that cannot be determined is null. Also: "errors" (how point
+// errors were obtained: assumed_relative_error, amplitudes_with_assumed_error,
+// seed_averaged_amplitudes, max_seeds), "skipped_pressures" [{"pressure_hat","reason"}],
+// "pressures" (used), per-pressure lists under each derived quantity. A group with status
+// "cannot_fit" may still carry its plateaus and G'_res fit when only the exponents failed.
 nlohmann::json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options);
 
 // CSV with a header line naming the columns (any order): pressure_hat, gamma0_eff,

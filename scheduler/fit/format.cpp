@@ -84,6 +84,12 @@ void Group(std::ostringstream& out, const json& g) {
     out << "  reason: " << At(g, "reason").get<std::string>() << "\n";
   }
   if (g.value("status", std::string()) == "cannot_fit") return;
+  const json& errors = At(g, "errors");
+  if (Get(errors, "amplitudes_with_assumed_error") > 0) {
+    out << "  errors: " << Get(errors, "amplitudes_with_assumed_error")
+        << " amplitudes without a measured error, assumed relative error "
+        << At(errors, "assumed_relative_error").dump() << "\n";
+  }
   Exponent(out, "beta' ", At(g, "beta_prime"), "1.00 ± 0.03");
   Exponent(out, "beta''", At(g, "beta_double_prime"), "1.05 ± 0.01");
   const json& res = At(g, "g_res");

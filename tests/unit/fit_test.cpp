@@ -213,6 +213,32 @@ TEST(FitGroups, AveragesSeedsAndCarriesTheirSpread) {
   EXPECT_LT(Num(p0["error"]), 0.015 * Num(p0["value"]));
 }
 
+TEST(FitGroups, PressuresAndGroupKeysEqualWithinRoundingAreOne) {
+  Synthetic s = Sweep(1.0);
+  s.seeds = {1, 2};
+  std::vector<ModulusPoint> points = Generate(s, 616);
+  for (ModulusPoint& p : points) {
+    if (p.seed == 2) {  // as if read back from text with another rounding
+      p.pressure_hat *= 1 + 1e-12;
+      p.gamma0_eff *= 1 - 1e-12;
+      p.mu *= 1 + 1e-13;
+    }
+  }
+  FitOptions o;
+  o.bootstrap_replicas = 0;
+  const json g = FitOne(points, o);
+  EXPECT_EQ(g["status"], "final") << g["reason"];
+  EXPECT_EQ(g["pressures"], 6);
+  EXPECT_EQ(g["errors"]["seed_averaged_amplitudes"], 6 * 20);
+}
+
+TEST(FitGroups, UnusableOptionsAreAReason) {
+  FitOptions o;
+  o.beta_min = 2.0;
+  o.beta_max = 0.5;
+  ExpectCannotFit(FitOne(Generate(Sweep(1.0), 1), o), "beta_range");
+}
+
 TEST(FitGroups, RecordsAnAssumedRelativeError) {
   Synthetic s = Sweep(1.0);
   s.with_errors = false;
