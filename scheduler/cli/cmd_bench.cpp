@@ -3,11 +3,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <string>
 #include <numbers>
 #include <vector>
 
 #include "cli/commands.h"
 #include "dem/scenes.h"
+#include "runner/durable_file.h"
 
 namespace gs::cli {
 namespace {
@@ -16,7 +19,27 @@ struct BenchOptions {
   std::vector<int> n = {1000, 4000, 16000};
   long steps = 20000;
   double pressure_hat = 4e-3;
+  std::string cache_dir;  // keeps prepared packings between runs (the preparation is untimed)
 };
+
+dem::Result<dem::World> Prepared(const BenchOptions& o, int n, double* l0) {
+  const std::string path = o.cache_dir.empty() ? "" : o.cache_dir + "/bench_N" +
+                                                         std::to_string(n) + "_P" +
+                                                         std::to_string(o.pressure_hat) + ".world";
+  if (!path.empty()) {
+    if (auto raw = ReadFramedFile(path, "GSBENCH1"); raw.ok() && raw->size() > 8) {
+      std::memcpy(l0, raw->data(), 8);
+      return dem::World::Load(std::string_view(*raw).substr(8));
+    }
+  }
+  auto w = dem::MakePreparedPacking(n, o.pressure_hat, 1, l0);
+  if (w.ok() && !path.empty()) {
+    std::string payload(reinterpret_cast<const char*>(l0), 8);
+    payload += w->Save();
+    if (MakeDirectories(o.cache_dir).ok()) (void)WriteFramedFile(path, "GSBENCH1", payload);
+  }
+  return w;
+}
 
 int RunBench(const BenchOptions& o) {
   for (int n : o.n) {
@@ -28,7 +51,7 @@ int RunBench(const BenchOptions& o) {
   for (int n : o.n) {
     double l0 = 0;
     const auto t_prep = std::chrono::steady_clock::now();
-    auto w = dem::MakePreparedPacking(n, o.pressure_hat, 1, &l0);
+    auto w = Prepared(o, n, &l0);
     if (!w.ok()) {
       std::fprintf(stderr, "grainsweep bench: preparation failed: %s\n",
                    w.status().ToString().c_str());
@@ -68,6 +91,7 @@ void AddBenchCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--n", opts->n, "system sizes")->delimiter(',');
   cmd->add_option("--steps", opts->steps, "timed steps per size")->check(CLI::PositiveNumber);
   cmd->add_option("--pressure", opts->pressure_hat, "confining pressure P/kn");
+  cmd->add_option("--cache", opts->cache_dir, "directory keeping prepared packings between runs");
   cmd->callback([opts, &exit_code] { exit_code = RunBench(*opts); });
 }
 
