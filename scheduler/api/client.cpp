@@ -40,6 +40,7 @@ std::string Trim(std::string url) {
 ApiClient::ApiClient(const std::string& url, std::string token)
     : impl_(std::make_unique<Impl>(Trim(url), std::move(token))) {
   impl_->client.set_connection_timeout(5);
+  impl_->client.set_tcp_nodelay(true);
   impl_->client.set_read_timeout(60);
   impl_->client.set_write_timeout(60);
 }

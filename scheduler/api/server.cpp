@@ -119,6 +119,7 @@ struct ApiServer::Impl {
   pool::WorkerPool* pool;
   ApiOptions options;
   httplib::Server server;
+  pool::FitCache fit_cache;
   std::thread thread;
   int port = 0;
 
@@ -294,7 +295,7 @@ void ApiServer::Impl::Routes() {
              [this](const httplib::Request& req, httplib::Response& res) {
                std::int64_t id = 0;
                if (!ParseId(req.matches[1], id)) return SendError(res, 404, "no such campaign");
-               auto fits = pool::CampaignFitsJson(store, id, options.fitter);
+               auto fits = pool::CampaignFitsJson(store, id, options.fitter, &fit_cache);
                if (!fits.ok()) return SendStatus(res, fits.status());
                SendJson(res, 200, *fits);
              });
@@ -375,6 +376,7 @@ dem::Status ApiServer::Start() {
     return new httplib::ThreadPool(static_cast<size_t>(threads));
   };
   i.server.set_payload_max_length(i.options.max_body_bytes);
+  i.server.set_tcp_nodelay(true);  // small JSON replies: no Nagle/delayed-ACK 40 ms stalls
   i.server.set_keep_alive_max_count(1000);
   i.server.set_keep_alive_timeout(5);
   i.server.set_read_timeout(10);

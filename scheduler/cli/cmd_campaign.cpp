@@ -101,6 +101,10 @@ json FitRows(const std::vector<store::ResultRow>& rows, const pool::FitRequest& 
   options.beta_min = request.beta_min;
   options.beta_max = request.beta_max;
   options.provisional = request.provisional;
+  if (request.quick) {
+    options.bootstrap_replicas = 0;  // a provisional view: skip the bootstrap errors
+    options.beta_scan_steps = 200;
+  }
   return fit::FitGroups(points, options);
 }
 

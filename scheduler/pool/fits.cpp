@@ -104,8 +104,23 @@ dem::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const
   return dem::Status::Ok();
 }
 
+nlohmann::json FitCache::Find(std::int64_t campaign, const std::string& group,
+                              const std::vector<std::int64_t>& job_ids, double now) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = entries_.find({campaign, group});
+  if (it == entries_.end()) return nullptr;
+  if (it->second.job_ids == job_ids || now - it->second.at < max_age_s_) return it->second.fit;
+  return nullptr;
+}
+
+void FitCache::Put(std::int64_t campaign, const std::string& group,
+                   std::vector<std::int64_t> job_ids, nlohmann::json fit, double now) {
+  std::lock_guard<std::mutex> lock(mu_);
+  entries_[{campaign, group}] = Entry{std::move(job_ids), std::move(fit), now};
+}
+
 dem::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
-                                             const Fitter& fitter) {
+                                             const Fitter& fitter, FitCache* cache) {
   auto campaign = store.GetCampaign(campaign_id);
   if (!campaign.ok()) return campaign.status();
   auto groups = store.CampaignGroups(campaign_id);
@@ -131,9 +146,17 @@ dem::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t c
       } else if (!fitter) {
         entry = GroupStub(g, "provisional", "no fitter configured");
       } else {
-        FitRequest request = FitRequestOf(*campaign);
-        request.provisional = !complete || g.counts.done < g.counts.total();
-        entry = Fit(fitter, *rows, g, request);
+        const std::string key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n);
+        const std::vector<std::int64_t> ids = IdsOf(*rows);
+        const double now = store.Now();
+        if (cache) entry = cache->Find(campaign_id, key, ids, now);
+        if (!entry.is_object()) {
+          FitRequest request = FitRequestOf(*campaign);
+          request.provisional = !complete || g.counts.done < g.counts.total();
+          request.quick = true;
+          entry = Fit(fitter, *rows, g, request);
+          if (cache) cache->Put(campaign_id, key, ids, entry, now);
+        }
       }
     }
     AddCounts(entry, g);

@@ -18,6 +18,7 @@ namespace gs::pool {
 struct FitRequest {
   double beta_min = 0.5, beta_max = 2.0;  // the spec's fit.beta_range
   bool provisional = false;               // the group is not complete
+  bool quick = false;                     // a provisional view: cheaper error estimates
 };
 
 // Returns the JSON list of fit groups (DESIGN.md §2) for `points`, all of one group.
@@ -32,10 +33,34 @@ FitRequest FitRequestOf(const store::Campaign& campaign);
 // group's jobs failed or were cancelled). Does nothing without a fitter.
 dem::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const Fitter& fitter);
 
+// Provisional fits recently computed, so that many pollers of GET .../fits do not refit a
+// group on every request: an entry is reused while its group's done jobs are unchanged, or for
+// max_age_seconds after it was computed. Thread-safe.
+class FitCache {
+ public:
+  explicit FitCache(double max_age_seconds = 10) : max_age_s_(max_age_seconds) {}
+  // The cached fit of (campaign, group) computed from `job_ids`, or within max age; null if none.
+  nlohmann::json Find(std::int64_t campaign, const std::string& group,
+                      const std::vector<std::int64_t>& job_ids, double now) const;
+  void Put(std::int64_t campaign, const std::string& group, std::vector<std::int64_t> job_ids,
+           nlohmann::json fit, double now);
+
+ private:
+  struct Entry {
+    std::vector<std::int64_t> job_ids;
+    nlohmann::json fit;
+    double at = 0;
+  };
+  double max_age_s_;
+  mutable std::mutex mu_;
+  std::map<std::pair<std::int64_t, std::string>, Entry> entries_;
+};
+
 // Every group of the campaign: the stored fit when it is current (same done jobs), otherwise a
-// provisional fit of the done results (status "provisional"), or a stub naming the group with
-// "reason": "no results yet". Each entry has "jobs_done" and "jobs_total" of its group.
+// provisional fit of the done results (status "provisional", computed with `quick`, through
+// `cache` when given), or a stub naming the group with "reason": "no results yet". Each entry
+// has "jobs_done" and "jobs_total" of its group.
 dem::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
-                                             const Fitter& fitter);
+                                             const Fitter& fitter, FitCache* cache = nullptr);
 
 }  // namespace gs::pool
