@@ -34,6 +34,7 @@ void Calibrate(double beta) {
   s.beta = beta;
   s.pressures = {1e-4, 2.5e-4, 6.3e-4, 1.6e-3, 4e-3, 1e-2};
   s.amplitudes = 20;
+  s.gamma0_to = 1.0;
   Tally storage, loss;
   int within = 0;
   const int realisations = 20;
@@ -55,7 +56,7 @@ void Calibrate(double beta) {
     EXPECT_LT(scatter / error, 2.0) << name;
   }
   std::printf("within 0.01 of the true beta: %d of %d\n", within, 2 * realisations);
-  EXPECT_GE(within, 2 * realisations * 8 / 10);
+  EXPECT_GE(within, 2 * realisations * 85 / 100);  // ~96% expected; 0.01 is ~2 sigma for beta'
 }
 
 TEST(FitCalibration, ScatterOverRealisationsMatchesTheErrorAtBetaOnePointOhFive) {
@@ -82,6 +83,7 @@ TEST(FitCalibration, CurvesThatDoNotCollapseWithinTheirErrorsGetAnHonestError) {
       s.beta = beta;
       s.pressures = {p};
       s.amplitudes = 20;
+      s.gamma0_to = 1.0;
       s.bend *= std::exp(0.1 * distortion());
       s.peak *= std::exp(0.1 * distortion());
       const std::vector<ModulusPoint> one =

@@ -24,12 +24,14 @@ double Num(const json& j) {
   return j.is_number() ? j.get<double>() : NAN;
 }
 
-// The brief's richest table: 6 pressures over 2 decades, 20 amplitudes on one gamma0 grid.
+// 6 pressures over 2 decades, 20 amplitudes on one gamma0 grid from 1e-6 to 1 (as a real sweep
+// reaching gamma0 = 1), so that even the highest pressure reaches well into the x^-1 tails.
 Synthetic Sweep(double beta) {
   Synthetic s;
   s.beta = beta;
   s.pressures = {1e-4, 2.5e-4, 6.3e-4, 1.6e-3, 4e-3, 1e-2};
   s.amplitudes = 20;
+  s.gamma0_to = 1.0;
   return s;
 }
 
