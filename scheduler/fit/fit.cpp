@@ -63,14 +63,13 @@ std::string Describe(const ModulusPoint& p) {
 // "" when the point can enter a fit, else why not.
 std::string Problem(const ModulusPoint& p) {
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
-  auto error_ok = [&](double e) { return std::isnan(e) || positive(e); };  // NaN: unknown
+  // NaN or 0 (one averaged cycle has no spread): unknown, the assumed relative error applies.
+  auto error_ok = [&](double e) { return std::isnan(e) || e == 0 || positive(e); };
   const std::pair<bool, const char*> checks[] = {
       {positive(p.pressure_hat), "pressure_hat is not a positive number"},
       {positive(p.gamma0_eff), "gamma0_eff is not a positive number"},
       {std::isfinite(p.storage_modulus), "storage_modulus is not finite (NaN)"},
       {std::isfinite(p.loss_modulus), "loss_modulus is not finite (NaN)"},
-      {p.storage_modulus > 0, "storage_modulus is not positive"},
-      {p.loss_modulus > 0, "loss_modulus is not positive"},
       {error_ok(p.storage_modulus_err), "storage_modulus_err is not positive"},
       {error_ok(p.loss_modulus_err), "loss_modulus_err is not positive"},
   };
@@ -94,6 +93,7 @@ void Average(const std::vector<const ModulusPoint*>& pts, double default_rel, bo
   for (const ModulusPoint* p : pts) {
     const double v = loss ? p->loss_modulus : p->storage_modulus;
     double e = loss ? p->loss_modulus_err : p->storage_modulus_err;
+    if (e == 0) e = std::numeric_limits<double>::quiet_NaN();
     const bool given = !std::isnan(e) && std::isnan(p->assumed_relative_error);
     if (std::isnan(e)) e = default_rel * v;
     if (!given) {
@@ -535,9 +535,33 @@ std::vector<Keyed> ByGroup(const std::vector<const ModulusPoint*>& pts) {
   return keyed;
 }
 
-GroupResult FitOneGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& options) {
-  GroupResult r{EmptyGroup(*pts.front(), pts), {}};
+// A modulus at or below zero is a real measurement (deep in the plastic regime the loop's
+// sigma~ at the read-off phase can be noise-negative) but has no logarithm: such points leave
+// the log-log collapse and are listed with the reason, instead of voiding the whole group.
+std::vector<const ModulusPoint*> WithoutNonPositive(const std::vector<const ModulusPoint*>& pts,
+                                                    json* excluded) {
+  std::vector<const ModulusPoint*> kept;
+  for (const ModulusPoint* p : pts) {
+    const char* why = !(p->storage_modulus > 0) ? "storage_modulus is not positive"
+                      : !(p->loss_modulus > 0)  ? "loss_modulus is not positive"
+                                                : nullptr;
+    if (why == nullptr || !std::isfinite(p->storage_modulus) || !std::isfinite(p->loss_modulus)) {
+      kept.push_back(p);
+      continue;
+    }
+    excluded->push_back({{"job_id", p->job_id}, {"pressure_hat", p->pressure_hat},
+                         {"gamma0_eff", p->gamma0_eff}, {"seed", p->seed}, {"reason", why}});
+  }
+  return kept;
+}
+
+GroupResult FitOneGroup(const std::vector<const ModulusPoint*>& all, const FitOptions& options) {
+  json excluded = json::array();
+  const std::vector<const ModulusPoint*> pts = WithoutNonPositive(all, &excluded);
+  GroupResult r{EmptyGroup(*all.front(), all), {}};
+  r.doc["excluded_points"] = excluded;
   std::string problem = OptionsProblem(options);
+  if (pts.empty()) problem = "no point has positive storage and loss moduli";
   for (std::size_t k = 0; k < pts.size() && problem.empty(); ++k) problem = Problem(*pts[k]);
   if (problem.empty()) {
     FitGroup(pts, options, r);

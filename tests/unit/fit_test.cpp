@@ -316,12 +316,21 @@ TEST(FitGroups, NaNModulusCannotBeFitted) {
   ExpectCannotFit(FitOne(points), "loss_modulus is not finite");
 }
 
-TEST(FitGroups, NonPositiveModulusCannotBeFitted) {
+TEST(FitGroups, NonPositiveModulusIsExcludedAndListed) {
   std::vector<ModulusPoint> points = Generate(Sweep(1.0), 1);
   points[30].storage_modulus = -0.01;
   const json g = FitOne(points);
-  ExpectCannotFit(g, "storage_modulus is not positive");
-  EXPECT_NE(g["reason"].get<std::string>().find(points[30].job_id), std::string::npos);
+  EXPECT_NE(g["status"], "cannot_fit") << g.dump();
+  ASSERT_EQ(g["excluded_points"].size(), 1u);
+  EXPECT_EQ(g["excluded_points"][0]["job_id"], points[30].job_id);
+  EXPECT_EQ(g["excluded_points"][0]["reason"], "storage_modulus is not positive");
+  EXPECT_NEAR(g["beta_prime"]["value"].get<double>(), 1.0, 0.03);
+}
+
+TEST(FitGroups, AllNonPositiveCannotBeFitted) {
+  std::vector<ModulusPoint> points = Generate(Sweep(1.0), 1);
+  for (auto& p : points) p.loss_modulus = 0;
+  ExpectCannotFit(FitOne(points), "no point has positive");
 }
 
 TEST(FitGroups, PlateauOnlyDataDoNotDetermineBeta) {
