@@ -72,34 +72,29 @@ dem::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const
   auto campaigns = store.CampaignsOfJob(job.id);
   if (!campaigns.ok()) return campaigns.status();
   for (std::int64_t c : *campaigns) {
-    auto groups = store.CampaignGroups(c);
-    if (!groups.ok()) return groups.status();
-    for (const store::FitGroup& g : *groups) {
-      if (g.mu != job.point.mu || g.omega_hat_over_2pi != job.point.omega_hat_over_2pi ||
-          g.n != job.point.n) {
-        continue;
-      }
-      if (g.counts.pending + g.counts.running > 0 || g.counts.done == 0) continue;
-      auto campaign = store.GetCampaign(c);
-      if (!campaign.ok()) return campaign.status();
-      auto rows = store.GroupResults(c, g.mu, g.omega_hat_over_2pi, g.n);
-      if (!rows.ok()) return rows.status();
-      FitRequest request = FitRequestOf(*campaign);
-      request.provisional = g.counts.done < g.counts.total();
-      nlohmann::json entry = Fit(fitter, *rows, g, request);
-      store::FitRow row;
-      row.campaign_id = c;
-      row.group_key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n);
-      row.mu = g.mu;
-      row.omega_hat_over_2pi = g.omega_hat_over_2pi;
-      row.n = g.n;
-      std::string status = entry.value("status", "cannot_fit");
-      if (status != "final" && status != "provisional") status = "cannot_fit";
-      row.status = status;
-      row.fit_json = entry.dump();
-      row.job_ids = IdsOf(*rows);
-      DEM_RETURN_IF_ERROR(store.StoreFit(row));
-    }
+    auto counts = store.GroupCounts(c, job.point.mu, job.point.omega_hat_over_2pi, job.point.n);
+    if (!counts.ok()) return counts.status();
+    const store::FitGroup g{job.point.mu, job.point.omega_hat_over_2pi, job.point.n, *counts};
+    if (g.counts.pending + g.counts.running > 0 || g.counts.done == 0) continue;
+    auto campaign = store.GetCampaign(c);
+    if (!campaign.ok()) return campaign.status();
+    auto rows = store.GroupResults(c, g.mu, g.omega_hat_over_2pi, g.n);
+    if (!rows.ok()) return rows.status();
+    FitRequest request = FitRequestOf(*campaign);
+    request.provisional = g.counts.done < g.counts.total();
+    nlohmann::json entry = Fit(fitter, *rows, g, request);
+    store::FitRow row;
+    row.campaign_id = c;
+    row.group_key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n);
+    row.mu = g.mu;
+    row.omega_hat_over_2pi = g.omega_hat_over_2pi;
+    row.n = g.n;
+    std::string status = entry.value("status", "cannot_fit");
+    if (status != "final" && status != "provisional") status = "cannot_fit";
+    row.status = status;
+    row.fit_json = entry.dump();
+    row.job_ids = IdsOf(*rows);
+    DEM_RETURN_IF_ERROR(store.StoreFit(row));
   }
   return dem::Status::Ok();
 }

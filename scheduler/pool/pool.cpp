@@ -172,6 +172,10 @@ dem::Status WorkerPool::Start() {
   worker_clocks_.assign(static_cast<std::size_t>(options_.workers), std::nullopt);
   for (int i = 0; i < options_.workers; ++i) {
     threads_.emplace_back([this, i] {
+      if (options_.worker_nice != 0) {
+        // Linux: a thread id names one thread for setpriority.
+        (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), options_.worker_nice);
+      }
       clockid_t clock{};
       if (pthread_getcpuclockid(pthread_self(), &clock) == 0) {
         std::lock_guard<std::mutex> l(mu_);

@@ -45,6 +45,9 @@ struct PoolOptions {
   double heartbeat_seconds = 2;
   double idle_poll_seconds = 0.5;  // how often an idle worker looks for work
   CheckpointPolicy checkpoint;
+  // Nice value of the worker threads: the engine yields the CPU to the store, the heartbeats
+  // and the HTTP threads, so that status stays fast while every core computes.
+  int worker_nice = 10;
   std::optional<std::int64_t> campaign;         // only this campaign's jobs (grainsweep run)
   std::function<void(const std::string&)> log;  // one line per event worth telling; stderr if unset
 };

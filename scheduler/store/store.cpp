@@ -131,6 +131,8 @@ class Store::Connection {
     return dem::Status::Ok();
   }
 
+  // `sql` must outlive the connection (a literal or a static string): statements are cached
+  // by its address.
   sqlite3_stmt* Prepare(const char* sql, dem::Status& status) {
     auto it = cache_.find(sql);
     if (it != cache_.end()) return it->second;
@@ -146,7 +148,7 @@ class Store::Connection {
 
  private:
   sqlite3* db_;
-  std::unordered_map<std::string, sqlite3_stmt*> cache_;
+  std::unordered_map<const char*, sqlite3_stmt*> cache_;
 };
 
 namespace {
@@ -319,6 +321,9 @@ struct Store::Impl {
     sqlite3_busy_timeout(db, options.busy_timeout_ms);
     sqlite3_extended_result_codes(db, 1);
     DEM_RETURN_IF_ERROR(c->Exec("PRAGMA foreign_keys = ON"));
+    // Page caches large enough for a 100 000-job campaign's indexes (sizes in KiB).
+    DEM_RETURN_IF_ERROR(
+        c->Exec(writer ? "PRAGMA cache_size = -131072" : "PRAGMA cache_size = -16384"));
     if (writer) {
       // WAL: readers run beside the one writer. FULL: a commit is on disk when it returns.
       DEM_RETURN_IF_ERROR(c->Exec("PRAGMA journal_mode = WAL"));
@@ -614,24 +619,31 @@ dem::Result<CampaignSummary> LoadSummary(Store::Connection& c, std::int64_t id, 
   if (!campaign.ok()) return campaign.status();
   CampaignSummary out;
   out.campaign = std::move(campaign).value();
-  Stmt s(c,
-         "SELECT j.kind, j.state, COUNT(*), TOTAL(j.progress), MIN(j.started_at) "
-         "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ? "
-         "GROUP BY j.kind, j.state");
-  s.Bind(id);
   double progress_sum = 0;
-  while (s.Step()) {
-    std::string kind = s.Text(0), state = s.Text(1);
-    std::int64_t n = s.Int(2);
-    AddToCounts(out.counts, state, n);
-    if (kind == "shear") AddToCounts(out.shear_counts, state, n);
-    if (state == "done") progress_sum += static_cast<double>(n);
-    if (state == "running") progress_sum += std::clamp(s.Real(3), 0.0, static_cast<double>(n));
-    if (!s.IsNull(4)) {
-      double started = s.Real(4);
-      if (!out.first_started_at || started < *out.first_started_at) out.first_started_at = started;
+  {
+    // Kept by triggers (schema 0002): a few rows however large the campaign.
+    Stmt s(c, "SELECT kind, state, n FROM campaign_job_counts WHERE campaign_id = ?");
+    s.Bind(id);
+    while (s.Step()) {
+      std::string kind = s.Text(0), state = s.Text(1);
+      std::int64_t n = s.Int(2);
+      AddToCounts(out.counts, state, n);
+      if (kind == "shear") AddToCounts(out.shear_counts, state, n);
+      if (state == "done") progress_sum += static_cast<double>(n);
     }
+    DEM_RETURN_IF_ERROR(s.status());
   }
+  {
+    Stmt s(c, "SELECT first_started_at FROM campaigns WHERE id = ?");
+    s.Bind(id);
+    if (s.Step()) out.first_started_at = s.OptReal(0);
+    DEM_RETURN_IF_ERROR(s.status());
+  }
+  Stmt s(c,
+         "SELECT TOTAL(MIN(MAX(j.progress, 0), 1)) FROM jobs j WHERE j.state = 'running' AND "
+         "EXISTS (SELECT 1 FROM campaign_jobs cj WHERE cj.campaign_id = ? AND cj.job_id = j.id)");
+  s.Bind(id);
+  if (s.Step()) progress_sum += s.Real(0);
   DEM_RETURN_IF_ERROR(s.status());
   const JobCounts& k = out.counts;
   const std::int64_t total = k.total();
@@ -843,16 +855,27 @@ dem::Result<JobPage> Store::ListCampaignJobs(std::int64_t campaign_id,
     const std::string state_name = state ? StateName(*state) : "";
     {
       Stmt q(c,
-             "SELECT COUNT(*) FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
-             "WHERE cj.campaign_id = ?1 AND (?2 = '' OR j.state = ?2)");
+             "SELECT TOTAL(n) FROM campaign_job_counts WHERE campaign_id = ?1 "
+             "AND (?2 = '' OR state = ?2)");
       q.Bind(campaign_id).Bind(state_name);
-      if (q.Step()) out.total = q.Int(0);
+      if (q.Step()) out.total = static_cast<std::int64_t>(q.Real(0));
       DEM_RETURN_IF_ERROR(q.status());
     }
+    if (!state) {
+      static const JobSql sql("SELECT ",
+                              " FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
+                              "WHERE cj.campaign_id = ?1 ORDER BY cj.job_id LIMIT ?2 OFFSET ?3");
+      Stmt q(c, sql.c_str());
+      q.Bind(campaign_id).Bind(limit).Bind(offset);
+      while (q.Step()) out.jobs.push_back(ReadJob(q));
+      return q.status();
+    }
+    // One state: walk that state's jobs in id order (index jobs_by_state_id), keep the
+    // campaign's.
     static const JobSql sql("SELECT ",
-                            " FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
-                            "WHERE cj.campaign_id = ?1 AND (?2 = '' OR j.state = ?2) "
-                            "ORDER BY j.id LIMIT ?3 OFFSET ?4");
+                            " FROM jobs j INDEXED BY jobs_by_state_id WHERE j.state = ?2 AND "
+                            "EXISTS (SELECT 1 FROM campaign_jobs cj WHERE cj.campaign_id = ?1 "
+                            "AND cj.job_id = j.id) ORDER BY j.id LIMIT ?3 OFFSET ?4");
     Stmt q(c, sql.c_str());
     q.Bind(campaign_id).Bind(state_name).Bind(limit).Bind(offset);
     while (q.Step()) out.jobs.push_back(ReadJob(q));
@@ -1211,13 +1234,36 @@ dem::Result<std::vector<FitGroup>> Store::CampaignGroups(std::int64_t campaign_i
   return out;
 }
 
+dem::Result<JobCounts> Store::GroupCounts(std::int64_t campaign_id, double mu,
+                                          double omega_hat_over_2pi, int n) {
+  JobCounts out;
+  dem::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c,
+           "SELECT j.state, COUNT(*) FROM jobs j INDEXED BY jobs_by_group WHERE j.mu = ?2 AND "
+           "j.omega_hat_over_2pi = ?3 AND j.n = ?4 AND j.kind = 'shear' AND EXISTS (SELECT 1 "
+           "FROM campaign_jobs cj WHERE cj.campaign_id = ?1 AND cj.job_id = j.id) "
+           "GROUP BY j.state");
+    q.Bind(campaign_id).Bind(mu).Bind(omega_hat_over_2pi).Bind(n);
+    while (q.Step()) AddToCounts(out, q.Text(0), q.Int(1));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
 dem::Result<std::vector<ResultRow>> Store::GroupResults(std::int64_t campaign_id, double mu,
                                                         double omega_hat_over_2pi, int n) {
   std::vector<ResultRow> out;
   dem::Status s = impl_->Read([&](Connection& c) {
-    static const std::string sql = std::string(kResultSelect) +
-                                   "AND j.mu = ?2 AND j.omega_hat_over_2pi = ?3 AND j.n = ?4 "
-                                   "ORDER BY j.id";
+    static const std::string sql =
+        "SELECT j.id, j.key, j.params_json, j.n, j.seed, j.mu, j.pressure_hat, j.gamma0_eff, "
+        "j.omega_hat_over_2pi, r.result_json, r.storage_modulus, r.loss_modulus, "
+        "r.storage_modulus_err, r.loss_modulus_err, r.storage_modulus_h1, r.loss_modulus_h1, "
+        "r.phi_mean, r.z_mean, r.mu_macro, r.coupled_stress_ratio_max "
+        "FROM jobs j INDEXED BY jobs_by_group JOIN results r ON r.job_id = j.id "
+        "WHERE j.mu = ?2 AND j.omega_hat_over_2pi = ?3 AND j.n = ?4 AND j.kind = 'shear' "
+        "AND j.state = 'done' AND EXISTS (SELECT 1 FROM campaign_jobs cj "
+        "WHERE cj.campaign_id = ?1 AND cj.job_id = j.id) ORDER BY j.id";
     Stmt q(c, sql.c_str());
     q.Bind(campaign_id).Bind(mu).Bind(omega_hat_over_2pi).Bind(n);
     while (q.Step()) out.push_back(ReadResult(q));
@@ -1368,8 +1414,10 @@ dem::Result<std::int64_t> Store::QueueDepth() {
   std::int64_t out = 0;
   dem::Status s = impl_->Read([&](Connection& c) {
     Stmt q(c,
-           "SELECT COUNT(*) FROM jobs j WHERE j.state = 'pending' AND (j.kind = 'prep' OR "
-           "EXISTS (SELECT 1 FROM jobs p WHERE p.id = j.prep_job_id AND p.state = 'done'))");
+           "SELECT (SELECT COUNT(*) FROM jobs WHERE state = 'pending' AND kind = 'prep') + "
+           "(SELECT COUNT(*) FROM jobs p JOIN jobs s INDEXED BY jobs_by_prep_state "
+           "ON s.prep_job_id = p.id AND s.state = 'pending' "
+           "WHERE p.kind = 'prep' AND p.state = 'done')");
     if (q.Step()) out = q.Int(0);
     return q.status();
   });

@@ -273,6 +273,9 @@ class Store {
 
   dem::Result<std::vector<ResultRow>> CampaignResults(std::int64_t campaign_id);
   dem::Result<std::vector<FitGroup>> CampaignGroups(std::int64_t campaign_id);
+  // Shear jobs of one group of the campaign, by state.
+  dem::Result<JobCounts> GroupCounts(std::int64_t campaign_id, double mu, double omega_hat_over_2pi,
+                                     int n);
   dem::Result<std::vector<ResultRow>> GroupResults(std::int64_t campaign_id, double mu,
                                                    double omega_hat_over_2pi, int n);
   dem::Status StoreFit(const FitRow& fit);

@@ -1,35 +1,91 @@
 #include "store/submit.h"
 
+#include <algorithm>
+#include <cstring>
+#include <thread>
+#include <unordered_map>
 #include <unordered_set>
 
 namespace gs::store {
+namespace {
 
-std::vector<NewJob> JobsOfSpec(const SweepSpec& spec) {
-  const std::vector<dem::JobParams> shear = Expand(spec);
-  std::vector<NewJob> preps, out;
-  std::unordered_set<std::string> prep_keys;
-  out.reserve(shear.size());
-  for (const dem::JobParams& p : shear) {
-    NewJob job;
+template <class T>
+void AppendBytes(std::string& out, const T& v) {
+  char buf[sizeof(T)];
+  std::memcpy(buf, &v, sizeof(T));
+  out.append(buf, sizeof(T));
+}
+
+// Everything PrepKey can depend on (N, seed, P, mu, the preparation settings), as bytes: jobs
+// that agree on all of it have the same preparation, so its key is computed once.
+std::string PrepMemoKey(const dem::JobParams& p) {
+  static_assert(sizeof(dem::PreparationParams) == 11 * 8,
+                "dem::PreparationParams changed: list every field in PrepMemoKey");
+  std::string k;
+  AppendBytes(k, p.N);
+  AppendBytes(k, p.seed);
+  AppendBytes(k, p.mu);
+  AppendBytes(k, p.pressure_hat);
+  const dem::PreparationParams& q = p.prep;
+  for (double v : {q.phi_ini, q.growth_increment, q.growth_vn_tol, q.compress_vn_rel_tol,
+                   q.compress_wall_speed_tol, q.mu_growth, q.mu_compression, q.dt}) {
+    AppendBytes(k, v);
+  }
+  for (std::int64_t v : {q.growth_relax_cap, q.compress_window, q.compress_step_cap}) {
+    AppendBytes(k, v);
+  }
+  return k;
+}
+
+void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out, std::size_t begin,
+              std::size_t end) {
+  std::unordered_map<std::string, std::string> prep_keys;
+  for (std::size_t i = begin; i < end; ++i) {
+    const dem::JobParams& p = shear[i];
+    NewJob& job = out[i];
     job.kind = JobKind::kShear;
     job.key = JobKey(p);
-    job.prep_key = PrepKey(p);
+    auto [it, added] = prep_keys.try_emplace(PrepMemoKey(p));
+    if (added) it->second = PrepKey(p);
+    job.prep_key = it->second;
     job.params_json = JobToJson(p).dump();
     job.point = {p.N,          static_cast<std::int64_t>(p.seed),
                  p.mu,         p.pressure_hat,
                  p.gamma0_eff, p.omega_hat_over_2pi};
-    if (prep_keys.insert(job.prep_key).second) {
-      NewJob prep = job;
-      prep.kind = JobKind::kPrep;
-      prep.key = job.prep_key;
-      prep.prep_key.clear();
-      preps.push_back(std::move(prep));
-    }
-    out.push_back(std::move(job));
   }
-  preps.insert(preps.end(), std::make_move_iterator(out.begin()),
-               std::make_move_iterator(out.end()));
-  return preps;
+}
+
+}  // namespace
+
+std::vector<NewJob> JobsOfSpec(const SweepSpec& spec) {
+  const std::vector<dem::JobParams> shear = Expand(spec);
+  std::vector<NewJob> jobs(shear.size());
+  // Content keys are hashes of canonical JSON: spread them over the cores for large grids.
+  const std::size_t threads = std::clamp<std::size_t>(
+      shear.size() / 5000, 1, std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  const std::size_t chunk = (shear.size() + threads - 1) / threads;
+  for (std::size_t t = 1; t < threads; ++t) {
+    pool.emplace_back(FillJobs, std::cref(shear), std::ref(jobs), std::min(t * chunk, shear.size()),
+                      std::min((t + 1) * chunk, shear.size()));
+  }
+  FillJobs(shear, jobs, 0, std::min(chunk, shear.size()));
+  for (auto& t : pool) t.join();
+
+  // One preparation job per distinct PrepKey, in order of first use, before the shear jobs.
+  std::vector<NewJob> out;
+  out.reserve(jobs.size() + 16);
+  std::unordered_set<std::string> seen;
+  for (const NewJob& job : jobs) {
+    if (!seen.insert(job.prep_key).second) continue;
+    NewJob prep = job;
+    prep.kind = JobKind::kPrep;
+    prep.key = job.prep_key;
+    prep.prep_key.clear();
+    out.push_back(std::move(prep));
+  }
+  out.insert(out.end(), std::make_move_iterator(jobs.begin()), std::make_move_iterator(jobs.end()));
+  return out;
 }
 
 std::string CanonicalSpec(const SweepSpec& spec) {

@@ -4,6 +4,7 @@
 // exercise; one test runs the real engine on a tiny job.
 #include <arpa/inet.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <httplib.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -20,13 +21,11 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include "api/client.h"
 
@@ -170,9 +169,15 @@ class Server {
   }
   void Start() {
     port_ = FreePort();
-    std::vector<std::string> args = {"serve",     "--db",      dir_.File("db"),
-                                     "--data",    dir_.File("data"), "--workers",
-                                     std::to_string(workers_), "--port", std::to_string(port_)};
+    std::vector<std::string> args = {"serve",
+                                     "--db",
+                                     dir_.File("db"),
+                                     "--data",
+                                     dir_.File("data"),
+                                     "--workers",
+                                     std::to_string(workers_),
+                                     "--port",
+                                     std::to_string(port_)};
     if (!token_file_.empty()) {
       args.push_back("--token-file");
       args.push_back(token_file_);
@@ -235,7 +240,9 @@ json WaitCampaign(api::ApiClient& c, std::int64_t id, F&& done, double timeout_s
   return s;
 }
 
-bool Finished(const json& s) { return s["jobs"]["pending"] == 0 && s["jobs"]["running"] == 0; }
+bool Finished(const json& s) {
+  return s["jobs"]["pending"] == 0 && s["jobs"]["running"] == 0;
+}
 
 // key -> result JSON text of every result of the campaign.
 std::map<std::string, std::string> Results(api::ApiClient& c, std::int64_t id) {
@@ -337,8 +344,9 @@ TEST(ServeE2E, KilledTwiceMidRunItFinishesWithBitIdenticalResults) {
   const std::string db = dir.File("db");
   EXPECT_EQ(Sql(db, "PRAGMA integrity_check"), "ok");
   // No job was completed twice; interrupted jobs were reclaimed and resumed.
-  EXPECT_EQ(Sql(db, "SELECT job_id FROM events WHERE to_state = 'done' GROUP BY job_id "
-                    "HAVING COUNT(*) > 1"),
+  EXPECT_EQ(Sql(db,
+                "SELECT job_id FROM events WHERE to_state = 'done' GROUP BY job_id "
+                "HAVING COUNT(*) > 1"),
             "");
   EXPECT_NE(Sql(db, "SELECT COUNT(*) FROM events WHERE reason LIKE '%reclaimed%'"), "0");
   EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM results"), "12");
@@ -361,9 +369,9 @@ TEST(ServeE2E, TwentyPollersForTwentySecondsWhileWorkersWriteSeeNoErrors) {
       httplib::Client c("127.0.0.1", server.port());
       c.set_keep_alive(true);
       c.set_read_timeout(10);
-      const std::string paths[] = {campaign, campaign + "/jobs?state=running&limit=20",
+      const std::string paths[] = {campaign,         campaign + "/jobs?state=running&limit=20",
                                    "/api/campaigns", campaign + "/jobs?offset=100&limit=50",
-                                   "/metrics", campaign + "/fits"};
+                                   "/metrics",       campaign + "/fits"};
       std::vector<double> mine;
       for (int k = t; !stop.load(); ++k) {
         const std::string& path = paths[k % 6];
@@ -376,8 +384,9 @@ TEST(ServeE2E, TwentyPollersForTwentySecondsWhileWorkersWriteSeeNoErrors) {
           ++errors;
           std::lock_guard<std::mutex> l(mu);
           if (first_error.empty()) {
-            first_error = path + ": " + (r ? std::to_string(r->status) + " " + r->body
-                                           : httplib::to_string(r.error()));
+            first_error =
+                path + ": " +
+                (r ? std::to_string(r->status) + " " + r->body : httplib::to_string(r.error()));
           }
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -431,8 +440,9 @@ TEST(ServeE2E, ATokenRefusesMutationsWithoutChangingAnything) {
 TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumes) {
   TempDir dir;
   WriteFile(dir.File("spec.json"), SpecText("e2e-run", 6));
-  const std::vector<std::string> args = {"run",  dir.File("spec.json"), "--db", dir.File("db"),
-                                         "--data", dir.File("data"),   "--workers", "2"};
+  const std::vector<std::string> args = {
+      "run",    dir.File("spec.json"), "--db",      dir.File("db"),
+      "--data", dir.File("data"),      "--workers", "2"};
   const std::vector<std::string> env = {"GRAINSWEEP_FAKE_RUNNER=1",
                                         "GRAINSWEEP_FAKE_RUNNER_MS=400"};
   {

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -465,10 +466,15 @@ TEST(Pool, MeasuresWorkerAndSchedulerCpu) {
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("cpu", "[1e-3]", "[1e-5, 1e-4]"));
   JobRunner busy;
-  auto spin = [] {
-    auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(100);
+  auto spin = [] {  // 100 ms of this thread's CPU time, however busy the machine is
+    auto cpu = [] {
+      timespec ts{};
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+      return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+    };
+    const double until = cpu() + 0.1;
     volatile double x = 0;
-    while (std::chrono::steady_clock::now() < until) x = x + std::sqrt(x + 1.0);
+    while (cpu() < until) x = x + std::sqrt(x + 1.0);
   };
   busy.prepare = [spin](const dem::JobParams&, const JobPaths&, const CheckpointPolicy&,
                         const RunControl&) {
@@ -485,7 +491,7 @@ TEST(Pool, MeasuresWorkerAndSchedulerCpu) {
   ASSERT_TRUE(WaitFinished(*s, id));
   PoolMetrics m = pool.Metrics();
   pool.Shutdown();
-  EXPECT_GT(m.worker_cpu_s, 0.2);
+  EXPECT_GT(m.worker_cpu_s, 0.25);
   EXPECT_GE(m.process_cpu_s, m.worker_cpu_s);
   EXPECT_GE(m.scheduler_cpu_s, 0.0);
   auto text = MetricsText(*s->CountAllJobs(), *s->QueueDepth(), 0, m);

@@ -141,6 +141,36 @@ TEST(Migrations, StepByStepEqualsFresh) {
   EXPECT_EQ(SchemaDump(*stepped), SchemaDump(*fresh));
 }
 
+TEST(Migrations, AVersionOneDatabaseWithJobsIsMigratedWithItsCounts) {
+  TempDir dir;
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(dir.File("v1").c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, Migrations()[0].sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+  const char* rows =
+      "PRAGMA user_version = 1;"
+      "INSERT INTO campaigns (id, name, spec_canonical, spec_json, created_at, updated_at) "
+      "VALUES (1, 'old', '{}', '{}', 1, 1);"
+      "INSERT INTO jobs (id, kind, key, params_json, n, seed, mu, pressure_hat, gamma0_eff, "
+      "omega_hat_over_2pi, state, created_at, started_at) VALUES "
+      "(1, 'prep', 'p', '{}', 64, 1, 1, 1e-3, 1e-5, 1e-3, 'done', 1, 5),"
+      "(2, 'shear', 's1', '{}', 64, 1, 1, 1e-3, 1e-5, 1e-3, 'pending', 1, NULL),"
+      "(3, 'shear', 's2', '{}', 64, 1, 1, 1e-3, 1e-4, 1e-3, 'failed', 1, 7);"
+      "UPDATE jobs SET prep_job_id = 1 WHERE kind = 'shear';"
+      "INSERT INTO campaign_jobs VALUES (1, 1), (1, 2), (1, 3);";
+  ASSERT_EQ(sqlite3_exec(db, rows, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  auto s = OpenOrDie(dir.File("v1"));
+  ASSERT_TRUE(s);
+  EXPECT_EQ(*s->SchemaVersion(), LatestSchemaVersion());
+  auto summary = s->Summarize(1);
+  ASSERT_TRUE(summary.ok()) << summary.status().ToString();
+  EXPECT_EQ(summary->counts.done, 1);
+  EXPECT_EQ(summary->counts.pending, 1);
+  EXPECT_EQ(summary->counts.failed, 1);
+  EXPECT_EQ(summary->shear_counts.total(), 2);
+  EXPECT_EQ(summary->first_started_at, 5.0);
+}
+
 TEST(Migrations, RefusesNewerDatabase) {
   TempDir dir;
   {
@@ -549,6 +579,13 @@ TEST(Store, KillNineAtAnyMomentLeavesAConsistentDatabase) {
     EXPECT_EQ(*s->QueryTextForTest("SELECT COUNT(*) FROM jobs j WHERE NOT EXISTS (SELECT 1 FROM "
                                    "campaign_jobs cj WHERE cj.job_id = j.id)"),
               "0");
+    // The per-campaign counts kept by triggers agree with the jobs.
+    EXPECT_EQ(
+        *s->QueryTextForTest("SELECT campaign_id || '|' || kind || '|' || state || '|' || n "
+                             "FROM campaign_job_counts WHERE n > 0 ORDER BY 1"),
+        *s->QueryTextForTest("SELECT cj.campaign_id || '|' || j.kind || '|' || j.state || "
+                             "'|' || COUNT(*) FROM campaign_jobs cj JOIN jobs j ON j.id = "
+                             "cj.job_id GROUP BY cj.campaign_id, j.kind, j.state ORDER BY 1"));
     // The dead child's jobs can be reclaimed.
     auto n = s->ReclaimOwners([](const std::string& o) { return o == "child"; }, "killed");
     EXPECT_TRUE(n.ok());
