@@ -75,9 +75,17 @@ CurveFeatures AnalyseCurve(const PressureCurve& curve, const Estimate& g_res, do
 // below the G'' peak; NaN if either crossing is outside the data.
 double LossCrossover(const PressureCurve& curve);
 
+// Which points of each pressure enter the collapse of G' and of G'' (fit.h, "Fitting windows").
+struct CollapseWindow {
+  double plateau_x_max = 0.1;          // G'_res and the G'' plateau level from gamma0/P <= this
+  double storage_level = 0.9;          // beta': from the first amplitude with G'/G'_res <= this
+  double loss_factor = 3.0;            // beta'': from the first with G'' >= this * G''-plateau level
+  double log_x_lo = -1e300, log_x_hi = 1e300;  // ln(gamma0/P) kept (the systematic variants)
+};
+
 struct ExponentOptions {
   double beta_min = 0.5, beta_max = 2.0;
-  double plateau_x_max = 0.1;
+  CollapseWindow window;
   int steps = 600;
   int bootstrap_replicas = 64;
   std::uint64_t seed = 1;
@@ -102,8 +110,14 @@ struct Exponents {
 // Both exponents of a group whose every curve has a plateau.
 Exponents FitExponents(const std::vector<PressureCurve>& curves, const ExponentOptions& options);
 
-// The collapse data for G'/G'_res (loss = false) or G''/G'_res (loss = true).
+// The G'' plateau level of one pressure: the median G'' over gamma0/P <= x_max, else G'' at the
+// smallest amplitude; NaN without amplitudes.
+double LossPlateauLevel(const PressureCurve& curve, double x_max);
+
+// The collapse data for G'/G'_res (loss = false) or G''/G'_res (loss = true), each curve cut to
+// its fitting window (fit.h, "Fitting windows"); curves left with fewer than two points dropped.
 std::vector<CollapseCurve> CollapseData(const std::vector<PressureCurve>& curves,
-                                        const std::vector<double>& g_res, bool loss);
+                                        const std::vector<double>& g_res, bool loss,
+                                        const CollapseWindow& window);
 
 }  // namespace gs::fit::detail

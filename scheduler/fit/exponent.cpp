@@ -12,8 +12,7 @@ namespace {
 
 struct Window {
   std::string name;
-  double log_x_lo = -INFINITY, log_x_hi = INFINITY;  // ln(gamma0/P) kept
-  double plateau_x_max = 0;
+  CollapseWindow cw;
 };
 
 // Standard normal deviates (Box-Muller on SplitMix64): the same on every platform and library.
@@ -52,27 +51,10 @@ std::vector<double> Plateaus(const std::vector<PressureCurve>& curves, double x_
   return g_res;
 }
 
-std::vector<PressureCurve> Restrict(const std::vector<PressureCurve>& curves, const Window& w) {
-  std::vector<PressureCurve> out;
-  for (const PressureCurve& c : curves) {
-    PressureCurve r{c.pressure_hat, {}};
-    for (const Amplitude& a : c.amps) {
-      const double lx = std::log(a.gamma0 / c.pressure_hat);
-      if (lx >= w.log_x_lo && lx <= w.log_x_hi) r.amps.push_back(a);
-    }
-    out.push_back(std::move(r));
-  }
-  return out;
-}
-
-// The collapse of restricted curves normalised by plateaus of the full curves.
-std::vector<CollapseCurve> WindowData(const std::vector<PressureCurve>& curves, const Window& w,
-                                      bool loss) {
-  const std::vector<double> g_res = Plateaus(curves, w.plateau_x_max);
-  const std::vector<PressureCurve> kept = Restrict(curves, w);
-  std::vector<CollapseCurve> data = CollapseData(kept, g_res, loss);
-  std::erase_if(data, [](const CollapseCurve& c) { return c.log_gamma0.size() < 2; });
-  return data;
+// The collapse of the windowed curves, normalised by the plateaus of the full curves.
+std::vector<CollapseCurve> WindowData(const std::vector<PressureCurve>& curves,
+                                      const CollapseWindow& w, bool loss) {
+  return CollapseData(curves, Plateaus(curves, w.plateau_x_max), loss, w);
 }
 
 double StdDev(const std::vector<double>& v) {
@@ -116,9 +98,8 @@ void Bootstrap(const std::vector<PressureCurve>& curves, const ExponentOptions& 
         a.loss_err = rl * a.loss;
       }
     }
-    const std::vector<double> g_res = Plateaus(replica, o.plateau_x_max);
-    const CollapseMinimum ms = MinimiseQuality(CollapseData(replica, g_res, false), s_lo, s_hi, 40);
-    const CollapseMinimum ml = MinimiseQuality(CollapseData(replica, g_res, true), l_lo, l_hi, 40);
+    const CollapseMinimum ms = MinimiseQuality(WindowData(replica, o.window, false), s_lo, s_hi, 40);
+    const CollapseMinimum ml = MinimiseQuality(WindowData(replica, o.window, true), l_lo, l_hi, 40);
     if (ms.ok) storage.push_back(ms.beta);
     if (ml.ok) loss.push_back(ml.beta);
   }
@@ -136,11 +117,10 @@ void Jackknife(const std::vector<PressureCurve>& curves, const ExponentOptions& 
     for (std::size_t p = 0; p < n; ++p) {
       if (p != drop) rest.push_back(curves[p]);
     }
-    const std::vector<double> g_res = Plateaus(rest, o.plateau_x_max);
     const CollapseMinimum ms =
-        MinimiseQuality(CollapseData(rest, g_res, false), o.beta_min, o.beta_max, o.steps);
+        MinimiseQuality(WindowData(rest, o.window, false), o.beta_min, o.beta_max, o.steps);
     const CollapseMinimum ml =
-        MinimiseQuality(CollapseData(rest, g_res, true), o.beta_min, o.beta_max, o.steps);
+        MinimiseQuality(WindowData(rest, o.window, true), o.beta_min, o.beta_max, o.steps);
     if (ms.ok && !ms.at_edge) storage.push_back(ms.beta);
     if (ml.ok && !ml.at_edge) loss.push_back(ml.beta);
   }
@@ -157,7 +137,7 @@ void Jackknife(const std::vector<PressureCurve>& curves, const ExponentOptions& 
   e.loss.jackknife_error = spread(loss);
 }
 
-std::vector<Window> Variants(const std::vector<PressureCurve>& curves, double plateau_x_max) {
+std::vector<Window> Variants(const std::vector<PressureCurve>& curves, const CollapseWindow& w) {
   double lo = INFINITY, hi = -INFINITY;
   for (const PressureCurve& c : curves) {
     for (const Amplitude& a : c.amps) {
@@ -167,20 +147,32 @@ std::vector<Window> Variants(const std::vector<PressureCurve>& curves, double pl
     }
   }
   const double quarter = 0.25 * (hi - lo);
-  return {
-      {"without the lowest quarter of ln(gamma0/P)", lo + quarter, INFINITY, plateau_x_max},
-      {"without the highest quarter of ln(gamma0/P)", -INFINITY, hi - quarter, plateau_x_max},
-      {"plateau_x_max / 3", -INFINITY, INFINITY, plateau_x_max / 3},
-      {"plateau_x_max * 3", -INFINITY, INFINITY, plateau_x_max * 3},
-  };
+  std::vector<Window> out(8, Window{"", w});
+  out[0].name = "without the lowest quarter of ln(gamma0/P)";
+  out[0].cw.log_x_lo = lo + quarter;
+  out[1].name = "without the highest quarter of ln(gamma0/P)";
+  out[1].cw.log_x_hi = hi - quarter;
+  out[2].name = "plateau_x_max / 3";
+  out[2].cw.plateau_x_max /= 3;
+  out[3].name = "plateau_x_max * 3";
+  out[3].cw.plateau_x_max *= 3;
+  out[4].name = "storage_window_level 0.8";
+  out[4].cw.storage_level = 0.8;
+  out[5].name = "storage_window_level 0.95";
+  out[5].cw.storage_level = 0.95;
+  out[6].name = "loss_window_factor 2";
+  out[6].cw.loss_factor = 2;
+  out[7].name = "loss_window_factor 5";
+  out[7].cw.loss_factor = 5;
+  return out;
 }
 
 void Systematics(const std::vector<PressureCurve>& curves, const ExponentOptions& o, Exponents& e) {
   for (Exponent* x : {&e.storage, &e.loss}) x->systematic_error = 0;
-  for (const Window& w : Variants(curves, o.plateau_x_max)) {
+  for (const Window& w : Variants(curves, o.window)) {
     for (bool loss : {false, true}) {
       Exponent& x = loss ? e.loss : e.storage;
-      const std::vector<CollapseCurve> data = WindowData(curves, w, loss);
+      const std::vector<CollapseCurve> data = WindowData(curves, w.cw, loss);
       Variant v{w.name, kNaN};
       if (data.size() >= 2) {
         const CollapseMinimum m = MinimiseQuality(data, o.beta_min, o.beta_max, o.steps);
@@ -215,31 +207,62 @@ void CombineErrors(Exponent& x, std::size_t pressures) {
 
 }  // namespace
 
+double LossPlateauLevel(const PressureCurve& curve, double x_max) {
+  std::vector<double> low;
+  for (const Amplitude& a : curve.amps) {
+    if (a.gamma0 / curve.pressure_hat <= x_max) low.push_back(a.loss);
+  }
+  if (low.empty()) return curve.amps.empty() ? kNaN : curve.amps.front().loss;
+  std::sort(low.begin(), low.end());
+  const std::size_t n = low.size();
+  return n % 2 ? low[n / 2] : 0.5 * (low[n / 2 - 1] + low[n / 2]);
+}
+
 std::vector<CollapseCurve> CollapseData(const std::vector<PressureCurve>& curves,
-                                        const std::vector<double>& g_res, bool loss) {
+                                        const std::vector<double>& g_res, bool loss,
+                                        const CollapseWindow& w) {
   std::vector<CollapseCurve> out;
   for (std::size_t p = 0; p < curves.size(); ++p) {
+    const PressureCurve& curve = curves[p];
+    const double loss_level = w.loss_factor * LossPlateauLevel(curve, w.plateau_x_max);
     CollapseCurve c;
-    c.log_p = std::log(curves[p].pressure_hat);
-    for (const Amplitude& a : curves[p].amps) {
+    c.log_p = std::log(curve.pressure_hat);
+    bool inside = false;  // once an amplitude enters the window, all larger ones follow
+    for (const Amplitude& a : curve.amps) {
       const double g = loss ? a.loss : a.storage;
+      inside = inside || (loss ? g >= loss_level : g <= w.storage_level * g_res[p]);
+      const double lx = std::log(a.gamma0 / curve.pressure_hat);
+      if (!inside || lx < w.log_x_lo || lx > w.log_x_hi) continue;
       const double rel = (loss ? a.loss_err : a.storage_err) / g;
       c.log_gamma0.push_back(std::log(a.gamma0));
       c.log_y.push_back(std::log(g / g_res[p]));
       c.var_log_y.push_back(rel * rel);
     }
-    out.push_back(std::move(c));
+    if (c.log_gamma0.size() >= 2) out.push_back(std::move(c));
   }
   return out;
 }
 
 Exponents FitExponents(const std::vector<PressureCurve>& curves, const ExponentOptions& o) {
   Exponents e;
-  const std::vector<double> g_res = Plateaus(curves, o.plateau_x_max);
-  e.storage.minimum =
-      MinimiseQuality(CollapseData(curves, g_res, false), o.beta_min, o.beta_max, o.steps);
-  e.loss.minimum =
-      MinimiseQuality(CollapseData(curves, g_res, true), o.beta_min, o.beta_max, o.steps);
+  const std::vector<CollapseCurve> storage = WindowData(curves, o.window, false);
+  const std::vector<CollapseCurve> loss = WindowData(curves, o.window, true);
+  e.storage.minimum = MinimiseQuality(storage, o.beta_min, o.beta_max, o.steps);
+  e.loss.minimum = MinimiseQuality(loss, o.beta_min, o.beta_max, o.steps);
+  // Without two pressures past the plateau there is nothing to collapse: not an overlap problem.
+  if (storage.size() < 2) {
+    e.storage.minimum.ok = false;
+    e.storage.minimum.problem =
+        "fewer than two pressures have two amplitudes with G'/G'_res <= storage_window_level, so "
+        "the data do not determine the exponent (no amplitude past the bending point?)";
+  }
+  if (loss.size() < 2) {
+    e.loss.minimum.ok = false;
+    e.loss.minimum.problem =
+        "fewer than two pressures have two amplitudes past the first with G'' >= "
+        "loss_window_factor times their G'' plateau, so the data do not determine the exponent "
+        "(no amplitude past the Omega-set plateau?)";
+  }
   if (!e.storage.minimum.ok || !e.loss.minimum.ok) return e;
   Bootstrap(curves, o, e);
   Jackknife(curves, o, e);

@@ -80,8 +80,9 @@ std::string Problem(const ModulusPoint& p) {
 }
 
 struct ErrorBook {
-  int assumed = 0, seed_averaged = 0, max_seeds = 1;
+  int assumed = 0, seed_averaged = 0, max_seeds = 1, at_floor = 0;
   std::set<double> assumed_levels;
+  double min_relative_error = 0;
 };
 
 // Seed average of the storage (or loss) modulus at one (P, gamma0) (fit.h, "Seeds").
@@ -137,8 +138,17 @@ std::vector<std::pair<double, const ModulusPoint*>> ByPressure(
   return filed;
 }
 
-std::vector<PressureCurve> Curves(const std::vector<const ModulusPoint*>& pts, double default_rel,
+// Raises an error below min_relative_error * value to that floor (fit.h, "Error floor").
+void Floor(double value, double min_rel, double& err, bool& raised) {
+  if (err < min_rel * value) {
+    err = min_rel * value;
+    raised = true;
+  }
+}
+
+std::vector<PressureCurve> Curves(const std::vector<const ModulusPoint*>& pts, const FitOptions& o,
                                   ErrorBook& book) {
+  const double default_rel = o.default_relative_error;
   const std::vector<std::pair<double, const ModulusPoint*>> filed = ByPressure(pts);
   std::vector<PressureCurve> curves;
   for (std::size_t i = 0; i < filed.size();) {
@@ -156,6 +166,10 @@ std::vector<PressureCurve> Curves(const std::vector<const ModulusPoint*>& pts, d
     a.seeds = static_cast<int>(same.size());
     Average(same, default_rel, false, a.storage, a.storage_err, book);
     Average(same, default_rel, true, a.loss, a.loss_err, book);
+    bool raised = false;
+    Floor(a.storage, o.min_relative_error, a.storage_err, raised);
+    Floor(a.loss, o.min_relative_error, a.loss_err, raised);
+    book.at_floor += raised;
     if (a.seeds > 1) ++book.seed_averaged;
     book.max_seeds = std::max(book.max_seeds, a.seeds);
     curves.back().amps.push_back(a);
@@ -342,6 +356,8 @@ json ErrorsJson(const ErrorBook& book) {
            levels.size() == 1 ? levels[0] : (levels.empty() ? json(nullptr) : levels)},
           {"amplitudes_with_assumed_error", book.assumed},
           {"seed_averaged_amplitudes", book.seed_averaged},
+          {"min_relative_error", book.min_relative_error},
+          {"amplitudes_at_floor", book.at_floor},
           {"max_seeds", book.max_seeds}};
 }
 
@@ -362,7 +378,9 @@ detail::ExponentOptions ExponentSettings(const FitOptions& o) {
   detail::ExponentOptions eo;
   eo.beta_min = o.beta_min;
   eo.beta_max = o.beta_max;
-  eo.plateau_x_max = o.plateau_x_max;
+  eo.window.plateau_x_max = o.plateau_x_max;
+  eo.window.storage_level = o.storage_window_level;
+  eo.window.loss_factor = o.loss_window_factor;
   eo.steps = o.beta_scan_steps;
   eo.bootstrap_replicas = o.bootstrap_replicas;
   eo.seed = o.bootstrap_seed;
@@ -372,7 +390,8 @@ detail::ExponentOptions ExponentSettings(const FitOptions& o) {
 void FitGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& o, GroupResult& r) {
   json& doc = r.doc;
   ErrorBook book;
-  const std::vector<PressureCurve> all = Curves(pts, o.default_relative_error, book);
+  book.min_relative_error = o.min_relative_error;
+  const std::vector<PressureCurve> all = Curves(pts, o, book);
   doc["errors"] = ErrorsJson(book);
   std::vector<Estimate> g_res;
   const std::vector<PressureCurve> curves = Usable(all, o, g_res, doc);
@@ -501,8 +520,15 @@ std::string OptionsProblem(const FitOptions& o) {
       {positive(o.beta_min) && std::isfinite(o.beta_max) && o.beta_max > o.beta_min,
        "fit options: beta_range must be two positive numbers, the first smaller"},
       {positive(o.default_relative_error), "fit options: default_relative_error must be > 0"},
+      {std::isfinite(o.min_relative_error) && o.min_relative_error >= 0 &&
+           o.min_relative_error < 1,
+       "fit options: min_relative_error must lie in [0, 1)"},
       {positive(o.plateau_x_max), "fit options: plateau_x_max must be > 0"},
       {o.tail_level > 0 && o.tail_level < 1, "fit options: tail_level must lie in (0, 1)"},
+      {o.storage_window_level > 0 && o.storage_window_level < 1,
+       "fit options: storage_window_level must lie in (0, 1)"},
+      {std::isfinite(o.loss_window_factor) && o.loss_window_factor >= 1,
+       "fit options: loss_window_factor must be >= 1"},
       {o.min_amplitudes_per_pressure >= 2, "fit options: min_amplitudes_per_pressure must be >= 2"},
       {o.beta_scan_steps >= 50, "fit options: beta_scan_steps must be >= 50"},
   };

@@ -7,6 +7,13 @@
 //   the standard error of the mean over seeds (the seed-to-seed spread / sqrt(n)); when the points
 //   carry their own errors, the larger of that and the propagated own errors. A point with one
 //   seed and no error gets default_relative_error * value; the output records that assumption.
+// * Error floor. No averaged modulus has a relative error below min_relative_error (1%). A real
+//   job's error is the standard error over its few averaged cycles (3 in a quick campaign) of one
+//   packing: it measures the cycle-to-cycle noise only (in the plateau it comes out 1e-7..1e-4
+//   relative) and not the packing-to-packing variation, which at N = 512 is of percent order (the
+//   G'_res plateaus of a real N = 512 table, one packing per pressure, scatter by ~2% about
+//   greseq). Without a floor a handful of such points set the collapse minimum alone. The synthetic
+//   tables' 3% errors are untouched. "errors" records the floor and how many amplitudes it raised.
 // * Validity. Every modulus must be finite and > 0 and every P, gamma0 finite and > 0, else the
 //   group is "cannot_fit" with a reason naming the point. Pressures with fewer than
 //   min_amplitudes_per_pressure amplitudes are left out (listed under "skipped_pressures"); fewer
@@ -18,6 +25,19 @@
 //   scatter more than their errors.
 // * G'_res/kn = G'_mu + a P^(1/2) (greseq; kn = 1): weighted least squares over the plateaus;
 //   standard errors from the covariance, widened by sqrt(chi2/dof) when that exceeds 1.
+// * Fitting windows. Only the pressure-scaled regimes enter a collapse; each window starts, per
+//   pressure, at the first amplitude that satisfies its condition and takes every larger one.
+//   beta': G'/G'_res <= storage_window_level (0.9): the bending region and the x^-1 tail. The
+//   plateau is flat (= 1) by construction after normalising by G'_res, so it carries no
+//   information on beta; its points only add terms whose residuals measure how flat each plateau
+//   is, not the collapse. beta'': G'' >= loss_window_factor (3) times that pressure's G''
+//   plateau level (the median G'' over gamma0/P <= plateau_x_max, else G'' at the smallest
+//   amplitude). The plateau of regime (i), G''/kn ~ Omega_hat xi_n, is set by the frequency and
+//   the dashpots, not by P^beta, and does not collapse; at 3x it contributes at most a third of
+//   G'', so the window holds the upper part of regime (ii) (G'' ~ gamma0/P), the peak near
+//   gamma0/P ~ 4 and the plastic tail G'' ~ P/gamma0 (which is kept even where it falls below the
+//   plateau level again). Pressures with fewer than two amplitudes in a window leave that
+//   collapse; fewer than two such pressures is "cannot_fit" (the data do not determine it).
 // * Collapse. Each pressure's curve is normalised by its own plateau: y = G'/G'_res(P) (and
 //   G''/G'_res(P) for beta''), plotted as ln y against ln x, x = gamma0 / P^beta. Quality
 //   (Houdayer-Hartmann): for each point j of curve p, every other curve q whose x-range covers
@@ -42,7 +62,9 @@
 //   factor above 1 + 2/sqrt(2(n-1)) for n pressures): then the pressures disagree with each
 //   other more than the point errors allow. systematic_error: the largest change of beta when the
 //   fitting window is changed (the lowest or the highest quarter of the ln(gamma0/P) range dropped,
-//   plateau_x_max divided or multiplied by 3); each variant is listed.
+//   plateau_x_max divided or multiplied by 3, storage_window_level 0.8 or 0.95,
+//   loss_window_factor 2 or 5); each variant is listed (a variant of one exponent's window leaves
+//   the other's unchanged).
 // * Derived, per pressure and in units of gamma0/P (so they can be set beside the paper's
 //   values): the bending point of G' = where the plateau meets the x^-1 tail (G' = C P/gamma0,
 //   fitted with slope fixed to -1 on the points with G'/G'_res <= tail_level); the peak of G''
@@ -90,9 +112,12 @@ struct ModulusPoint {
 struct FitOptions {
   double beta_min = 0.5, beta_max = 2.0;
   double default_relative_error = 0.05;
+  double min_relative_error = 0.01;  // error floor of every seed-averaged modulus (0: none)
   bool provisional = false;
   double plateau_x_max = 0.1;  // gamma0/P below which G' counts as the plateau
   double tail_level = 0.25;    // G'/G'_res (or G''/peak) below which a point is in the x^-1 tail
+  double storage_window_level = 0.9;  // beta' window: from the first G'/G'_res <= this
+  double loss_window_factor = 3.0;    // beta'' window: from the first G'' >= this * G''-plateau
   int min_amplitudes_per_pressure = 3;
   int beta_scan_steps = 600;
   int bootstrap_replicas = 64;  // 0: no bootstrap
@@ -110,7 +135,7 @@ struct FitOptions {
 // Exponent objects also hold "curvature_error", "bootstrap_error", "terms" and "variants" (the
 // systematic windows); a value that cannot be determined is null. Also: "errors" (how point
 // errors were obtained: assumed_relative_error, amplitudes_with_assumed_error,
-// seed_averaged_amplitudes, max_seeds), "skipped_pressures" [{"pressure_hat","reason"}],
+// seed_averaged_amplitudes, max_seeds, min_relative_error, amplitudes_at_floor), "skipped_pressures" [{"pressure_hat","reason"}],
 // "pressures" (used), per-pressure lists under each derived quantity. A group with status
 // "cannot_fit" may still carry its plateaus and G'_res fit when only the exponents failed.
 nlohmann::json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options);

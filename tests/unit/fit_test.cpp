@@ -108,7 +108,7 @@ void ExpectExponentRecovered(const json& x, double beta) {
   EXPECT_LT(Num(x["quality"]), 2.5);
   EXPECT_TRUE(x["jackknife_error"].is_number());
   EXPECT_TRUE(x["systematic_error"].is_number());
-  EXPECT_EQ(x["variants"].size(), 4u);
+  EXPECT_EQ(x["variants"].size(), 8u);
 }
 
 TEST(FitGroups, RecoversBetaOnePointOhFive) {
@@ -390,6 +390,43 @@ TEST(ReadModuliCsv, ReadsColumnsInAnyOrderAndFitsThem) {
   EXPECT_NEAR(Num(g["beta_prime"]["value"]), 1.0, 0.03);
   EXPECT_NEAR(Num(g["beta_double_prime"]["value"]), 1.0, 0.03);
   EXPECT_DOUBLE_EQ(Num(g["errors"]["assumed_relative_error"]), 0.05);
+}
+
+// A real quick campaign (mu = 1, N = 512, Omega_hat/2pi = 1e-3, 5 pressures 2e-4..5e-3, 14
+// amplitudes gamma0/P = 0.01..300, 2 discarded + 3 averaged cycles, one packing per pressure).
+// Its G'' plateau is set by Omega and the dashpots and does not collapse, its cycle-averaged
+// errors are down to 1e-7 relative in the plateau, and one G' at the largest amplitude is
+// negative: the fitting windows, the error floor and the exclusion list must still give finite
+// exponents with honest (non-zero) errors. No agreement with the paper's values is asserted.
+TEST(ReadModuliCsv, FitsTheRealQuickN512Table) {
+  const auto r = ReadModuliCsv(std::string(GS_FIT_TEST_DATA) + "/quick_n512_real.csv");
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ASSERT_EQ(r->size(), 70u);
+  const json g = FitOne(*r);
+  ASSERT_EQ(g["status"], "final") << g["reason"];
+  EXPECT_EQ(g["pressures"], 5);
+  EXPECT_EQ(g["excluded_points"].size(), 1u);  // G' < 0 at P = 5e-3, gamma0/P = 300
+  const json &bp = g["beta_prime"], &bpp = g["beta_double_prime"];
+  const json &g_mu = g["g_res"]["offset"], &a = g["g_res"]["sqrt_coeff"];
+  std::printf("real N=512 table: beta' = %.4f +- %.4f (S_min %.2f, sys %.4f), "
+              "beta'' = %.4f +- %.4f (S_min %.2f, sys %.4f), G'_mu = %.4f +- %.4f, a = %.3f +- %.3f\n",
+              Num(bp["value"]), Num(bp["error"]), Num(bp["quality"]), Num(bp["systematic_error"]),
+              Num(bpp["value"]), Num(bpp["error"]), Num(bpp["quality"]),
+              Num(bpp["systematic_error"]), Num(g_mu["value"]), Num(g_mu["error"]),
+              Num(a["value"]), Num(a["error"]));
+  for (const json* x : {&bp, &bpp}) {
+    EXPECT_TRUE(std::isfinite(Num((*x)["value"])));
+    EXPECT_GT(Num((*x)["error"]), 0);
+    EXPECT_TRUE(std::isfinite(Num((*x)["error"])));
+    EXPECT_GT(Num((*x)["quality"]), 0);
+  }
+  // G'_mu is the P -> 0 intercept of plateaus that lie between 0.248 and 0.321 here; the band is
+  // the paper's 0.26 widened to +-0.08 for N = 512 (finite size), Omega_hat/2pi = 1e-3 and three
+  // cycles; it rejects a negative intercept or one above the lowest plateaus.
+  EXPECT_GT(Num(g_mu["value"]), 0.18);
+  EXPECT_LT(Num(g_mu["value"]), 0.34);
+  EXPECT_GT(Num(g_mu["error"]), 0);
+  EXPECT_GT(Num(g["errors"]["amplitudes_at_floor"]), 0);
 }
 
 TEST(ReadModuliCsv, BadCellNamesLineAndColumn) {
