@@ -222,9 +222,14 @@ int Run(const RunOptions& o) {
     std::cerr << "campaign " << id << " (" << spec->name << "): " << submitted->jobs_total
               << " jobs, " << submitted->jobs_new << " new\n";
   } else {
-    dem::Status resumed = store.ResumeCampaign(id, "grainsweep run again");
-    std::cerr << "campaign " << id << " (" << spec->name << "): resuming"
-              << (resumed.ok() ? " (failed and cancelled jobs re-queued)" : "") << "\n";
+    auto before = store.Summarize(id);
+    if (before.ok() && before->state == "done") {
+      std::cerr << "campaign " << id << " (" << spec->name << "): already done\n";
+    } else {
+      dem::Status resumed = store.ResumeCampaign(id, "grainsweep run again");
+      std::cerr << "campaign " << id << " (" << spec->name << "): resuming"
+                << (resumed.ok() ? " (failed and cancelled jobs re-queued)" : "") << "\n";
+    }
   }
 
   InstallStopHandlers();

@@ -323,7 +323,7 @@ struct Store::Impl {
     DEM_RETURN_IF_ERROR(c->Exec("PRAGMA foreign_keys = ON"));
     // Page caches large enough for a 100 000-job campaign's indexes (sizes in KiB).
     DEM_RETURN_IF_ERROR(
-        c->Exec(writer ? "PRAGMA cache_size = -131072" : "PRAGMA cache_size = -16384"));
+        c->Exec(writer ? "PRAGMA cache_size = -131072" : "PRAGMA cache_size = -8192"));
     if (writer) {
       // WAL: readers run beside the one writer. FULL: a commit is on disk when it returns.
       DEM_RETURN_IF_ERROR(c->Exec("PRAGMA journal_mode = WAL"));

@@ -190,7 +190,7 @@ struct FailOutcome {
 
 struct StoreOptions {
   int busy_timeout_ms = 10'000;
-  int read_connections = 8;  // kept open for readers; more are opened on demand
+  int read_connections = 32;  // kept open for readers; more are opened on demand
   // The clock of every timestamp and lease, Unix seconds; tests replace it.
   std::function<double()> clock;
 };
