@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <unordered_map>
 #include <utility>
 
@@ -87,6 +88,18 @@ std::string FormatDouble(double v) {
 std::string GroupKey(double mu, double omega_hat_over_2pi, int n) {
   return "mu=" + FormatDouble(mu) + ";omega_hat_over_2pi=" + FormatDouble(omega_hat_over_2pi) +
          ";N=" + std::to_string(n);
+}
+
+std::string AssembleJobSpec(const JobPoint& point, const std::string& protocol_json) {
+  nlohmann::json spec = nlohmann::json::parse(protocol_json, nullptr, false);
+  if (!spec.is_object()) spec = nlohmann::json::object();
+  spec["N"] = point.n;
+  spec["seed"] = static_cast<std::uint64_t>(point.seed);
+  spec["mu"] = point.mu;
+  spec["pressure_hat"] = point.pressure_hat;
+  spec["gamma0_eff"] = point.gamma0_eff;
+  spec["omega_hat_over_2pi"] = point.omega_hat_over_2pi;
+  return spec.dump();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -237,7 +250,8 @@ constexpr const char* kJobColumns =
     "j.id, j.kind, j.key, j.params_json, j.prep_job_id, j.n, j.seed, j.mu, j.pressure_hat, "
     "j.gamma0_eff, j.omega_hat_over_2pi, j.state, j.attempts, j.max_attempts, j.interruptions, "
     "j.lease_owner, j.lease_expires_at, j.cancel_requested, j.progress, j.stage, j.steps_per_s, "
-    "j.eta_s, j.checkpoint, j.error, j.created_at, j.started_at, j.finished_at, j.run_seconds";
+    "j.eta_s, j.checkpoint, j.error, j.created_at, j.started_at, j.finished_at, j.run_seconds, "
+    "(SELECT json FROM protocols WHERE id = j.protocol_id)";
 
 Job ReadJob(const Stmt& s) {
   Job j;
@@ -264,6 +278,7 @@ Job ReadJob(const Stmt& s) {
   j.started_at = s.OptReal(25);
   j.finished_at = s.OptReal(26);
   j.run_seconds = s.Real(27);
+  if (j.params_json.empty()) j.params_json = AssembleJobSpec(j.point, s.Text(28));
   return j;
 }
 
@@ -517,6 +532,7 @@ dem::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
       out.campaign_id = sqlite3_last_insert_rowid(c.db());
     }
     std::unordered_map<std::string, std::int64_t> ids;
+    std::unordered_map<std::string, std::int64_t> protocol_ids;
     ids.reserve(jobs.size());
     // Preparations first, so that every shear job finds its preparation's id.
     for (JobKind pass : {JobKind::kPrep, JobKind::kShear}) {
@@ -538,11 +554,20 @@ dem::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
             prep_id = it->second;
           }
         }
+        auto [proto, proto_added] = protocol_ids.try_emplace(job.protocol_json, 0);
+        if (proto_added) {
+          Stmt up(c,
+                  "INSERT INTO protocols (json) VALUES (?) ON CONFLICT (json) DO UPDATE SET "
+                  "json = excluded.json RETURNING id");
+          up.Bind(job.protocol_json);
+          if (up.Step()) proto->second = up.Int(0);
+          DEM_RETURN_IF_ERROR(up.Run());
+        }
         Stmt ins(c,
-                 "INSERT INTO jobs (kind, key, params_json, prep_job_id, n, seed, mu, "
-                 "pressure_hat, gamma0_eff, omega_hat_over_2pi, max_attempts, created_at) "
-                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (key) DO NOTHING");
-        ins.Bind(KindName(job.kind)).Bind(job.key).Bind(job.params_json).Bind(prep_id);
+                 "INSERT INTO jobs (kind, key, params_json, protocol_id, prep_job_id, n, seed, "
+                 "mu, pressure_hat, gamma0_eff, omega_hat_over_2pi, max_attempts, created_at) "
+                 "VALUES (?, ?, '', ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (key) DO NOTHING");
+        ins.Bind(KindName(job.kind)).Bind(job.key).Bind(proto->second).Bind(prep_id);
         ins.Bind(job.point.n).Bind(job.point.seed).Bind(job.point.mu).Bind(job.point.pressure_hat);
         ins.Bind(job.point.gamma0_eff).Bind(job.point.omega_hat_over_2pi).Bind(max_attempts);
         DEM_RETURN_IF_ERROR(ins.Bind(now).Run());
@@ -904,12 +929,21 @@ dem::Result<std::optional<Job>> Store::ClaimNext(const std::string& owner, doubl
   dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
     std::optional<std::int64_t> id;
     {
+      // Preparations first (a small partial index), then shear jobs whose preparation is done.
       Stmt q(c,
-             "SELECT j.id FROM jobs j WHERE j.state = 'pending' AND (j.kind = 'prep' OR EXISTS ("
-             "SELECT 1 FROM jobs p WHERE p.id = j.prep_job_id AND p.state = 'done')) "
-             "AND (?1 IS NULL OR EXISTS (SELECT 1 FROM campaign_jobs cj "
-             "WHERE cj.job_id = j.id AND cj.campaign_id = ?1)) "
-             "ORDER BY j.kind, j.id LIMIT 1");
+             "SELECT j.id FROM jobs j INDEXED BY jobs_pending_preps WHERE j.state = 'pending' "
+             "AND j.kind = 'prep' AND (?1 IS NULL OR EXISTS (SELECT 1 FROM campaign_jobs cj "
+             "WHERE cj.campaign_id = ?1 AND cj.job_id = j.id)) ORDER BY j.id LIMIT 1");
+      q.Bind(campaign);
+      if (q.Step()) id = q.Int(0);
+      DEM_RETURN_IF_ERROR(q.status());
+    }
+    if (!id) {
+      Stmt q(c,
+             "SELECT j.id FROM jobs j INDEXED BY jobs_by_state_id WHERE j.state = 'pending' AND "
+             "j.kind = 'shear' AND EXISTS (SELECT 1 FROM jobs p WHERE p.id = j.prep_job_id AND "
+             "p.state = 'done') AND (?1 IS NULL OR EXISTS (SELECT 1 FROM campaign_jobs cj "
+             "WHERE cj.campaign_id = ?1 AND cj.job_id = j.id)) ORDER BY j.id LIMIT 1");
       q.Bind(campaign);
       if (q.Step()) id = q.Int(0);
       DEM_RETURN_IF_ERROR(q.status());
@@ -1166,7 +1200,8 @@ constexpr const char* kResultSelect =
     "SELECT j.id, j.key, j.params_json, j.n, j.seed, j.mu, j.pressure_hat, j.gamma0_eff, "
     "j.omega_hat_over_2pi, r.result_json, r.storage_modulus, r.loss_modulus, "
     "r.storage_modulus_err, r.loss_modulus_err, r.storage_modulus_h1, r.loss_modulus_h1, "
-    "r.phi_mean, r.z_mean, r.mu_macro, r.coupled_stress_ratio_max "
+    "r.phi_mean, r.z_mean, r.mu_macro, r.coupled_stress_ratio_max, "
+    "(SELECT json FROM protocols WHERE id = j.protocol_id) "
     "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id JOIN results r ON r.job_id = j.id "
     "WHERE cj.campaign_id = ?1 AND j.state = 'done' ";
 
@@ -1188,6 +1223,7 @@ ResultRow ReadResult(const Stmt& s) {
   c.z_mean = s.OptReal(17);
   c.mu_macro = s.OptReal(18);
   c.coupled_stress_ratio_max = s.OptReal(19);
+  if (r.params_json.empty()) r.params_json = AssembleJobSpec(r.point, s.Text(20));
   return r;
 }
 
@@ -1259,7 +1295,8 @@ dem::Result<std::vector<ResultRow>> Store::GroupResults(std::int64_t campaign_id
         "SELECT j.id, j.key, j.params_json, j.n, j.seed, j.mu, j.pressure_hat, j.gamma0_eff, "
         "j.omega_hat_over_2pi, r.result_json, r.storage_modulus, r.loss_modulus, "
         "r.storage_modulus_err, r.loss_modulus_err, r.storage_modulus_h1, r.loss_modulus_h1, "
-        "r.phi_mean, r.z_mean, r.mu_macro, r.coupled_stress_ratio_max "
+        "r.phi_mean, r.z_mean, r.mu_macro, r.coupled_stress_ratio_max, "
+        "(SELECT json FROM protocols WHERE id = j.protocol_id) "
         "FROM jobs j INDEXED BY jobs_by_group JOIN results r ON r.job_id = j.id "
         "WHERE j.mu = ?2 AND j.omega_hat_over_2pi = ?3 AND j.n = ?4 AND j.kind = 'shear' "
         "AND j.state = 'done' AND EXISTS (SELECT 1 FROM campaign_jobs cj "

@@ -54,11 +54,16 @@ struct JobPoint {
 // A job to be created by SubmitCampaign.
 struct NewJob {
   JobKind kind = JobKind::kShear;
-  std::string key;          // content key; a job whose key is stored already is linked, not added
-  std::string prep_key;     // shear jobs: the key of their preparation (in the batch or stored)
-  std::string params_json;  // the flat job spec
+  std::string key;       // content key; a job whose key is stored already is linked, not added
+  std::string prep_key;  // shear jobs: the key of their preparation (in the batch or stored)
+  // The flat job spec without the point: {"protocol": {...}} (gs::JobToJson less N, seed, mu,
+  // pressure_hat, gamma0_eff, omega_hat_over_2pi). Stored once and shared by the jobs using it.
+  std::string protocol_json;
   JobPoint point;
 };
+
+// The flat job spec of `point` and `protocol_json` (NewJob::protocol_json).
+std::string AssembleJobSpec(const JobPoint& point, const std::string& protocol_json);
 
 struct Job {
   std::int64_t id = 0;

@@ -37,9 +37,32 @@ std::string PrepMemoKey(const dem::JobParams& p) {
   return k;
 }
 
+// Everything but the point, as bytes: jobs that agree on it have the same protocol JSON.
+std::string ProtocolMemoKey(const dem::JobParams& p) {
+  static_assert(sizeof(dem::ShearParams) == 32,
+                "dem::ShearParams changed: list every field in ProtocolMemoKey");
+  std::string k = PrepMemoKey(p);
+  const dem::ShearParams& q = p.shear;
+  for (int v : {q.cycles_discard, q.cycles_average, q.samples_per_cycle, q.angular_bins,
+                q.snapshots}) {
+    AppendBytes(k, v);
+  }
+  AppendBytes(k, q.dt);
+  return k;
+}
+
+// The flat job spec without the point (the store keeps the point in columns).
+std::string ProtocolJson(const dem::JobParams& p) {
+  nlohmann::json spec = JobToJson(p);
+  for (const char* key : {"N", "seed", "mu", "pressure_hat", "gamma0_eff", "omega_hat_over_2pi"}) {
+    spec.erase(key);
+  }
+  return spec.dump();
+}
+
 void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out, std::size_t begin,
               std::size_t end) {
-  std::unordered_map<std::string, std::string> prep_keys;
+  std::unordered_map<std::string, std::string> prep_keys, protocols;
   for (std::size_t i = begin; i < end; ++i) {
     const dem::JobParams& p = shear[i];
     NewJob& job = out[i];
@@ -48,7 +71,9 @@ void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out
     auto [it, added] = prep_keys.try_emplace(PrepMemoKey(p));
     if (added) it->second = PrepKey(p);
     job.prep_key = it->second;
-    job.params_json = JobToJson(p).dump();
+    auto [proto, proto_added] = protocols.try_emplace(ProtocolMemoKey(p));
+    if (proto_added) proto->second = ProtocolJson(p);
+    job.protocol_json = proto->second;
     job.point = {p.N,          static_cast<std::int64_t>(p.seed),
                  p.mu,         p.pressure_hat,
                  p.gamma0_eff, p.omega_hat_over_2pi};

@@ -202,6 +202,21 @@ TEST(Submit, ExpansionMakesOnePreparationPerPackingAndItsShearJobs) {
                                  "WHERE s.kind = 'shear' AND p.kind = 'prep' AND p.seed = s.seed "
                                  "AND p.pressure_hat = s.pressure_hat AND p.n = s.n"),
             "12");
+  // The stored flat spec of every job gives back its content key (and its preparation's).
+  EXPECT_EQ(Count(*s, "protocols"), 1);
+  auto page = s->ListCampaignJobs(r->campaign_id, std::nullopt, 0, 100);
+  ASSERT_TRUE(page.ok());
+  ASSERT_EQ(page->jobs.size(), 16u);
+  for (const Job& j : page->jobs) {
+    auto params = ParseJobSpec(j.params_json);
+    ASSERT_TRUE(params.ok()) << FormatProblems(params.problems) << " in " << j.params_json;
+    if (j.kind == JobKind::kShear) {
+      EXPECT_EQ(JobKey(params.value), j.key);
+      EXPECT_EQ(PrepKey(params.value), s->GetJob(*j.prep_job_id)->key);
+    } else {
+      EXPECT_EQ(PrepKey(params.value), j.key);
+    }
+  }
   auto summary = s->Summarize(r->campaign_id);
   ASSERT_TRUE(summary.ok());
   EXPECT_EQ(summary->counts.pending, 16);
