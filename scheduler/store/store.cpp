@@ -503,6 +503,23 @@ dem::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
                                                 const std::string& spec_canonical,
                                                 const std::string& spec_json,
                                                 const std::vector<NewJob>& jobs, int max_attempts) {
+  bool given = false;
+  return SubmitCampaignBatches(
+      name, spec_canonical, spec_json,
+      [&](std::vector<NewJob>& batch) -> dem::Status {
+        batch.clear();
+        if (!given) batch = jobs;
+        given = true;
+        return dem::Status::Ok();
+      },
+      max_attempts);
+}
+
+dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
+                                                       const std::string& spec_canonical,
+                                                       const std::string& spec_json,
+                                                       const JobBatchSource& next_batch,
+                                                       int max_attempts) {
   if (max_attempts < 1) return dem::Status::InvalidArgument("max_attempts must be at least 1");
   SubmitResult out;
   const double now = Now();
@@ -533,76 +550,84 @@ dem::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
     }
     std::unordered_map<std::string, std::int64_t> ids;
     std::unordered_map<std::string, std::int64_t> protocol_ids;
-    ids.reserve(jobs.size());
+    ids.reserve(1024);
     // Preparations first, so that every shear job finds its preparation's id.
-    for (JobKind pass : {JobKind::kPrep, JobKind::kShear}) {
-      for (const NewJob& job : jobs) {
-        if (job.kind != pass || ids.count(job.key)) continue;
-        std::optional<std::int64_t> prep_id;
-        if (job.kind == JobKind::kShear) {
-          auto it = ids.find(job.prep_key);
-          if (it == ids.end()) {
-            Stmt find(c, "SELECT id FROM jobs WHERE key = ? AND kind = 'prep'");
-            find.Bind(job.prep_key);
-            if (find.Step()) prep_id = find.Int(0);
-            DEM_RETURN_IF_ERROR(find.status());
-            if (!prep_id) {
-              return dem::Status::InvalidArgument("shear job " + job.key +
-                                                  " names an unknown preparation " + job.prep_key);
+    std::vector<NewJob> jobs;
+    for (;;) {
+      DEM_RETURN_IF_ERROR(next_batch(jobs));
+      if (jobs.empty()) break;
+      for (JobKind pass : {JobKind::kPrep, JobKind::kShear}) {
+        for (const NewJob& job : jobs) {
+          if (job.kind != pass || ids.count(job.key)) continue;
+          std::optional<std::int64_t> prep_id;
+          if (job.kind == JobKind::kShear) {
+            auto it = ids.find(job.prep_key);
+            if (it == ids.end()) {
+              Stmt find(c, "SELECT id FROM jobs WHERE key = ? AND kind = 'prep'");
+              find.Bind(job.prep_key);
+              if (find.Step()) prep_id = find.Int(0);
+              DEM_RETURN_IF_ERROR(find.status());
+              if (!prep_id) {
+                return dem::Status::InvalidArgument(
+                    "shear job " + job.key + " names an unknown preparation " + job.prep_key);
+              }
+            } else {
+              prep_id = it->second;
             }
-          } else {
-            prep_id = it->second;
           }
-        }
-        auto [proto, proto_added] = protocol_ids.try_emplace(job.protocol_json, 0);
-        if (proto_added) {
-          Stmt up(c,
-                  "INSERT INTO protocols (json) VALUES (?) ON CONFLICT (json) DO UPDATE SET "
-                  "json = excluded.json RETURNING id");
-          up.Bind(job.protocol_json);
-          if (up.Step()) proto->second = up.Int(0);
-          DEM_RETURN_IF_ERROR(up.Run());
-        }
-        Stmt ins(c,
-                 "INSERT INTO jobs (kind, key, params_json, protocol_id, prep_job_id, n, seed, "
-                 "mu, pressure_hat, gamma0_eff, omega_hat_over_2pi, max_attempts, created_at) "
-                 "VALUES (?, ?, '', ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (key) DO NOTHING");
-        ins.Bind(KindName(job.kind)).Bind(job.key).Bind(proto->second).Bind(prep_id);
-        ins.Bind(job.point.n).Bind(job.point.seed).Bind(job.point.mu).Bind(job.point.pressure_hat);
-        ins.Bind(job.point.gamma0_eff).Bind(job.point.omega_hat_over_2pi).Bind(max_attempts);
-        DEM_RETURN_IF_ERROR(ins.Bind(now).Run());
-        std::int64_t id = 0;
-        if (sqlite3_changes(c.db()) == 1) {
-          id = sqlite3_last_insert_rowid(c.db());
-          ++out.jobs_new;
-        } else {
-          Stmt find(c, "SELECT id, state, kind FROM jobs WHERE key = ?");
-          find.Bind(job.key);
-          if (!find.Step()) {
-            DEM_RETURN_IF_ERROR(find.status());
-            return dem::Status::Internal("job " + job.key + " vanished during submission");
-          }
-          id = find.Int(0);
-          std::string state = find.Text(1);
-          if (find.Text(2) != KindName(job.kind)) {
-            return dem::Status::FailedPrecondition("key " + job.key +
-                                                   " is stored as a job of another kind");
-          }
-          if (state == "failed" || state == "cancelled") {
-            const std::string reason =
-                "requeued by new campaign " + std::to_string(out.campaign_id);
-            DEM_RETURN_IF_ERROR(
-                AddEvent(c, now, id, out.campaign_id, state.c_str(), "pending", reason));
+          auto [proto, proto_added] = protocol_ids.try_emplace(job.protocol_json, 0);
+          if (proto_added) {
             Stmt up(c,
-                    "UPDATE jobs SET state = 'pending', attempts = 0, interruptions = 0, "
-                    "error = NULL, cancel_requested = 0, finished_at = NULL WHERE id = ?");
-            DEM_RETURN_IF_ERROR(up.Bind(id).Run());
-            ++out.jobs_requeued;
+                    "INSERT INTO protocols (json) VALUES (?) ON CONFLICT (json) DO UPDATE SET "
+                    "json = excluded.json RETURNING id");
+            up.Bind(job.protocol_json);
+            if (up.Step()) proto->second = up.Int(0);
+            DEM_RETURN_IF_ERROR(up.Run());
           }
+          Stmt ins(c,
+                   "INSERT INTO jobs (kind, key, params_json, protocol_id, prep_job_id, n, seed, "
+                   "mu, pressure_hat, gamma0_eff, omega_hat_over_2pi, max_attempts, created_at) "
+                   "VALUES (?, ?, '', ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (key) DO NOTHING");
+          ins.Bind(KindName(job.kind)).Bind(job.key).Bind(proto->second).Bind(prep_id);
+          ins.Bind(job.point.n)
+              .Bind(job.point.seed)
+              .Bind(job.point.mu)
+              .Bind(job.point.pressure_hat);
+          ins.Bind(job.point.gamma0_eff).Bind(job.point.omega_hat_over_2pi).Bind(max_attempts);
+          DEM_RETURN_IF_ERROR(ins.Bind(now).Run());
+          std::int64_t id = 0;
+          if (sqlite3_changes(c.db()) == 1) {
+            id = sqlite3_last_insert_rowid(c.db());
+            ++out.jobs_new;
+          } else {
+            Stmt find(c, "SELECT id, state, kind FROM jobs WHERE key = ?");
+            find.Bind(job.key);
+            if (!find.Step()) {
+              DEM_RETURN_IF_ERROR(find.status());
+              return dem::Status::Internal("job " + job.key + " vanished during submission");
+            }
+            id = find.Int(0);
+            std::string state = find.Text(1);
+            if (find.Text(2) != KindName(job.kind)) {
+              return dem::Status::FailedPrecondition("key " + job.key +
+                                                     " is stored as a job of another kind");
+            }
+            if (state == "failed" || state == "cancelled") {
+              const std::string reason =
+                  "requeued by new campaign " + std::to_string(out.campaign_id);
+              DEM_RETURN_IF_ERROR(
+                  AddEvent(c, now, id, out.campaign_id, state.c_str(), "pending", reason));
+              Stmt up(c,
+                      "UPDATE jobs SET state = 'pending', attempts = 0, interruptions = 0, "
+                      "error = NULL, cancel_requested = 0, finished_at = NULL WHERE id = ?");
+              DEM_RETURN_IF_ERROR(up.Bind(id).Run());
+              ++out.jobs_requeued;
+            }
+          }
+          ids.emplace(job.key, id);
+          Stmt link(c, "INSERT OR IGNORE INTO campaign_jobs (campaign_id, job_id) VALUES (?, ?)");
+          DEM_RETURN_IF_ERROR(link.Bind(out.campaign_id).Bind(id).Run());
         }
-        ids.emplace(job.key, id);
-        Stmt link(c, "INSERT OR IGNORE INTO campaign_jobs (campaign_id, job_id) VALUES (?, ?)");
-        DEM_RETURN_IF_ERROR(link.Bind(out.campaign_id).Bind(id).Run());
       }
     }
     out.jobs_total = static_cast<std::int64_t>(ids.size());

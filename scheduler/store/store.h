@@ -222,6 +222,16 @@ class Store {
                                            const std::string& spec_canonical,
                                            const std::string& spec_json,
                                            const std::vector<NewJob>& jobs, int max_attempts);
+  // The same in batches (so that the caller can compute later batches while earlier ones are
+  // written): `next_batch` fills its argument with the next jobs, leaving it empty at the end.
+  // A shear job's preparation must come in the same batch or an earlier one (or be stored).
+  // next_batch is not called again once the campaign is found to exist already.
+  using JobBatchSource = std::function<dem::Status(std::vector<NewJob>& batch)>;
+  dem::Result<SubmitResult> SubmitCampaignBatches(const std::string& name,
+                                                  const std::string& spec_canonical,
+                                                  const std::string& spec_json,
+                                                  const JobBatchSource& next_batch,
+                                                  int max_attempts);
   dem::Result<std::optional<std::int64_t>> FindCampaign(const std::string& name,
                                                         const std::string& spec_canonical);
   dem::Result<Campaign> GetCampaign(std::int64_t id);

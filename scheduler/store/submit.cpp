@@ -1,7 +1,10 @@
 #include "store/submit.h"
 
 #include <algorithm>
+#include <condition_variable>
 #include <cstring>
+#include <mutex>
+#include <optional>
 #include <thread>
 #include <unordered_map>
 #include <unordered_set>
@@ -43,8 +46,8 @@ std::string ProtocolMemoKey(const dem::JobParams& p) {
                 "dem::ShearParams changed: list every field in ProtocolMemoKey");
   std::string k = PrepMemoKey(p);
   const dem::ShearParams& q = p.shear;
-  for (int v : {q.cycles_discard, q.cycles_average, q.samples_per_cycle, q.angular_bins,
-                q.snapshots}) {
+  for (int v :
+       {q.cycles_discard, q.cycles_average, q.samples_per_cycle, q.angular_bins, q.snapshots}) {
     AppendBytes(k, v);
   }
   AppendBytes(k, q.dt);
@@ -60,18 +63,22 @@ std::string ProtocolJson(const dem::JobParams& p) {
   return spec.dump();
 }
 
-void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out, std::size_t begin,
-              std::size_t end) {
+// Per-thread memo of the keys that many jobs share.
+struct Memo {
   std::unordered_map<std::string, std::string> prep_keys, protocols;
+};
+
+void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out, std::size_t begin,
+              std::size_t end, Memo& memo) {
   for (std::size_t i = begin; i < end; ++i) {
     const dem::JobParams& p = shear[i];
-    NewJob& job = out[i];
+    NewJob& job = out[i - begin];
     job.kind = JobKind::kShear;
     job.key = JobKey(p);
-    auto [it, added] = prep_keys.try_emplace(PrepMemoKey(p));
-    if (added) it->second = PrepKey(p);
-    job.prep_key = it->second;
-    auto [proto, proto_added] = protocols.try_emplace(ProtocolMemoKey(p));
+    auto [prep, prep_added] = memo.prep_keys.try_emplace(PrepMemoKey(p));
+    if (prep_added) prep->second = PrepKey(p);
+    job.prep_key = prep->second;
+    auto [proto, proto_added] = memo.protocols.try_emplace(ProtocolMemoKey(p));
     if (proto_added) proto->second = ProtocolJson(p);
     job.protocol_json = proto->second;
     job.point = {p.N,          static_cast<std::int64_t>(p.seed),
@@ -80,37 +87,107 @@ void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out
   }
 }
 
+// The jobs of an expansion in chunks, computed ahead by background threads (content keys are
+// hashes of canonical JSON, the costly part of a large submission) and handed out in order.
+// Each chunk holds the preparation jobs its shear jobs need, before them.
+class JobChunks {
+ public:
+  JobChunks(const std::vector<dem::JobParams>& shear, std::size_t chunk)
+      : shear_(shear), chunk_(chunk), count_((shear.size() + chunk - 1) / chunk), ready_(count_) {
+    const std::size_t threads =
+        std::clamp<std::size_t>(count_, 1, std::max(1u, std::thread::hardware_concurrency()));
+    for (std::size_t t = 0; t < threads; ++t) threads_.emplace_back([this] { Work(); });
+  }
+  ~JobChunks() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : threads_) t.join();
+  }
+  // The next chunk in order; empty after the last.
+  std::vector<NewJob> Next() {
+    if (taken_ == count_) return {};
+    std::unique_lock<std::mutex> lock(mu_);
+    cv_.wait(lock, [&] { return ready_[taken_].has_value(); });
+    std::vector<NewJob> out = std::move(*ready_[taken_]);
+    ready_[taken_].reset();
+    ++taken_;
+    cv_.notify_all();
+    return out;
+  }
+
+ private:
+  void Work() {
+    Memo memo;
+    for (;;) {
+      std::size_t i = 0;
+      {
+        std::unique_lock<std::mutex> lock(mu_);
+        // Stay at most a few chunks ahead of the consumer.
+        cv_.wait(lock, [&] { return stop_ || next_ >= count_ || next_ < taken_ + kAhead; });
+        if (stop_ || next_ >= count_) return;
+        i = next_++;
+      }
+      const std::size_t begin = i * chunk_, end = std::min(begin + chunk_, shear_.size());
+      std::vector<NewJob> shear(end - begin);
+      FillJobs(shear_, shear, begin, end, memo);
+      std::vector<NewJob> out;
+      out.reserve(shear.size() + 4);
+      std::unordered_set<std::string> preps;
+      for (const NewJob& job : shear) {
+        if (!preps.insert(job.prep_key).second) continue;
+        NewJob prep = job;
+        prep.kind = JobKind::kPrep;
+        prep.key = job.prep_key;
+        prep.prep_key.clear();
+        out.push_back(std::move(prep));
+      }
+      out.insert(out.end(), std::make_move_iterator(shear.begin()),
+                 std::make_move_iterator(shear.end()));
+      std::lock_guard<std::mutex> lock(mu_);
+      ready_[i] = std::move(out);
+      cv_.notify_all();
+    }
+  }
+
+  static constexpr std::size_t kAhead = 8;
+  const std::vector<dem::JobParams>& shear_;
+  const std::size_t chunk_, count_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<std::optional<std::vector<NewJob>>> ready_;
+  std::size_t next_ = 0;   // the next chunk to compute
+  std::size_t taken_ = 0;  // chunks handed out
+  bool stop_ = false;
+  std::vector<std::thread> threads_;
+};
+
+constexpr std::size_t kChunk = 4096;
+
 }  // namespace
 
 std::vector<NewJob> JobsOfSpec(const SweepSpec& spec) {
   const std::vector<dem::JobParams> shear = Expand(spec);
-  std::vector<NewJob> jobs(shear.size());
-  // Content keys are hashes of canonical JSON: spread them over the cores for large grids.
-  const std::size_t threads = std::clamp<std::size_t>(
-      shear.size() / 5000, 1, std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> pool;
-  const std::size_t chunk = (shear.size() + threads - 1) / threads;
-  for (std::size_t t = 1; t < threads; ++t) {
-    pool.emplace_back(FillJobs, std::cref(shear), std::ref(jobs), std::min(t * chunk, shear.size()),
-                      std::min((t + 1) * chunk, shear.size()));
-  }
-  FillJobs(shear, jobs, 0, std::min(chunk, shear.size()));
-  for (auto& t : pool) t.join();
-
-  // One preparation job per distinct PrepKey, in order of first use, before the shear jobs.
-  std::vector<NewJob> out;
-  out.reserve(jobs.size() + 16);
+  std::vector<NewJob> preps, jobs;
+  jobs.reserve(shear.size());
   std::unordered_set<std::string> seen;
-  for (const NewJob& job : jobs) {
-    if (!seen.insert(job.prep_key).second) continue;
-    NewJob prep = job;
-    prep.kind = JobKind::kPrep;
-    prep.key = job.prep_key;
-    prep.prep_key.clear();
-    out.push_back(std::move(prep));
+  if (!shear.empty()) {
+    JobChunks chunks(shear, kChunk);
+    for (std::vector<NewJob> c = chunks.Next(); !c.empty(); c = chunks.Next()) {
+      for (NewJob& job : c) {
+        if (job.kind == JobKind::kPrep) {
+          if (seen.insert(job.key).second) preps.push_back(std::move(job));
+        } else {
+          jobs.push_back(std::move(job));
+        }
+      }
+    }
   }
-  out.insert(out.end(), std::make_move_iterator(jobs.begin()), std::make_move_iterator(jobs.end()));
-  return out;
+  preps.insert(preps.end(), std::make_move_iterator(jobs.begin()),
+               std::make_move_iterator(jobs.end()));
+  return preps;
 }
 
 std::string CanonicalSpec(const SweepSpec& spec) {
@@ -118,8 +195,17 @@ std::string CanonicalSpec(const SweepSpec& spec) {
 }
 
 dem::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int max_attempts) {
-  return store.SubmitCampaign(spec.name, CanonicalSpec(spec), spec.source.dump(2), JobsOfSpec(spec),
-                              max_attempts);
+  const std::vector<dem::JobParams> shear = Expand(spec);
+  if (shear.empty()) return dem::Status::InvalidArgument("the spec expands to no jobs");
+  // The keys of later chunks are computed while earlier chunks are written.
+  JobChunks chunks(shear, kChunk);
+  return store.SubmitCampaignBatches(
+      spec.name, CanonicalSpec(spec), spec.source.dump(2),
+      [&](std::vector<NewJob>& batch) {
+        batch = chunks.Next();
+        return dem::Status::Ok();
+      },
+      max_attempts);
 }
 
 }  // namespace gs::store

@@ -143,32 +143,40 @@ int main(int argc, char** argv) {
   }
   gs::store::Store& store = **opened;
 
-  // 1. Expand and store 100 000 jobs.
+  // 1. Expand and store 100 000 jobs: the parts one after the other on a scratch database,
+  // then gs::store::SubmitSpec (keys computed while earlier jobs are written), as `submit` does.
   const std::string text = BigSpec("bench-100k", 100, 10, 10);
+  {
+    auto scratch = gs::store::Store::Open((fs::path(dir) / "split.db").string());
+    if (!scratch.ok()) return 1;
+    auto t0 = Clock::now();
+    auto spec = gs::ParseSweepSpec(text);
+    const double t_parse = Since(t0);
+    auto t1 = Clock::now();
+    std::vector<gs::store::NewJob> jobs = gs::store::JobsOfSpec(spec.value);
+    const double t_expand = Since(t1);
+    auto t2 = Clock::now();
+    auto r = (*scratch)->SubmitCampaign(spec.value.name, gs::store::CanonicalSpec(spec.value),
+                                        spec.value.source.dump(2), jobs, 3);
+    const double t_store = Since(t2);
+    if (!r.ok()) return 1;
+    std::printf("expand_store_parts jobs=%lld parse_s=%.3f expand_key_s=%.3f store_s=%.3f\n",
+                static_cast<long long>(r->jobs_total), t_parse, t_expand, t_store);
+  }
   auto t0 = Clock::now();
   auto spec = gs::ParseSweepSpec(text);
   if (!spec.ok()) {
     std::fprintf(stderr, "spec: %s\n", gs::FormatProblems(spec.problems).c_str());
     return 1;
   }
-  const double t_parse = Since(t0);
-  auto t1 = Clock::now();
-  std::vector<gs::store::NewJob> jobs = gs::store::JobsOfSpec(spec.value);
-  const double t_expand = Since(t1);
-  auto t2 = Clock::now();
-  auto submitted = store.SubmitCampaign(spec.value.name, gs::store::CanonicalSpec(spec.value),
-                                        spec.value.source.dump(2), jobs, 3);
-  const double t_store = Since(t2);
+  auto submitted = gs::store::SubmitSpec(store, spec.value);
+  const double t_total = Since(t0);
   if (!submitted.ok()) {
     std::fprintf(stderr, "submit: %s\n", submitted.status().ToString().c_str());
     return 1;
   }
-  const double t_total = Since(t0);
-  std::printf(
-      "expand_store jobs=%lld parse_s=%.3f expand_key_s=%.3f store_s=%.3f total_s=%.3f "
-      "target_s=2 %s\n",
-      static_cast<long long>(submitted->jobs_total), t_parse, t_expand, t_store, t_total,
-      t_total < 2 ? "ok" : "SLOW");
+  std::printf("expand_store jobs=%lld total_s=%.3f target_s=2 %s\n",
+              static_cast<long long>(submitted->jobs_total), t_total, t_total < 2 ? "ok" : "SLOW");
   const std::int64_t big = submitted->campaign_id;
 
   // A second, 1 000-job campaign for the latency of an everyday status poll.
