@@ -24,8 +24,19 @@ struct Accum {
 struct World::Impl {
   WorldParams p;
   // Particle state, slot order (re-sorted by cell at every neighbour rebuild).
-  std::vector<double> x, y, vx, vy, om, fx, fy, tq;
-  std::vector<double> rad, inv_mass, inv_inertia, mass, inertia;
+  // What a contact reads of each grain, packed so that the indirect access to the partner j
+  // touches one or two cache lines instead of one per field (the list is in cell order, but j
+  // is up to a row of cells away); and what it accumulates. Everything else stays SoA.
+  struct Body {
+    double x, y, vx, vy, om, rad;
+  };
+  struct Load {
+    double fx, fy, tq, pad;
+  };
+  std::vector<Body> body;
+  std::vector<Load> load;
+  std::vector<double> inv_mass, inv_inertia, mass, inertia;
+  std::vector<double> sx, sy, srad;  // scratch copies of x, y, radius for the neighbour builder
   std::vector<std::uint32_t> id;
   std::vector<std::uint32_t> slot_of_id;
   // Verlet list and the positions it was built at.
@@ -48,7 +59,7 @@ struct World::Impl {
   std::vector<std::uint32_t> order_scratch;
   std::vector<double> permute_scratch;
 
-  int n() const { return static_cast<int>(x.size()); }
+  int n() const { return static_cast<int>(body.size()); }
   bool has_walls() const { return p.walls != WallMode::kNone; }
   double wall_spacing() const { return p.lx / p.wall_disks; }
   double wall_radius() const { return 0.5 * p.wall_diameter; }
@@ -90,9 +101,9 @@ std::uint64_t PairKey(std::uint32_t a, std::uint32_t b) {
 }  // namespace
 
 void World::Impl::Permute(const std::vector<std::uint32_t>& order) {
-  for (auto* v : {&x, &y, &vx, &vy, &om, &rad, &inv_mass, &inv_inertia, &mass, &inertia}) {
-    ApplyOrder(*v, order, permute_scratch);
-  }
+  for (auto* v : {&inv_mass, &inv_inertia, &mass, &inertia}) ApplyOrder(*v, order, permute_scratch);
+  std::vector<Body> body_scratch;
+  ApplyOrder(body, order, body_scratch);
   std::vector<std::uint32_t> scratch;
   ApplyOrder(id, order, scratch);
   for (int k = 0; k < n(); ++k) slot_of_id[id[k]] = static_cast<std::uint32_t>(k);
@@ -128,16 +139,28 @@ void World::Impl::Rebuild() {
                    [](const WallHist& a, const WallHist& b) { return a.key < b.key; });
 
   if (p.periodic_x) {
-    for (auto& a : x) a -= p.lx * std::floor(a / p.lx);
+    for (auto& b : body) b.x -= p.lx * std::floor(b.x / p.lx);
   }
   if (p.periodic_y) {
-    for (auto& a : y) a -= p.ly * std::floor(a / p.ly);
+    for (auto& b : body) b.y -= p.ly * std::floor(b.y / p.ly);
   }
+  auto extract = [&] {
+    sx.resize(body.size());
+    sy.resize(body.size());
+    srad.resize(body.size());
+    for (std::size_t k = 0; k < body.size(); ++k) {
+      sx[k] = body[k].x;
+      sy[k] = body[k].y;
+      srad[k] = body[k].rad;
+    }
+  };
+  extract();
   double max_radius = 0;
-  for (double r : rad) max_radius = std::max(max_radius, r);
-  builder.SortOrder(x, y, max_radius, p.skin, box(), &order_scratch);
+  for (double r : srad) max_radius = std::max(max_radius, r);
+  builder.SortOrder(sx, sy, max_radius, p.skin, box(), &order_scratch);
   Permute(order_scratch);
-  builder.Build(x, y, rad, p.skin, box(), &pairs);
+  extract();
+  builder.Build(sx, sy, srad, p.skin, box(), &pairs);
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const std::uint64_t key = PairKey(id[pairs.i[k]], id[pairs.j[k]]);
     auto it = std::lower_bound(old.begin(), old.end(), std::make_pair(key, -HUGE_VAL));
@@ -149,7 +172,7 @@ void World::Impl::Rebuild() {
     for (int s = 0; s < 2; ++s) {
       wall_cand[s].clear();
       for (int k = 0; k < n(); ++k) {
-        if (std::abs(y[k] - wall[s].y) < rad[k] + reach) {
+        if (std::abs(body[k].y - wall[s].y) < body[k].rad + reach) {
           wall_cand[s].push_back(static_cast<std::uint32_t>(k));
         }
       }
@@ -167,8 +190,8 @@ void World::Impl::Rebuild() {
       wall_y_ref[s] = wall[s].y;
     }
   }
-  x_ref = x;
-  y_ref = y;
+  x_ref = sx;
+  y_ref = sy;
   needs_rebuild = false;
   ++rebuilds;
 }
@@ -202,21 +225,15 @@ void World::Impl::Forces(Accum* acc) {
   const std::int8_t* imx = pairs.image_x.data();
   const std::int8_t* imy = pairs.image_y.data();
   double* hist = pairs.delta_t.data();
-  const double* px = x.data();
-  const double* py = y.data();
-  const double* pvx = vx.data();
-  const double* pvy = vy.data();
-  const double* pom = om.data();
-  const double* prad = rad.data();
-  double* pfx = fx.data();
-  double* pfy = fy.data();
-  double* ptq = tq.data();
+  const Body* bd = body.data();
+  Load* ld = load.data();
   for (std::size_t k = 0; k < np; ++k) {
-    const std::uint32_t i = pi[k], j = pj[k];
-    const double dx = px[i] - px[j] + imx[k] * lx;
-    const double dy = py[i] - py[j] + imy[k] * ly;
+    const Body& bi = bd[pi[k]];
+    const Body& bj = bd[pj[k]];
+    const double dx = bi.x - bj.x + imx[k] * lx;
+    const double dy = bi.y - bj.y + imy[k] * ly;
     const double r2 = dx * dx + dy * dy;
-    const double sr = prad[i] + prad[j];
+    const double sr = bi.rad + bj.rad;
     if (r2 >= sr * sr) {
       if constexpr (kFriction) hist[k] = 0.0;
       continue;
@@ -225,11 +242,13 @@ void World::Impl::Forces(Accum* acc) {
     const double inv_r = 1.0 / r;
     const double nx = dx * inv_r, ny = dy * inv_r;
     const double delta = sr - r;
-    const double dvx = pvx[i] - pvx[j], dvy = pvy[i] - pvy[j];
+    const double dvx = bi.vx - bj.vx, dvy = bi.vy - bj.vy;
     const double fn = kn * delta - eta_n * (dvx * nx + dvy * ny);
     double ft = 0;
+    Load& li = ld[pi[k]];
+    Load& lj = ld[pj[k]];
     if constexpr (kFriction) {
-      const double ct = dvy * nx - dvx * ny - (prad[i] * pom[i] + prad[j] * pom[j]);
+      const double ct = dvy * nx - dvx * ny - (bi.rad * bi.om + bj.rad * bj.om);
       double ht = hist[k] + ct * dt;
       ft = -kt * ht - eta_t * ct;
       const double cap = mu * std::abs(fn);
@@ -238,15 +257,15 @@ void World::Impl::Forces(Accum* acc) {
         ht = -(ft + eta_t * ct) / kt;
       }
       hist[k] = ht;
-      ptq[i] -= prad[i] * ft;
-      ptq[j] -= prad[j] * ft;
+      li.tq -= bi.rad * ft;
+      lj.tq -= bj.rad * ft;
     }
     const double fxk = fn * nx - ft * ny;
     const double fyk = fn * ny + ft * nx;
-    pfx[i] += fxk;
-    pfy[i] += fyk;
-    pfx[j] -= fxk;
-    pfy[j] -= fyk;
+    li.fx += fxk;
+    li.fy += fyk;
+    lj.fx -= fxk;
+    lj.fy -= fyk;
     if constexpr (kObserve) {
       acc->sxx += dx * fxk;
       acc->syy += dy * fyk;
@@ -274,19 +293,21 @@ void World::Impl::WallForces(int side, Accum* acc) {
   double* hists = wall_hist[side].data();
   for (std::size_t ci = 0; ci < cand.size(); ++ci) {
     const std::uint32_t i = cand[ci];
-    const double u = x[i] - w.x;
-    const double dy = y[i] - w.y;
+    const Body& bi = body[i];
+    Load& li = load[i];
+    const double u = bi.x - w.x;
+    const double dy = bi.y - w.y;
     const auto q = static_cast<std::int64_t>(std::floor(u / spacing));
     int m_new = 0;
     for (std::int64_t kd = q - 1; kd <= q + 1; ++kd) {
       const double dx = u - (static_cast<double>(kd) + 0.5) * spacing;
       const double r2 = dx * dx + dy * dy;
-      const double sr = rad[i] + rw;
+      const double sr = bi.rad + rw;
       if (r2 >= sr * sr) continue;
       const double r = std::sqrt(r2);
       const double nx = dx / r, ny = dy / r;
       const double delta = sr - r;
-      const double dvx = vx[i] - w.vx, dvy = vy[i] - w.vy;
+      const double dvx = bi.vx - w.vx, dvy = bi.vy - w.vy;
       const double fn = kn * delta - eta_n * (dvx * nx + dvy * ny);
       double ft = 0;
       const auto disk = static_cast<std::uint32_t>(((kd % nw) + nw) % nw);
@@ -295,7 +316,7 @@ void World::Impl::WallForces(int side, Accum* acc) {
         for (int m = 0; m < kWallSlots; ++m) {
           if (disks[ci * kWallSlots + m] == disk) ht = hists[ci * kWallSlots + m];
         }
-        const double ct = dvy * nx - dvx * ny - rad[i] * om[i];
+        const double ct = dvy * nx - dvx * ny - bi.rad * bi.om;
         ht += ct * dt;
         ft = -kt * ht - eta_t * ct;
         const double cap = mu * std::abs(fn);
@@ -306,13 +327,13 @@ void World::Impl::WallForces(int side, Accum* acc) {
         new_disk[m_new] = disk;
         new_hist[m_new] = ht;
         ++m_new;
-        tq[i] -= rad[i] * ft;
+        li.tq -= bi.rad * ft;
         if constexpr (kObserve) acc->vt += ht * ht;
       }
       const double fxk = fn * nx - ft * ny;
       const double fyk = fn * ny + ft * nx;
-      fx[i] += fxk;
-      fy[i] += fyk;
+      li.fx += fxk;
+      li.fy += fyk;
       wfx -= fxk;
       wfy -= fyk;
       if constexpr (kObserve) {
@@ -338,9 +359,7 @@ void World::Impl::WallForces(int side, Accum* acc) {
 void World::Impl::ForcePass(Accum* acc, bool observe) {
   if (needs_rebuild) Rebuild();
   UpdateDriveWalls();
-  std::fill(fx.begin(), fx.end(), 0.0);
-  std::fill(fy.begin(), fy.end(), 0.0);
-  std::fill(tq.begin(), tq.end(), 0.0);
+  std::fill(load.begin(), load.end(), Load{0, 0, 0, 0});
   const bool friction = p.contact.mu > 0;
   if (friction) {
     observe ? Forces<true, true>(acc) : Forces<true, false>(acc);
@@ -364,12 +383,14 @@ bool World::Impl::Integrate() {
   double max_d2 = 0;
   const int nn = n();
   for (int k = 0; k < nn; ++k) {
-    vx[k] += fx[k] * inv_mass[k] * dt;
-    vy[k] += fy[k] * inv_mass[k] * dt;
-    om[k] += tq[k] * inv_inertia[k] * dt;
-    x[k] += vx[k] * dt;
-    y[k] += vy[k] * dt;
-    const double ddx = x[k] - x_ref[k], ddy = y[k] - y_ref[k];
+    Body& b = body[k];
+    const Load& l = load[k];
+    b.vx += l.fx * inv_mass[k] * dt;
+    b.vy += l.fy * inv_mass[k] * dt;
+    b.om += l.tq * inv_inertia[k] * dt;
+    b.x += b.vx * dt;
+    b.y += b.vy * dt;
+    const double ddx = b.x - x_ref[k], ddy = b.y - y_ref[k];
     max_d2 = std::max(max_d2, ddx * ddx + ddy * ddy);
   }
   bool rebuild = max_d2 > half_skin2;
@@ -414,7 +435,8 @@ Observables World::Impl::Finish(const Accum& acc) const {
   }
   double ke = 0;
   for (int k = 0; k < n(); ++k) {
-    ke += 0.5 * mass[k] * (vx[k] * vx[k] + vy[k] * vy[k]) + 0.5 * inertia[k] * om[k] * om[k];
+    const Body& b = body[k];
+    ke += 0.5 * mass[k] * (b.vx * b.vx + b.vy * b.vy) + 0.5 * inertia[k] * b.om * b.om;
   }
   o.kinetic = ke;
   return o;
@@ -468,12 +490,7 @@ Result<World> World::Create(const WorldParams& params, std::span<const Particle>
       return Status::InvalidArgument("particle " + std::to_string(k) + " needs radius, mass > 0");
     }
     max_r = std::max(max_r, q.radius);
-    m.x.push_back(q.x);
-    m.y.push_back(q.y);
-    m.vx.push_back(q.vx);
-    m.vy.push_back(q.vy);
-    m.om.push_back(q.omega);
-    m.rad.push_back(q.radius);
+    m.body.push_back({q.x, q.y, q.vx, q.vy, q.omega, q.radius});
     m.mass.push_back(q.mass);
     const double inertia = q.inertia > 0 ? q.inertia : q.mass * (2 * q.radius) * (2 * q.radius) / 8;
     m.inertia.push_back(inertia);
@@ -485,9 +502,7 @@ Result<World> World::Create(const WorldParams& params, std::span<const Particle>
   const double reach = 2 * (2 * max_r + params.skin);
   if (params.periodic_x && params.lx < reach) return Status::InvalidArgument("lx too small");
   if (params.periodic_y && params.ly < reach) return Status::InvalidArgument("ly too small");
-  m.fx.assign(n, 0);
-  m.fy.assign(n, 0);
-  m.tq.assign(n, 0);
+  m.load.assign(n, Impl::Load{0, 0, 0, 0});
   m.slot_of_id.resize(n);
   for (std::size_t k = 0; k < n; ++k) m.slot_of_id[k] = static_cast<std::uint32_t>(k);
   m.wall[0].y = wall_y_bottom;
@@ -528,18 +543,18 @@ void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
   const double mu = p.contact.mu;
   for (std::size_t k = 0; k < copy.pairs.size(); ++k) {
     const std::uint32_t i = copy.pairs.i[k], j = copy.pairs.j[k];
-    const double dx = copy.x[i] - copy.x[j] + copy.pairs.image_x[k] * p.lx;
-    const double dy = copy.y[i] - copy.y[j] + copy.pairs.image_y[k] * p.ly;
-    const double sr = copy.rad[i] + copy.rad[j];
+    const double dx = copy.body[i].x - copy.body[j].x + copy.pairs.image_x[k] * p.lx;
+    const double dy = copy.body[i].y - copy.body[j].y + copy.pairs.image_y[k] * p.ly;
+    const double sr = copy.body[i].rad + copy.body[j].rad;
     const double r = std::sqrt(dx * dx + dy * dy);
     if (r >= sr) continue;
     const double nx = dx / r, ny = dy / r;
-    const double dvx = copy.vx[i] - copy.vx[j], dvy = copy.vy[i] - copy.vy[j];
+    const double dvx = copy.body[i].vx - copy.body[j].vx, dvy = copy.body[i].vy - copy.body[j].vy;
     const double fn = p.contact.kn * (sr - r) - p.contact.eta_n * (dvx * nx + dvy * ny);
     double ft = 0;
     if (mu > 0) {
       // The history after this force pass already holds the spring that produced f_t.
-      const double ct = dvy * nx - dvx * ny - (copy.rad[i] * copy.om[i] + copy.rad[j] * copy.om[j]);
+      const double ct = dvy * nx - dvx * ny - (copy.body[i].rad * copy.body[i].om + copy.body[j].rad * copy.body[j].om);
       ft = -p.contact.kt * copy.pairs.delta_t[k] - p.contact.eta_t * ct;
       const double cap = mu * std::abs(fn);
       if (std::abs(ft) > cap) ft = std::copysign(cap, ft);
@@ -552,15 +567,15 @@ void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
     const WallState& w = copy.wall[s];
     for (std::size_t ci = 0; ci < copy.wall_cand[s].size(); ++ci) {
       const std::uint32_t i = copy.wall_cand[s][ci];
-      const double u = copy.x[i] - w.x, dy = copy.y[i] - w.y;
+      const double u = copy.body[i].x - w.x, dy = copy.body[i].y - w.y;
       const auto q = static_cast<std::int64_t>(std::floor(u / wall_spacing()));
       for (std::int64_t kd = q - 1; kd <= q + 1; ++kd) {
         const double dx = u - (static_cast<double>(kd) + 0.5) * wall_spacing();
-        const double sr = copy.rad[i] + wall_radius();
+        const double sr = copy.body[i].rad + wall_radius();
         const double r = std::sqrt(dx * dx + dy * dy);
         if (r >= sr) continue;
         const double nx = dx / r, ny = dy / r;
-        const double dvx = copy.vx[i] - w.vx, dvy = copy.vy[i] - w.vy;
+        const double dvx = copy.body[i].vx - w.vx, dvy = copy.body[i].vy - w.vy;
         const double fn = p.contact.kn * (sr - r) - p.contact.eta_n * (dvx * nx + dvy * ny);
         const auto nw = static_cast<std::int64_t>(p.wall_disks);
         const auto disk = static_cast<std::uint32_t>(((kd % nw) + nw) % nw);
@@ -572,7 +587,7 @@ void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
               ht = copy.wall_hist[s][ci * kWallSlots + m];
             }
           }
-          const double ct = dvy * nx - dvx * ny - copy.rad[i] * copy.om[i];
+          const double ct = dvy * nx - dvx * ny - copy.body[i].rad * copy.body[i].om;
           ft = -p.contact.kt * ht - p.contact.eta_t * ct;
           const double cap = mu * std::abs(fn);
           if (std::abs(ft) > cap) ft = std::copysign(cap, ft);
@@ -594,9 +609,9 @@ Status World::CheckHealth(double max_speed) const {
   const Impl& m = *impl_;
   const double max2 = max_speed * max_speed;
   for (int k = 0; k < m.n(); ++k) {
-    const double v2 = m.vx[k] * m.vx[k] + m.vy[k] * m.vy[k];
-    if (!std::isfinite(m.x[k]) || !std::isfinite(m.y[k]) || !std::isfinite(v2) ||
-        !std::isfinite(m.om[k])) {
+    const double v2 = m.body[k].vx * m.body[k].vx + m.body[k].vy * m.body[k].vy;
+    if (!std::isfinite(m.body[k].x) || !std::isfinite(m.body[k].y) || !std::isfinite(v2) ||
+        !std::isfinite(m.body[k].om)) {
       return Status::Internal("particle " + std::to_string(m.id[k]) + " has a non-finite state at step " +
                               std::to_string(m.step));
     }
@@ -613,7 +628,7 @@ Status World::CheckHealth(double max_speed) const {
   }
   if (m.has_walls()) {
     for (int k = 0; k < m.n(); ++k) {
-      if (m.y[k] < m.wall[0].y || m.y[k] > m.wall[1].y) {
+      if (m.body[k].y < m.wall[0].y || m.body[k].y > m.wall[1].y) {
         return Status::Internal("particle " + std::to_string(m.id[k]) +
                                 " escaped through a wall at step " + std::to_string(m.step));
       }
@@ -627,7 +642,7 @@ int World::size() const { return impl_->n(); }
 Particle World::ParticleById(std::uint32_t pid) const {
   const Impl& m = *impl_;
   const std::uint32_t k = m.slot_of_id[pid];
-  return {m.x[k], m.y[k], m.vx[k], m.vy[k], m.om[k], m.rad[k], m.mass[k], m.inertia[k]};
+  return {m.body[k].x, m.body[k].y, m.body[k].vx, m.body[k].vy, m.body[k].om, m.body[k].rad, m.mass[k], m.inertia[k]};
 }
 
 std::vector<Particle> World::ParticlesById() const {
@@ -671,9 +686,9 @@ void World::SetDt(double dt) { impl_->p.dt = dt; }
 void World::GrowRadii(double delta) {
   Impl& m = *impl_;
   m.grain_area = 0;
-  for (auto& r : m.rad) {
-    r += delta;
-    m.grain_area += std::numbers::pi * r * r;
+  for (auto& b : m.body) {
+    b.rad += delta;
+    m.grain_area += std::numbers::pi * b.rad * b.rad;
   }
   m.needs_rebuild = true;
 }
@@ -681,8 +696,8 @@ void World::SetRadii(std::span<const double> radius_by_id) {
   Impl& m = *impl_;
   m.grain_area = 0;
   for (int k = 0; k < m.n(); ++k) {
-    m.rad[k] = radius_by_id[m.id[k]];
-    m.grain_area += std::numbers::pi * m.rad[k] * m.rad[k];
+    m.body[k].rad = radius_by_id[m.id[k]];
+    m.grain_area += std::numbers::pi * m.body[k].rad * m.body[k].rad;
   }
   m.needs_rebuild = true;
 }
@@ -693,9 +708,7 @@ void World::SetWallY(double y_bottom, double y_top) {
 }
 void World::SetVelocitiesToZero() {
   Impl& m = *impl_;
-  std::fill(m.vx.begin(), m.vx.end(), 0.0);
-  std::fill(m.vy.begin(), m.vy.end(), 0.0);
-  std::fill(m.om.begin(), m.om.end(), 0.0);
+  for (auto& b : m.body) b.vx = b.vy = b.om = 0.0;
   m.wall[0].vy = m.wall[1].vy = 0;
 }
 
@@ -703,9 +716,9 @@ void World::Momentum(double* px, double* py, double* lz) const {
   const Impl& m = *impl_;
   double a = 0, b = 0, l = 0;
   for (int k = 0; k < m.n(); ++k) {
-    a += m.mass[k] * m.vx[k];
-    b += m.mass[k] * m.vy[k];
-    l += m.mass[k] * (m.x[k] * m.vy[k] - m.y[k] * m.vx[k]) + m.inertia[k] * m.om[k];
+    a += m.mass[k] * m.body[k].vx;
+    b += m.mass[k] * m.body[k].vy;
+    l += m.mass[k] * (m.body[k].x * m.body[k].vy - m.body[k].y * m.body[k].vx) + m.inertia[k] * m.body[k].om;
   }
   *px = a;
   *py = b;
@@ -715,7 +728,7 @@ void World::Momentum(double* px, double* py, double* lz) const {
 // --- persistence -----------------------------------------------------------------------------
 
 namespace {
-constexpr char kWorldMagic[8] = {'G', 'S', 'W', 'O', 'R', 'L', 'D', '1'};
+constexpr char kWorldMagic[8] = {'G', 'S', 'W', 'O', 'R', 'L', 'D', '2'};
 }
 
 std::string World::Save() const {
@@ -723,8 +736,8 @@ std::string World::Save() const {
   ByteWriter w;
   w.Put(kWorldMagic);
   w.Put(m.p);
-  for (auto* v : {&m.x, &m.y, &m.vx, &m.vy, &m.om, &m.rad, &m.inv_mass, &m.inv_inertia, &m.mass,
-                  &m.inertia, &m.x_ref, &m.y_ref}) {
+  w.PutVector(m.body);
+  for (auto* v : {&m.inv_mass, &m.inv_inertia, &m.mass, &m.inertia, &m.x_ref, &m.y_ref}) {
     w.PutVector(*v);
   }
   w.PutVector(m.id);
@@ -766,8 +779,8 @@ Result<World> World::Load(std::string_view bytes) {
   World w;
   Impl& m = *w.impl_;
   r.Get(&m.p);
-  for (auto* v : {&m.x, &m.y, &m.vx, &m.vy, &m.om, &m.rad, &m.inv_mass, &m.inv_inertia, &m.mass,
-                  &m.inertia, &m.x_ref, &m.y_ref}) {
+  r.GetVector(&m.body);
+  for (auto* v : {&m.inv_mass, &m.inv_inertia, &m.mass, &m.inertia, &m.x_ref, &m.y_ref}) {
     r.GetVector(v);
   }
   r.GetVector(&m.id);
@@ -792,8 +805,8 @@ Result<World> World::Load(std::string_view bytes) {
   r.Get(&m.rebuilds);
   m.needs_rebuild = rebuild != 0;
   if (!r.ok() || !r.at_end()) return Status::Corruption("world snapshot truncated or malformed");
-  const std::size_t n = m.x.size();
-  for (auto* v : {&m.y, &m.vx, &m.vy, &m.om, &m.rad, &m.inv_mass, &m.inv_inertia, &m.mass,
+  const std::size_t n = m.body.size();
+  for (auto* v : {&m.inv_mass, &m.inv_inertia, &m.mass,
                   &m.inertia}) {
     if (v->size() != n) return Status::Corruption("world snapshot: inconsistent array sizes");
   }
@@ -823,9 +836,7 @@ Result<World> World::Load(std::string_view bytes) {
     return Status::Corruption("world snapshot: inconsistent reference positions");
   }
   if (m.x_ref.empty()) m.needs_rebuild = true;
-  m.fx.assign(n, 0);
-  m.fy.assign(n, 0);
-  m.tq.assign(n, 0);
+  m.load.assign(n, Impl::Load{0, 0, 0, 0});
   return w;
 }
 

@@ -29,7 +29,8 @@ dem::Result<dem::World> Prepared(const BenchOptions& o, int n, double* l0) {
   if (!path.empty()) {
     if (auto raw = ReadFramedFile(path, "GSBENCH1"); raw.ok() && raw->size() > 8) {
       std::memcpy(l0, raw->data(), 8);
-      return dem::World::Load(std::string_view(*raw).substr(8));
+      auto cached = dem::World::Load(std::string_view(*raw).substr(8));
+      if (cached.ok()) return cached;  // else an older engine's state: prepare afresh
     }
   }
   auto w = dem::MakePreparedPacking(n, o.pressure_hat, 1, l0);
