@@ -65,6 +65,9 @@ dem::Status ApplyMigrations(sqlite3* db) {
     }
   }
   const int latest = LatestSchemaVersion();
+  // Up to date already (the common case): no write lock needed.
+  auto before = SchemaVersion(db);
+  if (before.ok() && *before == latest) return dem::Status::Ok();
   for (const Migration& m : migrations) {
     // Re-read the version inside the write transaction: another process may have migrated.
     DEM_RETURN_IF_ERROR(Exec(db, "BEGIN IMMEDIATE", "begin migration " + m.name));

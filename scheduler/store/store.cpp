@@ -1177,6 +1177,15 @@ dem::Result<std::int64_t> Interrupt(Store::Connection& c, double now,
 dem::Result<std::int64_t> Store::ReclaimExpired() {
   std::int64_t n = 0;
   const double now = Now();
+  // Most of the time there is nothing to reclaim: look without taking the write lock.
+  bool any = false;
+  DEM_RETURN_IF_ERROR(impl_->Read([&](Connection& c) {
+    Stmt q(c, "SELECT 1 FROM jobs WHERE state = 'running' AND lease_expires_at < ? LIMIT 1");
+    q.Bind(now);
+    any = q.Step();
+    return q.status();
+  }));
+  if (!any) return n;
   dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
     std::vector<std::int64_t> ids;
     {
