@@ -659,6 +659,7 @@ double World::time() const { return impl_->time; }
 double World::grain_area() const { return impl_->grain_area; }
 const Drive& World::drive() const { return impl_->drive; }
 std::int64_t World::neighbor_rebuilds() const { return impl_->rebuilds; }
+std::size_t World::neighbor_pairs() const { return impl_->pairs.size(); }
 
 void World::SetFriction(double mu) {
   impl_->p.contact.mu = mu;

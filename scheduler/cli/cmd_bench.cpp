@@ -75,10 +75,11 @@ int RunBench(const BenchOptions& o) {
     const dem::Observables obs = w->Measure();
     std::printf(
         "N=%d particle_steps_per_s=%.3e timesteps_per_s=%.1f contacts_per_particle=%.2f "
-        "pressure=%.4g rebuilds=%lld prep_s=%.1f\n",
+        "pressure=%.4g rebuilds=%lld pairs_per_particle=%.2f prep_s=%.1f\n",
         n, static_cast<double>(n) * static_cast<double>(o.steps) / s,
         static_cast<double>(o.steps) / s, obs.z, -0.5 * (obs.sigma_xx + obs.sigma_yy),
-        static_cast<long long>(w->neighbor_rebuilds() - rebuilds0), prep_s);
+        static_cast<long long>(w->neighbor_rebuilds() - rebuilds0),
+        static_cast<double>(w->neighbor_pairs()) / n, prep_s);
     std::fflush(stdout);
   }
   return 0;

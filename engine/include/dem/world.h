@@ -157,6 +157,7 @@ class World {
   void Momentum(double* px, double* py, double* lz) const;
 
   std::int64_t neighbor_rebuilds() const;
+  std::size_t neighbor_pairs() const;  // pairs in the Verlet list
 
  private:
   struct Impl;
