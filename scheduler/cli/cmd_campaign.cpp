@@ -237,6 +237,10 @@ int Run(const RunOptions& o) {
   po.workers = o.workers;
   po.data_dir = o.data;
   po.campaign = id;
+  if (auto refit = pool::RefitStale(store, fit::kFitVersion, ProductionFitter());
+      refit.ok() && *refit > 0) {
+    std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
+  }
   pool::WorkerPool workers(store, ProductionRunner(), po, ProductionFitter());
   dem::Status started = workers.Start();
   if (!started.ok()) return Fail("run", started);
@@ -328,6 +332,10 @@ int Serve(const ServeOptions& o) {
   pool::PoolOptions po;
   po.workers = o.workers;
   po.data_dir = o.data;
+  if (auto refit = pool::RefitStale(store, fit::kFitVersion, ProductionFitter());
+      refit.ok() && *refit > 0) {
+    std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
+  }
   pool::WorkerPool workers(store, ProductionRunner(), po, ProductionFitter());
   dem::Status started = workers.Start();
   if (!started.ok()) return Fail("serve", started);

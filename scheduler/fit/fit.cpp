@@ -623,6 +623,7 @@ json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options) 
     doc["reason"] = Describe(*bad_key.front()) + ": mu or omega_hat_over_2pi is not finite";
     out.push_back(std::move(doc));
   }
+  for (json& g : out) g["fit_version"] = kFitVersion;
   return out;
 }
 

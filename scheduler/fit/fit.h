@@ -97,6 +97,9 @@ namespace gs::fit {
 
 inline constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
 
+// Changes whenever a fitting rule changes; stored fits of another version are refitted.
+inline constexpr const char* kFitVersion = "fit-2";
+
 struct ModulusPoint {
   double mu = 1, omega_hat_over_2pi = 1e-4;
   int N = 0;

@@ -99,6 +99,28 @@ dem::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const
   return dem::Status::Ok();
 }
 
+dem::Result<int> RefitStale(store::Store& store, const std::string& current_version,
+                            const Fitter& fitter) {
+  if (!fitter) return 0;
+  auto campaigns = store.ListCampaigns();
+  if (!campaigns.ok()) return campaigns.status();
+  int refitted = 0;
+  for (const store::Campaign& c : *campaigns) {
+    auto stored = store.CampaignFits(c.id);
+    if (!stored.ok()) return stored.status();
+    for (const store::FitRow& f : *stored) {
+      const nlohmann::json fit = nlohmann::json::parse(f.fit_json, nullptr, false);
+      const bool current = fit.is_object() && fit.value("fit_version", "") == current_version;
+      if (current || f.job_ids.empty()) continue;
+      auto job = store.GetJob(f.job_ids.front());
+      if (!job.ok()) return job.status();
+      DEM_RETURN_IF_ERROR(UpdateFitsAfterJob(store, *job, fitter));
+      ++refitted;
+    }
+  }
+  return refitted;
+}
+
 nlohmann::json FitCache::Find(std::int64_t campaign, const std::string& group,
                               const std::vector<std::int64_t>& job_ids, double now) const {
   std::lock_guard<std::mutex> lock(mu_);

@@ -33,6 +33,12 @@ FitRequest FitRequestOf(const store::Campaign& campaign);
 // group's jobs failed or were cancelled). Does nothing without a fitter.
 dem::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const Fitter& fitter);
 
+// Refits every stored fit whose "fit_version" is not `current_version` (fits stored by a binary
+// with other fitting rules), so an upgrade never keeps serving stale exponents. Returns how many
+// groups were refitted.
+dem::Result<int> RefitStale(store::Store& store, const std::string& current_version,
+                            const Fitter& fitter);
+
 // Provisional fits recently computed, so that many pollers of GET .../fits do not refit a
 // group on every request: an entry is reused while its group's done jobs are unchanged, or for
 // max_age_seconds after it was computed. Thread-safe.

@@ -525,3 +525,42 @@ TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameResult) {
 
 }  // namespace
 }  // namespace gs::pool
+
+namespace gs::pool {
+namespace {
+
+TEST(Pool, RefitsFitsStoredByAnotherFitVersion) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("refit", "[1e-3, 2e-3]", "[1e-5, 1e-4]"));
+  std::string version = "old";
+  int calls = 0;
+  Fitter fitter = [&](const std::vector<store::ResultRow>& rows, const FitRequest&) {
+    ++calls;
+    return nlohmann::json::array({{{"mu", rows.front().point.mu},
+                                   {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
+                                   {"N", rows.front().point.n},
+                                   {"status", "final"},
+                                   {"fit_version", version}}});
+  };
+  JobRunner fast = FakeRunner({});
+  {
+    WorkerPool pool(*s, fast, FastOptions(dir, 2), fitter);
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFinished(*s, id));
+    pool.Shutdown();
+  }
+  ASSERT_EQ(s->CampaignFits(id)->size(), 1u);
+  EXPECT_EQ(*RefitStale(*s, "old", fitter), 0);  // current: nothing to do
+  const int before = calls;
+  version = "new";
+  EXPECT_EQ(*RefitStale(*s, "new", fitter), 1);
+  EXPECT_EQ(calls, before + 1);
+  const auto stored = s->CampaignFits(id);
+  ASSERT_EQ(stored->size(), 1u);
+  EXPECT_EQ(nlohmann::json::parse(stored->front().fit_json)["fit_version"], "new");
+  EXPECT_EQ(*RefitStale(*s, "new", fitter), 0);
+}
+
+}  // namespace
+}  // namespace gs::pool
