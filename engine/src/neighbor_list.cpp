@@ -33,6 +33,23 @@ void AxisGrid(std::span<const double> v, double cell, double length, bool period
   *width = cell;
 }
 
+// Lists (a, b) if they are within r_a + r_b + skin, with the image of b nearest to a.
+void TryPair(std::uint32_t a, std::uint32_t b, std::span<const double> x,
+             std::span<const double> y, std::span<const double> radius, double skin,
+             const BoxGeometry& box, PairList* out) {
+  double dx = x[a] - x[b], dy = y[a] - y[b];
+  const std::int8_t ix = NearestImage(dx, box.lx, box.periodic_x);
+  const std::int8_t iy = NearestImage(dy, box.ly, box.periodic_y);
+  dx += ix * box.lx;
+  dy += iy * box.ly;
+  const double cut = radius[a] + radius[b] + skin;
+  if (dx * dx + dy * dy >= cut * cut) return;
+  out->i.push_back(a);
+  out->j.push_back(b);
+  out->image_x.push_back(ix);
+  out->image_y.push_back(iy);
+}
+
 }  // namespace
 
 void NeighborBuilder::SetupGrid(std::span<const double> x, std::span<const double> y,
@@ -79,17 +96,8 @@ void NeighborBuilder::BuildAllPairs(std::span<const double> x, std::span<const d
   const std::size_t n = x.size();
   for (std::size_t a = 0; a < n; ++a) {
     for (std::size_t b = a + 1; b < n; ++b) {
-      double dx = x[a] - x[b], dy = y[a] - y[b];
-      const std::int8_t ix = NearestImage(dx, box.lx, box.periodic_x);
-      const std::int8_t iy = NearestImage(dy, box.ly, box.periodic_y);
-      dx += ix * box.lx;
-      dy += iy * box.ly;
-      const double cut = radius[a] + radius[b] + skin;
-      if (dx * dx + dy * dy >= cut * cut) continue;
-      out->i.push_back(static_cast<std::uint32_t>(a));
-      out->j.push_back(static_cast<std::uint32_t>(b));
-      out->image_x.push_back(ix);
-      out->image_y.push_back(iy);
+      TryPair(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b), x, y, radius, skin,
+              box, out);
     }
   }
 }
@@ -116,19 +124,7 @@ void NeighborBuilder::Build(std::span<const double> x, std::span<const double> y
         const int c = cy * nx_ + cx;
         for (std::uint32_t ka = cell_start_[c]; ka < cell_start_[c + 1]; ++ka) {
           const std::uint32_t a = sorted_[ka];
-          auto try_pair = [&](std::uint32_t b) {
-            double dx = x[a] - x[b], dy = y[a] - y[b];
-            const std::int8_t ix = NearestImage(dx, box.lx, box.periodic_x);
-            const std::int8_t iy = NearestImage(dy, box.ly, box.periodic_y);
-            dx += ix * box.lx;
-            dy += iy * box.ly;
-            const double cut = radius[a] + radius[b] + skin;
-            if (dx * dx + dy * dy >= cut * cut) return;
-            out->i.push_back(a);
-            out->j.push_back(b);
-            out->image_x.push_back(ix);
-            out->image_y.push_back(iy);
-          };
+          auto try_pair = [&](std::uint32_t b) { TryPair(a, b, x, y, radius, skin, box, out); };
           for (std::uint32_t kb = ka + 1; kb < cell_start_[c + 1]; ++kb) try_pair(sorted_[kb]);
           for (const auto& s : kStencil) {
             int ncx = cx + s[0], ncy = cy + s[1];

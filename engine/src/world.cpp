@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "bytes.h"
+#include "contact_law.h"
 #include "neighbor_list.h"
 
 namespace dem {
@@ -216,8 +217,7 @@ void World::Impl::UpdateDriveWalls() {
 
 template <bool kFriction, bool kObserve>
 void World::Impl::Forces(Accum* acc) {
-  const ContactParams& c = p.contact;
-  const double kn = c.kn, eta_n = c.eta_n, kt = c.kt, eta_t = c.eta_t, mu = c.mu, dt = p.dt;
+  const ContactLaw law(p.contact, p.dt);
   const double lx = p.lx, ly = p.ly;
   const std::size_t np = pairs.size();
   const std::uint32_t* pi = pairs.i.data();
@@ -243,20 +243,13 @@ void World::Impl::Forces(Accum* acc) {
     const double nx = dx * inv_r, ny = dy * inv_r;
     const double delta = sr - r;
     const double dvx = bi.vx - bj.vx, dvy = bi.vy - bj.vy;
-    const double fn = kn * delta - eta_n * (dvx * nx + dvy * ny);
+    const double fn = law.Normal(delta, dvx * nx + dvy * ny);
     double ft = 0;
     Load& li = ld[pi[k]];
     Load& lj = ld[pj[k]];
     if constexpr (kFriction) {
       const double ct = dvy * nx - dvx * ny - (bi.rad * bi.om + bj.rad * bj.om);
-      double ht = hist[k] + ct * dt;
-      ft = -kt * ht - eta_t * ct;
-      const double cap = mu * std::abs(fn);
-      if (std::abs(ft) > cap) {
-        ft = std::copysign(cap, ft);
-        ht = -(ft + eta_t * ct) / kt;
-      }
-      hist[k] = ht;
+      ft = law.Tangential(fn, ct, &hist[k]);
       li.tq -= bi.rad * ft;
       lj.tq -= bj.rad * ft;
     }
@@ -280,8 +273,7 @@ void World::Impl::Forces(Accum* acc) {
 
 template <bool kFriction, bool kObserve>
 void World::Impl::WallForces(int side, Accum* acc) {
-  const ContactParams& c = p.contact;
-  const double kn = c.kn, eta_n = c.eta_n, kt = c.kt, eta_t = c.eta_t, mu = c.mu, dt = p.dt;
+  const ContactLaw law(p.contact, p.dt);
   const double spacing = wall_spacing(), rw = wall_radius();
   const WallState& w = wall[side];
   const auto nw = static_cast<std::int64_t>(p.wall_disks);
@@ -308,7 +300,7 @@ void World::Impl::WallForces(int side, Accum* acc) {
       const double nx = dx / r, ny = dy / r;
       const double delta = sr - r;
       const double dvx = bi.vx - w.vx, dvy = bi.vy - w.vy;
-      const double fn = kn * delta - eta_n * (dvx * nx + dvy * ny);
+      const double fn = law.Normal(delta, dvx * nx + dvy * ny);
       double ft = 0;
       const auto disk = static_cast<std::uint32_t>(((kd % nw) + nw) % nw);
       if constexpr (kFriction) {
@@ -317,13 +309,7 @@ void World::Impl::WallForces(int side, Accum* acc) {
           if (disks[ci * kWallSlots + m] == disk) ht = hists[ci * kWallSlots + m];
         }
         const double ct = dvy * nx - dvx * ny - bi.rad * bi.om;
-        ht += ct * dt;
-        ft = -kt * ht - eta_t * ct;
-        const double cap = mu * std::abs(fn);
-        if (std::abs(ft) > cap) {
-          ft = std::copysign(cap, ft);
-          ht = -(ft + eta_t * ct) / kt;
-        }
+        ft = law.Tangential(fn, ct, &ht);
         new_disk[m_new] = disk;
         new_hist[m_new] = ht;
         ++m_new;
@@ -541,6 +527,7 @@ void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
   Accum acc;
   copy.ForcePass(&acc, false);
   const double mu = p.contact.mu;
+  const ContactLaw law(p.contact, p.dt);
   for (std::size_t k = 0; k < copy.pairs.size(); ++k) {
     const std::uint32_t i = copy.pairs.i[k], j = copy.pairs.j[k];
     const double dx = copy.body[i].x - copy.body[j].x + copy.pairs.image_x[k] * p.lx;
@@ -550,14 +537,12 @@ void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
     if (r >= sr) continue;
     const double nx = dx / r, ny = dy / r;
     const double dvx = copy.body[i].vx - copy.body[j].vx, dvy = copy.body[i].vy - copy.body[j].vy;
-    const double fn = p.contact.kn * (sr - r) - p.contact.eta_n * (dvx * nx + dvy * ny);
+    const double fn = law.Normal(sr - r, dvx * nx + dvy * ny);
     double ft = 0;
     if (mu > 0) {
-      // The history after this force pass already holds the spring that produced f_t.
-      const double ct = dvy * nx - dvx * ny - (copy.body[i].rad * copy.body[i].om + copy.body[j].rad * copy.body[j].om);
-      ft = -p.contact.kt * copy.pairs.delta_t[k] - p.contact.eta_t * ct;
-      const double cap = mu * std::abs(fn);
-      if (std::abs(ft) > cap) ft = std::copysign(cap, ft);
+      const double ct = dvy * nx - dvx * ny -
+                        (copy.body[i].rad * copy.body[i].om + copy.body[j].rad * copy.body[j].om);
+      ft = law.ReportedTangential(fn, ct, copy.pairs.delta_t[k]);
     }
     out->push_back({copy.id[i], copy.id[j], nx, ny, fn, ft});
   }
@@ -576,7 +561,7 @@ void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
         if (r >= sr) continue;
         const double nx = dx / r, ny = dy / r;
         const double dvx = copy.body[i].vx - w.vx, dvy = copy.body[i].vy - w.vy;
-        const double fn = p.contact.kn * (sr - r) - p.contact.eta_n * (dvx * nx + dvy * ny);
+        const double fn = law.Normal(sr - r, dvx * nx + dvy * ny);
         const auto nw = static_cast<std::int64_t>(p.wall_disks);
         const auto disk = static_cast<std::uint32_t>(((kd % nw) + nw) % nw);
         double ft = 0;
@@ -588,9 +573,7 @@ void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
             }
           }
           const double ct = dvy * nx - dvx * ny - copy.body[i].rad * copy.body[i].om;
-          ft = -p.contact.kt * ht - p.contact.eta_t * ct;
-          const double cap = mu * std::abs(fn);
-          if (std::abs(ft) > cap) ft = std::copysign(cap, ft);
+          ft = law.ReportedTangential(fn, ct, ht);
         }
         out->push_back({copy.id[i], n_grains + static_cast<std::uint32_t>(s * p.wall_disks) + disk,
                         nx, ny, fn, ft});
