@@ -11,8 +11,8 @@ namespace dem {
 
 struct ContactLaw {
   double kn, eta_n, kt, eta_t, mu, dt;
-  ContactLaw(const ContactParams& c, double step) :
-      kn(c.kn), eta_n(c.eta_n), kt(c.kt), eta_t(c.eta_t), mu(c.mu), dt(step) {}
+  ContactLaw(const ContactParams& c, double step)
+      : kn(c.kn), eta_n(c.eta_n), kt(c.kt), eta_t(c.eta_t), mu(c.mu), dt(step) {}
 
   // Normal force along n, dashpot included, not clipped at 0. vn = (v_i - v_j) . n.
   double Normal(double delta, double vn) const { return kn * delta - eta_n * vn; }

@@ -34,9 +34,8 @@ void AxisGrid(std::span<const double> v, double cell, double length, bool period
 }
 
 // Lists (a, b) if they are within r_a + r_b + skin, with the image of b nearest to a.
-void TryPair(std::uint32_t a, std::uint32_t b, std::span<const double> x,
-             std::span<const double> y, std::span<const double> radius, double skin,
-             const BoxGeometry& box, PairList* out) {
+void TryPair(std::uint32_t a, std::uint32_t b, std::span<const double> x, std::span<const double> y,
+             std::span<const double> radius, double skin, const BoxGeometry& box, PairList* out) {
   double dx = x[a] - x[b], dy = y[a] - y[b];
   const std::int8_t ix = NearestImage(dx, box.lx, box.periodic_x);
   const std::int8_t iy = NearestImage(dy, box.ly, box.periodic_y);
@@ -52,12 +51,12 @@ void TryPair(std::uint32_t a, std::uint32_t b, std::span<const double> x,
 
 }  // namespace
 
-void NeighborBuilder::SetupGrid(std::span<const double> x, std::span<const double> y,
-                                double cell, const BoxGeometry& box) {
+void NeighborBuilder::SetupGrid(std::span<const double> x, std::span<const double> y, double cell,
+                                const BoxGeometry& box) {
   AxisGrid(x, cell, box.lx, box.periodic_x, &nx_, &x0_, &cw_);
   AxisGrid(y, cell, box.ly, box.periodic_y, &ny_, &y0_, &ch_);
-  use_cells_ = x.size() > kAllPairsMax && (!box.periodic_x || nx_ >= 3) &&
-               (!box.periodic_y || ny_ >= 3);
+  use_cells_ =
+      x.size() > kAllPairsMax && (!box.periodic_x || nx_ >= 3) && (!box.periodic_y || ny_ >= 3);
   if (!use_cells_) return;
   const std::size_t ncell = static_cast<std::size_t>(nx_) * ny_;
   cell_start_.assign(ncell + 1, 0);
@@ -86,8 +85,8 @@ void NeighborBuilder::SortOrder(std::span<const double> x, std::span<const doubl
     return;
   }
   std::vector<std::uint32_t> next(cell_start_.begin(), cell_start_.end() - 1);
-  for (std::size_t k = 0; k < x.size(); ++k) (*order)[next[cell_of_[k]]++] =
-      static_cast<std::uint32_t>(k);
+  for (std::size_t k = 0; k < x.size(); ++k)
+    (*order)[next[cell_of_[k]]++] = static_cast<std::uint32_t>(k);
 }
 
 void NeighborBuilder::BuildAllPairs(std::span<const double> x, std::span<const double> y,
@@ -96,8 +95,8 @@ void NeighborBuilder::BuildAllPairs(std::span<const double> x, std::span<const d
   const std::size_t n = x.size();
   for (std::size_t a = 0; a < n; ++a) {
     for (std::size_t b = a + 1; b < n; ++b) {
-      TryPair(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b), x, y, radius, skin,
-              box, out);
+      TryPair(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b), x, y, radius, skin, box,
+              out);
     }
   }
 }
@@ -116,8 +115,8 @@ void NeighborBuilder::Build(std::span<const double> x, std::span<const double> y
     // but cell_start_ is recomputed here from their current cells.
     sorted_.resize(x.size());
     std::vector<std::uint32_t> next(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t k = 0; k < x.size(); ++k) sorted_[next[cell_of_[k]]++] =
-        static_cast<std::uint32_t>(k);
+    for (std::size_t k = 0; k < x.size(); ++k)
+      sorted_[next[cell_of_[k]]++] = static_cast<std::uint32_t>(k);
     static constexpr int kStencil[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
     for (int cy = 0; cy < ny_; ++cy) {
       for (int cx = 0; cx < nx_; ++cx) {

@@ -13,10 +13,10 @@
 namespace dem {
 
 struct PairList {
-  std::vector<std::uint32_t> i, j;     // slots, i != j
-  std::vector<std::int8_t> image_x;    // r_ij = r_i - r_j + image * L
+  std::vector<std::uint32_t> i, j;   // slots, i != j
+  std::vector<std::int8_t> image_x;  // r_ij = r_i - r_j + image * L
   std::vector<std::int8_t> image_y;
-  std::vector<double> delta_t;         // tangential spring (contact history), 0 if none
+  std::vector<double> delta_t;  // tangential spring (contact history), 0 if none
 
   std::size_t size() const { return i.size(); }
   void clear() {
@@ -40,9 +40,8 @@ class NeighborBuilder {
                  double skin, const BoxGeometry& box, std::vector<std::uint32_t>* order);
 
   // Lists the pairs of particles (already in cell order) within r_i + r_j + skin.
-  void Build(std::span<const double> x, std::span<const double> y,
-             std::span<const double> radius, double skin, const BoxGeometry& box,
-             PairList* out);
+  void Build(std::span<const double> x, std::span<const double> y, std::span<const double> radius,
+             double skin, const BoxGeometry& box, PairList* out);
 
  private:
   void SetupGrid(std::span<const double> x, std::span<const double> y, double cell,

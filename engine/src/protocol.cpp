@@ -64,8 +64,8 @@ Result<std::vector<Particle>> PlaceRandomly(int n, double l0, double shrink, std
       p.x = x;
       p.y = y;
       p.radius = r;
-      p.mass = d_full * d_full;                      // m = d^2 of the full-size grain
-      p.inertia = p.mass * d_full * d_full / 8;      // I = m d^2 / 8
+      p.mass = d_full * d_full;                  // m = d^2 of the full-size grain
+      p.inertia = p.mass * d_full * d_full / 8;  // I = m d^2 / 8
       grid[static_cast<std::size_t>(cy) * nc + cx].push_back(k);
       out.push_back(p);
       placed = true;
@@ -91,13 +91,19 @@ int IncrementsFor(int n, double l0, double phi_ini, double increment) {
   return best;
 }
 
-void PutJob(ByteWriter& w, const JobParams& job) { w.Put(job); }
+void PutJob(ByteWriter& w, const JobParams& job) {
+  w.Put(job);
+}
 
 }  // namespace
 
-double FullDiameter(std::uint32_t id) { return 1.0 - 0.1 * static_cast<double>(id % 4); }
+double FullDiameter(std::uint32_t id) {
+  return 1.0 - 0.1 * static_cast<double>(id % 4);
+}
 
-double BoxLengthForN(int n, double phi_full) { return std::sqrt(SpeciesArea(n, 0) / phi_full); }
+double BoxLengthForN(int n, double phi_full) {
+  return std::sqrt(SpeciesArea(n, 0) / phi_full);
+}
 
 // --- Preparation -----------------------------------------------------------------------------
 
@@ -107,8 +113,8 @@ Result<Preparation> Preparation::Start(const JobParams& job) {
   p.job_ = job;
   p.l0_ = BoxLengthForN(job.N);
   p.increments_total_ = IncrementsFor(job.N, p.l0_, job.prep.phi_ini, job.prep.growth_increment);
-  auto placed = PlaceRandomly(job.N, p.l0_, p.increments_total_ * job.prep.growth_increment,
-                              job.seed);
+  auto placed =
+      PlaceRandomly(job.N, p.l0_, p.increments_total_ * job.prep.growth_increment, job.seed);
   if (!placed.ok()) return placed.status();
   WorldParams wp;
   wp.contact.mu = job.prep.mu_growth;
@@ -131,9 +137,12 @@ Result<Preparation> Preparation::Start(const JobParams& job) {
 
 const char* Preparation::stage_name() const {
   switch (stage_) {
-    case Stage::kGrowth: return "growth";
-    case Stage::kCompression: return "compression";
-    case Stage::kDone: return "prepared";
+    case Stage::kGrowth:
+      return "growth";
+    case Stage::kCompression:
+      return "compression";
+    case Stage::kDone:
+      return "prepared";
   }
   return "?";
 }
@@ -144,7 +153,7 @@ double Preparation::progress() const {
     return 0.7 * increments_done_ / std::max(1, increments_total_);
   }
   return 0.7 + 0.3 * std::min(0.99, static_cast<double>(compression_steps_) /
-                                         static_cast<double>(job_.prep.compress_step_cap / 20 + 1));
+                                        static_cast<double>(job_.prep.compress_step_cap / 20 + 1));
 }
 
 Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {
@@ -189,9 +198,9 @@ Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {
       return Status::ResourceExhausted(
           "growth relaxation " + std::to_string(increments_done_ + 1) + "/" +
           std::to_string(increments_total_) + " did not reach Vn/N < " +
-          std::to_string(pp.growth_vn_tol) + " within growth_relax_cap = " +
-          std::to_string(pp.growth_relax_cap) + " steps (Vn/N = " + std::to_string(o.vn / job_.N) +
-          ")");
+          std::to_string(pp.growth_vn_tol) +
+          " within growth_relax_cap = " + std::to_string(pp.growth_relax_cap) +
+          " steps (Vn/N = " + std::to_string(o.vn / job_.N) + ")");
     }
   }
   return Status::Ok();
@@ -324,11 +333,15 @@ Result<Shear> Shear::Start(const JobParams& job, World prepared, double box_leng
   return s;
 }
 
-int Shear::cycles_total() const { return job_.shear.cycles_discard + job_.shear.cycles_average; }
+int Shear::cycles_total() const {
+  return job_.shear.cycles_discard + job_.shear.cycles_average;
+}
 std::int64_t Shear::steps_total() const {
   return static_cast<std::int64_t>(cycles_total()) * steps_per_cycle_;
 }
-std::int64_t Shear::steps_done() const { return done_; }
+std::int64_t Shear::steps_done() const {
+  return done_;
+}
 double Shear::progress() const {
   return steps_total() > 0 ? static_cast<double>(done_) / static_cast<double>(steps_total()) : 1;
 }
@@ -339,9 +352,10 @@ int Shear::cycle() const {
 void Shear::TakeSample(std::int64_t k, const Observables& o) {
   const double dt = world_.params().dt;
   const double t = static_cast<double>(k - static_cast<std::int64_t>(job_.shear.cycles_discard) *
-                                                steps_per_cycle_) * dt;
-  const double phase = 2 * std::numbers::pi * static_cast<double>(k % steps_per_cycle_) /
-                       steps_per_cycle_;
+                                               steps_per_cycle_) *
+                   dt;
+  const double phase =
+      2 * std::numbers::pi * static_cast<double>(k % steps_per_cycle_) / steps_per_cycle_;
   const double lx = world_.params().lx;
   samples_.push_back({t, job_.gamma0_eff * std::sin(phase), o.sigma_xy, o.sigma_xx, o.sigma_yy,
                       o.coupled_stress, o.ly, o.phi, o.z, o.vn, o.pw_top, o.pw_bottom,
@@ -382,8 +396,8 @@ void Shear::TakeSnapshot(double phase) {
 
 Status Shear::Advance(std::int64_t max_steps, bool* done) {
   const std::int64_t total = steps_total();
-  const std::int64_t discard = static_cast<std::int64_t>(job_.shear.cycles_discard) *
-                               steps_per_cycle_;
+  const std::int64_t discard =
+      static_cast<std::int64_t>(job_.shear.cycles_discard) * steps_per_cycle_;
   const std::int64_t last_cycle = total - steps_per_cycle_;
   const int snaps = job_.shear.snapshots;
   std::int64_t budget = max_steps;
@@ -551,7 +565,8 @@ Result<Shear> Shear::Load(std::string_view bytes) {
   std::string world;
   r.GetString(&world);
   if (!r.ok() || !r.at_end()) return Status::Corruption("shear state truncated");
-  if (s.steps_per_cycle_ <= 0 || s.stride_ <= 0) return Status::Corruption("shear state: bad cycle");
+  if (s.steps_per_cycle_ <= 0 || s.stride_ <= 0)
+    return Status::Corruption("shear state: bad cycle");
   auto wl = World::Load(world);
   if (!wl.ok()) return wl.status();
   s.world_ = std::move(*wl);

@@ -14,8 +14,8 @@ class Rng {
  public:
   explicit Rng(std::uint64_t seed = 1);
   std::uint64_t Next();
-  double Uniform();                        // [0, 1), 53 random bits
-  double Uniform(double lo, double hi);    // [lo, hi)
+  double Uniform();                      // [0, 1), 53 random bits
+  double Uniform(double lo, double hi);  // [lo, hi)
   std::array<std::uint64_t, 4> state() const { return s_; }
   void set_state(const std::array<std::uint64_t, 4>& s) { s_ = s; }
 

@@ -2,7 +2,11 @@
 
 namespace dem {
 
-const char* EngineVersion() { return kEngineVersion; }
-const char* EngineCommit() { return GS_GIT_COMMIT; }
+const char* EngineVersion() {
+  return kEngineVersion;
+}
+const char* EngineCommit() {
+  return GS_GIT_COMMIT;
+}
 
 }  // namespace dem

@@ -115,8 +115,8 @@ void World::Impl::Rebuild() {
   std::vector<std::pair<std::uint64_t, double>> old;
   old.reserve(pairs.size() / 2);
   for (std::size_t k = 0; k < pairs.size(); ++k) {
-    if (pairs.delta_t[k] != 0.0) old.emplace_back(PairKey(id[pairs.i[k]], id[pairs.j[k]]),
-                                                  pairs.delta_t[k]);
+    if (pairs.delta_t[k] != 0.0)
+      old.emplace_back(PairKey(id[pairs.i[k]], id[pairs.j[k]]), pairs.delta_t[k]);
   }
   std::sort(old.begin(), old.end());
   struct WallHist {
@@ -203,7 +203,8 @@ void World::Impl::UpdateDriveWalls() {
     return;
   }
   auto offset = [&](std::int64_t s) {
-    return drive.amplitude * std::sin(drive.omega * static_cast<double>(s - drive.start_step) * p.dt);
+    return drive.amplitude *
+           std::sin(drive.omega * static_cast<double>(s - drive.start_step) * p.dt);
   };
   const double now = offset(step);
   // Backward difference: the velocity that moved the row from step-1 to step, the same
@@ -449,7 +450,8 @@ Result<World> World::Create(const WorldParams& params, std::span<const Particle>
     return Status::InvalidArgument("contact: eta_n, eta_t and mu must be finite and >= 0");
   }
   if (c.mu > 0 && !(c.kt > 0)) return Status::InvalidArgument("contact.kt must be > 0 when mu > 0");
-  if (!(std::isfinite(params.dt) && params.dt > 0)) return Status::InvalidArgument("dt must be > 0");
+  if (!(std::isfinite(params.dt) && params.dt > 0))
+    return Status::InvalidArgument("dt must be > 0");
   if (!(params.skin > 0)) return Status::InvalidArgument("skin must be > 0");
   if (params.periodic_x && !(params.lx > 0)) return Status::InvalidArgument("lx must be > 0");
   if (params.periodic_y && !(params.ly > 0)) return Status::InvalidArgument("ly must be > 0");
@@ -458,7 +460,8 @@ Result<World> World::Create(const WorldParams& params, std::span<const Particle>
     if (!params.periodic_x) return Status::InvalidArgument("walls need a periodic x");
     if (params.wall_disks < 1) return Status::InvalidArgument("wall_disks must be >= 1");
     if (!(params.wall_mass > 0)) return Status::InvalidArgument("wall_mass must be > 0");
-    if (!(wall_y_top > wall_y_bottom)) return Status::InvalidArgument("wall_y_top <= wall_y_bottom");
+    if (!(wall_y_top > wall_y_bottom))
+      return Status::InvalidArgument("wall_y_top <= wall_y_bottom");
   }
   if (particles.empty()) return Status::InvalidArgument("no particles");
   World w;
@@ -468,8 +471,8 @@ Result<World> World::Create(const WorldParams& params, std::span<const Particle>
   double max_r = 0;
   for (std::size_t k = 0; k < n; ++k) {
     const Particle& q = particles[k];
-    if (!(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.vx) &&
-          std::isfinite(q.vy) && std::isfinite(q.omega))) {
+    if (!(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.vx) && std::isfinite(q.vy) &&
+          std::isfinite(q.omega))) {
       return Status::InvalidArgument("particle " + std::to_string(k) + " is not finite");
     }
     if (!(q.radius > 0 && q.mass > 0)) {
@@ -595,8 +598,8 @@ Status World::CheckHealth(double max_speed) const {
     const double v2 = m.body[k].vx * m.body[k].vx + m.body[k].vy * m.body[k].vy;
     if (!std::isfinite(m.body[k].x) || !std::isfinite(m.body[k].y) || !std::isfinite(v2) ||
         !std::isfinite(m.body[k].om)) {
-      return Status::Internal("particle " + std::to_string(m.id[k]) + " has a non-finite state at step " +
-                              std::to_string(m.step));
+      return Status::Internal("particle " + std::to_string(m.id[k]) +
+                              " has a non-finite state at step " + std::to_string(m.step));
     }
     if (v2 > max2) {
       return Status::Internal("particle " + std::to_string(m.id[k]) + " moves at " +
@@ -620,12 +623,15 @@ Status World::CheckHealth(double max_speed) const {
   return Status::Ok();
 }
 
-int World::size() const { return impl_->n(); }
+int World::size() const {
+  return impl_->n();
+}
 
 Particle World::ParticleById(std::uint32_t pid) const {
   const Impl& m = *impl_;
   const std::uint32_t k = m.slot_of_id[pid];
-  return {m.body[k].x, m.body[k].y, m.body[k].vx, m.body[k].vy, m.body[k].om, m.body[k].rad, m.mass[k], m.inertia[k]};
+  return {m.body[k].x,  m.body[k].y,   m.body[k].vx, m.body[k].vy,
+          m.body[k].om, m.body[k].rad, m.mass[k],    m.inertia[k]};
 }
 
 std::vector<Particle> World::ParticlesById() const {
@@ -635,14 +641,30 @@ std::vector<Particle> World::ParticlesById() const {
   return out;
 }
 
-const WorldParams& World::params() const { return impl_->p; }
-WallState World::wall(int side) const { return impl_->wall[side]; }
-std::int64_t World::step_count() const { return impl_->step; }
-double World::time() const { return impl_->time; }
-double World::grain_area() const { return impl_->grain_area; }
-const Drive& World::drive() const { return impl_->drive; }
-std::int64_t World::neighbor_rebuilds() const { return impl_->rebuilds; }
-std::size_t World::neighbor_pairs() const { return impl_->pairs.size(); }
+const WorldParams& World::params() const {
+  return impl_->p;
+}
+WallState World::wall(int side) const {
+  return impl_->wall[side];
+}
+std::int64_t World::step_count() const {
+  return impl_->step;
+}
+double World::time() const {
+  return impl_->time;
+}
+double World::grain_area() const {
+  return impl_->grain_area;
+}
+const Drive& World::drive() const {
+  return impl_->drive;
+}
+std::int64_t World::neighbor_rebuilds() const {
+  return impl_->rebuilds;
+}
+std::size_t World::neighbor_pairs() const {
+  return impl_->pairs.size();
+}
 
 void World::SetFriction(double mu) {
   impl_->p.contact.mu = mu;
@@ -664,9 +686,15 @@ void World::SetWallMode(WallMode mode) {
   if (mode != WallMode::kPressure) impl_->wall[0].vy = impl_->wall[1].vy = 0;
   impl_->p.walls = mode;
 }
-void World::SetPressure(double pressure) { impl_->p.pressure = pressure; }
-void World::SetDrive(const Drive& drive) { impl_->drive = drive; }
-void World::SetDt(double dt) { impl_->p.dt = dt; }
+void World::SetPressure(double pressure) {
+  impl_->p.pressure = pressure;
+}
+void World::SetDrive(const Drive& drive) {
+  impl_->drive = drive;
+}
+void World::SetDt(double dt) {
+  impl_->p.dt = dt;
+}
 void World::GrowRadii(double delta) {
   Impl& m = *impl_;
   m.grain_area = 0;
@@ -702,7 +730,8 @@ void World::Momentum(double* px, double* py, double* lz) const {
   for (int k = 0; k < m.n(); ++k) {
     a += m.mass[k] * m.body[k].vx;
     b += m.mass[k] * m.body[k].vy;
-    l += m.mass[k] * (m.body[k].x * m.body[k].vy - m.body[k].y * m.body[k].vx) + m.inertia[k] * m.body[k].om;
+    l += m.mass[k] * (m.body[k].x * m.body[k].vy - m.body[k].y * m.body[k].vx) +
+         m.inertia[k] * m.body[k].om;
   }
   *px = a;
   *py = b;
@@ -790,8 +819,7 @@ Result<World> World::Load(std::string_view bytes) {
   m.needs_rebuild = rebuild != 0;
   if (!r.ok() || !r.at_end()) return Status::Corruption("world snapshot truncated or malformed");
   const std::size_t n = m.body.size();
-  for (auto* v : {&m.inv_mass, &m.inv_inertia, &m.mass,
-                  &m.inertia}) {
+  for (auto* v : {&m.inv_mass, &m.inv_inertia, &m.mass, &m.inertia}) {
     if (v->size() != n) return Status::Corruption("world snapshot: inconsistent array sizes");
   }
   const std::size_t np = m.pairs.i.size();

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <string>
 #include <numbers>
+#include <string>
 #include <vector>
 
 #include "cli/commands.h"
@@ -23,9 +23,10 @@ struct BenchOptions {
 };
 
 dem::Result<dem::World> Prepared(const BenchOptions& o, int n, double* l0) {
-  const std::string path = o.cache_dir.empty() ? "" : o.cache_dir + "/bench_N" +
-                                                         std::to_string(n) + "_P" +
-                                                         std::to_string(o.pressure_hat) + ".world";
+  const std::string path = o.cache_dir.empty()
+                               ? ""
+                               : o.cache_dir + "/bench_N" + std::to_string(n) + "_P" +
+                                     std::to_string(o.pressure_hat) + ".world";
   if (!path.empty()) {
     if (auto raw = ReadFramedFile(path, "GSBENCH1"); raw.ok() && raw->size() > 8) {
       std::memcpy(l0, raw->data(), 8);

@@ -17,7 +17,9 @@ namespace {
 
 std::atomic<bool> g_interrupted{false};
 
-void OnSignal(int) { g_interrupted.store(true); }
+void OnSignal(int) {
+  g_interrupted.store(true);
+}
 
 std::string FormatSeconds(double s) {
   char buf[32];
@@ -73,8 +75,8 @@ int RunSimulate(const SimulateOptions& o) {
     const auto now = std::chrono::steady_clock::now();
     if (!tty && now - last_line < std::chrono::seconds(10)) return;
     last_line = now;
-    std::fprintf(stderr, "%s%-11s %5.1f%%  cycle %d/%d  %.3g steps/s  ETA %s%s",
-                 tty ? "\r" : "", p.stage.c_str(), 100 * p.fraction, p.cycle,
+    std::fprintf(stderr, "%s%-11s %5.1f%%  cycle %d/%d  %.3g steps/s  ETA %s%s", tty ? "\r" : "",
+                 p.stage.c_str(), 100 * p.fraction, p.cycle,
                  job.value.shear.cycles_discard + job.value.shear.cycles_average, p.steps_per_s,
                  FormatSeconds(p.eta_s).c_str(), tty ? "   " : "\n");
     std::fflush(stderr);
@@ -96,7 +98,8 @@ int RunSimulate(const SimulateOptions& o) {
   std::printf("job %s\n", r.value("job_key", "").c_str());
   for (const char* k : {"storage_modulus", "loss_modulus", "storage_modulus_h1", "loss_modulus_h1",
                         "mu_macro", "phi_mean", "z_mean", "pressure_measured"}) {
-    std::printf("  %-20s %.6g +- %.2g\n", k, r.value(k, 0.0), r.value(std::string(k) + "_err", 0.0));
+    std::printf("  %-20s %.6g +- %.2g\n", k, r.value(k, 0.0),
+                r.value(std::string(k) + "_err", 0.0));
   }
   std::printf("wrote %s/job.h5 and %s/result.json\n", dir.c_str(), dir.c_str());
   return 0;
@@ -110,7 +113,8 @@ void AddSimulateCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("JOB.json", opts->job_file, "flat job spec")->required();
   cmd->add_option("--out", opts->out_dir, "output directory (job.h5, result.json, checkpoint)")
       ->required();
-  cmd->add_option("--data", opts->data_dir, "shared data dir for prepared packings (default: --out)");
+  cmd->add_option("--data", opts->data_dir,
+                  "shared data dir for prepared packings (default: --out)");
   cmd->add_flag("--resume", opts->resume, "continue from the checkpoint in --out");
   cmd->add_option("--checkpoint-every", opts->checkpoint_every, "seconds between checkpoints")
       ->check(CLI::PositiveNumber);

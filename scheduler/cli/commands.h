@@ -9,9 +9,9 @@
 
 namespace gs::cli {
 
-void AddSimulateCommand(CLI::App& app, int& exit_code);   // cmd_simulate.cpp
-void AddBenchCommand(CLI::App& app, int& exit_code);      // cmd_bench.cpp
-void AddFitCommand(CLI::App& app, int& exit_code);        // cmd_fit.cpp
+void AddSimulateCommand(CLI::App& app, int& exit_code);  // cmd_simulate.cpp
+void AddBenchCommand(CLI::App& app, int& exit_code);     // cmd_bench.cpp
+void AddFitCommand(CLI::App& app, int& exit_code);       // cmd_fit.cpp
 // run, serve, submit, status, cancel, resume, fits
 void AddCampaignCommands(CLI::App& app, int& exit_code);  // cmd_campaign.cpp
 

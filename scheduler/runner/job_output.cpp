@@ -112,36 +112,36 @@ dem::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
   DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "pressure_hat", job.pressure_hat));
   DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "gamma0_eff", job.gamma0_eff));
   DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "omega_hat_over_2pi", job.omega_hat_over_2pi));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "cycles_discard",
-                                       static_cast<std::int64_t>(job.shear.cycles_discard)));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "cycles_average",
-                                       static_cast<std::int64_t>(job.shear.cycles_average)));
+  DEM_RETURN_IF_ERROR(
+      f.WriteAttribute("/", "cycles_discard", static_cast<std::int64_t>(job.shear.cycles_discard)));
+  DEM_RETURN_IF_ERROR(
+      f.WriteAttribute("/", "cycles_average", static_cast<std::int64_t>(job.shear.cycles_average)));
   DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "samples_per_cycle",
                                        static_cast<std::int64_t>(job.shear.samples_per_cycle)));
   DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "dt", r.dt));
   DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "dt_nominal", job.shear.dt));
   DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "box_length", r.box_length));
   DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "amplitude", r.amplitude));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "steps_per_cycle",
-                                       static_cast<std::int64_t>(r.steps_per_cycle)));
+  DEM_RETURN_IF_ERROR(
+      f.WriteAttribute("/", "steps_per_cycle", static_cast<std::int64_t>(r.steps_per_cycle)));
 
   std::vector<double> cols[14];
   for (const dem::ShearSample& s : r.samples) {
-    const double v[14] = {s.t, s.gamma, s.sigma_xy, s.sigma_xx, s.sigma_yy, s.coupled_stress,
-                          s.ly, s.phi, s.z, s.vn, s.pw_top, s.pw_bottom, s.wall_shear_top,
-                          s.wall_shear_bottom};
+    const double v[14] = {
+        s.t,   s.gamma, s.sigma_xy, s.sigma_xx, s.sigma_yy,  s.coupled_stress, s.ly,
+        s.phi, s.z,     s.vn,       s.pw_top,   s.pw_bottom, s.wall_shear_top, s.wall_shear_bottom};
     for (int k = 0; k < 14; ++k) cols[k].push_back(v[k]);
   }
-  static const char* kNames[14] = {"t", "gamma", "sigma_xy", "sigma_xx", "sigma_yy", "R", "Ly",
-                                   "phi", "z", "Vn", "Pw_top", "Pw_bottom", "wall_shear_top",
-                                   "wall_shear_bottom"};
+  static const char* kNames[14] = {
+      "t",  "gamma",  "sigma_xy",  "sigma_xx",       "sigma_yy",         "R", "Ly", "phi", "z",
+      "Vn", "Pw_top", "Pw_bottom", "wall_shear_top", "wall_shear_bottom"};
   for (int k = 0; k < 14; ++k) {
     DEM_RETURN_IF_ERROR(f.WriteDataset(std::string("/series/") + kNames[k], cols[k]));
   }
-  for (const char* key : {"storage_modulus", "loss_modulus", "storage_modulus_h1",
-                          "loss_modulus_h1", "storage_modulus_m", "storage_modulus_l",
-                          "viscosity_m", "viscosity_l", "stiffening_ratio", "thickening_ratio",
-                          "mu_macro", "coupled_stress_ratio_max", "phi_mean", "z_mean"}) {
+  for (const char* key :
+       {"storage_modulus", "loss_modulus", "storage_modulus_h1", "loss_modulus_h1",
+        "storage_modulus_m", "storage_modulus_l", "viscosity_m", "viscosity_l", "stiffening_ratio",
+        "thickening_ratio", "mu_macro", "coupled_stress_ratio_max", "phi_mean", "z_mean"}) {
     const std::vector<double> per = result["per_cycle"][key].get<std::vector<double>>();
     DEM_RETURN_IF_ERROR(f.WriteDataset(std::string("/moduli/per_cycle/") + key, per));
     DEM_RETURN_IF_ERROR(f.WriteAttribute("/moduli", key, result[key].get<double>()));
@@ -195,8 +195,8 @@ dem::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
 }
 
 dem::Status WritePreparedH5(const std::string& path, const dem::JobParams& job,
-                            const std::string& prep_key, const dem::World& world,
-                            double box_length, const PreparationInfo& prep) {
+                            const std::string& prep_key, const dem::World& world, double box_length,
+                            const PreparationInfo& prep) {
   const std::string tmp = path + ".tmp";
   std::filesystem::remove(tmp);
   auto file = dem::h5::File::Create(tmp);

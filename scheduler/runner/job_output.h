@@ -3,9 +3,8 @@
 // datasets). The layout is documented in README.md ("Files").
 #pragma once
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "dem/protocol.h"
 #include "dem/status.h"
@@ -27,7 +26,7 @@ dem::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
 
 // The prepared packing as a readable HDF5 file (positions, diameters, walls).
 dem::Status WritePreparedH5(const std::string& path, const dem::JobParams& job,
-                            const std::string& prep_key, const dem::World& world,
-                            double box_length, const PreparationInfo& prep);
+                            const std::string& prep_key, const dem::World& world, double box_length,
+                            const PreparationInfo& prep);
 
 }  // namespace gs

@@ -54,8 +54,8 @@ struct Paths {
 Paths MakePaths(const JobPaths& p, const std::string& prep_key) {
   const std::string d = p.job_dir + "/";
   const std::string pd = (p.prepared_dir.empty() ? p.job_dir : p.prepared_dir) + "/";
-  return {d + "checkpoint", d + "checkpoint.prev", d + "result.json", d + "job.h5",
-          pd + prep_key + ".state", pd + prep_key + ".h5"};
+  return {d + "checkpoint", d + "checkpoint.prev",    d + "result.json",
+          d + "job.h5",     pd + prep_key + ".state", pd + prep_key + ".h5"};
 }
 
 dem::Status SaveCheckpoint(const Paths& paths, const Checkpoint& c) {
@@ -91,7 +91,10 @@ std::optional<Checkpoint> LoadCheckpoint(const Paths& paths, std::string* note) 
 class Reporter {
  public:
   Reporter(const RunControl& control, const CheckpointPolicy& policy)
-      : control_(control), policy_(policy), start_(Clock::now()), last_ckpt_(start_),
+      : control_(control),
+        policy_(policy),
+        start_(Clock::now()),
+        last_ckpt_(start_),
         last_report_(start_) {}
 
   bool cancelled() const { return control_.cancel && control_.cancel->load(); }
@@ -134,8 +137,8 @@ class Reporter {
 constexpr double kPrepShare = 0.2;
 
 dem::Status Prepare(const dem::JobParams& job, const Paths& paths, const std::string& prep_key,
-                    std::optional<dem::Preparation> resumed, Reporter& rep,
-                    dem::World* world_out, PreparationInfo* info, bool write_checkpoints) {
+                    std::optional<dem::Preparation> resumed, Reporter& rep, dem::World* world_out,
+                    PreparationInfo* info, bool write_checkpoints) {
   dem::Preparation prep;
   if (resumed) {
     prep = std::move(*resumed);
@@ -172,8 +175,8 @@ dem::Status Prepare(const dem::JobParams& job, const Paths& paths, const std::st
   DEM_RETURN_IF_ERROR(MakeDirectories(std::filesystem::path(paths.prepared_state).parent_path()));
   DEM_RETURN_IF_ERROR(
       WriteFramedFile(paths.prepared_state, std::string_view(kPreparedMagic, 8), state));
-  DEM_RETURN_IF_ERROR(WritePreparedH5(paths.prepared_h5, job, prep_key, prep.world(),
-                                      prep.box_length(), *info));
+  DEM_RETURN_IF_ERROR(
+      WritePreparedH5(paths.prepared_h5, job, prep_key, prep.world(), prep.box_length(), *info));
   *world_out = std::move(prep.world());
   return dem::Status::Ok();
 }
@@ -296,8 +299,8 @@ dem::Result<json> RunJob(const dem::JobParams& job, const JobPaths& jp,
       DEM_RETURN_IF_ERROR(SaveCheckpoint(paths, {1, info, shear->Save()}));
       rep.checkpointed();
     }
-    if (rep.cancelled()) return dem::Status::Aborted("cancelled at shear cycle " +
-                                                     std::to_string(shear->cycle()));
+    if (rep.cancelled())
+      return dem::Status::Aborted("cancelled at shear cycle " + std::to_string(shear->cycle()));
   }
   return Finish(job, key, paths, info, *shear);
 }

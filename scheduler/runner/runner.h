@@ -5,9 +5,8 @@
 
 #include <atomic>
 #include <functional>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "dem/protocol_params.h"
 #include "dem/status.h"
@@ -15,8 +14,8 @@
 namespace gs {
 
 struct JobPaths {
-  std::string job_dir;        // DATA/jobs/<job-key>: job.h5, result.json, checkpoint(.prev)
-  std::string prepared_dir;   // DATA/prepared: <prep-key>.h5, shared between jobs
+  std::string job_dir;       // DATA/jobs/<job-key>: job.h5, result.json, checkpoint(.prev)
+  std::string prepared_dir;  // DATA/prepared: <prep-key>.h5, shared between jobs
 };
 
 struct CheckpointPolicy {
@@ -24,17 +23,17 @@ struct CheckpointPolicy {
 };
 
 struct JobProgress {
-  std::string stage;           // "growth", "compression", "shear"
-  double fraction = 0;         // 0..1 of the whole job
-  int cycle = 0;               // current shear cycle (1-based), 0 before the shear
+  std::string stage;    // "growth", "compression", "shear"
+  double fraction = 0;  // 0..1 of the whole job
+  int cycle = 0;        // current shear cycle (1-based), 0 before the shear
   double steps_per_s = 0;
   double eta_s = 0;
 };
 
 struct RunControl {
-  const std::atomic<bool>* cancel = nullptr;   // when set true: checkpoint, return kAborted
-  std::function<void(const JobProgress&)> progress;   // called about once a second
-  bool resume = true;          // continue from job_dir's checkpoint if there is a good one
+  const std::atomic<bool>* cancel = nullptr;         // when set true: checkpoint, return kAborted
+  std::function<void(const JobProgress&)> progress;  // called about once a second
+  bool resume = true;  // continue from job_dir's checkpoint if there is a good one
 };
 
 // Runs the job: loads DATA/prepared/<prep-key>.h5 or prepares it (and saves it), shears,

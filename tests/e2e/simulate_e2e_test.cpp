@@ -1,10 +1,10 @@
 // `grainsweep simulate` as a user runs it: a real process, killed with SIGKILL mid-run and
 // resumed, gives bit-identical results; bad specs exit 2 naming the field; a finished output
 // directory is not overwritten.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
-#include <fcntl.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -85,9 +85,9 @@ TEST(SimulateE2E, KilledAndResumedIsBitIdentical) {
     ++kills;
   }
   EXPECT_GE(kills, 2);
-  ASSERT_EQ(RunToExit({bin, "simulate", d / "job.json", "--out", d / "killed", "--resume"},
-                      d / "log2"),
-            0)
+  ASSERT_EQ(
+      RunToExit({bin, "simulate", d / "job.json", "--out", d / "killed", "--resume"}, d / "log2"),
+      0)
       << Slurp(d / "log2");
   EXPECT_EQ(Slurp(d / "straight/result.json"), Slurp(d / "killed/result.json"));
   auto a = dem::h5::File::Open(d / "straight/job.h5");
@@ -112,11 +112,16 @@ TEST(SimulateE2E, RefusesToOverwriteAndRejectsBadSpecs) {
     const char* spec;
     const char* field;
   } bad[] = {
-      {R"({"N": 250, "mu": 1, "pressure_hat": 1e-3, "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3})", "N"},
-      {R"({"N": 256, "mu": -1, "pressure_hat": 1e-3, "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3})", "mu"},
-      {R"({"N": 256, "mu": 1, "pressure_hat": 1e-3, "gamma0_eff": 0, "omega_hat_over_2pi": 1e-3})", "gamma0_eff"},
-      {R"({"N": 256, "mu": 1, "pressure_hat": "NaN", "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3})", "pressure_hat"},
-      {R"({"N": 256, "mu": 1, "pressure_hat": 1e-3, "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3, "colour": 1})", "colour"},
+      {R"({"N": 250, "mu": 1, "pressure_hat": 1e-3, "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3})",
+       "N"},
+      {R"({"N": 256, "mu": -1, "pressure_hat": 1e-3, "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3})",
+       "mu"},
+      {R"({"N": 256, "mu": 1, "pressure_hat": 1e-3, "gamma0_eff": 0, "omega_hat_over_2pi": 1e-3})",
+       "gamma0_eff"},
+      {R"({"N": 256, "mu": 1, "pressure_hat": "NaN", "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3})",
+       "pressure_hat"},
+      {R"({"N": 256, "mu": 1, "pressure_hat": 1e-3, "gamma0_eff": 1e-3, "omega_hat_over_2pi": 1e-3, "colour": 1})",
+       "colour"},
   };
   for (const Bad& b : bad) {
     std::ofstream(d / "bad.json") << b.spec;

@@ -49,8 +49,8 @@ double Restitution(double d, double dt, double* final_overlap, bool* parted) {
 
 TEST(Collision, RestitutionMatchesLinearSpringDashpot) {
   const double m_eff = 0.5, omega0 = std::sqrt(1.0 / m_eff), gamma = 1.0 / (2 * m_eff);
-  const double expected = std::exp(-std::numbers::pi * gamma /
-                                    std::sqrt(omega0 * omega0 - gamma * gamma));
+  const double expected =
+      std::exp(-std::numbers::pi * gamma / std::sqrt(omega0 * omega0 - gamma * gamma));
   double overlap = 0;
   bool parted = false;
   const double e = Restitution(1.0, 1e-4, &overlap, &parted);
@@ -65,20 +65,20 @@ TEST(Collision, OverdampedSmallPairDoesNotRebound) {
   if (parted) {
     EXPECT_LT(e, 1e-6);
   } else {
-    EXPECT_LT(overlap, 1e-6);   // the overlap decays (creeping, never a rebound)
+    EXPECT_LT(overlap, 1e-6);  // the overlap decays (creeping, never a rebound)
     EXPECT_GE(overlap, -1e-6);
   }
 }
 
 struct Oblique {
-  double max_ratio = 0;        // max |f_t| / (mu |f_n|)
+  double max_ratio = 0;  // max |f_t| / (mu |f_n|)
   int slipping_steps = 0;
   int contact_steps = 0;
   double max_dp = 0;
   double max_dl_error = 0;
   double lz_scale = 0;
   double max_fn = 0;
-  int slipping_loaded = 0;   // slipping while |f_n| > 0.3 max |f_n|
+  int slipping_loaded = 0;  // slipping while |f_n| > 0.3 max |f_n|
 };
 
 Oblique RunOblique(double vt, double mu, double spin) {

@@ -12,8 +12,8 @@ namespace dem {
 namespace {
 
 struct EnergyTrace {
-  double amplitude = 0;   // std(E) / mean(E)
-  double drift = 0;       // |fitted slope of E| * duration / mean(E)
+  double amplitude = 0;  // std(E) / mean(E)
+  double drift = 0;      // |fitted slope of E| * duration / mean(E)
 };
 
 EnergyTrace RunElastic(double dt, double duration) {

@@ -75,8 +75,8 @@ TEST(Shear, AgreesWithTheSeedResidualModulus) {
   const double seed = 0.26 + 1.49 * std::sqrt(p);  // 0.327
   const nlohmann::json r = RunInTemp(Job(512, p, 0.01, 3, 3));
   const double g1 = r["storage_modulus"];
-  std::printf("N=512 P=2e-3 gamma0/P=0.01: G' = %.4f (seed %.4f), z = %.3f, phi = %.4f\n", g1,
-              seed, r["z_mean"].get<double>(), r["phi_mean"].get<double>());
+  std::printf("N=512 P=2e-3 gamma0/P=0.01: G' = %.4f (seed %.4f), z = %.3f, phi = %.4f\n", g1, seed,
+              r["z_mean"].get<double>(), r["phi_mean"].get<double>());
   EXPECT_NEAR(g1 / seed, 1.0, 0.25);
 }
 

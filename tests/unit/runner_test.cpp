@@ -1,5 +1,7 @@
 // The job runner: resume after cancel is bit-identical, damaged checkpoints are detected and
 // fall back, finished jobs are not redone, the prepared packing is shared.
+#include "runner/runner.h"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -8,7 +10,6 @@
 
 #include "hdf5_file.h"
 #include "runner/durable_file.h"
-#include "runner/runner.h"
 #include "spec/spec.h"
 
 namespace gs {
@@ -31,8 +32,8 @@ dem::JobParams SmallJob() {
 }
 
 std::string TempDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("gs_runner_" + name + "_" +
-                                                  std::to_string(::getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("gs_runner_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();

@@ -35,7 +35,7 @@ class Preparation {
 
   Stage stage() const { return stage_; }
   const char* stage_name() const;
-  double progress() const;            // 0..1, rough
+  double progress() const;  // 0..1, rough
   const World& world() const { return world_; }
   World& world() { return world_; }
   double box_length() const { return l0_; }
@@ -57,38 +57,38 @@ class Preparation {
   double l0_ = 0;
   int increments_total_ = 0;
   int increments_done_ = 0;
-  std::int64_t relax_steps_ = 0;       // steps in the current relaxation
+  std::int64_t relax_steps_ = 0;  // steps in the current relaxation
   std::int64_t growth_steps_ = 0;
   std::int64_t compression_steps_ = 0;
   std::int64_t window_steps_ = 0;
   double last_window_vn_ = -1;
-  bool radii_set_ = false;            // the current increment's radii are in place
+  bool radii_set_ = false;  // the current increment's radii are in place
 };
 
 // One time sample of the shear stage.
 struct ShearSample {
-  double t, gamma, sigma_xy, sigma_xx, sigma_yy, coupled_stress, ly, phi, z, vn, pw_top,
-      pw_bottom, wall_shear_top, wall_shear_bottom;
+  double t, gamma, sigma_xy, sigma_xx, sigma_yy, coupled_stress, ly, phi, z, vn, pw_top, pw_bottom,
+      wall_shear_top, wall_shear_bottom;
 };
 
 struct SnapshotFrame {
-  double phase;                       // Omega t of the frame within the last cycle
-  std::vector<double> x, y, diameter; // by grain id
+  double phase;                        // Omega t of the frame within the last cycle
+  std::vector<double> x, y, diameter;  // by grain id
   std::vector<ContactRecord> contacts;
 };
 
 struct ShearResult {
   int steps_per_cycle = 0;
-  double dt = 0;                      // the dt actually used (a period is whole steps)
+  double dt = 0;  // the dt actually used (a period is whole steps)
   double box_length = 0;
-  double amplitude = 0;               // A = gamma0_eff L0 / 2
-  std::vector<ShearSample> samples;   // every cycle; t < 0 in the discarded ones
-  std::vector<CycleModuli> cycles;    // the averaged cycles
+  double amplitude = 0;              // A = gamma0_eff L0 / 2
+  std::vector<ShearSample> samples;  // every cycle; t < 0 in the discarded ones
+  std::vector<CycleModuli> cycles;   // the averaged cycles
   // Per averaged cycle:
   std::vector<double> mu_macro, coupled_stress_ratio_max, phi_mean, phi_amplitude, ly_mean,
       ly_amplitude, z_mean, z_amplitude, minus_sigma_yy_mean, wall_shear_deviation;
-  AngularDistribution angular_strain_zero;   // at Omega t = 2 n pi, averaged over cycles
-  AngularDistribution angular_strain_max;    // at Omega t = (2 n + 1/2) pi
+  AngularDistribution angular_strain_zero;  // at Omega t = 2 n pi, averaged over cycles
+  AngularDistribution angular_strain_max;   // at Omega t = (2 n + 1/2) pi
   std::vector<double> b_strain_zero, c_strain_zero, b_strain_max, c_strain_max;  // per cycle
   std::vector<SnapshotFrame> snapshots;
 };
@@ -99,7 +99,7 @@ class Shear {
   static Result<Shear> Start(const JobParams& job, World prepared, double box_length);
   Status Advance(std::int64_t max_steps, bool* done);
   double progress() const;
-  int cycle() const;                  // 1-based cycle being run
+  int cycle() const;  // 1-based cycle being run
   int cycles_total() const;
   std::int64_t steps_done() const;
   std::int64_t steps_total() const;
@@ -121,11 +121,11 @@ class Shear {
   double l0_ = 0;
   int steps_per_cycle_ = 0;
   int stride_ = 1;
-  std::int64_t start_step_ = 0;       // world step at which the shear began
-  std::int64_t done_ = 0;             // shear steps done
+  std::int64_t start_step_ = 0;  // world step at which the shear began
+  std::int64_t done_ = 0;        // shear steps done
   std::vector<ShearSample> samples_;
-  std::vector<double> zeta_sum_[4];   // zero: n, t; max: n, t
-  std::vector<double> bc_[4];         // per cycle b0, c0, bmax, cmax
+  std::vector<double> zeta_sum_[4];  // zero: n, t; max: n, t
+  std::vector<double> bc_[4];        // per cycle b0, c0, bmax, cmax
   int angular_count_[2] = {0, 0};
   std::vector<SnapshotFrame> snapshots_;
 };

@@ -12,29 +12,29 @@ namespace dem {
 // The preparation (growth at fixed walls, then compression by the walls under P). Depends on
 // (N, seed, pressure_hat, these settings) and on mu only through mu_growth / mu_compression.
 struct PreparationParams {
-  double phi_ini = 0.24;            // area fraction of the initial random placement
-  double growth_increment = 0.02;   // diameter increment per growth step, units of d0
-  double growth_vn_tol = 2e-7;      // relax until Vn / (N kn d0^2) < this after every increment
-  std::int64_t growth_relax_cap = 2'000'000;    // steps allowed for one relaxation
-  double compress_vn_rel_tol = 1e-4;            // |Vn(w) - Vn(w-1)| / Vn(w) below this ...
-  std::int64_t compress_window = 10'000;        // ... between successive windows of this many steps
-  double compress_wall_speed_tol = 1e-6;        // ... and both walls slower than this
+  double phi_ini = 0.24;           // area fraction of the initial random placement
+  double growth_increment = 0.02;  // diameter increment per growth step, units of d0
+  double growth_vn_tol = 2e-7;     // relax until Vn / (N kn d0^2) < this after every increment
+  std::int64_t growth_relax_cap = 2'000'000;  // steps allowed for one relaxation
+  double compress_vn_rel_tol = 1e-4;          // |Vn(w) - Vn(w-1)| / Vn(w) below this ...
+  std::int64_t compress_window = 10'000;      // ... between successive windows of this many steps
+  double compress_wall_speed_tol = 1e-6;      // ... and both walls slower than this
   std::int64_t compress_step_cap = 4'000'000;
-  double mu_growth = 0.0;           // friction during growth (the seed does not say; 0 works)
-  double mu_compression = 0.0;      // friction during compression (0: see DESIGN §1 / README)
+  double mu_growth = 0.0;       // friction during growth (the seed does not say; 0 works)
+  double mu_compression = 0.0;  // friction during compression (0: see DESIGN §1 / README)
   double dt = 0.05;
 };
 
 // The oscillatory shear. t = 0 at the end of the discarded cycles.
 struct ShearParams {
-  int cycles_discard = 10;          // N_ini
-  int cycles_average = 10;          // N_T
-  int samples_per_cycle = 200;      // stress samples per period; a multiple of 4 (exact phases)
-  double dt = 0.05;                 // nominal: adjusted down so a period is a whole number of
-                                    // samples_per_cycle-step blocks
-  int angular_bins = 36;            // bins of the contact-angle histograms over [0, 2pi)
-  int snapshots = 4;                // force-chain snapshots at phases 0, pi/2, pi, 3pi/2 of the
-                                    // last cycle (0 disables)
+  int cycles_discard = 10;      // N_ini
+  int cycles_average = 10;      // N_T
+  int samples_per_cycle = 200;  // stress samples per period; a multiple of 4 (exact phases)
+  double dt = 0.05;             // nominal: adjusted down so a period is a whole number of
+                                // samples_per_cycle-step blocks
+  int angular_bins = 36;        // bins of the contact-angle histograms over [0, 2pi)
+  int snapshots = 4;            // force-chain snapshots at phases 0, pi/2, pi, 3pi/2 of the
+                                // last cycle (0 disables)
 };
 
 struct JobParams {

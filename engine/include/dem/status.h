@@ -12,15 +12,15 @@ namespace dem {
 
 enum class StatusCode {
   kOk = 0,
-  kInvalidArgument,   // bad input: the message names the field and the reason
+  kInvalidArgument,  // bad input: the message names the field and the reason
   kNotFound,
   kAlreadyExists,
-  kCorruption,        // a file failed its checksum or structural checks
+  kCorruption,  // a file failed its checksum or structural checks
   kIOError,
   kFailedPrecondition,
-  kResourceExhausted, // a step cap was hit, a limit exceeded
-  kAborted,           // cancelled or interrupted on request
-  kInternal,          // NaN, blow-up, an invariant broken
+  kResourceExhausted,  // a step cap was hit, a limit exceeded
+  kAborted,            // cancelled or interrupted on request
+  kInternal,           // NaN, blow-up, an invariant broken
 };
 
 class [[nodiscard]] Status {
@@ -29,7 +29,9 @@ class [[nodiscard]] Status {
   Status(StatusCode code, std::string message) : code_(code), message_(std::move(message)) {}
 
   static Status Ok() { return {}; }
-  static Status InvalidArgument(std::string m) { return {StatusCode::kInvalidArgument, std::move(m)}; }
+  static Status InvalidArgument(std::string m) {
+    return {StatusCode::kInvalidArgument, std::move(m)};
+  }
   static Status NotFound(std::string m) { return {StatusCode::kNotFound, std::move(m)}; }
   static Status AlreadyExists(std::string m) { return {StatusCode::kAlreadyExists, std::move(m)}; }
   static Status Corruption(std::string m) { return {StatusCode::kCorruption, std::move(m)}; }
@@ -58,7 +60,7 @@ const char* StatusCodeName(StatusCode code);
 template <class T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : value_(std::move(value)) {}          // NOLINT: implicit by design
   Result(Status status) : status_(std::move(status)) {}  // NOLINT: implicit by design
 
   bool ok() const { return status_.ok(); }
@@ -78,8 +80,8 @@ class [[nodiscard]] Result {
 
 }  // namespace dem
 
-#define DEM_RETURN_IF_ERROR(expr)            \
-  do {                                       \
-    ::dem::Status _dem_status = (expr);      \
+#define DEM_RETURN_IF_ERROR(expr)              \
+  do {                                         \
+    ::dem::Status _dem_status = (expr);        \
     if (!_dem_status.ok()) return _dem_status; \
   } while (0)

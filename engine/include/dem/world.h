@@ -45,45 +45,45 @@ struct ContactParams {
 struct WorldParams {
   ContactParams contact;
   double dt = 0.05;
-  double skin = 0.3;             // Verlet skin, units of d0
-  double lx = 0;                 // box length in x (period when periodic_x)
-  double ly = 0;                 // box length in y when periodic_y
+  double skin = 0.3;  // Verlet skin, units of d0
+  double lx = 0;      // box length in x (period when periodic_x)
+  double ly = 0;      // box length in y when periodic_y
   bool periodic_x = true;
-  bool periodic_y = false;       // only without walls
+  bool periodic_y = false;  // only without walls
   WallMode walls = WallMode::kNone;
-  int wall_disks = 0;            // per wall, spaced lx / wall_disks
+  int wall_disks = 0;  // per wall, spaced lx / wall_disks
   double wall_diameter = 1.0;
-  double wall_mass = 0;          // per wall; the seed's m_w = N_w m0
-  double wall_damping = 1.0;     // the seed's xi_d
-  double pressure = 0;           // P, the confining pressure (kPressure)
+  double wall_mass = 0;       // per wall; the seed's m_w = N_w m0
+  double wall_damping = 1.0;  // the seed's xi_d
+  double pressure = 0;        // P, the confining pressure (kPressure)
 };
 
 struct Particle {
   double x = 0, y = 0, vx = 0, vy = 0, omega = 0;
   double radius = 0.5;
-  double mass = 1.0;             // inertia = mass * (2 radius)^2 / 8 unless set
-  double inertia = 0;            // 0: the disk's own m d^2 / 8
+  double mass = 1.0;   // inertia = mass * (2 radius)^2 / 8 unless set
+  double inertia = 0;  // 0: the disk's own m d^2 / 8
 };
 
 // Instantaneous observables, measured on request in the force pass of a step.
 struct Observables {
   double sigma_xx = 0, sigma_xy = 0, sigma_yy = 0;  // symmetric contact stress, tension > 0
   double coupled_stress = 0;                        // R
-  double vn = 0;                  // V_n = (kn/2) sum_{i != j} delta^2, wall contacts included
-  double vt = 0;                  // (kt/2) sum_contacts delta_t^2
-  double kinetic = 0;             // translational + rotational
+  double vn = 0;       // V_n = (kn/2) sum_{i != j} delta^2, wall contacts included
+  double vt = 0;       // (kt/2) sum_contacts delta_t^2
+  double kinetic = 0;  // translational + rotational
   std::int64_t grain_contacts = 0;
   std::int64_t wall_contacts = 0;
-  double z = 0;                   // (2 grain_contacts + wall_contacts) / N
-  double pw_bottom = 0, pw_top = 0;          // grains' outward push on each wall / Lx
+  double z = 0;                                // (2 grain_contacts + wall_contacts) / N
+  double pw_bottom = 0, pw_top = 0;            // grains' outward push on each wall / Lx
   double wall_fx_bottom = 0, wall_fx_top = 0;  // x force of the grains on each wall
-  double ly = 0;                  // wall centre-line distance (or box ly)
-  double phi = 0;                 // grain area / (Lx (Ly - wall_diameter))
+  double ly = 0;                               // wall centre-line distance (or box ly)
+  double phi = 0;                              // grain area / (Lx (Ly - wall_diameter))
 };
 
 struct WallState {
-  double y = 0, vy = 0;           // centre line and velocity
-  double x = 0, vx = 0;           // drive offset of the row and its velocity
+  double y = 0, vy = 0;  // centre line and velocity
+  double x = 0, vx = 0;  // drive offset of the row and its velocity
 };
 
 // The x drive of the walls: x_top = +A sin(Omega (t - t_start)), x_bottom = -x_top, with
@@ -95,11 +95,11 @@ struct Drive {
   std::int64_t start_step = 0;
 };
 
-struct ContactRecord {           // one touching pair, for snapshots and angular distributions
-  std::uint32_t i, j;            // stable ids; j >= N marks a wall disk: N + side * Nw + k
-  double nx, ny;                 // n_ij = (r_i - r_j) / r_ij
-  double f_n;                    // normal force (incl. dashpot)
-  double f_t;                    // tangential force along t = (-ny, nx)
+struct ContactRecord {  // one touching pair, for snapshots and angular distributions
+  std::uint32_t i, j;   // stable ids; j >= N marks a wall disk: N + side * Nw + k
+  double nx, ny;        // n_ij = (r_i - r_j) / r_ij
+  double f_n;           // normal force (incl. dashpot)
+  double f_t;           // tangential force along t = (-ny, nx)
 };
 
 class World {
@@ -116,8 +116,8 @@ class World {
 
   // Advances n steps. With `observe`, the last step's force pass measures Observables.
   void Step(std::int64_t n = 1);
-  Observables StepObserved();    // one step; observables of its force pass (state x_n, v_n)
-  Observables Measure() const;   // observables of the current state, without stepping
+  Observables StepObserved();   // one step; observables of its force pass (state x_n, v_n)
+  Observables Measure() const;  // observables of the current state, without stepping
 
   // Contacts of the current state with their forces (allocates; not for the hot loop).
   std::vector<ContactRecord> Contacts() const;
