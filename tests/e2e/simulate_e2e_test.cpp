@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -96,6 +97,36 @@ TEST(SimulateE2E, KilledAndResumedIsBitIdentical) {
   for (const char* s : {"t", "sigma_xy", "sigma_yy", "R", "Ly", "phi", "z", "Vn", "Pw_top"}) {
     const std::string path = std::string("/series/") + s;
     EXPECT_EQ(*a->ReadDataset(path), *b->ReadDataset(path)) << path;
+  }
+}
+
+TEST(SimulateE2E, H5pyAndH5dumpReadTheJobFile) {
+  if (::access("/usr/bin/python3", X_OK) != 0 ||
+      std::system("/usr/bin/python3 -c 'import h5py' 2>/dev/null") != 0) {
+    GTEST_SKIP() << "Debian's python3-h5py is not installed";
+  }
+  Dirs d;
+  std::ofstream(d / "job.json") << kJob;
+  const std::string bin = GRAINSWEEP_BIN;
+  ASSERT_EQ(RunToExit({bin, "simulate", d / "job.json", "--out", d / "out"}, d / "log"), 0);
+  const std::string script = d / "read.py";
+  std::ofstream(script) << "import h5py, json, sys\n"
+                           "f = h5py.File(sys.argv[1], 'r')\n"
+                           "r = json.load(open(sys.argv[2]))\n"
+                           "assert f.attrs['N'] == 256\n"
+                           "assert f['series/sigma_xy'].shape == (5 * 200,)\n"
+                           "assert abs(f['moduli'].attrs['storage_modulus'] - "
+                           "r['storage_modulus']) == 0\n"
+                           "assert f['snapshots/3/contact_nx_ny_fn_ft'].shape[1] == 4\n"
+                           "print('ok')\n";
+  const std::string cmd = "/usr/bin/python3 " + script + " " + (d / "out/job.h5") + " " +
+                          (d / "out/result.json") + " > " + (d / "py.log") + " 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << Slurp(d / "py.log");
+  if (::access("/usr/bin/h5dump", X_OK) == 0) {
+    const std::string dump =
+        "/usr/bin/h5dump -H " + (d / "out/job.h5") + " > " + (d / "dump") + " 2>&1";
+    EXPECT_EQ(std::system(dump.c_str()), 0);
+    EXPECT_NE(Slurp(d / "dump").find("sigma_xy"), std::string::npos);
   }
 }
 
