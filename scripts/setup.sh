@@ -24,7 +24,8 @@ echo "setup: installing ${missing[*]}"
 as_root=()
 if [[ $(id -u) -ne 0 ]]; then as_root=(sudo); fi
 export DEBIAN_FRONTEND=noninteractive
-if ! "${as_root[@]}" apt-get install -y --no-install-recommends "${missing[@]}"; then
+# With recommends, as the machines the suite was validated on (Chromium runs headless with them).
+if ! "${as_root[@]}" apt-get install -y "${missing[@]}"; then
   "${as_root[@]}" apt-get update
-  "${as_root[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
+  "${as_root[@]}" apt-get install -y "${missing[@]}"
 fi
