@@ -5,6 +5,8 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
+
+#include "common/temp_dir.h"
 #include <httplib.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -42,20 +44,9 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "gs-e2e-XXXXXX").string();
-    path_ = mkdtemp(tmpl.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string File(const std::string& name) const { return (fs::path(path_) / name).string(); }
-
- private:
-  std::string path_;
+// A temp dir named gs-e2e-XXXXXX.
+struct TempDir : gs::testing::TempDir {
+  TempDir() : gs::testing::TempDir("gs-e2e") {}
 };
 
 std::string ReadAll(const std::string& path) {

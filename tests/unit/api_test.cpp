@@ -1,6 +1,8 @@
 // The HTTP API in-process on a loopback port, through httplib::Client: every route and the
 // status codes 200/201/400/401/404/409/413/422, pagination and the bearer token.
 #include <gtest/gtest.h>
+
+#include "common/temp_dir.h"
 #include <httplib.h>
 #include <unistd.h>
 
@@ -23,20 +25,9 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "gs-api-XXXXXX").string();
-    path_ = mkdtemp(tmpl.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string File(const std::string& name) const { return (fs::path(path_) / name).string(); }
-
- private:
-  std::string path_;
+// A temp dir named gs-api-XXXXXX.
+struct TempDir : gs::testing::TempDir {
+  TempDir() : gs::testing::TempDir("gs-api") {}
 };
 
 std::string SpecText(const std::string& name, const std::string& gammas = "[1e-5, 1e-4, 1e-3]") {

@@ -3,6 +3,8 @@
 #include "pool/pool.h"
 
 #include <gtest/gtest.h>
+
+#include "common/temp_dir.h"
 #include <unistd.h>
 
 #include <atomic>
@@ -32,20 +34,9 @@ namespace {
 namespace fs = std::filesystem;
 using store::JobState;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "gs-pool-XXXXXX").string();
-    path_ = mkdtemp(tmpl.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string File(const std::string& name) const { return (fs::path(path_) / name).string(); }
-
- private:
-  std::string path_;
+// A temp dir named gs-pool-XXXXXX.
+struct TempDir : gs::testing::TempDir {
+  TempDir() : gs::testing::TempDir("gs-pool") {}
 };
 
 std::string SpecText(const std::string& name, const std::string& pressures,

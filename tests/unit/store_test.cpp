@@ -3,6 +3,8 @@
 #include "store/store.h"
 
 #include <gtest/gtest.h>
+
+#include "common/temp_dir.h"
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/wait.h>
@@ -26,20 +28,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "gs-store-XXXXXX").string();
-    path_ = mkdtemp(tmpl.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string File(const std::string& name) const { return (fs::path(path_) / name).string(); }
-
- private:
-  std::string path_;
+// A temp dir named gs-store-XXXXXX.
+struct TempDir : gs::testing::TempDir {
+  TempDir() : gs::testing::TempDir("gs-store") {}
 };
 
 std::string SpecText(const std::string& name, const std::string& pressures,
