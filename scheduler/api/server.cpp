@@ -1,6 +1,7 @@
 #include "api/server.h"
 
 #include <httplib.h>
+#include <sys/socket.h>
 
 #include <chrono>
 #include <fstream>
@@ -18,6 +19,7 @@ namespace {
 using nlohmann::json;
 
 constexpr const char* kJson = "application/json";
+constexpr int kListenBacklog = 512;
 
 void SendJson(httplib::Response& res, int status, const json& body) {
   res.status = status;
@@ -122,6 +124,7 @@ struct ApiServer::Impl {
   pool::FitCache fit_cache;
   std::thread thread;
   int port = 0;
+  int listen_fd = -1;
 
   Impl(store::Store& s, pool::WorkerPool* p, ApiOptions o)
       : store(s), pool(p), options(std::move(o)) {}
@@ -381,6 +384,15 @@ dem::Status ApiServer::Start() {
   i.server.set_keep_alive_timeout(5);
   i.server.set_read_timeout(10);
   i.server.set_write_timeout(10);
+  // Debian's libcpp-httplib is compiled with a listen backlog of 5: twenty pollers connecting at
+  // once overflow it, the kernel drops SYNs, and clients resend them only after 1 s. The socket
+  // is remembered here and listened on again with a deep backlog once bound. SO_REUSEADDR (not
+  // the library's SO_REUSEPORT) so that a second server on a port in use fails to bind.
+  i.server.set_socket_options([&i](socket_t fd) {
+    int yes = 1;
+    setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+    i.listen_fd = fd;
+  });
   i.Routes();
   if (i.options.port == 0) {
     i.port = i.server.bind_to_any_port(i.options.bind);
@@ -391,6 +403,9 @@ dem::Status ApiServer::Start() {
                                   std::to_string(i.options.port) + " (in use?)");
     }
     i.port = i.options.port;
+  }
+  if (i.listen_fd >= 0 && ::listen(i.listen_fd, kListenBacklog) != 0) {
+    return dem::Status::IOError("cannot listen on " + i.options.bind);
   }
   i.thread = std::thread([&i] { i.server.listen_after_bind(); });
   // cpp-httplib 0.11 has no wait_until_ready(): poll is_running().

@@ -515,6 +515,31 @@ dem::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
       max_attempts);
 }
 
+namespace {
+
+// The job counts and first start of a campaign whose links were all just written (schema 0004).
+dem::Status CountCampaignJobs(Store::Connection& c, std::int64_t campaign_id) {
+  {
+    Stmt clear(c, "DELETE FROM campaign_job_counts WHERE campaign_id = ?");
+    DEM_RETURN_IF_ERROR(clear.Bind(campaign_id).Run());
+  }
+  {
+    Stmt count(
+        c,
+        "INSERT INTO campaign_job_counts (campaign_id, kind, state, n) "
+        "SELECT ?1, j.kind, j.state, COUNT(*) FROM campaign_jobs cj "
+        "JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ?1 GROUP BY j.kind, j.state");
+    DEM_RETURN_IF_ERROR(count.Bind(campaign_id).Run());
+  }
+  Stmt started(c,
+               "UPDATE campaigns SET first_started_at = (SELECT MIN(j.started_at) "
+               "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ?1) "
+               "WHERE id = ?1");
+  return started.Bind(campaign_id).Run();
+}
+
+}  // namespace
+
 dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
                                                        const std::string& spec_canonical,
                                                        const std::string& spec_json,
@@ -631,6 +656,7 @@ dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
       }
     }
     out.jobs_total = static_cast<std::int64_t>(ids.size());
+    DEM_RETURN_IF_ERROR(CountCampaignJobs(c, out.campaign_id));
     return AddEvent(c, now, std::nullopt, out.campaign_id, nullptr, "created",
                     "submitted: " + std::to_string(out.jobs_total) + " jobs, " +
                         std::to_string(out.jobs_new) + " new");

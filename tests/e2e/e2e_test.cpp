@@ -5,8 +5,6 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
-
-#include "common/temp_dir.h"
 #include <httplib.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -30,6 +28,7 @@
 #include <vector>
 
 #include "api/client.h"
+#include "common/temp_dir.h"
 
 #ifndef GRAINSWEEP_BIN
 #error "GRAINSWEEP_BIN must name the grainsweep binary"
@@ -342,11 +341,12 @@ TEST(ServeE2E, KilledTwiceMidRunItFinishesWithBitIdenticalResults) {
   EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM results"), "12");
 }
 
-TEST(ServeE2E, TwentyPollersForTwentySecondsWhileWorkersWriteSeeNoErrors) {
+TEST(ServeE2E, TwentyPollersForAMinuteWhileWorkersWriteSeeNoErrors) {
   TempDir dir;
-  Server server(dir, 2, 100);
+  // 724 jobs of 0.2 s on 2 workers: about 72 s of writes, more than the minute of polling.
+  Server server(dir, 2, 200);
   api::ApiClient client(server.Url());
-  const auto id = SubmitOk(client, SpecText("e2e-load", 60, "[1e-3, 2e-3, 3e-3, 4e-3]"));
+  const auto id = SubmitOk(client, SpecText("e2e-load", 180, "[1e-3, 2e-3, 3e-3, 4e-3]"));
   const std::string campaign = "/api/campaigns/" + std::to_string(id);
   std::atomic<bool> stop{false};
   std::atomic<int> requests{0}, errors{0};
@@ -385,13 +385,15 @@ TEST(ServeE2E, TwentyPollersForTwentySecondsWhileWorkersWriteSeeNoErrors) {
       latencies_ms.insert(latencies_ms.end(), mine.begin(), mine.end());
     });
   }
-  std::this_thread::sleep_for(std::chrono::seconds(20));
+  std::this_thread::sleep_for(std::chrono::seconds(60));
+  json s = GetJson(client, campaign);
   stop = true;
   for (auto& p : pollers) p.join();
-  json s = GetJson(client, campaign);
-  EXPECT_GT(s["jobs"]["done"].get<int>(), 20) << "the workers kept writing during the load";
+  EXPECT_GT(s["jobs"]["done"].get<int>(), 100) << "the workers kept writing during the load";
+  EXPECT_GT(s["jobs"]["pending"].get<int>() + s["jobs"]["running"].get<int>(), 0)
+      << "the workers were still writing when the polling stopped";
   EXPECT_EQ(errors.load(), 0) << first_error;
-  EXPECT_GT(requests.load(), 2000);
+  EXPECT_GT(requests.load(), 6000);
   std::sort(latencies_ms.begin(), latencies_ms.end());
   const double p50 = latencies_ms[latencies_ms.size() / 2];
   const double p99 = latencies_ms[latencies_ms.size() * 99 / 100];

@@ -1,9 +1,11 @@
 // The HTTP API in-process on a loopback port, through httplib::Client: every route and the
 // status codes 200/201/400/401/404/409/413/422, pagination and the bearer token.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
-
-#include "common/temp_dir.h"
 #include <httplib.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -15,6 +17,7 @@
 
 #include "api/client.h"
 #include "api/server.h"
+#include "common/temp_dir.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
 #include "store/store.h"
@@ -338,6 +341,43 @@ TEST_F(ApiTest, ATokenGuardsEveryMutatingRouteAndChangesNothingWithoutIt) {
   ASSERT_TRUE(refused.ok());
   EXPECT_EQ(refused->status, 401);
   EXPECT_NE(ReplyError(*refused).find("401"), std::string::npos);
+}
+
+TEST_F(ApiTest, ASecondServerOnAPortInUseIsRefused) {
+  Start(false);
+  ApiOptions ao;
+  ao.port = server_->port();
+  ApiServer second(*store_, nullptr, ao);
+  dem::Status s = second.Start();
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.ToString().find("in use"), std::string::npos) << s.ToString();
+  EXPECT_EQ(client_->Get("/api/health")->status, 200);
+}
+
+// A burst of new connections fits the listen backlog: with the library's backlog of 5 the kernel
+// drops SYNs and the clients retry only after 1 s. Counted as connections that took over 0.5 s.
+TEST_F(ApiTest, ABurstOfSixtyFourNewConnectionsIsAcceptedAtOnce) {
+  Start(false);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<std::uint16_t>(server_->port()));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  std::vector<int> fds;
+  for (int k = 0; k < 64; ++k) {
+    int fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0);
+    ASSERT_GE(fd, 0);
+    connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr));
+    fds.push_back(fd);
+  }
+  std::vector<pollfd> polls;
+  for (int fd : fds) polls.push_back({fd, POLLOUT, 0});
+  // Connected sockets are writable; a socket whose SYN was dropped stays unwritable for 1 s.
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_GE(poll(polls.data(), polls.size(), 0), 0);
+  int late = 0;
+  for (const pollfd& p : polls) late += (p.revents & POLLOUT) ? 0 : 1;
+  for (int fd : fds) close(fd);
+  EXPECT_EQ(late, 0);
 }
 
 TEST(ApiClient, AnUnreachableServerIsAnIOError) {

@@ -3,8 +3,6 @@
 #include "store/store.h"
 
 #include <gtest/gtest.h>
-
-#include "common/temp_dir.h"
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/wait.h>
@@ -19,6 +17,7 @@
 #include <string>
 #include <thread>
 
+#include "common/temp_dir.h"
 #include "spec/spec.h"
 #include "store/migrations.h"
 #include "store/submit.h"
@@ -306,6 +305,44 @@ TEST(Submit, RejectedSpecLeavesTheDatabaseByteIdentical) {
   ASSERT_FALSE(spec.ok());
   EXPECT_GE(spec.problems.size(), 2u);
   EXPECT_EQ(bytes(), before);
+}
+
+TEST(Submit, ANewCampaignCountsItsSharedJobsInTheirCurrentStates) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  // Campaign a: its preparation done (so started), its one shear job failed for good.
+  auto a = SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5]")), 1);
+  ASSERT_TRUE(a.ok());
+  auto prep = s->ClaimNext("w", 30);
+  ASSERT_TRUE(prep.ok() && prep->has_value());
+  ASSERT_TRUE(s->CompleteJob((*prep)->id, "w", "", {}).ok());
+  auto shear = s->ClaimNext("w", 30);
+  ASSERT_TRUE(shear.ok() && shear->has_value());
+  ASSERT_TRUE(s->FailAttempt((*shear)->id, "w", "blew up").ok());
+  const auto started = s->GetJob((*prep)->id)->started_at;
+  ASSERT_TRUE(started.has_value());
+  // Campaign b shares both: the failed one is requeued, the done one stays done, and b's clock
+  // starts at the shared preparation's start.
+  auto b = SubmitSpec(*s, Spec(SpecText("b", "[1e-3, 2e-3]", "[1e-5, 1e-4]")));
+  ASSERT_TRUE(b.ok());
+  EXPECT_EQ(b->jobs_requeued, 1);
+  auto sb = s->Summarize(b->campaign_id);
+  ASSERT_TRUE(sb.ok());
+  EXPECT_EQ(sb->counts.done, 1);
+  EXPECT_EQ(sb->counts.pending, 5);
+  EXPECT_EQ(sb->counts.failed, 0);
+  EXPECT_EQ(sb->shear_counts.total(), 4);
+  EXPECT_EQ(sb->first_started_at, started);
+  auto sa = s->Summarize(a->campaign_id);
+  ASSERT_TRUE(sa.ok());
+  EXPECT_EQ(sa->counts.done, 1);
+  EXPECT_EQ(sa->counts.pending, 1);
+  EXPECT_EQ(*s->QueryTextForTest("SELECT campaign_id || '|' || kind || '|' || state || '|' || n "
+                                 "FROM campaign_job_counts WHERE n > 0 ORDER BY 1"),
+            *s->QueryTextForTest("SELECT cj.campaign_id || '|' || j.kind || '|' || j.state || "
+                                 "'|' || COUNT(*) FROM campaign_jobs cj JOIN jobs j ON j.id = "
+                                 "cj.job_id GROUP BY cj.campaign_id, j.kind, j.state ORDER BY 1"));
 }
 
 TEST(Jobs, PreparationsFirstThenShearOnlyAfterItsPreparation) {
