@@ -17,15 +17,27 @@ std::uint32_t Crc32(std::string_view data, std::uint32_t crc = 0);
 
 class ByteWriter {
  public:
+  // A struct's padding bytes hold whatever the memory held before; they are written as zeros
+  // so that the same state always gives the same bytes (and the same CRC).
   template <class T>
   void Put(const T& v) {
     static_assert(std::is_trivially_copyable_v<T>);
-    buf_.append(reinterpret_cast<const char*>(&v), sizeof(T));
+    if constexpr (std::is_class_v<T>) {
+      T copy = v;
+      __builtin_clear_padding(&copy);
+      buf_.append(reinterpret_cast<const char*>(&copy), sizeof(T));
+    } else {
+      buf_.append(reinterpret_cast<const char*>(&v), sizeof(T));
+    }
   }
   template <class T>
   void PutVector(const std::vector<T>& v) {
     Put<std::uint64_t>(v.size());
-    if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    if constexpr (std::is_class_v<T>) {
+      for (const T& e : v) Put(e);
+    } else if (!v.empty()) {
+      buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    }
   }
   void PutString(std::string_view s) {
     Put<std::uint64_t>(s.size());

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <utility>
 
@@ -92,6 +93,15 @@ void ApplyOrder(std::vector<T>& v, const std::vector<std::uint32_t>& order,
   scratch.resize(v.size());
   for (std::size_t k = 0; k < order.size(); ++k) scratch[k] = v[order[k]];
   v.swap(scratch);
+}
+
+// v if keep, else +0.0, without a branch.
+double KeepIf(bool keep, double v) {
+  std::uint64_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  bits &= -static_cast<std::uint64_t>(keep);
+  std::memcpy(&v, &bits, sizeof bits);
+  return v;
 }
 
 std::uint64_t PairKey(std::uint32_t a, std::uint32_t b) {
@@ -228,46 +238,67 @@ void World::Impl::Forces(Accum* acc) {
   double* hist = pairs.delta_t.data();
   const Body* bd = body.data();
   Load* ld = load.data();
-  for (std::size_t k = 0; k < np; ++k) {
-    const Body& bi = bd[pi[k]];
-    const Body& bj = bd[pj[k]];
-    const double dx = bi.x - bj.x + imx[k] * lx;
-    const double dy = bi.y - bj.y + imy[k] * ly;
-    const double r2 = dx * dx + dy * dy;
-    const double sr = bi.rad + bj.rad;
-    if (r2 >= sr * sr) {
-      if constexpr (kFriction) hist[k] = 0.0;
-      continue;
+  // Two passes per block of pairs. About 40% of listed pairs do not touch, in no pattern a
+  // branch predictor can hold beyond a few thousand grains (and the pattern changes under
+  // shear and at every rebuild), so the touch test is done without branches first, listing the
+  // touching pairs; the second pass computes their forces in the same order as a plain loop
+  // would, so the bits are those of the plain loop.
+  constexpr std::size_t kBlock = 256;
+  std::uint32_t touching[kBlock];
+  double tdx[kBlock], tdy[kBlock], tr2[kBlock];
+  for (std::size_t k0 = 0; k0 < np; k0 += kBlock) {
+    const std::size_t k1 = std::min(np, k0 + kBlock);
+    std::size_t nt = 0;
+    for (std::size_t k = k0; k < k1; ++k) {
+      const Body& bi = bd[pi[k]];
+      const Body& bj = bd[pj[k]];
+      const double dx = bi.x - bj.x + imx[k] * lx;
+      const double dy = bi.y - bj.y + imy[k] * ly;
+      const double r2 = dx * dx + dy * dy;
+      const double sr = bi.rad + bj.rad;
+      const bool t = r2 < sr * sr;
+      touching[nt] = static_cast<std::uint32_t>(k);
+      tdx[nt] = dx;
+      tdy[nt] = dy;
+      tr2[nt] = r2;
+      nt += t;
+      if constexpr (kFriction) hist[k] = KeepIf(t, hist[k]);
     }
-    const double r = std::sqrt(r2);
-    const double inv_r = 1.0 / r;
-    const double nx = dx * inv_r, ny = dy * inv_r;
-    const double delta = sr - r;
-    const double dvx = bi.vx - bj.vx, dvy = bi.vy - bj.vy;
-    const double fn = law.Normal(delta, dvx * nx + dvy * ny);
-    double ft = 0;
-    Load& li = ld[pi[k]];
-    Load& lj = ld[pj[k]];
-    if constexpr (kFriction) {
-      const double ct = dvy * nx - dvx * ny - (bi.rad * bi.om + bj.rad * bj.om);
-      ft = law.Tangential(fn, ct, &hist[k]);
-      li.tq -= bi.rad * ft;
-      lj.tq -= bj.rad * ft;
-    }
-    const double fxk = fn * nx - ft * ny;
-    const double fyk = fn * ny + ft * nx;
-    li.fx += fxk;
-    li.fy += fyk;
-    lj.fx -= fxk;
-    lj.fy -= fyk;
-    if constexpr (kObserve) {
-      acc->sxx += dx * fxk;
-      acc->syy += dy * fyk;
-      acc->sxy += dx * fyk + dy * fxk;
-      acc->r += dx * fyk - dy * fxk;
-      acc->vn += delta * delta;
-      if constexpr (kFriction) acc->vt += hist[k] * hist[k];
-      ++acc->grain_contacts;
+    for (std::size_t c = 0; c < nt; ++c) {
+      const std::size_t k = touching[c];
+      const Body& bi = bd[pi[k]];
+      const Body& bj = bd[pj[k]];
+      const double dx = tdx[c], dy = tdy[c];
+      const double r = std::sqrt(tr2[c]);
+      const double inv_r = 1.0 / r;
+      const double nx = dx * inv_r, ny = dy * inv_r;
+      const double delta = (bi.rad + bj.rad) - r;
+      const double dvx = bi.vx - bj.vx, dvy = bi.vy - bj.vy;
+      const double fn = law.Normal(delta, dvx * nx + dvy * ny);
+      double ft = 0;
+      Load& li = ld[pi[k]];
+      Load& lj = ld[pj[k]];
+      if constexpr (kFriction) {
+        const double ct = dvy * nx - dvx * ny - (bi.rad * bi.om + bj.rad * bj.om);
+        ft = law.Tangential(fn, ct, &hist[k]);
+        li.tq -= bi.rad * ft;
+        lj.tq -= bj.rad * ft;
+      }
+      const double fxk = fn * nx - ft * ny;
+      const double fyk = fn * ny + ft * nx;
+      li.fx += fxk;
+      li.fy += fyk;
+      lj.fx -= fxk;
+      lj.fy -= fyk;
+      if constexpr (kObserve) {
+        acc->sxx += dx * fxk;
+        acc->syy += dy * fyk;
+        acc->sxy += dx * fyk + dy * fxk;
+        acc->r += dx * fyk - dy * fxk;
+        acc->vn += delta * delta;
+        if constexpr (kFriction) acc->vt += hist[k] * hist[k];
+        ++acc->grain_contacts;
+      }
     }
   }
 }

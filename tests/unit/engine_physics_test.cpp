@@ -101,6 +101,8 @@ TEST(Walls, StressIdentityAndPressureBalance) {
   d.omega = 2 * M_PI * 1e-3;
   d.start_step = w->step_count();
   w->SetDrive(d);
+  auto unobserved = World::Load(w->Save());
+  ASSERT_TRUE(unobserved.ok());
   double worst = 0;
   for (int s = 0; s < 3000; ++s) {
     const auto before = w->ParticlesById();
@@ -116,6 +118,9 @@ TEST(Walls, StressIdentityAndPressureBalance) {
     worst = std::max(worst, std::abs(-o.sigma_yy - rhs) / std::abs(o.sigma_yy));
   }
   EXPECT_LT(worst, 1e-9);
+  // Observing a step does not change it: the same bits as 3000 plain steps.
+  unobserved->Step(3000);
+  EXPECT_EQ(unobserved->Save(), w->Save());
 }
 
 TEST(Preparation, ReachesFullSizeAndJamsUnderPressure) {

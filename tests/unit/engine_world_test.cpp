@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <new>
 #include <set>
 #include <utility>
 
@@ -156,6 +158,53 @@ TEST(Determinism, SameInputsSameBits) {
   ASSERT_TRUE(a.ok() && b.ok());
   a->Step(2000);
   b->Step(2000);
+  EXPECT_EQ(a->Save(), b->Save());
+}
+
+TEST(Determinism, ObservedAndUnobservedStepsGiveTheSameBits) {
+  ContactParams c;
+  c.mu = 0.3;  // low enough that some contacts slide
+  auto w = MakePeriodicPacking(400, 0.86, 9, c);
+  ASSERT_TRUE(w.ok());
+  auto ps = w->ParticlesById();
+  for (int k = 0; k < static_cast<int>(ps.size()); ++k) {
+    ps[k].vx = 0.05 * std::sin(0.91 * k);
+    ps[k].omega = 0.05 * std::cos(1.3 * k);
+  }
+  auto a = World::Create(w->params(), ps);
+  auto b = World::Create(w->params(), ps);
+  ASSERT_TRUE(a.ok() && b.ok());
+  for (int s = 0; s < 3000; ++s) (void)a->StepObserved();
+  b->Step(3000);
+  EXPECT_EQ(a->Save(), b->Save());
+  EXPECT_GT(a->neighbor_rebuilds(), 1);
+}
+
+// Snapshot bytes do not depend on what the padding of the parameter structs held.
+TEST(Snapshot, BytesDoNotDependOnPaddingGarbage) {
+  ContactParams c;
+  auto clean = MakePeriodicPacking(64, 0.8, 4, c);
+  ASSERT_TRUE(clean.ok());
+  alignas(WorldParams) unsigned char raw[sizeof(WorldParams)];
+  std::memset(raw, 0xA5, sizeof raw);
+  auto* dirty = new (raw) WorldParams;
+  const WorldParams& p = clean->params();
+  dirty->contact = p.contact;
+  dirty->dt = p.dt;
+  dirty->skin = p.skin;
+  dirty->lx = p.lx;
+  dirty->ly = p.ly;
+  dirty->periodic_x = p.periodic_x;
+  dirty->periodic_y = p.periodic_y;
+  dirty->walls = p.walls;
+  dirty->wall_disks = p.wall_disks;
+  dirty->wall_diameter = p.wall_diameter;
+  dirty->wall_mass = p.wall_mass;
+  dirty->wall_damping = p.wall_damping;
+  dirty->pressure = p.pressure;
+  auto a = World::Create(p, clean->ParticlesById());
+  auto b = World::Create(*dirty, clean->ParticlesById());
+  ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(a->Save(), b->Save());
 }
 
