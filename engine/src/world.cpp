@@ -19,6 +19,15 @@ constexpr std::uint32_t kNoDisk = 0xffffffffu;
 struct Accum {
   double sxx = 0, sxy = 0, syy = 0, r = 0, vn = 0, vt = 0;
   std::int64_t grain_contacts = 0, wall_contacts = 0;
+
+  // One contact's share of the stress sums: branch (dx, dy), force (fx, fy), overlap.
+  void AddContact(double dx, double dy, double fx, double fy, double delta) {
+    sxx += dx * fx;
+    syy += dy * fy;
+    sxy += dx * fy + dy * fx;
+    r += dx * fy - dy * fx;
+    vn += delta * delta;
+  }
 };
 
 }  // namespace
@@ -291,11 +300,7 @@ void World::Impl::Forces(Accum* acc) {
       lj.fx -= fxk;
       lj.fy -= fyk;
       if constexpr (kObserve) {
-        acc->sxx += dx * fxk;
-        acc->syy += dy * fyk;
-        acc->sxy += dx * fyk + dy * fxk;
-        acc->r += dx * fyk - dy * fxk;
-        acc->vn += delta * delta;
+        acc->AddContact(dx, dy, fxk, fyk, delta);
         if constexpr (kFriction) acc->vt += hist[k] * hist[k];
         ++acc->grain_contacts;
       }
@@ -355,11 +360,7 @@ void World::Impl::WallForces(int side, Accum* acc) {
       wfx -= fxk;
       wfy -= fyk;
       if constexpr (kObserve) {
-        acc->sxx += dx * fxk;
-        acc->syy += dy * fyk;
-        acc->sxy += dx * fyk + dy * fxk;
-        acc->r += dx * fyk - dy * fxk;
-        acc->vn += delta * delta;
+        acc->AddContact(dx, dy, fxk, fyk, delta);
         ++acc->wall_contacts;
       }
     }
