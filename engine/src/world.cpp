@@ -32,6 +32,49 @@ struct Accum {
 
 }  // namespace
 
+// The tangential springs of a pair list, bucketed by the smaller stable id of each pair, so
+// that a rebuilt list finds its pairs' springs in O(1) each (a grain has a handful of contacts).
+class SpringsById {
+ public:
+  void Collect(const PairList& pairs, const std::vector<std::uint32_t>& id) {
+    start_.assign(id.size() + 1, 0);
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+      if (pairs.delta_t[k] != 0.0) ++start_[Low(id[pairs.i[k]], id[pairs.j[k]]) + 1];
+    }
+    for (std::size_t a = 0; a < id.size(); ++a) start_[a + 1] += start_[a];
+    other_.resize(start_.back());
+    spring_.resize(start_.back());
+    fill_.assign(start_.begin(), start_.end() - 1);
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+      if (pairs.delta_t[k] == 0.0) continue;
+      const std::uint32_t a = id[pairs.i[k]], b = id[pairs.j[k]];
+      const std::uint32_t q = fill_[Low(a, b)]++;
+      other_[q] = std::max(a, b);
+      spring_[q] = pairs.delta_t[k];
+    }
+  }
+  // The spring of the pair (a, b), 0 if it had none.
+  double Find(std::uint32_t a, std::uint32_t b) const {
+    const std::uint32_t lo = Low(a, b), hi = std::max(a, b);
+    for (std::uint32_t q = start_[lo]; q < start_[lo + 1]; ++q) {
+      if (other_[q] == hi) return spring_[q];
+    }
+    return 0.0;
+  }
+  // Empties the buckets (keeping their memory), so that copies of a world stay cheap.
+  void Clear() {
+    start_.clear();
+    other_.clear();
+    spring_.clear();
+    fill_.clear();
+  }
+
+ private:
+  static std::uint32_t Low(std::uint32_t a, std::uint32_t b) { return std::min(a, b); }
+  std::vector<std::uint32_t> start_, other_, fill_;
+  std::vector<double> spring_;
+};
+
 struct World::Impl {
   WorldParams p;
   // Particle state, slot order (re-sorted by cell at every neighbour rebuild).
@@ -67,6 +110,7 @@ struct World::Impl {
   double time = 0;
   double grain_area = 0;
   NeighborBuilder builder;
+  SpringsById springs;
   std::vector<std::uint32_t> order_scratch;
   std::vector<double> permute_scratch;
 
@@ -113,11 +157,6 @@ double KeepIf(bool keep, double v) {
   return v;
 }
 
-std::uint64_t PairKey(std::uint32_t a, std::uint32_t b) {
-  if (a > b) std::swap(a, b);
-  return (static_cast<std::uint64_t>(a) << 32) | b;
-}
-
 }  // namespace
 
 void World::Impl::Permute(const std::vector<std::uint32_t>& order) {
@@ -131,13 +170,7 @@ void World::Impl::Permute(const std::vector<std::uint32_t>& order) {
 
 void World::Impl::Rebuild() {
   // History of touching pairs, keyed by stable ids so it survives the re-sort.
-  std::vector<std::pair<std::uint64_t, double>> old;
-  old.reserve(pairs.size() / 2);
-  for (std::size_t k = 0; k < pairs.size(); ++k) {
-    if (pairs.delta_t[k] != 0.0)
-      old.emplace_back(PairKey(id[pairs.i[k]], id[pairs.j[k]]), pairs.delta_t[k]);
-  }
-  std::sort(old.begin(), old.end());
+  springs.Collect(pairs, id);
   struct WallHist {
     std::uint64_t key;  // side, id
     std::uint32_t disk;
@@ -182,10 +215,9 @@ void World::Impl::Rebuild() {
   extract();
   builder.Build(sx, sy, srad, p.skin, box(), &pairs);
   for (std::size_t k = 0; k < pairs.size(); ++k) {
-    const std::uint64_t key = PairKey(id[pairs.i[k]], id[pairs.j[k]]);
-    auto it = std::lower_bound(old.begin(), old.end(), std::make_pair(key, -HUGE_VAL));
-    if (it != old.end() && it->first == key) pairs.delta_t[k] = it->second;
+    pairs.delta_t[k] = springs.Find(id[pairs.i[k]], id[pairs.j[k]]);
   }
+  springs.Clear();
 
   if (has_walls()) {
     const double reach = wall_radius() + p.skin;
