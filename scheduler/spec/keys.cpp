@@ -102,8 +102,46 @@ std::string CanonicalDump(const json& canonical) {
   return out;
 }
 
+CanonicalProtocolText CanonicalProtocolOf(const dem::JobParams& job) {
+  const Protocol p = ProtocolOf(job);
+  return {CanonicalDump(FieldsToJson(spec_internal::kPreparationFields, p)),
+          CanonicalDump(FieldsToJson(spec_internal::kShearFields, p))};
+}
+
+std::string CanonicalJobText(const dem::JobParams& job, const CanonicalProtocolText& protocol) {
+  // CanonicalDump(CanonicalJob(job)) written out: its keys in sorted order, the point's numbers
+  // as Dump writes them, the protocol's objects as given.
+  static const std::string engine = json(dem::kEngineVersion).dump();
+  std::string out;
+  out.reserve(96 + protocol.preparation.size() + protocol.shear.size());
+  out += "{\"N\":";
+  out += std::to_string(job.N);
+  out += ",\"engine\":";
+  out += engine;
+  out += ",\"gamma0_eff\":";
+  DumpNumber(job.gamma0_eff, out);
+  out += ",\"mu\":";
+  DumpNumber(job.mu, out);
+  out += ",\"omega_hat_over_2pi\":";
+  DumpNumber(job.omega_hat_over_2pi, out);
+  out += ",\"preparation\":";
+  out += protocol.preparation;
+  out += ",\"pressure_hat\":";
+  DumpNumber(job.pressure_hat, out);
+  out += ",\"seed\":";
+  out += std::to_string(job.seed);
+  out += ",\"shear\":";
+  out += protocol.shear;
+  out += '}';
+  return out;
+}
+
+std::string JobKey(const dem::JobParams& job, const CanonicalProtocolText& protocol) {
+  return Sha256Hex(CanonicalJobText(job, protocol));
+}
+
 std::string JobKey(const dem::JobParams& job) {
-  return Sha256Hex(CanonicalDump(CanonicalJob(job)));
+  return JobKey(job, CanonicalProtocolOf(job));
 }
 
 std::string PrepKey(const dem::JobParams& job) {

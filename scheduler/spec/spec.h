@@ -114,6 +114,16 @@ std::string CanonicalDump(const nlohmann::json& canonical);
 std::string JobKey(const dem::JobParams& job);
 std::string PrepKey(const dem::JobParams& job);
 
+// The canonical text of a job's "preparation" and "shear" objects: the same for every job of
+// one protocol, so a large grid computes it once and its keys cost a hash each.
+struct CanonicalProtocolText {
+  std::string preparation, shear;
+};
+CanonicalProtocolText CanonicalProtocolOf(const dem::JobParams& job);
+// CanonicalDump(CanonicalJob(job)), given CanonicalProtocolOf(job); and its key.
+std::string CanonicalJobText(const dem::JobParams& job, const CanonicalProtocolText& protocol);
+std::string JobKey(const dem::JobParams& job, const CanonicalProtocolText& protocol);
+
 // The job as the flat JSON job spec, every protocol field written out (round-trips through
 // ParseJobSpec).
 nlohmann::json JobToJson(const dem::JobParams& job);

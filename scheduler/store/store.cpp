@@ -324,6 +324,11 @@ struct Store::Impl {
   static dem::Result<std::unique_ptr<Connection>> OpenConnection(const std::string& path,
                                                                  const StoreOptions& options,
                                                                  bool writer) {
+    // SQLite's allocation statistics take a global mutex on every malloc; nothing reads them.
+    // Has an effect only before SQLite's first use in the process (later it is refused,
+    // harmlessly).
+    static std::once_flag no_memstatus;
+    std::call_once(no_memstatus, [] { sqlite3_config(SQLITE_CONFIG_MEMSTATUS, 0); });
     sqlite3* db = nullptr;
     int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX | (writer ? SQLITE_OPEN_CREATE : 0);
     int rc = sqlite3_open_v2(path.c_str(), &db, flags, nullptr);

@@ -63,9 +63,10 @@ std::string ProtocolJson(const dem::JobParams& p) {
   return spec.dump();
 }
 
-// Per-thread memo of the keys that many jobs share.
+// Per-thread memo of the keys and texts that many jobs share.
 struct Memo {
   std::unordered_map<std::string, std::string> prep_keys, protocols;
+  std::unordered_map<std::string, CanonicalProtocolText> canonical;
 };
 
 void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out, std::size_t begin,
@@ -74,11 +75,14 @@ void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out
     const dem::JobParams& p = shear[i];
     NewJob& job = out[i - begin];
     job.kind = JobKind::kShear;
-    job.key = JobKey(p);
+    const std::string protocol_memo = ProtocolMemoKey(p);
+    auto [canonical, canonical_added] = memo.canonical.try_emplace(protocol_memo);
+    if (canonical_added) canonical->second = CanonicalProtocolOf(p);
+    job.key = JobKey(p, canonical->second);
     auto [prep, prep_added] = memo.prep_keys.try_emplace(PrepMemoKey(p));
     if (prep_added) prep->second = PrepKey(p);
     job.prep_key = prep->second;
-    auto [proto, proto_added] = memo.protocols.try_emplace(ProtocolMemoKey(p));
+    auto [proto, proto_added] = memo.protocols.try_emplace(protocol_memo);
     if (proto_added) proto->second = ProtocolJson(p);
     job.protocol_json = proto->second;
     job.point = {p.N,          static_cast<std::int64_t>(p.seed),

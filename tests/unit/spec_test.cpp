@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "dem/version.h"
+#include "spec/sha256.h"
 
 namespace gs {
 namespace {
@@ -655,6 +656,56 @@ TEST(Keys, EveryResultChangingFieldChangesTheJobKey) {
   std::set<std::string> all_leaves;
   for (const auto& [k, v] : leaves) all_leaves.insert(k);
   EXPECT_EQ(covered, all_leaves);
+}
+
+// Keys of stored campaigns must never drift: a change of the canonical form is a change of
+// every job's identity. These are the keys of the first release.
+TEST(Keys, AreStableAcrossReleases) {
+  const dem::JobParams base;
+  EXPECT_EQ(JobKey(base), "10cb46c34c5768a2e508c5c40199d9cfc0167b1efe3ccd602d084a1cd767f41f");
+  EXPECT_EQ(PrepKey(base), "90701dacd5f878f0718680993b5c3233f41414b2c2f7e9a5dfc199e16b21742f");
+  dem::JobParams b;
+  b.N = 4000;
+  b.seed = 18446744073709551615ull;
+  b.mu = 0.01;
+  b.pressure_hat = 2e-5;
+  b.gamma0_eff = 1.0 / 3.0;
+  b.omega_hat_over_2pi = 1e-4;
+  b.prep.mu_growth = 0.1;
+  b.prep.dt = 0.025;
+  b.shear.snapshots = 0;
+  b.shear.cycles_average = 7;
+  EXPECT_EQ(JobKey(b), "3344ba743241c1cbd218b2044f5fbc35701f16740b2370488a932f0bb0b7d6dc");
+  EXPECT_EQ(PrepKey(b), "a0b729c2ea370a3f39f86e43ff535b9e570fec988e5aba376a7b9daae518799d");
+}
+
+// The text a key hashes, written out field by field for speed, is the canonical JSON's dump.
+TEST(Keys, CanonicalTextIsTheDumpOfTheCanonicalJob) {
+  std::vector<dem::JobParams> jobs;
+  const dem::JobParams base;
+  jobs.push_back(base);
+  std::vector<Mutation> all = PreparationMutations();
+  for (auto& m : ShearOnlyMutations()) all.push_back(m);
+  for (const Mutation& m : all) {
+    dem::JobParams changed = base;
+    m.apply(changed);
+    jobs.push_back(changed);
+  }
+  for (double v : {0.0, -0.0, 1e-300, 0.1, 1.0 / 3.0, 123456789.0, 5e-324}) {
+    dem::JobParams j = base;
+    j.mu = v;
+    j.gamma0_eff = v;
+    j.pressure_hat = v;
+    j.omega_hat_over_2pi = v;
+    j.seed = static_cast<std::uint64_t>(v * 1e3) + 18446744073709551000ull;
+    j.N = 4 * static_cast<int>(1 + v);
+    jobs.push_back(j);
+  }
+  for (const dem::JobParams& j : jobs) {
+    const std::string text = CanonicalJobText(j, CanonicalProtocolOf(j));
+    EXPECT_EQ(text, CanonicalDump(CanonicalJob(j)));
+    EXPECT_EQ(JobKey(j), Sha256Hex(text));
+  }
 }
 
 TEST(Keys, PrepKeyIgnoresEverythingOfTheShear) {
