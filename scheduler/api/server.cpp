@@ -344,6 +344,18 @@ void ApiServer::Impl::Routes() {
   server.Get("/", page);
   server.Get("/index.html", page);
 
+  // cpp-httplib reads a POST without Content-Length or chunks (what `curl -X POST URL` sends)
+  // until the read timeout and then refuses it; this runs before that read and says what to
+  // send instead, at once.
+  server.set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
+    if (req.method == "POST" && !req.has_header("Content-Length") &&
+        !req.has_header("Transfer-Encoding")) {
+      SendError(res, 411,
+                "a POST needs a Content-Length header, 0 for no body (curl -X POST -d '' URL)");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
   // JSON for every error without a body of its own: unknown routes (404), 413, ...
   server.set_error_handler(
       httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {

@@ -380,6 +380,34 @@ TEST_F(ApiTest, ABurstOfSixtyFourNewConnectionsIsAcceptedAtOnce) {
   EXPECT_EQ(late, 0);
 }
 
+// `curl -X POST URL` sends no Content-Length. The library alone would wait for a body until its
+// read timeout and answer a bare 400; the server answers 411 at once, saying what to send.
+TEST_F(ApiTest, APostWithoutContentLengthIs411SayingWhatToSend) {
+  Start(false);
+  const auto id = SubmitOk(R"({"name": "cl", "grid": {"pressure_hat": [1e-3], "gamma0_eff": [1e-5],
+      "omega_hat_over_2pi": [1e-3], "mu": [1.0]}, "system": {"N": 64, "seeds": [1]}})");
+  int fd = socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<std::uint16_t>(server_->port()));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)), 0);
+  const std::string request = "POST /api/campaigns/" + std::to_string(id) +
+                              "/cancel HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+  ASSERT_EQ(write(fd, request.data(), request.size()), static_cast<ssize_t>(request.size()));
+  std::string reply;
+  char buf[4096];
+  for (ssize_t n; (n = read(fd, buf, sizeof buf)) > 0;)
+    reply.append(buf, static_cast<std::size_t>(n));
+  close(fd);
+  EXPECT_EQ(reply.rfind("HTTP/1.1 411", 0), 0u) << reply;
+  EXPECT_NE(reply.find("Content-Length header, 0 for no body"), std::string::npos) << reply;
+  // Nothing was cancelled.
+  EXPECT_EQ(Body(client_->Get(("/api/campaigns/" + std::to_string(id)).c_str()))["cancelled"],
+            false);
+}
+
 TEST(ApiClient, AnUnreachableServerIsAnIOError) {
   ApiClient client("http://127.0.0.1:1");
   auto r = client.Get("/api/health");
