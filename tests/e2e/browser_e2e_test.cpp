@@ -7,8 +7,6 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
-
-#include "common/temp_dir.h"
 #include <httplib.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -29,6 +27,9 @@
 #include <thread>
 #include <vector>
 
+#include "common/process.h"
+#include "common/temp_dir.h"
+
 #ifndef GRAINSWEEP_BIN
 #error "GRAINSWEEP_BIN must name the grainsweep binary"
 #endif
@@ -36,14 +37,15 @@
 #error "GS_EXAMPLES_DIR must name the examples directory"
 #endif
 
-extern char** environ;
-
 namespace gs::e2e {
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
+using gs::testing::FreePort;
+using gs::testing::Process;
+using gs::testing::ReadFile;
 
 constexpr const char* kChromium = "/usr/bin/chromium";
 
@@ -52,107 +54,14 @@ struct TempDir : gs::testing::TempDir {
   TempDir() : gs::testing::TempDir("gs-browser-e2e") {}
 };
 
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// A child process in its own process group (Chromium forks helpers), stdout and stderr in files.
-// Killed, with its group, when destroyed before it exited.
-class Process {
- public:
-  Process(std::vector<std::string> args, const std::vector<std::string>& env,
-          const std::string& out, const std::string& err) {
-    std::vector<std::string> envs;
-    for (char** e = environ; *e; ++e) envs.emplace_back(*e);
-    for (const auto& e : env) envs.push_back(e);
-    pid_ = fork();
-    if (pid_ == 0) {
-      setpgid(0, 0);
-      const int o = open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      const int e = open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      const int in = open("/dev/null", O_RDONLY);
-      dup2(o, 1);
-      dup2(e, 2);
-      dup2(in, 0);
-      std::vector<char*> argv, envp;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      for (auto& v : envs) envp.push_back(v.data());
-      envp.push_back(nullptr);
-      execve(argv[0], argv.data(), envp.data());
-      _exit(127);
-    }
-    if (pid_ > 0) setpgid(pid_, pid_);
-  }
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-  ~Process() {
-    if (pid_ > 0 && !exited_) {
-      kill(-pid_, SIGKILL);
-      Wait();
-    }
-  }
-  void Signal(int sig) { kill(pid_, sig); }
-  // Exit status, or 128 + signal.
-  int Wait() {
-    if (exited_) return status_;
-    int st = 0;
-    waitpid(pid_, &st, 0);
-    Reaped(st);
-    return status_;
-  }
-  // Waits up to `seconds`; on timeout kills the process group and returns -1.
-  int WaitOrKill(double seconds) {
-    const auto until = Clock::now() + std::chrono::duration<double>(seconds);
-    while (Clock::now() < until) {
-      int st = 0;
-      if (waitpid(pid_, &st, WNOHANG) == pid_) {
-        Reaped(st);
-        kill(-pid_, SIGKILL);  // helpers left behind in the group, if any
-        return status_;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    kill(-pid_, SIGKILL);
-    Wait();
-    return -1;
-  }
-
- private:
-  void Reaped(int st) {
-    exited_ = true;
-    status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-  }
-  pid_t pid_ = -1;
-  bool exited_ = false;
-  int status_ = -1;
-};
-
-int FreePort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = 0;
-  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-  socklen_t len = sizeof addr;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  const int port = ntohs(addr.sin_port);
-  close(fd);
-  return port;
-}
-
 // `grainsweep serve` on a free loopback port with the fake runner.
 class Server {
  public:
   Server(const TempDir& dir, int workers, int fake_ms) : port_(FreePort()) {
     process_ = std::make_unique<Process>(
         std::vector<std::string>{GRAINSWEEP_BIN, "serve", "--db", dir.File("db"), "--data",
-                                 dir.File("data"), "--workers", std::to_string(workers),
-                                 "--port", std::to_string(port_)},
+                                 dir.File("data"), "--workers", std::to_string(workers), "--port",
+                                 std::to_string(port_)},
         std::vector<std::string>{"GRAINSWEEP_FAKE_RUNNER=1",
                                  "GRAINSWEEP_FAKE_RUNNER_MS=" + std::to_string(fake_ms)},
         dir.File("serve.out"), dir.File("serve.err"));
@@ -166,7 +75,7 @@ class Server {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    ADD_FAILURE() << "the server did not come up: " << ReadAll(dir.File("serve.err"));
+    ADD_FAILURE() << "the server did not come up: " << ReadFile(dir.File("serve.err"));
   }
   bool up() const { return up_; }
   int port() const { return port_; }
@@ -231,8 +140,8 @@ class Browser {
       Process p(args, {}, dir_.File("chromium-" + n + ".out"), dir_.File("chromium-" + n + ".err"));
       page.status = p.WaitOrKill(90);
     }
-    page.dom = ReadAll(dir_.File("chromium-" + n + ".out"));
-    page.log = ReadAll(dir_.File("chromium-" + n + ".err"));
+    page.dom = ReadFile(dir_.File("chromium-" + n + ".out"));
+    page.log = ReadFile(dir_.File("chromium-" + n + ".err"));
     std::error_code ec;
     fs::remove_all(profile, ec);
     return page;
@@ -325,7 +234,7 @@ TEST_F(BrowserE2E, PageShowsCampaignProgressJobsAndFits) {
   httplib::Client http("127.0.0.1", server.port());
   http.set_read_timeout(30, 0);
 
-  const std::string spec = ReadAll(std::string(GS_EXAMPLES_DIR) + "/quick.json");
+  const std::string spec = ReadFile(std::string(GS_EXAMPLES_DIR) + "/quick.json");
   ASSERT_TRUE(Has(spec, "\"quick-mu1\"")) << "examples/quick.json changed";
   auto posted = http.Post("/api/campaigns", spec, "application/json");
   ASSERT_TRUE(posted) << httplib::to_string(posted.error());
@@ -364,9 +273,8 @@ TEST_F(BrowserE2E, PageShowsCampaignProgressJobsAndFits) {
 
   // The campaign's view (#campaign=ID): title, a full first page of jobs, and the pager.
   const std::string detail_url = server.Url("/#campaign=" + ids);
-  Page detail = browser.PollDom(detail_url, [&](const Page& p) {
-    return Count(TableBody(p.dom, "jobs"), "<tr>") > 0;
-  });
+  Page detail = browser.PollDom(
+      detail_url, [&](const Page& p) { return Count(TableBody(p.dom, "jobs"), "<tr>") > 0; });
   ExpectHealthy(detail, "campaign view");
   {
     EXPECT_FALSE(Has(detail.dom, "<div id=\"detail\" hidden")) << "the detail stays hidden";
@@ -417,8 +325,7 @@ TEST_F(BrowserE2E, PageShowsCampaignProgressJobsAndFits) {
     return Count(fit_rows, "<tr>") == fits.size();
   };
   Page finished = browser.PollDom(detail_url, [&](const Page& p) {
-    return Has(TableBody(p.dom, "campaigns"), done_counts) &&
-           shows_fits(TableBody(p.dom, "fits"));
+    return Has(TableBody(p.dom, "campaigns"), done_counts) && shows_fits(TableBody(p.dom, "fits"));
   });
   ExpectHealthy(finished, "finished campaign");
   {
@@ -432,7 +339,8 @@ TEST_F(BrowserE2E, PageShowsCampaignProgressJobsAndFits) {
     for (const auto& f : fits) {
       const std::string status = f.value("status", "");
       EXPECT_TRUE(known.contains(status)) << f.dump();
-      EXPECT_TRUE(Has(fit_rows, "<td>" + status + "</td>")) << status << " not shown:\n" << fit_rows;
+      EXPECT_TRUE(Has(fit_rows, "<td>" + status + "</td>")) << status << " not shown:\n"
+                                                            << fit_rows;
     }
   }
 
@@ -441,7 +349,7 @@ TEST_F(BrowserE2E, PageShowsCampaignProgressJobsAndFits) {
   Page shot = browser.Run(detail_url, "--screenshot=" + png);
   EXPECT_EQ(shot.status, 0) << shot.log;
   EXPECT_EQ(PageErrors(shot), "");
-  const std::string image = ReadAll(png);
+  const std::string image = ReadFile(png);
   ASSERT_GT(image.size(), 2000u) << shot.log;
   EXPECT_EQ(image.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
   if (const char* keep = std::getenv("GS_BROWSER_E2E_SCREENSHOT")) {

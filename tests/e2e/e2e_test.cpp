@@ -28,13 +28,12 @@
 #include <vector>
 
 #include "api/client.h"
+#include "common/process.h"
 #include "common/temp_dir.h"
 
 #ifndef GRAINSWEEP_BIN
 #error "GRAINSWEEP_BIN must name the grainsweep binary"
 #endif
-
-extern char** environ;
 
 namespace gs::e2e {
 namespace {
@@ -42,104 +41,25 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
+using gs::testing::FreePort;
+using gs::testing::ReadFile;
+using gs::testing::WriteFile;
+
+// The grainsweep binary run with `args`.
+struct Grainsweep : gs::testing::Process {
+  Grainsweep(std::vector<std::string> args, const std::vector<std::string>& env, std::string out,
+             std::string err)
+      : gs::testing::Process(WithProgram(std::move(args)), env, std::move(out), std::move(err)) {}
+  static std::vector<std::string> WithProgram(std::vector<std::string> args) {
+    args.insert(args.begin(), GRAINSWEEP_BIN);
+    return args;
+  }
+};
 
 // A temp dir named gs-e2e-XXXXXX.
 struct TempDir : gs::testing::TempDir {
   TempDir() : gs::testing::TempDir("gs-e2e") {}
 };
-
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void WriteFile(const std::string& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
-}
-
-// A child process with stdout and stderr in files.
-class Process {
- public:
-  Process(std::vector<std::string> args, std::vector<std::string> env, std::string out,
-          std::string err)
-      : out_(std::move(out)), err_(std::move(err)) {
-    std::vector<std::string> envs;
-    for (char** e = environ; *e; ++e) envs.emplace_back(*e);
-    for (auto& e : env) envs.push_back(e);
-    args.insert(args.begin(), GRAINSWEEP_BIN);
-    pid_ = fork();
-    if (pid_ == 0) {
-      int o = open(out_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-      int e = open(err_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-      int in = open("/dev/null", O_RDONLY);
-      dup2(o, 1);
-      dup2(e, 2);
-      dup2(in, 0);
-      std::vector<char*> argv, envp;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      for (auto& v : envs) envp.push_back(v.data());
-      envp.push_back(nullptr);
-      execve(argv[0], argv.data(), envp.data());
-      _exit(127);
-    }
-  }
-  ~Process() {
-    if (pid_ > 0 && !exited_) {
-      kill(pid_, SIGKILL);
-      Wait();
-    }
-  }
-  void Signal(int sig) { kill(pid_, sig); }
-  // Exit status, or 128 + signal.
-  int Wait() {
-    if (exited_) return status_;
-    int st = 0;
-    waitpid(pid_, &st, 0);
-    exited_ = true;
-    status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    return status_;
-  }
-  bool WaitFor(double seconds, int& status) {
-    auto until = Clock::now() + std::chrono::duration<double>(seconds);
-    while (Clock::now() < until) {
-      int st = 0;
-      pid_t r = waitpid(pid_, &st, WNOHANG);
-      if (r == pid_) {
-        exited_ = true;
-        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-        status = status_;
-        return true;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return false;
-  }
-  std::string Stdout() const { return ReadAll(out_); }
-  std::string Stderr() const { return ReadAll(err_); }
-
- private:
-  std::string out_, err_;
-  pid_t pid_ = -1;
-  bool exited_ = false;
-  int status_ = -1;
-};
-
-int FreePort() {
-  int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = 0;
-  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-  socklen_t len = sizeof addr;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  int port = ntohs(addr.sin_port);
-  close(fd);
-  return port;
-}
 
 std::string SpecText(const std::string& name, int amplitudes = 6,
                      const std::string& pressures = "[1e-3, 2e-3]") {
@@ -172,7 +92,7 @@ class Server {
       args.push_back("--token-file");
       args.push_back(token_file_);
     }
-    process_ = std::make_unique<Process>(
+    process_ = std::make_unique<Grainsweep>(
         args,
         std::vector<std::string>{"GRAINSWEEP_FAKE_RUNNER=1",
                                  "GRAINSWEEP_FAKE_RUNNER_MS=" + std::to_string(fake_ms_)},
@@ -184,7 +104,7 @@ class Server {
       if (r.ok() && r->status == 200) return;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    ADD_FAILURE() << "the server did not come up: " << ReadAll(dir_.File("serve.err"));
+    ADD_FAILURE() << "the server did not come up: " << ReadFile(dir_.File("serve.err"));
   }
   void Kill9() {
     process_->Signal(SIGKILL);
@@ -202,7 +122,7 @@ class Server {
   int workers_, fake_ms_;
   std::string token_file_;
   int port_ = 0;
-  std::unique_ptr<Process> process_;
+  std::unique_ptr<Grainsweep> process_;
 };
 
 json GetJson(api::ApiClient& c, const std::string& path) {
@@ -438,7 +358,7 @@ TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumes) {
   const std::vector<std::string> env = {"GRAINSWEEP_FAKE_RUNNER=1",
                                         "GRAINSWEEP_FAKE_RUNNER_MS=400"};
   {
-    Process run(args, env, dir.File("run1.out"), dir.File("run1.err"));
+    Grainsweep run(args, env, dir.File("run1.out"), dir.File("run1.err"));
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
     run.Signal(SIGINT);
     int status = -1;
@@ -449,7 +369,7 @@ TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumes) {
   EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs WHERE state = 'running'"), "0");
   EXPECT_NE(Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs WHERE state = 'done'"), "14");
   {
-    Process run(args, env, dir.File("run2.out"), dir.File("run2.err"));
+    Grainsweep run(args, env, dir.File("run2.out"), dir.File("run2.err"));
     int status = -1;
     ASSERT_TRUE(run.WaitFor(60, status));
     EXPECT_EQ(status, 0) << run.Stderr();
@@ -460,15 +380,15 @@ TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumes) {
   EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM campaigns"), "1");
   // status and fits read the same database.
   {
-    Process status({"status", "--db", dir.File("db"), "--json"}, {}, dir.File("st.out"),
-                   dir.File("st.err"));
+    Grainsweep status({"status", "--db", dir.File("db"), "--json"}, {}, dir.File("st.out"),
+                      dir.File("st.err"));
     EXPECT_EQ(status.Wait(), 0);
     json j = json::parse(status.Stdout());
     EXPECT_EQ(j["campaigns"][0]["state"], "done");
   }
   {
-    Process fits({"fits", "1", "--db", dir.File("db"), "--json"}, {}, dir.File("f.out"),
-                 dir.File("f.err"));
+    Grainsweep fits({"fits", "1", "--db", dir.File("db"), "--json"}, {}, dir.File("f.out"),
+                    dir.File("f.err"));
     EXPECT_EQ(fits.Wait(), 0) << fits.Stderr();
     json j = json::parse(fits.Stdout());
     ASSERT_TRUE(j.is_array());
@@ -482,51 +402,52 @@ TEST(CliE2E, BadInputExits2NamingTheFieldAndClientCommandsTalkToAServer) {
             R"({"name": "bad", "grid": {"pressure_hat": [1e-3], "gamma0_eff": [1e-4],
                 "omega_hat_over_2pi": [1e-3], "mu": ["x"]}, "system": {"N": 64, "seeds": [1]}})");
   {
-    Process run({"run", dir.File("bad.json"), "--db", dir.File("db")}, {}, dir.File("o"),
-                dir.File("e"));
+    Grainsweep run({"run", dir.File("bad.json"), "--db", dir.File("db")}, {}, dir.File("o"),
+                   dir.File("e"));
     EXPECT_EQ(run.Wait(), 2);
     EXPECT_NE(run.Stderr().find("grid.mu[0]"), std::string::npos) << run.Stderr();
   }
   EXPECT_FALSE(fs::exists(dir.File("db")));
   {
-    Process usage({"run", "--no-such-flag"}, {}, dir.File("o"), dir.File("e"));
+    Grainsweep usage({"run", "--no-such-flag"}, {}, dir.File("o"), dir.File("e"));
     EXPECT_EQ(usage.Wait(), 2);
   }
   Server server(dir, 1, 50);
   WriteFile(dir.File("spec.json"), SpecText("cli", 3));
   {
-    Process submit({"submit", dir.File("spec.json"), "--server", server.Url()}, {},
-                   dir.File("s.out"), dir.File("s.err"));
+    Grainsweep submit({"submit", dir.File("spec.json"), "--server", server.Url()}, {},
+                      dir.File("s.out"), dir.File("s.err"));
     EXPECT_EQ(submit.Wait(), 0) << submit.Stderr();
     EXPECT_EQ(submit.Stdout(), "1\n");
   }
   {
-    Process submit({"submit", dir.File("bad.json"), "--server", server.Url()}, {},
-                   dir.File("b.out"), dir.File("b.err"));
+    Grainsweep submit({"submit", dir.File("bad.json"), "--server", server.Url()}, {},
+                      dir.File("b.out"), dir.File("b.err"));
     EXPECT_EQ(submit.Wait(), 2);
     EXPECT_NE(submit.Stderr().find("grid.mu[0]"), std::string::npos) << submit.Stderr();
   }
   api::ApiClient client(server.Url());
   WaitCampaign(client, 1, Finished);
   {
-    Process status({"status", "1", "--server", server.Url()}, {}, dir.File("t.out"),
-                   dir.File("t.err"));
+    Grainsweep status({"status", "1", "--server", server.Url()}, {}, dir.File("t.out"),
+                      dir.File("t.err"));
     EXPECT_EQ(status.Wait(), 0);
     EXPECT_NE(status.Stdout().find("done"), std::string::npos) << status.Stdout();
   }
   {
-    Process cancel({"cancel", "1", "--server", server.Url()}, {}, dir.File("c.out"),
-                   dir.File("c.err"));
+    Grainsweep cancel({"cancel", "1", "--server", server.Url()}, {}, dir.File("c.out"),
+                      dir.File("c.err"));
     EXPECT_EQ(cancel.Wait(), 1) << "a finished campaign cannot be cancelled";
     EXPECT_NE(cancel.Stderr().find("409"), std::string::npos) << cancel.Stderr();
   }
   {
-    Process missing({"status", "7", "--server", server.Url()}, {}, dir.File("m.out"),
-                    dir.File("m.err"));
+    Grainsweep missing({"status", "7", "--server", server.Url()}, {}, dir.File("m.out"),
+                       dir.File("m.err"));
     EXPECT_EQ(missing.Wait(), 2);
   }
   {
-    Process fits({"fits", "1", "--server", server.Url()}, {}, dir.File("f.out"), dir.File("f.err"));
+    Grainsweep fits({"fits", "1", "--server", server.Url()}, {}, dir.File("f.out"),
+                    dir.File("f.err"));
     EXPECT_EQ(fits.Wait(), 0) << fits.Stderr();
     EXPECT_NE(fits.Stdout().find("N=64"), std::string::npos) << fits.Stdout();
   }
@@ -542,9 +463,9 @@ TEST(EngineE2E, ATinyCampaignRunsThroughTheRealEngine) {
             R"({"name": "engine", "grid": {"pressure_hat": [2e-3], "gamma0_eff": [2e-4],
                 "omega_hat_over_2pi": [1e-2], "mu": [1.0]}, "system": {"N": 64, "seeds": [1]},
                 "protocol": {"cycles_discard": 1, "cycles_average": 1}})");
-  Process run({"run", dir.File("spec.json"), "--db", dir.File("db"), "--data", dir.File("data"),
-               "--workers", "1"},
-              {}, dir.File("o"), dir.File("e"));
+  Grainsweep run({"run", dir.File("spec.json"), "--db", dir.File("db"), "--data", dir.File("data"),
+                  "--workers", "1"},
+                 {}, dir.File("o"), dir.File("e"));
   int status = -1;
   ASSERT_TRUE(run.WaitFor(900, status)) << "the engine run took too long";
   EXPECT_EQ(status, 0) << run.Stderr();

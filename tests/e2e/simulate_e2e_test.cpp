@@ -14,18 +14,14 @@
 #include <sstream>
 #include <thread>
 
+#include "common/process.h"
 #include "hdf5_file.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using gs::testing::ReadFile;
 
 pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
   const pid_t pid = ::fork();
@@ -68,7 +64,7 @@ TEST(SimulateE2E, KilledAndResumedIsBitIdentical) {
   std::ofstream(d / "job.json") << kJob;
   const std::string bin = GRAINSWEEP_BIN;
   ASSERT_EQ(RunToExit({bin, "simulate", d / "job.json", "--out", d / "straight"}, d / "log"), 0)
-      << Slurp(d / "log");
+      << ReadFile(d / "log");
   // Kill -9 at staggered moments, resuming each time, until it finishes.
   int kills = 0;
   for (int round = 0; round < 40; ++round) {
@@ -80,7 +76,7 @@ TEST(SimulateE2E, KilledAndResumedIsBitIdentical) {
     int status = 0;
     ::waitpid(pid, &status, 0);
     if (WIFEXITED(status)) {
-      ASSERT_EQ(WEXITSTATUS(status), 0) << Slurp(d / "log2");
+      ASSERT_EQ(WEXITSTATUS(status), 0) << ReadFile(d / "log2");
       break;
     }
     ++kills;
@@ -89,8 +85,8 @@ TEST(SimulateE2E, KilledAndResumedIsBitIdentical) {
   ASSERT_EQ(
       RunToExit({bin, "simulate", d / "job.json", "--out", d / "killed", "--resume"}, d / "log2"),
       0)
-      << Slurp(d / "log2");
-  EXPECT_EQ(Slurp(d / "straight/result.json"), Slurp(d / "killed/result.json"));
+      << ReadFile(d / "log2");
+  EXPECT_EQ(ReadFile(d / "straight/result.json"), ReadFile(d / "killed/result.json"));
   auto a = dem::h5::File::Open(d / "straight/job.h5");
   auto b = dem::h5::File::Open(d / "killed/job.h5");
   ASSERT_TRUE(a.ok() && b.ok());
@@ -121,12 +117,12 @@ TEST(SimulateE2E, H5pyAndH5dumpReadTheJobFile) {
                            "print('ok')\n";
   const std::string cmd = "/usr/bin/python3 " + script + " " + (d / "out/job.h5") + " " +
                           (d / "out/result.json") + " > " + (d / "py.log") + " 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << Slurp(d / "py.log");
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << ReadFile(d / "py.log");
   if (::access("/usr/bin/h5dump", X_OK) == 0) {
     const std::string dump =
         "/usr/bin/h5dump -H " + (d / "out/job.h5") + " > " + (d / "dump") + " 2>&1";
     EXPECT_EQ(std::system(dump.c_str()), 0);
-    EXPECT_NE(Slurp(d / "dump").find("sigma_xy"), std::string::npos);
+    EXPECT_NE(ReadFile(d / "dump").find("sigma_xy"), std::string::npos);
   }
 }
 
@@ -137,8 +133,8 @@ TEST(SimulateE2E, RefusesToOverwriteAndRejectsBadSpecs) {
   std::ofstream(d / "out/result.json") << "{}";
   std::ofstream(d / "job.json") << kJob;
   EXPECT_EQ(RunToExit({bin, "simulate", d / "job.json", "--out", d / "out"}, d / "log"), 2);
-  EXPECT_NE(Slurp(d / "log").find("--resume"), std::string::npos);
-  EXPECT_EQ(Slurp(d / "out/result.json"), "{}");
+  EXPECT_NE(ReadFile(d / "log").find("--resume"), std::string::npos);
+  EXPECT_EQ(ReadFile(d / "out/result.json"), "{}");
   struct Bad {
     const char* spec;
     const char* field;
@@ -159,7 +155,7 @@ TEST(SimulateE2E, RefusesToOverwriteAndRejectsBadSpecs) {
     fs::remove(d / "log");
     EXPECT_EQ(RunToExit({bin, "simulate", d / "bad.json", "--out", d / "badout"}, d / "log"), 2)
         << b.spec;
-    EXPECT_NE(Slurp(d / "log").find(b.field), std::string::npos) << Slurp(d / "log");
+    EXPECT_NE(ReadFile(d / "log").find(b.field), std::string::npos) << ReadFile(d / "log");
     EXPECT_FALSE(fs::exists(d / "badout/result.json"));
   }
 }
