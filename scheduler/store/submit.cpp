@@ -63,10 +63,16 @@ std::string ProtocolJson(const dem::JobParams& p) {
   return spec.dump();
 }
 
+// What the jobs of one protocol share: the stored protocol JSON and the canonical text.
+struct ProtocolTexts {
+  std::string json;
+  CanonicalProtocolText canonical;
+};
+
 // Per-thread memo of the keys and texts that many jobs share.
 struct Memo {
-  std::unordered_map<std::string, std::string> prep_keys, protocols;
-  std::unordered_map<std::string, CanonicalProtocolText> canonical;
+  std::unordered_map<std::string, std::string> prep_keys;
+  std::unordered_map<std::string, ProtocolTexts> protocols;
 };
 
 void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out, std::size_t begin,
@@ -75,16 +81,13 @@ void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out
     const dem::JobParams& p = shear[i];
     NewJob& job = out[i - begin];
     job.kind = JobKind::kShear;
-    const std::string protocol_memo = ProtocolMemoKey(p);
-    auto [canonical, canonical_added] = memo.canonical.try_emplace(protocol_memo);
-    if (canonical_added) canonical->second = CanonicalProtocolOf(p);
-    job.key = JobKey(p, canonical->second);
+    auto [proto, proto_added] = memo.protocols.try_emplace(ProtocolMemoKey(p));
+    if (proto_added) proto->second = {ProtocolJson(p), CanonicalProtocolOf(p)};
+    job.key = JobKey(p, proto->second.canonical);
+    job.protocol_json = proto->second.json;
     auto [prep, prep_added] = memo.prep_keys.try_emplace(PrepMemoKey(p));
     if (prep_added) prep->second = PrepKey(p);
     job.prep_key = prep->second;
-    auto [proto, proto_added] = memo.protocols.try_emplace(protocol_memo);
-    if (proto_added) proto->second = ProtocolJson(p);
-    job.protocol_json = proto->second;
     job.point = {p.N,          static_cast<std::int64_t>(p.seed),
                  p.mu,         p.pressure_hat,
                  p.gamma0_eff, p.omega_hat_over_2pi};
