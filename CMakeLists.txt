@@ -39,6 +39,7 @@ if(NOT GS_GIT_COMMIT)
   set(GS_GIT_COMMIT "unknown")
 endif()
 
+add_subdirectory(base)
 add_subdirectory(engine)
 add_subdirectory(scheduler)
 

@@ -1,12 +1,9 @@
-# dem_core: the DEM engine (no SQLite, no HTTP, no threads, no HDF5).
+# dem_core: the DEM engine (no SQLite, no HTTP, no threads, no HDF5); it uses gs_base only.
 # dem_io: HDF5 output of engine data (links HDF5; dem_core never does).
 set(DEM_CORE_SOURCES
-  src/status.cpp
   src/version.cpp
-  src/rng.cpp
   src/world.cpp
   src/neighbor_list.cpp
-  src/snapshot.cpp
   src/scenes.cpp
   src/protocol.cpp
   src/moduli.cpp
@@ -14,7 +11,7 @@ set(DEM_CORE_SOURCES
 )
 add_library(dem_core STATIC ${DEM_CORE_SOURCES})
 target_include_directories(dem_core PUBLIC include PRIVATE src)
-target_link_libraries(dem_core PRIVATE gs_options)
+target_link_libraries(dem_core PUBLIC gs_base PRIVATE gs_options)
 target_compile_definitions(dem_core PRIVATE GS_VERSION="${PROJECT_VERSION}" GS_GIT_COMMIT="${GS_GIT_COMMIT}")
 
 add_library(dem_io STATIC io/hdf5_file.cpp)

@@ -92,8 +92,8 @@ std::string Hdf5Reason() {
   return trail.outermost + ": " + trail.innermost;
 }
 
-Status Failure(StatusCode code, const std::string& file, const std::string& what,
-               std::string_view object, const std::string& reason) {
+base::Status Failure(base::StatusCode code, const std::string& file, const std::string& what,
+                     std::string_view object, const std::string& reason) {
   std::string message = "hdf5 '" + file + "': " + what;
   if (!object.empty()) message += " '" + std::string(object) + "'";
   return {code, message + ": " + reason};
@@ -180,32 +180,35 @@ struct TypePair {
 
 // ---- Lifetime ----------------------------------------------------------------------------
 
-Result<File> File::Create(const std::string& path) {
+base::Result<File> File::Create(const std::string& path) {
   Guard guard;
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   // Proceed on file systems without flock (some network mounts) instead of failing.
   if (fapl.valid()) H5Pset_file_locking(fapl.get(), 1, 1);
   const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
-  if (id < 0) return Failure(StatusCode::kIOError, path, "cannot create file", "", Hdf5Reason());
+  if (id < 0)
+    return Failure(base::StatusCode::kIOError, path, "cannot create file", "", Hdf5Reason());
   return File(id, path, true);
 }
 
-Result<File> File::Open(const std::string& path) {
+base::Result<File> File::Open(const std::string& path) {
   Guard guard;
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) {
-    return Failure(StatusCode::kNotFound, path, "cannot open file", "", "no such file");
+    return Failure(base::StatusCode::kNotFound, path, "cannot open file", "", "no such file");
   }
   const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
-  if (is_hdf5 < 0) return Failure(StatusCode::kIOError, path, "cannot read file", "", Hdf5Reason());
+  if (is_hdf5 < 0)
+    return Failure(base::StatusCode::kIOError, path, "cannot read file", "", Hdf5Reason());
   if (is_hdf5 == 0) {
-    return Failure(StatusCode::kCorruption, path, "cannot open file", "",
+    return Failure(base::StatusCode::kCorruption, path, "cannot open file", "",
                    "not an HDF5 file (no superblock signature)");
   }
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   if (fapl.valid()) H5Pset_file_locking(fapl.get(), 1, 1);
   const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get());
-  if (id < 0) return Failure(StatusCode::kCorruption, path, "cannot open file", "", Hdf5Reason());
+  if (id < 0)
+    return Failure(base::StatusCode::kCorruption, path, "cannot open file", "", Hdf5Reason());
   return File(id, path, false);
 }
 
@@ -228,21 +231,23 @@ File::~File() {
   (void)Close();
 }
 
-Status File::Flush() {
+base::Status File::Flush() {
   Guard guard;
-  if (!is_open()) return Failure(StatusCode::kFailedPrecondition, path_, "flush", "", "closed");
+  if (!is_open())
+    return Failure(base::StatusCode::kFailedPrecondition, path_, "flush", "", "closed");
   if (H5Fflush(id_, H5F_SCOPE_GLOBAL) < 0) {
-    return Failure(StatusCode::kIOError, path_, "cannot flush file", "", Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, path_, "cannot flush file", "", Hdf5Reason());
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
-Status File::Close() {
-  if (!is_open()) return Status::Ok();
+base::Status File::Close() {
+  if (!is_open()) return base::Status::Ok();
   Guard guard;
   const herr_t rc = H5Fclose(std::exchange(id_, H5I_INVALID_HID));
-  if (rc < 0) return Failure(StatusCode::kIOError, path_, "cannot close file", "", Hdf5Reason());
-  return Status::Ok();
+  if (rc < 0)
+    return Failure(base::StatusCode::kIOError, path_, "cannot close file", "", Hdf5Reason());
+  return base::Status::Ok();
 }
 
 // ---- Shared checks -----------------------------------------------------------------------
@@ -250,55 +255,59 @@ Status File::Close() {
 namespace {
 
 // Checks common to every call that touches an object at `path`.
-Status CheckAccess(const File& file, const std::string& path, std::string_view raw_path, bool write,
-                   bool writable) {
+base::Status CheckAccess(const File& file, const std::string& path, std::string_view raw_path,
+                         bool write, bool writable) {
   if (!file.is_open()) {
-    return Failure(StatusCode::kFailedPrecondition, file.path(), "access", raw_path,
+    return Failure(base::StatusCode::kFailedPrecondition, file.path(), "access", raw_path,
                    "file is closed");
   }
   if (path.empty()) {
-    return Failure(StatusCode::kInvalidArgument, file.path(), "access", raw_path, "empty path");
+    return Failure(base::StatusCode::kInvalidArgument, file.path(), "access", raw_path,
+                   "empty path");
   }
   if (write && !writable) {
-    return Failure(StatusCode::kFailedPrecondition, file.path(), "write", path,
+    return Failure(base::StatusCode::kFailedPrecondition, file.path(), "write", path,
                    "file is open read-only");
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
 // HDF5's own message for a dataset in the middle of a path is obscure ("message type not
 // found"), so say it plainly before creating anything below it.
-Status CheckParentsAreGroups(hid_t file, const std::string& file_path, const std::string& path) {
+base::Status CheckParentsAreGroups(hid_t file, const std::string& file_path,
+                                   const std::string& path) {
   for (std::size_t pos = path.find('/', 1); pos != std::string::npos;
        pos = path.find('/', pos + 1)) {
     const std::string parent = path.substr(0, pos);
-    if (!ObjectExists(file, parent)) return Status::Ok();
+    if (!ObjectExists(file, parent)) return base::Status::Ok();
     if (ObjectType(file, parent) != H5I_GROUP) {
-      return Failure(StatusCode::kInvalidArgument, file_path, "cannot write", path,
+      return Failure(base::StatusCode::kInvalidArgument, file_path, "cannot write", path,
                      "'" + parent + "' is not a group");
     }
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
 // Removes a dataset that a write is about to replace; a group in the way is an error, since
 // replacing it would drop everything below it.
-Status MakeRoomForDataset(hid_t file, const std::string& file_path, const std::string& path) {
-  DEM_RETURN_IF_ERROR(CheckParentsAreGroups(file, file_path, path));
-  if (!ObjectExists(file, path)) return Status::Ok();
+base::Status MakeRoomForDataset(hid_t file, const std::string& file_path, const std::string& path) {
+  GS_RETURN_IF_ERROR(CheckParentsAreGroups(file, file_path, path));
+  if (!ObjectExists(file, path)) return base::Status::Ok();
   if (ObjectType(file, path) != H5I_DATASET) {
-    return Failure(StatusCode::kAlreadyExists, file_path, "cannot write dataset", path,
+    return Failure(base::StatusCode::kAlreadyExists, file_path, "cannot write dataset", path,
                    "a group of that name exists");
   }
   if (H5Ldelete(file, path.c_str(), H5P_DEFAULT) < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot replace dataset", path, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot replace dataset", path,
+                   Hdf5Reason());
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
-Status WriteArray(hid_t file, const std::string& file_path, const std::string& path, TypePair types,
-                  std::size_t element_bytes, const std::vector<hsize_t>& dims, const void* data) {
-  DEM_RETURN_IF_ERROR(MakeRoomForDataset(file, file_path, path));
+base::Status WriteArray(hid_t file, const std::string& file_path, const std::string& path,
+                        TypePair types, std::size_t element_bytes, const std::vector<hsize_t>& dims,
+                        const void* data) {
+  GS_RETURN_IF_ERROR(MakeRoomForDataset(file, file_path, path));
   Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
   Handle dcpl = DatasetCreationList(dims, element_bytes);
   Handle lcpl = IntermediateGroupsLcpl();
@@ -306,45 +315,49 @@ Status WriteArray(hid_t file, const std::string& file_path, const std::string& p
       H5Dcreate2(file, path.c_str(), types.file, space.get(), lcpl.get(), dcpl.get(), H5P_DEFAULT),
       H5Dclose);
   if (!dataset.valid()) {
-    return Failure(StatusCode::kIOError, file_path, "cannot create dataset", path, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot create dataset", path,
+                   Hdf5Reason());
   }
   if (ElementCount(space.get()) > 0 &&
       H5Dwrite(dataset.get(), types.memory, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot write dataset", path, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot write dataset", path,
+                   Hdf5Reason());
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
 // Opens the object at path, creating it as a group (with its parents) when missing.
-Result<Handle> OpenOrCreateObject(hid_t file, const std::string& file_path,
-                                  const std::string& path) {
-  DEM_RETURN_IF_ERROR(CheckParentsAreGroups(file, file_path, path));
+base::Result<Handle> OpenOrCreateObject(hid_t file, const std::string& file_path,
+                                        const std::string& path) {
+  GS_RETURN_IF_ERROR(CheckParentsAreGroups(file, file_path, path));
   if (!ObjectExists(file, path)) {
     Handle lcpl = IntermediateGroupsLcpl();
     Handle group(H5Gcreate2(file, path.c_str(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
     if (!group.valid()) {
-      return Failure(StatusCode::kIOError, file_path, "cannot create group", path, Hdf5Reason());
+      return Failure(base::StatusCode::kIOError, file_path, "cannot create group", path,
+                     Hdf5Reason());
     }
   }
   Handle object(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose);
   if (!object.valid()) {
-    return Failure(StatusCode::kIOError, file_path, "cannot open object", path, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot open object", path, Hdf5Reason());
   }
   return object;
 }
 
-Status WriteScalarAttribute(hid_t file, const std::string& file_path, const std::string& path,
-                            std::string_view name, TypePair types, const void* value) {
-  Result<Handle> object = OpenOrCreateObject(file, file_path, path);
+base::Status WriteScalarAttribute(hid_t file, const std::string& file_path, const std::string& path,
+                                  std::string_view name, TypePair types, const void* value) {
+  base::Result<Handle> object = OpenOrCreateObject(file, file_path, path);
   if (!object.ok()) return object.status();
   const std::string attr_name(name);
   const std::string where = path + "@" + attr_name;
   if (attr_name.empty()) {
-    return Failure(StatusCode::kInvalidArgument, file_path, "write attribute", where, "empty name");
+    return Failure(base::StatusCode::kInvalidArgument, file_path, "write attribute", where,
+                   "empty name");
   }
   if (H5Aexists(object->get(), attr_name.c_str()) > 0 &&
       H5Adelete(object->get(), attr_name.c_str()) < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot replace attribute", where,
+    return Failure(base::StatusCode::kIOError, file_path, "cannot replace attribute", where,
                    Hdf5Reason());
   }
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
@@ -352,9 +365,10 @@ Status WriteScalarAttribute(hid_t file, const std::string& file_path, const std:
                          H5P_DEFAULT),
               H5Aclose);
   if (!attr.valid() || H5Awrite(attr.get(), types.memory, value) < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot write attribute", where, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot write attribute", where,
+                   Hdf5Reason());
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
 // An open attribute together with the object it belongs to (closed in reverse order).
@@ -365,45 +379,46 @@ struct OpenAttribute {
   std::string where;
 };
 
-Result<OpenAttribute> OpenAttributeAt(hid_t file, const std::string& file_path,
-                                      const std::string& path, std::string_view name) {
+base::Result<OpenAttribute> OpenAttributeAt(hid_t file, const std::string& file_path,
+                                            const std::string& path, std::string_view name) {
   const std::string attr_name(name);
   const std::string where = path + "@" + attr_name;
   if (!ObjectExists(file, path)) {
-    return Failure(StatusCode::kNotFound, file_path, "cannot read attribute", where,
+    return Failure(base::StatusCode::kNotFound, file_path, "cannot read attribute", where,
                    "no such object");
   }
   Handle object(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose);
   if (!object.valid() || H5Aexists(object.get(), attr_name.c_str()) <= 0) {
-    return Failure(StatusCode::kNotFound, file_path, "cannot read attribute", where,
+    return Failure(base::StatusCode::kNotFound, file_path, "cannot read attribute", where,
                    "no such attribute");
   }
   Handle attr(H5Aopen(object.get(), attr_name.c_str(), H5P_DEFAULT), H5Aclose);
   Handle type(attr.valid() ? H5Aget_type(attr.get()) : H5I_INVALID_HID, H5Tclose);
   if (!type.valid()) {
-    return Failure(StatusCode::kIOError, file_path, "cannot open attribute", where, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot open attribute", where,
+                   Hdf5Reason());
   }
   Handle space(H5Aget_space(attr.get()), H5Sclose);
   if (ElementCount(space.get()) != 1) {
-    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read attribute", where,
+    return Failure(base::StatusCode::kInvalidArgument, file_path, "cannot read attribute", where,
                    "not a single value");
   }
   return OpenAttribute{std::move(object), std::move(attr), std::move(type), where};
 }
 
 template <class T>
-Result<T> ReadNumericAttribute(hid_t file, const std::string& file_path, const std::string& path,
-                               std::string_view name, H5T_class_t expected, hid_t memory_type,
-                               const char* kind) {
-  Result<OpenAttribute> a = OpenAttributeAt(file, file_path, path, name);
+base::Result<T> ReadNumericAttribute(hid_t file, const std::string& file_path,
+                                     const std::string& path, std::string_view name,
+                                     H5T_class_t expected, hid_t memory_type, const char* kind) {
+  base::Result<OpenAttribute> a = OpenAttributeAt(file, file_path, path, name);
   if (!a.ok()) return a.status();
   if (H5Tget_class(a->type.get()) != expected) {
-    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read attribute", a->where,
+    return Failure(base::StatusCode::kInvalidArgument, file_path, "cannot read attribute", a->where,
                    std::string("not ") + kind);
   }
   T value{};
   if (H5Aread(a->attr.get(), memory_type, &value) < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot read attribute", a->where,
+    return Failure(base::StatusCode::kIOError, file_path, "cannot read attribute", a->where,
                    Hdf5Reason());
   }
   return value;
@@ -420,16 +435,17 @@ std::vector<std::string> SplitFixedStrings(const std::vector<char>& buffer, std:
   return out;
 }
 
-Result<std::string> ReadStringAttribute(const OpenAttribute& a, const std::string& file_path) {
+base::Result<std::string> ReadStringAttribute(const OpenAttribute& a,
+                                              const std::string& file_path) {
   if (H5Tget_class(a.type.get()) != H5T_STRING) {
-    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read attribute", a.where,
+    return Failure(base::StatusCode::kInvalidArgument, file_path, "cannot read attribute", a.where,
                    "not a string");
   }
   if (H5Tis_variable_str(a.type.get()) > 0) {
     Handle memory = Utf8StringType();
     char* text = nullptr;
     if (H5Aread(a.attr.get(), memory.get(), &text) < 0) {
-      return Failure(StatusCode::kIOError, file_path, "cannot read attribute", a.where,
+      return Failure(base::StatusCode::kIOError, file_path, "cannot read attribute", a.where,
                      Hdf5Reason());
     }
     std::string value = text != nullptr ? text : "";
@@ -439,7 +455,8 @@ Result<std::string> ReadStringAttribute(const OpenAttribute& a, const std::strin
   const std::size_t size = H5Tget_size(a.type.get());
   std::vector<char> buffer(std::max<std::size_t>(size, 1), '\0');
   if (H5Aread(a.attr.get(), a.type.get(), buffer.data()) < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot read attribute", a.where, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot read attribute", a.where,
+                   Hdf5Reason());
   }
   return SplitFixedStrings(buffer, 1, size).front();
 }
@@ -452,13 +469,14 @@ struct OpenDataset {
   std::size_t count = 0;
 };
 
-Result<OpenDataset> OpenDatasetAt(hid_t file, const std::string& file_path,
-                                  const std::string& path) {
+base::Result<OpenDataset> OpenDatasetAt(hid_t file, const std::string& file_path,
+                                        const std::string& path) {
   if (!ObjectExists(file, path)) {
-    return Failure(StatusCode::kNotFound, file_path, "cannot read dataset", path, "no such object");
+    return Failure(base::StatusCode::kNotFound, file_path, "cannot read dataset", path,
+                   "no such object");
   }
   if (ObjectType(file, path) != H5I_DATASET) {
-    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read dataset", path,
+    return Failure(base::StatusCode::kInvalidArgument, file_path, "cannot read dataset", path,
                    "not a dataset");
   }
   OpenDataset d{Handle(H5Dopen2(file, path.c_str(), H5P_DEFAULT), H5Dclose), {}, {}, {}, 0};
@@ -468,7 +486,8 @@ Result<OpenDataset> OpenDatasetAt(hid_t file, const std::string& file_path,
   }
   const int rank = d.space.valid() ? H5Sget_simple_extent_ndims(d.space.get()) : -1;
   if (!d.type.valid() || rank < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot open dataset", path, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot open dataset", path,
+                   Hdf5Reason());
   }
   d.dims.resize(rank);
   H5Sget_simple_extent_dims(d.space.get(), d.dims.data(), nullptr);
@@ -477,29 +496,31 @@ Result<OpenDataset> OpenDatasetAt(hid_t file, const std::string& file_path,
 }
 
 template <class T>
-Result<std::vector<T>> ReadNumericDataset(const OpenDataset& d, const std::string& file_path,
-                                          const std::string& path, H5T_class_t expected,
-                                          hid_t memory_type, const char* kind) {
+base::Result<std::vector<T>> ReadNumericDataset(const OpenDataset& d, const std::string& file_path,
+                                                const std::string& path, H5T_class_t expected,
+                                                hid_t memory_type, const char* kind) {
   if (H5Tget_class(d.type.get()) != expected) {
-    return Failure(StatusCode::kInvalidArgument, file_path, "cannot read dataset", path,
+    return Failure(base::StatusCode::kInvalidArgument, file_path, "cannot read dataset", path,
                    std::string("not ") + kind);
   }
   std::vector<T> values(d.count);
   if (d.count > 0 &&
       H5Dread(d.dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot read dataset", path, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot read dataset", path,
+                   Hdf5Reason());
   }
   return values;
 }
 
-Result<std::vector<std::string>> ReadVariableStrings(const OpenDataset& d,
-                                                     const std::string& file_path,
-                                                     const std::string& path) {
+base::Result<std::vector<std::string>> ReadVariableStrings(const OpenDataset& d,
+                                                           const std::string& file_path,
+                                                           const std::string& path) {
   Handle memory = Utf8StringType();
   std::vector<char*> texts(d.count, nullptr);
   if (d.count > 0 &&
       H5Dread(d.dataset.get(), memory.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, texts.data()) < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot read dataset", path, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot read dataset", path,
+                   Hdf5Reason());
   }
   std::vector<std::string> values;
   for (const char* text : texts) values.emplace_back(text != nullptr ? text : "");
@@ -507,14 +528,15 @@ Result<std::vector<std::string>> ReadVariableStrings(const OpenDataset& d,
   return values;
 }
 
-Result<std::vector<std::string>> ReadFixedStrings(const OpenDataset& d,
-                                                  const std::string& file_path,
-                                                  const std::string& path) {
+base::Result<std::vector<std::string>> ReadFixedStrings(const OpenDataset& d,
+                                                        const std::string& file_path,
+                                                        const std::string& path) {
   const std::size_t size = H5Tget_size(d.type.get());
   std::vector<char> buffer(std::max<std::size_t>(d.count * size, 1), '\0');
   if (d.count > 0 &&
       H5Dread(d.dataset.get(), d.type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()) < 0) {
-    return Failure(StatusCode::kIOError, file_path, "cannot read dataset", path, Hdf5Reason());
+    return Failure(base::StatusCode::kIOError, file_path, "cannot read dataset", path,
+                   Hdf5Reason());
   }
   return SplitFixedStrings(buffer, d.count, size);
 }
@@ -523,52 +545,53 @@ Result<std::vector<std::string>> ReadFixedStrings(const OpenDataset& d,
 
 // ---- Writes ------------------------------------------------------------------------------
 
-Status File::WriteAttribute(std::string_view object_path, std::string_view name, double value) {
+base::Status File::WriteAttribute(std::string_view object_path, std::string_view name,
+                                  double value) {
   Guard guard;
   const std::string path = Normalize(object_path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
+  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
   return WriteScalarAttribute(id_, path_, path, name, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, &value);
 }
 
-Status File::WriteAttribute(std::string_view object_path, std::string_view name,
-                            std::int64_t value) {
+base::Status File::WriteAttribute(std::string_view object_path, std::string_view name,
+                                  std::int64_t value) {
   Guard guard;
   const std::string path = Normalize(object_path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
+  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
   return WriteScalarAttribute(id_, path_, path, name, {H5T_STD_I64LE, H5T_NATIVE_INT64}, &value);
 }
 
-Status File::WriteAttribute(std::string_view object_path, std::string_view name,
-                            std::string_view value) {
+base::Status File::WriteAttribute(std::string_view object_path, std::string_view name,
+                                  std::string_view value) {
   Guard guard;
   const std::string path = Normalize(object_path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
+  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
   const std::string text(value);
   const char* data = text.c_str();
   Handle type = Utf8StringType();
   return WriteScalarAttribute(id_, path_, path, name, {type.get(), type.get()}, &data);
 }
 
-Status File::WriteDataset(std::string_view path, std::span<const double> values) {
+base::Status File::WriteDataset(std::string_view path, std::span<const double> values) {
   Guard guard;
   const std::string p = Normalize(path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
+  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
   return WriteArray(id_, path_, p, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, sizeof(double),
                     {values.size()}, values.data());
 }
 
-Status File::WriteDataset(std::string_view path, std::span<const std::int64_t> values) {
+base::Status File::WriteDataset(std::string_view path, std::span<const std::int64_t> values) {
   Guard guard;
   const std::string p = Normalize(path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
+  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
   return WriteArray(id_, path_, p, {H5T_STD_I64LE, H5T_NATIVE_INT64}, sizeof(std::int64_t),
                     {values.size()}, values.data());
 }
 
-Status File::WriteStringDataset(std::string_view path, std::span<const std::string> values) {
+base::Status File::WriteStringDataset(std::string_view path, std::span<const std::string> values) {
   Guard guard;
   const std::string p = Normalize(path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
+  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
   std::vector<const char*> texts;
   for (const std::string& v : values) texts.push_back(v.c_str());
   Handle type = Utf8StringType();
@@ -576,13 +599,13 @@ Status File::WriteStringDataset(std::string_view path, std::span<const std::stri
   return WriteArray(id_, path_, p, {type.get(), type.get()}, 1, {values.size()}, texts.data());
 }
 
-Status File::WriteMatrix(std::string_view path, std::size_t rows, std::size_t cols,
-                         std::span<const double> data) {
+base::Status File::WriteMatrix(std::string_view path, std::size_t rows, std::size_t cols,
+                               std::span<const double> data) {
   Guard guard;
   const std::string p = Normalize(path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
+  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
   if (data.size() != rows * cols) {
-    return Failure(StatusCode::kInvalidArgument, path_, "cannot write matrix", p,
+    return Failure(base::StatusCode::kInvalidArgument, path_, "cannot write matrix", p,
                    std::to_string(data.size()) + " values for " + std::to_string(rows) + " x " +
                        std::to_string(cols));
   }
@@ -592,77 +615,78 @@ Status File::WriteMatrix(std::string_view path, std::size_t rows, std::size_t co
 
 // ---- Reads -------------------------------------------------------------------------------
 
-Result<double> File::ReadAttributeDouble(std::string_view object_path,
-                                         std::string_view name) const {
+base::Result<double> File::ReadAttributeDouble(std::string_view object_path,
+                                               std::string_view name) const {
   Guard guard;
   const std::string path = Normalize(object_path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
+  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
   return ReadNumericAttribute<double>(id_, path_, path, name, H5T_FLOAT, H5T_NATIVE_DOUBLE,
                                       "floating-point");
 }
 
-Result<std::int64_t> File::ReadAttributeInt(std::string_view object_path,
-                                            std::string_view name) const {
+base::Result<std::int64_t> File::ReadAttributeInt(std::string_view object_path,
+                                                  std::string_view name) const {
   Guard guard;
   const std::string path = Normalize(object_path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
+  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
   return ReadNumericAttribute<std::int64_t>(id_, path_, path, name, H5T_INTEGER, H5T_NATIVE_INT64,
                                             "an integer");
 }
 
-Result<std::string> File::ReadAttributeString(std::string_view object_path,
-                                              std::string_view name) const {
+base::Result<std::string> File::ReadAttributeString(std::string_view object_path,
+                                                    std::string_view name) const {
   Guard guard;
   const std::string path = Normalize(object_path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
-  Result<OpenAttribute> a = OpenAttributeAt(id_, path_, path, name);
+  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
+  base::Result<OpenAttribute> a = OpenAttributeAt(id_, path_, path, name);
   if (!a.ok()) return a.status();
   return ReadStringAttribute(*a, path_);
 }
 
-Result<std::vector<double>> File::ReadDataset(std::string_view path) const {
+base::Result<std::vector<double>> File::ReadDataset(std::string_view path) const {
   Guard guard;
   const std::string p = Normalize(path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
-  Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
+  base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
   if (!d.ok()) return d.status();
   return ReadNumericDataset<double>(*d, path_, p, H5T_FLOAT, H5T_NATIVE_DOUBLE, "floating-point");
 }
 
-Result<std::vector<std::int64_t>> File::ReadDatasetInt(std::string_view path) const {
+base::Result<std::vector<std::int64_t>> File::ReadDatasetInt(std::string_view path) const {
   Guard guard;
   const std::string p = Normalize(path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
-  Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
+  base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
   if (!d.ok()) return d.status();
   return ReadNumericDataset<std::int64_t>(*d, path_, p, H5T_INTEGER, H5T_NATIVE_INT64,
                                           "an integer");
 }
 
-Result<std::vector<std::string>> File::ReadStringDataset(std::string_view path) const {
+base::Result<std::vector<std::string>> File::ReadStringDataset(std::string_view path) const {
   Guard guard;
   const std::string p = Normalize(path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
-  Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
+  base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
   if (!d.ok()) return d.status();
   if (H5Tget_class(d->type.get()) != H5T_STRING) {
-    return Failure(StatusCode::kInvalidArgument, path_, "cannot read dataset", p, "not strings");
+    return Failure(base::StatusCode::kInvalidArgument, path_, "cannot read dataset", p,
+                   "not strings");
   }
   if (H5Tis_variable_str(d->type.get()) > 0) return ReadVariableStrings(*d, path_, p);
   return ReadFixedStrings(*d, path_, p);
 }
 
-Result<Matrix> File::ReadMatrix(std::string_view path) const {
+base::Result<Matrix> File::ReadMatrix(std::string_view path) const {
   Guard guard;
   const std::string p = Normalize(path);
-  DEM_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
-  Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
+  base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
   if (!d.ok()) return d.status();
   if (d->dims.size() != 2) {
-    return Failure(StatusCode::kInvalidArgument, path_, "cannot read matrix", p,
+    return Failure(base::StatusCode::kInvalidArgument, path_, "cannot read matrix", p,
                    "rank " + std::to_string(d->dims.size()) + ", not 2");
   }
-  Result<std::vector<double>> values =
+  base::Result<std::vector<double>> values =
       ReadNumericDataset<double>(*d, path_, p, H5T_FLOAT, H5T_NATIVE_DOUBLE, "floating-point");
   if (!values.ok()) return values.status();
   return Matrix{d->dims[0], d->dims[1], std::move(values).value()};

@@ -23,7 +23,7 @@
 #include <utility>
 #include <vector>
 
-#include "dem/status.h"
+#include "base/status.h"
 
 namespace dem::h5 {
 
@@ -43,10 +43,10 @@ struct Matrix {
 class File {
  public:
   // Creates (truncating) a file for writing.
-  static Result<File> Create(const std::string& path);
+  static base::Result<File> Create(const std::string& path);
   // Opens an existing file read-only. A missing file is NotFound; a file that is not HDF5 or
   // is damaged (e.g. truncated) is Corruption with HDF5's reason.
-  static Result<File> Open(const std::string& path);
+  static base::Result<File> Open(const std::string& path);
 
   File(File&& other) noexcept;
   File& operator=(File&& other) noexcept;
@@ -55,44 +55,48 @@ class File {
   ~File();  // closes the file; errors are dropped (call Close() to see them)
 
   // Attributes on the group or dataset at object_path; a missing object becomes a new group.
-  Status WriteAttribute(std::string_view object_path, std::string_view name, double value);
-  Status WriteAttribute(std::string_view object_path, std::string_view name, std::int64_t value);
-  Status WriteAttribute(std::string_view object_path, std::string_view name,
-                        std::string_view value);
-  Status WriteAttribute(std::string_view object_path, std::string_view name, const char* value) {
+  base::Status WriteAttribute(std::string_view object_path, std::string_view name, double value);
+  base::Status WriteAttribute(std::string_view object_path, std::string_view name,
+                              std::int64_t value);
+  base::Status WriteAttribute(std::string_view object_path, std::string_view name,
+                              std::string_view value);
+  base::Status WriteAttribute(std::string_view object_path, std::string_view name,
+                              const char* value) {
     return WriteAttribute(object_path, name, std::string_view(value));
   }
   // Other integer types (int, std::size_t, ...) are stored as int64.
   template <OtherInteger T>
-  Status WriteAttribute(std::string_view object_path, std::string_view name, T value) {
+  base::Status WriteAttribute(std::string_view object_path, std::string_view name, T value) {
     return WriteAttribute(object_path, name, static_cast<std::int64_t>(value));
   }
 
-  Status WriteDataset(std::string_view path, std::span<const double> values);
-  Status WriteDataset(std::string_view path, std::span<const std::int64_t> values);
-  Status WriteStringDataset(std::string_view path, std::span<const std::string> values);
+  base::Status WriteDataset(std::string_view path, std::span<const double> values);
+  base::Status WriteDataset(std::string_view path, std::span<const std::int64_t> values);
+  base::Status WriteStringDataset(std::string_view path, std::span<const std::string> values);
   // A rows x cols dataset from row-major data (data.size() must be rows * cols).
-  Status WriteMatrix(std::string_view path, std::size_t rows, std::size_t cols,
-                     std::span<const double> data);
+  base::Status WriteMatrix(std::string_view path, std::size_t rows, std::size_t cols,
+                           std::span<const double> data);
 
-  Result<double> ReadAttributeDouble(std::string_view object_path, std::string_view name) const;
-  Result<std::int64_t> ReadAttributeInt(std::string_view object_path, std::string_view name) const;
-  Result<std::string> ReadAttributeString(std::string_view object_path,
-                                          std::string_view name) const;
+  base::Result<double> ReadAttributeDouble(std::string_view object_path,
+                                           std::string_view name) const;
+  base::Result<std::int64_t> ReadAttributeInt(std::string_view object_path,
+                                              std::string_view name) const;
+  base::Result<std::string> ReadAttributeString(std::string_view object_path,
+                                                std::string_view name) const;
   // Any floating-point dataset, flattened in row-major order.
-  Result<std::vector<double>> ReadDataset(std::string_view path) const;
+  base::Result<std::vector<double>> ReadDataset(std::string_view path) const;
   // Any integer dataset, flattened in row-major order.
-  Result<std::vector<std::int64_t>> ReadDatasetInt(std::string_view path) const;
-  Result<std::vector<std::string>> ReadStringDataset(std::string_view path) const;
+  base::Result<std::vector<std::int64_t>> ReadDatasetInt(std::string_view path) const;
+  base::Result<std::vector<std::string>> ReadStringDataset(std::string_view path) const;
   // A rank-2 floating-point dataset.
-  Result<Matrix> ReadMatrix(std::string_view path) const;
+  base::Result<Matrix> ReadMatrix(std::string_view path) const;
 
   // True when path names an object (group or dataset) in the file; "/" always exists.
   bool Exists(std::string_view path) const;
 
-  Status Flush();
+  base::Status Flush();
   // Closes the file; later calls fail with FailedPrecondition. Closing twice is ok.
-  Status Close();
+  base::Status Close();
 
   bool is_open() const { return id_ >= 0; }
   const std::string& path() const { return path_; }

@@ -85,21 +85,21 @@ void FillEwoldtTangents(double omega, CycleModuli& m) {
 
 }  // namespace
 
-Status ValidateCycle(std::size_t samples, double gamma0, double omega) {
+base::Status ValidateCycle(std::size_t samples, double gamma0, double omega) {
   if (samples < 8 || samples % 4 != 0) {
-    return Status::InvalidArgument(
+    return base::Status::InvalidArgument(
         "cycle: samples per cycle must be a multiple of 4 and >= 8, got " +
         std::to_string(samples));
   }
   if (!std::isfinite(gamma0) || gamma0 <= 0) {
-    return Status::InvalidArgument("cycle: gamma0 must be finite and > 0, got " +
-                                   std::to_string(gamma0));
+    return base::Status::InvalidArgument("cycle: gamma0 must be finite and > 0, got " +
+                                         std::to_string(gamma0));
   }
   if (!std::isfinite(omega) || omega <= 0) {
-    return Status::InvalidArgument("cycle: omega must be finite and > 0, got " +
-                                   std::to_string(omega));
+    return base::Status::InvalidArgument("cycle: omega must be finite and > 0, got " +
+                                         std::to_string(omega));
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
 CycleModuli AnalyzeCycle(std::span<const double> sigma, double gamma0, double omega,

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <numbers>
 
-#include "bytes.h"
-#include "rng.h"
+#include "base/bytes.h"
+#include "base/rng.h"
 
 namespace dem {
 namespace {
@@ -24,8 +24,9 @@ double SpeciesArea(int n, double shrink) {
 }
 
 // Random sequential placement without overlap in the grains' own region L0 x L0.
-Result<std::vector<Particle>> PlaceRandomly(int n, double l0, double shrink, std::uint64_t seed) {
-  Rng rng(seed);
+base::Result<std::vector<Particle>> PlaceRandomly(int n, double l0, double shrink,
+                                                  std::uint64_t seed) {
+  base::Rng rng(seed);
   const double cell = 1.0;
   const int nc = std::max(1, static_cast<int>(std::floor(l0 / cell)));
   const double cw = l0 / nc;
@@ -71,8 +72,9 @@ Result<std::vector<Particle>> PlaceRandomly(int n, double l0, double shrink, std
       placed = true;
     }
     if (!placed) {
-      return Status::ResourceExhausted("random placement: no room for grain " + std::to_string(k) +
-                                       " after " + std::to_string(kPlacementTries) + " tries");
+      return base::Status::ResourceExhausted("random placement: no room for grain " +
+                                             std::to_string(k) + " after " +
+                                             std::to_string(kPlacementTries) + " tries");
     }
   }
   return out;
@@ -91,7 +93,7 @@ int IncrementsFor(int n, double l0, double phi_ini, double increment) {
   return best;
 }
 
-void PutJob(ByteWriter& w, const JobParams& job) {
+void PutJob(base::ByteWriter& w, const JobParams& job) {
   w.Put(job);
 }
 
@@ -107,8 +109,9 @@ double BoxLengthForN(int n, double phi_full) {
 
 // --- Preparation -----------------------------------------------------------------------------
 
-Result<Preparation> Preparation::Start(const JobParams& job) {
-  if (job.N < 4 || job.N % 4 != 0) return Status::InvalidArgument("N must be a multiple of 4");
+base::Result<Preparation> Preparation::Start(const JobParams& job) {
+  if (job.N < 4 || job.N % 4 != 0)
+    return base::Status::InvalidArgument("N must be a multiple of 4");
   Preparation p;
   p.job_ = job;
   p.l0_ = BoxLengthForN(job.N);
@@ -156,7 +159,7 @@ double Preparation::progress() const {
                                         static_cast<double>(job_.prep.compress_step_cap / 20 + 1));
 }
 
-Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {
+base::Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {
   const PreparationParams& pp = job_.prep;
   while (*used < max_steps && stage_ == Stage::kGrowth) {
     if (relax_steps_ == 0 && !radii_set_) {
@@ -195,7 +198,7 @@ Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {
         world_.SetPressure(job_.pressure_hat);
       }
     } else if (relax_steps_ >= pp.growth_relax_cap) {
-      return Status::ResourceExhausted(
+      return base::Status::ResourceExhausted(
           "growth relaxation " + std::to_string(increments_done_ + 1) + "/" +
           std::to_string(increments_total_) + " did not reach Vn/N < " +
           std::to_string(pp.growth_vn_tol) +
@@ -203,10 +206,10 @@ Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {
           " steps (Vn/N = " + std::to_string(o.vn / job_.N) + ")");
     }
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
-Status Preparation::AdvanceCompression(std::int64_t max_steps, std::int64_t* used) {
+base::Status Preparation::AdvanceCompression(std::int64_t max_steps, std::int64_t* used) {
   const PreparationParams& pp = job_.prep;
   while (*used < max_steps && stage_ == Stage::kCompression) {
     const std::int64_t left = pp.compress_window - window_steps_;
@@ -230,22 +233,22 @@ Status Preparation::AdvanceCompression(std::int64_t max_steps, std::int64_t* use
     if (settled) {
       stage_ = Stage::kDone;
     } else if (compression_steps_ >= pp.compress_step_cap) {
-      return Status::ResourceExhausted(
+      return base::Status::ResourceExhausted(
           "compression did not converge within compress_step_cap = " +
           std::to_string(pp.compress_step_cap) + " steps (last Vn = " + std::to_string(o.vn) +
           ", wall speeds " + std::to_string(v0) + ", " + std::to_string(v1) + ")");
     }
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
-Status Preparation::Advance(std::int64_t max_steps, bool* done) {
+base::Status Preparation::Advance(std::int64_t max_steps, bool* done) {
   std::int64_t used = 0;
-  if (stage_ == Stage::kGrowth) DEM_RETURN_IF_ERROR(AdvanceGrowth(max_steps, &used));
-  if (stage_ == Stage::kCompression) DEM_RETURN_IF_ERROR(AdvanceCompression(max_steps, &used));
-  DEM_RETURN_IF_ERROR(world_.CheckHealth());
+  if (stage_ == Stage::kGrowth) GS_RETURN_IF_ERROR(AdvanceGrowth(max_steps, &used));
+  if (stage_ == Stage::kCompression) GS_RETURN_IF_ERROR(AdvanceCompression(max_steps, &used));
+  GS_RETURN_IF_ERROR(world_.CheckHealth());
   *done = stage_ == Stage::kDone;
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
 namespace {
@@ -254,7 +257,7 @@ constexpr char kShearMagic[8] = {'G', 'S', 'S', 'H', 'E', 'A', 'R', '1'};
 }  // namespace
 
 std::string Preparation::Save() const {
-  ByteWriter w;
+  base::ByteWriter w;
   w.Put(kPrepMagic);
   PutJob(w, job_);
   w.Put(stage_);
@@ -271,11 +274,11 @@ std::string Preparation::Save() const {
   return std::move(w.buffer());
 }
 
-Result<Preparation> Preparation::Load(std::string_view bytes) {
-  ByteReader r(bytes);
+base::Result<Preparation> Preparation::Load(std::string_view bytes) {
+  base::ByteReader r(bytes);
   char magic[8];
   if (!r.Get(&magic) || std::memcmp(magic, kPrepMagic, 8) != 0) {
-    return Status::Corruption("not a preparation state (bad magic)");
+    return base::Status::Corruption("not a preparation state (bad magic)");
   }
   Preparation p;
   r.Get(&p.job_);
@@ -293,7 +296,7 @@ Result<Preparation> Preparation::Load(std::string_view bytes) {
   p.radii_set_ = radii_set != 0;
   std::string world;
   r.GetString(&world);
-  if (!r.ok() || !r.at_end()) return Status::Corruption("preparation state truncated");
+  if (!r.ok() || !r.at_end()) return base::Status::Corruption("preparation state truncated");
   auto wl = World::Load(world);
   if (!wl.ok()) return wl.status();
   p.world_ = std::move(*wl);
@@ -302,19 +305,21 @@ Result<Preparation> Preparation::Load(std::string_view bytes) {
 
 // --- Shear -----------------------------------------------------------------------------------
 
-Result<Shear> Shear::Start(const JobParams& job, World prepared, double box_length) {
+base::Result<Shear> Shear::Start(const JobParams& job, World prepared, double box_length) {
   const ShearParams& sp = job.shear;
   if (sp.samples_per_cycle < 8 || sp.samples_per_cycle % 4 != 0) {
-    return Status::InvalidArgument("protocol.samples_per_cycle must be a multiple of 4, >= 8");
+    return base::Status::InvalidArgument(
+        "protocol.samples_per_cycle must be a multiple of 4, >= 8");
   }
-  if (!(job.omega_hat_over_2pi > 0)) return Status::InvalidArgument("omega_hat_over_2pi <= 0");
+  if (!(job.omega_hat_over_2pi > 0))
+    return base::Status::InvalidArgument("omega_hat_over_2pi <= 0");
   Shear s;
   s.job_ = job;
   s.l0_ = box_length;
   const double period = 1.0 / job.omega_hat_over_2pi;
   const double blocks = std::ceil(period / (sp.dt * sp.samples_per_cycle) - 1e-9);
   const double spc = blocks * sp.samples_per_cycle;
-  if (spc > 2e9) return Status::InvalidArgument("a period needs more than 2e9 steps");
+  if (spc > 2e9) return base::Status::InvalidArgument("a period needs more than 2e9 steps");
   s.steps_per_cycle_ = static_cast<int>(spc);
   s.stride_ = s.steps_per_cycle_ / sp.samples_per_cycle;
   s.world_ = std::move(prepared);
@@ -394,7 +399,7 @@ void Shear::TakeSnapshot(double phase) {
   snapshots_.push_back(std::move(f));
 }
 
-Status Shear::Advance(std::int64_t max_steps, bool* done) {
+base::Status Shear::Advance(std::int64_t max_steps, bool* done) {
   const std::int64_t total = steps_total();
   const std::int64_t discard =
       static_cast<std::int64_t>(job_.shear.cycles_discard) * steps_per_cycle_;
@@ -422,9 +427,9 @@ Status Shear::Advance(std::int64_t max_steps, bool* done) {
     done_ += run;
     budget -= run;
   }
-  DEM_RETURN_IF_ERROR(world_.CheckHealth());
+  GS_RETURN_IF_ERROR(world_.CheckHealth());
   *done = done_ >= total;
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
 ShearResult Shear::Measurements() const {
@@ -508,7 +513,7 @@ ShearResult Shear::Measurements() const {
 }
 
 std::string Shear::Save() const {
-  ByteWriter w;
+  base::ByteWriter w;
   w.Put(kShearMagic);
   PutJob(w, job_);
   w.Put(l0_);
@@ -532,11 +537,11 @@ std::string Shear::Save() const {
   return std::move(w.buffer());
 }
 
-Result<Shear> Shear::Load(std::string_view bytes) {
-  ByteReader r(bytes);
+base::Result<Shear> Shear::Load(std::string_view bytes) {
+  base::ByteReader r(bytes);
   char magic[8];
   if (!r.Get(&magic) || std::memcmp(magic, kShearMagic, 8) != 0) {
-    return Status::Corruption("not a shear state (bad magic)");
+    return base::Status::Corruption("not a shear state (bad magic)");
   }
   Shear s;
   r.Get(&s.job_);
@@ -560,13 +565,13 @@ Result<Shear> Shear::Load(std::string_view bytes) {
       r.GetVector(&f.contacts);
     }
   } else {
-    return Status::Corruption("shear state: bad snapshot count");
+    return base::Status::Corruption("shear state: bad snapshot count");
   }
   std::string world;
   r.GetString(&world);
-  if (!r.ok() || !r.at_end()) return Status::Corruption("shear state truncated");
+  if (!r.ok() || !r.at_end()) return base::Status::Corruption("shear state truncated");
   if (s.steps_per_cycle_ <= 0 || s.stride_ <= 0)
-    return Status::Corruption("shear state: bad cycle");
+    return base::Status::Corruption("shear state: bad cycle");
   auto wl = World::Load(world);
   if (!wl.ok()) return wl.status();
   s.world_ = std::move(*wl);

@@ -4,20 +4,20 @@
 #include <numbers>
 #include <vector>
 
+#include "base/rng.h"
 #include "dem/protocol.h"
-#include "rng.h"
 
 namespace dem {
 
-Result<World> MakePeriodicPacking(int n, double phi, std::uint64_t seed,
-                                  const ContactParams& contact, double dt) {
+base::Result<World> MakePeriodicPacking(int n, double phi, std::uint64_t seed,
+                                        const ContactParams& contact, double dt) {
   double area = 0;
   for (int k = 0; k < n; ++k) {
     const double d = FullDiameter(static_cast<std::uint32_t>(k));
     area += std::numbers::pi * d * d / 4;
   }
   const double l = std::sqrt(area / phi);
-  Rng rng(seed);
+  base::Rng rng(seed);
   std::vector<Particle> ps(n);
   for (int k = 0; k < n; ++k) {
     const double d = FullDiameter(static_cast<std::uint32_t>(k));
@@ -49,8 +49,8 @@ Result<World> MakePeriodicPacking(int n, double phi, std::uint64_t seed,
   return out;
 }
 
-Result<World> MakePreparedPacking(int n, double pressure_hat, std::uint64_t seed,
-                                  double* box_length, const PreparationParams& prep) {
+base::Result<World> MakePreparedPacking(int n, double pressure_hat, std::uint64_t seed,
+                                        double* box_length, const PreparationParams& prep) {
   JobParams job;
   job.N = n;
   job.seed = seed;
@@ -60,7 +60,7 @@ Result<World> MakePreparedPacking(int n, double pressure_hat, std::uint64_t seed
   if (!p.ok()) return p.status();
   bool done = false;
   while (!done) {
-    Status s = p->Advance(100000, &done);
+    base::Status s = p->Advance(100000, &done);
     if (!s.ok()) return s;
   }
   if (box_length) *box_length = p->box_length();

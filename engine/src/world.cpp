@@ -6,7 +6,8 @@
 #include <numbers>
 #include <utility>
 
-#include "bytes.h"
+#include "base/bytes.h"
+#include "base/crc32.h"
 #include "contact_law.h"
 #include "neighbor_list.h"
 
@@ -505,29 +506,31 @@ World& World::operator=(const World& o) {
 }
 World::~World() = default;
 
-Result<World> World::Create(const WorldParams& params, std::span<const Particle> particles,
-                            double wall_y_bottom, double wall_y_top) {
+base::Result<World> World::Create(const WorldParams& params, std::span<const Particle> particles,
+                                  double wall_y_bottom, double wall_y_top) {
   const ContactParams& c = params.contact;
   auto finite_nonneg = [](double v) { return std::isfinite(v) && v >= 0; };
-  if (!(std::isfinite(c.kn) && c.kn > 0)) return Status::InvalidArgument("contact.kn must be > 0");
+  if (!(std::isfinite(c.kn) && c.kn > 0))
+    return base::Status::InvalidArgument("contact.kn must be > 0");
   if (!finite_nonneg(c.eta_n) || !finite_nonneg(c.eta_t) || !finite_nonneg(c.mu)) {
-    return Status::InvalidArgument("contact: eta_n, eta_t and mu must be finite and >= 0");
+    return base::Status::InvalidArgument("contact: eta_n, eta_t and mu must be finite and >= 0");
   }
-  if (c.mu > 0 && !(c.kt > 0)) return Status::InvalidArgument("contact.kt must be > 0 when mu > 0");
+  if (c.mu > 0 && !(c.kt > 0))
+    return base::Status::InvalidArgument("contact.kt must be > 0 when mu > 0");
   if (!(std::isfinite(params.dt) && params.dt > 0))
-    return Status::InvalidArgument("dt must be > 0");
-  if (!(params.skin > 0)) return Status::InvalidArgument("skin must be > 0");
-  if (params.periodic_x && !(params.lx > 0)) return Status::InvalidArgument("lx must be > 0");
-  if (params.periodic_y && !(params.ly > 0)) return Status::InvalidArgument("ly must be > 0");
+    return base::Status::InvalidArgument("dt must be > 0");
+  if (!(params.skin > 0)) return base::Status::InvalidArgument("skin must be > 0");
+  if (params.periodic_x && !(params.lx > 0)) return base::Status::InvalidArgument("lx must be > 0");
+  if (params.periodic_y && !(params.ly > 0)) return base::Status::InvalidArgument("ly must be > 0");
   if (params.walls != WallMode::kNone) {
-    if (params.periodic_y) return Status::InvalidArgument("walls need a non-periodic y");
-    if (!params.periodic_x) return Status::InvalidArgument("walls need a periodic x");
-    if (params.wall_disks < 1) return Status::InvalidArgument("wall_disks must be >= 1");
-    if (!(params.wall_mass > 0)) return Status::InvalidArgument("wall_mass must be > 0");
+    if (params.periodic_y) return base::Status::InvalidArgument("walls need a non-periodic y");
+    if (!params.periodic_x) return base::Status::InvalidArgument("walls need a periodic x");
+    if (params.wall_disks < 1) return base::Status::InvalidArgument("wall_disks must be >= 1");
+    if (!(params.wall_mass > 0)) return base::Status::InvalidArgument("wall_mass must be > 0");
     if (!(wall_y_top > wall_y_bottom))
-      return Status::InvalidArgument("wall_y_top <= wall_y_bottom");
+      return base::Status::InvalidArgument("wall_y_top <= wall_y_bottom");
   }
-  if (particles.empty()) return Status::InvalidArgument("no particles");
+  if (particles.empty()) return base::Status::InvalidArgument("no particles");
   World w;
   Impl& m = *w.impl_;
   m.p = params;
@@ -537,10 +540,11 @@ Result<World> World::Create(const WorldParams& params, std::span<const Particle>
     const Particle& q = particles[k];
     if (!(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.vx) && std::isfinite(q.vy) &&
           std::isfinite(q.omega))) {
-      return Status::InvalidArgument("particle " + std::to_string(k) + " is not finite");
+      return base::Status::InvalidArgument("particle " + std::to_string(k) + " is not finite");
     }
     if (!(q.radius > 0 && q.mass > 0)) {
-      return Status::InvalidArgument("particle " + std::to_string(k) + " needs radius, mass > 0");
+      return base::Status::InvalidArgument("particle " + std::to_string(k) +
+                                           " needs radius, mass > 0");
     }
     max_r = std::max(max_r, q.radius);
     m.body.push_back({q.x, q.y, q.vx, q.vy, q.omega, q.radius});
@@ -553,8 +557,8 @@ Result<World> World::Create(const WorldParams& params, std::span<const Particle>
     m.grain_area += std::numbers::pi * q.radius * q.radius;
   }
   const double reach = 2 * (2 * max_r + params.skin);
-  if (params.periodic_x && params.lx < reach) return Status::InvalidArgument("lx too small");
-  if (params.periodic_y && params.ly < reach) return Status::InvalidArgument("ly too small");
+  if (params.periodic_x && params.lx < reach) return base::Status::InvalidArgument("lx too small");
+  if (params.periodic_y && params.ly < reach) return base::Status::InvalidArgument("ly too small");
   m.load.assign(n, Impl::Load{0, 0, 0, 0});
   m.slot_of_id.resize(n);
   for (std::size_t k = 0; k < n; ++k) m.slot_of_id[k] = static_cast<std::uint32_t>(k);
@@ -655,36 +659,37 @@ std::vector<ContactRecord> World::Contacts() const {
   return out;
 }
 
-Status World::CheckHealth(double max_speed) const {
+base::Status World::CheckHealth(double max_speed) const {
   const Impl& m = *impl_;
   const double max2 = max_speed * max_speed;
   for (int k = 0; k < m.n(); ++k) {
     const double v2 = m.body[k].vx * m.body[k].vx + m.body[k].vy * m.body[k].vy;
     if (!std::isfinite(m.body[k].x) || !std::isfinite(m.body[k].y) || !std::isfinite(v2) ||
         !std::isfinite(m.body[k].om)) {
-      return Status::Internal("particle " + std::to_string(m.id[k]) +
-                              " has a non-finite state at step " + std::to_string(m.step));
+      return base::Status::Internal("particle " + std::to_string(m.id[k]) +
+                                    " has a non-finite state at step " + std::to_string(m.step));
     }
     if (v2 > max2) {
-      return Status::Internal("particle " + std::to_string(m.id[k]) + " moves at " +
-                              std::to_string(std::sqrt(v2)) + " > " + std::to_string(max_speed) +
-                              " (blow-up) at step " + std::to_string(m.step));
+      return base::Status::Internal(
+          "particle " + std::to_string(m.id[k]) + " moves at " + std::to_string(std::sqrt(v2)) +
+          " > " + std::to_string(max_speed) + " (blow-up) at step " + std::to_string(m.step));
     }
   }
   for (int s = 0; s < 2; ++s) {
     if (!std::isfinite(m.wall[s].y) || !std::isfinite(m.wall[s].vy)) {
-      return Status::Internal("wall has a non-finite state at step " + std::to_string(m.step));
+      return base::Status::Internal("wall has a non-finite state at step " +
+                                    std::to_string(m.step));
     }
   }
   if (m.has_walls()) {
     for (int k = 0; k < m.n(); ++k) {
       if (m.body[k].y < m.wall[0].y || m.body[k].y > m.wall[1].y) {
-        return Status::Internal("particle " + std::to_string(m.id[k]) +
-                                " escaped through a wall at step " + std::to_string(m.step));
+        return base::Status::Internal("particle " + std::to_string(m.id[k]) +
+                                      " escaped through a wall at step " + std::to_string(m.step));
       }
     }
   }
-  return Status::Ok();
+  return base::Status::Ok();
 }
 
 int World::size() const {
@@ -810,7 +815,7 @@ constexpr char kWorldMagic[8] = {'G', 'S', 'W', 'O', 'R', 'L', 'D', '2'};
 
 std::string World::Save() const {
   const Impl& m = *impl_;
-  ByteWriter w;
+  base::ByteWriter w;
   w.Put(kWorldMagic);
   w.Put(m.p);
   w.PutVector(m.body);
@@ -836,22 +841,23 @@ std::string World::Save() const {
   w.Put(m.grain_area);
   w.Put(static_cast<std::uint8_t>(m.needs_rebuild));
   w.Put(m.rebuilds);
-  const std::uint32_t crc = Crc32(w.buffer());
+  const std::uint32_t crc = base::Crc32(w.buffer());
   w.Put(crc);
   return std::move(w.buffer());
 }
 
-Result<World> World::Load(std::string_view bytes) {
-  if (bytes.size() < sizeof(kWorldMagic) + 4) return Status::Corruption("world snapshot too short");
+base::Result<World> World::Load(std::string_view bytes) {
+  if (bytes.size() < sizeof(kWorldMagic) + 4)
+    return base::Status::Corruption("world snapshot too short");
   std::uint32_t stored = 0;
   std::memcpy(&stored, bytes.data() + bytes.size() - 4, 4);
-  if (Crc32(bytes.substr(0, bytes.size() - 4)) != stored) {
-    return Status::Corruption("world snapshot checksum mismatch");
+  if (base::Crc32(bytes.substr(0, bytes.size() - 4)) != stored) {
+    return base::Status::Corruption("world snapshot checksum mismatch");
   }
-  ByteReader r(bytes.substr(0, bytes.size() - 4));
+  base::ByteReader r(bytes.substr(0, bytes.size() - 4));
   char magic[8];
   if (!r.Get(&magic) || std::memcmp(magic, kWorldMagic, 8) != 0) {
-    return Status::Corruption("not a world snapshot (bad magic)");
+    return base::Status::Corruption("not a world snapshot (bad magic)");
   }
   World w;
   Impl& m = *w.impl_;
@@ -881,35 +887,37 @@ Result<World> World::Load(std::string_view bytes) {
   r.Get(&rebuild);
   r.Get(&m.rebuilds);
   m.needs_rebuild = rebuild != 0;
-  if (!r.ok() || !r.at_end()) return Status::Corruption("world snapshot truncated or malformed");
+  if (!r.ok() || !r.at_end())
+    return base::Status::Corruption("world snapshot truncated or malformed");
   const std::size_t n = m.body.size();
   for (auto* v : {&m.inv_mass, &m.inv_inertia, &m.mass, &m.inertia}) {
-    if (v->size() != n) return Status::Corruption("world snapshot: inconsistent array sizes");
+    if (v->size() != n) return base::Status::Corruption("world snapshot: inconsistent array sizes");
   }
   const std::size_t np = m.pairs.i.size();
   if (m.id.size() != n || m.pairs.j.size() != np || m.pairs.image_x.size() != np ||
       m.pairs.image_y.size() != np || m.pairs.delta_t.size() != np) {
-    return Status::Corruption("world snapshot: inconsistent pair arrays");
+    return base::Status::Corruption("world snapshot: inconsistent pair arrays");
   }
   for (std::size_t k = 0; k < np; ++k) {
-    if (m.pairs.i[k] >= n || m.pairs.j[k] >= n) return Status::Corruption("pair out of range");
+    if (m.pairs.i[k] >= n || m.pairs.j[k] >= n)
+      return base::Status::Corruption("pair out of range");
   }
   m.slot_of_id.assign(n, 0);
   for (std::size_t k = 0; k < n; ++k) {
-    if (m.id[k] >= n) return Status::Corruption("world snapshot: id out of range");
+    if (m.id[k] >= n) return base::Status::Corruption("world snapshot: id out of range");
     m.slot_of_id[m.id[k]] = static_cast<std::uint32_t>(k);
   }
   for (int s = 0; s < 2; ++s) {
     for (auto c : m.wall_cand[s]) {
-      if (c >= n) return Status::Corruption("wall candidate out of range");
+      if (c >= n) return base::Status::Corruption("wall candidate out of range");
     }
     if (m.wall_disk[s].size() != m.wall_cand[s].size() * kWallSlots ||
         m.wall_hist[s].size() != m.wall_disk[s].size()) {
-      return Status::Corruption("world snapshot: inconsistent wall arrays");
+      return base::Status::Corruption("world snapshot: inconsistent wall arrays");
     }
   }
   if (!m.x_ref.empty() && (m.x_ref.size() != n || m.y_ref.size() != n)) {
-    return Status::Corruption("world snapshot: inconsistent reference positions");
+    return base::Status::Corruption("world snapshot: inconsistent reference positions");
   }
   if (m.x_ref.empty()) m.needs_rebuild = true;
   m.load.assign(n, Impl::Load{0, 0, 0, 0});

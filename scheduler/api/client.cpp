@@ -16,10 +16,10 @@ struct ApiClient::Impl {
     return h;
   }
 
-  dem::Result<HttpReply> Reply(const httplib::Result& r, const std::string& path) {
+  base::Result<HttpReply> Reply(const httplib::Result& r, const std::string& path) {
     if (!r) {
-      return dem::Status::IOError("cannot reach " + url + path + ": " +
-                                  httplib::to_string(r.error()));
+      return base::Status::IOError("cannot reach " + url + path + ": " +
+                                   httplib::to_string(r.error()));
     }
     HttpReply out;
     out.status = r->status;
@@ -47,12 +47,12 @@ ApiClient::ApiClient(const std::string& url, std::string token)
 
 ApiClient::~ApiClient() = default;
 
-dem::Result<HttpReply> ApiClient::Get(const std::string& path) {
+base::Result<HttpReply> ApiClient::Get(const std::string& path) {
   return impl_->Reply(impl_->client.Get(path.c_str(), impl_->Headers()), path);
 }
 
-dem::Result<HttpReply> ApiClient::Post(const std::string& path, const std::string& body,
-                                       const std::string& content_type) {
+base::Result<HttpReply> ApiClient::Post(const std::string& path, const std::string& body,
+                                        const std::string& content_type) {
   return impl_->Reply(
       impl_->client.Post(path.c_str(), impl_->Headers(), body, content_type.c_str()), path);
 }

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "dem/status.h"
+#include "base/status.h"
 
 namespace gs::api {
 
@@ -25,9 +25,9 @@ class ApiClient {
   ApiClient& operator=(const ApiClient&) = delete;
 
   // kIOError when the server cannot be reached; any HTTP status is a reply.
-  dem::Result<HttpReply> Get(const std::string& path);
-  dem::Result<HttpReply> Post(const std::string& path, const std::string& body,
-                              const std::string& content_type = "application/json");
+  base::Result<HttpReply> Get(const std::string& path);
+  base::Result<HttpReply> Post(const std::string& path, const std::string& body,
+                               const std::string& content_type = "application/json");
 
  private:
   struct Impl;

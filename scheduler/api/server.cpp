@@ -31,25 +31,25 @@ void SendError(httplib::Response& res, int status, const std::string& message) {
 }
 
 // The one place where a Status becomes an HTTP status code.
-int HttpStatusOf(const dem::Status& s) {
+int HttpStatusOf(const base::Status& s) {
   switch (s.code()) {
-    case dem::StatusCode::kOk:
+    case base::StatusCode::kOk:
       return 200;
-    case dem::StatusCode::kInvalidArgument:
+    case base::StatusCode::kInvalidArgument:
       return 400;
-    case dem::StatusCode::kNotFound:
+    case base::StatusCode::kNotFound:
       return 404;
-    case dem::StatusCode::kAlreadyExists:
-    case dem::StatusCode::kFailedPrecondition:
+    case base::StatusCode::kAlreadyExists:
+    case base::StatusCode::kFailedPrecondition:
       return 409;
-    case dem::StatusCode::kResourceExhausted:
+    case base::StatusCode::kResourceExhausted:
       return 503;
     default:
       return 500;
   }
 }
 
-void SendStatus(httplib::Response& res, const dem::Status& s) {
+void SendStatus(httplib::Response& res, const base::Status& s) {
   SendError(res, HttpStatusOf(s), s.message());
 }
 
@@ -199,8 +199,8 @@ void ApiServer::Impl::CampaignAction(const httplib::Request& req, httplib::Respo
   if (!Authorized(req, res)) return;
   std::int64_t id = 0;
   if (!ParseId(req.matches[1], id)) return SendError(res, 404, "no such campaign");
-  dem::Status s = cancel ? store.CancelCampaign(id, "cancelled through the API")
-                         : store.ResumeCampaign(id, "resumed through the API");
+  base::Status s = cancel ? store.CancelCampaign(id, "cancelled through the API")
+                          : store.ResumeCampaign(id, "resumed through the API");
   if (!s.ok()) return SendStatus(res, s);
   Notify();
   auto summary = store.Summarize(id);
@@ -383,9 +383,9 @@ ApiServer::~ApiServer() {
   Stop();
 }
 
-dem::Status ApiServer::Start() {
+base::Status ApiServer::Start() {
   Impl& i = *impl_;
-  if (i.thread.joinable()) return dem::Status::FailedPrecondition("the server is running already");
+  if (i.thread.joinable()) return base::Status::FailedPrecondition("the server is running already");
   const int threads = std::max(1, i.options.threads);
   i.server.new_task_queue = [threads] {
     return new httplib::ThreadPool(static_cast<size_t>(threads));
@@ -408,16 +408,16 @@ dem::Status ApiServer::Start() {
   i.Routes();
   if (i.options.port == 0) {
     i.port = i.server.bind_to_any_port(i.options.bind);
-    if (i.port <= 0) return dem::Status::IOError("cannot bind " + i.options.bind);
+    if (i.port <= 0) return base::Status::IOError("cannot bind " + i.options.bind);
   } else {
     if (!i.server.bind_to_port(i.options.bind, i.options.port)) {
-      return dem::Status::IOError("cannot bind " + i.options.bind + ":" +
-                                  std::to_string(i.options.port) + " (in use?)");
+      return base::Status::IOError("cannot bind " + i.options.bind + ":" +
+                                   std::to_string(i.options.port) + " (in use?)");
     }
     i.port = i.options.port;
   }
   if (i.listen_fd >= 0 && ::listen(i.listen_fd, kListenBacklog) != 0) {
-    return dem::Status::IOError("cannot listen on " + i.options.bind);
+    return base::Status::IOError("cannot listen on " + i.options.bind);
   }
   i.thread = std::thread([&i] { i.server.listen_after_bind(); });
   // cpp-httplib 0.11 has no wait_until_ready(): poll is_running().
@@ -427,9 +427,9 @@ dem::Status ApiServer::Start() {
   if (!i.server.is_running()) {
     i.server.stop();
     i.thread.join();
-    return dem::Status::IOError("the HTTP server did not start");
+    return base::Status::IOError("the HTTP server did not start");
   }
-  return dem::Status::Ok();
+  return base::Status::Ok();
 }
 
 int ApiServer::port() const {
@@ -442,16 +442,16 @@ void ApiServer::Stop() {
   impl_->thread.join();
 }
 
-dem::Result<std::string> ReadTokenFile(const std::string& path) {
+base::Result<std::string> ReadTokenFile(const std::string& path) {
   std::ifstream in(path);
-  if (!in) return dem::Status::IOError("cannot read token file " + path);
+  if (!in) return base::Status::IOError("cannot read token file " + path);
   std::stringstream text;
   text << in.rdbuf();
   std::string token = text.str();
   const char* space = " \t\r\n";
   auto first = token.find_first_not_of(space);
   if (first == std::string::npos) {
-    return dem::Status::InvalidArgument("token file " + path + " is empty");
+    return base::Status::InvalidArgument("token file " + path + " is empty");
   }
   token = token.substr(first, token.find_last_not_of(space) - first + 1);
   return token;

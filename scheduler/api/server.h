@@ -13,7 +13,7 @@
 #include <memory>
 #include <string>
 
-#include "dem/status.h"
+#include "base/status.h"
 #include "pool/fits.h"
 #include "pool/pool.h"
 #include "store/store.h"
@@ -40,7 +40,7 @@ class ApiServer {
   ApiServer& operator=(const ApiServer&) = delete;
 
   // Binds and starts serving on a background thread; returns once the server is running.
-  dem::Status Start();
+  base::Status Start();
   int port() const;  // the bound port
   void Stop();       // stops accepting, finishes in-flight requests, joins
 
@@ -51,6 +51,6 @@ class ApiServer {
 };
 
 // The bearer token in `path` (surrounding whitespace removed); an empty file is an error.
-dem::Result<std::string> ReadTokenFile(const std::string& path);
+base::Result<std::string> ReadTokenFile(const std::string& path);
 
 }  // namespace gs::api

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "base/durable_file.h"
 #include "cli/commands.h"
 #include "dem/scenes.h"
-#include "runner/durable_file.h"
 
 namespace gs::cli {
 namespace {
@@ -22,13 +22,13 @@ struct BenchOptions {
   std::string cache_dir;  // keeps prepared packings between runs (the preparation is untimed)
 };
 
-dem::Result<dem::World> Prepared(const BenchOptions& o, int n, double* l0) {
+base::Result<dem::World> Prepared(const BenchOptions& o, int n, double* l0) {
   const std::string path = o.cache_dir.empty()
                                ? ""
                                : o.cache_dir + "/bench_N" + std::to_string(n) + "_P" +
                                      std::to_string(o.pressure_hat) + ".world";
   if (!path.empty()) {
-    if (auto raw = ReadFramedFile(path, "GSBENCH1"); raw.ok() && raw->size() > 8) {
+    if (auto raw = base::ReadFramedFile(path, "GSBENCH1"); raw.ok() && raw->size() > 8) {
       std::memcpy(l0, raw->data(), 8);
       auto cached = dem::World::Load(std::string_view(*raw).substr(8));
       if (cached.ok()) return cached;  // else an older engine's state: prepare afresh
@@ -38,7 +38,8 @@ dem::Result<dem::World> Prepared(const BenchOptions& o, int n, double* l0) {
   if (w.ok() && !path.empty()) {
     std::string payload(reinterpret_cast<const char*>(l0), 8);
     payload += w->Save();
-    if (MakeDirectories(o.cache_dir).ok()) (void)WriteFramedFile(path, "GSBENCH1", payload);
+    if (base::MakeDirectories(o.cache_dir).ok())
+      (void)base::WriteFramedFile(path, "GSBENCH1", payload);
   }
   return w;
 }

@@ -130,9 +130,9 @@ void AddTargetOptions(CLI::App* cmd, Target& t) {
 }
 
 // Exit status of a Status: invalid input and unknown ids 2, everything else 1.
-int ExitOf(const dem::Status& s) {
+int ExitOf(const base::Status& s) {
   if (s.ok()) return 0;
-  if (s.code() == dem::StatusCode::kInvalidArgument || s.code() == dem::StatusCode::kNotFound) {
+  if (s.code() == base::StatusCode::kInvalidArgument || s.code() == base::StatusCode::kNotFound) {
     return 2;
   }
   return 1;
@@ -144,16 +144,16 @@ int ExitOfHttp(int status) {
   return 1;
 }
 
-int Fail(const std::string& cmd, const dem::Status& s) {
+int Fail(const std::string& cmd, const base::Status& s) {
   std::cerr << "grainsweep " << cmd << ": " << s.message() << "\n";
   return ExitOf(s);
 }
 
-dem::Result<std::unique_ptr<store::Store>> OpenStore(const std::string& path) {
+base::Result<std::unique_ptr<store::Store>> OpenStore(const std::string& path) {
   return store::Store::Open(path);
 }
 
-dem::Result<std::unique_ptr<api::ApiClient>> MakeClient(const Target& t) {
+base::Result<std::unique_ptr<api::ApiClient>> MakeClient(const Target& t) {
   std::string token;
   if (!t.token_file.empty()) {
     auto read = api::ReadTokenFile(t.token_file);
@@ -226,7 +226,7 @@ int Run(const RunOptions& o) {
     if (before.ok() && before->state == "done") {
       std::cerr << "campaign " << id << " (" << spec->name << "): already done\n";
     } else {
-      dem::Status resumed = store.ResumeCampaign(id, "grainsweep run again");
+      base::Status resumed = store.ResumeCampaign(id, "grainsweep run again");
       std::cerr << "campaign " << id << " (" << spec->name << "): resuming"
                 << (resumed.ok() ? " (failed and cancelled jobs re-queued)" : "") << "\n";
     }
@@ -242,7 +242,7 @@ int Run(const RunOptions& o) {
     std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
   }
   pool::WorkerPool workers(store, ProductionRunner(), po, ProductionFitter());
-  dem::Status started = workers.Start();
+  base::Status started = workers.Start();
   if (!started.ok()) return Fail("run", started);
 
   const bool tty = isatty(STDERR_FILENO) != 0;
@@ -337,7 +337,7 @@ int Serve(const ServeOptions& o) {
     std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
   }
   pool::WorkerPool workers(store, ProductionRunner(), po, ProductionFitter());
-  dem::Status started = workers.Start();
+  base::Status started = workers.Start();
   if (!started.ok()) return Fail("serve", started);
   ao.bind = o.bind;
   ao.port = o.port;
@@ -393,7 +393,7 @@ int Submit(const std::string& spec_file, const Target& t) {
 
 // GET `path` from the server, or compute `local` from the database.
 int Show(const std::string& cmd, const Target& t, const std::string& path,
-         const std::function<dem::Result<json>(store::Store&)>& local, json& out) {
+         const std::function<base::Result<json>(store::Store&)>& local, json& out) {
   if (!t.server.empty()) {
     auto client = MakeClient(t);
     if (!client.ok()) return Fail(cmd, client.status());
@@ -434,7 +434,7 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
   if (id) {
     rc = Show(
         "status", t, "/api/campaigns/" + std::to_string(*id),
-        [&](store::Store& s) -> dem::Result<json> {
+        [&](store::Store& s) -> base::Result<json> {
           auto summary = s.Summarize(*id);
           if (!summary.ok()) return summary.status();
           return pool::CampaignJson(*summary);
@@ -443,7 +443,7 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
   } else {
     rc = Show(
         "status", t, "/api/campaigns",
-        [&](store::Store& s) -> dem::Result<json> {
+        [&](store::Store& s) -> base::Result<json> {
           auto all = s.SummarizeAll();
           if (!all.ok()) return all.status();
           json list = json::array();
@@ -482,8 +482,8 @@ int Action(const std::string& cmd, std::int64_t id, const Target& t) {
     auto opened = OpenStore(t.db);
     if (!opened.ok()) return Fail(cmd, opened.status());
     store::Store& s = **opened;
-    dem::Status done = cmd == "cancel" ? s.CancelCampaign(id, "grainsweep cancel")
-                                       : s.ResumeCampaign(id, "grainsweep resume");
+    base::Status done = cmd == "cancel" ? s.CancelCampaign(id, "grainsweep cancel")
+                                        : s.ResumeCampaign(id, "grainsweep resume");
     if (!done.ok()) return Fail(cmd, done);
     auto summary = s.Summarize(id);
     if (!summary.ok()) return Fail(cmd, summary.status());

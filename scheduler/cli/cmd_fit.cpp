@@ -24,7 +24,7 @@ int RunFit(const FitCommandOptions& o) {
   auto points = fit::ReadModuliCsv(o.table, o.relative_error);
   if (!points.ok()) {
     std::cerr << "grainsweep fit: " << points.status().message() << "\n";
-    return points.status().code() == dem::StatusCode::kIOError ? 1 : 2;
+    return points.status().code() == base::StatusCode::kIOError ? 1 : 2;
   }
   fit::FitOptions options;
   options.beta_min = o.beta_min;

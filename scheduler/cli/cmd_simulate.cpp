@@ -7,8 +7,8 @@
 #include <filesystem>
 #include <iostream>
 
+#include "base/durable_file.h"
 #include "cli/commands.h"
-#include "runner/durable_file.h"
 #include "runner/runner.h"
 #include "spec/spec.h"
 
@@ -39,7 +39,7 @@ struct SimulateOptions {
 };
 
 int RunSimulate(const SimulateOptions& o) {
-  auto text = ReadWholeFile(o.job_file);
+  auto text = base::ReadWholeFile(o.job_file);
   if (!text.ok()) {
     std::cerr << "grainsweep simulate: " << text.status().message() << "\n";
     return 2;
@@ -55,7 +55,7 @@ int RunSimulate(const SimulateOptions& o) {
   const std::string dir = o.out_dir;
   if (!o.resume) {
     for (const char* f : {"result.json", "job.h5", "checkpoint", "checkpoint.prev"}) {
-      if (FileExists(dir + "/" + f)) {
+      if (base::FileExists(dir + "/" + f)) {
         std::cerr << "grainsweep simulate: " << dir << " already holds a "
                   << (std::string(f).rfind("checkpoint", 0) == 0 ? "partial" : "finished")
                   << " job (" << f << "); use --resume to continue it or choose another --out\n";
@@ -86,7 +86,7 @@ int RunSimulate(const SimulateOptions& o) {
   auto result = RunJob(job.value, paths, policy, control);
   if (tty) std::fprintf(stderr, "\n");
   if (!result.ok()) {
-    if (result.status().code() == dem::StatusCode::kAborted) {
+    if (result.status().code() == base::StatusCode::kAborted) {
       std::cerr << "grainsweep simulate: interrupted (" << result.status().message()
                 << "); checkpoint saved in " << dir << "; continue with --resume\n";
     } else {

@@ -81,7 +81,7 @@ class Reader {
  public:
   Reader(std::string path, double rel) : path_(std::move(path)), rel_(rel) {}
 
-  dem::Status Header(std::string_view line, int number) {
+  base::Status Header(std::string_view line, int number) {
     line_ = number;
     if (line.starts_with("\xEF\xBB\xBF")) line.remove_prefix(3);  // a UTF-8 byte-order mark
     const std::vector<std::string_view> names = Split(line);
@@ -101,31 +101,31 @@ class Reader {
     }
     for (const char* r : kRequired) {
       if (!Has(Columns().at(r))) {
-        return dem::Status::InvalidArgument(Where() + ": missing required column '" + r + "'");
+        return base::Status::InvalidArgument(Where() + ": missing required column '" + r + "'");
       }
     }
-    return dem::Status::Ok();
+    return base::Status::Ok();
   }
 
-  dem::Status Row(std::string_view line, int number) {
+  base::Status Row(std::string_view line, int number) {
     line_ = number;
     const std::vector<std::string_view> cells = Split(line);
     if (cells.size() != header_.size()) {
-      return dem::Status::InvalidArgument(Where() + ": " + std::to_string(cells.size()) +
-                                          " cells, the header has " +
-                                          std::to_string(header_.size()) + " columns");
+      return base::Status::InvalidArgument(Where() + ": " + std::to_string(cells.size()) +
+                                           " cells, the header has " +
+                                           std::to_string(header_.size()) + " columns");
     }
     ModulusPoint p;
-    for (std::size_t i = 0; i < cells.size(); ++i) DEM_RETURN_IF_ERROR(Cell(i, cells[i], p));
+    for (std::size_t i = 0; i < cells.size(); ++i) GS_RETURN_IF_ERROR(Cell(i, cells[i], p));
     Assume(p.storage_modulus, p.storage_modulus_err, p);
     Assume(p.loss_modulus, p.loss_modulus_err, p);
     points_.push_back(std::move(p));
-    return dem::Status::Ok();
+    return base::Status::Ok();
   }
 
-  dem::Result<std::vector<ModulusPoint>> Finish() {
-    if (header_.empty()) return dem::Status::InvalidArgument(path_ + ": no header line");
-    if (points_.empty()) return dem::Status::InvalidArgument(path_ + ": no data rows");
+  base::Result<std::vector<ModulusPoint>> Finish() {
+    if (header_.empty()) return base::Status::InvalidArgument(path_ + ": no header line");
+    if (points_.empty()) return base::Status::InvalidArgument(path_ + ": no data rows");
     return std::move(points_);
   }
 
@@ -139,9 +139,9 @@ class Reader {
 
   std::string Where() const { return path_ + ": line " + std::to_string(line_); }
 
-  dem::Status Error(std::size_t column, const std::string& name, const std::string& what) const {
-    return dem::Status::InvalidArgument(Where() + ", column " + std::to_string(column + 1) + " (" +
-                                        name + "): " + what);
+  base::Status Error(std::size_t column, const std::string& name, const std::string& what) const {
+    return base::Status::InvalidArgument(Where() + ", column " + std::to_string(column + 1) + " (" +
+                                         name + "): " + what);
   }
 
   // A missing error becomes the assumed relative error, recorded on the point.
@@ -151,7 +151,7 @@ class Reader {
     p.assumed_relative_error = rel_;
   }
 
-  dem::Status Number(std::size_t i, std::string_view cell, bool finite, double& out) const {
+  base::Status Number(std::size_t i, std::string_view cell, bool finite, double& out) const {
     const std::optional<double> v = Parse<double>(cell);
     if (!v) {
       std::string what = "empty cell";
@@ -163,10 +163,10 @@ class Reader {
     }
     if (finite && !std::isfinite(*v)) return Error(i, names_[i], "must be finite");
     out = *v;
-    return dem::Status::Ok();
+    return base::Status::Ok();
   }
 
-  dem::Status Cell(std::size_t i, std::string_view cell, ModulusPoint& p) const {
+  base::Status Cell(std::size_t i, std::string_view cell, ModulusPoint& p) const {
     switch (header_[i]) {
       case Column::kPressure:
         return Number(i, cell, true, p.pressure_hat);
@@ -181,26 +181,26 @@ class Reader {
       case Column::kOmega:
         return Number(i, cell, true, p.omega_hat_over_2pi);
       case Column::kStorageErr:
-        return cell.empty() ? dem::Status::Ok() : Number(i, cell, false, p.storage_modulus_err);
+        return cell.empty() ? base::Status::Ok() : Number(i, cell, false, p.storage_modulus_err);
       case Column::kLossErr:
-        return cell.empty() ? dem::Status::Ok() : Number(i, cell, false, p.loss_modulus_err);
+        return cell.empty() ? base::Status::Ok() : Number(i, cell, false, p.loss_modulus_err);
       case Column::kN: {
         const std::optional<int> n = Parse<int>(cell);
         if (!n || *n < 0) return Error(i, names_[i], "must be a non-negative integer");
         p.N = *n;
-        return dem::Status::Ok();
+        return base::Status::Ok();
       }
       case Column::kSeed: {
         const std::optional<std::uint64_t> s = Parse<std::uint64_t>(cell);
         if (!s) return Error(i, names_[i], "must be a non-negative integer");
         p.seed = *s;
-        return dem::Status::Ok();
+        return base::Status::Ok();
       }
       case Column::kJobId:
         p.job_id = std::string(cell);
-        return dem::Status::Ok();
+        return base::Status::Ok();
     }
-    return dem::Status::Internal("unhandled column");
+    return base::Status::Internal("unhandled column");
   }
 
   std::string path_;
@@ -213,17 +213,17 @@ class Reader {
 
 }  // namespace
 
-dem::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
-                                                     double default_relative_error) {
+base::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
+                                                      double default_relative_error) {
   if (!(std::isfinite(default_relative_error) && default_relative_error > 0)) {
-    return dem::Status::InvalidArgument("default relative error must be a positive number");
+    return base::Status::InvalidArgument("default relative error must be a positive number");
   }
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
-    return dem::Status::NotFound(path + ": no such file");
+    return base::Status::NotFound(path + ": no such file");
   }
   std::ifstream in(path, std::ios::binary);
-  if (!in) return dem::Status::IOError(path + ": cannot be opened");
+  if (!in) return base::Status::IOError(path + ": cannot be opened");
   Reader reader(path, default_relative_error);
   std::string line;
   bool header = false;
@@ -231,13 +231,13 @@ dem::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
     const std::string_view body = Trim(line);
     if (body.empty() || body.front() == '#') continue;
     if (!header) {
-      DEM_RETURN_IF_ERROR(reader.Header(line, number));
+      GS_RETURN_IF_ERROR(reader.Header(line, number));
       header = true;
     } else {
-      DEM_RETURN_IF_ERROR(reader.Row(line, number));
+      GS_RETURN_IF_ERROR(reader.Row(line, number));
     }
   }
-  if (in.bad()) return dem::Status::IOError(path + ": read error");
+  if (in.bad()) return base::Status::IOError(path + ": read error");
   return reader.Finish();
 }
 

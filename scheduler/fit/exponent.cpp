@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <numbers>
 
+#include "base/rng.h"
 #include "fit/analysis.h"
 
 namespace gs::fit::detail {
@@ -13,36 +14,6 @@ namespace {
 struct Window {
   std::string name;
   CollapseWindow cw;
-};
-
-// Standard normal deviates (Box-Muller on SplitMix64): the same on every platform and library.
-class Normal {
- public:
-  explicit Normal(std::uint64_t seed) : state_(seed) {}
-  double operator()() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
-    }
-    const double u1 = (static_cast<double>(Next() >> 11) + 0.5) * 0x1.0p-53;
-    const double u2 = static_cast<double>(Next() >> 11) * 0x1.0p-53;
-    const double r = std::sqrt(-2 * std::log(u1));
-    spare_ = r * std::sin(2 * std::numbers::pi * u2);
-    has_spare_ = true;
-    return r * std::cos(2 * std::numbers::pi * u2);
-  }
-
- private:
-  std::uint64_t Next() {
-    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-
-  std::uint64_t state_;
-  double spare_ = 0;
-  bool has_spare_ = false;
 };
 
 std::vector<double> Plateaus(const std::vector<PressureCurve>& curves, double x_max) {
@@ -75,7 +46,7 @@ double Widening(const CollapseMinimum& m) {
 // re-estimated, each minimised in a window around the main minimum.
 void Bootstrap(const std::vector<PressureCurve>& curves, const ExponentOptions& o, Exponents& e) {
   if (o.bootstrap_replicas < 2) return;
-  Normal normal(o.seed);
+  base::Normal normal(o.seed);
   auto window = [&](const CollapseMinimum& m) {
     const double step = (o.beta_max - o.beta_min) / o.steps;
     const double sigma = std::isfinite(m.curvature_error) ? m.curvature_error : step;
@@ -98,7 +69,8 @@ void Bootstrap(const std::vector<PressureCurve>& curves, const ExponentOptions& 
         a.loss_err = rl * a.loss;
       }
     }
-    const CollapseMinimum ms = MinimiseQuality(WindowData(replica, o.window, false), s_lo, s_hi, 40);
+    const CollapseMinimum ms =
+        MinimiseQuality(WindowData(replica, o.window, false), s_lo, s_hi, 40);
     const CollapseMinimum ml = MinimiseQuality(WindowData(replica, o.window, true), l_lo, l_hi, 40);
     if (ms.ok) storage.push_back(ms.beta);
     if (ml.ok) loss.push_back(ml.beta);

@@ -91,7 +91,7 @@
 #include <string>
 #include <vector>
 
-#include "dem/status.h"
+#include "base/status.h"
 
 namespace gs::fit {
 
@@ -138,9 +138,10 @@ struct FitOptions {
 // Exponent objects also hold "curvature_error", "bootstrap_error", "terms" and "variants" (the
 // systematic windows); a value that cannot be determined is null. Also: "errors" (how point
 // errors were obtained: assumed_relative_error, amplitudes_with_assumed_error,
-// seed_averaged_amplitudes, max_seeds, min_relative_error, amplitudes_at_floor), "skipped_pressures" [{"pressure_hat","reason"}],
-// "pressures" (used), per-pressure lists under each derived quantity. A group with status
-// "cannot_fit" may still carry its plateaus and G'_res fit when only the exponents failed.
+// seed_averaged_amplitudes, max_seeds, min_relative_error, amplitudes_at_floor),
+// "skipped_pressures" [{"pressure_hat","reason"}], "pressures" (used), per-pressure lists under
+// each derived quantity. A group with status "cannot_fit" may still carry its plateaus and G'_res
+// fit when only the exponents failed.
 nlohmann::json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options);
 
 // CSV with a header line naming the columns (any order): pressure_hat, gamma0_eff,
@@ -148,8 +149,8 @@ nlohmann::json FitGroups(std::span<const ModulusPoint> points, const FitOptions&
 // loss_modulus_err, seed, job_id. Without an error column (or with an empty cell) the error is
 // default_relative_error * value and the point records that. Blank lines and lines starting with
 // '#' are skipped. Errors name the line and column.
-dem::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
-                                                     double default_relative_error = 0.05);
+base::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
+                                                      double default_relative_error = 0.05);
 
 // Human-readable, with the paper's values beside: beta' = 1.00 ± 0.03, beta'' = 1.05 ± 0.01,
 // G'_mu = 0.26 ± 0.01, a = 1.49 ± 0.12.

@@ -27,10 +27,10 @@ JobRunner EngineRunner() {
   const char* message = "this grainsweep was built without the job runner (gs_runner)";
   JobRunner r;
   r.prepare = [message](const dem::JobParams&, const JobPaths&, const CheckpointPolicy&,
-                        const RunControl&) { return dem::Status::FailedPrecondition(message); };
+                        const RunControl&) { return base::Status::FailedPrecondition(message); };
   r.shear = [message](const dem::JobParams&, const JobPaths&, const CheckpointPolicy&,
-                      const RunControl&) -> dem::Result<nlohmann::json> {
-    return dem::Status::FailedPrecondition(message);
+                      const RunControl&) -> base::Result<nlohmann::json> {
+    return base::Status::FailedPrecondition(message);
   };
   return r;
 }

@@ -15,22 +15,22 @@ namespace {
 
 namespace fs = std::filesystem;
 
-dem::Status WriteAtomically(const fs::path& path, const std::string& text) {
+base::Status WriteAtomically(const fs::path& path, const std::string& text) {
   std::error_code ec;
   fs::create_directories(path.parent_path(), ec);
   if (ec)
-    return dem::Status::IOError("create " + path.parent_path().string() + ": " + ec.message());
+    return base::Status::IOError("create " + path.parent_path().string() + ": " + ec.message());
   fs::path tmp = path;
   tmp += ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     out << text;
     out.flush();
-    if (!out) return dem::Status::IOError("write " + tmp.string());
+    if (!out) return base::Status::IOError("write " + tmp.string());
   }
   fs::rename(tmp, path, ec);
-  if (ec) return dem::Status::IOError("rename " + tmp.string() + ": " + ec.message());
-  return dem::Status::Ok();
+  if (ec) return base::Status::IOError("rename " + tmp.string() + ": " + ec.message());
+  return base::Status::Ok();
 }
 
 int ReadCheckpoint(const fs::path& path) {
@@ -41,15 +41,15 @@ int ReadCheckpoint(const fs::path& path) {
 }
 
 // Runs `steps` steps of `duration / steps` each, checkpointing after each.
-dem::Status FakeSteps(const JobPaths& paths, const RunControl& control,
-                      const FakeRunnerOptions& options, const char* stage) {
+base::Status FakeSteps(const JobPaths& paths, const RunControl& control,
+                       const FakeRunnerOptions& options, const char* stage) {
   const fs::path checkpoint = fs::path(paths.job_dir) / "checkpoint";
   const int steps = std::max(1, options.steps);
   int step = control.resume ? ReadCheckpoint(checkpoint) : 0;
   const auto per_step = options.duration / steps;
   while (step < steps) {
     if (control.cancel && control.cancel->load()) {
-      return dem::Status::Aborted("cancelled at step " + std::to_string(step));
+      return base::Status::Aborted("cancelled at step " + std::to_string(step));
     }
     // Sleep in slices so that a cancel is seen quickly.
     const auto until = std::chrono::steady_clock::now() + per_step;
@@ -59,10 +59,10 @@ dem::Status FakeSteps(const JobPaths& paths, const RunControl& control,
           std::chrono::milliseconds(5), until - std::chrono::steady_clock::now()));
     }
     if (control.cancel && control.cancel->load()) {
-      return dem::Status::Aborted("cancelled at step " + std::to_string(step));
+      return base::Status::Aborted("cancelled at step " + std::to_string(step));
     }
     ++step;
-    DEM_RETURN_IF_ERROR(WriteAtomically(checkpoint, std::to_string(step) + "\n"));
+    GS_RETURN_IF_ERROR(WriteAtomically(checkpoint, std::to_string(step) + "\n"));
     if (control.progress) {
       JobProgress p;
       p.stage = stage;
@@ -72,7 +72,7 @@ dem::Status FakeSteps(const JobPaths& paths, const RunControl& control,
       control.progress(p);
     }
   }
-  return dem::Status::Ok();
+  return base::Status::Ok();
 }
 
 // A small deterministic perturbation in [-1, 1] from the parameters.
@@ -120,12 +120,12 @@ nlohmann::json FakeResult(const dem::JobParams& job) {
 JobRunner FakeRunner(FakeRunnerOptions options) {
   JobRunner r;
   r.prepare = [options](const dem::JobParams&, const JobPaths& paths, const CheckpointPolicy&,
-                        const RunControl& control) -> dem::Status {
-    DEM_RETURN_IF_ERROR(FakeSteps(paths, control, options, "compression"));
+                        const RunControl& control) -> base::Status {
+    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "compression"));
     return WriteAtomically(fs::path(paths.job_dir) / "prepared.done", "ok\n");
   };
   r.shear = [options](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
-                      const RunControl& control) -> dem::Result<nlohmann::json> {
+                      const RunControl& control) -> base::Result<nlohmann::json> {
     const fs::path result_path = fs::path(paths.job_dir) / "result.json";
     if (control.resume && fs::exists(result_path)) {
       std::ifstream in(result_path);
@@ -134,9 +134,9 @@ JobRunner FakeRunner(FakeRunnerOptions options) {
       auto doc = nlohmann::json::parse(text.str(), nullptr, false);
       if (!doc.is_discarded()) return doc;
     }
-    DEM_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear"));
+    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear"));
     nlohmann::json result = FakeResult(job);
-    DEM_RETURN_IF_ERROR(WriteAtomically(result_path, result.dump(2) + "\n"));
+    GS_RETURN_IF_ERROR(WriteAtomically(result_path, result.dump(2) + "\n"));
     return result;
   };
   return r;

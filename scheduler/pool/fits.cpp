@@ -67,8 +67,8 @@ FitRequest FitRequestOf(const store::Campaign& campaign) {
   return r;
 }
 
-dem::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const Fitter& fitter) {
-  if (!fitter || job.kind != store::JobKind::kShear) return dem::Status::Ok();
+base::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const Fitter& fitter) {
+  if (!fitter || job.kind != store::JobKind::kShear) return base::Status::Ok();
   auto campaigns = store.CampaignsOfJob(job.id);
   if (!campaigns.ok()) return campaigns.status();
   for (std::int64_t c : *campaigns) {
@@ -94,13 +94,13 @@ dem::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const
     row.status = status;
     row.fit_json = entry.dump();
     row.job_ids = IdsOf(*rows);
-    DEM_RETURN_IF_ERROR(store.StoreFit(row));
+    GS_RETURN_IF_ERROR(store.StoreFit(row));
   }
-  return dem::Status::Ok();
+  return base::Status::Ok();
 }
 
-dem::Result<int> RefitStale(store::Store& store, const std::string& current_version,
-                            const Fitter& fitter) {
+base::Result<int> RefitStale(store::Store& store, const std::string& current_version,
+                             const Fitter& fitter) {
   if (!fitter) return 0;
   auto campaigns = store.ListCampaigns();
   if (!campaigns.ok()) return campaigns.status();
@@ -114,7 +114,7 @@ dem::Result<int> RefitStale(store::Store& store, const std::string& current_vers
       if (current || f.job_ids.empty()) continue;
       auto job = store.GetJob(f.job_ids.front());
       if (!job.ok()) return job.status();
-      DEM_RETURN_IF_ERROR(UpdateFitsAfterJob(store, *job, fitter));
+      GS_RETURN_IF_ERROR(UpdateFitsAfterJob(store, *job, fitter));
       ++refitted;
     }
   }
@@ -136,8 +136,8 @@ void FitCache::Put(std::int64_t campaign, const std::string& group,
   entries_[{campaign, group}] = Entry{std::move(job_ids), std::move(fit), now};
 }
 
-dem::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
-                                             const Fitter& fitter, FitCache* cache) {
+base::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
+                                              const Fitter& fitter, FitCache* cache) {
   auto campaign = store.GetCampaign(campaign_id);
   if (!campaign.ok()) return campaign.status();
   auto groups = store.CampaignGroups(campaign_id);

@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
-#include "dem/status.h"
+#include "base/status.h"
 #include "store/store.h"
 
 namespace gs::pool {
@@ -31,13 +31,13 @@ FitRequest FitRequestOf(const store::Campaign& campaign);
 // After `job` is done: for each campaign holding it whose group of `job` has no pending or
 // running job left, computes the group's fit and stores it (provisional when some of the
 // group's jobs failed or were cancelled). Does nothing without a fitter.
-dem::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const Fitter& fitter);
+base::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const Fitter& fitter);
 
 // Refits every stored fit whose "fit_version" is not `current_version` (fits stored by a binary
 // with other fitting rules), so an upgrade never keeps serving stale exponents. Returns how many
 // groups were refitted.
-dem::Result<int> RefitStale(store::Store& store, const std::string& current_version,
-                            const Fitter& fitter);
+base::Result<int> RefitStale(store::Store& store, const std::string& current_version,
+                             const Fitter& fitter);
 
 // Provisional fits recently computed, so that many pollers of GET .../fits do not refit a
 // group on every request: an entry is reused while its group's done jobs are unchanged, or for
@@ -66,7 +66,7 @@ class FitCache {
 // provisional fit of the done results (status "provisional", computed with `quick`, through
 // `cache` when given), or a stub naming the group with "reason": "no results yet". Each entry
 // has "jobs_done" and "jobs_total" of its group.
-dem::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
-                                             const Fitter& fitter, FitCache* cache = nullptr);
+base::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
+                                              const Fitter& fitter, FitCache* cache = nullptr);
 
 }  // namespace gs::pool

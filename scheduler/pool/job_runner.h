@@ -11,18 +11,18 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 
+#include "base/status.h"
 #include "dem/protocol_params.h"
-#include "dem/status.h"
 #include "runner/runner.h"
 
 namespace gs::pool {
 
 struct JobRunner {
-  std::function<dem::Status(const dem::JobParams&, const JobPaths&, const CheckpointPolicy&,
-                            const RunControl&)>
+  std::function<base::Status(const dem::JobParams&, const JobPaths&, const CheckpointPolicy&,
+                             const RunControl&)>
       prepare;
-  std::function<dem::Result<nlohmann::json>(const dem::JobParams&, const JobPaths&,
-                                            const CheckpointPolicy&, const RunControl&)>
+  std::function<base::Result<nlohmann::json>(const dem::JobParams&, const JobPaths&,
+                                             const CheckpointPolicy&, const RunControl&)>
       shear;
 };
 

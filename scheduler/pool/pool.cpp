@@ -82,14 +82,14 @@ std::optional<double> Number(const nlohmann::json& doc, const char* key) {
 
 }  // namespace
 
-dem::Result<store::ResultColumns> CheckResult(const nlohmann::json& result) {
-  if (!result.is_object()) return dem::Status::Internal("the result is not a JSON object");
+base::Result<store::ResultColumns> CheckResult(const nlohmann::json& result) {
+  if (!result.is_object()) return base::Status::Internal("the result is not a JSON object");
   store::ResultColumns c;
   for (const char* key : {"storage_modulus", "loss_modulus"}) {
     auto v = Number(result, key);
-    if (!v) return dem::Status::Internal(std::string("the result has no number ") + key);
+    if (!v) return base::Status::Internal(std::string("the result has no number ") + key);
     if (!std::isfinite(*v))
-      return dem::Status::Internal(std::string("the result's ") + key + " is not finite");
+      return base::Status::Internal(std::string("the result's ") + key + " is not finite");
   }
   c.storage_modulus = Number(result, "storage_modulus");
   c.loss_modulus = Number(result, "loss_modulus");
@@ -148,10 +148,10 @@ void WorkerPool::Log(const std::string& message) const {
   }
 }
 
-dem::Status WorkerPool::Start() {
+base::Status WorkerPool::Start() {
   {
     std::lock_guard<std::mutex> lock(mu_);
-    if (started_) return dem::Status::FailedPrecondition("the pool is started already");
+    if (started_) return base::Status::FailedPrecondition("the pool is started already");
   }
   auto dead = store_.ReclaimOwners(
       [this](const std::string& owner) { return owner != options_.owner && OwnerIsDead(owner); },
@@ -165,7 +165,7 @@ dem::Status WorkerPool::Start() {
   std::error_code ec;
   fs::create_directories(fs::path(options_.data_dir) / "jobs", ec);
   fs::create_directories(fs::path(options_.data_dir) / "prepared", ec);
-  if (ec) return dem::Status::IOError("create " + options_.data_dir + ": " + ec.message());
+  if (ec) return base::Status::IOError("create " + options_.data_dir + ": " + ec.message());
 
   std::lock_guard<std::mutex> lock(mu_);
   started_ = true;
@@ -192,7 +192,7 @@ dem::Status WorkerPool::Start() {
     });
   }
   heartbeat_ = std::thread([this] { HeartbeatMain(); });
-  return dem::Status::Ok();
+  return base::Status::Ok();
 }
 
 void WorkerPool::Notify() {
@@ -255,13 +255,13 @@ void WorkerPool::RunOne(const store::Job& job) {
     if (stopping_) active->Stop(StopReason::kShutdown);
   }
 
-  dem::Status status;
+  base::Status status;
   nlohmann::json result;
   bool have_result = false;
   auto params = ParseJobSpec(job.params_json);
   if (!params.ok()) {
-    status = dem::Status::InvalidArgument("stored parameters do not parse: " +
-                                          FormatProblems(params.problems));
+    status = base::Status::InvalidArgument("stored parameters do not parse: " +
+                                           FormatProblems(params.problems));
   } else {
     std::error_code ec;
     fs::create_directories(job_dir, ec);
@@ -275,7 +275,7 @@ void WorkerPool::RunOne(const store::Job& job) {
     };
     try {
       if (ec) {
-        status = dem::Status::IOError("create " + job_dir.string() + ": " + ec.message());
+        status = base::Status::IOError("create " + job_dir.string() + ": " + ec.message());
       } else if (job.kind == store::JobKind::kPrep) {
         status = runner_.prepare(params.value, paths, options_.checkpoint, control);
       } else {
@@ -287,9 +287,9 @@ void WorkerPool::RunOne(const store::Job& job) {
         }
       }
     } catch (const std::exception& e) {
-      status = dem::Status::Internal(std::string("exception: ") + e.what());
+      status = base::Status::Internal(std::string("exception: ") + e.what());
     } catch (...) {
-      status = dem::Status::Internal("unknown exception");
+      status = base::Status::Internal("unknown exception");
     }
   }
   {
@@ -299,7 +299,7 @@ void WorkerPool::RunOne(const store::Job& job) {
   Finish(job, *active, status, have_result ? &result : nullptr);
 }
 
-void WorkerPool::Finish(const store::Job& job, Active& active, dem::Status status,
+void WorkerPool::Finish(const store::Job& job, Active& active, base::Status status,
                         const nlohmann::json* result) {
   const std::string name =
       std::string(store::KindName(job.kind)) + " job " + std::to_string(job.id);
@@ -311,7 +311,7 @@ void WorkerPool::Finish(const store::Job& job, Active& active, dem::Status statu
   store::ResultColumns columns;
   if (status.ok() && job.kind == store::JobKind::kShear) {
     if (!result) {
-      status = dem::Status::Internal("the runner returned no result");
+      status = base::Status::Internal("the runner returned no result");
     } else {
       auto checked = CheckResult(*result);
       if (checked.ok()) {
@@ -322,7 +322,7 @@ void WorkerPool::Finish(const store::Job& job, Active& active, dem::Status statu
     }
   }
   if (status.ok()) {
-    dem::Status s =
+    base::Status s =
         store_.CompleteJob(job.id, options_.owner, result ? result->dump() : "", columns);
     if (!s.ok()) {
       Log(name + ": recording completion: " + s.ToString());
@@ -330,21 +330,21 @@ void WorkerPool::Finish(const store::Job& job, Active& active, dem::Status statu
     }
     ++jobs_done_;
     if (job.kind == store::JobKind::kShear) {
-      dem::Status f = UpdateFitsAfterJob(store_, job, fitter_);
+      base::Status f = UpdateFitsAfterJob(store_, job, fitter_);
       if (!f.ok()) Log(name + ": fit: " + f.ToString());
     }
     Notify();  // dependants may be runnable now
     return;
   }
-  if (status.code() == dem::StatusCode::kAborted && reason == StopReason::kShutdown) {
-    dem::Status s = store_.ReleaseJob(job.id, options_.owner,
-                                      "stopped at shutdown; resumes from its checkpoint");
+  if (status.code() == base::StatusCode::kAborted && reason == StopReason::kShutdown) {
+    base::Status s = store_.ReleaseJob(job.id, options_.owner,
+                                       "stopped at shutdown; resumes from its checkpoint");
     if (!s.ok()) Log(name + ": releasing: " + s.ToString());
     ++jobs_released_;
     return;
   }
-  if (status.code() == dem::StatusCode::kAborted && reason == StopReason::kCancelRequested) {
-    dem::Status s = store_.FinishCancelled(job.id, options_.owner, "cancelled at a checkpoint");
+  if (status.code() == base::StatusCode::kAborted && reason == StopReason::kCancelRequested) {
+    base::Status s = store_.FinishCancelled(job.id, options_.owner, "cancelled at a checkpoint");
     if (!s.ok()) Log(name + ": recording cancellation: " + s.ToString());
     ++jobs_cancelled_;
     return;

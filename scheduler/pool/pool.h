@@ -30,7 +30,7 @@
 #include <thread>
 #include <vector>
 
-#include "dem/status.h"
+#include "base/status.h"
 #include "pool/fits.h"
 #include "pool/job_runner.h"
 #include "store/store.h"
@@ -73,7 +73,7 @@ class WorkerPool {
   WorkerPool& operator=(const WorkerPool&) = delete;
 
   // Reclaims jobs of dead owners and expired leases, then starts the threads.
-  dem::Status Start();
+  base::Status Start();
   // Something changed in the store (a submission, a cancel, a resume): look now.
   void Notify();
   // Stops: running jobs are asked to checkpoint and stop, then handed back as pending.
@@ -89,7 +89,7 @@ class WorkerPool {
   void WorkerMain();
   void HeartbeatMain();
   void RunOne(const store::Job& job);
-  void Finish(const store::Job& job, Active& active, dem::Status status,
+  void Finish(const store::Job& job, Active& active, base::Status status,
               const nlohmann::json* result);
   std::vector<store::Heartbeat> CollectBeats();
   void Log(const std::string& message) const;
@@ -127,6 +127,6 @@ bool OwnerIsDead(const std::string& owner);
 
 // Checks a shear result: storage_modulus and loss_modulus present and finite; fills the indexed
 // columns from the keys of DESIGN.md §2.
-dem::Result<store::ResultColumns> CheckResult(const nlohmann::json& result);
+base::Result<store::ResultColumns> CheckResult(const nlohmann::json& result);
 
 }  // namespace gs::pool

@@ -4,12 +4,23 @@
 #include <filesystem>
 #include <vector>
 
+#include "base/durable_file.h"
 #include "dem/version.h"
 #include "hdf5_file.h"
 #include "spec/spec.h"
 
 namespace gs {
 namespace {
+
+// Removes a half-written temporary file on every early return; cleared once it is renamed.
+struct TempFileGuard {
+  std::string path;
+  ~TempFileGuard() {
+    if (path.empty()) return;
+    std::error_code ec;
+    std::filesystem::remove(path, ec);
+  }
+};
 
 using nlohmann::json;
 
@@ -92,37 +103,37 @@ json ResultJson(const dem::JobParams& job, const std::string& job_key, const Pre
   return j;
 }
 
-dem::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
-                       const std::string& job_key, const PreparationInfo& prep,
-                       const dem::ShearResult& r, const json& result) {
-  const std::string tmp = path + ".tmp";
-  std::filesystem::remove(tmp);
+base::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
+                        const std::string& job_key, const PreparationInfo& prep,
+                        const dem::ShearResult& r, const json& result) {
+  const std::string tmp = base::UniqueTempPath(path);
+  TempFileGuard guard{tmp};
   auto file = dem::h5::File::Create(tmp);
   if (!file.ok()) return file.status();
   dem::h5::File& f = *file;
   const std::string canonical = CanonicalJob(job).dump();
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "job_key", job_key));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "prep_key", prep.prep_key));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "engine_version", dem::EngineVersion()));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "engine_commit", dem::EngineCommit()));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "job_json", canonical));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "N", static_cast<std::int64_t>(job.N)));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "seed", static_cast<std::int64_t>(job.seed)));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "mu", job.mu));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "pressure_hat", job.pressure_hat));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "gamma0_eff", job.gamma0_eff));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "omega_hat_over_2pi", job.omega_hat_over_2pi));
-  DEM_RETURN_IF_ERROR(
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "job_key", job_key));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "prep_key", prep.prep_key));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "engine_version", dem::EngineVersion()));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "engine_commit", dem::EngineCommit()));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "job_json", canonical));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "N", static_cast<std::int64_t>(job.N)));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "seed", static_cast<std::int64_t>(job.seed)));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "mu", job.mu));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "pressure_hat", job.pressure_hat));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "gamma0_eff", job.gamma0_eff));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "omega_hat_over_2pi", job.omega_hat_over_2pi));
+  GS_RETURN_IF_ERROR(
       f.WriteAttribute("/", "cycles_discard", static_cast<std::int64_t>(job.shear.cycles_discard)));
-  DEM_RETURN_IF_ERROR(
+  GS_RETURN_IF_ERROR(
       f.WriteAttribute("/", "cycles_average", static_cast<std::int64_t>(job.shear.cycles_average)));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "samples_per_cycle",
-                                       static_cast<std::int64_t>(job.shear.samples_per_cycle)));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "dt", r.dt));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "dt_nominal", job.shear.dt));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "box_length", r.box_length));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "amplitude", r.amplitude));
-  DEM_RETURN_IF_ERROR(
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "samples_per_cycle",
+                                      static_cast<std::int64_t>(job.shear.samples_per_cycle)));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "dt", r.dt));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "dt_nominal", job.shear.dt));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "box_length", r.box_length));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "amplitude", r.amplitude));
+  GS_RETURN_IF_ERROR(
       f.WriteAttribute("/", "steps_per_cycle", static_cast<std::int64_t>(r.steps_per_cycle)));
 
   std::vector<double> cols[14];
@@ -136,17 +147,17 @@ dem::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
       "t",  "gamma",  "sigma_xy",  "sigma_xx",       "sigma_yy",         "R", "Ly", "phi", "z",
       "Vn", "Pw_top", "Pw_bottom", "wall_shear_top", "wall_shear_bottom"};
   for (int k = 0; k < 14; ++k) {
-    DEM_RETURN_IF_ERROR(f.WriteDataset(std::string("/series/") + kNames[k], cols[k]));
+    GS_RETURN_IF_ERROR(f.WriteDataset(std::string("/series/") + kNames[k], cols[k]));
   }
   for (const char* key :
        {"storage_modulus", "loss_modulus", "storage_modulus_h1", "loss_modulus_h1",
         "storage_modulus_m", "storage_modulus_l", "viscosity_m", "viscosity_l", "stiffening_ratio",
         "thickening_ratio", "mu_macro", "coupled_stress_ratio_max", "phi_mean", "z_mean"}) {
     const std::vector<double> per = result["per_cycle"][key].get<std::vector<double>>();
-    DEM_RETURN_IF_ERROR(f.WriteDataset(std::string("/moduli/per_cycle/") + key, per));
-    DEM_RETURN_IF_ERROR(f.WriteAttribute("/moduli", key, result[key].get<double>()));
-    DEM_RETURN_IF_ERROR(f.WriteAttribute("/moduli", std::string(key) + "_err",
-                                         result[std::string(key) + "_err"].get<double>()));
+    GS_RETURN_IF_ERROR(f.WriteDataset(std::string("/moduli/per_cycle/") + key, per));
+    GS_RETURN_IF_ERROR(f.WriteAttribute("/moduli", key, result[key].get<double>()));
+    GS_RETURN_IF_ERROR(f.WriteAttribute("/moduli", std::string(key) + "_err",
+                                        result[std::string(key) + "_err"].get<double>()));
   }
   if (!r.cycles.empty()) {
     std::vector<double> hs, hl;
@@ -157,26 +168,26 @@ dem::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
         hl.push_back(k < c.loss_harmonics.size() ? c.loss_harmonics[k] : 0.0);
       }
     }
-    DEM_RETURN_IF_ERROR(f.WriteMatrix("/moduli/storage_harmonics", r.cycles.size(), nh, hs));
-    DEM_RETURN_IF_ERROR(f.WriteMatrix("/moduli/loss_harmonics", r.cycles.size(), nh, hl));
+    GS_RETURN_IF_ERROR(f.WriteMatrix("/moduli/storage_harmonics", r.cycles.size(), nh, hs));
+    GS_RETURN_IF_ERROR(f.WriteMatrix("/moduli/loss_harmonics", r.cycles.size(), nh, hl));
   }
-  auto put_angular = [&](const std::string& g, const dem::AngularDistribution& a) -> dem::Status {
-    DEM_RETURN_IF_ERROR(f.WriteDataset(g + "/theta", a.theta));
-    DEM_RETURN_IF_ERROR(f.WriteDataset(g + "/zeta_n", a.zeta_n));
-    DEM_RETURN_IF_ERROR(f.WriteDataset(g + "/zeta_t", a.zeta_t));
-    DEM_RETURN_IF_ERROR(f.WriteAttribute(g, "a0", a.a0));
-    DEM_RETURN_IF_ERROR(f.WriteAttribute(g, "b", a.b));
+  auto put_angular = [&](const std::string& g, const dem::AngularDistribution& a) -> base::Status {
+    GS_RETURN_IF_ERROR(f.WriteDataset(g + "/theta", a.theta));
+    GS_RETURN_IF_ERROR(f.WriteDataset(g + "/zeta_n", a.zeta_n));
+    GS_RETURN_IF_ERROR(f.WriteDataset(g + "/zeta_t", a.zeta_t));
+    GS_RETURN_IF_ERROR(f.WriteAttribute(g, "a0", a.a0));
+    GS_RETURN_IF_ERROR(f.WriteAttribute(g, "b", a.b));
     return f.WriteAttribute(g, "c", a.c);
   };
-  DEM_RETURN_IF_ERROR(put_angular("/angular/strain_zero", r.angular_strain_zero));
-  DEM_RETURN_IF_ERROR(put_angular("/angular/strain_max", r.angular_strain_max));
+  GS_RETURN_IF_ERROR(put_angular("/angular/strain_zero", r.angular_strain_zero));
+  GS_RETURN_IF_ERROR(put_angular("/angular/strain_max", r.angular_strain_max));
   for (std::size_t k = 0; k < r.snapshots.size(); ++k) {
     const dem::SnapshotFrame& s = r.snapshots[k];
     const std::string g = "/snapshots/" + std::to_string(k);
-    DEM_RETURN_IF_ERROR(f.WriteDataset(g + "/x", s.x));
-    DEM_RETURN_IF_ERROR(f.WriteAttribute(g, "phase", s.phase));
-    DEM_RETURN_IF_ERROR(f.WriteDataset(g + "/y", s.y));
-    DEM_RETURN_IF_ERROR(f.WriteDataset(g + "/diameter", s.diameter));
+    GS_RETURN_IF_ERROR(f.WriteDataset(g + "/x", s.x));
+    GS_RETURN_IF_ERROR(f.WriteAttribute(g, "phase", s.phase));
+    GS_RETURN_IF_ERROR(f.WriteDataset(g + "/y", s.y));
+    GS_RETURN_IF_ERROR(f.WriteDataset(g + "/diameter", s.diameter));
     std::vector<std::int64_t> ij;
     std::vector<double> forces;
     for (const dem::ContactRecord& c : s.contacts) {
@@ -184,47 +195,45 @@ dem::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
       ij.push_back(c.j);
       forces.insert(forces.end(), {c.nx, c.ny, c.f_n, -c.f_t});
     }
-    DEM_RETURN_IF_ERROR(f.WriteDataset(g + "/contact_ij", ij));
-    DEM_RETURN_IF_ERROR(f.WriteMatrix(g + "/contact_nx_ny_fn_ft", s.contacts.size(), 4, forces));
+    GS_RETURN_IF_ERROR(f.WriteDataset(g + "/contact_ij", ij));
+    GS_RETURN_IF_ERROR(f.WriteMatrix(g + "/contact_nx_ny_fn_ft", s.contacts.size(), 4, forces));
   }
-  DEM_RETURN_IF_ERROR(f.Close());
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return dem::Status::IOError("cannot rename " + tmp + ": " + ec.message());
-  return dem::Status::Ok();
+  GS_RETURN_IF_ERROR(f.Close());
+  GS_RETURN_IF_ERROR(base::RenameDurably(tmp, path));
+  guard.path.clear();
+  return base::Status::Ok();
 }
 
-dem::Status WritePreparedH5(const std::string& path, const dem::JobParams& job,
-                            const std::string& prep_key, const dem::World& world, double box_length,
-                            const PreparationInfo& prep) {
-  const std::string tmp = path + ".tmp";
-  std::filesystem::remove(tmp);
+base::Status WritePreparedH5(const std::string& path, const dem::JobParams& job,
+                             const std::string& prep_key, const dem::World& world,
+                             double box_length, const PreparationInfo& prep) {
+  const std::string tmp = base::UniqueTempPath(path);
+  TempFileGuard guard{tmp};
   auto file = dem::h5::File::Create(tmp);
   if (!file.ok()) return file.status();
   dem::h5::File& f = *file;
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "prep_key", prep_key));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "preparation_json", CanonicalPreparation(job).dump()));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "engine_version", dem::EngineVersion()));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "engine_commit", dem::EngineCommit()));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "box_length", box_length));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "growth_steps", prep.growth_steps));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "compression_steps", prep.compression_steps));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "wall_y_bottom", world.wall(0).y));
-  DEM_RETURN_IF_ERROR(f.WriteAttribute("/", "wall_y_top", world.wall(1).y));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "prep_key", prep_key));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "preparation_json", CanonicalPreparation(job).dump()));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "engine_version", dem::EngineVersion()));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "engine_commit", dem::EngineCommit()));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "box_length", box_length));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "growth_steps", prep.growth_steps));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "compression_steps", prep.compression_steps));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "wall_y_bottom", world.wall(0).y));
+  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "wall_y_top", world.wall(1).y));
   std::vector<double> x, y, d;
   for (const dem::Particle& p : world.ParticlesById()) {
     x.push_back(p.x);
     y.push_back(p.y);
     d.push_back(2 * p.radius);
   }
-  DEM_RETURN_IF_ERROR(f.WriteDataset("/x", x));
-  DEM_RETURN_IF_ERROR(f.WriteDataset("/y", y));
-  DEM_RETURN_IF_ERROR(f.WriteDataset("/diameter", d));
-  DEM_RETURN_IF_ERROR(f.Close());
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return dem::Status::IOError("cannot rename " + tmp + ": " + ec.message());
-  return dem::Status::Ok();
+  GS_RETURN_IF_ERROR(f.WriteDataset("/x", x));
+  GS_RETURN_IF_ERROR(f.WriteDataset("/y", y));
+  GS_RETURN_IF_ERROR(f.WriteDataset("/diameter", d));
+  GS_RETURN_IF_ERROR(f.Close());
+  GS_RETURN_IF_ERROR(base::RenameDurably(tmp, path));
+  guard.path.clear();
+  return base::Status::Ok();
 }
 
 }  // namespace gs

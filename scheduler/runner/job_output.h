@@ -6,8 +6,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "base/status.h"
 #include "dem/protocol.h"
-#include "dem/status.h"
 
 namespace gs {
 
@@ -19,14 +19,14 @@ struct PreparationInfo {
 nlohmann::json ResultJson(const dem::JobParams& job, const std::string& job_key,
                           const PreparationInfo& prep, const dem::ShearResult& r);
 
-// Writes path via path.tmp and a rename.
-dem::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
-                       const std::string& job_key, const PreparationInfo& prep,
-                       const dem::ShearResult& r, const nlohmann::json& result);
+// Writes path via a temporary file unique to this writer, fsync and a rename.
+base::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
+                        const std::string& job_key, const PreparationInfo& prep,
+                        const dem::ShearResult& r, const nlohmann::json& result);
 
 // The prepared packing as a readable HDF5 file (positions, diameters, walls).
-dem::Status WritePreparedH5(const std::string& path, const dem::JobParams& job,
-                            const std::string& prep_key, const dem::World& world, double box_length,
-                            const PreparationInfo& prep);
+base::Status WritePreparedH5(const std::string& path, const dem::JobParams& job,
+                             const std::string& prep_key, const dem::World& world,
+                             double box_length, const PreparationInfo& prep);
 
 }  // namespace gs

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <filesystem>
 
+#include "base/durable_file.h"
 #include "dem/protocol.h"
-#include "runner/durable_file.h"
 #include "runner/job_output.h"
 #include "spec/spec.h"
 
@@ -34,11 +34,11 @@ std::string EncodeCheckpoint(const Checkpoint& c) {
   return out;
 }
 
-dem::Result<Checkpoint> DecodeCheckpoint(const std::string& payload) {
-  if (payload.size() < 1 + 16) return dem::Status::Corruption("checkpoint payload too short");
+base::Result<Checkpoint> DecodeCheckpoint(const std::string& payload) {
+  if (payload.size() < 1 + 16) return base::Status::Corruption("checkpoint payload too short");
   Checkpoint c;
   c.stage = static_cast<std::uint8_t>(payload[0]);
-  if (c.stage > 1) return dem::Status::Corruption("checkpoint: unknown stage");
+  if (c.stage > 1) return base::Status::Corruption("checkpoint: unknown stage");
   std::int64_t v[2];
   std::memcpy(v, payload.data() + 1, sizeof v);
   c.prep.growth_steps = v[0];
@@ -58,22 +58,22 @@ Paths MakePaths(const JobPaths& p, const std::string& prep_key) {
           d + "job.h5",     pd + prep_key + ".state", pd + prep_key + ".h5"};
 }
 
-dem::Status SaveCheckpoint(const Paths& paths, const Checkpoint& c) {
+base::Status SaveCheckpoint(const Paths& paths, const Checkpoint& c) {
   // Keep the previous good checkpoint as a fallback before replacing the latest.
-  if (FileExists(paths.checkpoint)) {
+  if (base::FileExists(paths.checkpoint)) {
     std::error_code ec;
     std::filesystem::rename(paths.checkpoint, paths.checkpoint_prev, ec);
   }
-  return WriteFramedFile(paths.checkpoint, std::string_view(kCheckpointMagic, 8),
-                         EncodeCheckpoint(c));
+  return base::WriteFramedFile(paths.checkpoint, std::string_view(kCheckpointMagic, 8),
+                               EncodeCheckpoint(c));
 }
 
 // The latest good checkpoint, falling back to the previous one; note says what happened.
 std::optional<Checkpoint> LoadCheckpoint(const Paths& paths, std::string* note) {
   for (const std::string& path : {paths.checkpoint, paths.checkpoint_prev}) {
-    auto raw = ReadFramedFile(path, std::string_view(kCheckpointMagic, 8));
+    auto raw = base::ReadFramedFile(path, std::string_view(kCheckpointMagic, 8));
     if (!raw.ok()) {
-      if (raw.status().code() != dem::StatusCode::kNotFound) {
+      if (raw.status().code() != base::StatusCode::kNotFound) {
         *note += raw.status().message() + "; ";
       }
       continue;
@@ -136,9 +136,9 @@ class Reporter {
 // Preparation share of the whole job's progress bar.
 constexpr double kPrepShare = 0.2;
 
-dem::Status Prepare(const dem::JobParams& job, const Paths& paths, const std::string& prep_key,
-                    std::optional<dem::Preparation> resumed, Reporter& rep, dem::World* world_out,
-                    PreparationInfo* info, bool write_checkpoints) {
+base::Status Prepare(const dem::JobParams& job, const Paths& paths, const std::string& prep_key,
+                     std::optional<dem::Preparation> resumed, Reporter& rep, dem::World* world_out,
+                     PreparationInfo* info, bool write_checkpoints) {
   dem::Preparation prep;
   if (resumed) {
     prep = std::move(*resumed);
@@ -150,17 +150,17 @@ dem::Status Prepare(const dem::JobParams& job, const Paths& paths, const std::st
   bool done = false;
   std::int64_t steps = 0;
   while (!done) {
-    DEM_RETURN_IF_ERROR(prep.Advance(kChunkSteps, &done));
+    GS_RETURN_IF_ERROR(prep.Advance(kChunkSteps, &done));
     steps += kChunkSteps;
     rep.Report(prep.stage_name(), kPrepShare * prep.progress(), 0, steps);
     info->growth_steps = prep.growth_steps();
     info->compression_steps = prep.compression_steps();
     if (done) break;
     if (write_checkpoints && (rep.checkpoint_due() || rep.cancelled())) {
-      DEM_RETURN_IF_ERROR(SaveCheckpoint(paths, {0, *info, prep.Save()}));
+      GS_RETURN_IF_ERROR(SaveCheckpoint(paths, {0, *info, prep.Save()}));
       rep.checkpointed();
     }
-    if (rep.cancelled()) return dem::Status::Aborted("cancelled during the preparation");
+    if (rep.cancelled()) return base::Status::Aborted("cancelled during the preparation");
   }
   // The prepared packing: the exact state (for a bit-identical shear) and a readable HDF5.
   std::string state;
@@ -172,21 +172,23 @@ dem::Status Prepare(const dem::JobParams& job, const Paths& paths, const std::st
     state.append(reinterpret_cast<const char*>(v), sizeof v);
     state.append(w.Save());
   }
-  DEM_RETURN_IF_ERROR(MakeDirectories(std::filesystem::path(paths.prepared_state).parent_path()));
-  DEM_RETURN_IF_ERROR(
-      WriteFramedFile(paths.prepared_state, std::string_view(kPreparedMagic, 8), state));
-  DEM_RETURN_IF_ERROR(
+  GS_RETURN_IF_ERROR(
+      base::MakeDirectories(std::filesystem::path(paths.prepared_state).parent_path()));
+  GS_RETURN_IF_ERROR(
+      base::WriteFramedFile(paths.prepared_state, std::string_view(kPreparedMagic, 8), state));
+  GS_RETURN_IF_ERROR(
       WritePreparedH5(paths.prepared_h5, job, prep_key, prep.world(), prep.box_length(), *info));
   *world_out = std::move(prep.world());
-  return dem::Status::Ok();
+  return base::Status::Ok();
 }
 
 // Loads DATA/prepared/<key>.state; kNotFound if absent.
-dem::Status LoadPrepared(const Paths& paths, dem::World* world, double* l0, PreparationInfo* info) {
-  auto raw = ReadFramedFile(paths.prepared_state, std::string_view(kPreparedMagic, 8));
+base::Status LoadPrepared(const Paths& paths, dem::World* world, double* l0,
+                          PreparationInfo* info) {
+  auto raw = base::ReadFramedFile(paths.prepared_state, std::string_view(kPreparedMagic, 8));
   if (!raw.ok()) return raw.status();
   const std::string& s = *raw;
-  if (s.size() < 24) return dem::Status::Corruption(paths.prepared_state + ": too short");
+  if (s.size() < 24) return base::Status::Corruption(paths.prepared_state + ": too short");
   std::memcpy(l0, s.data(), 8);
   std::int64_t v[2];
   std::memcpy(v, s.data() + 8, 16);
@@ -195,41 +197,42 @@ dem::Status LoadPrepared(const Paths& paths, dem::World* world, double* l0, Prep
   auto w = dem::World::Load(std::string_view(s).substr(24));
   if (!w.ok()) return w.status();
   *world = std::move(*w);
-  return dem::Status::Ok();
+  return base::Status::Ok();
 }
 
-dem::Result<json> Finish(const dem::JobParams& job, const std::string& key, const Paths& paths,
-                         const PreparationInfo& info, const dem::Shear& shear) {
+base::Result<json> Finish(const dem::JobParams& job, const std::string& key, const Paths& paths,
+                          const PreparationInfo& info, const dem::Shear& shear) {
   const dem::ShearResult r = shear.Measurements();
   json result = ResultJson(job, key, info, r);
-  DEM_RETURN_IF_ERROR(WriteJobH5(paths.h5, job, key, info, r, result));
-  DEM_RETURN_IF_ERROR(WriteFileAtomically(paths.result, result.dump(2) + "\n"));
+  GS_RETURN_IF_ERROR(WriteJobH5(paths.h5, job, key, info, r, result));
+  GS_RETURN_IF_ERROR(base::WriteFileAtomically(paths.result, result.dump(2) + "\n"));
   std::error_code ec;
   std::filesystem::remove(paths.checkpoint, ec);
   std::filesystem::remove(paths.checkpoint_prev, ec);
   return result;
 }
 
-dem::Result<json> ExistingResult(const Paths& paths) {
-  if (!FileExists(paths.result) || !FileExists(paths.h5)) return dem::Status::NotFound("no result");
-  auto raw = ReadWholeFile(paths.result);
+base::Result<json> ExistingResult(const Paths& paths) {
+  if (!base::FileExists(paths.result) || !base::FileExists(paths.h5))
+    return base::Status::NotFound("no result");
+  auto raw = base::ReadWholeFile(paths.result);
   if (!raw.ok()) return raw.status();
   json j = json::parse(*raw, nullptr, false);
-  if (j.is_discarded()) return dem::Status::Corruption(paths.result + " is not valid JSON");
+  if (j.is_discarded()) return base::Status::Corruption(paths.result + " is not valid JSON");
   return j;
 }
 
 }  // namespace
 
-dem::Status RunPreparation(const dem::JobParams& job, const JobPaths& jp,
-                           const CheckpointPolicy& policy, const RunControl& control) {
+base::Status RunPreparation(const dem::JobParams& job, const JobPaths& jp,
+                            const CheckpointPolicy& policy, const RunControl& control) {
   const std::string prep_key = PrepKey(job);
   const Paths paths = MakePaths(jp, prep_key);
   dem::World world;
   double l0 = 0;
   PreparationInfo info{prep_key};
-  if (LoadPrepared(paths, &world, &l0, &info).ok()) return dem::Status::Ok();
-  DEM_RETURN_IF_ERROR(MakeDirectories(jp.job_dir));
+  if (LoadPrepared(paths, &world, &l0, &info).ok()) return base::Status::Ok();
+  GS_RETURN_IF_ERROR(base::MakeDirectories(jp.job_dir));
   Reporter rep(control, policy);
   std::optional<dem::Preparation> resumed;
   if (control.resume) {
@@ -243,20 +246,20 @@ dem::Status RunPreparation(const dem::JobParams& job, const JobPaths& jp,
       }
     }
   }
-  DEM_RETURN_IF_ERROR(Prepare(job, paths, prep_key, std::move(resumed), rep, &world, &info, true));
+  GS_RETURN_IF_ERROR(Prepare(job, paths, prep_key, std::move(resumed), rep, &world, &info, true));
   std::error_code ec;
   std::filesystem::remove(paths.checkpoint, ec);
   std::filesystem::remove(paths.checkpoint_prev, ec);
-  return dem::Status::Ok();
+  return base::Status::Ok();
 }
 
-dem::Result<json> RunJob(const dem::JobParams& job, const JobPaths& jp,
-                         const CheckpointPolicy& policy, const RunControl& control) {
+base::Result<json> RunJob(const dem::JobParams& job, const JobPaths& jp,
+                          const CheckpointPolicy& policy, const RunControl& control) {
   const std::string key = JobKey(job);
   const std::string prep_key = PrepKey(job);
   const Paths paths = MakePaths(jp, prep_key);
   if (auto done = ExistingResult(paths); done.ok()) return done;
-  DEM_RETURN_IF_ERROR(MakeDirectories(jp.job_dir));
+  GS_RETURN_IF_ERROR(base::MakeDirectories(jp.job_dir));
   Reporter rep(control, policy);
   PreparationInfo info{prep_key};
 
@@ -279,9 +282,9 @@ dem::Result<json> RunJob(const dem::JobParams& job, const JobPaths& jp,
   if (!shear) {
     dem::World world;
     double l0 = 0;
-    dem::Status loaded = LoadPrepared(paths, &world, &l0, &info);
+    base::Status loaded = LoadPrepared(paths, &world, &l0, &info);
     if (!loaded.ok()) {
-      DEM_RETURN_IF_ERROR(
+      GS_RETURN_IF_ERROR(
           Prepare(job, paths, prep_key, std::move(resumed_prep), rep, &world, &info, true));
       l0 = dem::BoxLengthForN(job.N);
     }
@@ -291,16 +294,16 @@ dem::Result<json> RunJob(const dem::JobParams& job, const JobPaths& jp,
   }
   bool done = false;
   while (!done) {
-    DEM_RETURN_IF_ERROR(shear->Advance(kChunkSteps, &done));
+    GS_RETURN_IF_ERROR(shear->Advance(kChunkSteps, &done));
     rep.Report("shear", kPrepShare + (1 - kPrepShare) * shear->progress(), shear->cycle(),
                shear->steps_done());
     if (done) break;
     if (rep.checkpoint_due() || rep.cancelled()) {
-      DEM_RETURN_IF_ERROR(SaveCheckpoint(paths, {1, info, shear->Save()}));
+      GS_RETURN_IF_ERROR(SaveCheckpoint(paths, {1, info, shear->Save()}));
       rep.checkpointed();
     }
     if (rep.cancelled())
-      return dem::Status::Aborted("cancelled at shear cycle " + std::to_string(shear->cycle()));
+      return base::Status::Aborted("cancelled at shear cycle " + std::to_string(shear->cycle()));
   }
   return Finish(job, key, paths, info, *shear);
 }

@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "base/status.h"
 #include "dem/protocol_params.h"
-#include "dem/status.h"
 
 namespace gs {
 
@@ -39,11 +39,11 @@ struct RunControl {
 // Runs the job: loads DATA/prepared/<prep-key>.h5 or prepares it (and saves it), shears,
 // writes job.h5 and result.json atomically, and returns the content of result.json.
 // Failures (relaxation cap, NaN, blow-up, I/O) come back as a Status naming the reason.
-dem::Result<nlohmann::json> RunJob(const dem::JobParams& job, const JobPaths& paths,
-                                   const CheckpointPolicy& policy, const RunControl& control);
+base::Result<nlohmann::json> RunJob(const dem::JobParams& job, const JobPaths& paths,
+                                    const CheckpointPolicy& policy, const RunControl& control);
 
 // Only the preparation: makes DATA/prepared/<prep-key>.h5 if it is not there yet.
-dem::Status RunPreparation(const dem::JobParams& job, const JobPaths& paths,
-                           const CheckpointPolicy& policy, const RunControl& control);
+base::Status RunPreparation(const dem::JobParams& job, const JobPaths& paths,
+                            const CheckpointPolicy& policy, const RunControl& control);
 
 }  // namespace gs

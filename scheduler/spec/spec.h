@@ -39,8 +39,8 @@
 #include <string>
 #include <vector>
 
+#include "base/status.h"
 #include "dem/protocol_params.h"
-#include "dem/status.h"
 
 namespace gs {
 

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "dem/status.h"
+#include "base/status.h"
 
 namespace gs::store {
 
@@ -33,9 +33,9 @@ const std::vector<Migration>& Migrations();
 int LatestSchemaVersion();
 
 // Brings the database up to LatestSchemaVersion(). Idempotent.
-dem::Status ApplyMigrations(sqlite3* db);
+base::Status ApplyMigrations(sqlite3* db);
 
 // PRAGMA user_version.
-dem::Result<int> SchemaVersion(sqlite3* db);
+base::Result<int> SchemaVersion(sqlite3* db);
 
 }  // namespace gs::store

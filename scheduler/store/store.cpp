@@ -107,21 +107,21 @@ std::string AssembleJobSpec(const JobPoint& point, const std::string& protocol_j
 
 namespace {
 
-dem::Status SqlStatus(int rc, const std::string& what, sqlite3* db) {
+base::Status SqlStatus(int rc, const std::string& what, sqlite3* db) {
   std::string message = what + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
   switch (rc & 0xff) {
     case SQLITE_FULL:
-      return dem::Status::ResourceExhausted("database or disk is full (" + message + ")");
+      return base::Status::ResourceExhausted("database or disk is full (" + message + ")");
     case SQLITE_BUSY:
     case SQLITE_LOCKED:
-      return dem::Status::ResourceExhausted("database is busy (" + message + ")");
+      return base::Status::ResourceExhausted("database is busy (" + message + ")");
     case SQLITE_CORRUPT:
     case SQLITE_NOTADB:
-      return dem::Status::Corruption(message);
+      return base::Status::Corruption(message);
     case SQLITE_CONSTRAINT:
-      return dem::Status::FailedPrecondition(message);
+      return base::Status::FailedPrecondition(message);
     default:
-      return dem::Status::IOError(message);
+      return base::Status::IOError(message);
   }
 }
 
@@ -136,17 +136,17 @@ class Store::Connection {
   }
   sqlite3* db() const { return db_; }
 
-  dem::Status Exec(const std::string& sql) {
+  base::Status Exec(const std::string& sql) {
     char* err = nullptr;
     int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err);
     sqlite3_free(err);
     if (rc != SQLITE_OK) return SqlStatus(rc, sql.substr(0, 60), db_);
-    return dem::Status::Ok();
+    return base::Status::Ok();
   }
 
   // `sql` must outlive the connection (a literal or a static string): statements are cached
   // by its address.
-  sqlite3_stmt* Prepare(const char* sql, dem::Status& status) {
+  sqlite3_stmt* Prepare(const char* sql, base::Status& status) {
     auto it = cache_.find(sql);
     if (it != cache_.end()) return it->second;
     sqlite3_stmt* stmt = nullptr;
@@ -205,12 +205,12 @@ class Stmt {
     if (rc != SQLITE_DONE) status_ = SqlStatus(rc, std::string("step: ") + Short(), db_);
     return false;
   }
-  dem::Status Run() {
+  base::Status Run() {
     while (Step()) {
     }
     return status_;
   }
-  const dem::Status& status() const { return status_; }
+  const base::Status& status() const { return status_; }
 
   std::int64_t Int(int col) const { return sqlite3_column_int64(stmt_, col); }
   int Int32(int col) const { return sqlite3_column_int(stmt_, col); }
@@ -242,7 +242,7 @@ class Stmt {
   sqlite3* db_;
   const char* sql_;
   sqlite3_stmt* stmt_ = nullptr;
-  dem::Status status_;
+  base::Status status_;
   int index_ = 0;
 };
 
@@ -321,9 +321,9 @@ struct Store::Impl {
   std::string path;
   StoreOptions options;
 
-  static dem::Result<std::unique_ptr<Connection>> OpenConnection(const std::string& path,
-                                                                 const StoreOptions& options,
-                                                                 bool writer) {
+  static base::Result<std::unique_ptr<Connection>> OpenConnection(const std::string& path,
+                                                                  const StoreOptions& options,
+                                                                  bool writer) {
     // SQLite's allocation statistics take a global mutex on every malloc; nothing reads them.
     // Has an effect only before SQLite's first use in the process (later it is refused,
     // harmlessly).
@@ -333,40 +333,40 @@ struct Store::Impl {
     int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX | (writer ? SQLITE_OPEN_CREATE : 0);
     int rc = sqlite3_open_v2(path.c_str(), &db, flags, nullptr);
     if (rc != SQLITE_OK) {
-      dem::Status s = SqlStatus(rc, "open " + path, db);
+      base::Status s = SqlStatus(rc, "open " + path, db);
       sqlite3_close_v2(db);
       return s;
     }
     auto c = std::make_unique<Connection>(db);
     sqlite3_busy_timeout(db, options.busy_timeout_ms);
     sqlite3_extended_result_codes(db, 1);
-    DEM_RETURN_IF_ERROR(c->Exec("PRAGMA foreign_keys = ON"));
+    GS_RETURN_IF_ERROR(c->Exec("PRAGMA foreign_keys = ON"));
     // Page caches large enough for a 100 000-job campaign's indexes (sizes in KiB).
-    DEM_RETURN_IF_ERROR(
+    GS_RETURN_IF_ERROR(
         c->Exec(writer ? "PRAGMA cache_size = -131072" : "PRAGMA cache_size = -8192"));
     if (writer) {
       // WAL: readers run beside the one writer. FULL: a commit is on disk when it returns.
-      DEM_RETURN_IF_ERROR(c->Exec("PRAGMA journal_mode = WAL"));
-      DEM_RETURN_IF_ERROR(c->Exec("PRAGMA synchronous = FULL"));
+      GS_RETURN_IF_ERROR(c->Exec("PRAGMA journal_mode = WAL"));
+      GS_RETURN_IF_ERROR(c->Exec("PRAGMA synchronous = FULL"));
     } else {
-      DEM_RETURN_IF_ERROR(c->Exec("PRAGMA query_only = ON"));
+      GS_RETURN_IF_ERROR(c->Exec("PRAGMA query_only = ON"));
     }
     return c;
   }
 
   template <class F>
-  dem::Status Write(F&& body) {
+  base::Status Write(F&& body) {
     std::lock_guard<std::mutex> lock(writer_mu);
     Connection& c = *writer;
-    DEM_RETURN_IF_ERROR(c.Exec("BEGIN IMMEDIATE"));
-    dem::Status s = body(c);
+    GS_RETURN_IF_ERROR(c.Exec("BEGIN IMMEDIATE"));
+    base::Status s = body(c);
     if (s.ok()) s = c.Exec("COMMIT");
     if (!s.ok() && !sqlite3_get_autocommit(c.db())) (void)c.Exec("ROLLBACK");
     return s;
   }
 
   template <class F>
-  dem::Status Read(F&& body) {
+  base::Status Read(F&& body) {
     std::unique_ptr<Connection> c;
     {
       std::lock_guard<std::mutex> lock(readers_mu);
@@ -381,11 +381,11 @@ struct Store::Impl {
       c = std::move(opened).value();
     }
     // One read transaction: every query of `body` sees the same snapshot.
-    dem::Status s = c->Exec("BEGIN");
+    base::Status s = c->Exec("BEGIN");
     if (s.ok()) {
       s = body(*c);
       if (!sqlite3_get_autocommit(c->db())) {
-        dem::Status end = c->Exec("COMMIT");
+        base::Status end = c->Exec("COMMIT");
         if (s.ok()) s = end;
       }
     }
@@ -410,16 +410,16 @@ double Store::Now() const {
   return options_.clock();
 }
 
-dem::Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions options) {
+base::Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions options) {
   std::unique_ptr<Store> store(new Store(path, std::move(options)));
   auto writer = Impl::OpenConnection(path, store->options_, true);
   if (!writer.ok()) return writer.status();
   store->impl_->writer = std::move(writer).value();
-  DEM_RETURN_IF_ERROR(ApplyMigrations(store->impl_->writer->db()));
+  GS_RETURN_IF_ERROR(ApplyMigrations(store->impl_->writer->db()));
   return store;
 }
 
-dem::Result<int> Store::SchemaVersion() {
+base::Result<int> Store::SchemaVersion() {
   std::lock_guard<std::mutex> lock(impl_->writer_mu);
   return gs::store::SchemaVersion(impl_->writer->db());
 }
@@ -429,9 +429,9 @@ dem::Result<int> Store::SchemaVersion() {
 
 namespace {
 
-dem::Status AddEvent(Store::Connection& c, double at, std::optional<std::int64_t> job_id,
-                     std::optional<std::int64_t> campaign_id, const char* from, const char* to,
-                     const std::string& reason, const std::string& owner = {}) {
+base::Status AddEvent(Store::Connection& c, double at, std::optional<std::int64_t> job_id,
+                      std::optional<std::int64_t> campaign_id, const char* from, const char* to,
+                      const std::string& reason, const std::string& owner = {}) {
   Stmt s(c,
          "INSERT INTO events (at, job_id, campaign_id, from_state, to_state, reason, owner) "
          "VALUES (?, ?, ?, ?, ?, ?, ?)");
@@ -451,19 +451,19 @@ dem::Status AddEvent(Store::Connection& c, double at, std::optional<std::int64_t
 }
 
 // Fails the not yet finished dependants of a preparation that failed for good.
-dem::Result<std::int64_t> FailDependants(Store::Connection& c, double now, std::int64_t prep_id,
-                                         const std::string& reason) {
+base::Result<std::int64_t> FailDependants(Store::Connection& c, double now, std::int64_t prep_id,
+                                          const std::string& reason) {
   {
     Stmt ev(c,
             "INSERT INTO events (at, job_id, from_state, to_state, reason) "
             "SELECT ?, id, state, 'failed', ? FROM jobs "
             "WHERE prep_job_id = ? AND state IN ('pending', 'cancelled')");
-    DEM_RETURN_IF_ERROR(ev.Bind(now).Bind(reason).Bind(prep_id).Run());
+    GS_RETURN_IF_ERROR(ev.Bind(now).Bind(reason).Bind(prep_id).Run());
   }
   Stmt up(c,
           "UPDATE jobs SET state = 'failed', error = ?, finished_at = ? "
           "WHERE prep_job_id = ? AND state IN ('pending', 'cancelled')");
-  DEM_RETURN_IF_ERROR(up.Bind(reason).Bind(now).Bind(prep_id).Run());
+  GS_RETURN_IF_ERROR(up.Bind(reason).Bind(now).Bind(prep_id).Run());
   return static_cast<std::int64_t>(sqlite3_changes(c.db()));
 }
 
@@ -475,19 +475,19 @@ struct Owned {
   double attempt_started_at = 0;
 };
 
-dem::Result<Owned> LoadOwned(Store::Connection& c, std::int64_t id, const std::string& owner) {
+base::Result<Owned> LoadOwned(Store::Connection& c, std::int64_t id, const std::string& owner) {
   Stmt s(c,
          "SELECT attempts, max_attempts, interruptions, kind, key, attempt_started_at, state, "
          "lease_owner FROM jobs WHERE id = ?");
   s.Bind(id);
   if (!s.Step()) {
     if (!s.status().ok()) return s.status();
-    return dem::Status::NotFound("job " + std::to_string(id) + " does not exist");
+    return base::Status::NotFound("job " + std::to_string(id) + " does not exist");
   }
   if (s.Text(6) != "running" || s.Text(7) != owner) {
-    return dem::Status::FailedPrecondition("job " + std::to_string(id) + " is " + s.Text(6) +
-                                           (s.Text(6) == "running" ? " under " + s.Text(7) : "") +
-                                           ", not running under " + owner);
+    return base::Status::FailedPrecondition("job " + std::to_string(id) + " is " + s.Text(6) +
+                                            (s.Text(6) == "running" ? " under " + s.Text(7) : "") +
+                                            ", not running under " + owner);
   }
   Owned o;
   o.attempts = s.Int32(0);
@@ -504,18 +504,19 @@ dem::Result<Owned> LoadOwned(Store::Connection& c, std::int64_t id, const std::s
 // ---------------------------------------------------------------------------------------------
 // Campaigns
 
-dem::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
-                                                const std::string& spec_canonical,
-                                                const std::string& spec_json,
-                                                const std::vector<NewJob>& jobs, int max_attempts) {
+base::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
+                                                 const std::string& spec_canonical,
+                                                 const std::string& spec_json,
+                                                 const std::vector<NewJob>& jobs,
+                                                 int max_attempts) {
   bool given = false;
   return SubmitCampaignBatches(
       name, spec_canonical, spec_json,
-      [&](std::vector<NewJob>& batch) -> dem::Status {
+      [&](std::vector<NewJob>& batch) -> base::Status {
         batch.clear();
         if (!given) batch = jobs;
         given = true;
-        return dem::Status::Ok();
+        return base::Status::Ok();
       },
       max_attempts);
 }
@@ -523,10 +524,10 @@ dem::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
 namespace {
 
 // The job counts and first start of a campaign whose links were all just written (schema 0004).
-dem::Status CountCampaignJobs(Store::Connection& c, std::int64_t campaign_id) {
+base::Status CountCampaignJobs(Store::Connection& c, std::int64_t campaign_id) {
   {
     Stmt clear(c, "DELETE FROM campaign_job_counts WHERE campaign_id = ?");
-    DEM_RETURN_IF_ERROR(clear.Bind(campaign_id).Run());
+    GS_RETURN_IF_ERROR(clear.Bind(campaign_id).Run());
   }
   {
     Stmt count(
@@ -534,7 +535,7 @@ dem::Status CountCampaignJobs(Store::Connection& c, std::int64_t campaign_id) {
         "INSERT INTO campaign_job_counts (campaign_id, kind, state, n) "
         "SELECT ?1, j.kind, j.state, COUNT(*) FROM campaign_jobs cj "
         "JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ?1 GROUP BY j.kind, j.state");
-    DEM_RETURN_IF_ERROR(count.Bind(campaign_id).Run());
+    GS_RETURN_IF_ERROR(count.Bind(campaign_id).Run());
   }
   Stmt started(c,
                "UPDATE campaigns SET first_started_at = (SELECT MIN(j.started_at) "
@@ -545,22 +546,22 @@ dem::Status CountCampaignJobs(Store::Connection& c, std::int64_t campaign_id) {
 
 }  // namespace
 
-dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
-                                                       const std::string& spec_canonical,
-                                                       const std::string& spec_json,
-                                                       const JobBatchSource& next_batch,
-                                                       int max_attempts) {
-  if (max_attempts < 1) return dem::Status::InvalidArgument("max_attempts must be at least 1");
+base::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
+                                                        const std::string& spec_canonical,
+                                                        const std::string& spec_json,
+                                                        const JobBatchSource& next_batch,
+                                                        int max_attempts) {
+  if (max_attempts < 1) return base::Status::InvalidArgument("max_attempts must be at least 1");
   SubmitResult out;
   const double now = Now();
-  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Write([&](Connection& c) -> base::Status {
     {
       Stmt find(c, "SELECT id FROM campaigns WHERE name = ? AND spec_canonical = ?");
       find.Bind(name).Bind(spec_canonical);
       if (find.Step()) {
         out.campaign_id = find.Int(0);
       }
-      DEM_RETURN_IF_ERROR(find.status());
+      GS_RETURN_IF_ERROR(find.status());
     }
     if (out.campaign_id != 0) {
       // The same campaign again: nothing changes.
@@ -574,7 +575,7 @@ dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
       Stmt ins(c,
                "INSERT INTO campaigns (name, spec_canonical, spec_json, created_at, updated_at) "
                "VALUES (?, ?, ?, ?, ?)");
-      DEM_RETURN_IF_ERROR(
+      GS_RETURN_IF_ERROR(
           ins.Bind(name).Bind(spec_canonical).Bind(spec_json).Bind(now).Bind(now).Run());
       out.campaign_id = sqlite3_last_insert_rowid(c.db());
     }
@@ -584,7 +585,7 @@ dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
     // Preparations first, so that every shear job finds its preparation's id.
     std::vector<NewJob> jobs;
     for (;;) {
-      DEM_RETURN_IF_ERROR(next_batch(jobs));
+      GS_RETURN_IF_ERROR(next_batch(jobs));
       if (jobs.empty()) break;
       for (JobKind pass : {JobKind::kPrep, JobKind::kShear}) {
         for (const NewJob& job : jobs) {
@@ -596,9 +597,9 @@ dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
               Stmt find(c, "SELECT id FROM jobs WHERE key = ? AND kind = 'prep'");
               find.Bind(job.prep_key);
               if (find.Step()) prep_id = find.Int(0);
-              DEM_RETURN_IF_ERROR(find.status());
+              GS_RETURN_IF_ERROR(find.status());
               if (!prep_id) {
-                return dem::Status::InvalidArgument(
+                return base::Status::InvalidArgument(
                     "shear job " + job.key + " names an unknown preparation " + job.prep_key);
               }
             } else {
@@ -612,7 +613,7 @@ dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
                     "json = excluded.json RETURNING id");
             up.Bind(job.protocol_json);
             if (up.Step()) proto->second = up.Int(0);
-            DEM_RETURN_IF_ERROR(up.Run());
+            GS_RETURN_IF_ERROR(up.Run());
           }
           Stmt ins(c,
                    "INSERT INTO jobs (kind, key, params_json, protocol_id, prep_job_id, n, seed, "
@@ -624,7 +625,7 @@ dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
               .Bind(job.point.mu)
               .Bind(job.point.pressure_hat);
           ins.Bind(job.point.gamma0_eff).Bind(job.point.omega_hat_over_2pi).Bind(max_attempts);
-          DEM_RETURN_IF_ERROR(ins.Bind(now).Run());
+          GS_RETURN_IF_ERROR(ins.Bind(now).Run());
           std::int64_t id = 0;
           if (sqlite3_changes(c.db()) == 1) {
             id = sqlite3_last_insert_rowid(c.db());
@@ -633,35 +634,35 @@ dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
             Stmt find(c, "SELECT id, state, kind FROM jobs WHERE key = ?");
             find.Bind(job.key);
             if (!find.Step()) {
-              DEM_RETURN_IF_ERROR(find.status());
-              return dem::Status::Internal("job " + job.key + " vanished during submission");
+              GS_RETURN_IF_ERROR(find.status());
+              return base::Status::Internal("job " + job.key + " vanished during submission");
             }
             id = find.Int(0);
             std::string state = find.Text(1);
             if (find.Text(2) != KindName(job.kind)) {
-              return dem::Status::FailedPrecondition("key " + job.key +
-                                                     " is stored as a job of another kind");
+              return base::Status::FailedPrecondition("key " + job.key +
+                                                      " is stored as a job of another kind");
             }
             if (state == "failed" || state == "cancelled") {
               const std::string reason =
                   "requeued by new campaign " + std::to_string(out.campaign_id);
-              DEM_RETURN_IF_ERROR(
+              GS_RETURN_IF_ERROR(
                   AddEvent(c, now, id, out.campaign_id, state.c_str(), "pending", reason));
               Stmt up(c,
                       "UPDATE jobs SET state = 'pending', attempts = 0, interruptions = 0, "
                       "error = NULL, cancel_requested = 0, finished_at = NULL WHERE id = ?");
-              DEM_RETURN_IF_ERROR(up.Bind(id).Run());
+              GS_RETURN_IF_ERROR(up.Bind(id).Run());
               ++out.jobs_requeued;
             }
           }
           ids.emplace(job.key, id);
           Stmt link(c, "INSERT OR IGNORE INTO campaign_jobs (campaign_id, job_id) VALUES (?, ?)");
-          DEM_RETURN_IF_ERROR(link.Bind(out.campaign_id).Bind(id).Run());
+          GS_RETURN_IF_ERROR(link.Bind(out.campaign_id).Bind(id).Run());
         }
       }
     }
     out.jobs_total = static_cast<std::int64_t>(ids.size());
-    DEM_RETURN_IF_ERROR(CountCampaignJobs(c, out.campaign_id));
+    GS_RETURN_IF_ERROR(CountCampaignJobs(c, out.campaign_id));
     return AddEvent(c, now, std::nullopt, out.campaign_id, nullptr, "created",
                     "submitted: " + std::to_string(out.jobs_total) + " jobs, " +
                         std::to_string(out.jobs_new) + " new");
@@ -670,10 +671,10 @@ dem::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
   return out;
 }
 
-dem::Result<std::optional<std::int64_t>> Store::FindCampaign(const std::string& name,
-                                                             const std::string& spec_canonical) {
+base::Result<std::optional<std::int64_t>> Store::FindCampaign(const std::string& name,
+                                                              const std::string& spec_canonical) {
   std::optional<std::int64_t> id;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     Stmt find(c, "SELECT id FROM campaigns WHERE name = ? AND spec_canonical = ?");
     find.Bind(name).Bind(spec_canonical);
     if (find.Step()) id = find.Int(0);
@@ -685,17 +686,17 @@ dem::Result<std::optional<std::int64_t>> Store::FindCampaign(const std::string& 
 
 namespace {
 
-dem::Result<Campaign> LoadCampaign(Store::Connection& c, std::int64_t id) {
+base::Result<Campaign> LoadCampaign(Store::Connection& c, std::int64_t id) {
   static const std::string sql =
       std::string("SELECT ") + kCampaignColumns + " FROM campaigns c WHERE c.id = ?";
   Stmt s(c, sql.c_str());
   s.Bind(id);
   if (s.Step()) return ReadCampaign(s);
   if (!s.status().ok()) return s.status();
-  return dem::Status::NotFound("campaign " + std::to_string(id) + " does not exist");
+  return base::Status::NotFound("campaign " + std::to_string(id) + " does not exist");
 }
 
-dem::Result<CampaignSummary> LoadSummary(Store::Connection& c, std::int64_t id, double now) {
+base::Result<CampaignSummary> LoadSummary(Store::Connection& c, std::int64_t id, double now) {
   auto campaign = LoadCampaign(c, id);
   if (!campaign.ok()) return campaign.status();
   CampaignSummary out;
@@ -712,20 +713,20 @@ dem::Result<CampaignSummary> LoadSummary(Store::Connection& c, std::int64_t id, 
       if (kind == "shear") AddToCounts(out.shear_counts, state, n);
       if (state == "done") progress_sum += static_cast<double>(n);
     }
-    DEM_RETURN_IF_ERROR(s.status());
+    GS_RETURN_IF_ERROR(s.status());
   }
   {
     Stmt s(c, "SELECT first_started_at FROM campaigns WHERE id = ?");
     s.Bind(id);
     if (s.Step()) out.first_started_at = s.OptReal(0);
-    DEM_RETURN_IF_ERROR(s.status());
+    GS_RETURN_IF_ERROR(s.status());
   }
   Stmt s(c,
          "SELECT TOTAL(MIN(MAX(j.progress, 0), 1)) FROM jobs j WHERE j.state = 'running' AND "
          "EXISTS (SELECT 1 FROM campaign_jobs cj WHERE cj.campaign_id = ? AND cj.job_id = j.id)");
   s.Bind(id);
   if (s.Step()) progress_sum += s.Real(0);
-  DEM_RETURN_IF_ERROR(s.status());
+  GS_RETURN_IF_ERROR(s.status());
   const JobCounts& k = out.counts;
   const std::int64_t total = k.total();
   out.progress = total > 0 ? progress_sum / static_cast<double>(total) : 1.0;
@@ -751,21 +752,21 @@ dem::Result<CampaignSummary> LoadSummary(Store::Connection& c, std::int64_t id, 
 
 }  // namespace
 
-dem::Result<Campaign> Store::GetCampaign(std::int64_t id) {
+base::Result<Campaign> Store::GetCampaign(std::int64_t id) {
   std::optional<Campaign> out;
-  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
     auto r = LoadCampaign(c, id);
     if (!r.ok()) return r.status();
     out = std::move(r).value();
-    return dem::Status::Ok();
+    return base::Status::Ok();
   });
   if (!s.ok()) return s;
   return *out;
 }
 
-dem::Result<std::vector<Campaign>> Store::ListCampaigns() {
+base::Result<std::vector<Campaign>> Store::ListCampaigns() {
   std::vector<Campaign> out;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     static const std::string sql =
         std::string("SELECT ") + kCampaignColumns + " FROM campaigns c ORDER BY c.id";
     Stmt q(c, sql.c_str());
@@ -776,35 +777,35 @@ dem::Result<std::vector<Campaign>> Store::ListCampaigns() {
   return out;
 }
 
-dem::Result<CampaignSummary> Store::Summarize(std::int64_t id) {
+base::Result<CampaignSummary> Store::Summarize(std::int64_t id) {
   std::optional<CampaignSummary> out;
   const double now = Now();
-  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
     auto r = LoadSummary(c, id, now);
     if (!r.ok()) return r.status();
     out = std::move(r).value();
-    return dem::Status::Ok();
+    return base::Status::Ok();
   });
   if (!s.ok()) return s;
   return *out;
 }
 
-dem::Result<std::vector<CampaignSummary>> Store::SummarizeAll() {
+base::Result<std::vector<CampaignSummary>> Store::SummarizeAll() {
   std::vector<CampaignSummary> out;
   const double now = Now();
-  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
     std::vector<std::int64_t> ids;
     {
       Stmt q(c, "SELECT id FROM campaigns ORDER BY id");
       while (q.Step()) ids.push_back(q.Int(0));
-      DEM_RETURN_IF_ERROR(q.status());
+      GS_RETURN_IF_ERROR(q.status());
     }
     for (std::int64_t id : ids) {
       auto r = LoadSummary(c, id, now);
       if (!r.ok()) return r.status();
       out.push_back(std::move(r).value());
     }
-    return dem::Status::Ok();
+    return base::Status::Ok();
   });
   if (!s.ok()) return s;
   return out;
@@ -816,55 +817,55 @@ dem::Result<std::vector<CampaignSummary>> Store::SummarizeAll() {
   "SELECT 1 FROM campaign_jobs o JOIN campaigns oc ON oc.id = o.campaign_id "         \
   "WHERE o.job_id = cj.job_id AND o.campaign_id <> ?1 AND oc.cancelled = 0)"
 
-dem::Status Store::CancelCampaign(std::int64_t id, const std::string& reason) {
+base::Status Store::CancelCampaign(std::int64_t id, const std::string& reason) {
   const double now = Now();
-  return impl_->Write([&](Connection& c) -> dem::Status {
+  return impl_->Write([&](Connection& c) -> base::Status {
     auto summary = LoadSummary(c, id, now);
     if (!summary.ok()) return summary.status();
     if (summary->counts.pending + summary->counts.running == 0) {
-      return dem::Status::FailedPrecondition("campaign " + std::to_string(id) + " is " +
-                                             summary->state + ": nothing to cancel");
+      return base::Status::FailedPrecondition("campaign " + std::to_string(id) + " is " +
+                                              summary->state + ": nothing to cancel");
     }
     {
       Stmt ev(c,
               "INSERT INTO events (at, job_id, campaign_id, from_state, to_state, reason) "
               "SELECT ?2, id, ?1, state, 'cancelled', ?3 FROM jobs WHERE state = 'pending' AND "
               "id IN (" GS_UNSHARED_JOBS_OF_CAMPAIGN ")");
-      DEM_RETURN_IF_ERROR(ev.Bind(id).Bind(now).Bind(reason).Run());
+      GS_RETURN_IF_ERROR(ev.Bind(id).Bind(now).Bind(reason).Run());
     }
     {
       Stmt up(c,
               "UPDATE jobs SET state = 'cancelled', error = ?3, finished_at = ?2 "
               "WHERE state = 'pending' AND id IN (" GS_UNSHARED_JOBS_OF_CAMPAIGN ")");
-      DEM_RETURN_IF_ERROR(up.Bind(id).Bind(now).Bind(reason).Run());
+      GS_RETURN_IF_ERROR(up.Bind(id).Bind(now).Bind(reason).Run());
     }
     {
       Stmt up(c,
               "UPDATE jobs SET cancel_requested = 1 "
               "WHERE state = 'running' AND id IN (" GS_UNSHARED_JOBS_OF_CAMPAIGN ")");
-      DEM_RETURN_IF_ERROR(up.Bind(id).Run());
+      GS_RETURN_IF_ERROR(up.Bind(id).Run());
     }
     {
       Stmt up(c, "UPDATE campaigns SET cancelled = 1, updated_at = ? WHERE id = ?");
-      DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Run());
+      GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Run());
     }
     return AddEvent(c, now, std::nullopt, id, summary->state.c_str(), "cancelled", reason);
   });
 }
 
-dem::Status Store::ResumeCampaign(std::int64_t id, const std::string& reason) {
+base::Status Store::ResumeCampaign(std::int64_t id, const std::string& reason) {
   const double now = Now();
-  return impl_->Write([&](Connection& c) -> dem::Status {
+  return impl_->Write([&](Connection& c) -> base::Status {
     auto summary = LoadSummary(c, id, now);
     if (!summary.ok()) return summary.status();
     const JobCounts& k = summary->counts;
     if (k.failed + k.cancelled == 0 && !summary->campaign.cancelled) {
-      return dem::Status::FailedPrecondition("campaign " + std::to_string(id) + " is " +
-                                             summary->state + ": nothing to resume");
+      return base::Status::FailedPrecondition("campaign " + std::to_string(id) + " is " +
+                                              summary->state + ": nothing to resume");
     }
     if (k.failed + k.cancelled == 0 && k.pending + k.running == 0) {
-      return dem::Status::FailedPrecondition("campaign " + std::to_string(id) +
-                                             " is done: nothing to resume");
+      return base::Status::FailedPrecondition("campaign " + std::to_string(id) +
+                                              " is done: nothing to resume");
     }
     {
       Stmt ev(c,
@@ -872,24 +873,24 @@ dem::Status Store::ResumeCampaign(std::int64_t id, const std::string& reason) {
               "SELECT ?2, j.id, ?1, j.state, 'pending', ?3 FROM jobs j JOIN campaign_jobs cj "
               "ON cj.job_id = j.id WHERE cj.campaign_id = ?1 AND j.state IN ('failed', "
               "'cancelled')");
-      DEM_RETURN_IF_ERROR(ev.Bind(id).Bind(now).Bind(reason).Run());
+      GS_RETURN_IF_ERROR(ev.Bind(id).Bind(now).Bind(reason).Run());
     }
     {
       Stmt up(c,
               "UPDATE jobs SET state = 'pending', attempts = 0, interruptions = 0, error = NULL, "
               "cancel_requested = 0, finished_at = NULL WHERE state IN ('failed', 'cancelled') "
               "AND id IN (SELECT job_id FROM campaign_jobs WHERE campaign_id = ?)");
-      DEM_RETURN_IF_ERROR(up.Bind(id).Run());
+      GS_RETURN_IF_ERROR(up.Bind(id).Run());
     }
     {
       Stmt up(c,
               "UPDATE jobs SET cancel_requested = 0 WHERE state = 'running' "
               "AND id IN (SELECT job_id FROM campaign_jobs WHERE campaign_id = ?)");
-      DEM_RETURN_IF_ERROR(up.Bind(id).Run());
+      GS_RETURN_IF_ERROR(up.Bind(id).Run());
     }
     {
       Stmt up(c, "UPDATE campaigns SET cancelled = 0, updated_at = ? WHERE id = ?");
-      DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Run());
+      GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Run());
     }
     return AddEvent(c, now, std::nullopt, id, summary->state.c_str(), "resumed", reason);
   });
@@ -898,24 +899,24 @@ dem::Status Store::ResumeCampaign(std::int64_t id, const std::string& reason) {
 // ---------------------------------------------------------------------------------------------
 // Jobs
 
-dem::Result<Job> Store::GetJob(std::int64_t id) {
+base::Result<Job> Store::GetJob(std::int64_t id) {
   std::optional<Job> out;
-  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
     static const JobSql sql("SELECT ", " FROM jobs j WHERE j.id = ?");
     Stmt q(c, sql.c_str());
     q.Bind(id);
     if (q.Step()) out = ReadJob(q);
-    DEM_RETURN_IF_ERROR(q.status());
-    if (!out) return dem::Status::NotFound("job " + std::to_string(id) + " does not exist");
-    return dem::Status::Ok();
+    GS_RETURN_IF_ERROR(q.status());
+    if (!out) return base::Status::NotFound("job " + std::to_string(id) + " does not exist");
+    return base::Status::Ok();
   });
   if (!s.ok()) return s;
   return *out;
 }
 
-dem::Result<std::optional<Job>> Store::FindJobByKey(const std::string& key) {
+base::Result<std::optional<Job>> Store::FindJobByKey(const std::string& key) {
   std::optional<Job> out;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     static const JobSql sql("SELECT ", " FROM jobs j WHERE j.key = ?");
     Stmt q(c, sql.c_str());
     q.Bind(key);
@@ -926,11 +927,11 @@ dem::Result<std::optional<Job>> Store::FindJobByKey(const std::string& key) {
   return out;
 }
 
-dem::Result<JobPage> Store::ListCampaignJobs(std::int64_t campaign_id,
-                                             std::optional<JobState> state, std::int64_t offset,
-                                             std::int64_t limit) {
+base::Result<JobPage> Store::ListCampaignJobs(std::int64_t campaign_id,
+                                              std::optional<JobState> state, std::int64_t offset,
+                                              std::int64_t limit) {
   JobPage out;
-  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
     auto campaign = LoadCampaign(c, campaign_id);
     if (!campaign.ok()) return campaign.status();
     const std::string state_name = state ? StateName(*state) : "";
@@ -940,7 +941,7 @@ dem::Result<JobPage> Store::ListCampaignJobs(std::int64_t campaign_id,
              "AND (?2 = '' OR state = ?2)");
       q.Bind(campaign_id).Bind(state_name);
       if (q.Step()) out.total = static_cast<std::int64_t>(q.Real(0));
-      DEM_RETURN_IF_ERROR(q.status());
+      GS_RETURN_IF_ERROR(q.status());
     }
     if (!state) {
       static const JobSql sql("SELECT ",
@@ -966,9 +967,9 @@ dem::Result<JobPage> Store::ListCampaignJobs(std::int64_t campaign_id,
   return out;
 }
 
-dem::Result<std::vector<std::int64_t>> Store::CampaignsOfJob(std::int64_t job_id) {
+base::Result<std::vector<std::int64_t>> Store::CampaignsOfJob(std::int64_t job_id) {
   std::vector<std::int64_t> out;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     Stmt q(c, "SELECT campaign_id FROM campaign_jobs WHERE job_id = ? ORDER BY campaign_id");
     q.Bind(job_id);
     while (q.Step()) out.push_back(q.Int(0));
@@ -978,11 +979,11 @@ dem::Result<std::vector<std::int64_t>> Store::CampaignsOfJob(std::int64_t job_id
   return out;
 }
 
-dem::Result<std::optional<Job>> Store::ClaimNext(const std::string& owner, double lease_seconds,
-                                                 std::optional<std::int64_t> campaign) {
+base::Result<std::optional<Job>> Store::ClaimNext(const std::string& owner, double lease_seconds,
+                                                  std::optional<std::int64_t> campaign) {
   std::optional<Job> out;
   const double now = Now();
-  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Write([&](Connection& c) -> base::Status {
     std::optional<std::int64_t> id;
     {
       // Preparations first (a small partial index), then shear jobs whose preparation is done.
@@ -992,7 +993,7 @@ dem::Result<std::optional<Job>> Store::ClaimNext(const std::string& owner, doubl
              "WHERE cj.campaign_id = ?1 AND cj.job_id = j.id)) ORDER BY j.id LIMIT 1");
       q.Bind(campaign);
       if (q.Step()) id = q.Int(0);
-      DEM_RETURN_IF_ERROR(q.status());
+      GS_RETURN_IF_ERROR(q.status());
     }
     if (!id) {
       Stmt q(c,
@@ -1002,23 +1003,23 @@ dem::Result<std::optional<Job>> Store::ClaimNext(const std::string& owner, doubl
              "WHERE cj.campaign_id = ?1 AND cj.job_id = j.id)) ORDER BY j.id LIMIT 1");
       q.Bind(campaign);
       if (q.Step()) id = q.Int(0);
-      DEM_RETURN_IF_ERROR(q.status());
+      GS_RETURN_IF_ERROR(q.status());
     }
-    if (!id) return dem::Status::Ok();
+    if (!id) return base::Status::Ok();
     {
       Stmt up(c,
               "UPDATE jobs SET state = 'running', lease_owner = ?, lease_expires_at = ?, "
               "attempts = attempts + 1, cancel_requested = 0, "
               "started_at = COALESCE(started_at, ?), attempt_started_at = ? "
               "WHERE id = ? AND state = 'pending'");
-      DEM_RETURN_IF_ERROR(
+      GS_RETURN_IF_ERROR(
           up.Bind(owner).Bind(now + lease_seconds).Bind(now).Bind(now).Bind(*id).Run());
     }
     static const JobSql sql("SELECT ", " FROM jobs j WHERE j.id = ?");
     Stmt q(c, sql.c_str());
     q.Bind(*id);
     if (q.Step()) out = ReadJob(q);
-    DEM_RETURN_IF_ERROR(q.status());
+    GS_RETURN_IF_ERROR(q.status());
     return AddEvent(c, now, *id, std::nullopt, "pending", "running",
                     "claimed, attempt " + std::to_string(out ? out->attempts : 0), owner);
   });
@@ -1026,12 +1027,12 @@ dem::Result<std::optional<Job>> Store::ClaimNext(const std::string& owner, doubl
   return out;
 }
 
-dem::Result<LeaseRenewal> Store::RenewLeases(const std::string& owner, double lease_seconds,
-                                             const std::vector<Heartbeat>& beats) {
+base::Result<LeaseRenewal> Store::RenewLeases(const std::string& owner, double lease_seconds,
+                                              const std::vector<Heartbeat>& beats) {
   LeaseRenewal stop;
   if (beats.empty()) return stop;
   const double now = Now();
-  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Write([&](Connection& c) -> base::Status {
     for (const Heartbeat& b : beats) {
       Stmt up(c,
               "UPDATE jobs SET lease_expires_at = ?, progress = ?, stage = ?, steps_per_s = ?, "
@@ -1045,20 +1046,20 @@ dem::Result<LeaseRenewal> Store::RenewLeases(const std::string& owner, double le
         found = true;
         cancel = up.Int(0) != 0;
       }
-      DEM_RETURN_IF_ERROR(up.status());
+      GS_RETURN_IF_ERROR(up.status());
       if (!found) stop.lost.push_back(b.job_id);
       if (found && cancel) stop.cancel_requested.push_back(b.job_id);
     }
-    return dem::Status::Ok();
+    return base::Status::Ok();
   });
   if (!s.ok()) return s;
   return stop;
 }
 
-dem::Status Store::CompleteJob(std::int64_t id, const std::string& owner,
-                               const std::string& result_json, const ResultColumns& r) {
+base::Status Store::CompleteJob(std::int64_t id, const std::string& owner,
+                                const std::string& result_json, const ResultColumns& r) {
   const double now = Now();
-  return impl_->Write([&](Connection& c) -> dem::Status {
+  return impl_->Write([&](Connection& c) -> base::Status {
     auto owned = LoadOwned(c, id, owner);
     if (!owned.ok()) return owned.status();
     {
@@ -1067,7 +1068,7 @@ dem::Status Store::CompleteJob(std::int64_t id, const std::string& owner,
               "lease_expires_at = NULL, cancel_requested = 0, error = NULL, finished_at = ?1, "
               "eta_s = 0, run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, "
               "?1)) WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
-      DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Run());
+      GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Run());
     }
     if (owned->kind == JobKind::kShear) {
       Stmt ins(c,
@@ -1078,18 +1079,18 @@ dem::Status Store::CompleteJob(std::int64_t id, const std::string& owner,
       ins.Bind(id).Bind(result_json).Bind(r.storage_modulus).Bind(r.loss_modulus);
       ins.Bind(r.storage_modulus_err).Bind(r.loss_modulus_err).Bind(r.storage_modulus_h1);
       ins.Bind(r.loss_modulus_h1).Bind(r.phi_mean).Bind(r.z_mean).Bind(r.mu_macro);
-      DEM_RETURN_IF_ERROR(ins.Bind(r.coupled_stress_ratio_max).Bind(now).Run());
+      GS_RETURN_IF_ERROR(ins.Bind(r.coupled_stress_ratio_max).Bind(now).Run());
     }
     return AddEvent(c, now, id, std::nullopt, "running", "done",
                     "finished, attempt " + std::to_string(owned->attempts), owner);
   });
 }
 
-dem::Result<FailOutcome> Store::FailAttempt(std::int64_t id, const std::string& owner,
-                                            const std::string& reason) {
+base::Result<FailOutcome> Store::FailAttempt(std::int64_t id, const std::string& owner,
+                                             const std::string& reason) {
   FailOutcome out;
   const double now = Now();
-  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Write([&](Connection& c) -> base::Status {
     auto owned = LoadOwned(c, id, owner);
     if (!owned.ok()) return owned.status();
     const bool final = owned->attempts >= owned->max_attempts;
@@ -1103,27 +1104,27 @@ dem::Result<FailOutcome> Store::FailAttempt(std::int64_t id, const std::string& 
               "finished_at = CASE WHEN ?1 = 'failed' THEN ?3 ELSE NULL END, "
               "run_seconds = run_seconds + MAX(0, ?3 - COALESCE(attempt_started_at, ?3)) "
               "WHERE id = ?4 AND state = 'running' AND lease_owner = ?5");
-      DEM_RETURN_IF_ERROR(
+      GS_RETURN_IF_ERROR(
           up.Bind(StateName(out.state)).Bind(text).Bind(now).Bind(id).Bind(owner).Run());
     }
-    DEM_RETURN_IF_ERROR(AddEvent(c, now, id, std::nullopt, "running", StateName(out.state),
-                                 text + (final ? "" : "; will retry"), owner));
+    GS_RETURN_IF_ERROR(AddEvent(c, now, id, std::nullopt, "running", StateName(out.state),
+                                text + (final ? "" : "; will retry"), owner));
     if (final && owned->kind == JobKind::kPrep) {
       auto n = FailDependants(c, now, id,
                               "preparation job " + std::to_string(id) + " failed: " + reason);
       if (!n.ok()) return n.status();
       out.dependants_failed = *n;
     }
-    return dem::Status::Ok();
+    return base::Status::Ok();
   });
   if (!s.ok()) return s;
   return out;
 }
 
-dem::Status Store::ReleaseJob(std::int64_t id, const std::string& owner,
-                              const std::string& reason) {
+base::Status Store::ReleaseJob(std::int64_t id, const std::string& owner,
+                               const std::string& reason) {
   const double now = Now();
-  return impl_->Write([&](Connection& c) -> dem::Status {
+  return impl_->Write([&](Connection& c) -> base::Status {
     auto owned = LoadOwned(c, id, owner);
     if (!owned.ok()) return owned.status();
     Stmt up(c,
@@ -1131,15 +1132,15 @@ dem::Status Store::ReleaseJob(std::int64_t id, const std::string& owner,
             "cancel_requested = 0, attempts = MAX(0, attempts - 1), "
             "run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, ?1)) "
             "WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
-    DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Run());
+    GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Run());
     return AddEvent(c, now, id, std::nullopt, "running", "pending", reason, owner);
   });
 }
 
-dem::Status Store::FinishCancelled(std::int64_t id, const std::string& owner,
-                                   const std::string& reason) {
+base::Status Store::FinishCancelled(std::int64_t id, const std::string& owner,
+                                    const std::string& reason) {
   const double now = Now();
-  return impl_->Write([&](Connection& c) -> dem::Status {
+  return impl_->Write([&](Connection& c) -> base::Status {
     auto owned = LoadOwned(c, id, owner);
     if (!owned.ok()) return owned.status();
     Stmt up(c,
@@ -1147,7 +1148,7 @@ dem::Status Store::FinishCancelled(std::int64_t id, const std::string& owner,
             "cancel_requested = 0, error = ?4, finished_at = ?1, "
             "run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, ?1)) "
             "WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
-    DEM_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Bind(reason).Run());
+    GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Bind(reason).Run());
     return AddEvent(c, now, id, std::nullopt, "running", "cancelled", reason, owner);
   });
 }
@@ -1155,9 +1156,9 @@ dem::Status Store::FinishCancelled(std::int64_t id, const std::string& owner,
 namespace {
 
 // Running jobs in `ids` go back to pending as interrupted; too many interruptions fail them.
-dem::Result<std::int64_t> Interrupt(Store::Connection& c, double now,
-                                    const std::vector<std::int64_t>& ids,
-                                    const std::string& reason) {
+base::Result<std::int64_t> Interrupt(Store::Connection& c, double now,
+                                     const std::vector<std::int64_t>& ids,
+                                     const std::string& reason) {
   std::int64_t n = 0;
   for (std::int64_t id : ids) {
     int interruptions = 0;
@@ -1168,7 +1169,7 @@ dem::Result<std::int64_t> Interrupt(Store::Connection& c, double now,
           "SELECT interruptions, kind, lease_owner FROM jobs WHERE id = ? AND state = 'running'");
       q.Bind(id);
       if (!q.Step()) {
-        DEM_RETURN_IF_ERROR(q.status());
+        GS_RETURN_IF_ERROR(q.status());
         continue;
       }
       interruptions = q.Int32(0) + 1;
@@ -1184,14 +1185,14 @@ dem::Result<std::int64_t> Interrupt(Store::Connection& c, double now,
               "cancel_requested = 0, attempts = MAX(0, attempts - 1), interruptions = ?2, "
               "error = CASE WHEN ?1 = 'failed' THEN ?3 ELSE error END, "
               "finished_at = CASE WHEN ?1 = 'failed' THEN ?4 ELSE NULL END WHERE id = ?5");
-      DEM_RETURN_IF_ERROR(up.Bind(fail ? "failed" : "pending")
-                              .Bind(interruptions)
-                              .Bind(text)
-                              .Bind(now)
-                              .Bind(id)
-                              .Run());
+      GS_RETURN_IF_ERROR(up.Bind(fail ? "failed" : "pending")
+                             .Bind(interruptions)
+                             .Bind(text)
+                             .Bind(now)
+                             .Bind(id)
+                             .Run());
     }
-    DEM_RETURN_IF_ERROR(
+    GS_RETURN_IF_ERROR(
         AddEvent(c, now, id, std::nullopt, "running", fail ? "failed" : "pending", text, owner));
     if (fail && kind == "prep") {
       auto d =
@@ -1205,52 +1206,52 @@ dem::Result<std::int64_t> Interrupt(Store::Connection& c, double now,
 
 }  // namespace
 
-dem::Result<std::int64_t> Store::ReclaimExpired() {
+base::Result<std::int64_t> Store::ReclaimExpired() {
   std::int64_t n = 0;
   const double now = Now();
   // Most of the time there is nothing to reclaim: look without taking the write lock.
   bool any = false;
-  DEM_RETURN_IF_ERROR(impl_->Read([&](Connection& c) {
+  GS_RETURN_IF_ERROR(impl_->Read([&](Connection& c) {
     Stmt q(c, "SELECT 1 FROM jobs WHERE state = 'running' AND lease_expires_at < ? LIMIT 1");
     q.Bind(now);
     any = q.Step();
     return q.status();
   }));
   if (!any) return n;
-  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Write([&](Connection& c) -> base::Status {
     std::vector<std::int64_t> ids;
     {
       Stmt q(c, "SELECT id FROM jobs WHERE state = 'running' AND lease_expires_at < ? ORDER BY id");
       q.Bind(now);
       while (q.Step()) ids.push_back(q.Int(0));
-      DEM_RETURN_IF_ERROR(q.status());
+      GS_RETURN_IF_ERROR(q.status());
     }
     auto r = Interrupt(c, now, ids, "lease expired; reclaimed");
     if (!r.ok()) return r.status();
     n = *r;
-    return dem::Status::Ok();
+    return base::Status::Ok();
   });
   if (!s.ok()) return s;
   return n;
 }
 
-dem::Result<std::int64_t> Store::ReclaimOwners(
+base::Result<std::int64_t> Store::ReclaimOwners(
     const std::function<bool(const std::string&)>& is_dead, const std::string& reason) {
   std::int64_t n = 0;
   const double now = Now();
-  dem::Status s = impl_->Write([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Write([&](Connection& c) -> base::Status {
     std::vector<std::int64_t> ids;
     {
       Stmt q(c, "SELECT id, lease_owner FROM jobs WHERE state = 'running' ORDER BY id");
       while (q.Step()) {
         if (is_dead(q.Text(1))) ids.push_back(q.Int(0));
       }
-      DEM_RETURN_IF_ERROR(q.status());
+      GS_RETURN_IF_ERROR(q.status());
     }
     auto r = Interrupt(c, now, ids, reason);
     if (!r.ok()) return r.status();
     n = *r;
-    return dem::Status::Ok();
+    return base::Status::Ok();
   });
   if (!s.ok()) return s;
   return n;
@@ -1294,9 +1295,9 @@ ResultRow ReadResult(const Stmt& s) {
 
 }  // namespace
 
-dem::Result<std::vector<ResultRow>> Store::CampaignResults(std::int64_t campaign_id) {
+base::Result<std::vector<ResultRow>> Store::CampaignResults(std::int64_t campaign_id) {
   std::vector<ResultRow> out;
-  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
     auto campaign = LoadCampaign(c, campaign_id);
     if (!campaign.ok()) return campaign.status();
     static const std::string sql = std::string(kResultSelect) + "ORDER BY j.id";
@@ -1309,9 +1310,9 @@ dem::Result<std::vector<ResultRow>> Store::CampaignResults(std::int64_t campaign
   return out;
 }
 
-dem::Result<std::vector<FitGroup>> Store::CampaignGroups(std::int64_t campaign_id) {
+base::Result<std::vector<FitGroup>> Store::CampaignGroups(std::int64_t campaign_id) {
   std::vector<FitGroup> out;
-  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
     auto campaign = LoadCampaign(c, campaign_id);
     if (!campaign.ok()) return campaign.status();
     Stmt q(c,
@@ -1335,10 +1336,10 @@ dem::Result<std::vector<FitGroup>> Store::CampaignGroups(std::int64_t campaign_i
   return out;
 }
 
-dem::Result<JobCounts> Store::GroupCounts(std::int64_t campaign_id, double mu,
-                                          double omega_hat_over_2pi, int n) {
+base::Result<JobCounts> Store::GroupCounts(std::int64_t campaign_id, double mu,
+                                           double omega_hat_over_2pi, int n) {
   JobCounts out;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     Stmt q(c,
            "SELECT j.state, COUNT(*) FROM jobs j INDEXED BY jobs_by_group WHERE j.mu = ?2 AND "
            "j.omega_hat_over_2pi = ?3 AND j.n = ?4 AND j.kind = 'shear' AND EXISTS (SELECT 1 "
@@ -1352,10 +1353,10 @@ dem::Result<JobCounts> Store::GroupCounts(std::int64_t campaign_id, double mu,
   return out;
 }
 
-dem::Result<std::vector<ResultRow>> Store::GroupResults(std::int64_t campaign_id, double mu,
-                                                        double omega_hat_over_2pi, int n) {
+base::Result<std::vector<ResultRow>> Store::GroupResults(std::int64_t campaign_id, double mu,
+                                                         double omega_hat_over_2pi, int n) {
   std::vector<ResultRow> out;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     static const std::string sql =
         "SELECT j.id, j.key, j.params_json, j.n, j.seed, j.mu, j.pressure_hat, j.gamma0_eff, "
         "j.omega_hat_over_2pi, r.result_json, r.storage_modulus, r.loss_modulus, "
@@ -1406,9 +1407,9 @@ std::vector<std::int64_t> IdsFromJson(const std::string& text) {
 
 }  // namespace
 
-dem::Status Store::StoreFit(const FitRow& fit) {
+base::Status Store::StoreFit(const FitRow& fit) {
   const double now = Now();
-  return impl_->Write([&](Connection& c) -> dem::Status {
+  return impl_->Write([&](Connection& c) -> base::Status {
     Stmt ins(c,
              "INSERT INTO fits (campaign_id, group_key, mu, omega_hat_over_2pi, n, status, "
              "fit_json, job_ids_json, created_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
@@ -1416,16 +1417,16 @@ dem::Status Store::StoreFit(const FitRow& fit) {
              "job_ids_json = ?8, created_at = ?9");
     ins.Bind(fit.campaign_id).Bind(fit.group_key).Bind(fit.mu).Bind(fit.omega_hat_over_2pi);
     ins.Bind(fit.n).Bind(fit.status).Bind(fit.fit_json).Bind(IdsToJson(fit.job_ids)).Bind(now);
-    DEM_RETURN_IF_ERROR(ins.Run());
+    GS_RETURN_IF_ERROR(ins.Run());
     return AddEvent(c, now, std::nullopt, fit.campaign_id, nullptr, "fit",
                     fit.group_key + ": " + fit.status + " from " +
                         std::to_string(fit.job_ids.size()) + " jobs");
   });
 }
 
-dem::Result<std::vector<FitRow>> Store::CampaignFits(std::int64_t campaign_id) {
+base::Result<std::vector<FitRow>> Store::CampaignFits(std::int64_t campaign_id) {
   std::vector<FitRow> out;
-  dem::Status s = impl_->Read([&](Connection& c) -> dem::Status {
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
     auto campaign = LoadCampaign(c, campaign_id);
     if (!campaign.ok()) return campaign.status();
     Stmt q(c,
@@ -1472,9 +1473,9 @@ Event ReadEvent(const Stmt& q) {
 
 }  // namespace
 
-dem::Result<std::vector<Event>> Store::JobEvents(std::int64_t job_id) {
+base::Result<std::vector<Event>> Store::JobEvents(std::int64_t job_id) {
   std::vector<Event> out;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     Stmt q(c,
            "SELECT id, at, job_id, campaign_id, from_state, to_state, reason, owner FROM events "
            "WHERE job_id = ? ORDER BY id");
@@ -1486,10 +1487,10 @@ dem::Result<std::vector<Event>> Store::JobEvents(std::int64_t job_id) {
   return out;
 }
 
-dem::Result<std::vector<Event>> Store::CampaignEvents(std::int64_t campaign_id,
-                                                      std::int64_t limit) {
+base::Result<std::vector<Event>> Store::CampaignEvents(std::int64_t campaign_id,
+                                                       std::int64_t limit) {
   std::vector<Event> out;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     Stmt q(c,
            "SELECT id, at, job_id, campaign_id, from_state, to_state, reason, owner FROM events "
            "WHERE campaign_id = ? ORDER BY id DESC LIMIT ?");
@@ -1501,9 +1502,9 @@ dem::Result<std::vector<Event>> Store::CampaignEvents(std::int64_t campaign_id,
   return out;
 }
 
-dem::Result<JobCounts> Store::CountAllJobs() {
+base::Result<JobCounts> Store::CountAllJobs() {
   JobCounts out;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     Stmt q(c, "SELECT state, COUNT(*) FROM jobs GROUP BY state");
     while (q.Step()) AddToCounts(out, q.Text(0), q.Int(1));
     return q.status();
@@ -1512,9 +1513,9 @@ dem::Result<JobCounts> Store::CountAllJobs() {
   return out;
 }
 
-dem::Result<std::int64_t> Store::QueueDepth() {
+base::Result<std::int64_t> Store::QueueDepth() {
   std::int64_t out = 0;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     Stmt q(c,
            "SELECT (SELECT COUNT(*) FROM jobs WHERE state = 'pending' AND kind = 'prep') + "
            "(SELECT COUNT(*) FROM jobs p JOIN jobs s INDEXED BY jobs_by_prep_state "
@@ -1527,9 +1528,9 @@ dem::Result<std::int64_t> Store::QueueDepth() {
   return out;
 }
 
-dem::Result<double> Store::TotalStepsPerSecond() {
+base::Result<double> Store::TotalStepsPerSecond() {
   double out = 0;
-  dem::Status s = impl_->Read([&](Connection& c) {
+  base::Status s = impl_->Read([&](Connection& c) {
     Stmt q(c, "SELECT TOTAL(steps_per_s) FROM jobs WHERE state = 'running'");
     if (q.Step()) out = q.Real(0);
     return q.status();
@@ -1538,12 +1539,12 @@ dem::Result<double> Store::TotalStepsPerSecond() {
   return out;
 }
 
-dem::Status Store::ExecForTest(const std::string& sql) {
+base::Status Store::ExecForTest(const std::string& sql) {
   std::lock_guard<std::mutex> lock(impl_->writer_mu);
   return impl_->writer->Exec(sql);
 }
 
-dem::Result<std::string> Store::QueryTextForTest(const std::string& sql) {
+base::Result<std::string> Store::QueryTextForTest(const std::string& sql) {
   std::lock_guard<std::mutex> lock(impl_->writer_mu);
   sqlite3_stmt* stmt = nullptr;
   int rc = sqlite3_prepare_v2(impl_->writer->db(), sql.c_str(), -1, &stmt, nullptr);

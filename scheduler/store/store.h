@@ -26,7 +26,7 @@
 #include <string_view>
 #include <vector>
 
-#include "dem/status.h"
+#include "base/status.h"
 
 struct sqlite3;
 
@@ -203,112 +203,113 @@ struct StoreOptions {
 class Store {
  public:
   // Opens (creating if needed) and migrates the database at `path`.
-  static dem::Result<std::unique_ptr<Store>> Open(const std::string& path,
-                                                  StoreOptions options = {});
+  static base::Result<std::unique_ptr<Store>> Open(const std::string& path,
+                                                   StoreOptions options = {});
   ~Store();
   Store(const Store&) = delete;
   Store& operator=(const Store&) = delete;
 
   const std::string& path() const { return path_; }
   double Now() const;
-  dem::Result<int> SchemaVersion();
+  base::Result<int> SchemaVersion();
 
   // ---- campaigns ----
 
   // Creates the campaign (or finds the one with the same name and spec_canonical) and links
   // `jobs`, adding those whose key is not stored yet. Shared jobs that had failed or were
   // cancelled are put back to pending. One transaction: all or nothing.
-  dem::Result<SubmitResult> SubmitCampaign(const std::string& name,
-                                           const std::string& spec_canonical,
-                                           const std::string& spec_json,
-                                           const std::vector<NewJob>& jobs, int max_attempts);
+  base::Result<SubmitResult> SubmitCampaign(const std::string& name,
+                                            const std::string& spec_canonical,
+                                            const std::string& spec_json,
+                                            const std::vector<NewJob>& jobs, int max_attempts);
   // The same in batches (so that the caller can compute later batches while earlier ones are
   // written): `next_batch` fills its argument with the next jobs, leaving it empty at the end.
   // A shear job's preparation must come in the same batch or an earlier one (or be stored).
   // next_batch is not called again once the campaign is found to exist already.
-  using JobBatchSource = std::function<dem::Status(std::vector<NewJob>& batch)>;
-  dem::Result<SubmitResult> SubmitCampaignBatches(const std::string& name,
-                                                  const std::string& spec_canonical,
-                                                  const std::string& spec_json,
-                                                  const JobBatchSource& next_batch,
-                                                  int max_attempts);
-  dem::Result<std::optional<std::int64_t>> FindCampaign(const std::string& name,
-                                                        const std::string& spec_canonical);
-  dem::Result<Campaign> GetCampaign(std::int64_t id);
-  dem::Result<std::vector<Campaign>> ListCampaigns();
-  dem::Result<CampaignSummary> Summarize(std::int64_t id);
-  dem::Result<std::vector<CampaignSummary>> SummarizeAll();
+  using JobBatchSource = std::function<base::Status(std::vector<NewJob>& batch)>;
+  base::Result<SubmitResult> SubmitCampaignBatches(const std::string& name,
+                                                   const std::string& spec_canonical,
+                                                   const std::string& spec_json,
+                                                   const JobBatchSource& next_batch,
+                                                   int max_attempts);
+  base::Result<std::optional<std::int64_t>> FindCampaign(const std::string& name,
+                                                         const std::string& spec_canonical);
+  base::Result<Campaign> GetCampaign(std::int64_t id);
+  base::Result<std::vector<Campaign>> ListCampaigns();
+  base::Result<CampaignSummary> Summarize(std::int64_t id);
+  base::Result<std::vector<CampaignSummary>> SummarizeAll();
 
   // Cancels the campaign: its pending jobs become cancelled and its running ones are asked to
   // stop (cancel_requested), except jobs that another, not cancelled, campaign also holds.
   // kFailedPrecondition when the campaign has nothing pending or running.
-  dem::Status CancelCampaign(std::int64_t id, const std::string& reason);
+  base::Status CancelCampaign(std::int64_t id, const std::string& reason);
   // Puts the campaign's failed and cancelled jobs back to pending with attempts reset, and
   // clears its cancelled flag. kFailedPrecondition when there is nothing to resume.
-  dem::Status ResumeCampaign(std::int64_t id, const std::string& reason);
+  base::Status ResumeCampaign(std::int64_t id, const std::string& reason);
 
   // ---- jobs ----
 
-  dem::Result<Job> GetJob(std::int64_t id);
-  dem::Result<std::optional<Job>> FindJobByKey(const std::string& key);
-  dem::Result<JobPage> ListCampaignJobs(std::int64_t campaign_id, std::optional<JobState> state,
-                                        std::int64_t offset, std::int64_t limit);
-  dem::Result<std::vector<std::int64_t>> CampaignsOfJob(std::int64_t job_id);
+  base::Result<Job> GetJob(std::int64_t id);
+  base::Result<std::optional<Job>> FindJobByKey(const std::string& key);
+  base::Result<JobPage> ListCampaignJobs(std::int64_t campaign_id, std::optional<JobState> state,
+                                         std::int64_t offset, std::int64_t limit);
+  base::Result<std::vector<std::int64_t>> CampaignsOfJob(std::int64_t job_id);
 
   // Claims the next runnable job for `owner` with a lease of lease_seconds: preparations first,
   // then shear jobs whose preparation is done, by ascending id; only jobs of `campaign` when
   // given. Counts an attempt. nullopt when nothing is runnable.
-  dem::Result<std::optional<Job>> ClaimNext(const std::string& owner, double lease_seconds,
-                                            std::optional<std::int64_t> campaign = {});
+  base::Result<std::optional<Job>> ClaimNext(const std::string& owner, double lease_seconds,
+                                             std::optional<std::int64_t> campaign = {});
   // Renews the leases of `beats` (owned by `owner`) and records their progress. Reports the
   // jobs whose cancellation was requested and those this owner no longer holds.
-  dem::Result<LeaseRenewal> RenewLeases(const std::string& owner, double lease_seconds,
-                                        const std::vector<Heartbeat>& beats);
+  base::Result<LeaseRenewal> RenewLeases(const std::string& owner, double lease_seconds,
+                                         const std::vector<Heartbeat>& beats);
   // running -> done, storing the result. kFailedPrecondition when `owner` does not hold it.
-  dem::Status CompleteJob(std::int64_t id, const std::string& owner, const std::string& result_json,
-                          const ResultColumns& columns);
+  base::Status CompleteJob(std::int64_t id, const std::string& owner,
+                           const std::string& result_json, const ResultColumns& columns);
   // running -> pending (attempts left) or failed; a preparation failed for good fails its
   // pending dependants with a reason naming it.
-  dem::Result<FailOutcome> FailAttempt(std::int64_t id, const std::string& owner,
-                                       const std::string& reason);
+  base::Result<FailOutcome> FailAttempt(std::int64_t id, const std::string& owner,
+                                        const std::string& reason);
   // running -> pending without counting the attempt (the owner stops: shutdown, lost lease).
-  dem::Status ReleaseJob(std::int64_t id, const std::string& owner, const std::string& reason);
+  base::Status ReleaseJob(std::int64_t id, const std::string& owner, const std::string& reason);
   // running -> cancelled (its cancellation was requested and it stopped at a checkpoint).
-  dem::Status FinishCancelled(std::int64_t id, const std::string& owner, const std::string& reason);
+  base::Status FinishCancelled(std::int64_t id, const std::string& owner,
+                               const std::string& reason);
   // Running jobs whose lease expired go back to pending (an interruption, not an attempt).
   // Returns how many.
-  dem::Result<std::int64_t> ReclaimExpired();
+  base::Result<std::int64_t> ReclaimExpired();
   // Running jobs whose owner `is_dead` says is gone go back to pending. Returns how many.
-  dem::Result<std::int64_t> ReclaimOwners(const std::function<bool(const std::string&)>& is_dead,
-                                          const std::string& reason);
+  base::Result<std::int64_t> ReclaimOwners(const std::function<bool(const std::string&)>& is_dead,
+                                           const std::string& reason);
   // A job interrupted this many times fails for good (a job that kills its process every time).
   static constexpr int kMaxInterruptions = 20;
 
   // ---- results and fits ----
 
-  dem::Result<std::vector<ResultRow>> CampaignResults(std::int64_t campaign_id);
-  dem::Result<std::vector<FitGroup>> CampaignGroups(std::int64_t campaign_id);
+  base::Result<std::vector<ResultRow>> CampaignResults(std::int64_t campaign_id);
+  base::Result<std::vector<FitGroup>> CampaignGroups(std::int64_t campaign_id);
   // Shear jobs of one group of the campaign, by state.
-  dem::Result<JobCounts> GroupCounts(std::int64_t campaign_id, double mu, double omega_hat_over_2pi,
-                                     int n);
-  dem::Result<std::vector<ResultRow>> GroupResults(std::int64_t campaign_id, double mu,
-                                                   double omega_hat_over_2pi, int n);
-  dem::Status StoreFit(const FitRow& fit);
-  dem::Result<std::vector<FitRow>> CampaignFits(std::int64_t campaign_id);
+  base::Result<JobCounts> GroupCounts(std::int64_t campaign_id, double mu,
+                                      double omega_hat_over_2pi, int n);
+  base::Result<std::vector<ResultRow>> GroupResults(std::int64_t campaign_id, double mu,
+                                                    double omega_hat_over_2pi, int n);
+  base::Status StoreFit(const FitRow& fit);
+  base::Result<std::vector<FitRow>> CampaignFits(std::int64_t campaign_id);
 
   // ---- events and metrics ----
 
-  dem::Result<std::vector<Event>> JobEvents(std::int64_t job_id);
-  dem::Result<std::vector<Event>> CampaignEvents(std::int64_t campaign_id, std::int64_t limit);
-  dem::Result<JobCounts> CountAllJobs();
+  base::Result<std::vector<Event>> JobEvents(std::int64_t job_id);
+  base::Result<std::vector<Event>> CampaignEvents(std::int64_t campaign_id, std::int64_t limit);
+  base::Result<JobCounts> CountAllJobs();
   // Pending jobs that could start now (preparations, shear jobs whose preparation is done).
-  dem::Result<std::int64_t> QueueDepth();
-  dem::Result<double> TotalStepsPerSecond();  // over running jobs, as last reported
+  base::Result<std::int64_t> QueueDepth();
+  base::Result<double> TotalStepsPerSecond();  // over running jobs, as last reported
 
   // Runs SQL on the writer connection outside any transaction (tests: simulate a full disk with
   // PRAGMA max_page_count, inspect with PRAGMA integrity_check).
-  dem::Status ExecForTest(const std::string& sql);
-  dem::Result<std::string> QueryTextForTest(const std::string& sql);
+  base::Status ExecForTest(const std::string& sql);
+  base::Result<std::string> QueryTextForTest(const std::string& sql);
 
   class Connection;
 

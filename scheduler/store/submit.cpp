@@ -201,16 +201,16 @@ std::string CanonicalSpec(const SweepSpec& spec) {
   return spec.source.dump();
 }
 
-dem::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int max_attempts) {
+base::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int max_attempts) {
   const std::vector<dem::JobParams> shear = Expand(spec);
-  if (shear.empty()) return dem::Status::InvalidArgument("the spec expands to no jobs");
+  if (shear.empty()) return base::Status::InvalidArgument("the spec expands to no jobs");
   // The keys of later chunks are computed while earlier chunks are written.
   JobChunks chunks(shear, kChunk);
   return store.SubmitCampaignBatches(
       spec.name, CanonicalSpec(spec), spec.source.dump(2),
       [&](std::vector<NewJob>& batch) {
         batch = chunks.Next();
-        return dem::Status::Ok();
+        return base::Status::Ok();
       },
       max_attempts);
 }

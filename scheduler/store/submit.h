@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "dem/status.h"
+#include "base/status.h"
 #include "spec/spec.h"
 #include "store/store.h"
 
@@ -21,6 +21,6 @@ std::vector<NewJob> JobsOfSpec(const SweepSpec& spec);
 std::string CanonicalSpec(const SweepSpec& spec);
 
 // Stores the campaign of a validated spec (the same name and spec give the same campaign).
-dem::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int max_attempts = 3);
+base::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int max_attempts = 3);
 
 }  // namespace gs::store

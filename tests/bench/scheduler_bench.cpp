@@ -65,11 +65,11 @@ gs::pool::JobRunner SpinRunner(double seconds) {
   gs::pool::JobRunner r;
   r.prepare = [spin](const dem::JobParams&, const gs::JobPaths&, const gs::CheckpointPolicy&,
                      const gs::RunControl& c) {
-    return spin(c) ? dem::Status::Ok() : dem::Status::Aborted("stopped");
+    return spin(c) ? base::Status::Ok() : base::Status::Aborted("stopped");
   };
   r.shear = [spin](const dem::JobParams& job, const gs::JobPaths&, const gs::CheckpointPolicy&,
-                   const gs::RunControl& c) -> dem::Result<nlohmann::json> {
-    if (!spin(c)) return dem::Status::Aborted("stopped");
+                   const gs::RunControl& c) -> base::Result<nlohmann::json> {
+    if (!spin(c)) return base::Status::Aborted("stopped");
     return gs::pool::FakeResult(job);
   };
   return r;

@@ -348,7 +348,7 @@ TEST_F(ApiTest, ASecondServerOnAPortInUseIsRefused) {
   ApiOptions ao;
   ao.port = server_->port();
   ApiServer second(*store_, nullptr, ao);
-  dem::Status s = second.Start();
+  base::Status s = second.Start();
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.ToString().find("in use"), std::string::npos) << s.ToString();
   EXPECT_EQ(client_->Get("/api/health")->status, 200);
@@ -412,7 +412,7 @@ TEST(ApiClient, AnUnreachableServerIsAnIOError) {
   ApiClient client("http://127.0.0.1:1");
   auto r = client.Get("/api/health");
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), dem::StatusCode::kIOError);
+  EXPECT_EQ(r.status().code(), base::StatusCode::kIOError);
 }
 
 TEST(ApiToken, TokenFilesAreTrimmedAndMustNotBeEmpty) {

@@ -144,9 +144,9 @@ TEST(Snapshot, DamagedOrTruncatedIsRejected) {
   std::string s = w->Save();
   std::string flipped = s;
   flipped[s.size() / 2] ^= 0x10;
-  EXPECT_EQ(World::Load(flipped).status().code(), StatusCode::kCorruption);
-  EXPECT_EQ(World::Load(s.substr(0, s.size() - 9)).status().code(), StatusCode::kCorruption);
-  EXPECT_EQ(World::Load("").status().code(), StatusCode::kCorruption);
+  EXPECT_EQ(World::Load(flipped).status().code(), base::StatusCode::kCorruption);
+  EXPECT_EQ(World::Load(s.substr(0, s.size() - 9)).status().code(), base::StatusCode::kCorruption);
+  EXPECT_EQ(World::Load("").status().code(), base::StatusCode::kCorruption);
   EXPECT_TRUE(World::Load(s).ok());
 }
 
@@ -214,11 +214,11 @@ TEST(Create, RejectsBadInput) {
   Particle q;
   q.radius = -1;
   EXPECT_EQ(World::Create(p, std::span<const Particle>(&q, 1)).status().code(),
-            StatusCode::kInvalidArgument);
+            base::StatusCode::kInvalidArgument);
   q.radius = 0.5;
   q.x = NAN;
   EXPECT_EQ(World::Create(p, std::span<const Particle>(&q, 1)).status().code(),
-            StatusCode::kInvalidArgument);
+            base::StatusCode::kInvalidArgument);
   q.x = 0;
   p.dt = 0;
   EXPECT_FALSE(World::Create(p, std::span<const Particle>(&q, 1)).ok());

@@ -76,7 +76,7 @@ TEST(FitCalibration, CurvesThatDoNotCollapseWithinTheirErrorsGetAnHonestError) {
   double curvature = 0, quality = 0;
   const int realisations = 20;
   for (int r = 0; r < realisations; ++r) {
-    testing::Gaussian distortion(900 + static_cast<std::uint64_t>(r));
+    base::Normal distortion(900 + static_cast<std::uint64_t>(r));
     std::vector<ModulusPoint> points;
     for (double p : {1e-4, 2.5e-4, 6.3e-4, 1.6e-3, 4e-3, 1e-2}) {
       testing::Synthetic s;

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "base/rng.h"
 #include "fit/fit.h"
 
 namespace gs::fit::testing {
@@ -41,29 +42,8 @@ inline double LossMaster(const Synthetic& s, double x) {
   return (s.g0 + s.rise * x) / (1 + (x / s.peak) * (x / s.peak));
 }
 
-// Normal deviates (Box-Muller on SplitMix64), the same on every platform and library.
-class Gaussian {
- public:
-  explicit Gaussian(std::uint64_t seed) : state_(seed) {}
-  double operator()() {
-    const double u1 = (static_cast<double>(Next() >> 11) + 0.5) * 0x1.0p-53;
-    const double u2 = static_cast<double>(Next() >> 11) * 0x1.0p-53;
-    return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
-  }
-
- private:
-  std::uint64_t Next() {
-    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-
-  std::uint64_t state_;
-};
-
 inline std::vector<ModulusPoint> Generate(const Synthetic& s, std::uint64_t rng_seed) {
-  Gaussian gauss(rng_seed);
+  base::Normal gauss(rng_seed);
   std::vector<ModulusPoint> out;
   for (std::uint64_t seed : s.seeds) {
     for (double p : s.pressures) {

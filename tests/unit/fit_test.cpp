@@ -52,7 +52,7 @@ void ExpectCannotFit(const json& g, const std::string& reason_part) {
 // ---- the collapse quality ------------------------------------------------------------------
 
 std::vector<detail::CollapseCurve> PowerLawCurves(double beta, double noise, std::uint64_t seed) {
-  testing::Gaussian gauss(seed);
+  base::Normal gauss(seed);
   std::vector<detail::CollapseCurve> curves;
   for (double p : {1e-4, 3e-4, 1e-3, 3e-3}) {
     detail::CollapseCurve c;
@@ -372,7 +372,7 @@ std::string WriteTemp(const std::string& name, const std::string& text) {
 void ExpectCsvError(const std::string& text, const std::string& part) {
   const auto r = ReadModuliCsv(WriteTemp("fit_bad.csv", text));
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), dem::StatusCode::kInvalidArgument);
+  EXPECT_EQ(r.status().code(), base::StatusCode::kInvalidArgument);
   EXPECT_NE(r.status().message().find(part), std::string::npos) << r.status().message();
 }
 
@@ -408,12 +408,12 @@ TEST(ReadModuliCsv, FitsTheRealQuickN512Table) {
   EXPECT_EQ(g["excluded_points"].size(), 1u);  // G' < 0 at P = 5e-3, gamma0/P = 300
   const json &bp = g["beta_prime"], &bpp = g["beta_double_prime"];
   const json &g_mu = g["g_res"]["offset"], &a = g["g_res"]["sqrt_coeff"];
-  std::printf("real N=512 table: beta' = %.4f +- %.4f (S_min %.2f, sys %.4f), "
-              "beta'' = %.4f +- %.4f (S_min %.2f, sys %.4f), G'_mu = %.4f +- %.4f, a = %.3f +- %.3f\n",
-              Num(bp["value"]), Num(bp["error"]), Num(bp["quality"]), Num(bp["systematic_error"]),
-              Num(bpp["value"]), Num(bpp["error"]), Num(bpp["quality"]),
-              Num(bpp["systematic_error"]), Num(g_mu["value"]), Num(g_mu["error"]),
-              Num(a["value"]), Num(a["error"]));
+  std::printf(
+      "real N=512 table: beta' = %.4f +- %.4f (S_min %.2f, sys %.4f), "
+      "beta'' = %.4f +- %.4f (S_min %.2f, sys %.4f), G'_mu = %.4f +- %.4f, a = %.3f +- %.3f\n",
+      Num(bp["value"]), Num(bp["error"]), Num(bp["quality"]), Num(bp["systematic_error"]),
+      Num(bpp["value"]), Num(bpp["error"]), Num(bpp["quality"]), Num(bpp["systematic_error"]),
+      Num(g_mu["value"]), Num(g_mu["error"]), Num(a["value"]), Num(a["error"]));
   for (const json* x : {&bp, &bpp}) {
     EXPECT_TRUE(std::isfinite(Num((*x)["value"])));
     EXPECT_GT(Num((*x)["error"]), 0);
@@ -475,7 +475,7 @@ TEST(ReadModuliCsv, ReadsErrorsAndOptionalColumns) {
 TEST(ReadModuliCsv, MissingFileIsNotFound) {
   const auto r = ReadModuliCsv("/nonexistent/table.csv");
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), dem::StatusCode::kNotFound);
+  EXPECT_EQ(r.status().code(), base::StatusCode::kNotFound);
 }
 
 // ---- the text table ----------------------------------------------------------------------------

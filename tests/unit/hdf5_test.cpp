@@ -38,7 +38,7 @@ class Hdf5FileTest : public ::testing::Test {
   // A file holding one value of every kind, closed on return.
   std::string WriteSample(const std::string& name) const {
     const std::string path = PathOf(name);
-    Result<File> file = File::Create(path);
+    base::Result<File> file = File::Create(path);
     EXPECT_TRUE(file.ok()) << file.status().ToString();
     const std::vector<double> storage = {0.5, 0.25, 0.125};
     const std::vector<std::int64_t> ids = {7, -3, std::int64_t{1} << 40};
@@ -60,7 +60,7 @@ class Hdf5FileTest : public ::testing::Test {
 
 TEST_F(Hdf5FileTest, RoundTripsEveryType) {
   const std::string path = WriteSample("all.h5");
-  Result<File> file = File::Open(path);
+  base::Result<File> file = File::Open(path);
   ASSERT_TRUE(file.ok()) << file.status().ToString();
 
   EXPECT_EQ(*file->ReadAttributeInt("/", "seed"), 42);
@@ -70,7 +70,7 @@ TEST_F(Hdf5FileTest, RoundTripsEveryType) {
             (std::vector<double>{0.5, 0.25, 0.125}));
   EXPECT_EQ(*file->ReadDatasetInt("/ids"),
             (std::vector<std::int64_t>{7, -3, std::int64_t{1} << 40}));
-  const Result<Matrix> m = file->ReadMatrix("/snap/m");
+  const base::Result<Matrix> m = file->ReadMatrix("/snap/m");
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   EXPECT_EQ(m->rows, 2u);
   EXPECT_EQ(m->cols, 3u);
@@ -80,7 +80,7 @@ TEST_F(Hdf5FileTest, RoundTripsEveryType) {
 }
 
 TEST_F(Hdf5FileTest, ExistsSeesGroupsAndDatasetsOnly) {
-  Result<File> file = File::Open(WriteSample("exists.h5"));
+  base::Result<File> file = File::Open(WriteSample("exists.h5"));
   ASSERT_TRUE(file.ok());
   EXPECT_TRUE(file->Exists("/"));
   EXPECT_TRUE(file->Exists("/moduli"));
@@ -98,13 +98,13 @@ TEST_F(Hdf5FileTest, EmptyAndLargeDatasetsRoundTrip) {
   for (std::size_t i = 0; i < big.size(); ++i) big[i] = 0.001 * static_cast<double>(i % 977);
   std::vector<double> wide(3 * 50000, 1.5);
   {
-    Result<File> file = File::Create(path);
+    base::Result<File> file = File::Create(path);
     ASSERT_TRUE(file.ok());
     ASSERT_TRUE(file->WriteDataset("/empty", std::span<const double>{}).ok());
     ASSERT_TRUE(file->WriteDataset("/big", big).ok());
     ASSERT_TRUE(file->WriteMatrix("/wide", 3, 50000, wide).ok());
   }  // closed by the destructor
-  Result<File> file = File::Open(path);
+  base::Result<File> file = File::Open(path);
   ASSERT_TRUE(file.ok());
   EXPECT_TRUE(file->ReadDataset("/empty")->empty());
   EXPECT_EQ(*file->ReadDataset("/big"), big);
@@ -114,7 +114,7 @@ TEST_F(Hdf5FileTest, EmptyAndLargeDatasetsRoundTrip) {
 
 TEST_F(Hdf5FileTest, WritesReplaceExistingDatasetsAndAttributes) {
   const std::string path = PathOf("replace.h5");
-  Result<File> file = File::Create(path);
+  base::Result<File> file = File::Create(path);
   ASSERT_TRUE(file.ok());
   const std::vector<double> first = {1, 2, 3}, second = {9};
   ASSERT_TRUE(file->WriteDataset("/x", first).ok());
@@ -128,63 +128,64 @@ TEST_F(Hdf5FileTest, WritesReplaceExistingDatasetsAndAttributes) {
 }
 
 TEST_F(Hdf5FileTest, MissingPathsAreNotFoundAndNameThePath) {
-  Result<File> file = File::Open(WriteSample("missing.h5"));
+  base::Result<File> file = File::Open(WriteSample("missing.h5"));
   ASSERT_TRUE(file.ok());
   const auto dataset = file->ReadDataset("/moduli/loss");
-  EXPECT_EQ(dataset.status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(dataset.status().code(), base::StatusCode::kNotFound);
   EXPECT_NE(dataset.status().message().find("/moduli/loss"), std::string::npos);
   EXPECT_NE(dataset.status().message().find("missing.h5"), std::string::npos);
-  EXPECT_EQ(file->ReadMatrix("/a/b/c").status().code(), StatusCode::kNotFound);
-  EXPECT_EQ(file->ReadAttributeDouble("/nope", "x").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(file->ReadMatrix("/a/b/c").status().code(), base::StatusCode::kNotFound);
+  EXPECT_EQ(file->ReadAttributeDouble("/nope", "x").status().code(), base::StatusCode::kNotFound);
   const auto attr = file->ReadAttributeDouble("/meta", "absent");
-  EXPECT_EQ(attr.status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(attr.status().code(), base::StatusCode::kNotFound);
   EXPECT_NE(attr.status().message().find("/meta@absent"), std::string::npos);
 }
 
 TEST_F(Hdf5FileTest, WrongKindsAreInvalidArgument) {
-  Result<File> file = File::Open(WriteSample("kinds.h5"));
+  base::Result<File> file = File::Open(WriteSample("kinds.h5"));
   ASSERT_TRUE(file.ok());
   EXPECT_EQ(file->ReadDatasetInt("/moduli/per_cycle/storage").status().code(),
-            StatusCode::kInvalidArgument);
-  EXPECT_EQ(file->ReadDataset("/ids").status().code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(file->ReadMatrix("/ids").status().code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(file->ReadDataset("/moduli").status().code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(file->ReadAttributeString("/", "seed").status().code(), StatusCode::kInvalidArgument);
+            base::StatusCode::kInvalidArgument);
+  EXPECT_EQ(file->ReadDataset("/ids").status().code(), base::StatusCode::kInvalidArgument);
+  EXPECT_EQ(file->ReadMatrix("/ids").status().code(), base::StatusCode::kInvalidArgument);
+  EXPECT_EQ(file->ReadDataset("/moduli").status().code(), base::StatusCode::kInvalidArgument);
+  EXPECT_EQ(file->ReadAttributeString("/", "seed").status().code(),
+            base::StatusCode::kInvalidArgument);
   EXPECT_EQ(file->ReadAttributeInt("/meta", "pressure_hat").status().code(),
-            StatusCode::kInvalidArgument);
+            base::StatusCode::kInvalidArgument);
 }
 
 TEST_F(Hdf5FileTest, BadWritesFailWithoutThrowing) {
-  Result<File> file = File::Create(PathOf("bad.h5"));
+  base::Result<File> file = File::Create(PathOf("bad.h5"));
   ASSERT_TRUE(file.ok());
   const std::vector<double> five(5, 1.0);
-  EXPECT_EQ(file->WriteMatrix("/m", 2, 3, five).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(file->WriteMatrix("/m", 2, 3, five).code(), base::StatusCode::kInvalidArgument);
   ASSERT_TRUE(file->WriteDataset("/g/x", five).ok());
-  EXPECT_EQ(file->WriteDataset("/g", five).code(), StatusCode::kAlreadyExists);
-  const Status below_dataset = file->WriteDataset("/g/x/y", five);
-  EXPECT_EQ(below_dataset.code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(file->WriteDataset("/g", five).code(), base::StatusCode::kAlreadyExists);
+  const base::Status below_dataset = file->WriteDataset("/g/x/y", five);
+  EXPECT_EQ(below_dataset.code(), base::StatusCode::kInvalidArgument);
   EXPECT_NE(below_dataset.message().find("'/g/x' is not a group"), std::string::npos);
-  EXPECT_EQ(file->WriteAttribute("/g/x/y", "a", 1.0).code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(file->WriteDataset("", five).code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(file->WriteAttribute("/g", "", 1.0).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(file->WriteAttribute("/g/x/y", "a", 1.0).code(), base::StatusCode::kInvalidArgument);
+  EXPECT_EQ(file->WriteDataset("", five).code(), base::StatusCode::kInvalidArgument);
+  EXPECT_EQ(file->WriteAttribute("/g", "", 1.0).code(), base::StatusCode::kInvalidArgument);
 }
 
 TEST_F(Hdf5FileTest, ReadOnlyAndClosedFilesRefuseWork) {
   const std::string path = WriteSample("ro.h5");
-  Result<File> file = File::Open(path);
+  base::Result<File> file = File::Open(path);
   ASSERT_TRUE(file.ok());
   const std::vector<double> one = {1.0};
-  EXPECT_EQ(file->WriteDataset("/y", one).code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(file->WriteDataset("/y", one).code(), base::StatusCode::kFailedPrecondition);
   EXPECT_TRUE(file->Close().ok());
   EXPECT_TRUE(file->Close().ok());  // idempotent
   EXPECT_FALSE(file->is_open());
-  EXPECT_EQ(file->ReadDataset("/ids").status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_EQ(file->Flush().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(file->ReadDataset("/ids").status().code(), base::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(file->Flush().code(), base::StatusCode::kFailedPrecondition);
   EXPECT_FALSE(file->Exists("/"));
 }
 
 TEST_F(Hdf5FileTest, MovedFileStaysUsable) {
-  Result<File> created = File::Create(PathOf("move.h5"));
+  base::Result<File> created = File::Create(PathOf("move.h5"));
   ASSERT_TRUE(created.ok());
   File file = std::move(created).value();
   File other = std::move(file);
@@ -195,28 +196,28 @@ TEST_F(Hdf5FileTest, MovedFileStaysUsable) {
 }
 
 TEST_F(Hdf5FileTest, OpeningAMissingFileIsNotFound) {
-  const Result<File> file = File::Open(PathOf("absent.h5"));
-  EXPECT_EQ(file.status().code(), StatusCode::kNotFound);
+  const base::Result<File> file = File::Open(PathOf("absent.h5"));
+  EXPECT_EQ(file.status().code(), base::StatusCode::kNotFound);
   EXPECT_NE(file.status().message().find("absent.h5"), std::string::npos);
 }
 
 TEST_F(Hdf5FileTest, CreatingInAMissingDirectoryIsIOError) {
-  const Result<File> file = File::Create(PathOf("no/such/dir/x.h5"));
-  EXPECT_EQ(file.status().code(), StatusCode::kIOError);
+  const base::Result<File> file = File::Create(PathOf("no/such/dir/x.h5"));
+  EXPECT_EQ(file.status().code(), base::StatusCode::kIOError);
   EXPECT_NE(file.status().message().find("x.h5"), std::string::npos);
 }
 
 TEST_F(Hdf5FileTest, TruncatedFileFailsToOpenWithAClearStatus) {
   const std::string path = PathOf("truncated.h5");
   {
-    Result<File> file = File::Create(path);
+    base::Result<File> file = File::Create(path);
     ASSERT_TRUE(file.ok());
     ASSERT_TRUE(file->WriteDataset("/d", std::vector<double>(20000, 2.0)).ok());
   }
   fs::resize_file(path, fs::file_size(path) / 2);
-  const Result<File> file = File::Open(path);
+  const base::Result<File> file = File::Open(path);
   ASSERT_FALSE(file.ok());
-  EXPECT_EQ(file.status().code(), StatusCode::kCorruption);
+  EXPECT_EQ(file.status().code(), base::StatusCode::kCorruption);
   EXPECT_NE(file.status().message().find("truncated.h5"), std::string::npos);
   EXPECT_NE(file.status().message().find("truncated file"), std::string::npos)
       << file.status().message();
@@ -225,14 +226,14 @@ TEST_F(Hdf5FileTest, TruncatedFileFailsToOpenWithAClearStatus) {
 TEST_F(Hdf5FileTest, NonHdf5FilesAreCorruption) {
   const std::string tiny = PathOf("tiny.h5"), text = PathOf("text.h5");
   {
-    Result<File> file = File::Create(tiny);
+    base::Result<File> file = File::Create(tiny);
     ASSERT_TRUE(file.ok());
   }
   fs::resize_file(tiny, 4);
   std::ofstream(text) << "not hdf5 at all\n";
-  EXPECT_EQ(File::Open(tiny).status().code(), StatusCode::kCorruption);
-  const Result<File> file = File::Open(text);
-  EXPECT_EQ(file.status().code(), StatusCode::kCorruption);
+  EXPECT_EQ(File::Open(tiny).status().code(), base::StatusCode::kCorruption);
+  const base::Result<File> file = File::Open(text);
+  EXPECT_EQ(file.status().code(), base::StatusCode::kCorruption);
   EXPECT_NE(file.status().message().find("not an HDF5 file"), std::string::npos);
 }
 
@@ -276,10 +277,10 @@ TEST_F(Hdf5FileTest, H5pyReadsTheFile) {
 TEST_F(Hdf5FileTest, FourThreadsWriteFourFilesAtOnce) {
   constexpr int kThreads = 4, kDatasets = 40, kValues = 500;
   std::vector<std::thread> threads;
-  std::array<Status, kThreads> results;
+  std::array<base::Status, kThreads> results;
   for (int t = 0; t < kThreads; ++t) {
     threads.emplace_back([&, t] {
-      Result<File> file = File::Create(PathOf("thread" + std::to_string(t) + ".h5"));
+      base::Result<File> file = File::Create(PathOf("thread" + std::to_string(t) + ".h5"));
       if (!file.ok()) {
         results[t] = file.status();
         return;
@@ -296,7 +297,7 @@ TEST_F(Hdf5FileTest, FourThreadsWriteFourFilesAtOnce) {
   for (std::thread& thread : threads) thread.join();
   for (int t = 0; t < kThreads; ++t) {
     ASSERT_TRUE(results[t].ok()) << results[t].ToString();
-    Result<File> file = File::Open(PathOf("thread" + std::to_string(t) + ".h5"));
+    base::Result<File> file = File::Open(PathOf("thread" + std::to_string(t) + ".h5"));
     ASSERT_TRUE(file.ok()) << file.status().ToString();
     for (int d = 0; d < kDatasets; ++d) {
       const std::string name = "/g" + std::to_string(d % 5) + "/d" + std::to_string(d);
@@ -311,7 +312,7 @@ TEST_F(Hdf5FileTest, PublicCallsWaitForTheProcessWideMutex) {
   std::atomic<bool> created{false};
   std::unique_lock<std::mutex> hold(Mutex());
   std::thread writer([&] {
-    Result<File> file = File::Create(PathOf("waits.h5"));
+    base::Result<File> file = File::Create(PathOf("waits.h5"));
     created = file.ok();
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(100));

@@ -43,7 +43,7 @@ TEST(Preparation, ExtremePressuresPrepareWithinTheCaps) {
     ASSERT_TRUE(prep.ok());
     bool done = false;
     while (!done) {
-      const dem::Status s = prep->Advance(100000, &done);
+      const base::Status s = prep->Advance(100000, &done);
       ASSERT_TRUE(s.ok()) << "P = " << p << ": " << s.ToString();
     }
     const dem::Observables o = prep->world().Measure();

@@ -149,8 +149,8 @@ TEST(AnalyzeCycle, RejectsBadInputWithNaN) {
 
 TEST(ValidateCycle, NamesTheOffendingValue) {
   EXPECT_TRUE(ValidateCycle(200, 1e-3, 0.1).ok());
-  const Status bad_samples = ValidateCycle(10, 1e-3, 0.1);
-  EXPECT_EQ(bad_samples.code(), StatusCode::kInvalidArgument);
+  const base::Status bad_samples = ValidateCycle(10, 1e-3, 0.1);
+  EXPECT_EQ(bad_samples.code(), base::StatusCode::kInvalidArgument);
   EXPECT_NE(bad_samples.message().find("10"), std::string::npos);
   EXPECT_NE(ValidateCycle(4, 1e-3, 0.1).message().find("multiple of 4"), std::string::npos);
   EXPECT_NE(ValidateCycle(8, NAN, 0.1).message().find("gamma0"), std::string::npos);

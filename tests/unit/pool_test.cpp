@@ -3,8 +3,6 @@
 #include "pool/pool.h"
 
 #include <gtest/gtest.h>
-
-#include "common/temp_dir.h"
 #include <unistd.h>
 
 #include <atomic>
@@ -22,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/temp_dir.h"
 #include "pool/fits.h"
 #include "pool/views.h"
 #include "spec/spec.h"
@@ -68,8 +67,8 @@ struct Script {
   std::chrono::milliseconds work{5};
   std::atomic<bool> release_hang{false};
 
-  dem::Status Step(const std::string& key, bool prep, const JobPaths& paths,
-                   const RunControl& control) {
+  base::Status Step(const std::string& key, bool prep, const JobPaths& paths,
+                    const RunControl& control) {
     const fs::path checkpoint = fs::path(paths.job_dir) / "checkpoint";
     bool hang_this = false, fail_this = false, throw_this = false;
     {
@@ -96,11 +95,11 @@ struct Script {
       while (!control.cancel->load() && !release_hang.load()) {
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
       }
-      if (control.cancel->load()) return dem::Status::Aborted("cancelled");
+      if (control.cancel->load()) return base::Status::Aborted("cancelled");
     }
     if (throw_this) throw std::runtime_error("runner threw");
-    if (fail_this) return dem::Status::Internal("scripted failure of " + key);
-    return dem::Status::Ok();
+    if (fail_this) return base::Status::Internal("scripted failure of " + key);
+    return base::Status::Ok();
   }
 
   JobRunner Runner() {
@@ -108,7 +107,7 @@ struct Script {
     r.prepare = [this](const dem::JobParams&, const JobPaths& paths, const CheckpointPolicy&,
                        const RunControl& control) {
       const std::string key = fs::path(paths.job_dir).filename().string();
-      dem::Status s = Step(key, true, paths, control);
+      base::Status s = Step(key, true, paths, control);
       if (s.ok()) {
         std::lock_guard<std::mutex> l(mu);
         ++completions[key];
@@ -116,9 +115,9 @@ struct Script {
       return s;
     };
     r.shear = [this](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
-                     const RunControl& control) -> dem::Result<nlohmann::json> {
+                     const RunControl& control) -> base::Result<nlohmann::json> {
       const std::string key = fs::path(paths.job_dir).filename().string();
-      dem::Status s = Step(key, false, paths, control);
+      base::Status s = Step(key, false, paths, control);
       if (!s.ok()) return s;
       nlohmann::json result = FakeResult(job);
       std::lock_guard<std::mutex> l(mu);
@@ -470,10 +469,10 @@ TEST(Pool, MeasuresWorkerAndSchedulerCpu) {
   busy.prepare = [spin](const dem::JobParams&, const JobPaths&, const CheckpointPolicy&,
                         const RunControl&) {
     spin();
-    return dem::Status::Ok();
+    return base::Status::Ok();
   };
   busy.shear = [spin](const dem::JobParams& job, const JobPaths&, const CheckpointPolicy&,
-                      const RunControl&) -> dem::Result<nlohmann::json> {
+                      const RunControl&) -> base::Result<nlohmann::json> {
     spin();
     return FakeResult(job);
   };
@@ -506,7 +505,7 @@ TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameResult) {
   auto first = fake.shear(job, paths, {}, control);
   stopper.join();
   ASSERT_FALSE(first.ok());
-  EXPECT_EQ(first.status().code(), dem::StatusCode::kAborted);
+  EXPECT_EQ(first.status().code(), base::StatusCode::kAborted);
   EXPECT_TRUE(fs::exists(fs::path(paths.job_dir) / "checkpoint"));
   cancel = false;
   auto second = fake.shear(job, paths, {}, control);

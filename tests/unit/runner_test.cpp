@@ -8,8 +8,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "base/durable_file.h"
 #include "hdf5_file.h"
-#include "runner/durable_file.h"
 #include "spec/spec.h"
 
 namespace gs {
@@ -53,7 +53,7 @@ TEST(Runner, WritesResultAndH5) {
     ASSERT_TRUE(r.contains(k)) << k;
     EXPECT_TRUE(r[k].is_number()) << k;
   }
-  EXPECT_FALSE(FileExists(dir + "/checkpoint"));
+  EXPECT_FALSE(base::FileExists(dir + "/checkpoint"));
   auto f = dem::h5::File::Open(dir + "/job.h5");
   ASSERT_TRUE(f.ok()) << f.status().ToString();
   auto sxy = f->ReadDataset("/series/sigma_xy");
@@ -63,7 +63,7 @@ TEST(Runner, WritesResultAndH5) {
   EXPECT_EQ(*f->ReadAttributeInt("/", "N"), 64);
   EXPECT_TRUE(f->Exists("/angular/strain_zero/zeta_n"));
   EXPECT_TRUE(f->Exists("/snapshots/3/contact_ij"));
-  EXPECT_TRUE(FileExists(dir + "/prepared/" + PrepKey(SmallJob()) + ".h5"));
+  EXPECT_TRUE(base::FileExists(dir + "/prepared/" + PrepKey(SmallJob()) + ".h5"));
 }
 
 TEST(Runner, CancelThenResumeIsBitIdentical) {
@@ -77,9 +77,9 @@ TEST(Runner, CancelThenResumeIsBitIdentical) {
     c.cancel = &cancel;
     auto r = RunJob(SmallJob(), {b, b + "/prepared"}, CheckpointPolicy{0.0}, c);
     if (r.ok()) break;
-    ASSERT_EQ(r.status().code(), dem::StatusCode::kAborted) << r.status().ToString();
+    ASSERT_EQ(r.status().code(), base::StatusCode::kAborted) << r.status().ToString();
     ++aborts;
-    ASSERT_TRUE(FileExists(b + "/checkpoint"));
+    ASSERT_TRUE(base::FileExists(b + "/checkpoint"));
   }
   EXPECT_GT(aborts, 1);
   const nlohmann::json resumed = RunToEnd(SmallJob(), b, {});
@@ -89,7 +89,7 @@ TEST(Runner, CancelThenResumeIsBitIdentical) {
 TEST(Runner, DamagedCheckpointFallsBackToThePreviousOne) {
   const std::string a = TempDir("ref"), b = TempDir("damaged");
   const nlohmann::json straight = RunToEnd(SmallJob(), a, {});
-  for (int k = 0; k < 2 || !FileExists(b + "/checkpoint.prev"); ++k) {
+  for (int k = 0; k < 2 || !base::FileExists(b + "/checkpoint.prev"); ++k) {
     ASSERT_LT(k, 50);
     std::atomic<bool> cancel{true};
     RunControl c;
@@ -97,16 +97,16 @@ TEST(Runner, DamagedCheckpointFallsBackToThePreviousOne) {
     auto r = RunJob(SmallJob(), {b, b + "/prepared"}, CheckpointPolicy{0.0}, c);
     ASSERT_FALSE(r.ok());
   }
-  ASSERT_TRUE(FileExists(b + "/checkpoint.prev"));
+  ASSERT_TRUE(base::FileExists(b + "/checkpoint.prev"));
   {
     // Truncate the latest checkpoint, as a crash during a copy might.
-    auto raw = ReadWholeFile(b + "/checkpoint");
+    auto raw = base::ReadWholeFile(b + "/checkpoint");
     ASSERT_TRUE(raw.ok());
     std::ofstream(b + "/checkpoint", std::ios::binary | std::ios::trunc)
         .write(raw->data(), static_cast<std::streamsize>(raw->size() / 2));
   }
-  EXPECT_EQ(ReadFramedFile(b + "/checkpoint", "GSCKPT01").status().code(),
-            dem::StatusCode::kCorruption);
+  EXPECT_EQ(base::ReadFramedFile(b + "/checkpoint", "GSCKPT01").status().code(),
+            base::StatusCode::kCorruption);
   const nlohmann::json resumed = RunToEnd(SmallJob(), b, {});
   EXPECT_EQ(straight.dump(), resumed.dump());
 }

@@ -170,7 +170,7 @@ TEST(Migrations, RefusesNewerDatabase) {
   }
   auto s = Store::Open(dir.File("db"));
   ASSERT_FALSE(s.ok());
-  EXPECT_EQ(s.status().code(), dem::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(s.status().code(), base::StatusCode::kFailedPrecondition);
   EXPECT_NE(s.status().message().find("newer"), std::string::npos);
 }
 
@@ -276,7 +276,7 @@ TEST(Submit, AFailedBatchWritesNothing) {
   bad.back().prep_key = "no-such-preparation";
   auto r = s->SubmitCampaign("b", "{}", "{}", bad, 3);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), dem::StatusCode::kInvalidArgument);
+  EXPECT_EQ(r.status().code(), base::StatusCode::kInvalidArgument);
   EXPECT_EQ(Count(*s, "campaigns"), campaigns);
   EXPECT_EQ(Count(*s, "jobs"), jobs);
   EXPECT_EQ(Count(*s, "campaign_jobs"), links);
@@ -381,10 +381,10 @@ TEST(Jobs, CompletionIsGuardedByOwnerAndState) {
   auto prep = s->ClaimNext("w1", 30);
   ASSERT_TRUE(prep.ok() && prep->has_value());
   auto wrong = s->CompleteJob((*prep)->id, "w2", "", {});
-  EXPECT_EQ(wrong.code(), dem::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(wrong.code(), base::StatusCode::kFailedPrecondition);
   ASSERT_TRUE(s->CompleteJob((*prep)->id, "w1", "", {}).ok());
   auto twice = s->CompleteJob((*prep)->id, "w1", "", {});
-  EXPECT_EQ(twice.code(), dem::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(twice.code(), base::StatusCode::kFailedPrecondition);
   auto shear = s->ClaimNext("w1", 30);
   ASSERT_TRUE(shear.ok() && shear->has_value());
   ResultColumns cols;
@@ -403,7 +403,7 @@ TEST(Jobs, CompletionIsGuardedByOwnerAndState) {
   ASSERT_EQ(events->size(), 2u);
   EXPECT_EQ((*events)[0].to_state, "running");
   EXPECT_EQ((*events)[1].to_state, "done");
-  EXPECT_EQ(s->GetJob(999).status().code(), dem::StatusCode::kNotFound);
+  EXPECT_EQ(s->GetJob(999).status().code(), base::StatusCode::kNotFound);
 }
 
 TEST(Jobs, FailedAttemptsRetryUpToMaxThenFailWithReason) {
@@ -463,7 +463,7 @@ TEST(Jobs, ExpiredLeasesAreReclaimedWithoutCountingAnAttempt) {
   auto late = s->RenewLeases("w", 30, {{(*job)->id, 0.6, "", 0, std::nullopt, ""}});
   ASSERT_TRUE(late.ok());
   EXPECT_EQ(late->lost, std::vector<std::int64_t>{(*job)->id});
-  EXPECT_EQ(s->CompleteJob((*job)->id, "w", "", {}).code(), dem::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(s->CompleteJob((*job)->id, "w", "", {}).code(), base::StatusCode::kFailedPrecondition);
   auto again = s->ClaimNext("w2", 30);
   ASSERT_TRUE(again.ok() && again->has_value());
   EXPECT_EQ((*again)->id, (*job)->id);
@@ -505,15 +505,15 @@ TEST(Campaigns, CancelStopsPendingAndFlagsRunningThenResumeRequeues) {
   summary = s->Summarize(c->campaign_id);
   EXPECT_EQ(summary->state, "cancelled");
   EXPECT_EQ(s->CancelCampaign(c->campaign_id, "again").code(),
-            dem::StatusCode::kFailedPrecondition);
+            base::StatusCode::kFailedPrecondition);
   ASSERT_TRUE(s->ResumeCampaign(c->campaign_id, "test").ok());
   summary = s->Summarize(c->campaign_id);
   EXPECT_EQ(summary->counts.pending, 3);
   EXPECT_EQ(summary->state, "pending");
   EXPECT_EQ(s->GetJob((*prep)->id)->attempts, 0);
   EXPECT_EQ(s->ResumeCampaign(c->campaign_id, "nothing").code(),
-            dem::StatusCode::kFailedPrecondition);
-  EXPECT_EQ(s->CancelCampaign(42, "x").code(), dem::StatusCode::kNotFound);
+            base::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(s->CancelCampaign(42, "x").code(), base::StatusCode::kNotFound);
 }
 
 TEST(Campaigns, CancelSparesJobsAnotherActiveCampaignHolds) {
@@ -545,7 +545,7 @@ TEST(Store, FullDiskIsAStatusAndLosesNothingCommitted) {
       *s, Spec(SpecText("big", "[1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 6e-4]",
                         R"({"logspace": {"from": 1e-6, "to": 1, "num": 60}})", "[1, 2, 3, 4]")));
   ASSERT_FALSE(big.ok());
-  EXPECT_EQ(big.status().code(), dem::StatusCode::kResourceExhausted);
+  EXPECT_EQ(big.status().code(), base::StatusCode::kResourceExhausted);
   EXPECT_NE(big.status().message().find("full"), std::string::npos);
   EXPECT_EQ(Count(*s, "jobs"), jobs);
   EXPECT_EQ(Count(*s, "campaigns"), 1);

@@ -23,7 +23,7 @@
 #include <span>
 #include <vector>
 
-#include "dem/status.h"
+#include "base/status.h"
 
 namespace dem {
 
@@ -48,7 +48,7 @@ struct CycleModuli {
 
 // Ok when AnalyzeCycle accepts the input: samples % 4 == 0, samples >= 8, gamma0 and omega
 // finite and > 0. Otherwise InvalidArgument naming the offending value.
-Status ValidateCycle(std::size_t samples, double gamma0, double omega);
+base::Status ValidateCycle(std::size_t samples, double gamma0, double omega);
 
 // omega: angular frequency (for the viscosities). Requires sigma.size() % 4 == 0, >= 8.
 // Input rejected by ValidateCycle gives every scalar NaN and no harmonics.

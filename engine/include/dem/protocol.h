@@ -11,10 +11,10 @@
 #include <string_view>
 #include <vector>
 
+#include "base/status.h"
 #include "dem/angular.h"
 #include "dem/moduli.h"
 #include "dem/protocol_params.h"
-#include "dem/status.h"
 #include "dem/world.h"
 
 namespace dem {
@@ -28,10 +28,10 @@ class Preparation {
  public:
   enum class Stage : std::uint8_t { kGrowth = 0, kCompression = 1, kDone = 2 };
 
-  static Result<Preparation> Start(const JobParams& job);
+  static base::Result<Preparation> Start(const JobParams& job);
   // Runs at most max_steps steps; returns a non-ok Status when a relaxation hits its cap or
   // the state blows up. done is set once the packing is ready.
-  Status Advance(std::int64_t max_steps, bool* done);
+  base::Status Advance(std::int64_t max_steps, bool* done);
 
   Stage stage() const { return stage_; }
   const char* stage_name() const;
@@ -45,11 +45,11 @@ class Preparation {
   int increments_total() const { return increments_total_; }
 
   std::string Save() const;
-  static Result<Preparation> Load(std::string_view bytes);
+  static base::Result<Preparation> Load(std::string_view bytes);
 
  private:
-  Status AdvanceGrowth(std::int64_t max_steps, std::int64_t* used);
-  Status AdvanceCompression(std::int64_t max_steps, std::int64_t* used);
+  base::Status AdvanceGrowth(std::int64_t max_steps, std::int64_t* used);
+  base::Status AdvanceCompression(std::int64_t max_steps, std::int64_t* used);
 
   JobParams job_;
   World world_;
@@ -96,8 +96,8 @@ struct ShearResult {
 class Shear {
  public:
   // Takes the prepared world, switches the job's friction on and starts the drive.
-  static Result<Shear> Start(const JobParams& job, World prepared, double box_length);
-  Status Advance(std::int64_t max_steps, bool* done);
+  static base::Result<Shear> Start(const JobParams& job, World prepared, double box_length);
+  base::Status Advance(std::int64_t max_steps, bool* done);
   double progress() const;
   int cycle() const;  // 1-based cycle being run
   int cycles_total() const;
@@ -109,7 +109,7 @@ class Shear {
   ShearResult Measurements() const;
 
   std::string Save() const;
-  static Result<Shear> Load(std::string_view bytes);
+  static base::Result<Shear> Load(std::string_view bytes);
 
  private:
   void TakeSample(std::int64_t k, const Observables& o);

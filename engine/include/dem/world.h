@@ -24,7 +24,7 @@
 #include <string_view>
 #include <vector>
 
-#include "dem/status.h"
+#include "base/status.h"
 
 namespace dem {
 
@@ -105,8 +105,8 @@ struct ContactRecord {  // one touching pair, for snapshots and angular distribu
 class World {
  public:
   // Checks the parameters and the particles (finite, positive sizes, a box that holds them).
-  static Result<World> Create(const WorldParams& params, std::span<const Particle> particles,
-                              double wall_y_bottom = 0, double wall_y_top = 0);
+  static base::Result<World> Create(const WorldParams& params, std::span<const Particle> particles,
+                                    double wall_y_bottom = 0, double wall_y_top = 0);
   World();
   World(World&&) noexcept;
   World& operator=(World&&) noexcept;
@@ -123,7 +123,7 @@ class World {
   std::vector<ContactRecord> Contacts() const;
 
   // Checks for NaN/Inf and runaway velocities; a non-ok Status names the particle.
-  Status CheckHealth(double max_speed = 10.0) const;
+  base::Status CheckHealth(double max_speed = 10.0) const;
 
   // --- state access (by stable id order via ParticleById, or in slot order) ---
   int size() const;
@@ -151,7 +151,7 @@ class World {
 
   // --- persistence: the whole state, bit for bit ---
   std::string Save() const;
-  static Result<World> Load(std::string_view bytes);
+  static base::Result<World> Load(std::string_view bytes);
 
   // Total momentum (sum m v) and angular momentum about the origin (orbital + spin), for tests.
   void Momentum(double* px, double* py, double* lz) const;

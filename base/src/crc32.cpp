@@ -1,8 +1,8 @@
+#include "base/crc32.h"
+
 #include <array>
 
-#include "bytes.h"
-
-namespace dem {
+namespace base {
 namespace {
 
 std::array<std::uint32_t, 256> MakeCrcTable() {
@@ -17,7 +17,6 @@ std::array<std::uint32_t, 256> MakeCrcTable() {
 
 }  // namespace
 
-// CRC-32 (IEEE 802.3, the zlib polynomial).
 std::uint32_t Crc32(std::string_view data, std::uint32_t crc) {
   static const std::array<std::uint32_t, 256> table = MakeCrcTable();
   crc = ~crc;
@@ -25,4 +24,4 @@ std::uint32_t Crc32(std::string_view data, std::uint32_t crc) {
   return ~crc;
 }
 
-}  // namespace dem
+}  // namespace base

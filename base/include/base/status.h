@@ -1,4 +1,4 @@
-// Errors as values at module boundaries.
+// Errors as values at module boundaries, for the engine and the scheduler alike.
 //
 // A Status is either ok or carries a code and a human-readable message that names what failed
 // and why. Result<T> holds a value or a non-ok Status. Neither throws.
@@ -8,7 +8,7 @@
 #include <string>
 #include <utility>
 
-namespace dem {
+namespace base {
 
 enum class StatusCode {
   kOk = 0,
@@ -78,10 +78,10 @@ class [[nodiscard]] Result {
   std::optional<T> value_;
 };
 
-}  // namespace dem
+}  // namespace base
 
-#define DEM_RETURN_IF_ERROR(expr)              \
-  do {                                         \
-    ::dem::Status _dem_status = (expr);        \
-    if (!_dem_status.ok()) return _dem_status; \
+#define GS_RETURN_IF_ERROR(expr)             \
+  do {                                       \
+    ::base::Status _gs_status = (expr);      \
+    if (!_gs_status.ok()) return _gs_status; \
   } while (0)

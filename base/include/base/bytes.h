@@ -1,4 +1,4 @@
-// Little binary writer/reader for snapshots and checkpoints, and a CRC-32 to guard them.
+// Little binary writer/reader for snapshots and checkpoints.
 //
 // The reader is bounded: every read checks the remaining length, so a truncated or damaged
 // buffer yields an error, never a read past the end.
@@ -11,9 +11,7 @@
 #include <type_traits>
 #include <vector>
 
-namespace dem {
-
-std::uint32_t Crc32(std::string_view data, std::uint32_t crc = 0);
+namespace base {
 
 class ByteWriter {
  public:
@@ -89,4 +87,4 @@ class ByteReader {
   bool ok_ = true;
 };
 
-}  // namespace dem
+}  // namespace base

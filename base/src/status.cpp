@@ -1,6 +1,6 @@
-#include "dem/status.h"
+#include "base/status.h"
 
-namespace dem {
+namespace base {
 
 const char* StatusCodeName(StatusCode code) {
   switch (code) {
@@ -33,4 +33,4 @@ std::string Status::ToString() const {
   return std::string(StatusCodeName(code_)) + ": " + message_;
 }
 
-}  // namespace dem
+}  // namespace base
