@@ -568,14 +568,26 @@ void AddCampaignCommands(CLI::App& app, int& exit_code) {
     cmd->callback([id, t, action, &exit_code] { exit_code = Action(action, *id, *t); });
   }
   {
-    auto id = std::make_shared<std::int64_t>(0);
+    auto id = std::make_shared<std::optional<std::int64_t>>();
     auto as_json = std::make_shared<bool>(false);
+    auto explain = std::make_shared<bool>(false);
     auto t = std::make_shared<Target>();
     CLI::App* cmd = app.add_subcommand("fits", "the fits of a campaign's groups");
-    cmd->add_option("ID", *id, "the campaign id")->required();
+    cmd->add_option("ID", *id, "the campaign id (required unless --explain alone)");
     cmd->add_flag("--json", *as_json, "JSON output");
+    cmd->add_flag("--explain", *explain, "say what each quantity means and how it is fitted");
     AddTargetOptions(cmd, *t);
-    cmd->callback([id, as_json, t, &exit_code] { exit_code = Fits(*id, *as_json, *t); });
+    cmd->callback([id, as_json, explain, t, &exit_code] {
+      if (!id->has_value() && !*explain) {
+        std::cerr << "grainsweep fits: a campaign ID is required (or --explain)\n";
+        exit_code = 2;
+        return;
+      }
+      exit_code = id->has_value() ? Fits(**id, *as_json, *t) : 0;
+      if (*explain && exit_code == 0 && !*as_json) {
+        std::cout << (id->has_value() ? "\n" : "") << fit::ExplainFitTable();
+      }
+    });
   }
 }
 

@@ -116,6 +116,9 @@ class Reader {
                                            std::to_string(header_.size()) + " columns");
     }
     ModulusPoint p;
+    // A table without these columns does not say them: unknown, not the struct's defaults.
+    p.mu = p.omega_hat_over_2pi = NaN;
+    p.N = 0;
     for (std::size_t i = 0; i < cells.size(); ++i) GS_RETURN_IF_ERROR(Cell(i, cells[i], p));
     Assume(p.storage_modulus, p.storage_modulus_err, p);
     Assume(p.loss_modulus, p.loss_modulus_err, p);

@@ -51,6 +51,20 @@ class Canonical {
   std::vector<double> sorted_, rep_;
 };
 
+// Job ids in numeric order ("3" before "10"); ids that are not numbers after them, as text.
+struct JobIdOrder {
+  static bool Numeric(const std::string& s) {
+    return !s.empty() &&
+           std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+  }
+  bool operator()(const std::string& a, const std::string& b) const {
+    const bool na = Numeric(a), nb = Numeric(b);
+    if (na != nb) return na;
+    if (na && a.size() != b.size()) return a.size() < b.size();
+    return a < b;
+  }
+};
+
 std::string Describe(const ModulusPoint& p) {
   std::ostringstream s;
   s << "point";
@@ -291,9 +305,21 @@ void Derived(const std::vector<PressureCurve>& curves, const std::vector<Estimat
   r.doc["x_c"] = xc;
 }
 
+// The group cannot be fitted whole; every quantity not fitted yet says so with the reason.
 void CannotFit(GroupResult& r, const std::string& reason) {
   r.doc["status"] = "cannot_fit";
   r.doc["reason"] = reason;
+  for (const char* key : {"beta_prime", "beta_double_prime"}) {
+    if (r.doc[key].is_null()) {
+      r.doc[key] = {
+          {"value", nullptr}, {"error", nullptr}, {"status", "cannot_fit"}, {"reason", reason}};
+    }
+  }
+  json& g_res = r.doc["g_res"];
+  if (!g_res.contains("status")) {
+    g_res["status"] = "cannot_fit";
+    g_res["reason"] = reason;
+  }
 }
 
 std::string Pressures(const std::vector<PressureCurve>& curves) {
@@ -401,31 +427,55 @@ void FitGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& o, 
                                       "); a collapse needs at least two");
     return;
   }
+  const char* fitted = o.provisional ? "provisional" : "final";
   ResidualModulus(curves, g_res, doc);
+  if (doc["g_res"]["offset"].is_null()) {
+    doc["g_res"]["status"] = "cannot_fit";
+    doc["g_res"]["reason"] =
+        "G'_res = G'_mu + a sqrt(P): the weighted least squares has no solution";
+  } else {
+    doc["g_res"]["status"] = fitted;
+    doc["g_res"]["reason"] = nullptr;
+  }
   const detail::Exponents ex = detail::FitExponents(curves, ExponentSettings(o));
-  std::string why = ExponentProblem("beta'", ex.storage.minimum, o);
-  if (why.empty()) why = ExponentProblem("beta''", ex.loss.minimum, o);
-  if (!why.empty()) {
+  std::vector<std::string> problems;
+  auto exponent = [&](const char* name, const detail::Exponent& x, const char* key) {
+    const std::string why = ExponentProblem(name, x.minimum, o);
+    json j = ExponentJson(x);
+    if (why.empty()) {
+      j["status"] = fitted;
+      j["reason"] = nullptr;
+    } else {
+      j["value"] = j["error"] = nullptr;
+      j["status"] = "cannot_fit";
+      j["reason"] = why;
+      problems.push_back(why);
+    }
+    doc[key] = j;
+  };
+  exponent("beta'", ex.storage, "beta_prime");
+  exponent("beta''", ex.loss, "beta_double_prime");
+  doc["pressures"] = curves.size();
+  Derived(curves, g_res, ex, o, r);
+  if (!problems.empty()) {
+    std::string why = problems.front();
+    for (std::size_t k = 1; k < problems.size(); ++k) why += "; " + problems[k];
     CannotFit(r, why);
     return;
   }
-  doc["beta_prime"] = ExponentJson(ex.storage);
-  doc["beta_double_prime"] = ExponentJson(ex.loss);
-  doc["pressures"] = curves.size();
-  Derived(curves, g_res, ex, o, r);
-  doc["status"] = o.provisional ? "provisional" : "final";
+  doc["status"] = fitted;
   doc["reason"] = o.provisional ? json("the campaign's grid is not complete yet") : json(nullptr);
 }
 
 json EmptyGroup(const ModulusPoint& key, const std::vector<const ModulusPoint*>& pts) {
-  std::set<std::string> ids;
+  std::set<std::string, JobIdOrder> ids;
   for (const ModulusPoint* p : pts) {
     if (!p->job_id.empty()) ids.insert(p->job_id);
   }
   json doc = {
       {"mu", Num(key.mu)},
       {"omega_hat_over_2pi", Num(key.omega_hat_over_2pi)},
-      {"N", key.N},
+      {"N", key.N > 0 ? json(key.N) : json(nullptr)},
       {"status", "cannot_fit"},
       {"reason", nullptr},
       {"beta_prime", nullptr},
@@ -491,7 +541,10 @@ void AcrossOmega(std::vector<GroupResult>& groups) {
   std::map<std::pair<double, int>, std::vector<std::size_t>> sets;  // (mu, N) -> groups
   for (std::size_t i = 0; i < groups.size(); ++i) {
     const json& d = groups[i].doc;
-    if (d["status"] == "cannot_fit" || !d["mu"].is_number()) continue;
+    if (d["status"] == "cannot_fit" || !d["mu"].is_number() ||
+        !d["omega_hat_over_2pi"].is_number() || d["N"].is_null()) {
+      continue;
+    }
     sets[{d["mu"].get<double>(), d["N"].get<int>()}].push_back(i);
   }
   for (const auto& [key, members] : sets) {
@@ -520,8 +573,7 @@ std::string OptionsProblem(const FitOptions& o) {
       {positive(o.beta_min) && std::isfinite(o.beta_max) && o.beta_max > o.beta_min,
        "fit options: beta_range must be two positive numbers, the first smaller"},
       {positive(o.default_relative_error), "fit options: default_relative_error must be > 0"},
-      {std::isfinite(o.min_relative_error) && o.min_relative_error >= 0 &&
-           o.min_relative_error < 1,
+      {std::isfinite(o.min_relative_error) && o.min_relative_error >= 0 && o.min_relative_error < 1,
        "fit options: min_relative_error must lie in [0, 1)"},
       {positive(o.plateau_x_max), "fit options: plateau_x_max must be > 0"},
       {o.tail_level > 0 && o.tail_level < 1, "fit options: tail_level must lie in (0, 1)"},
@@ -544,17 +596,23 @@ struct Keyed {
   const ModulusPoint* point;
 };
 
-// Points with a finite (mu, Omega), sorted by their canonical (mu, Omega, N).
+// An unknown value (NaN: a table without that column) sorts after every known one, as one key.
+double SortKey(double v) {
+  return std::isnan(v) ? std::numeric_limits<double>::infinity() : v;
+}
+
+// Points with a known or unknown (NaN) but not infinite (mu, Omega), sorted by their canonical
+// (mu, Omega, N).
 std::vector<Keyed> ByGroup(const std::vector<const ModulusPoint*>& pts) {
   std::vector<double> mus, omegas;
   for (const ModulusPoint* p : pts) {
-    mus.push_back(p->mu);
-    omegas.push_back(p->omega_hat_over_2pi);
+    mus.push_back(SortKey(p->mu));
+    omegas.push_back(SortKey(p->omega_hat_over_2pi));
   }
   const Canonical mu(mus), omega(omegas);
   std::vector<Keyed> keyed;
   for (const ModulusPoint* p : pts)
-    keyed.push_back({mu(p->mu), omega(p->omega_hat_over_2pi), p->N, p});
+    keyed.push_back({mu(SortKey(p->mu)), omega(SortKey(p->omega_hat_over_2pi)), p->N, p});
   std::stable_sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
     return std::tie(a.mu, a.omega, a.N) < std::tie(b.mu, b.omega, b.N);
   });
@@ -575,8 +633,11 @@ std::vector<const ModulusPoint*> WithoutNonPositive(const std::vector<const Modu
       kept.push_back(p);
       continue;
     }
-    excluded->push_back({{"job_id", p->job_id}, {"pressure_hat", p->pressure_hat},
-                         {"gamma0_eff", p->gamma0_eff}, {"seed", p->seed}, {"reason", why}});
+    excluded->push_back({{"job_id", p->job_id},
+                         {"pressure_hat", p->pressure_hat},
+                         {"gamma0_eff", p->gamma0_eff},
+                         {"seed", p->seed},
+                         {"reason", why}});
   }
   return kept;
 }
@@ -602,8 +663,7 @@ GroupResult FitOneGroup(const std::vector<const ModulusPoint*>& all, const FitOp
 json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options) {
   std::vector<const ModulusPoint*> valid_key, bad_key;
   for (const ModulusPoint& p : points) {
-    (std::isfinite(p.mu) && std::isfinite(p.omega_hat_over_2pi) ? valid_key : bad_key)
-        .push_back(&p);
+    (std::isinf(p.mu) || std::isinf(p.omega_hat_over_2pi) ? bad_key : valid_key).push_back(&p);
   }
   const std::vector<Keyed> keyed = ByGroup(valid_key);
   std::vector<GroupResult> groups;
@@ -620,7 +680,7 @@ json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options) 
   for (GroupResult& g : groups) out.push_back(std::move(g.doc));
   if (!bad_key.empty()) {
     json doc = EmptyGroup(*bad_key.front(), bad_key);
-    doc["reason"] = Describe(*bad_key.front()) + ": mu or omega_hat_over_2pi is not finite";
+    doc["reason"] = Describe(*bad_key.front()) + ": mu or omega_hat_over_2pi is infinite";
     out.push_back(std::move(doc));
   }
   for (json& g : out) g["fit_version"] = kFitVersion;

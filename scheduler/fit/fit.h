@@ -14,8 +14,11 @@
 //   G'_res plateaus of a real N = 512 table, one packing per pressure, scatter by ~2% about
 //   greseq). Without a floor a handful of such points set the collapse minimum alone. The synthetic
 //   tables' 3% errors are untouched. "errors" records the floor and how many amplitudes it raised.
-// * Validity. Every modulus must be finite and > 0 and every P, gamma0 finite and > 0, else the
-//   group is "cannot_fit" with a reason naming the point. Pressures with fewer than
+// * Validity. Every modulus must be finite and every P, gamma0 finite and > 0, else the group is
+//   "cannot_fit" with a reason naming the point. A modulus <= 0 (deep in the plastic regime the
+//   read-off sigma~ can be noise-negative) has no logarithm: the point leaves the collapse and is
+//   listed under "excluded_points". Points whose mu, Omega or N are unknown (NaN, 0: a table
+//   without those columns) form one group, shown with null there. Pressures with fewer than
 //   min_amplitudes_per_pressure amplitudes are left out (listed under "skipped_pressures"); fewer
 //   than two pressures left is "cannot_fit".
 // * Plateau G'_res(P). Weighted mean of G' over the amplitudes with gamma0/P <= plateau_x_max
@@ -98,11 +101,11 @@ namespace gs::fit {
 inline constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
 
 // Changes whenever a fitting rule changes; stored fits of another version are refitted.
-inline constexpr const char* kFitVersion = "fit-2";
+inline constexpr const char* kFitVersion = "fit-3";
 
 struct ModulusPoint {
-  double mu = 1, omega_hat_over_2pi = 1e-4;
-  int N = 0;
+  double mu = 1, omega_hat_over_2pi = 1e-4;  // NaN: unknown (a table without the column)
+  int N = 0;                                 // 0: unknown
   std::uint64_t seed = 0;
   double pressure_hat = NaN, gamma0_eff = NaN, storage_modulus = NaN, loss_modulus = NaN;
   double storage_modulus_err = NaN, loss_modulus_err = NaN;  // NaN: unknown
@@ -135,9 +138,12 @@ struct FitOptions {
 //  "large_amplitude_slopes":{...}, "g_loss_plateau", "x_c", "across_omega": {...}  (G''_0 and x_c
 //  against Omega across the groups of the same (mu, N), when >= 2 Omegas), "job_ids":[...],
 //  "points": n}
-// Exponent objects also hold "curvature_error", "bootstrap_error", "terms" and "variants" (the
-// systematic windows); a value that cannot be determined is null. Also: "errors" (how point
-// errors were obtained: assumed_relative_error, amplitudes_with_assumed_error,
+// Each of beta_prime, beta_double_prime and g_res is fitted on its own and carries its own
+// "status" (final, provisional, cannot_fit) and "reason"; the group's status is cannot_fit when
+// either exponent cannot be fitted (its reason lists which and why), and what could be fitted
+// is still given. Exponent objects also hold "curvature_error", "bootstrap_error", "terms" and
+// "variants" (the systematic windows); a value that cannot be determined is null. Also: "errors"
+// (how point errors were obtained: assumed_relative_error, amplitudes_with_assumed_error,
 // seed_averaged_amplitudes, max_seeds, min_relative_error, amplitudes_at_floor),
 // "skipped_pressures" [{"pressure_hat","reason"}], "pressures" (used), per-pressure lists under
 // each derived quantity. A group with status "cannot_fit" may still carry its plateaus and G'_res
@@ -155,5 +161,7 @@ base::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
 // Human-readable, with the paper's values beside: beta' = 1.00 ± 0.03, beta'' = 1.05 ± 0.01,
 // G'_mu = 0.26 ± 0.01, a = 1.49 ± 0.12.
 std::string FormatFitTable(const nlohmann::json& groups);
+// What each quantity of that table means and how it is obtained (`fits --explain`).
+std::string ExplainFitTable();
 
 }  // namespace gs::fit

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <sstream>
 #include <string>
+#include <string_view>
 
 #include "fit/fit.h"
 
@@ -59,8 +60,30 @@ void Line(std::ostringstream& out, const std::string& what, const std::string& p
   out << "  " << Pad(what, 62) << "paper: " << paper << "\n";
 }
 
+// "unknown" for a null key value (a table without that column).
+std::string KeyValue(const json& g, const char* key) {
+  const json& v = At(g, key);
+  return v.is_null() ? "unknown" : v.dump();
+}
+
+// "n/a (cannot be fitted: why)" when a quantity has its own status of cannot_fit, else "".
+std::string NotFitted(const json& x, std::string_view name) {
+  if (!x.is_object() || At(x, "status") != "cannot_fit") return "";
+  const json& reason = At(x, "reason");
+  std::string why = reason.is_string() ? reason.get<std::string>() : "no reason given";
+  const std::string prefix = std::string(name) + ": ";
+  if (why.compare(0, prefix.size(), prefix) == 0) why.erase(0, prefix.size());
+  return "n/a (cannot be fitted: " + why + ")";
+}
+
 void Exponent(std::ostringstream& out, const char* name, const json& x, const char* paper) {
   if (!x.is_object()) return;
+  std::string_view bare(name);
+  bare = bare.substr(0, bare.find(' '));
+  if (const std::string no = NotFitted(x, bare); !no.empty()) {
+    Line(out, std::string(name) + " = " + no, paper);
+    return;
+  }
   std::string s = std::string(name) + " = " + Pm(x);
   const double sys = Get(x, "systematic_error");
   if (std::isfinite(sys)) {
@@ -74,16 +97,15 @@ void Exponent(std::ostringstream& out, const char* name, const json& x, const ch
 }
 
 void Group(std::ostringstream& out, const json& g) {
-  out << "mu=" << g.value("mu", json()).dump()
-      << " Omega/2pi=" << g.value("omega_hat_over_2pi", json()).dump()
-      << " N=" << g.value("N", json()).dump() << ": " << g.value("status", std::string("?")) << " ("
+  out << "mu=" << KeyValue(g, "mu") << " Omega/2pi=" << KeyValue(g, "omega_hat_over_2pi")
+      << " N=" << KeyValue(g, "N") << ": " << g.value("status", std::string("?")) << " ("
       << g.value("points", 0) << " points";
   if (g.contains("pressures")) out << ", " << At(g, "pressures").dump() << " pressures";
   out << ")\n";
   if (g.contains("reason") && At(g, "reason").is_string()) {
     out << "  reason: " << At(g, "reason").get<std::string>() << "\n";
   }
-  if (g.value("status", std::string()) == "cannot_fit") return;
+  if (!At(g, "beta_prime").is_object() && !At(At(g, "g_res"), "offset").is_object()) return;
   const json& errors = At(g, "errors");
   if (Get(errors, "amplitudes_with_assumed_error") > 0) {
     out << "  errors: " << Get(errors, "amplitudes_with_assumed_error")
@@ -93,7 +115,9 @@ void Group(std::ostringstream& out, const json& g) {
   Exponent(out, "beta' ", At(g, "beta_prime"), "1.00 ± 0.03");
   Exponent(out, "beta''", At(g, "beta_double_prime"), "1.05 ± 0.01");
   const json& res = At(g, "g_res");
-  if (res.is_object() && At(res, "offset").is_object()) {
+  if (const std::string no = NotFitted(res, "G'_res"); !no.empty()) {
+    Line(out, "G'_res = " + no, "G'_mu = 0.26 ± 0.01, a = 1.49 ± 0.12 (mu = 1)");
+  } else if (res.is_object() && At(res, "offset").is_object()) {
     Line(out, "G'_mu  = " + Pm(At(res, "offset")), "0.26 ± 0.01 (mu = 1)");
     Line(out, "a      = " + Pm(At(res, "sqrt_coeff")), "1.49 ± 0.12 (mu = 1)");
   }
@@ -127,7 +151,32 @@ std::string FormatFitTable(const nlohmann::json& groups) {
   std::ostringstream out;
   if (!groups.is_array() || groups.empty()) return "no fit groups\n";
   for (const json& g : groups) Group(out, g);
+  out << "S_min: collapse quality at the fitted exponent (1: the pressures' curves agree within "
+         "their errors); sys: systematic error, the largest change over variants of the fitting "
+         "window. --explain says more.\n";
   return out.str();
+}
+
+std::string ExplainFitTable() {
+  return R"(How to read a fit (every rule in full: the README, "The fits")
+  A fit group is the shear jobs of one (mu, Omega, N). Seeds are averaged first; every point's
+  error is at least 1% of its value.
+  G'_res   the small-amplitude plateau of G' per pressure (gamma0/P <= 0.1), fitted as
+           G'_res = G'_mu + a P^(1/2) (the paper's G'_1 is called G'_mu here).
+  beta'    the exponent that collapses G'/G'_res against gamma0/P^beta' (from the first amplitude
+           with G'/G'_res <= 0.9 on); beta'' the same for G''/G'_res (from the first with G'' at
+           least 3x its small-amplitude plateau, which is set by Omega, not by P).
+  S_min    the Houdayer-Hartmann collapse quality at the minimum: the mean squared distance of
+           each curve from the others, in units of their errors. 1 is ideal; S_min > 1 means the
+           curves do not collapse within their errors, and the error is widened by sqrt(S_min).
+  ±        the statistical error: the curvature of S at its minimum, checked by a bootstrap, or
+           the leave-one-pressure-out jackknife when the pressures disagree more than that.
+  sys      the systematic error: the largest change of the exponent when the fitting window is
+           moved (the lowest or highest quarter of the range dropped, the plateau threshold
+           divided or multiplied by 3, the window levels changed).
+  status   final (every job of the group done), provisional (the grid is still filling), or
+           cannot_fit with the reason; each quantity has its own status.
+)";
 }
 
 }  // namespace gs::fit

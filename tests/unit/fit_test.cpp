@@ -45,8 +45,11 @@ void ExpectCannotFit(const json& g, const std::string& reason_part) {
   EXPECT_EQ(g["status"], "cannot_fit");
   ASSERT_TRUE(g["reason"].is_string());
   EXPECT_NE(g["reason"].get<std::string>().find(reason_part), std::string::npos) << g["reason"];
-  EXPECT_TRUE(g["beta_prime"].is_null());
-  EXPECT_TRUE(g["beta_double_prime"].is_null());
+  for (const char* exponent : {"beta_prime", "beta_double_prime"}) {
+    EXPECT_TRUE(g[exponent]["value"].is_null()) << exponent;
+    EXPECT_EQ(g[exponent]["status"], "cannot_fit") << exponent;
+    EXPECT_TRUE(g[exponent]["reason"].is_string()) << exponent;
+  }
 }
 
 // ---- the collapse quality ------------------------------------------------------------------
@@ -342,6 +345,41 @@ TEST(FitGroups, PlateauOnlyDataDoNotDetermineBeta) {
   ExpectCannotFit(FitOne(Generate(s, 1)), "do not determine the exponent");
 }
 
+// A flat G'' (never 3x its plateau) leaves beta'' without a window; beta' and G'_res do not
+// depend on it and are still fitted and reported, each with its own status.
+TEST(FitGroups, EachQuantityIsFittedOnItsOwn) {
+  Synthetic s = Sweep(1.0);
+  s.g0 = 1.0;
+  s.rise = 1e-9;
+  FitOptions o;
+  o.bootstrap_replicas = 0;
+  const json g = FitOne(Generate(s, 1), o);
+  EXPECT_EQ(g["status"], "cannot_fit");
+  EXPECT_NE(g["reason"].get<std::string>().find("beta''"), std::string::npos) << g["reason"];
+  EXPECT_EQ(g["beta_double_prime"]["status"], "cannot_fit");
+  EXPECT_TRUE(g["beta_double_prime"]["value"].is_null());
+  EXPECT_EQ(g["beta_prime"]["status"], "final");
+  EXPECT_NEAR(Num(g["beta_prime"]["value"]), 1.0, 0.05);
+  EXPECT_EQ(g["g_res"]["status"], "final");
+  EXPECT_TRUE(g["g_res"]["offset"]["value"].is_number());
+  const std::string text = FormatFitTable(json::array({g}));
+  EXPECT_NE(text.find("beta'  = 0.99"), std::string::npos) << text;
+  EXPECT_NE(text.find("beta'' = n/a (cannot be fitted: fewer than two pressures"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("G'_mu  = "), std::string::npos) << text;
+}
+
+TEST(FitGroups, JobIdsAreInNumericOrder) {
+  std::vector<ModulusPoint> points = Generate(Sweep(1.0), 1);
+  for (std::size_t k = 0; k < points.size(); ++k) points[k].job_id = std::to_string(k + 1);
+  FitOptions o;
+  o.bootstrap_replicas = 0;
+  const json ids = FitOne(points, o)["job_ids"];
+  ASSERT_EQ(ids.size(), points.size());
+  for (std::size_t k = 0; k < ids.size(); ++k) EXPECT_EQ(ids[k], std::to_string(k + 1));
+}
+
 TEST(FitGroups, MinimumOnTheEdgeOfBetaRangeCannotBeFitted) {
   FitOptions o;
   o.beta_min = 1.3;
@@ -472,6 +510,28 @@ TEST(ReadModuliCsv, ReadsErrorsAndOptionalColumns) {
   EXPECT_DOUBLE_EQ((*r)[1].assumed_relative_error, 0.05);
 }
 
+TEST(ReadModuliCsv, ColumnsATableDoesNotHaveAreUnknownNotDefaults) {
+  std::string text = "pressure_hat,gamma0_eff,storage_modulus,loss_modulus\n";
+  for (const ModulusPoint& m : Generate(Sweep(1.0), 1)) {
+    text += std::to_string(m.pressure_hat) + "," + std::to_string(m.gamma0_eff) + "," +
+            std::to_string(m.storage_modulus) + "," + std::to_string(m.loss_modulus) + "\n";
+  }
+  const auto r = ReadModuliCsv(WriteTemp("fit_no_keys.csv", text));
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_TRUE(std::isnan((*r)[0].mu));
+  EXPECT_TRUE(std::isnan((*r)[0].omega_hat_over_2pi));
+  EXPECT_EQ((*r)[0].N, 0);
+  FitOptions o;
+  o.bootstrap_replicas = 0;
+  const json groups = FitGroups(*r, o);
+  ASSERT_EQ(groups.size(), 1u);
+  EXPECT_TRUE(groups[0]["mu"].is_null());
+  EXPECT_TRUE(groups[0]["N"].is_null());
+  EXPECT_NE(groups[0]["status"], "cannot_fit") << groups[0]["reason"];
+  const std::string table = FormatFitTable(groups);
+  EXPECT_NE(table.find("mu=unknown Omega/2pi=unknown N=unknown"), std::string::npos) << table;
+}
+
 TEST(ReadModuliCsv, MissingFileIsNotFound) {
   const auto r = ReadModuliCsv("/nonexistent/table.csv");
   ASSERT_FALSE(r.ok());
@@ -496,6 +556,14 @@ TEST(FormatFitTable, ShowsValuesBesideThePapers) {
     EXPECT_NE(text.find(part), std::string::npos) << part << "\n" << text;
   }
   EXPECT_EQ(FormatFitTable(json::array()), "no fit groups\n");
+  EXPECT_NE(text.find("S_min: collapse quality"), std::string::npos) << text;  // the legend
+}
+
+TEST(FormatFitTable, TheExplanationCoversEveryColumnOfTheTable) {
+  const std::string text = ExplainFitTable();
+  for (const char* part : {"G'_res", "beta'", "beta''", "S_min", "sys", "jackknife", "status"}) {
+    EXPECT_NE(text.find(part), std::string::npos) << part;
+  }
 }
 
 }  // namespace
