@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "fit/collapse.h"
+#include "fit/least_squares.h"
 
 namespace gs::fit::detail {
 
@@ -44,19 +45,6 @@ Plateau StoragePlateau(const PressureCurve& curve, double x_max);
 // Inverse-variance mean, its error widened by sqrt(chi2/dof) when > 1.
 Estimate WeightedMean(const std::vector<double>& values, const std::vector<double>& errors);
 
-// Weighted linear least squares y = A c with standard errors; the covariance is widened by
-// chi2/dof when that exceeds 1 (and dof > 0), or, with errors_from_residuals (unit weights),
-// scaled by chi2/dof whatever its size (no errors when dof = 0).
-struct LinearFit {
-  bool ok = false;
-  std::vector<double> coeffs, errors;
-  double chi2 = 0;
-  int dof = 0;
-};
-LinearFit WeightedLeastSquares(const std::vector<std::vector<double>>& rows,
-                               const std::vector<double>& y, const std::vector<double>& sigma,
-                               bool errors_from_residuals = false);
-
 // G'_res/kn = G'_mu + a sqrt(P): coeffs {offset, sqrt_coeff}.
 LinearFit FitResidualModulus(const std::vector<double>& pressure_hat,
                              const std::vector<Estimate>& plateaus);
@@ -77,9 +65,9 @@ double LossCrossover(const PressureCurve& curve);
 
 // Which points of each pressure enter the collapse of G' and of G'' (fit.h, "Fitting windows").
 struct CollapseWindow {
-  double plateau_x_max = 0.1;          // G'_res and the G'' plateau level from gamma0/P <= this
-  double storage_level = 0.9;          // beta': from the first amplitude with G'/G'_res <= this
-  double loss_factor = 3.0;            // beta'': from the first with G'' >= this * G''-plateau level
+  double plateau_x_max = 0.1;  // G'_res and the G'' plateau level from gamma0/P <= this
+  double storage_level = 0.9;  // beta': from the first amplitude with G'/G'_res <= this
+  double loss_factor = 3.0;    // beta'': from the first with G'' >= this * G''-plateau level
   double log_x_lo = -1e300, log_x_hi = 1e300;  // ln(gamma0/P) kept (the systematic variants)
 };
 

@@ -5,6 +5,8 @@
 #include <cstddef>
 #include <limits>
 
+#include "fit/least_squares.h"
+
 namespace gs::fit::detail {
 namespace {
 
@@ -68,31 +70,14 @@ struct Parabola {
 
 // Least squares S = c0 + c1 u + c2 u^2 in u = beta - centre (centred for conditioning).
 Parabola FitParabola(const std::vector<double>& beta, const std::vector<double>& s, double centre) {
-  double m[3][4] = {};
-  for (std::size_t i = 0; i < beta.size(); ++i) {
-    const double u = beta[i] - centre;
-    const double row[3] = {1, u, u * u};
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b) m[a][b] += row[a] * row[b];
-      m[a][3] += row[a] * s[i];
-    }
+  std::vector<std::vector<double>> rows;
+  for (double b : beta) {
+    const double u = b - centre;
+    rows.push_back({1, u, u * u});
   }
-  for (int col = 0; col < 3; ++col) {  // Gauss-Jordan with partial pivoting
-    int pivot = col;
-    for (int r = col + 1; r < 3; ++r) {
-      if (std::abs(m[r][col]) > std::abs(m[pivot][col])) pivot = r;
-    }
-    if (m[pivot][col] == 0) return {};
-    for (int c = 0; c < 4; ++c) std::swap(m[col][c], m[pivot][c]);
-    for (int r = 0; r < 3; ++r) {
-      if (r == col) continue;
-      const double f = m[r][col] / m[col][col];
-      for (int c = col; c < 4; ++c) m[r][c] -= f * m[col][c];
-    }
-  }
-  const double c1 = m[1][3] / m[1][1], c2 = m[2][3] / m[2][2];
-  if (!(c2 > 0)) return {};
-  return {true, centre - c1 / (2 * c2), c2};
+  const LinearFit f = WeightedLeastSquares(rows, s, std::vector<double>(s.size(), 1.0));
+  if (!f.ok || !(f.coeffs[2] > 0)) return {};
+  return {true, centre - f.coeffs[1] / (2 * f.coeffs[2]), f.coeffs[2]};
 }
 
 }  // namespace
