@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds and runs the test suite.
-#   scripts/test.sh              release build, every test (unit, physics, e2e)
+#   scripts/test.sh              release build, every test (unit, physics, e2e; a private Slurm
+#                                cluster is started for the Slurm tests and stopped at the end)
 #   scripts/test.sh --sanitize   ASan+UBSan build, the unit tests
 #   scripts/test.sh --tsan       ThreadSanitizer build, the unit tests
 set -euo pipefail
@@ -9,6 +10,17 @@ preset=release
 if [[ "${1:-}" == "--sanitize" ]]; then preset=asan; fi
 if [[ "${1:-}" == "--tsan" ]]; then preset=tsan; fi
 jobs=$(nproc 2>/dev/null || echo 2)
+# The release run includes the tests against a real Slurm cluster: start a private one (from
+# ../shared/slurm, beside this repository) unless SLURM_CONF already names one.
+if [[ "$preset" == release && -z "${SLURM_CONF:-}" ]]; then
+  slurm_dir="$(cd .. && pwd)/shared/slurm"
+  if [[ -f "$slurm_dir/start-slurm.sh" ]]; then
+    eval "$(bash "$slurm_dir/start-slurm.sh")"
+    trap 'bash "$slurm_dir/stop-slurm.sh" --purge >/dev/null 2>&1 || true' EXIT
+  else
+    echo "test.sh: no $slurm_dir/start-slurm.sh: the Slurm tests will fail" >&2
+  fi
+fi
 cmake --preset "$preset"
 cmake --build --preset "$preset" -j "$jobs"
 ctest --preset "$preset" -j "$jobs"

@@ -1,0 +1,106 @@
+// What grainsweep says to Slurm and reads back: the sbatch line of a pilot, one squeue call for
+// every pilot of a daemon, sacct where accounting exists, and what their states mean. No
+// database and no HTTP: the executor (which decides when to submit, give back and cancel) sits
+// above this; the commands themselves run through slurm/command.h with a deadline.
+//
+// Rules learnt from other workflow systems' Slurm backends, kept here:
+// * One squeue (and at most one sacct) call for all of a daemon's pilots, found by job name
+//   (`gs-<tag>-c<campaign>`), never one call per job.
+// * An answer that is missing, late or an error means "unknown", never "failed": only a state
+//   that Slurm reports makes a pilot pending, running or ended.
+// * PREEMPTED, REQUEUED, REQUEUE_HOLD, REQUEUE_FED and RESIZING mean the pilot will run again:
+//   pending, not ended. Array tasks are named `JOBID_TASKID`, and acted on by that name.
+// * sacct's text output (-P) is read, not --json, whose exit codes are wrong in Slurm 22.05.
+// * The time limit's warning goes to the batch shell (`--signal=B:USR1@T`); the pilot's batch
+//   script `exec`s the worker, so the worker itself gets it.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "base/status.h"
+#include "slurm/command.h"
+
+namespace gs::slurm {
+
+struct SlurmOptions {
+  std::string partition;   // --partition; "" = the cluster's default
+  std::string account;     // --account; ""  = none
+  std::string time_limit;  // --time in Slurm's syntax ("02:00:00", "1-0", "90"); "" = default
+  int max_jobs = 16;       // pilots queued or running at once for one daemon
+  std::vector<std::string> extra;             // more sbatch arguments, as given (--slurm-extra)
+  std::chrono::seconds warn_before_end{120};  // USR1 this long before the time limit
+  std::string log_dir;  // where each pilot's output goes (<log_dir>/<name>-<id>.out)
+  std::chrono::milliseconds command_deadline{30000};  // per sbatch/squeue/scancel/sacct call
+};
+
+// Checks every option; the message names the flag (e.g. "--slurm-time: ...").
+base::Status ValidateOptions(const SlurmOptions& options);
+
+// Seconds of a Slurm time limit: "M", "M:S", "H:M:S", "D-H", "D-H:M", "D-H:M:S"; nullopt when it
+// is not one of those ("UNLIMITED", "INFINITE" are nullopt too: no limit).
+std::optional<std::int64_t> ParseTimeLimit(std::string_view text);
+
+// --slurm-extra "..." split into arguments like a POSIX shell would (quotes, backslashes; no
+// expansion). An unterminated quote is an error.
+base::Result<std::vector<std::string>> SplitArguments(std::string_view text);
+
+// The job name of a daemon's pilots for one campaign, and the prefix of all of them.
+std::string PilotName(std::string_view daemon_tag, std::int64_t campaign_id);
+std::string PilotPrefix(std::string_view daemon_tag);
+// The campaign of a pilot's job name; nullopt when the name is not one of this daemon's.
+std::optional<std::int64_t> CampaignOfPilot(std::string_view daemon_tag, std::string_view name);
+
+// sbatch --parsable for `count` pilots of one name (an array with a throttle of `count` when
+// count > 1), each running `worker_argv` through `exec`.
+std::vector<std::string> SbatchArgv(const SlurmOptions& options, const std::string& job_name,
+                                    const std::vector<std::string>& worker_argv, int count = 1);
+// The job id that `sbatch --parsable` printed ("123" or "123;cluster" → "123"); an error
+// with sbatch's own words otherwise.
+base::Result<std::string> ParseSbatch(const CommandOutput& output);
+
+struct QueueEntry {
+  std::string job_id;  // "123", or "123_4" for an array task
+  std::string state;   // PENDING, RUNNING, ... as squeue prints it
+  std::string reason;  // squeue's %r
+  std::string name;
+  std::string node;  // "" while pending
+};
+// squeue -h -r for this user, one line per job or array task: id|state|reason|name|node.
+std::vector<std::string> SqueueArgv();
+base::Result<std::vector<QueueEntry>> ParseSqueue(const CommandOutput& output);
+
+struct AccountingEntry {
+  std::string job_id, state, exit_code;  // "FAILED", "3:0"
+};
+// sacct -n -P -X -j ids -o JobID,State,ExitCode. kFailedPrecondition when accounting is off.
+std::vector<std::string> SacctArgv(const std::vector<std::string>& job_ids);
+base::Result<std::vector<AccountingEntry>> ParseSacct(const CommandOutput& output);
+
+enum class Phase { kPending, kRunning, kEnded, kUnknown };
+Phase PhaseOf(std::string_view state);
+// Why a pilot ended without finishing its job, in words, from a Slurm state ("TIMEOUT" → "the
+// Slurm job reached its time limit"); "" for COMPLETED.
+std::string EndReason(std::string_view state, std::string_view exit_code = "");
+
+// The commands, each with the options' deadline.
+class SlurmClient {
+ public:
+  explicit SlurmClient(SlurmOptions options) : options_(std::move(options)) {}
+  const SlurmOptions& options() const { return options_; }
+
+  base::Result<std::string> Submit(const std::string& job_name,
+                                   const std::vector<std::string>& worker_argv, int count = 1);
+  base::Result<std::vector<QueueEntry>> Queue();
+  base::Status Cancel(const std::vector<std::string>& job_ids);
+  base::Result<std::vector<AccountingEntry>> Accounting(const std::vector<std::string>& job_ids);
+
+ private:
+  SlurmOptions options_;
+};
+
+}  // namespace gs::slurm
