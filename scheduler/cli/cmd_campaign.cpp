@@ -171,7 +171,7 @@ std::optional<SweepSpec> LoadSpec(const std::string& cmd, const std::string& pat
     std::cerr << "grainsweep " << cmd << ": cannot read " << path << "\n";
     return std::nullopt;
   }
-  auto spec = ParseSweepSpec(text);
+  auto spec = ParseSweepSpecText(text);
   if (!spec.ok()) {
     std::cerr << "grainsweep " << cmd << ": invalid sweep spec " << path << ":\n";
     for (const Problem& p : spec.problems) {

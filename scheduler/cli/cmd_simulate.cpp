@@ -44,7 +44,7 @@ int RunSimulate(const SimulateOptions& o) {
     std::cerr << "grainsweep simulate: " << text.status().message() << "\n";
     return 2;
   }
-  Validated<dem::JobParams> job = ParseJobSpec(*text);
+  Validated<dem::JobParams> job = ParseJobSpecText(*text);
   if (!job.ok()) {
     std::cerr << "grainsweep simulate: invalid job spec " << o.job_file << ":\n";
     for (const Problem& p : job.problems) {

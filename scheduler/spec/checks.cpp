@@ -30,6 +30,8 @@ std::size_t EditDistance(std::string_view a, std::string_view b) {
 std::string UnknownFieldReason(std::string_view key, std::span<const std::string_view> known) {
   std::string reason = "unknown field";
   for (std::string_view k : known) {
+    // Lengths apart by more than 2 are farther than 2 edits; a huge key costs nothing here.
+    if (key.size() > k.size() + 2 || k.size() > key.size() + 2) continue;
     if (EditDistance(key, k) <= 2)
       return reason.append(" (did you mean \"").append(k).append("\"?)");
   }
@@ -39,7 +41,7 @@ std::string UnknownFieldReason(std::string_view key, std::span<const std::string
 }
 
 std::string TypeOf(const json& v) {
-  if (v.is_string()) return "string " + v.dump();
+  if (v.is_string()) return "string " + Shown(v);
   return v.type_name();
 }
 
@@ -52,7 +54,13 @@ bool InRange(double v, const NumberRange& r) {
 }  // namespace
 
 std::string Member(const std::string& path, std::string_view key) {
-  return path.empty() ? std::string(key) : path + "." + std::string(key);
+  const bool plain = key.size() <= kMaxKeyShown && IsUtf8(key) &&
+                     std::none_of(key.begin(), key.end(), [](char ch) {
+                       const auto b = static_cast<unsigned char>(ch);
+                       return b < 0x20 || b == 0x7f || ch == '"' || ch == '\\';
+                     });
+  std::string shown = plain ? std::string(key) : Quote(key, kMaxKeyShown);
+  return path.empty() ? shown : path + "." + shown;
 }
 
 std::string Element(const std::string& path, std::size_t index) {
@@ -79,6 +87,112 @@ std::string DescribeRange(const NumberRange& r) {
     out = "finite";
   }
   return out;
+}
+
+bool IsUtf8(std::string_view s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const auto lead = static_cast<unsigned char>(s[i]);
+    std::size_t length = 0;
+    char32_t code = 0, min = 0;
+    if (lead < 0x80) {
+      ++i;
+      continue;
+    } else if ((lead & 0xE0) == 0xC0) {
+      length = 2, code = lead & 0x1Fu, min = 0x80;
+    } else if ((lead & 0xF0) == 0xE0) {
+      length = 3, code = lead & 0x0Fu, min = 0x800;
+    } else if ((lead & 0xF8) == 0xF0) {
+      length = 4, code = lead & 0x07u, min = 0x10000;
+    } else {
+      return false;
+    }
+    if (s.size() - i < length) return false;
+    for (std::size_t k = 1; k < length; ++k) {
+      const auto next = static_cast<unsigned char>(s[i + k]);
+      if ((next & 0xC0) != 0x80) return false;
+      code = (code << 6) | (next & 0x3Fu);
+    }
+    // Overlong forms, UTF-16 surrogates and code points past U+10FFFF are not UTF-8.
+    if (code < min || (code >= 0xD800 && code <= 0xDFFF) || code > 0x10FFFF) return false;
+    i += length;
+  }
+  return true;
+}
+
+std::string Cut(std::string s, std::size_t max_chars) {
+  std::size_t chars = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if ((static_cast<unsigned char>(s[i]) & 0xC0) == 0x80) continue;
+    if (++chars > max_chars) {
+      s.resize(i);
+      return s.append("…");
+    }
+  }
+  return s;
+}
+
+std::string Quote(std::string_view s, std::size_t max_chars) {
+  // Only the head is escaped: it holds more than max_chars characters whenever s is longer.
+  const std::size_t head = std::min(s.size(), 4 * max_chars + 4);
+  const std::string quoted =
+      json(std::string(s.substr(0, head))).dump(-1, ' ', false, json::error_handler_t::replace);
+  std::string body = quoted.substr(1, quoted.size() - 2);
+  const std::size_t full = body.size();
+  body = Cut(std::move(body), max_chars);
+  const bool cut = body.size() != full || head < s.size();
+  if (cut && body.ends_with("…")) body.resize(body.size() - std::string_view("…").size());
+  return "\"" + body + (cut ? "\"…" : "\"");
+}
+
+namespace {
+
+void Render(const json& v, int depth, std::size_t max_bytes, std::string& out) {
+  switch (v.type()) {
+    case json::value_t::string:
+      out += Quote(v.get_ref<const std::string&>(), max_bytes);
+      return;
+    case json::value_t::array:
+    case json::value_t::object: {
+      const bool array = v.is_array();
+      if (v.empty()) {
+        out += array ? "[]" : "{}";
+        return;
+      }
+      if (depth >= 2) {
+        out += array ? "[...]" : "{...}";
+        return;
+      }
+      out += array ? "[" : "{";
+      bool first = true;
+      for (auto it = v.begin(); it != v.end(); ++it) {
+        if (out.size() > max_bytes) break;
+        if (!first) out += ", ";
+        first = false;
+        if (!array) out.append(Quote(it.key(), max_bytes)).append(": ");
+        Render(it.value(), depth + 1, max_bytes, out);
+      }
+      out += array ? "]" : "}";
+      return;
+    }
+    case json::value_t::binary:
+      out += "<binary>";
+      return;
+    case json::value_t::discarded:
+      out += "<discarded>";
+      return;
+    default:  // numbers, booleans, null
+      out += v.dump();
+      return;
+  }
+}
+
+}  // namespace
+
+std::string Shown(const json& v, std::size_t max_chars) {
+  std::string out;
+  Render(v, 0, 4 * max_chars, out);
+  return Cut(std::move(out), max_chars);
 }
 
 void Checker::Add(std::string field, std::string reason) {

@@ -13,10 +13,29 @@
 
 namespace gs::spec_internal {
 
-std::string Member(const std::string& path, std::string_view key);  // "grid" + "mu"
-std::string Element(const std::string& path, std::size_t index);    // "grid.mu" + 0
-std::string FormatNumber(double v);                                 // shortest round trip
-std::string DescribeRange(const NumberRange& range);                // "in (0, 0.1]"
+// "grid" + "mu". A key that is long (over kMaxKeyShown characters), not UTF-8, or holds
+// control characters or quotes appears as Quote(key, kMaxKeyShown) instead.
+std::string Member(const std::string& path, std::string_view key);
+std::string Element(const std::string& path, std::size_t index);  // "grid.mu" + 0
+std::string FormatNumber(double v);                               // shortest round trip
+std::string DescribeRange(const NumberRange& range);              // "in (0, 0.1]"
+
+// User text inside a message must neither make the message huge nor make dumping it as JSON
+// throw (nlohmann refuses invalid UTF-8). These keep every field and reason valid UTF-8 and
+// short, whatever the document holds.
+inline constexpr std::size_t kMaxValueShown = 80;  // characters of a value in a reason
+inline constexpr std::size_t kMaxKeyShown = 40;    // characters of a key in a field path
+inline constexpr std::size_t kMaxFieldShown = 120;
+
+bool IsUtf8(std::string_view s);
+// s cut to at most max_chars characters (code points of valid UTF-8), with "…" when cut.
+std::string Cut(std::string s, std::size_t max_chars);
+// s as a JSON string literal: quoted, control characters escaped, invalid UTF-8 replaced by
+// U+FFFD, and cut after max_chars characters ("…" after the closing quote).
+std::string Quote(std::string_view s, std::size_t max_chars = kMaxValueShown);
+// A value for a message: JSON, containers nested more than two levels shown as [...] / {...},
+// at most max_chars characters. Never recurses deeper than that, never throws.
+std::string Shown(const nlohmann::json& v, std::size_t max_chars = kMaxValueShown);
 
 // Every Read* adds a problem (and returns nullopt) when the value is not what is asked for.
 class Checker {

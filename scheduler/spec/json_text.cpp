@@ -1,17 +1,55 @@
 #include "spec/json_text.h"
 
+#include <algorithm>
 #include <cstddef>
-#include <string_view>
+#include <string>
 #include <utility>
+
+#include "spec/checks.h"
 
 namespace gs::spec_internal {
 namespace {
 
 using nlohmann::json;
 
+constexpr std::size_t kMaxTokenShown = 40;
+
+std::string WithoutPrefix(std::string_view what) {
+  const std::size_t close = what.find("] ");
+  return std::string(close == std::string_view::npos ? what : what.substr(close + 2));
+}
+
+// The library's message quotes the token read so far ("last read: '...'"): raw input, as long
+// as the token and possibly not UTF-8. Only its end, where the error is, is kept, escaped.
+std::string SafeLibraryMessage(const json::exception& e) {
+  std::string message = WithoutPrefix(e.what());
+  constexpr std::string_view kLastRead = "; last read: '";
+  const std::size_t at = message.find(kLastRead);
+  if (at == std::string::npos) return IsUtf8(message) ? Cut(message, 400) : "syntax error";
+  // The token ends at the last "'; expected ..." (the library's), or at the closing quote.
+  const std::size_t from = at + kLastRead.size();
+  std::size_t end = message.rfind("'; expected");
+  if (end == std::string::npos || end < from)
+    end = message.ends_with('\'') ? message.size() - 1 : message.size();
+  std::string_view token = std::string_view(message).substr(from, end - from);
+  const std::string tail = message.substr(std::min(message.size(), end + 1));
+  std::string shown;
+  if (token.size() > kMaxTokenShown) {
+    // Back up to a character boundary so that the excerpt does not start mid-character.
+    std::size_t start = token.size() - kMaxTokenShown;
+    while (start > 0 && (static_cast<unsigned char>(token[start]) & 0xC0) == 0x80) --start;
+    token = token.substr(start);
+    shown = "…";
+  }
+  shown += Quote(token, kMaxTokenShown + 4);
+  std::string head = message.substr(0, at);
+  if (!IsUtf8(head)) head = "syntax error";  // never expected: the library writes ASCII
+  return head + "; last read: " + shown + (IsUtf8(tail) ? Cut(tail, 200) : "");
+}
+
 // Builds the document like nlohmann's own DOM parser, but records errors instead of throwing
-// (so that both parse_error and the out_of_range of an overflowing number carry a position)
-// and tracks the path of each value to name repeated keys.
+// (so that both parse_error and the out_of_range of an overflowing number carry a position),
+// refuses deep nesting, and tracks the path of each value to name repeated keys and errors.
 class Builder {
  public:
   explicit Builder(std::vector<Problem>& problems) : problems_(problems) {}
@@ -32,22 +70,28 @@ class Builder {
 
   bool key(json::string_t& k) {
     Frame& top = stack_.back();
-    top.key_path = top.path.empty() ? k : top.path + "." + k;
+    top.key_path = Member(top.path, k);
+    top.awaiting_value = true;
     if (top.node->contains(k)) {
-      problems_.push_back({top.key_path, "repeated key; give each field once"});
+      problems_.push_back(
+          {Cut(top.key_path, kMaxFieldShown), "repeated key; give each field once"});
     }
     top.slot = &(*top.node)[k];
     return true;
   }
 
   bool parse_error(std::size_t position, const std::string& token, const json::exception& e) {
-    std::string reason = "invalid JSON at byte " + std::to_string(position) + ": ";
+    std::string reason;
     if (e.id == 406) {
-      reason += "the number " + token + " does not fit in a double";
+      reason = "invalid JSON at byte " + std::to_string(position) + ": the number " +
+               Cut(token, kMaxTokenShown) + " does not fit in a double";
+    } else if (std::string_view(e.what()).find("ill-formed UTF-8") != std::string_view::npos) {
+      reason = "invalid UTF-8 at byte " + std::to_string(position) +
+               ": a string holds bytes that are not UTF-8 (the document must be UTF-8 text)";
     } else {
-      reason += WithoutPrefix(e.what());
+      reason = "invalid JSON at byte " + std::to_string(position) + ": " + SafeLibraryMessage(e);
     }
-    problems_.push_back({"", std::move(reason)});
+    problems_.push_back({Cut(CurrentPath(), kMaxFieldShown), std::move(reason)});
     return false;
   }
 
@@ -55,13 +99,17 @@ class Builder {
   struct Frame {
     json* node;
     std::string path;
-    std::string key_path;  // objects: the path of the current key
-    json* slot = nullptr;  // objects: where the current key's value goes
+    std::string key_path;         // objects: the path of the current key
+    json* slot = nullptr;         // objects: where the current key's value goes
+    bool awaiting_value = false;  // objects: a key was read, its value not yet
   };
 
-  static std::string WithoutPrefix(std::string_view what) {
-    const std::size_t close = what.find("] ");
-    return std::string(close == std::string_view::npos ? what : what.substr(close + 2));
+  // The path of the value being read (or of the object whose key is being read).
+  std::string CurrentPath() const {
+    if (stack_.empty()) return "";
+    const Frame& top = stack_.back();
+    if (top.node->is_array()) return Element(top.path, top.node->size());
+    return top.awaiting_value ? top.key_path : top.path;
   }
 
   // Where the next value goes, and its path.
@@ -72,11 +120,12 @@ class Builder {
     }
     Frame& top = stack_.back();
     if (top.node->is_array()) {
-      std::string path = top.path + "[" + std::to_string(top.node->size()) + "]";
+      std::string path = Element(top.path, top.node->size());
       top.node->push_back(std::move(value));
       return {&top.node->back(), std::move(path)};
     }
     *top.slot = std::move(value);
+    top.awaiting_value = false;
     return {top.slot, top.key_path};
   }
 
@@ -86,6 +135,12 @@ class Builder {
   }
 
   bool Open(json&& container) {
+    if (stack_.size() >= kMaxJsonDepth) {
+      problems_.push_back({Cut(CurrentPath(), kMaxFieldShown),
+                           "nesting deeper than " + std::to_string(kMaxJsonDepth) +
+                               " levels of arrays and objects (a spec has at most 4)"});
+      return false;
+    }
     auto [node, path] = Target(std::move(container));
     stack_.push_back({node, std::move(path), "", nullptr});
     return true;
@@ -103,14 +158,14 @@ class Builder {
 
 }  // namespace
 
-std::optional<json> ParseJsonText(const std::string& text, std::vector<Problem>& problems) {
+std::optional<json> ParseJsonText(std::string_view text, std::vector<Problem>& problems) {
   Builder builder(problems);
   bool ok = false;
   try {
     ok = json::sax_parse(text, &builder);
   } catch (const json::exception& e) {
     // The SAX interface reports errors through parse_error; this is for anything it does not.
-    problems.push_back({"", std::string("invalid JSON: ") + e.what()});
+    problems.push_back({"", "invalid JSON: " + SafeLibraryMessage(e)});
     return std::nullopt;
   }
   if (!ok) return std::nullopt;

@@ -89,7 +89,7 @@ void ReadProtocolField(Checker& c, const json& v, const std::string& path, const
       p.*f.job_flag = true;
     } else {
       c.Add(path, "must be a number " + spec_internal::DescribeRange(f.range) +
-                      " or \"job\" (the job's mu), got string " + v.dump());
+                      " or \"job\" (the job's mu), got string " + spec_internal::Shown(v));
     }
     return;
   }
@@ -262,6 +262,8 @@ void ReadName(Checker& c, const json& doc, SweepSpec& spec) {
   const auto name = c.ReadString(*v, "name");
   if (!name) return;
   if (name->empty()) return c.Add("name", "must not be empty");
+  // Text input is UTF-8 by then; a document built in code might not be, and could not be stored.
+  if (!spec_internal::IsUtf8(*name)) return c.Add("name", "must be UTF-8 text");
   if (CountCharacters(*name) > kMaxNameLength) {
     return c.Add("name", "must be at most " + std::to_string(kMaxNameLength) + " characters, got " +
                              std::to_string(CountCharacters(*name)));
@@ -272,8 +274,16 @@ void ReadName(Checker& c, const json& doc, SweepSpec& spec) {
   spec.name = *name;
 }
 
-void CheckGammaProducts(Checker& c, const AxisValues& ratios,
-                        const std::vector<double>& pressures) {
+void CheckGammaProducts(Checker& c, const AxisValues& ratios, const std::vector<double>& pressures,
+                        std::int64_t max_jobs) {
+  // A product beyond the job limit is a grid-size problem already; checking it would take
+  // ratios x pressures steps, which a short document can make huge.
+  std::int64_t pairs = 0;
+  if (__builtin_mul_overflow(static_cast<std::int64_t>(ratios.values.size()),
+                             static_cast<std::int64_t>(pressures.size()), &pairs) ||
+      pairs > max_jobs) {
+    return;
+  }
   std::string last_reported;
   for (std::size_t i = 0; i < ratios.values.size(); ++i) {
     for (double p : pressures) {
@@ -322,7 +332,7 @@ void ReadGrid(Checker& c, const json& doc, SweepSpec& spec, GridCounts& counts,
     c.Add("grid.gamma0_eff", "required (or gamma0_over_pressure instead)");
     counts.Add("gamma0", std::nullopt);
   }
-  if (by_ratio) CheckGammaProducts(c, ratios, spec.pressure_hat);
+  if (by_ratio) CheckGammaProducts(c, ratios, spec.pressure_hat, max_jobs);
 }
 
 // A list of integers, or (allow_single) one integer standing for a list of one.
@@ -372,7 +382,8 @@ void ReadFit(Checker& c, const json& doc, SweepSpec& spec) {
   if (fit == nullptr || !fit->contains("beta_range")) return;
   const json& range = fit->at("beta_range");
   if (!range.is_array() || range.size() != 2) {
-    return c.Add("fit.beta_range", "must be a list of two numbers [lo, hi], got " + range.dump());
+    return c.Add("fit.beta_range",
+                 "must be a list of two numbers [lo, hi], got " + spec_internal::Shown(range));
   }
   const auto lo = c.ReadNumber(range[0], "fit.beta_range[0]", spec_internal::kBeta);
   const auto hi = c.ReadNumber(range[1], "fit.beta_range[1]", spec_internal::kBeta);
@@ -408,6 +419,35 @@ void CheckGridSize(Checker& c, const GridCounts& counts, std::int64_t max_jobs) 
   }
 }
 
+void CapProblems(std::vector<Problem>& problems) {
+  if (problems.size() <= kMaxProblems) return;
+  const std::size_t more = problems.size() - kMaxProblems;
+  problems.resize(kMaxProblems);
+  problems.push_back({"", "and " + std::to_string(more) + " more problems not listed"});
+}
+
+// Text to a document to a value: text-level problems (syntax, UTF-8, depth, repeated keys,
+// overflowing numbers) come first; a document that parsed despite repeated keys is still
+// checked against the schema, so that one reply lists everything.
+template <class T, class FromDoc>
+Validated<T> FromText(std::string_view text, std::size_t max_bytes, const FromDoc& from_doc) {
+  Validated<T> out;
+  if (text.size() > max_bytes) {
+    out.problems.push_back({"", "the document is " + std::to_string(text.size()) +
+                                    " bytes, above the limit of " + std::to_string(max_bytes)});
+    return out;
+  }
+  std::vector<Problem> text_problems;
+  const auto doc = spec_internal::ParseJsonText(text, text_problems);
+  if (doc) {
+    out = from_doc(*doc);
+    if (!text_problems.empty()) out.value = {};
+  }
+  out.problems.insert(out.problems.begin(), text_problems.begin(), text_problems.end());
+  CapProblems(out.problems);
+  return out;
+}
+
 }  // namespace
 
 Validated<SweepSpec> ParseSweepSpec(const json& doc, const SpecLimits& limits) {
@@ -428,6 +468,7 @@ Validated<SweepSpec> ParseSweepSpec(const json& doc, const SpecLimits& limits) {
   ReadFit(c, doc, spec);
   CheckGridSize(c, counts, limits.max_jobs);
   out.problems = c.Take();
+  CapProblems(out.problems);
   if (!out.problems.empty()) return out;
   spec.prep = protocol.prep;
   spec.shear = protocol.shear;
@@ -438,21 +479,17 @@ Validated<SweepSpec> ParseSweepSpec(const json& doc, const SpecLimits& limits) {
   return out;
 }
 
+Validated<SweepSpec> ParseSweepSpecText(std::string_view text, const SpecLimits& limits) {
+  return FromText<SweepSpec>(text, limits.max_text_bytes,
+                             [&](const json& doc) { return ParseSweepSpec(doc, limits); });
+}
+
 Validated<SweepSpec> ParseSweepSpec(const std::string& text, const SpecLimits& limits) {
-  Validated<SweepSpec> out;
-  const auto doc = spec_internal::ParseJsonText(text, out.problems);
-  if (!doc) return out;
-  std::vector<Problem> text_problems = std::move(out.problems);
-  out = ParseSweepSpec(*doc, limits);
-  if (!text_problems.empty()) {
-    out.value = {};
-    out.problems.insert(out.problems.begin(), text_problems.begin(), text_problems.end());
-  }
-  return out;
+  return ParseSweepSpecText(text, limits);
 }
 
 Validated<SweepSpec> ParseSweepSpec(const char* text, const SpecLimits& limits) {
-  return ParseSweepSpec(std::string(text), limits);
+  return ParseSweepSpecText(text, limits);
 }
 
 // ---- job spec ----------------------------------------------------------------------------
@@ -475,6 +512,7 @@ Validated<dem::JobParams> ParseJobSpec(const json& doc) {
   const Protocol protocol =
       ReadProtocol(c, protocol_it == doc.end() ? nullptr : &*protocol_it, "protocol");
   out.problems = c.Take();
+  CapProblems(out.problems);
   if (!out.problems.empty()) return out;
   job.prep = protocol.prep;
   job.shear = protocol.shear;
@@ -484,21 +522,17 @@ Validated<dem::JobParams> ParseJobSpec(const json& doc) {
   return out;
 }
 
+Validated<dem::JobParams> ParseJobSpecText(std::string_view text) {
+  return FromText<dem::JobParams>(text, SpecLimits{}.max_text_bytes,
+                                  [](const json& doc) { return ParseJobSpec(doc); });
+}
+
 Validated<dem::JobParams> ParseJobSpec(const std::string& text) {
-  Validated<dem::JobParams> out;
-  const auto doc = spec_internal::ParseJsonText(text, out.problems);
-  if (!doc) return out;
-  std::vector<Problem> text_problems = std::move(out.problems);
-  out = ParseJobSpec(*doc);
-  if (!text_problems.empty()) {
-    out.value = {};
-    out.problems.insert(out.problems.begin(), text_problems.begin(), text_problems.end());
-  }
-  return out;
+  return ParseJobSpecText(text);
 }
 
 Validated<dem::JobParams> ParseJobSpec(const char* text) {
-  return ParseJobSpec(std::string(text));
+  return ParseJobSpecText(text);
 }
 
 // ---- expansion ---------------------------------------------------------------------------

@@ -33,10 +33,12 @@
 // "gamma0_eff", "omega_hat_over_2pi", "protocol": {...as above...}}, one value each.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "dem/protocol_params.h"
@@ -59,7 +61,12 @@ struct Validated {
 
 struct SpecLimits {
   std::int64_t max_jobs = 100'000;
+  std::size_t max_text_bytes = 16 << 20;  // a spec is a few hundred bytes; 1e5 values ~ 1 MB
 };
+
+// A document with more problems lists the first kMaxProblems and then one more, field "",
+// saying how many were left out.
+inline constexpr std::size_t kMaxProblems = 100;
 
 struct SweepSpec {
   std::string name;
@@ -78,18 +85,35 @@ struct SweepSpec {
   nlohmann::json source;                  // the spec as submitted
 };
 
-// text: the JSON document. Syntax errors, numbers that overflow a double (1e999), repeated
-// keys, unknown fields, wrong types, empty axes, repeated axis values, non-finite or
-// out-of-range values and a grid larger than limits.max_jobs are all reported as problems.
-// (A string literal is text: the const char* overloads keep it from becoming a JSON string.)
+// THE reader of sweep-spec text, for every path that takes one (CLI files, HTTP bodies).
+// Returns Validated<SweepSpec>: either ok() with the parsed, validated spec in .value, or the
+// problem list in .problems (and a default .value). Never throws; every Problem's field and
+// reason are valid UTF-8 of bounded length (user values are quoted cut to 80 characters), so
+// they can be printed or dumped as JSON as they are. Problems, each with its field path:
+//   - bad JSON: syntax errors, trailing text ("invalid JSON at byte N: ...");
+//   - invalid UTF-8 in a string or key ("invalid UTF-8 at byte N: ...");
+//   - nesting deeper than 64 arrays/objects (at the path where it starts);
+//   - a repeated key (at its path; JSON parsers usually keep one value silently);
+//   - a number that overflows a double, e.g. 1e999 (at its path, with the byte);
+//   - a text longer than limits.max_text_bytes;
+//   - schema problems: unknown fields, wrong types, empty axes, repeated axis values,
+//     non-finite or out-of-range values, a grid larger than limits.max_jobs.
+// At most kMaxProblems are listed (see there).
+Validated<SweepSpec> ParseSweepSpecText(std::string_view text, const SpecLimits& limits = {});
+// The same for a document already parsed (no text-level checks; values quoted in reasons are
+// cut short and never recursed into deeply, so any document is safe here too).
+Validated<SweepSpec> ParseSweepSpec(const nlohmann::json& doc, const SpecLimits& limits = {});
+// Shorthands for ParseSweepSpecText. (A string literal is text: the const char* overload
+// keeps it from becoming a JSON string.)
 Validated<SweepSpec> ParseSweepSpec(const std::string& text, const SpecLimits& limits = {});
 Validated<SweepSpec> ParseSweepSpec(const char* text, const SpecLimits& limits = {});
-Validated<SweepSpec> ParseSweepSpec(const nlohmann::json& doc, const SpecLimits& limits = {});
 
-// The flat job spec of `grainsweep simulate` (DESIGN.md §2), with the same checks.
-Validated<dem::JobParams> ParseJobSpec(const std::string& text);
-Validated<dem::JobParams> ParseJobSpec(const char* text);
+// The flat job spec of `grainsweep simulate` (DESIGN.md §2): the same text-level problems and
+// guarantees as ParseSweepSpecText (limit: SpecLimits{}.max_text_bytes), then its own schema.
+Validated<dem::JobParams> ParseJobSpecText(std::string_view text);
 Validated<dem::JobParams> ParseJobSpec(const nlohmann::json& doc);
+Validated<dem::JobParams> ParseJobSpec(const std::string& text);  // ParseJobSpecText
+Validated<dem::JobParams> ParseJobSpec(const char* text);         // ParseJobSpecText
 
 // The Cartesian product of the axes. Order, outermost first: N, seed, pressure_hat, mu,
 // omega_hat_over_2pi, gamma0 (so consecutive jobs share a prepared packing). "job" in
