@@ -147,10 +147,11 @@ std::string Quote(std::string_view s, std::size_t max_chars) {
 
 namespace {
 
-void Render(const json& v, int depth, std::size_t max_bytes, std::string& out) {
+void Render(const json& v, int depth, std::size_t max_chars, std::string& out) {
+  const std::size_t max_bytes = 4 * max_chars;
   switch (v.type()) {
     case json::value_t::string:
-      out += Quote(v.get_ref<const std::string&>(), max_bytes);
+      out += Quote(v.get_ref<const std::string&>(), max_chars);
       return;
     case json::value_t::array:
     case json::value_t::object: {
@@ -169,8 +170,8 @@ void Render(const json& v, int depth, std::size_t max_bytes, std::string& out) {
         if (out.size() > max_bytes) break;
         if (!first) out += ", ";
         first = false;
-        if (!array) out.append(Quote(it.key(), max_bytes)).append(": ");
-        Render(it.value(), depth + 1, max_bytes, out);
+        if (!array) out.append(Quote(it.key(), max_chars)).append(": ");
+        Render(it.value(), depth + 1, max_chars, out);
       }
       out += array ? "]" : "}";
       return;
@@ -190,8 +191,9 @@ void Render(const json& v, int depth, std::size_t max_bytes, std::string& out) {
 }  // namespace
 
 std::string Shown(const json& v, std::size_t max_chars) {
+  if (v.is_string()) return Quote(v.get_ref<const std::string&>(), max_chars);
   std::string out;
-  Render(v, 0, 4 * max_chars, out);
+  Render(v, 0, max_chars, out);
   return Cut(std::move(out), max_chars);
 }
 

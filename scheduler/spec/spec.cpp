@@ -450,7 +450,10 @@ Validated<T> FromText(std::string_view text, std::size_t max_bytes, const FromDo
 
 }  // namespace
 
-Validated<SweepSpec> ParseSweepSpec(const json& doc, const SpecLimits& limits) {
+namespace {
+
+// Uncapped: the public functions cap the problems once, text problems included.
+Validated<SweepSpec> ReadSweepSpec(const json& doc, const SpecLimits& limits) {
   Validated<SweepSpec> out;
   Checker c;
   if (c.ReadObject(doc, "", kSweepKeys) == nullptr) {
@@ -468,7 +471,6 @@ Validated<SweepSpec> ParseSweepSpec(const json& doc, const SpecLimits& limits) {
   ReadFit(c, doc, spec);
   CheckGridSize(c, counts, limits.max_jobs);
   out.problems = c.Take();
-  CapProblems(out.problems);
   if (!out.problems.empty()) return out;
   spec.prep = protocol.prep;
   spec.shear = protocol.shear;
@@ -479,9 +481,17 @@ Validated<SweepSpec> ParseSweepSpec(const json& doc, const SpecLimits& limits) {
   return out;
 }
 
+}  // namespace
+
+Validated<SweepSpec> ParseSweepSpec(const json& doc, const SpecLimits& limits) {
+  Validated<SweepSpec> out = ReadSweepSpec(doc, limits);
+  CapProblems(out.problems);
+  return out;
+}
+
 Validated<SweepSpec> ParseSweepSpecText(std::string_view text, const SpecLimits& limits) {
   return FromText<SweepSpec>(text, limits.max_text_bytes,
-                             [&](const json& doc) { return ParseSweepSpec(doc, limits); });
+                             [&](const json& doc) { return ReadSweepSpec(doc, limits); });
 }
 
 Validated<SweepSpec> ParseSweepSpec(const std::string& text, const SpecLimits& limits) {
@@ -494,7 +504,9 @@ Validated<SweepSpec> ParseSweepSpec(const char* text, const SpecLimits& limits) 
 
 // ---- job spec ----------------------------------------------------------------------------
 
-Validated<dem::JobParams> ParseJobSpec(const json& doc) {
+namespace {
+
+Validated<dem::JobParams> ReadJobSpec(const json& doc) {
   Validated<dem::JobParams> out;
   Checker c;
   if (c.ReadObject(doc, "", JobKeys()) == nullptr) {
@@ -512,7 +524,6 @@ Validated<dem::JobParams> ParseJobSpec(const json& doc) {
   const Protocol protocol =
       ReadProtocol(c, protocol_it == doc.end() ? nullptr : &*protocol_it, "protocol");
   out.problems = c.Take();
-  CapProblems(out.problems);
   if (!out.problems.empty()) return out;
   job.prep = protocol.prep;
   job.shear = protocol.shear;
@@ -522,9 +533,17 @@ Validated<dem::JobParams> ParseJobSpec(const json& doc) {
   return out;
 }
 
+}  // namespace
+
+Validated<dem::JobParams> ParseJobSpec(const json& doc) {
+  Validated<dem::JobParams> out = ReadJobSpec(doc);
+  CapProblems(out.problems);
+  return out;
+}
+
 Validated<dem::JobParams> ParseJobSpecText(std::string_view text) {
   return FromText<dem::JobParams>(text, SpecLimits{}.max_text_bytes,
-                                  [](const json& doc) { return ParseJobSpec(doc); });
+                                  [](const json& doc) { return ReadJobSpec(doc); });
 }
 
 Validated<dem::JobParams> ParseJobSpec(const std::string& text) {

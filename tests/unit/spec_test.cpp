@@ -526,6 +526,206 @@ TEST(JobSpec, JobToJsonWritesTheContractNames) {
   EXPECT_EQ(j.size(), 7u);
 }
 
+// ---- hostile text: any input gets problems, never a crash, an exception or a huge message --
+
+// Every problem can be printed and sent as JSON (nlohmann's dump throws on invalid UTF-8), and
+// none is much longer than the longest reason the parsers write themselves.
+void ExpectSafeProblems(const std::vector<Problem>& problems) {
+  ASSERT_FALSE(problems.empty());
+  EXPECT_LE(problems.size(), kMaxProblems + 1);
+  for (const Problem& p : problems) {
+    EXPECT_NO_THROW((void)json({{"field", p.field}, {"reason", p.reason}}).dump()) << p.reason;
+    EXPECT_LE(p.field.size(), 160u) << p.field;
+    EXPECT_LE(p.reason.size(), 600u) << p.reason;
+  }
+}
+
+// n arrays inside each other: "[[[...]]]".
+std::string Nested(std::size_t n) {
+  return std::string(n, '[') + std::string(n, ']');
+}
+
+// The good spec with "beta_range": [0.5, 2.0] replaced by `value` (text).
+std::string WithBetaRange(const std::string& value) {
+  return Replace(kGoodSpec, "[0.5, 2.0]", value);
+}
+
+TEST(HostileText, DeepNestingIsAProblemAtItsPathNotACrash) {
+  const auto parsed = ParseSweepSpecText(WithBetaRange(Nested(75'000)));
+  ExpectSafeProblems(parsed.problems);
+  ASSERT_EQ(parsed.problems.size(), 1u) << FormatProblems(parsed.problems);
+  EXPECT_TRUE(parsed.problems[0].field.starts_with("fit.beta_range[0][0]"))
+      << parsed.problems[0].field;
+  EXPECT_NE(parsed.problems[0].reason.find("deeper than 64"), std::string::npos)
+      << parsed.problems[0].reason;
+
+  const auto job = ParseJobSpecText(Replace(kGoodJob, "\"dt\": 0.05", "\"dt\": " + Nested(75'000)));
+  ExpectSafeProblems(job.problems);
+  ASSERT_EQ(job.problems.size(), 1u) << FormatProblems(job.problems);
+  EXPECT_TRUE(job.problems[0].field.starts_with("protocol.dt[0]")) << job.problems[0].field;
+}
+
+TEST(HostileText, NestingUpTo64LevelsIsParsedAndDeeperIsNot) {
+  // At fit.beta_range the document is already 2 deep.
+  const auto at_limit = ParseSweepSpecText(WithBetaRange("[" + Nested(61) + ", 1]"));
+  ASSERT_EQ(at_limit.problems.size(), 1u) << FormatProblems(at_limit.problems);
+  EXPECT_EQ(at_limit.problems[0].field, "fit.beta_range[0]") << "a schema problem, not depth";
+  const auto beyond = ParseSweepSpecText(WithBetaRange("[" + Nested(62) + ", 1]"));
+  ASSERT_EQ(beyond.problems.size(), 1u) << FormatProblems(beyond.problems);
+  EXPECT_NE(beyond.problems[0].reason.find("deeper than 64"), std::string::npos);
+}
+
+TEST(HostileText, ADeepDocumentBuiltInCodeIsShownShort) {
+  // Reasons used to dump the offending value whole, recursively: 75 000 levels overflowed the
+  // stack.
+  json deep = json::array();
+  json* inner = &deep;
+  for (int i = 0; i < 75'000; ++i) inner = &inner->emplace_back(json::array());
+  json doc = Good();
+  doc["fit"]["beta_range"] = std::move(deep);
+  const auto parsed = ParseSweepSpec(doc);
+  ExpectSafeProblems(parsed.problems);
+  ASSERT_EQ(parsed.problems.size(), 1u);
+  EXPECT_EQ(parsed.problems[0].field, "fit.beta_range");
+  EXPECT_NE(parsed.problems[0].reason.find("got [[[...]]]"), std::string::npos)
+      << parsed.problems[0].reason;
+}
+
+TEST(HostileText, InvalidUtf8InAValueIsNamedWithItsByte) {
+  const std::string name = Replace(kGoodSpec, "\"quick-mu1\"", "\"quick\xff\"");
+  const auto parsed = ParseSweepSpecText(name);
+  ExpectSafeProblems(parsed.problems);
+  ASSERT_EQ(parsed.problems.size(), 1u);
+  EXPECT_EQ(parsed.problems[0].field, "name");
+  EXPECT_NE(parsed.problems[0].reason.find("invalid UTF-8 at byte 16"), std::string::npos)
+      << parsed.problems[0].reason;
+
+  // A truncated two-byte sequence, inside a list.
+  const auto in_list =
+      ParseSweepSpecText(Replace(kGoodSpec, "\"mu\": [1.0]", "\"mu\": [1.0, \"\xc3(\"]"));
+  ExpectSafeProblems(in_list.problems);
+  ASSERT_EQ(in_list.problems.size(), 1u);
+  EXPECT_EQ(in_list.problems[0].field, "grid.mu[1]");
+  EXPECT_NE(in_list.problems[0].reason.find("invalid UTF-8"), std::string::npos);
+}
+
+TEST(HostileText, InvalidUtf8InAKeyIsNamedAtItsObject) {
+  const auto parsed =
+      ParseSweepSpecText(Replace(kGoodSpec, "\"mu\": [1.0]", "\"mu\": [1.0], \"\xed\xa0\x80\": 1"));
+  ExpectSafeProblems(parsed.problems);
+  ASSERT_EQ(parsed.problems.size(), 1u);
+  EXPECT_EQ(parsed.problems[0].field, "grid");
+  EXPECT_NE(parsed.problems[0].reason.find("invalid UTF-8"), std::string::npos)
+      << parsed.problems[0].reason;
+
+  const auto job = ParseJobSpecText("{\"N\": 512, \"\xfe\": 1}");
+  ExpectSafeProblems(job.problems);
+  EXPECT_NE(job.problems[0].reason.find("invalid UTF-8 at byte 13"), std::string::npos)
+      << job.problems[0].reason;
+}
+
+TEST(HostileText, InvalidUtf8InADocumentBuiltInCodeIsAProblem) {
+  json doc = Good();
+  doc["name"] = "bad\xff";
+  doc["grid"]["mu\xff"] = "x\xfe";
+  const auto parsed = ParseSweepSpec(doc);
+  ExpectSafeProblems(parsed.problems);
+  std::set<std::string> fields;
+  for (const Problem& p : parsed.problems) fields.insert(p.field);
+  EXPECT_TRUE(fields.contains("name")) << FormatProblems(parsed.problems);
+  EXPECT_TRUE(fields.contains("grid.\"mu\xEF\xBF\xBD\"")) << FormatProblems(parsed.problems);
+}
+
+TEST(HostileText, RepeatedKeysAreNamedAtTheirPath) {
+  const auto parsed =
+      ParseSweepSpecText(Replace(kGoodSpec, "\"num\": 11", "\"num\": 11, \"num\": 12"));
+  ASSERT_EQ(parsed.problems.size(), 1u) << FormatProblems(parsed.problems);
+  EXPECT_EQ(parsed.problems[0].field, "grid.gamma0_eff.logspace.num");
+  EXPECT_NE(parsed.problems[0].reason.find("repeated key"), std::string::npos);
+  EXPECT_TRUE(parsed.value.name.empty()) << "the last value must not win";
+
+  const auto job = ParseJobSpecText(Replace(kGoodJob, "\"seed\": 1", "\"seed\": 1, \"seed\": 2"));
+  ASSERT_EQ(job.problems.size(), 1u) << FormatProblems(job.problems);
+  EXPECT_EQ(job.problems[0].field, "seed");
+}
+
+TEST(HostileText, NumbersBeyondADoubleAreNamedWithTheirByte) {
+  for (const std::string& number :
+       std::vector<std::string>{"1e999", "-1e999", "1" + std::string(500, '0') + "e999"}) {
+    const auto parsed =
+        ParseSweepSpecText(Replace(kGoodSpec, "\"mu\": [1.0]", "\"mu\": [1.0, " + number + "]"));
+    ExpectSafeProblems(parsed.problems);
+    ASSERT_EQ(parsed.problems.size(), 1u) << FormatProblems(parsed.problems);
+    EXPECT_EQ(parsed.problems[0].field, "grid.mu[1]");
+    EXPECT_NE(parsed.problems[0].reason.find("does not fit in a double"), std::string::npos);
+    EXPECT_NE(parsed.problems[0].reason.find("at byte"), std::string::npos);
+    EXPECT_NE(parsed.problems[0].reason.find(number.substr(0, 5)), std::string::npos);
+  }
+}
+
+TEST(HostileText, LongValuesAndKeysAreCutInMessages) {
+  const std::string huge(100'000, 'x');
+  const auto value =
+      ParseSweepSpecText(Replace(kGoodSpec, "\"dt\": 0.05", "\"dt\": \"" + huge + "\""));
+  ExpectSafeProblems(value.problems);
+  ASSERT_EQ(value.problems.size(), 1u);
+  EXPECT_EQ(value.problems[0].field, "protocol.dt");
+  EXPECT_NE(value.problems[0].reason.find("xxxx\"…"), std::string::npos)
+      << value.problems[0].reason;
+
+  const auto key = ParseSweepSpecText(Replace(kGoodSpec, "\"dt\": 0.05", "\"" + huge + "\": 1"));
+  ExpectSafeProblems(key.problems);
+  ASSERT_EQ(key.problems.size(), 1u);
+  EXPECT_TRUE(key.problems[0].field.starts_with("protocol.\"xxxx")) << key.problems[0].field;
+
+  // A string cut in the middle of the document: the library quotes all of it as read so far.
+  const auto open_string = ParseSweepSpecText("{\"name\": \"" + huge + "\xff" + huge);
+  ExpectSafeProblems(open_string.problems);
+}
+
+TEST(HostileText, ControlCharactersInKeysAreEscapedInFieldPaths) {
+  const auto parsed = ParseSweepSpecText(Replace(kGoodSpec, "\"dt\": 0.05", "\"d\\u0000t\": 1"));
+  ASSERT_EQ(parsed.problems.size(), 1u);
+  EXPECT_EQ(parsed.problems[0].field, "protocol.\"d\\u0000t\"");
+}
+
+TEST(HostileText, ManyProblemsAreCapped) {
+  std::string list = "[\"a\"";
+  for (int i = 0; i < 999; ++i) list += ", \"a\"";
+  const auto parsed = ParseSweepSpecText(Replace(kGoodSpec, "[1.0]", list + "]"));
+  ExpectSafeProblems(parsed.problems);
+  ASSERT_EQ(parsed.problems.size(), kMaxProblems + 1);
+  EXPECT_EQ(parsed.problems.back().reason, "and 900 more problems not listed");
+}
+
+TEST(HostileText, TextAboveTheSizeLimitIsRefusedUnread) {
+  SpecLimits limits;
+  limits.max_text_bytes = 100;
+  const auto parsed = ParseSweepSpecText(kGoodSpec, limits);
+  ASSERT_EQ(parsed.problems.size(), 1u);
+  EXPECT_NE(parsed.problems[0].reason.find("above the limit of 100"), std::string::npos);
+  EXPECT_TRUE(ParseSweepSpecText(kGoodSpec).ok());
+}
+
+TEST(HostileText, OtherBadTextIsNamed) {
+  const std::vector<std::string> texts = {"",
+                                          "\xef\xbb\xbf",
+                                          "{",
+                                          "}",
+                                          "{\"name\": \"\\ud800\"}",
+                                          "{\"name\": \"a\x01\"}",
+                                          std::string("{\"name\": \"a\0b\"}", 14),
+                                          "nul",
+                                          "{\"name\"::}",
+                                          "[1e999, " + Nested(100)};
+  for (const std::string& text : texts) {
+    const auto parsed = ParseSweepSpecText(text);
+    ExpectSafeProblems(parsed.problems);
+    const auto job = ParseJobSpecText(text);
+    ExpectSafeProblems(job.problems);
+  }
+}
+
 // ---- keys --------------------------------------------------------------------------------
 
 std::string KeyOfJobText(const std::string& text) {
