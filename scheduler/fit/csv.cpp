@@ -1,10 +1,12 @@
 // ReadModuliCsv: the table of `grainsweep fit TABLE.csv`.
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstddef>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string_view>
@@ -44,6 +46,11 @@ const std::map<std::string, Column, std::less<>>& Columns() {
   return columns;
 }
 
+// A table of 1e5 jobs is ~20 MB; far larger files are not tables of moduli.
+constexpr std::uintmax_t kMaxTableBytes = std::uintmax_t{256} << 20;
+constexpr std::size_t kMaxShown = 40;  // characters of a cell or column name in a message
+constexpr std::size_t kMaxJobIdLength = 200;
+
 constexpr const char* kRequired[] = {"pressure_hat", "gamma0_eff", "storage_modulus",
                                      "loss_modulus"};
 
@@ -68,12 +75,55 @@ std::vector<std::string_view> Split(std::string_view line) {
   return cells;
 }
 
+// Table text for a message: control characters escaped, invalid UTF-8 replaced (U+FFFD), cut
+// to kMaxShown characters with "…". The text may be anything the file holds.
+std::string Printable(std::string_view s) {
+  const std::size_t head = std::min(s.size(), 4 * kMaxShown + 4);
+  const std::string quoted = nlohmann::json(std::string(s.substr(0, head)))
+                                 .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  std::string out = quoted.substr(1, quoted.size() - 2);
+  std::size_t chars = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if ((static_cast<unsigned char>(out[i]) & 0xC0) == 0x80) continue;
+    if (++chars > kMaxShown) {
+      out.resize(i);
+      return out.append("…");
+    }
+  }
+  return head < s.size() ? out.append("…") : out;
+}
+
+// UTF-8 without control characters: what a job id may hold (it is written into the fit's JSON,
+// whose dump refuses invalid UTF-8).
+bool IsPlainText(std::string_view s) {
+  const bool control = std::any_of(s.begin(), s.end(), [](char ch) {
+    const auto b = static_cast<unsigned char>(ch);
+    return b < 0x20 || b == 0x7f;
+  });
+  if (control) return false;
+  // Invalid UTF-8 becomes U+FFFD under `replace` and vanishes under `ignore`: the two dumps
+  // agree only on valid UTF-8.
+  using nlohmann::json;
+  const json j = std::string(s);
+  return j.dump(-1, ' ', false, json::error_handler_t::replace) ==
+         j.dump(-1, ' ', false, json::error_handler_t::ignore);
+}
+
+enum class ParseError { kNone, kNotANumber, kOutOfRange };
+
 template <class T>
-std::optional<T> Parse(std::string_view s) {
+std::optional<T> Parse(std::string_view s, ParseError* error = nullptr) {
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   T v{};
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || end != s.data() + s.size() || s.empty()) return std::nullopt;
+  if (ec != std::errc() || end != s.data() + s.size() || s.empty()) {
+    if (error != nullptr) {
+      const bool whole = end == s.data() + s.size() && !s.empty();
+      *error = ec == std::errc::result_out_of_range && whole ? ParseError::kOutOfRange
+                                                             : ParseError::kNotANumber;
+    }
+    return std::nullopt;
+  }
   return v;
 }
 
@@ -81,20 +131,20 @@ class Reader {
  public:
   Reader(std::string path, double rel) : path_(std::move(path)), rel_(rel) {}
 
-  dem::Status Header(std::string_view line, int number) {
+  dem::Status Header(std::string_view line, std::int64_t number) {
     line_ = number;
     if (line.starts_with("\xEF\xBB\xBF")) line.remove_prefix(3);  // a UTF-8 byte-order mark
     const std::vector<std::string_view> names = Split(line);
     for (std::size_t i = 0; i < names.size(); ++i) {
       const auto it = Columns().find(names[i]);
       if (it == Columns().end()) {
-        return Error(i, std::string(names[i]),
+        return Error(i, names[i],
                      "unknown column (known: pressure_hat, gamma0_eff, "
                      "storage_modulus, loss_modulus, mu, omega_hat_over_2pi, N, "
                      "storage_modulus_err, loss_modulus_err, seed, job_id)");
       }
       for (Column c : header_) {
-        if (c == it->second) return Error(i, std::string(names[i]), "column given twice");
+        if (c == it->second) return Error(i, names[i], "column given twice");
       }
       header_.push_back(it->second);
       names_.emplace_back(names[i]);
@@ -107,7 +157,7 @@ class Reader {
     return dem::Status::Ok();
   }
 
-  dem::Status Row(std::string_view line, int number) {
+  dem::Status Row(std::string_view line, std::int64_t number) {
     line_ = number;
     const std::vector<std::string_view> cells = Split(line);
     if (cells.size() != header_.size()) {
@@ -139,9 +189,9 @@ class Reader {
 
   std::string Where() const { return path_ + ": line " + std::to_string(line_); }
 
-  dem::Status Error(std::size_t column, const std::string& name, const std::string& what) const {
+  dem::Status Error(std::size_t column, std::string_view name, const std::string& what) const {
     return dem::Status::InvalidArgument(Where() + ", column " + std::to_string(column + 1) + " (" +
-                                        name + "): " + what);
+                                        Printable(name) + "): " + what);
   }
 
   // A missing error becomes the assumed relative error, recorded on the point.
@@ -152,12 +202,15 @@ class Reader {
   }
 
   dem::Status Number(std::size_t i, std::string_view cell, bool finite, double& out) const {
-    const std::optional<double> v = Parse<double>(cell);
+    ParseError error = ParseError::kNone;
+    const std::optional<double> v = Parse<double>(cell, &error);
     if (!v) {
       std::string what = "empty cell";
       if (!cell.empty()) {  // appended piecewise: GCC 12 misreports "'" + string as overlapping
         what = "'";
-        what.append(cell).append("' is not a number");
+        what.append(Printable(cell))
+            .append(error == ParseError::kOutOfRange ? "' is beyond the range of a double"
+                                                     : "' is not a number");
       }
       return Error(i, names_[i], what);
     }
@@ -197,6 +250,15 @@ class Reader {
         return dem::Status::Ok();
       }
       case Column::kJobId:
+        if (cell.size() > kMaxJobIdLength) {
+          return Error(i, names_[i],
+                       "longer than " + std::to_string(kMaxJobIdLength) + " bytes: '" +
+                           Printable(cell) + "'");
+        }
+        if (!IsPlainText(cell)) {
+          return Error(i, names_[i],
+                       "'" + Printable(cell) + "' is not UTF-8 text without control characters");
+        }
         p.job_id = std::string(cell);
         return dem::Status::Ok();
     }
@@ -205,7 +267,7 @@ class Reader {
 
   std::string path_;
   double rel_;
-  int line_ = 0;
+  std::int64_t line_ = 0;
   std::vector<Column> header_;
   std::vector<std::string> names_;
   std::vector<ModulusPoint> points_;
@@ -213,21 +275,20 @@ class Reader {
 
 }  // namespace
 
-dem::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
-                                                     double default_relative_error) {
+dem::Result<std::vector<ModulusPoint>> ReadModuliCsvText(std::string_view text,
+                                                         const std::string& name,
+                                                         double default_relative_error) {
   if (!(std::isfinite(default_relative_error) && default_relative_error > 0)) {
     return dem::Status::InvalidArgument("default relative error must be a positive number");
   }
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    return dem::Status::NotFound(path + ": no such file");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return dem::Status::IOError(path + ": cannot be opened");
-  Reader reader(path, default_relative_error);
-  std::string line;
+  Reader reader(name, default_relative_error);
   bool header = false;
-  for (int number = 1; std::getline(in, line); ++number) {
+  std::int64_t number = 0;
+  while (!text.empty()) {
+    const std::size_t end = text.find('\n');
+    const std::string_view line = text.substr(0, end);
+    text.remove_prefix(end == std::string_view::npos ? text.size() : end + 1);
+    ++number;
     const std::string_view body = Trim(line);
     if (body.empty() || body.front() == '#') continue;
     if (!header) {
@@ -237,8 +298,27 @@ dem::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
       DEM_RETURN_IF_ERROR(reader.Row(line, number));
     }
   }
-  if (in.bad()) return dem::Status::IOError(path + ": read error");
   return reader.Finish();
+}
+
+dem::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
+                                                     double default_relative_error) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return dem::Status::NotFound(path + ": no such file");
+  }
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec && size > kMaxTableBytes) {
+    return dem::Status::InvalidArgument(path + ": " + std::to_string(size) +
+                                        " bytes, above the limit of " +
+                                        std::to_string(kMaxTableBytes) + " for a table");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return dem::Status::IOError(path + ": cannot be opened");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) return dem::Status::IOError(path + ": read error");
+  return ReadModuliCsvText(text.view(), path, default_relative_error);
 }
 
 }  // namespace gs::fit

@@ -89,6 +89,7 @@
 #include <nlohmann/json.hpp>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "dem/status.h"
@@ -138,18 +139,26 @@ struct FitOptions {
 // Exponent objects also hold "curvature_error", "bootstrap_error", "terms" and "variants" (the
 // systematic windows); a value that cannot be determined is null. Also: "errors" (how point
 // errors were obtained: assumed_relative_error, amplitudes_with_assumed_error,
-// seed_averaged_amplitudes, max_seeds, min_relative_error, amplitudes_at_floor), "skipped_pressures" [{"pressure_hat","reason"}],
-// "pressures" (used), per-pressure lists under each derived quantity. A group with status
-// "cannot_fit" may still carry its plateaus and G'_res fit when only the exponents failed.
+// seed_averaged_amplitudes, max_seeds, min_relative_error, amplitudes_at_floor),
+// "skipped_pressures" [{"pressure_hat","reason"}], "pressures" (used), per-pressure lists under
+// each derived quantity. A group with status "cannot_fit" may still carry its plateaus and G'_res
+// fit when only the exponents failed.
 nlohmann::json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options);
 
 // CSV with a header line naming the columns (any order): pressure_hat, gamma0_eff,
 // storage_modulus, loss_modulus; optionally mu, omega_hat_over_2pi, N, storage_modulus_err,
 // loss_modulus_err, seed, job_id. Without an error column (or with an empty cell) the error is
 // default_relative_error * value and the point records that. Blank lines and lines starting with
-// '#' are skipped. Errors name the line and column.
+// '#' are skipped. Errors name the line and column; cells and names quoted in them are cut to
+// 40 characters and escaped (any bytes give a printable, valid UTF-8 message). Numbers beyond a
+// double (1e999) are errors; nan and inf are read and left for the fit to exclude. A job_id must
+// be UTF-8 without control characters, at most 200 bytes. Files above 256 MiB are refused.
 dem::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
                                                      double default_relative_error = 0.05);
+// The same for the table's text; `name` stands for the path in messages.
+dem::Result<std::vector<ModulusPoint>> ReadModuliCsvText(std::string_view text,
+                                                         const std::string& name,
+                                                         double default_relative_error = 0.05);
 
 // Human-readable, with the paper's values beside: beta' = 1.00 ± 0.03, beta'' = 1.05 ± 0.01,
 // G'_mu = 0.26 ± 0.01, a = 1.49 ± 0.12.
