@@ -32,6 +32,17 @@ if(GS_SANITIZE)
                                               -fno-sanitize-recover=undefined)
   target_link_options(gs_options INTERFACE -fsanitize=address,undefined)
 endif()
+# libFuzzer targets (tests/fuzz), in a build of their own: `cmake --preset fuzz` (clang-14).
+# Every library is instrumented for coverage and ASan+UBSan; only the targets link libFuzzer.
+option(GS_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
+if(GS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "GS_FUZZ needs clang (CC=clang-14 CXX=clang++-14, or --preset fuzz)")
+  endif()
+  target_compile_options(gs_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                                              -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(gs_options INTERFACE -fsanitize=address,undefined)
+endif()
 
 execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                 OUTPUT_VARIABLE GS_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
@@ -41,6 +52,19 @@ endif()
 
 add_subdirectory(engine)
 add_subdirectory(scheduler)
+
+if(GS_FUZZ)
+  # engine/src/bytes.h zeroes struct padding with GCC's __builtin_clear_padding, which clang
+  # (up to 18 at least) lacks. The fuzz targets never write a snapshot, so in this build alone
+  # the padding is left as it is.
+  include(CheckCXXSourceCompiles)
+  check_cxx_source_compiles("struct S { char c; int i; }; int main() { S s{}; __builtin_clear_padding(&s); }"
+                            GS_HAVE_CLEAR_PADDING)
+  if(NOT GS_HAVE_CLEAR_PADDING)
+    target_compile_options(dem_core PRIVATE "-D__builtin_clear_padding(p)=((void)(p))")
+  endif()
+  add_subdirectory(tests/fuzz)
+endif()
 
 if(GS_BUILD_TESTS)
   enable_testing()
