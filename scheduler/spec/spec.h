@@ -89,7 +89,8 @@ struct SweepSpec {
 // Returns Validated<SweepSpec>: either ok() with the parsed, validated spec in .value, or the
 // problem list in .problems (and a default .value). Never throws (short of std::bad_alloc);
 // every Problem's field and reason are valid UTF-8 of bounded length (user values are quoted
-// cut to 80 characters), so they can be printed or dumped as JSON as they are. Problems, each with its field path:
+// cut to 80 characters), so they can be printed or dumped as JSON as they are. The problems,
+// each with its field path:
 //   - bad JSON: syntax errors, trailing text ("invalid JSON at byte N: ...");
 //   - invalid UTF-8 in a string or key ("invalid UTF-8 at byte N: ...");
 //   - nesting deeper than 64 arrays/objects (at the path where it starts);
