@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "base/bytes.h"
 #include "base/rng.h"
+#include "state_image.h"
 
 namespace dem {
 namespace {
@@ -91,10 +93,6 @@ int IncrementsFor(int n, double l0, double phi_ini, double increment) {
     }
   }
   return best;
-}
-
-void PutJob(base::ByteWriter& w, const JobParams& job) {
-  w.Put(job);
 }
 
 }  // namespace
@@ -251,55 +249,146 @@ base::Status Preparation::Advance(std::int64_t max_steps, bool* done) {
   return base::Status::Ok();
 }
 
+// --- persistence (the preparation and shear images of dem/state_format.h) ----------------
+
 namespace {
-constexpr char kPrepMagic[8] = {'G', 'S', 'P', 'R', 'E', 'P', '0', '1'};
-constexpr char kShearMagic[8] = {'G', 'S', 'S', 'H', 'E', 'A', 'R', '1'};
+
+// A new field in one of these structs: write it below, read it back, describe it in
+// dem/state_format.h and bump kStateFormatVersion.
+static_assert(sizeof(PreparationParams) == 11 * 8);
+static_assert(sizeof(ShearParams) == 32);
+static_assert(sizeof(JobParams) == 168);
+static_assert(sizeof(ShearSample) == 14 * 8);
+static_assert(sizeof(ContactRecord) == 40);
+
+constexpr std::uint64_t kMaxSnapshots = 64;
+constexpr std::uint64_t kMaxSeries = std::uint64_t{1} << 40;
+
+void PutJob(base::ByteWriter& w, const JobParams& job) {
+  w.PutI32(job.N);
+  w.PutU64(job.seed);
+  for (double v : {job.mu, job.pressure_hat, job.gamma0_eff, job.omega_hat_over_2pi}) w.PutF64(v);
+  const PreparationParams& p = job.prep;
+  w.PutF64(p.phi_ini);
+  w.PutF64(p.growth_increment);
+  w.PutF64(p.growth_vn_tol);
+  w.PutI64(p.growth_relax_cap);
+  w.PutF64(p.compress_vn_rel_tol);
+  w.PutI64(p.compress_window);
+  w.PutF64(p.compress_wall_speed_tol);
+  w.PutI64(p.compress_step_cap);
+  w.PutF64(p.mu_growth);
+  w.PutF64(p.mu_compression);
+  w.PutF64(p.dt);
+  const ShearParams& s = job.shear;
+  w.PutI32(s.cycles_discard);
+  w.PutI32(s.cycles_average);
+  w.PutI32(s.samples_per_cycle);
+  w.PutF64(s.dt);
+  w.PutI32(s.angular_bins);
+  w.PutI32(s.snapshots);
+}
+
+void GetJob(base::ByteReader& r, JobParams* job) {
+  r.GetI32(&job->N);
+  r.GetU64(&job->seed);
+  for (double* v : {&job->mu, &job->pressure_hat, &job->gamma0_eff, &job->omega_hat_over_2pi}) {
+    r.GetF64(v);
+  }
+  PreparationParams& p = job->prep;
+  r.GetF64(&p.phi_ini);
+  r.GetF64(&p.growth_increment);
+  r.GetF64(&p.growth_vn_tol);
+  r.GetI64(&p.growth_relax_cap);
+  r.GetF64(&p.compress_vn_rel_tol);
+  r.GetI64(&p.compress_window);
+  r.GetF64(&p.compress_wall_speed_tol);
+  r.GetI64(&p.compress_step_cap);
+  r.GetF64(&p.mu_growth);
+  r.GetF64(&p.mu_compression);
+  r.GetF64(&p.dt);
+  ShearParams& s = job->shear;
+  r.GetI32(&s.cycles_discard);
+  r.GetI32(&s.cycles_average);
+  r.GetI32(&s.samples_per_cycle);
+  r.GetF64(&s.dt);
+  r.GetI32(&s.angular_bins);
+  r.GetI32(&s.snapshots);
+  if (r.ok() && (job->N < 4 || job->N % 4 != 0)) {
+    r.Fail("N = " + std::to_string(job->N) + " is not a multiple of 4 >= 4");
+  }
+}
+
+// The world of a stage: section WRLD holds a whole world image.
+void PutWorld(base::ByteWriter& w, const World& world) {
+  w.PutBytes(world.Save());
+}
+void GetWorld(base::ByteReader& r, const JobParams& job, World* world) {
+  std::string_view image;
+  r.GetBytes(r.remaining(), &image);
+  auto loaded = World::Load(image);
+  if (!loaded.ok()) {
+    r.Fail(loaded.status().message());
+    return;
+  }
+  if (loaded->size() != job.N) {
+    r.Fail("the world has " + std::to_string(loaded->size()) +
+           " grains, the job N = " + std::to_string(job.N));
+    return;
+  }
+  *world = std::move(*loaded);
+}
+
 }  // namespace
 
 std::string Preparation::Save() const {
-  base::ByteWriter w;
-  w.Put(kPrepMagic);
-  PutJob(w, job_);
-  w.Put(stage_);
-  w.Put(l0_);
-  w.Put(increments_total_);
-  w.Put(increments_done_);
-  w.Put(relax_steps_);
-  w.Put(growth_steps_);
-  w.Put(compression_steps_);
-  w.Put(window_steps_);
-  w.Put(last_window_vn_);
-  w.Put(static_cast<std::uint8_t>(radii_set_));
-  w.PutString(world_.Save());
-  return std::move(w.buffer());
+  // A new member of Preparation: write it below, read it back, describe it in
+  // dem/state_format.h and bump kStateFormatVersion.
+  static_assert(sizeof(Preparation) == 248);
+  state::ImageWriter image(state::Kind::kPreparation);
+  image.Section("JOB_", [&](base::ByteWriter& w) { PutJob(w, job_); });
+  image.Section("PREP", [&](base::ByteWriter& w) {
+    w.PutU8(static_cast<std::uint8_t>(stage_));
+    w.PutF64(l0_);
+    w.PutI32(increments_total_);
+    w.PutI32(increments_done_);
+    w.PutI64(relax_steps_);
+    w.PutI64(growth_steps_);
+    w.PutI64(compression_steps_);
+    w.PutI64(window_steps_);
+    w.PutF64(last_window_vn_);
+    w.PutBool(radii_set_);
+  });
+  image.Section("WRLD", [&](base::ByteWriter& w) { PutWorld(w, world_); });
+  return std::move(image).Finish();
 }
 
 base::Result<Preparation> Preparation::Load(std::string_view bytes) {
-  base::ByteReader r(bytes);
-  char magic[8];
-  if (!r.Get(&magic) || std::memcmp(magic, kPrepMagic, 8) != 0) {
-    return base::Status::Corruption("not a preparation state (bad magic)");
-  }
+  auto image = state::ImageReader::Open(bytes, state::Kind::kPreparation);
+  if (!image.ok()) return image.status();
   Preparation p;
-  r.Get(&p.job_);
-  r.Get(&p.stage_);
-  r.Get(&p.l0_);
-  r.Get(&p.increments_total_);
-  r.Get(&p.increments_done_);
-  r.Get(&p.relax_steps_);
-  r.Get(&p.growth_steps_);
-  r.Get(&p.compression_steps_);
-  r.Get(&p.window_steps_);
-  r.Get(&p.last_window_vn_);
-  std::uint8_t radii_set = 0;
-  r.Get(&radii_set);
-  p.radii_set_ = radii_set != 0;
-  std::string world;
-  r.GetString(&world);
-  if (!r.ok() || !r.at_end()) return base::Status::Corruption("preparation state truncated");
-  auto wl = World::Load(world);
-  if (!wl.ok()) return wl.status();
-  p.world_ = std::move(*wl);
+  image->Section("JOB_", [&](base::ByteReader& r) { GetJob(r, &p.job_); });
+  image->Section("PREP", [&](base::ByteReader& r) {
+    std::uint8_t stage = 0;
+    if (r.GetU8(&stage) && stage > 2) r.Fail("stage " + std::to_string(stage) + " is not 0, 1, 2");
+    p.stage_ = static_cast<Stage>(stage);
+    r.GetF64(&p.l0_);
+    r.GetI32(&p.increments_total_);
+    r.GetI32(&p.increments_done_);
+    r.GetI64(&p.relax_steps_);
+    r.GetI64(&p.growth_steps_);
+    r.GetI64(&p.compression_steps_);
+    r.GetI64(&p.window_steps_);
+    r.GetF64(&p.last_window_vn_);
+    r.GetBool(&p.radii_set_);
+    if (r.ok() && !(std::isfinite(p.l0_) && p.l0_ > 0 && std::isfinite(p.last_window_vn_) &&
+                    p.increments_done_ >= 0 && p.increments_done_ <= p.increments_total_ &&
+                    p.relax_steps_ >= 0 && p.window_steps_ >= 0)) {
+      r.Fail("box length, increments or step counts out of range");
+    }
+  });
+  image->Section("WRLD", [&](base::ByteReader& r) { GetWorld(r, p.job_, &p.world_); });
+  GS_RETURN_IF_ERROR(image->Finish());
   return p;
 }
 
@@ -513,68 +602,129 @@ ShearResult Shear::Measurements() const {
 }
 
 std::string Shear::Save() const {
-  base::ByteWriter w;
-  w.Put(kShearMagic);
-  PutJob(w, job_);
-  w.Put(l0_);
-  w.Put(steps_per_cycle_);
-  w.Put(stride_);
-  w.Put(start_step_);
-  w.Put(done_);
-  w.PutVector(samples_);
-  for (const auto& z : zeta_sum_) w.PutVector(z);
-  for (const auto& b : bc_) w.PutVector(b);
-  w.Put(angular_count_);
-  w.Put<std::uint64_t>(snapshots_.size());
-  for (const SnapshotFrame& f : snapshots_) {
-    w.Put(f.phase);
-    w.PutVector(f.x);
-    w.PutVector(f.y);
-    w.PutVector(f.diameter);
-    w.PutVector(f.contacts);
-  }
-  w.PutString(world_.Save());
-  return std::move(w.buffer());
+  // A new member of Shear or SnapshotFrame: write it below, read it back, describe it in
+  // dem/state_format.h and bump kStateFormatVersion.
+  static_assert(sizeof(Shear) == 456);
+  static_assert(sizeof(SnapshotFrame) == 8 + 4 * 24);
+  state::ImageWriter image(state::Kind::kShear);
+  image.Section("JOB_", [&](base::ByteWriter& w) { PutJob(w, job_); });
+  image.Section("SHR_", [&](base::ByteWriter& w) {
+    w.PutF64(l0_);
+    w.PutI32(steps_per_cycle_);
+    w.PutI32(stride_);
+    w.PutI64(start_step_);
+    w.PutI64(done_);
+    w.PutI32(angular_count_[0]);
+    w.PutI32(angular_count_[1]);
+  });
+  image.Section("SMPL", [&](base::ByteWriter& w) {
+    w.PutU64(samples_.size());
+    for (const ShearSample& q : samples_) {
+      for (double v :
+           {q.t, q.gamma, q.sigma_xy, q.sigma_xx, q.sigma_yy, q.coupled_stress, q.ly, q.phi, q.z,
+            q.vn, q.pw_top, q.pw_bottom, q.wall_shear_top, q.wall_shear_bottom}) {
+        w.PutF64(v);
+      }
+    }
+  });
+  image.Section("ANGL", [&](base::ByteWriter& w) {
+    for (const auto& z : zeta_sum_) w.PutVector(z);
+    for (const auto& b : bc_) w.PutVector(b);
+  });
+  image.Section("SNAP", [&](base::ByteWriter& w) {
+    w.PutU64(snapshots_.size());
+    for (const SnapshotFrame& f : snapshots_) {
+      w.PutF64(f.phase);
+      w.PutVector(f.x);
+      w.PutVector(f.y);
+      w.PutVector(f.diameter);
+      w.PutU64(f.contacts.size());
+      for (const ContactRecord& c : f.contacts) {
+        w.PutU32(c.i);
+        w.PutU32(c.j);
+        for (double v : {c.nx, c.ny, c.f_n, c.f_t}) w.PutF64(v);
+      }
+    }
+  });
+  image.Section("WRLD", [&](base::ByteWriter& w) { PutWorld(w, world_); });
+  return std::move(image).Finish();
 }
 
 base::Result<Shear> Shear::Load(std::string_view bytes) {
-  base::ByteReader r(bytes);
-  char magic[8];
-  if (!r.Get(&magic) || std::memcmp(magic, kShearMagic, 8) != 0) {
-    return base::Status::Corruption("not a shear state (bad magic)");
-  }
+  auto image = state::ImageReader::Open(bytes, state::Kind::kShear);
+  if (!image.ok()) return image.status();
   Shear s;
-  r.Get(&s.job_);
-  r.Get(&s.l0_);
-  r.Get(&s.steps_per_cycle_);
-  r.Get(&s.stride_);
-  r.Get(&s.start_step_);
-  r.Get(&s.done_);
-  r.GetVector(&s.samples_);
-  for (auto& z : s.zeta_sum_) r.GetVector(&z);
-  for (auto& b : s.bc_) r.GetVector(&b);
-  r.Get(&s.angular_count_);
-  std::uint64_t nsnap = 0;
-  if (r.Get(&nsnap) && nsnap <= 64) {
-    s.snapshots_.resize(nsnap);
-    for (SnapshotFrame& f : s.snapshots_) {
-      r.Get(&f.phase);
-      r.GetVector(&f.x);
-      r.GetVector(&f.y);
-      r.GetVector(&f.diameter);
-      r.GetVector(&f.contacts);
+  image->Section("JOB_", [&](base::ByteReader& r) {
+    GetJob(r, &s.job_);
+    const ShearParams& sp = s.job_.shear;
+    if (r.ok() && (sp.samples_per_cycle < 8 || sp.samples_per_cycle % 4 != 0 ||
+                   sp.angular_bins < 0 || sp.cycles_discard < 0 || sp.cycles_average < 0 ||
+                   static_cast<std::int64_t>(sp.cycles_discard) + sp.cycles_average >
+                       std::numeric_limits<int>::max())) {
+      r.Fail("shear settings out of range (samples_per_cycle, angular_bins or cycle counts)");
     }
-  } else {
-    return base::Status::Corruption("shear state: bad snapshot count");
-  }
-  std::string world;
-  r.GetString(&world);
-  if (!r.ok() || !r.at_end()) return base::Status::Corruption("shear state truncated");
-  if (s.steps_per_cycle_ <= 0 || s.stride_ <= 0)
-    return base::Status::Corruption("shear state: bad cycle");
-  auto wl = World::Load(world);
-  if (!wl.ok()) return wl.status();
-  s.world_ = std::move(*wl);
+  });
+  image->Section("SHR_", [&](base::ByteReader& r) {
+    r.GetF64(&s.l0_);
+    r.GetI32(&s.steps_per_cycle_);
+    r.GetI32(&s.stride_);
+    r.GetI64(&s.start_step_);
+    r.GetI64(&s.done_);
+    r.GetI32(&s.angular_count_[0]);
+    r.GetI32(&s.angular_count_[1]);
+    if (!r.ok()) return;
+    if (s.steps_per_cycle_ <= 0 || s.stride_ <= 0 ||
+        s.steps_per_cycle_ !=
+            static_cast<std::int64_t>(s.stride_) * s.job_.shear.samples_per_cycle) {
+      r.Fail("steps_per_cycle " + std::to_string(s.steps_per_cycle_) + " is not stride " +
+             std::to_string(s.stride_) + " x samples_per_cycle");
+    } else if (!(std::isfinite(s.l0_) && s.l0_ > 0) || s.done_ < 0 || s.done_ > s.steps_total() ||
+               s.angular_count_[0] < 0 || s.angular_count_[1] < 0) {
+      r.Fail("box length, steps done or angular counts out of range");
+    }
+  });
+  image->Section("SMPL", [&](base::ByteReader& r) {
+    std::uint64_t count = 0;
+    if (!r.GetCount(&count, kMaxSeries, sizeof(ShearSample), "samples")) return;
+    s.samples_.resize(count);
+    for (ShearSample& q : s.samples_) {
+      for (double* v :
+           {&q.t, &q.gamma, &q.sigma_xy, &q.sigma_xx, &q.sigma_yy, &q.coupled_stress, &q.ly, &q.phi,
+            &q.z, &q.vn, &q.pw_top, &q.pw_bottom, &q.wall_shear_top, &q.wall_shear_bottom}) {
+        r.GetF64(v);
+      }
+    }
+  });
+  image->Section("ANGL", [&](base::ByteReader& r) {
+    const auto bins = static_cast<std::uint64_t>(s.job_.shear.angular_bins);
+    for (auto& z : s.zeta_sum_) {
+      if (r.GetVector(&z, bins, "angular bins") && z.size() != bins) {
+        r.Fail(std::to_string(z.size()) + " angular sums for " + std::to_string(bins) + " bins");
+      }
+    }
+    for (auto& b : s.bc_) r.GetVector(&b, kMaxSeries, "angular fits");
+  });
+  image->Section("SNAP", [&](base::ByteReader& r) {
+    std::uint64_t count = 0;
+    if (!r.GetCount(&count, kMaxSnapshots, 8 + 4 * 8, "snapshots")) return;
+    s.snapshots_.resize(count);
+    for (SnapshotFrame& f : s.snapshots_) {
+      r.GetF64(&f.phase);
+      r.GetVector(&f.x, kMaxSeries, "snapshot x");
+      r.GetVector(&f.y, kMaxSeries, "snapshot y");
+      r.GetVector(&f.diameter, kMaxSeries, "snapshot diameters");
+      std::uint64_t contacts = 0;
+      if (!r.GetCount(&contacts, kMaxSeries, sizeof(ContactRecord), "snapshot contacts")) return;
+      f.contacts.resize(contacts);
+      for (ContactRecord& c : f.contacts) {
+        r.GetU32(&c.i);
+        r.GetU32(&c.j);
+        for (double* v : {&c.nx, &c.ny, &c.f_n, &c.f_t}) r.GetF64(v);
+      }
+    }
+  });
+  image->Section("WRLD", [&](base::ByteReader& r) { GetWorld(r, s.job_, &s.world_); });
+  GS_RETURN_IF_ERROR(image->Finish());
   return s;
 }
 

@@ -3,13 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 #include <numbers>
 #include <utility>
 
 #include "base/bytes.h"
-#include "base/crc32.h"
 #include "contact_law.h"
 #include "neighbor_list.h"
+#include "state_image.h"
 
 namespace dem {
 namespace {
@@ -494,6 +495,41 @@ Observables World::Impl::Finish(const Accum& acc) const {
   return o;
 }
 
+namespace {
+
+// What Create and Load both require of the parameters.
+base::Status CheckParams(const WorldParams& params) {
+  const ContactParams& c = params.contact;
+  auto finite_nonneg = [](double v) { return std::isfinite(v) && v >= 0; };
+  auto finite_pos = [](double v) { return std::isfinite(v) && v > 0; };
+  if (!finite_pos(c.kn)) return base::Status::InvalidArgument("contact.kn must be > 0");
+  if (!finite_nonneg(c.eta_n) || !finite_nonneg(c.eta_t) || !finite_nonneg(c.mu)) {
+    return base::Status::InvalidArgument("contact: eta_n, eta_t and mu must be finite and >= 0");
+  }
+  if (!std::isfinite(c.kt) || (c.mu > 0 && !(c.kt > 0)))
+    return base::Status::InvalidArgument("contact.kt must be finite, and > 0 when mu > 0");
+  if (!finite_pos(params.dt)) return base::Status::InvalidArgument("dt must be > 0");
+  if (!finite_pos(params.skin)) return base::Status::InvalidArgument("skin must be > 0");
+  if (!std::isfinite(params.lx) || !std::isfinite(params.ly))
+    return base::Status::InvalidArgument("lx and ly must be finite");
+  if (params.periodic_x && !(params.lx > 0)) return base::Status::InvalidArgument("lx must be > 0");
+  if (params.periodic_y && !(params.ly > 0)) return base::Status::InvalidArgument("ly must be > 0");
+  if (!finite_pos(params.wall_diameter) || !std::isfinite(params.wall_mass) ||
+      !finite_nonneg(params.wall_damping) || !std::isfinite(params.pressure)) {
+    return base::Status::InvalidArgument(
+        "wall_diameter must be > 0, wall_damping >= 0, wall_mass and pressure finite");
+  }
+  if (params.walls != WallMode::kNone) {
+    if (params.periodic_y) return base::Status::InvalidArgument("walls need a non-periodic y");
+    if (!params.periodic_x) return base::Status::InvalidArgument("walls need a periodic x");
+    if (params.wall_disks < 1) return base::Status::InvalidArgument("wall_disks must be >= 1");
+    if (!(params.wall_mass > 0)) return base::Status::InvalidArgument("wall_mass must be > 0");
+  }
+  return base::Status::Ok();
+}
+
+}  // namespace
+
 // ---------------------------------------------------------------------------------------------
 
 World::World() : impl_(std::make_unique<Impl>()) {}
@@ -508,28 +544,9 @@ World::~World() = default;
 
 base::Result<World> World::Create(const WorldParams& params, std::span<const Particle> particles,
                                   double wall_y_bottom, double wall_y_top) {
-  const ContactParams& c = params.contact;
-  auto finite_nonneg = [](double v) { return std::isfinite(v) && v >= 0; };
-  if (!(std::isfinite(c.kn) && c.kn > 0))
-    return base::Status::InvalidArgument("contact.kn must be > 0");
-  if (!finite_nonneg(c.eta_n) || !finite_nonneg(c.eta_t) || !finite_nonneg(c.mu)) {
-    return base::Status::InvalidArgument("contact: eta_n, eta_t and mu must be finite and >= 0");
-  }
-  if (c.mu > 0 && !(c.kt > 0))
-    return base::Status::InvalidArgument("contact.kt must be > 0 when mu > 0");
-  if (!(std::isfinite(params.dt) && params.dt > 0))
-    return base::Status::InvalidArgument("dt must be > 0");
-  if (!(params.skin > 0)) return base::Status::InvalidArgument("skin must be > 0");
-  if (params.periodic_x && !(params.lx > 0)) return base::Status::InvalidArgument("lx must be > 0");
-  if (params.periodic_y && !(params.ly > 0)) return base::Status::InvalidArgument("ly must be > 0");
-  if (params.walls != WallMode::kNone) {
-    if (params.periodic_y) return base::Status::InvalidArgument("walls need a non-periodic y");
-    if (!params.periodic_x) return base::Status::InvalidArgument("walls need a periodic x");
-    if (params.wall_disks < 1) return base::Status::InvalidArgument("wall_disks must be >= 1");
-    if (!(params.wall_mass > 0)) return base::Status::InvalidArgument("wall_mass must be > 0");
-    if (!(wall_y_top > wall_y_bottom))
-      return base::Status::InvalidArgument("wall_y_top <= wall_y_bottom");
-  }
+  GS_RETURN_IF_ERROR(CheckParams(params));
+  if (params.walls != WallMode::kNone && !(wall_y_top > wall_y_bottom))
+    return base::Status::InvalidArgument("wall_y_top <= wall_y_bottom");
   if (particles.empty()) return base::Status::InvalidArgument("no particles");
   World w;
   Impl& m = *w.impl_;
@@ -659,20 +676,58 @@ std::vector<ContactRecord> World::Contacts() const {
   return out;
 }
 
+std::vector<SpringRecord> World::Springs() const {
+  const Impl& m = *impl_;
+  std::vector<SpringRecord> out;
+  for (std::size_t k = 0; k < m.pairs.size(); ++k) {
+    if (m.pairs.delta_t[k] == 0.0) continue;
+    const std::uint32_t a = m.id[m.pairs.i[k]], b = m.id[m.pairs.j[k]];
+    out.push_back({std::min(a, b), std::max(a, b), m.pairs.delta_t[k]});
+  }
+  const auto n_grains = static_cast<std::uint32_t>(m.n());
+  for (int s = 0; s < 2; ++s) {
+    for (std::size_t c = 0; c < m.wall_cand[s].size(); ++c) {
+      for (int q = 0; q < kWallSlots; ++q) {
+        const std::size_t k = c * kWallSlots + q;
+        if (m.wall_disk[s][k] == kNoDisk || m.wall_hist[s][k] == 0.0) continue;
+        out.push_back(
+            {m.id[m.wall_cand[s][c]],
+             n_grains + static_cast<std::uint32_t>(s * m.p.wall_disks) + m.wall_disk[s][k],
+             m.wall_hist[s][k]});
+      }
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const SpringRecord& a, const SpringRecord& b) {
+    return a.i != b.i ? a.i < b.i : a.j < b.j;
+  });
+  return out;
+}
+
 base::Status World::CheckHealth(double max_speed) const {
   const Impl& m = *impl_;
   const double max2 = max_speed * max_speed;
   for (int k = 0; k < m.n(); ++k) {
-    const double v2 = m.body[k].vx * m.body[k].vx + m.body[k].vy * m.body[k].vy;
-    if (!std::isfinite(m.body[k].x) || !std::isfinite(m.body[k].y) || !std::isfinite(v2) ||
-        !std::isfinite(m.body[k].om)) {
-      return base::Status::Internal("particle " + std::to_string(m.id[k]) +
-                                    " has a non-finite state at step " + std::to_string(m.step));
+    const Impl::Body& b = m.body[k];
+    const double v2 = b.vx * b.vx + b.vy * b.vy;
+    auto who = [&] { return "particle " + std::to_string(m.id[k]); };
+    if (!std::isfinite(b.x) || !std::isfinite(b.y) || !std::isfinite(v2) || !std::isfinite(b.om)) {
+      return base::Status::Internal(who() + " has a non-finite state at step " +
+                                    std::to_string(m.step));
     }
     if (v2 > max2) {
-      return base::Status::Internal(
-          "particle " + std::to_string(m.id[k]) + " moves at " + std::to_string(std::sqrt(v2)) +
-          " > " + std::to_string(max_speed) + " (blow-up) at step " + std::to_string(m.step));
+      return base::Status::Internal(who() + " moves at " + std::to_string(std::sqrt(v2)) + " > " +
+                                    std::to_string(max_speed) + " (blow-up) at step " +
+                                    std::to_string(m.step));
+    }
+    // The rim speed |omega| r enters a contact's slip velocity c_t exactly as v does, so it gets
+    // the same bound. It catches the collective spin mode of crystalline clusters at too large
+    // a dt (DESIGN.md, integrator), which grows while the centres barely move.
+    const double rim = std::abs(b.om) * b.rad;
+    if (rim > max_speed) {
+      return base::Status::Internal(who() + " spins at |omega| r = " + std::to_string(rim) + " > " +
+                                    std::to_string(max_speed) +
+                                    " (spin instability: dt too large?) at step " +
+                                    std::to_string(m.step));
     }
   }
   for (int s = 0; s < 2; ++s) {
@@ -807,121 +862,296 @@ void World::Momentum(double* px, double* py, double* lz) const {
   *lz = l;
 }
 
-// --- persistence -----------------------------------------------------------------------------
+// --- persistence (the world image of dem/state_format.h) ------------------------------------
 
 namespace {
-constexpr char kWorldMagic[8] = {'G', 'S', 'W', 'O', 'R', 'L', 'D', '2'};
+
+// A new field in one of these structs: write it below, read it in World::Load, describe it in
+// dem/state_format.h and bump kStateFormatVersion.
+static_assert(sizeof(ContactParams) == 5 * 8);
+static_assert(sizeof(WorldParams) == 112);
+static_assert(sizeof(WallState) == 4 * 8);
+static_assert(sizeof(Drive) == 32);
+
+constexpr std::uint64_t kMaxGrains = std::uint64_t{1} << 30;
+constexpr std::uint64_t kMaxPairs = 64 * kMaxGrains;
+constexpr std::size_t kGrainBytes = 4 + 8 * 8;
+constexpr std::size_t kReferenceBytes = 2 * 8;
+constexpr std::size_t kPairBytes = 4 + 4 + 1 + 1 + 8;
+constexpr std::size_t kCandidateBytes = 4 + kWallSlots * (4 + 8);
+
+void PutParams(base::ByteWriter& w, const WorldParams& p) {
+  w.PutF64(p.contact.kn);
+  w.PutF64(p.contact.eta_n);
+  w.PutF64(p.contact.kt);
+  w.PutF64(p.contact.eta_t);
+  w.PutF64(p.contact.mu);
+  w.PutF64(p.dt);
+  w.PutF64(p.skin);
+  w.PutF64(p.lx);
+  w.PutF64(p.ly);
+  w.PutBool(p.periodic_x);
+  w.PutBool(p.periodic_y);
+  w.PutU8(static_cast<std::uint8_t>(p.walls));
+  w.PutI32(p.wall_disks);
+  w.PutF64(p.wall_diameter);
+  w.PutF64(p.wall_mass);
+  w.PutF64(p.wall_damping);
+  w.PutF64(p.pressure);
 }
+
+void GetParams(base::ByteReader& r, WorldParams* p) {
+  r.GetF64(&p->contact.kn);
+  r.GetF64(&p->contact.eta_n);
+  r.GetF64(&p->contact.kt);
+  r.GetF64(&p->contact.eta_t);
+  r.GetF64(&p->contact.mu);
+  r.GetF64(&p->dt);
+  r.GetF64(&p->skin);
+  r.GetF64(&p->lx);
+  r.GetF64(&p->ly);
+  r.GetBool(&p->periodic_x);
+  r.GetBool(&p->periodic_y);
+  std::uint8_t walls = 0;
+  if (r.GetU8(&walls) && walls > 2)
+    r.Fail("wall mode " + std::to_string(walls) + " is not 0, 1, 2");
+  p->walls = static_cast<WallMode>(walls);
+  r.GetI32(&p->wall_disks);
+  r.GetF64(&p->wall_diameter);
+  r.GetF64(&p->wall_mass);
+  r.GetF64(&p->wall_damping);
+  r.GetF64(&p->pressure);
+  if (r.ok()) {
+    if (base::Status s = CheckParams(*p); !s.ok()) r.Fail(s.message());
+  }
+}
+
+bool Finite(std::initializer_list<double> values) {
+  for (double v : values) {
+    if (!std::isfinite(v)) return false;
+  }
+  return true;
+}
+
+}  // namespace
 
 std::string World::Save() const {
   const Impl& m = *impl_;
-  base::ByteWriter w;
-  w.Put(kWorldMagic);
-  w.Put(m.p);
-  w.PutVector(m.body);
-  for (auto* v : {&m.inv_mass, &m.inv_inertia, &m.mass, &m.inertia, &m.x_ref, &m.y_ref}) {
-    w.PutVector(*v);
-  }
-  w.PutVector(m.id);
-  w.PutVector(m.pairs.i);
-  w.PutVector(m.pairs.j);
-  w.PutVector(m.pairs.image_x);
-  w.PutVector(m.pairs.image_y);
-  w.PutVector(m.pairs.delta_t);
-  for (int s = 0; s < 2; ++s) {
-    w.PutVector(m.wall_cand[s]);
-    w.PutVector(m.wall_disk[s]);
-    w.PutVector(m.wall_hist[s]);
-    w.Put(m.wall[s]);
-    w.Put(m.wall_y_ref[s]);
-  }
-  w.Put(m.drive);
-  w.Put(m.step);
-  w.Put(m.time);
-  w.Put(m.grain_area);
-  w.Put(static_cast<std::uint8_t>(m.needs_rebuild));
-  w.Put(m.rebuilds);
-  const std::uint32_t crc = base::Crc32(w.buffer());
-  w.Put(crc);
-  return std::move(w.buffer());
+  // A new member of Impl: if it is state (not scratch), write it below, read it in Load,
+  // describe it in dem/state_format.h and bump kStateFormatVersion.
+  static_assert(sizeof(Impl::Body) == 6 * 8);
+  static_assert(sizeof(Impl) == 1136);
+  const std::size_t n = m.body.size();
+  state::ImageWriter image(state::Kind::kWorld);
+  image.Section("PARM", [&](base::ByteWriter& w) { PutParams(w, m.p); });
+  image.Section("GRNS", [&](base::ByteWriter& w) {
+    w.PutU64(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      const Impl::Body& b = m.body[k];
+      w.PutU32(m.id[k]);
+      for (double v : {b.x, b.y, b.vx, b.vy, b.om, b.rad, m.mass[k], m.inertia[k]}) w.PutF64(v);
+    }
+  });
+  image.Section("NBRS", [&](base::ByteWriter& w) {
+    w.PutBool(m.needs_rebuild);
+    w.PutI64(m.rebuilds);
+    w.PutU64(m.x_ref.size());
+    for (std::size_t k = 0; k < m.x_ref.size(); ++k) {
+      w.PutF64(m.x_ref[k]);
+      w.PutF64(m.y_ref[k]);
+    }
+    w.PutU64(m.pairs.size());
+    for (std::size_t k = 0; k < m.pairs.size(); ++k) {
+      w.PutU32(m.pairs.i[k]);
+      w.PutU32(m.pairs.j[k]);
+      w.PutU8(static_cast<std::uint8_t>(m.pairs.image_x[k]));
+      w.PutU8(static_cast<std::uint8_t>(m.pairs.image_y[k]));
+      w.PutF64(m.pairs.delta_t[k]);
+    }
+  });
+  image.Section("WALL", [&](base::ByteWriter& w) {
+    w.PutU32(kWallSlots);
+    for (int s = 0; s < 2; ++s) {
+      for (double v : {m.wall[s].y, m.wall[s].vy, m.wall[s].x, m.wall[s].vx, m.wall_y_ref[s]}) {
+        w.PutF64(v);
+      }
+      w.PutU64(m.wall_cand[s].size());
+      for (std::size_t c = 0; c < m.wall_cand[s].size(); ++c) {
+        w.PutU32(m.wall_cand[s][c]);
+        for (int q = 0; q < kWallSlots; ++q) {
+          w.PutU32(m.wall_disk[s][c * kWallSlots + q]);
+          w.PutF64(m.wall_hist[s][c * kWallSlots + q]);
+        }
+      }
+    }
+  });
+  image.Section("CLCK", [&](base::ByteWriter& w) {
+    w.PutBool(m.drive.on);
+    w.PutF64(m.drive.amplitude);
+    w.PutF64(m.drive.omega);
+    w.PutI64(m.drive.start_step);
+    w.PutI64(m.step);
+    w.PutF64(m.time);
+    w.PutF64(m.grain_area);
+  });
+  return std::move(image).Finish();
 }
 
 base::Result<World> World::Load(std::string_view bytes) {
-  if (bytes.size() < sizeof(kWorldMagic) + 4)
-    return base::Status::Corruption("world snapshot too short");
-  std::uint32_t stored = 0;
-  std::memcpy(&stored, bytes.data() + bytes.size() - 4, 4);
-  if (base::Crc32(bytes.substr(0, bytes.size() - 4)) != stored) {
-    return base::Status::Corruption("world snapshot checksum mismatch");
-  }
-  base::ByteReader r(bytes.substr(0, bytes.size() - 4));
-  char magic[8];
-  if (!r.Get(&magic) || std::memcmp(magic, kWorldMagic, 8) != 0) {
-    return base::Status::Corruption("not a world snapshot (bad magic)");
-  }
+  auto image = state::ImageReader::Open(bytes, state::Kind::kWorld);
+  if (!image.ok()) return image.status();
   World w;
   Impl& m = *w.impl_;
-  r.Get(&m.p);
-  r.GetVector(&m.body);
-  for (auto* v : {&m.inv_mass, &m.inv_inertia, &m.mass, &m.inertia, &m.x_ref, &m.y_ref}) {
-    r.GetVector(v);
-  }
-  r.GetVector(&m.id);
-  r.GetVector(&m.pairs.i);
-  r.GetVector(&m.pairs.j);
-  r.GetVector(&m.pairs.image_x);
-  r.GetVector(&m.pairs.image_y);
-  r.GetVector(&m.pairs.delta_t);
-  for (int s = 0; s < 2; ++s) {
-    r.GetVector(&m.wall_cand[s]);
-    r.GetVector(&m.wall_disk[s]);
-    r.GetVector(&m.wall_hist[s]);
-    r.Get(&m.wall[s]);
-    r.Get(&m.wall_y_ref[s]);
-  }
-  r.Get(&m.drive);
-  r.Get(&m.step);
-  r.Get(&m.time);
-  r.Get(&m.grain_area);
-  std::uint8_t rebuild = 0;
-  r.Get(&rebuild);
-  r.Get(&m.rebuilds);
-  m.needs_rebuild = rebuild != 0;
-  if (!r.ok() || !r.at_end())
-    return base::Status::Corruption("world snapshot truncated or malformed");
-  const std::size_t n = m.body.size();
-  for (auto* v : {&m.inv_mass, &m.inv_inertia, &m.mass, &m.inertia}) {
-    if (v->size() != n) return base::Status::Corruption("world snapshot: inconsistent array sizes");
-  }
-  const std::size_t np = m.pairs.i.size();
-  if (m.id.size() != n || m.pairs.j.size() != np || m.pairs.image_x.size() != np ||
-      m.pairs.image_y.size() != np || m.pairs.delta_t.size() != np) {
-    return base::Status::Corruption("world snapshot: inconsistent pair arrays");
-  }
-  for (std::size_t k = 0; k < np; ++k) {
-    if (m.pairs.i[k] >= n || m.pairs.j[k] >= n)
-      return base::Status::Corruption("pair out of range");
-  }
-  m.slot_of_id.assign(n, 0);
+  std::size_t n = 0;
+  image->Section("PARM", [&](base::ByteReader& r) { GetParams(r, &m.p); });
+  image->Section("GRNS", [&](base::ByteReader& r) {
+    std::uint64_t count = 0;
+    if (!r.GetCount(&count, kMaxGrains, kGrainBytes, "grains")) return;
+    if (count == 0) {
+      r.Fail("no grains");
+      return;
+    }
+    n = count;
+    m.body.resize(n);
+    m.id.resize(n);
+    m.mass.resize(n);
+    m.inertia.resize(n);
+    m.slot_of_id.assign(n, kNoDisk);
+    for (std::size_t k = 0; k < n && r.ok(); ++k) {
+      Impl::Body& b = m.body[k];
+      r.GetU32(&m.id[k]);
+      for (double* v : {&b.x, &b.y, &b.vx, &b.vy, &b.om, &b.rad, &m.mass[k], &m.inertia[k]}) {
+        r.GetF64(v);
+      }
+      if (!r.ok()) return;
+      const std::string which = "grain in slot " + std::to_string(k);
+      if (m.id[k] >= n || m.slot_of_id[m.id[k]] != kNoDisk) {
+        r.Fail(which + " has id " + std::to_string(m.id[k]) +
+               ", not a unique id below the grain count " + std::to_string(n));
+        return;
+      }
+      m.slot_of_id[m.id[k]] = static_cast<std::uint32_t>(k);
+      if (!Finite({b.x, b.y, b.vx, b.vy, b.om}) || !(std::isfinite(b.rad) && b.rad > 0) ||
+          !(std::isfinite(m.mass[k]) && m.mass[k] > 0) ||
+          !(std::isfinite(m.inertia[k]) && m.inertia[k] > 0)) {
+        r.Fail(which + ": a non-finite state or a radius, mass or inertia <= 0");
+        return;
+      }
+    }
+  });
+  image->Section("NBRS", [&](base::ByteReader& r) {
+    r.GetBool(&m.needs_rebuild);
+    r.GetI64(&m.rebuilds);
+    std::uint64_t count = 0;
+    if (!r.GetCount(&count, n, kReferenceBytes, "reference positions")) return;
+    if (count != 0 && count != n) {
+      r.Fail(std::to_string(count) + " reference positions for " + std::to_string(n) + " grains");
+      return;
+    }
+    if (count == 0 && !m.needs_rebuild) {
+      r.Fail("no reference positions, yet no neighbour rebuild pending");
+      return;
+    }
+    m.x_ref.resize(count);
+    m.y_ref.resize(count);
+    for (std::size_t k = 0; k < count; ++k) {
+      r.GetF64(&m.x_ref[k]);
+      r.GetF64(&m.y_ref[k]);
+    }
+    if (!r.GetCount(&count, kMaxPairs, kPairBytes, "pairs")) return;
+    m.pairs.i.resize(count);
+    m.pairs.j.resize(count);
+    m.pairs.image_x.resize(count);
+    m.pairs.image_y.resize(count);
+    m.pairs.delta_t.resize(count);
+    for (std::size_t k = 0; k < count && r.ok(); ++k) {
+      std::uint8_t ix = 0, iy = 0;
+      r.GetU32(&m.pairs.i[k]);
+      r.GetU32(&m.pairs.j[k]);
+      r.GetU8(&ix);
+      r.GetU8(&iy);
+      r.GetF64(&m.pairs.delta_t[k]);
+      m.pairs.image_x[k] = static_cast<std::int8_t>(ix);
+      m.pairs.image_y[k] = static_cast<std::int8_t>(iy);
+      if (r.ok() && (m.pairs.i[k] >= n || m.pairs.j[k] >= n || m.pairs.i[k] == m.pairs.j[k] ||
+                     !std::isfinite(m.pairs.delta_t[k]))) {
+        r.Fail("pair " + std::to_string(k) + " (" + std::to_string(m.pairs.i[k]) + ", " +
+               std::to_string(m.pairs.j[k]) + ") is not two distinct slots below " +
+               std::to_string(n) + " with a finite spring");
+      }
+    }
+  });
+  image->Section("WALL", [&](base::ByteReader& r) {
+    std::uint32_t slots = 0;
+    if (r.GetU32(&slots) && slots != kWallSlots) {
+      r.Fail(std::to_string(slots) + " history slots per wall candidate, this engine has " +
+             std::to_string(kWallSlots));
+    }
+    for (int s = 0; s < 2 && r.ok(); ++s) {
+      for (double* v :
+           {&m.wall[s].y, &m.wall[s].vy, &m.wall[s].x, &m.wall[s].vx, &m.wall_y_ref[s]}) {
+        r.GetF64(v);
+      }
+      if (r.ok() &&
+          !Finite({m.wall[s].y, m.wall[s].vy, m.wall[s].x, m.wall[s].vx, m.wall_y_ref[s]})) {
+        r.Fail("wall " + std::to_string(s) + " has a non-finite state");
+      }
+      std::uint64_t count = 0;
+      if (!r.GetCount(&count, n, kCandidateBytes, "wall candidates")) return;
+      m.wall_cand[s].resize(count);
+      m.wall_disk[s].resize(count * kWallSlots);
+      m.wall_hist[s].resize(count * kWallSlots);
+      for (std::size_t c = 0; c < count && r.ok(); ++c) {
+        r.GetU32(&m.wall_cand[s][c]);
+        if (r.ok() && m.wall_cand[s][c] >= n) {
+          r.Fail("wall candidate " + std::to_string(c) + " is slot " +
+                 std::to_string(m.wall_cand[s][c]) + " >= " + std::to_string(n));
+        }
+        for (int q = 0; q < kWallSlots; ++q) {
+          std::uint32_t& disk = m.wall_disk[s][c * kWallSlots + q];
+          double& hist = m.wall_hist[s][c * kWallSlots + q];
+          r.GetU32(&disk);
+          r.GetF64(&hist);
+          if (r.ok() && ((disk != kNoDisk && static_cast<std::int64_t>(disk) >= m.p.wall_disks) ||
+                         !std::isfinite(hist))) {
+            r.Fail("wall candidate " + std::to_string(c) + " has disk " + std::to_string(disk) +
+                   " or a non-finite spring");
+          }
+        }
+      }
+    }
+    if (r.ok() && m.p.walls != WallMode::kNone && !(m.wall[1].y > m.wall[0].y)) {
+      r.Fail("the top wall is not above the bottom wall");
+    }
+  });
+  image->Section("CLCK", [&](base::ByteReader& r) {
+    r.GetBool(&m.drive.on);
+    r.GetF64(&m.drive.amplitude);
+    r.GetF64(&m.drive.omega);
+    r.GetI64(&m.drive.start_step);
+    r.GetI64(&m.step);
+    r.GetF64(&m.time);
+    r.GetF64(&m.grain_area);
+    if (r.ok() && !Finite({m.drive.amplitude, m.drive.omega, m.time, m.grain_area})) {
+      r.Fail("a non-finite drive, time or grain area");
+    }
+  });
+  GS_RETURN_IF_ERROR(image->Finish());
+  m.inv_mass.resize(n);
+  m.inv_inertia.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
-    if (m.id[k] >= n) return base::Status::Corruption("world snapshot: id out of range");
-    m.slot_of_id[m.id[k]] = static_cast<std::uint32_t>(k);
+    m.inv_mass[k] = 1.0 / m.mass[k];
+    m.inv_inertia[k] = 1.0 / m.inertia[k];
   }
-  for (int s = 0; s < 2; ++s) {
-    for (auto c : m.wall_cand[s]) {
-      if (c >= n) return base::Status::Corruption("wall candidate out of range");
-    }
-    if (m.wall_disk[s].size() != m.wall_cand[s].size() * kWallSlots ||
-        m.wall_hist[s].size() != m.wall_disk[s].size()) {
-      return base::Status::Corruption("world snapshot: inconsistent wall arrays");
-    }
-  }
-  if (!m.x_ref.empty() && (m.x_ref.size() != n || m.y_ref.size() != n)) {
-    return base::Status::Corruption("world snapshot: inconsistent reference positions");
-  }
-  if (m.x_ref.empty()) m.needs_rebuild = true;
   m.load.assign(n, Impl::Load{0, 0, 0, 0});
   return w;
+}
+
+base::Status World::Restore(std::string_view bytes) {
+  auto loaded = Load(bytes);
+  if (!loaded.ok()) return loaded.status();
+  *this = std::move(*loaded);
+  return base::Status::Ok();
 }
 
 }  // namespace dem

@@ -102,6 +102,11 @@ struct ContactRecord {  // one touching pair, for snapshots and angular distribu
   double f_t;           // tangential force along t = (-ny, nx)
 };
 
+struct SpringRecord {  // one tangential spring (contact history) of the current state
+  std::uint32_t i, j;  // stable ids, i < j; j >= N marks a wall disk, as in ContactRecord
+  double delta_t;      // the spring along t, units of d0
+};
+
 class World {
  public:
   // Checks the parameters and the particles (finite, positive sizes, a box that holds them).
@@ -122,7 +127,11 @@ class World {
   // Contacts of the current state with their forces (allocates; not for the hot loop).
   std::vector<ContactRecord> Contacts() const;
 
-  // Checks for NaN/Inf and runaway velocities; a non-ok Status names the particle.
+  // The non-zero tangential springs, sorted by (i, j) (allocates; for tests and diagnostics).
+  std::vector<SpringRecord> Springs() const;
+
+  // Checks for NaN/Inf, runaway velocities (|v| > max_speed) and runaway spins (rim speed
+  // |omega| r > max_speed); a non-ok Status names the particle and what ran away.
   base::Status CheckHealth(double max_speed = 10.0) const;
 
   // --- state access (by stable id order via ParticleById, or in slot order) ---
@@ -149,9 +158,12 @@ class World {
   void SetWallY(double y_bottom, double y_top);
   void SetVelocitiesToZero();
 
-  // --- persistence: the whole state, bit for bit ---
+  // --- persistence: the whole state, bit for bit, as the world image of dem/state_format.h ---
   std::string Save() const;
+  // A damaged image, or one of another format version, gives a non-ok Status naming the reason.
   static base::Result<World> Load(std::string_view bytes);
+  // Load into this world; on failure the world is left exactly as it was.
+  base::Status Restore(std::string_view bytes);
 
   // Total momentum (sum m v) and angular momentum about the origin (orbital + spin), for tests.
   void Momentum(double* px, double* py, double* lz) const;
