@@ -111,8 +111,8 @@ base::Result<ImageReader> ImageReader::Open(std::string_view image, Kind kind) {
                                     " are present before the checksum");
   }
   if (have - kCrcBytes > h.body_length) {
-    return base::Status::Corruption(what + std::to_string(have - kCrcBytes - h.body_length) +
-                                    " trailing bytes after the checksum");
+    return base::Status::Corruption(what + "trailing bytes after the checksum (" +
+                                    std::to_string(have - kCrcBytes - h.body_length) + ")");
   }
   const std::size_t crc_at = image.size() - kCrcBytes;
   base::ByteReader crc_reader(image.substr(crc_at));

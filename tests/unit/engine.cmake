@@ -4,3 +4,7 @@ gs_add_gtest(NAME engine_world_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_wor
              LIBS dem_core LABEL unit)
 gs_add_gtest(NAME engine_physics_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_physics_test.cpp
              LIBS dem_core LABEL physics TIMEOUT 1800)
+gs_add_gtest(NAME engine_golden_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_golden_test.cpp
+             LIBS dem_core LABEL unit)
+gs_add_gtest(NAME engine_state_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_state_test.cpp
+             LIBS dem_core LABEL unit)
