@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "base/bytes.h"
@@ -101,7 +102,8 @@ TEST(ByteCoding, WritesLittleEndianBytesWhateverTheHost) {
 }
 
 TEST(ByteCoding, ReaderErrorIsStickyAndNamesTheFirstFailure) {
-  base::ByteReader r(Bytes({2, 1, 2, 3}));
+  const std::string input = Bytes({2, 1, 2, 3});
+  base::ByteReader r(input);
   bool flag = false;
   EXPECT_FALSE(r.GetBool(&flag));
   std::uint8_t x = 7;
@@ -109,7 +111,8 @@ TEST(ByteCoding, ReaderErrorIsStickyAndNamesTheFirstFailure) {
   EXPECT_EQ(x, 7);
   EXPECT_NE(r.error().find("bool"), std::string::npos) << r.error();
 
-  base::ByteReader t(Bytes({1, 2, 3}));
+  const std::string three = Bytes({1, 2, 3});
+  base::ByteReader t(three);
   std::uint32_t y = 0;
   EXPECT_FALSE(t.GetU32(&y));
   EXPECT_NE(t.error().find("truncated"), std::string::npos) << t.error();
@@ -141,9 +144,37 @@ TEST(StateImage, HeaderNamesFormatKindAndEngine) {
   EXPECT_EQ(h->kind, 1u);
   EXPECT_EQ(h->engine, EngineVersion());
   EXPECT_EQ(h->bytes + h->body_length + 4, image.size());
-  for (const char* tag : {"PARM", "GRNS", "NBRS", "WALL", "CLCK"}) {
-    EXPECT_NE(image.find(tag), std::string::npos) << tag;
+  // The sections in order, with the payload sizes dem/state_format.h gives.
+  base::ByteReader r(std::string_view(image).substr(h->bytes, h->body_length));
+  std::vector<std::pair<std::string, std::uint64_t>> sections;
+  while (r.ok() && !r.at_end()) {
+    std::string_view tag, payload;
+    std::uint64_t length = 0;
+    if (r.GetBytes(4, &tag) && r.GetU64(&length) && r.GetBytes(length, &payload)) {
+      sections.emplace_back(tag, length);
+    }
   }
+  ASSERT_TRUE(r.ok()) << r.error();
+  ASSERT_EQ(sections.size(), 5u);
+  const char* tags[] = {"PARM", "GRNS", "NBRS", "WALL", "CLCK"};
+  for (int k = 0; k < 5; ++k) EXPECT_EQ(sections[k].first, tags[k]);
+  EXPECT_EQ(sections[0].second, 111u);
+  EXPECT_EQ(sections[1].second, 8u + 68u * 32u);
+  EXPECT_EQ(sections[4].second, 1u + 6 * 8);
+}
+
+TEST(StateImage, JobSectionHoldsEveryJobField) {
+  JobParams job;
+  job.N = 16;
+  auto prep = Preparation::Start(job);
+  ASSERT_TRUE(prep.ok());
+  const std::string image = prep->Save();
+  const std::size_t at = image.find("JOB_");
+  ASSERT_NE(at, std::string::npos);
+  base::ByteReader r(std::string_view(image).substr(at + 4, 8));
+  std::uint64_t length = 0;
+  ASSERT_TRUE(r.GetU64(&length));
+  EXPECT_EQ(length, 160u);
 }
 
 TEST(Snapshot, SaveLoadSaveGivesTheSameBytes) {

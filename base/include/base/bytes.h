@@ -79,6 +79,7 @@ class ByteWriter {
 class ByteReader {
  public:
   explicit ByteReader(std::string_view data) : data_(data) {}
+  explicit ByteReader(std::string&&) = delete;  // it would read a destroyed temporary
 
   bool GetU8(std::uint8_t* v) {
     std::uint64_t x = 0;
