@@ -55,15 +55,6 @@ add_subdirectory(engine)
 add_subdirectory(scheduler)
 
 if(GS_FUZZ)
-  # engine/src/bytes.h zeroes struct padding with GCC's __builtin_clear_padding, which clang
-  # (up to 18 at least) lacks. The fuzz targets never write a snapshot, so in this build alone
-  # the padding is left as it is.
-  include(CheckCXXSourceCompiles)
-  check_cxx_source_compiles("struct S { char c; int i; }; int main() { S s{}; __builtin_clear_padding(&s); }"
-                            GS_HAVE_CLEAR_PADDING)
-  if(NOT GS_HAVE_CLEAR_PADDING)
-    target_compile_options(dem_core PRIVATE "-D__builtin_clear_padding(p)=((void)(p))")
-  endif()
   add_subdirectory(tests/fuzz)
 endif()
 

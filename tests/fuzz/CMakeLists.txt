@@ -15,3 +15,6 @@ endfunction()
 gs_add_fuzzer(sweep_spec gs_spec)
 gs_add_fuzzer(job_spec gs_spec)
 gs_add_fuzzer(csv gs_fit)
+gs_add_fuzzer(state dem_core)
+# The state fuzzer reads the engine's private image envelope (engine/src/state_image.h).
+target_include_directories(state_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)

@@ -9,13 +9,8 @@
 //    images naming another engine version are re-saved under this one, so compared after one
 //    round) and that loads again.
 //
-// Build by hand (clang 14, from the repository root; the seed corpus is tests/fuzz/corpus/state):
-//   clang++-14 -std=c++20 -O1 -g -ffp-contract=off -fsanitize=fuzzer,address,undefined \
-//     -fno-sanitize-recover=undefined -DGS_GIT_COMMIT='"fuzz"' -Iengine/include -Iengine/src \
-//     -Ibase/include tests/fuzz/state_fuzz.cpp engine/src/{world,state_image,neighbor_list,\
-//     protocol,moduli,angular,version,scenes}.cpp base/src/{status,crc32,rng}.cpp -o state_fuzz
-//   mkdir -p /tmp/state_corpus && ./state_fuzz -runs=1000000 /tmp/state_corpus \
-//     tests/fuzz/corpus/state
+// Built and run with the others by scripts/fuzz.sh (--only state); its seed corpus is
+// tests/fuzz/corpus/state, made by tests/fuzz/make_state_corpus.cpp.
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
