@@ -1,5 +1,7 @@
-# gs_api: the HTTP API (cpp-httplib + nlohmann-json) over the store and the pool, and its
-# client. cpp-httplib is used only in this folder's .cpp files. web/* is embedded at build time.
+# gs_api: the HTTP API over the store and the pool, and its client. The server side is GNU
+# libmicrohttpd behind http_server.h (the only file that includes microhttpd.h); the client
+# side is cpp-httplib, used only in client.cpp. web/* is embedded at build time.
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET GLOBAL libmicrohttpd)
 file(GLOB GS_WEB_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/web/*.html ${PROJECT_SOURCE_DIR}/web/*.js
      ${PROJECT_SOURCE_DIR}/web/*.css)
 list(SORT GS_WEB_FILES)
@@ -13,6 +15,6 @@ add_custom_command(
   COMMENT "Embedding the status page"
   VERBATIM)
 
-add_library(gs_api STATIC server.cpp client.cpp ${GS_WEB_CPP})
+add_library(gs_api STATIC server.cpp http_server.cpp client.cpp ${GS_WEB_CPP})
 target_include_directories(gs_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(gs_api PUBLIC gs_pool gs_store PRIVATE PkgConfig::HTTPLIB gs_options)
+target_link_libraries(gs_api PUBLIC gs_pool gs_store PRIVATE PkgConfig::HTTPLIB PkgConfig::MHD gs_options)

@@ -1,18 +1,23 @@
 // The HTTP API of `grainsweep serve` (DESIGN.md §2): JSON routes under /api/, Prometheus text
 // at /metrics and the status page at /. This module only translates HTTP to calls on the store,
-// the pool and the campaign views and back; cpp-httplib stays inside its .cpp files.
+// the pool and the campaign views and back; the HTTP layer itself, with its limits on clients,
+// is api/http_server.h.
 //
-// Status codes: 201 created, 400 bad JSON or bad query, 401 missing/wrong bearer token on a
-// mutating route (when a token is set; nothing is changed), 404 unknown id or route, 409 a
-// campaign state that forbids cancel/resume, 413 a body over max_body_bytes, 422 an invalid
-// spec ({"error", "problems": [{"field", "reason"}]}), 503 store busy or full, 500 otherwise.
-// Every error body is JSON {"error": "..."}.
+// Status codes: 201 created, 400 bad JSON (invalid UTF-8 included) or bad query, 401
+// missing/wrong bearer token on a mutating route (when a token is set; nothing is changed,
+// and the body is not read), 404 unknown id or route, 405 a known route with another method,
+// 409 a campaign state that forbids cancel/resume, 411 a POST without Content-Length, 413 a
+// body over limits.max_body_bytes (chunked too, as soon as it passes it), 422 an invalid spec
+// ({"error", "problems": [{"field", "reason"}]}), 503 store busy or full, or the server busy
+// (every handler thread taken and the queue full) or stopping, 500 otherwise. Every error
+// body is JSON {"error": "..."}, with any bytes of the request that are not UTF-8 replaced.
 #pragma once
 
 #include <cstddef>
 #include <memory>
 #include <string>
 
+#include "api/http_server.h"
 #include "dem/status.h"
 #include "pool/fits.h"
 #include "pool/pool.h"
@@ -22,10 +27,9 @@ namespace gs::api {
 
 struct ApiOptions {
   std::string bind = "127.0.0.1";
-  int port = 8321;    // 0: any free port (see ApiServer::port())
-  std::string token;  // "": no token; else required on every mutating route
-  std::size_t max_body_bytes = 1 << 20;
-  int threads = 64;      // request threads: keep-alive pollers hold one each
+  int port = 8321;       // 0: any free port (see ApiServer::port())
+  std::string token;     // "": no token; else required on every mutating route
+  http::Limits limits;   // body size, connections, handler threads, timeouts
   int max_attempts = 3;  // for jobs of campaigns submitted through the API
   pool::Fitter fitter;   // provisional fits in GET .../fits
 };
@@ -39,10 +43,12 @@ class ApiServer {
   ApiServer(const ApiServer&) = delete;
   ApiServer& operator=(const ApiServer&) = delete;
 
-  // Binds and starts serving on a background thread; returns once the server is running.
+  // Binds and starts serving; returns once the server is running.
   dem::Status Start();
   int port() const;  // the bound port
-  void Stop();       // stops accepting, finishes in-flight requests, joins
+  // Stops accepting, finishes the requests being handled, closes every connection, joins.
+  // Prompt whatever the clients do.
+  void Stop();
 
   struct Impl;
 

@@ -41,6 +41,8 @@ void OnStopSignal(int) {
   g_stop.store(true);
 }
 
+// SIGTERM, SIGINT and SIGHUP (a closed terminal or ssh session) all take the orderly path:
+// running jobs write a checkpoint and go back to pending.
 void InstallStopHandlers() {
   g_stop.store(false);
   struct sigaction sa {};
@@ -48,6 +50,7 @@ void InstallStopHandlers() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGHUP, &sa, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
 }
 
@@ -354,8 +357,10 @@ int Serve(const ServeOptions& o) {
             << (ao.token.empty() ? "" : ", token required") << ")" << std::endl;
   while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   std::cerr << "grainsweep serve: stopping; running jobs write a checkpoint..." << std::endl;
-  server.Stop();
+  // The workers first: their checkpoints must not wait for HTTP clients, and the API keeps
+  // answering while they stop. The server then closes whatever connections are left at once.
   workers.Shutdown();
+  server.Stop();
   std::cerr << "grainsweep serve: stopped" << std::endl;
   return 0;
 }

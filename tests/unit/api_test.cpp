@@ -67,7 +67,7 @@ class ApiTest : public ::testing::Test {
     ApiOptions ao;
     ao.port = 0;
     ao.token = std::move(token);
-    ao.max_body_bytes = 64 * 1024;
+    ao.limits.max_body_bytes = 64 * 1024;
     ao.fitter = [](const std::vector<store::ResultRow>& rows, const pool::FitRequest& r) {
       return json::array({{{"mu", rows.front().point.mu},
                            {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},

@@ -1,0 +1,585 @@
+#include "api/http_server.h"
+
+#include <microhttpd.h>
+#include <netdb.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <cerrno>
+#include <chrono>
+#include <condition_variable>
+#include <cstring>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <unordered_map>
+
+namespace gs::http {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr Clock::time_point kNever = Clock::time_point::max();
+
+// What a request that has been answered on its socket mid-body may still send and be drained,
+// so that it reads the answer rather than a reset; past it the connection is closed.
+constexpr std::size_t kDrainBytes = 4 << 20;
+constexpr double kDrainSeconds = 5;
+// A chunked body reserves its share of max_body_bytes_total in steps of this.
+constexpr std::size_t kReserveStep = 64 << 10;
+
+bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
+         });
+}
+
+// "/a/b" -> {"a", "b"}; "/" -> {""}; "/a/" -> {"a", ""}.
+std::vector<std::string> Segments(std::string_view path) {
+  std::vector<std::string> out;
+  if (!path.empty() && path.front() == '/') path.remove_prefix(1);
+  for (;;) {
+    const std::size_t slash = path.find('/');
+    out.emplace_back(path.substr(0, slash));
+    if (slash == std::string_view::npos) break;
+    path.remove_prefix(slash + 1);
+  }
+  return out;
+}
+
+const char* Reason(int status) {
+  switch (status) {
+    case 400:
+      return "Bad Request";
+    case 413:
+      return "Content Too Large";
+    case 500:
+      return "Internal Server Error";
+    case 503:
+      return "Service Unavailable";
+    default:
+      return "Error";
+  }
+}
+
+Response PlainError(int status, const std::string& message) {
+  return {status, "text/plain; charset=utf-8", message + "\n", {}};
+}
+
+Clock::time_point After(double seconds) {
+  return Clock::now() +
+         std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+}
+
+void RaiseOpenFileLimit(rlim_t wanted) {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0 || limit.rlim_cur >= wanted) return;
+  limit.rlim_cur = limit.rlim_max;
+  setrlimit(RLIMIT_NOFILE, &limit);
+}
+
+}  // namespace
+
+const std::string* Request::Header(std::string_view name) const {
+  for (const auto& [key, value] : headers) {
+    if (EqualsIgnoreCase(key, name)) return &value;
+  }
+  return nullptr;
+}
+
+const std::string* Request::Query(std::string_view name) const {
+  for (const auto& [key, value] : query) {
+    if (key == name) return &value;
+  }
+  return nullptr;
+}
+
+void Router::Add(std::string method, std::string pattern, Handler handler, Guard guard) {
+  routes_.push_back({std::move(method), Segments(pattern), std::move(handler), std::move(guard)});
+}
+
+Router::Match Router::Find(std::string_view method, std::string_view path) const {
+  const std::vector<std::string> segments = Segments(path);
+  const std::string_view wanted = method == "HEAD" ? std::string_view("GET") : method;
+  Match out;
+  for (const Route& route : routes_) {
+    if (route.segments.size() != segments.size()) continue;
+    std::vector<std::string> captures;
+    bool same = true;
+    for (std::size_t i = 0; i < segments.size() && same; ++i) {
+      if (route.segments[i] == "*") {
+        same = !segments[i].empty();
+        captures.push_back(segments[i]);
+      } else {
+        same = route.segments[i] == segments[i];
+      }
+    }
+    if (!same) continue;
+    if (route.method == wanted) {
+      out.route = &route;
+      out.status = 0;
+      out.captures = std::move(captures);
+      return out;
+    }
+    if (out.allow.find(route.method) == std::string::npos) {
+      out.allow += (out.allow.empty() ? "" : ", ") + route.method;
+    }
+  }
+  out.status = out.allow.empty() ? 404 : 405;
+  return out;
+}
+
+// ---- the server ------------------------------------------------------------------------------
+
+namespace {
+
+// One request on a connection, from its headers to the end of its reply (MHD's con_cls).
+struct Exchange {
+  enum class Phase { kBody, kQueued, kAnsweredOnSocket };
+  MHD_Connection* connection = nullptr;
+  Request request;
+  const Router::Route* route = nullptr;
+  Phase phase = Phase::kBody;
+  std::size_t reserved = 0;          // bytes of max_body_bytes_total held by this body
+  std::size_t drained = 0;           // after an answer on the socket
+  std::optional<Response> response;  // set by a handler thread, queued once resumed
+};
+
+MHD_Result CollectPair(void* cls, MHD_ValueKind, const char* key, const char* value) {
+  auto* out = static_cast<std::vector<std::pair<std::string, std::string>>*>(cls);
+  out->emplace_back(key ? key : "", value ? value : "");
+  return MHD_YES;
+}
+
+void DeleteString(void* cls) {
+  delete static_cast<std::string*>(cls);
+}
+
+}  // namespace
+
+struct Server::Impl {
+  Router router;
+  ServerOptions options;
+  MHD_Daemon* daemon = nullptr;
+  int listen_fd = -1;
+  int port = 0;
+
+  // Every open connection with the deadline of its current phase, for the reaper.
+  struct Tracked {
+    int fd = -1;
+    Clock::time_point deadline = kNever;
+  };
+  mutable std::mutex conns_mu;
+  std::unordered_map<MHD_Connection*, Tracked> conns;
+  std::condition_variable reaper_cv;
+  bool reaper_stop = false;
+  std::thread reaper;
+
+  std::mutex queue_mu;
+  std::condition_variable queue_cv;
+  std::deque<Exchange*> queue;
+  bool handlers_stop = false;
+  std::vector<std::thread> handlers;
+
+  std::atomic<std::size_t> body_bytes{0};
+  std::atomic<std::int64_t> closed_past_deadline{0}, refused_busy{0};
+
+  Impl(Router r, ServerOptions o) : router(std::move(r)), options(std::move(o)) {
+    if (!options.error) options.error = PlainError;
+  }
+
+  const Limits& limits() const { return options.limits; }
+
+  // ---- deadlines
+
+  void SetDeadline(MHD_Connection* c, Clock::time_point deadline) {
+    std::lock_guard<std::mutex> lock(conns_mu);
+    auto it = conns.find(c);
+    if (it != conns.end()) it->second.deadline = deadline;
+  }
+
+  int FdOf(MHD_Connection* c) const {
+    std::lock_guard<std::mutex> lock(conns_mu);
+    auto it = conns.find(c);
+    return it == conns.end() ? -1 : it->second.fd;
+  }
+
+  // Closes the connections past their deadline. shutdown(2) rather than close(2): the library
+  // owns the descriptor, sees the end of the stream and closes the connection itself; entries
+  // leave the map (MHD_CONNECTION_NOTIFY_CLOSED) before their descriptor is closed.
+  void ReaperMain() {
+    std::unique_lock<std::mutex> lock(conns_mu);
+    while (!reaper_stop) {
+      reaper_cv.wait_for(lock, std::chrono::milliseconds(200));
+      const auto now = Clock::now();
+      for (auto& [connection, t] : conns) {
+        if (t.deadline > now) continue;
+        shutdown(t.fd, SHUT_RDWR);
+        t.deadline = kNever;
+        ++closed_past_deadline;
+      }
+    }
+  }
+
+  // ---- body budget
+
+  bool Reserve(Exchange& ex, std::size_t bytes) {
+    if (bytes <= ex.reserved) return true;
+    const std::size_t more = bytes - ex.reserved;
+    if (body_bytes.fetch_add(more) + more > limits().max_body_bytes_total) {
+      body_bytes.fetch_sub(more);
+      return false;
+    }
+    ex.reserved = bytes;
+    return true;
+  }
+
+  void Release(Exchange& ex) {
+    body_bytes.fetch_sub(ex.reserved);
+    ex.reserved = 0;
+    std::string().swap(ex.request.body);
+  }
+
+  // ---- replies
+
+  MHD_Result Queue(Exchange& ex, Response r) {
+    Release(ex);
+    auto* body = new std::string(std::move(r.body));
+    MHD_Response* response = MHD_create_response_from_buffer_with_free_callback_cls(
+        body->size(), body->data(), &DeleteString, body);
+    if (response == nullptr) {
+      delete body;
+      return MHD_NO;
+    }
+    MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE, r.content_type.c_str());
+    for (const auto& [name, value] : r.headers) {
+      MHD_add_response_header(response, name.c_str(), value.c_str());
+    }
+    SetDeadline(ex.connection, After(limits().reply_timeout_s));
+    const MHD_Result queued =
+        MHD_queue_response(ex.connection, static_cast<unsigned>(r.status), response);
+    MHD_destroy_response(response);
+    return queued;
+  }
+
+  MHD_Result Refuse(Exchange& ex, int status, const std::string& message) {
+    return Queue(ex, options.error(status, message));
+  }
+
+  // The library (0.9.75, and its later versions too) cannot queue a reply while a body is
+  // being received. A chunked body that passes its limit is answered by writing the reply on
+  // the socket and closing the sending side; what the client still sends is drained, within
+  // bounds, so that it reads the answer instead of a reset.
+  MHD_Result AnswerOnSocket(Exchange& ex, int status, const std::string& message) {
+    Release(ex);
+    const Response r = options.error(status, message);
+    const std::string wire = "HTTP/1.1 " + std::to_string(status) + " " + Reason(status) +
+                             "\r\nContent-Type: " + r.content_type +
+                             "\r\nContent-Length: " + std::to_string(r.body.size()) +
+                             "\r\nConnection: close\r\n\r\n" + r.body;
+    const int fd = FdOf(ex.connection);
+    if (fd < 0) return MHD_NO;
+    // A fresh reply on a connection that is only receiving: it fits the empty send buffer.
+    if (send(fd, wire.data(), wire.size(), MSG_NOSIGNAL | MSG_DONTWAIT) !=
+        static_cast<ssize_t>(wire.size())) {
+      return MHD_NO;
+    }
+    shutdown(fd, SHUT_WR);
+    ex.phase = Exchange::Phase::kAnsweredOnSocket;
+    SetDeadline(ex.connection, After(kDrainSeconds));
+    return MHD_YES;
+  }
+
+  // ---- the three steps of a request
+
+  MHD_Result Head(Exchange& ex, const char* url, const char* method) {
+    Request& req = ex.request;
+    req.method = method;
+    req.path = url;
+    MHD_get_connection_values(ex.connection, MHD_HEADER_KIND, &CollectPair, &req.headers);
+    MHD_get_connection_values(ex.connection, MHD_GET_ARGUMENT_KIND, &CollectPair, &req.query);
+    const std::string* length = req.Header(MHD_HTTP_HEADER_CONTENT_LENGTH);
+    if (req.method == "POST" && length == nullptr &&
+        req.Header(MHD_HTTP_HEADER_TRANSFER_ENCODING) == nullptr) {
+      return Refuse(ex, 411,
+                    "a POST needs a Content-Length header, 0 for no body (curl -X POST -d '' URL)");
+    }
+    Router::Match match = router.Find(req.method, req.path);
+    if (match.route == nullptr) {
+      if (match.status == 405) {
+        Response r = options.error(405, "method not allowed; this path takes " + match.allow);
+        r.headers.emplace_back("Allow", match.allow);
+        return Queue(ex, std::move(r));
+      }
+      return Refuse(ex, 404, "not found");
+    }
+    ex.route = match.route;
+    req.captures = std::move(match.captures);
+    if (ex.route->guard) {
+      if (std::optional<Response> refusal = ex.route->guard(req)) {
+        return Queue(ex, std::move(*refusal));
+      }
+    }
+    if (length != nullptr) {
+      // The library has checked that it is a number.
+      const unsigned long long bytes = std::strtoull(length->c_str(), nullptr, 10);
+      if (bytes > limits().max_body_bytes) {
+        return Refuse(ex, 413,
+                      "request body too large: " + *length + " bytes, the limit is " +
+                          std::to_string(limits().max_body_bytes));
+      }
+      if (!Reserve(ex, static_cast<std::size_t>(bytes))) {
+        ++refused_busy;
+        return Refuse(ex, 503, "too many uploads at once; try again");
+      }
+    }
+    SetDeadline(ex.connection, After(limits().body_timeout_s));
+    return MHD_YES;
+  }
+
+  MHD_Result Body(Exchange& ex, const char* data, std::size_t* size) {
+    std::string& body = ex.request.body;
+    const std::size_t n = *size;
+    const std::size_t total = body.size() + n;
+    *size = 0;
+    if (total > limits().max_body_bytes) {
+      return AnswerOnSocket(ex, 413,
+                            "request body too large: more than " +
+                                std::to_string(limits().max_body_bytes) + " bytes");
+    }
+    if (total > ex.reserved && !Reserve(ex, std::min(std::max(total, ex.reserved + kReserveStep),
+                                                     limits().max_body_bytes))) {
+      ++refused_busy;
+      return AnswerOnSocket(ex, 503, "too many uploads at once; try again");
+    }
+    body.append(data, n);
+    return MHD_YES;
+  }
+
+  MHD_Result Dispatch(Exchange& ex) {
+    {
+      std::lock_guard<std::mutex> lock(queue_mu);
+      if (!handlers_stop && queue.size() < static_cast<std::size_t>(limits().handler_queue)) {
+        SetDeadline(ex.connection, kNever);
+        // Suspended before it is handed over, so that the resume cannot come first.
+        MHD_suspend_connection(ex.connection);
+        ex.phase = Exchange::Phase::kQueued;
+        queue.push_back(&ex);
+        queue_cv.notify_one();
+        return MHD_YES;
+      }
+    }
+    ++refused_busy;
+    return Refuse(ex, 503, "the server is busy or stopping; try again");
+  }
+
+  MHD_Result Access(MHD_Connection* connection, const char* url, const char* method,
+                    const char* upload, std::size_t* upload_size, void** con_cls) {
+    auto* ex = static_cast<Exchange*>(*con_cls);
+    if (ex == nullptr) {
+      ex = new Exchange;
+      ex->connection = connection;
+      *con_cls = ex;
+      return Head(*ex, url, method);
+    }
+    if (ex->phase == Exchange::Phase::kAnsweredOnSocket) {
+      ex->drained += *upload_size;
+      const bool more = *upload_size > 0 && ex->drained <= kDrainBytes;
+      *upload_size = 0;
+      return more ? MHD_YES : MHD_NO;
+    }
+    if (*upload_size > 0) return Body(*ex, upload, upload_size);
+    if (ex->response) {
+      Response r = std::move(*ex->response);
+      ex->response.reset();
+      return Queue(*ex, std::move(r));
+    }
+    if (ex->phase == Exchange::Phase::kBody) return Dispatch(*ex);
+    return MHD_YES;
+  }
+
+  // ---- handler threads
+
+  void HandlerMain() {
+    for (;;) {
+      Exchange* ex = nullptr;
+      {
+        std::unique_lock<std::mutex> lock(queue_mu);
+        queue_cv.wait(lock, [&] { return handlers_stop || !queue.empty(); });
+        if (queue.empty()) return;
+        ex = queue.front();
+        queue.pop_front();
+      }
+      Response r;
+      try {
+        r = ex->route->handler(ex->request);
+      } catch (const std::exception& e) {
+        r = options.error(500, std::string("internal error: ") + e.what());
+      } catch (...) {
+        r = options.error(500, "internal error");
+      }
+      ex->response = std::move(r);
+      MHD_resume_connection(ex->connection);
+    }
+  }
+
+  void StopHandlers() {
+    std::deque<Exchange*> waiting;
+    {
+      std::lock_guard<std::mutex> lock(queue_mu);
+      handlers_stop = true;
+      waiting.swap(queue);
+      queue_cv.notify_all();
+    }
+    for (Exchange* ex : waiting) {
+      ex->response = options.error(503, "the server is stopping");
+      MHD_resume_connection(ex->connection);
+    }
+    for (auto& t : handlers) t.join();
+    handlers.clear();
+  }
+
+  // ---- library callbacks
+
+  static MHD_Result OnAccess(void* cls, MHD_Connection* connection, const char* url,
+                             const char* method, const char*, const char* upload,
+                             std::size_t* upload_size, void** con_cls) {
+    return static_cast<Impl*>(cls)->Access(connection, url, method, upload, upload_size, con_cls);
+  }
+
+  static void OnCompleted(void* cls, MHD_Connection* connection, void** con_cls,
+                          MHD_RequestTerminationCode) {
+    auto* self = static_cast<Impl*>(cls);
+    if (auto* ex = static_cast<Exchange*>(*con_cls)) {
+      self->Release(*ex);
+      delete ex;
+      *con_cls = nullptr;
+    }
+    self->SetDeadline(connection, After(self->limits().head_timeout_s));
+  }
+
+  static void OnConnection(void* cls, MHD_Connection* connection, void**,
+                           MHD_ConnectionNotificationCode code) {
+    auto* self = static_cast<Impl*>(cls);
+    std::lock_guard<std::mutex> lock(self->conns_mu);
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+      const MHD_ConnectionInfo* info =
+          MHD_get_connection_info(connection, MHD_CONNECTION_INFO_CONNECTION_FD);
+      self->conns[connection] = {info ? info->connect_fd : -1,
+                                 After(self->limits().head_timeout_s)};
+    } else {
+      self->conns.erase(connection);
+    }
+  }
+
+  dem::Status Bind() {
+    addrinfo hints{};
+    hints.ai_family = AF_UNSPEC;
+    hints.ai_socktype = SOCK_STREAM;
+    hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
+    addrinfo* found = nullptr;
+    const std::string where = options.bind + ":" + std::to_string(options.port);
+    const std::string service = std::to_string(options.port);
+    if (const int rc = getaddrinfo(options.bind.c_str(), service.c_str(), &hints, &found)) {
+      return dem::Status::IOError("cannot bind " + where + ": " + gai_strerror(rc));
+    }
+    const addrinfo& a = *found;
+    listen_fd = socket(a.ai_family, a.ai_socktype | SOCK_NONBLOCK | SOCK_CLOEXEC, a.ai_protocol);
+    int error = listen_fd < 0 ? errno : 0;
+    if (error == 0) {
+      const int yes = 1;
+      setsockopt(listen_fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+      if (bind(listen_fd, a.ai_addr, a.ai_addrlen) != 0) error = errno;
+    }
+    const bool v6 = a.ai_family == AF_INET6;
+    freeaddrinfo(found);
+    if (error == 0 && listen(listen_fd, limits().listen_backlog) != 0) error = errno;
+    if (error != 0) {
+      if (listen_fd >= 0) close(listen_fd);
+      listen_fd = -1;
+      return dem::Status::IOError("cannot bind " + where + ": " + std::strerror(error) +
+                                  (error == EADDRINUSE ? " (in use?)" : ""));
+    }
+    sockaddr_storage bound{};
+    socklen_t len = sizeof bound;
+    getsockname(listen_fd, reinterpret_cast<sockaddr*>(&bound), &len);
+    port = ntohs(v6 ? reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port
+                    : reinterpret_cast<sockaddr_in*>(&bound)->sin_port);
+    return dem::Status::Ok();
+  }
+};
+
+Server::Server(Router router, ServerOptions options)
+    : impl_(std::make_unique<Impl>(std::move(router), std::move(options))) {}
+
+Server::~Server() {
+  Stop();
+}
+
+dem::Status Server::Start() {
+  Impl& i = *impl_;
+  if (i.daemon != nullptr) return dem::Status::FailedPrecondition("the server is running already");
+  const Limits& l = i.limits();
+  RaiseOpenFileLimit(static_cast<rlim_t>(l.max_connections) + 256);
+  DEM_RETURN_IF_ERROR(i.Bind());
+  const unsigned flags = MHD_USE_AUTO_INTERNAL_THREAD | MHD_ALLOW_SUSPEND_RESUME;
+  i.daemon = MHD_start_daemon(
+      flags, 0, nullptr, nullptr, &Impl::OnAccess, &i, MHD_OPTION_LISTEN_SOCKET, i.listen_fd,
+      MHD_OPTION_CONNECTION_LIMIT, static_cast<unsigned>(std::max(1, l.max_connections)),
+      MHD_OPTION_CONNECTION_TIMEOUT, static_cast<unsigned>(std::max(1, l.idle_timeout_s)),
+      MHD_OPTION_CONNECTION_MEMORY_LIMIT, l.connection_memory_bytes, MHD_OPTION_NOTIFY_COMPLETED,
+      &Impl::OnCompleted, &i, MHD_OPTION_NOTIFY_CONNECTION, &Impl::OnConnection, &i,
+      MHD_OPTION_END);
+  if (i.daemon == nullptr) {
+    close(i.listen_fd);
+    i.listen_fd = -1;
+    return dem::Status::IOError("the HTTP server did not start on " + i.options.bind + ":" +
+                                std::to_string(i.port));
+  }
+  i.handlers_stop = false;
+  for (int k = 0; k < std::max(1, l.handler_threads); ++k) {
+    i.handlers.emplace_back([&i] { i.HandlerMain(); });
+  }
+  i.reaper_stop = false;
+  i.reaper = std::thread([&i] { i.ReaperMain(); });
+  return dem::Status::Ok();
+}
+
+int Server::port() const {
+  return impl_->port;
+}
+
+void Server::Stop() {
+  Impl& i = *impl_;
+  if (i.daemon == nullptr) return;
+  const MHD_socket quiesced = MHD_quiesce_daemon(i.daemon);
+  i.StopHandlers();
+  MHD_stop_daemon(i.daemon);
+  i.daemon = nullptr;
+  if (quiesced != MHD_INVALID_SOCKET) close(quiesced);
+  i.listen_fd = -1;
+  {
+    std::lock_guard<std::mutex> lock(i.conns_mu);
+    i.reaper_stop = true;
+    i.reaper_cv.notify_all();
+  }
+  i.reaper.join();
+}
+
+Server::Counters Server::counters() const {
+  Counters c;
+  {
+    std::lock_guard<std::mutex> lock(impl_->conns_mu);
+    c.connections_open = static_cast<std::int64_t>(impl_->conns.size());
+  }
+  c.closed_past_deadline = impl_->closed_past_deadline.load();
+  c.refused_busy = impl_->refused_busy.load();
+  return c;
+}
+
+}  // namespace gs::http

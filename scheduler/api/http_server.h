@@ -1,0 +1,138 @@
+// A small HTTP/1.1 server that holds under hostile clients, over GNU libmicrohttpd (the only
+// file that includes microhttpd.h is http_server.cpp).
+//
+// One event-loop thread (epoll) owns every connection, so an idle or slow client costs a socket
+// and a few kilobytes, never a thread. A request is read in three steps:
+//   1. the request line and headers: the route is looked up (404, or 405 with Allow), a POST
+//      without Content-Length or chunked encoding gets 411, the route's guard runs (e.g. a 401),
+//      and a Content-Length over max_body_bytes gets 413, all at once and without reading a
+//      byte of the body;
+//   2. the body, accumulated up to max_body_bytes; a chunked body that passes it gets 413 as
+//      soon as it does, and the rest of it is never stored;
+//   3. the complete request goes to a bounded pool of handler threads (the connection is
+//      suspended meanwhile, so a slow handler never blocks the loop); a full queue is 503.
+// Every client's time is bounded: idle_timeout_s without a byte closes a connection (also a
+// keep-alive one between requests), and each phase has its own deadline (head, body, reply),
+// so a client trickling a byte at a time is closed too. Stop() returns promptly however many
+// connections are open.
+//
+// The types are plain structs; Request::captures holds what the route's "*" segments matched.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "dem/status.h"
+
+namespace gs::http {
+
+struct Request {
+  std::string method;  // "GET", "POST", ...; HEAD is routed as GET (the reply has no body)
+  std::string path;    // percent-decoded, without the query
+  std::vector<std::pair<std::string, std::string>> query;    // decoded, in order
+  std::vector<std::pair<std::string, std::string>> headers;  // as received
+  std::vector<std::string> captures;                         // the route's "*" segments
+  std::string body;                                          // empty in a guard
+
+  const std::string* Header(std::string_view name) const;  // case-insensitive; first one
+  const std::string* Query(std::string_view name) const;   // first one
+};
+
+struct Response {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::vector<std::pair<std::string, std::string>> headers;  // extra ones
+};
+
+using Handler = std::function<Response(const Request&)>;
+// Runs on the request line and headers alone: a Response refuses the request before its body.
+using Guard = std::function<std::optional<Response>(const Request&)>;
+
+class Router {
+ public:
+  // pattern: an absolute path whose "*" segments each match one non-empty segment
+  // ("/api/campaigns/*/jobs"). The first route added that matches wins.
+  void Add(std::string method, std::string pattern, Handler handler, Guard guard = {});
+
+  struct Route {
+    std::string method;
+    std::vector<std::string> segments;
+    Handler handler;
+    Guard guard;
+  };
+  struct Match {
+    const Route* route = nullptr;  // null: no route; then status is 404 or 405
+    int status = 0;
+    std::string allow;  // for a 405: the methods the path has, "GET, POST"
+    std::vector<std::string> captures;
+  };
+  Match Find(std::string_view method, std::string_view path) const;
+
+ private:
+  std::vector<Route> routes_;
+};
+
+struct Limits {
+  std::size_t max_body_bytes = 1 << 20;
+  // Bodies held in memory at once, over all requests: past it, 503 (a flood of uploads).
+  std::size_t max_body_bytes_total = 64 << 20;
+  int max_connections = 4096;  // then the kernel's backlog holds new ones
+  int listen_backlog = 1024;
+  int handler_threads = 8;
+  int handler_queue = 256;  // requests waiting for a handler thread; past it, 503
+  // Per-connection buffer for the request line and headers (and the reply's headers): a head
+  // larger than this is refused by the library (431).
+  std::size_t connection_memory_bytes = 32 * 1024;
+  int idle_timeout_s = 10;      // no byte from the client for this long: closed
+  double head_timeout_s = 10;   // request line and headers, from the connection's start or the
+                                // end of the previous request on it
+  double body_timeout_s = 30;   // the body, once the headers are in
+  double reply_timeout_s = 60;  // the client reads the reply, once it is ready
+};
+
+struct ServerOptions {
+  std::string bind = "127.0.0.1";  // a numeric address or a host name
+  int port = 0;                    // 0: any free port (see Server::port())
+  Limits limits;
+  // The body of the replies the server makes itself (404, 405, 411, 413, 503, 500); the
+  // default is text/plain.
+  std::function<Response(int status, const std::string& message)> error;
+};
+
+class Server {
+ public:
+  Server(Router router, ServerOptions options);
+  ~Server();  // Stop()
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  // Binds (SO_REUSEADDR, not SO_REUSEPORT: a second server on a port in use fails) and starts
+  // the threads. Raises the soft limit on open files to the hard one if max_connections needs it.
+  dem::Status Start();
+  int port() const;  // the bound port
+  // Stops accepting, answers queued requests 503, lets running handlers finish, closes every
+  // connection and joins the threads. Idempotent.
+  void Stop();
+
+  struct Counters {
+    std::int64_t connections_open = 0;
+    std::int64_t closed_past_deadline = 0;  // by the head/body/reply deadlines
+    std::int64_t refused_busy = 0;          // 503: full queue or too many bodies at once
+  };
+  Counters counters() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace gs::http
