@@ -26,6 +26,7 @@
 #include "spec/spec.h"
 #include "store/store.h"
 #include "store/submit.h"
+#include "store/writable.h"
 
 namespace gs::cli {
 namespace {
@@ -152,7 +153,10 @@ int Fail(const std::string& cmd, const dem::Status& s) {
   return ExitOf(s);
 }
 
-dem::Result<std::unique_ptr<store::Store>> OpenStore(const std::string& path) {
+// `write`: the command changes the database, so a file it could only read is refused here, by
+// name, rather than failing at every write later.
+dem::Result<std::unique_ptr<store::Store>> OpenStore(const std::string& path, bool write) {
+  if (write) DEM_RETURN_IF_ERROR(store::CheckWritable(path));
   return store::Store::Open(path);
 }
 
@@ -215,7 +219,7 @@ std::string StageOf(store::Store& store, std::int64_t campaign) {
 int Run(const RunOptions& o) {
   auto spec = LoadSpec("run", o.spec_file);
   if (!spec) return 2;
-  auto opened = OpenStore(o.db);
+  auto opened = OpenStore(o.db, true);
   if (!opened.ok()) return Fail("run", opened.status());
   store::Store& store = **opened;
   auto submitted = store::SubmitSpec(store, *spec, o.max_attempts);
@@ -328,7 +332,7 @@ int Serve(const ServeOptions& o) {
     if (!token.ok()) return Fail("serve", token.status());
     ao.token = *token;
   }
-  auto opened = OpenStore(o.db);
+  auto opened = OpenStore(o.db, true);
   if (!opened.ok()) return Fail("serve", opened.status());
   store::Store& store = **opened;
   InstallStopHandlers();
@@ -388,7 +392,7 @@ int Submit(const std::string& spec_file, const Target& t) {
   }
   auto spec = LoadSpec("submit", spec_file);
   if (!spec) return 2;
-  auto opened = OpenStore(t.db);
+  auto opened = OpenStore(t.db, true);
   if (!opened.ok()) return Fail("submit", opened.status());
   auto submitted = store::SubmitSpec(**opened, *spec);
   if (!submitted.ok()) return Fail("submit", submitted.status());
@@ -411,7 +415,7 @@ int Show(const std::string& cmd, const Target& t, const std::string& path,
     out = reply->json;
     return 0;
   }
-  auto opened = OpenStore(t.db);
+  auto opened = OpenStore(t.db, false);
   if (!opened.ok()) return Fail(cmd, opened.status());
   auto r = local(**opened);
   if (!r.ok()) return Fail(cmd, r.status());
@@ -484,7 +488,7 @@ int Action(const std::string& cmd, std::int64_t id, const Target& t) {
     }
     out = reply->json;
   } else {
-    auto opened = OpenStore(t.db);
+    auto opened = OpenStore(t.db, true);
     if (!opened.ok()) return Fail(cmd, opened.status());
     store::Store& s = **opened;
     dem::Status done = cmd == "cancel" ? s.CancelCampaign(id, "grainsweep cancel")

@@ -13,7 +13,7 @@ add_custom_command(
   COMMENT "Embedding schema migrations"
   VERBATIM)
 
-add_library(gs_store STATIC store.cpp migrations.cpp submit.cpp ${GS_SCHEMA_CPP})
+add_library(gs_store STATIC store.cpp migrations.cpp submit.cpp writable.cpp ${GS_SCHEMA_CPP})
 target_include_directories(gs_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(gs_store PUBLIC SQLite::SQLite3 dem_core gs_spec nlohmann_json::nlohmann_json
                                PRIVATE gs_options)
