@@ -186,6 +186,11 @@ struct Server::Impl {
   bool handlers_stop = false;
   std::vector<std::thread> handlers;
 
+  // Requests handed to a handler whose reply is not written yet: Stop() lets them finish.
+  std::mutex dispatched_mu;
+  std::condition_variable dispatched_cv;
+  int dispatched = 0;
+
   std::atomic<std::size_t> body_bytes{0};
   std::atomic<std::int64_t> closed_past_deadline{0}, refused_busy{0};
 
@@ -369,6 +374,10 @@ struct Server::Impl {
         // Suspended before it is handed over, so that the resume cannot come first.
         MHD_suspend_connection(ex.connection);
         ex.phase = Exchange::Phase::kQueued;
+        {
+          std::lock_guard<std::mutex> count(dispatched_mu);
+          ++dispatched;
+        }
         queue.push_back(&ex);
         queue_cv.notify_one();
         return MHD_YES;
@@ -457,6 +466,11 @@ struct Server::Impl {
     auto* self = static_cast<Impl*>(cls);
     if (auto* ex = static_cast<Exchange*>(*con_cls)) {
       self->Release(*ex);
+      if (ex->phase == Exchange::Phase::kQueued) {
+        std::lock_guard<std::mutex> lock(self->dispatched_mu);
+        --self->dispatched;
+        self->dispatched_cv.notify_all();
+      }
       delete ex;
       *con_cls = nullptr;
     }
@@ -559,6 +573,11 @@ void Server::Stop() {
   if (i.daemon == nullptr) return;
   const MHD_socket quiesced = MHD_quiesce_daemon(i.daemon);
   i.StopHandlers();
+  {
+    // The replies of the requests just handled are written unless the client dawdles.
+    std::unique_lock<std::mutex> lock(i.dispatched_mu);
+    i.dispatched_cv.wait_for(lock, std::chrono::seconds(1), [&i] { return i.dispatched == 0; });
+  }
   MHD_stop_daemon(i.daemon);
   i.daemon = nullptr;
   if (quiesced != MHD_INVALID_SOCKET) close(quiesced);

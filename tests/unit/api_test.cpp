@@ -1,5 +1,6 @@
-// The HTTP API in-process on a loopback port, through httplib::Client: every route and the
-// status codes 200/201/400/401/404/409/413/422, pagination and the bearer token.
+// The HTTP API in-process on a loopback port, through httplib::Client (and raw sockets where a
+// client misbehaves): every route and the status codes 200/201/400/401/404/405/409/411/413/422,
+// pagination and the bearer token.
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -17,6 +18,7 @@
 
 #include "api/client.h"
 #include "api/server.h"
+#include "common/raw_http.h"
 #include "common/temp_dir.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
@@ -406,6 +408,61 @@ TEST_F(ApiTest, APostWithoutContentLengthIs411SayingWhatToSend) {
   // Nothing was cancelled.
   EXPECT_EQ(Body(client_->Get(("/api/campaigns/" + std::to_string(id)).c_str()))["cancelled"],
             false);
+}
+
+// nlohmann's parse error quotes the bytes it read; dumping them unescaped used to throw
+// (type_error 316) and answer 500.
+TEST_F(ApiTest, InvalidUtf8InTheBodyIs400WithAMessage) {
+  Start(false);
+  for (const std::string& body : {std::string("{\"name\": \"\xff\xfe\"}"),
+                                  std::string("{\"na\xc3\x28me\": 1}"), SpecText("ok\xe2\x82")}) {
+    auto r = PostSpec(body);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << r->body;
+    const json reply = Body(r);
+    ASSERT_TRUE(reply["error"].is_string()) << r->body;
+    EXPECT_EQ(reply["error"], "the body is not valid JSON");
+    ASSERT_FALSE(reply["problems"].empty());
+    EXPECT_TRUE(reply["problems"][0]["reason"].is_string());
+  }
+  EXPECT_EQ(Count("campaigns"), "0");
+}
+
+TEST_F(ApiTest, AChunkedBodyOverTheLimitIs413BeforeItEnds) {
+  Start(false);
+  gs::testing::RawSocket s(server_->port());
+  ASSERT_TRUE(
+      s.Send("POST /api/campaigns HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked\r\n\r\n"));
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE(s.Send(gs::testing::Chunk(std::string(20000, ' '))));
+  const std::string reply = s.ReadReply(5);
+  EXPECT_EQ(gs::testing::StatusOf(reply), 413) << reply;
+  EXPECT_TRUE(json::parse(gs::testing::BodyOf(reply), nullptr, false)["error"].is_string())
+      << reply;
+  EXPECT_EQ(Count("campaigns"), "0");
+}
+
+TEST_F(ApiTest, AnUnauthorizedPostIs401BeforeItsBodyIsSent) {
+  Start(false, "s3cret");
+  for (const char* framing : {"Content-Length: 60000", "Transfer-Encoding: chunked"}) {
+    gs::testing::RawSocket s(server_->port());
+    ASSERT_TRUE(
+        s.Send(std::string("POST /api/campaigns HTTP/1.1\r\nHost: t\r\n") + framing + "\r\n\r\n"));
+    const std::string reply = s.ReadReply(3);
+    EXPECT_EQ(gs::testing::StatusOf(reply), 401) << framing << ": " << reply;
+    EXPECT_NE(reply.find("WWW-Authenticate: Bearer"), std::string::npos) << reply;
+  }
+}
+
+TEST_F(ApiTest, AKnownRouteWithAnotherMethodIs405JsonSayingWhichMethods) {
+  Start(false);
+  auto r = client_->Delete("/api/campaigns");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 405);
+  EXPECT_EQ(r->get_header_value("Allow"), "POST, GET");
+  EXPECT_TRUE(Body(r)["error"].is_string()) << r->body;
+  auto get = client_->Get("/api/campaigns/1/cancel");
+  EXPECT_EQ(get->status, 405);
+  EXPECT_EQ(get->get_header_value("Allow"), "POST");
 }
 
 TEST(ApiClient, AnUnreachableServerIsAnIOError) {
