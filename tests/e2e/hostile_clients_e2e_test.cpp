@@ -44,7 +44,7 @@ double SecondsSince(Clock::time_point t0) {
 }
 
 struct TempDir : gs::testing::TempDir {
-  TempDir() : gs::testing::TempDir("gs-hostile") {}
+  TempDir() : gs::testing::TempDir("gs-hostile-clients") {}
 };
 
 std::vector<std::string> WithProgram(std::vector<std::string> args) {
