@@ -1,13 +1,17 @@
 #include "hdf5_file.h"
 
 #include <hdf5.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <filesystem>
 #include <system_error>
 #include <type_traits>
 #include <utility>
+
+#include "base/durable_file.h"
 
 namespace dem::h5 {
 
@@ -24,6 +28,8 @@ namespace {
 constexpr std::size_t kCompressAboveBytes = 64 * 1024;
 constexpr std::size_t kChunkBytes = 256 * 1024;
 constexpr unsigned kDeflateLevel = 4;
+// Growth step of an in-memory file.
+constexpr std::size_t kCoreIncrementBytes = 1 << 20;
 
 // Holds Mutex() for one public call. Also starts each call with an empty error stack, so that
 // a failure's message is about this call only, and keeps HDF5 from printing to stderr.
@@ -120,10 +126,12 @@ bool ObjectExists(hid_t file, const std::string& path) {
          H5Oexists_by_name(file, path.c_str(), H5P_DEFAULT) > 0;
 }
 
-Handle IntermediateGroupsLcpl() {
-  Handle lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
-  if (lcpl.valid()) H5Pset_create_intermediate_group(lcpl.get(), 1);
-  return lcpl;
+// Object headers would otherwise record creation and modification times, so that two runs
+// writing the same data would give different bytes.
+Handle UntimedCreationList(hid_t plist_class) {
+  Handle plist(H5Pcreate(plist_class), H5Pclose);
+  if (plist.valid()) H5Pset_obj_track_times(plist.get(), 0);
+  return plist;
 }
 
 H5I_type_t ObjectType(hid_t file, const std::string& path) {
@@ -158,7 +166,7 @@ std::vector<hsize_t> ChunkShape(const std::vector<hsize_t>& dims, std::size_t el
 }
 
 Handle DatasetCreationList(const std::vector<hsize_t>& dims, std::size_t element_bytes) {
-  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  Handle dcpl = UntimedCreationList(H5P_DATASET_CREATE);
   hsize_t count = 1;
   for (hsize_t d : dims) count *= d;
   const bool large = count * element_bytes > kCompressAboveBytes;
@@ -181,11 +189,24 @@ struct TypePair {
 // ---- Lifetime ----------------------------------------------------------------------------
 
 base::Result<File> File::Create(const std::string& path) {
+  // Fail now, as a disk file would, when the file could not be written at Close().
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  const std::string dir = parent.empty() ? "." : parent.string();
+  if (::access(dir.c_str(), W_OK) != 0) {
+    return Failure(base::StatusCode::kIOError, path, "cannot create file", "",
+                   "directory " + dir + " does not exist or is not writable");
+  }
   Guard guard;
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
-  // Proceed on file systems without flock (some network mounts) instead of failing.
-  if (fapl.valid()) H5Pset_file_locking(fapl.get(), 1, 1);
-  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
+  Handle fcpl = UntimedCreationList(H5P_FILE_CREATE);
+  if (!fapl.valid() || !fcpl.valid() ||
+      H5Pset_fapl_core(fapl.get(), kCoreIncrementBytes, /*backing_store=*/0) < 0) {
+    return Failure(base::StatusCode::kIOError, path, "cannot create file", "", Hdf5Reason());
+  }
+  // The in-memory file needs a name of its own: two Files created for one path must not meet.
+  static std::atomic<std::uint64_t> counter{0};
+  const std::string name = path + ".in-memory." + std::to_string(++counter);
+  const hid_t id = H5Fcreate(name.c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get());
   if (id < 0)
     return Failure(base::StatusCode::kIOError, path, "cannot create file", "", Hdf5Reason());
   return File(id, path, true);
@@ -231,23 +252,74 @@ File::~File() {
   (void)Close();
 }
 
-base::Status File::Flush() {
-  Guard guard;
-  if (!is_open())
-    return Failure(base::StatusCode::kFailedPrecondition, path_, "flush", "", "closed");
-  if (H5Fflush(id_, H5F_SCOPE_GLOBAL) < 0) {
-    return Failure(base::StatusCode::kIOError, path_, "cannot flush file", "", Hdf5Reason());
+namespace {
+
+// The bytes of the in-memory file `id`, flushed.
+base::Result<std::string> FileImage(hid_t id, const std::string& path) {
+  if (H5Fflush(id, H5F_SCOPE_GLOBAL) < 0) {
+    return Failure(base::StatusCode::kIOError, path, "cannot flush file", "", Hdf5Reason());
   }
-  return base::Status::Ok();
+  const ssize_t size = H5Fget_file_image(id, nullptr, 0);
+  std::string image(size > 0 ? static_cast<std::size_t>(size) : 0, '\0');
+  if (size < 0 || H5Fget_file_image(id, image.data(), image.size()) != size) {
+    return Failure(base::StatusCode::kIOError, path, "cannot take the file's image", "",
+                   Hdf5Reason());
+  }
+  return image;
+}
+
+base::Status WriteImage(const std::string& path, const std::string& image) {
+  base::Status s = base::WriteFileAtomically(path, image);
+  if (s.ok()) return s;
+  return {s.code(), "hdf5 '" + path + "': cannot write file: " + s.message()};
+}
+
+}  // namespace
+
+base::Status File::Flush() {
+  std::string image;
+  {
+    Guard guard;
+    if (!is_open())
+      return Failure(base::StatusCode::kFailedPrecondition, path_, "flush", "", "closed");
+    if (!writable_) return base::Status::Ok();
+    auto taken = FileImage(id_, path_);
+    if (!taken.ok()) return taken.status();
+    image = std::move(taken).value();
+  }
+  return WriteImage(path_, image);
 }
 
 base::Status File::Close() {
   if (!is_open()) return base::Status::Ok();
+  std::string image;
+  base::Status status;
+  {
+    Guard guard;
+    const hid_t id = std::exchange(id_, H5I_INVALID_HID);
+    if (writable_) {
+      auto taken = FileImage(id, path_);
+      if (taken.ok()) {
+        image = std::move(taken).value();
+      } else {
+        status = taken.status();
+      }
+    }
+    // An in-memory file closes without touching the disk, so its identifier is released
+    // whatever happens to the write below.
+    if (H5Fclose(id) < 0 && status.ok()) {
+      status = Failure(base::StatusCode::kIOError, path_, "cannot close file", "", Hdf5Reason());
+    }
+  }
+  // Outside the lock: other threads' HDF5 calls need not wait for this disk write.
+  if (status.ok() && writable_) status = WriteImage(path_, image);
+  return status;
+}
+
+int OpenObjectCount() {
   Guard guard;
-  const herr_t rc = H5Fclose(std::exchange(id_, H5I_INVALID_HID));
-  if (rc < 0)
-    return Failure(base::StatusCode::kIOError, path_, "cannot close file", "", Hdf5Reason());
-  return base::Status::Ok();
+  const ssize_t n = H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL);
+  return n > 0 ? static_cast<int>(n) : 0;
 }
 
 // ---- Shared checks -----------------------------------------------------------------------
@@ -304,15 +376,37 @@ base::Status MakeRoomForDataset(hid_t file, const std::string& file_path, const 
   return base::Status::Ok();
 }
 
+// Creates the missing groups on the way to `path` (and `path` itself when include_self), one
+// at a time, so that each gets the untimed creation list.
+base::Status CreateGroups(hid_t file, const std::string& file_path, const std::string& path,
+                          bool include_self) {
+  std::vector<std::string> prefixes;
+  for (std::size_t pos = path.find('/', 1); pos != std::string::npos;
+       pos = path.find('/', pos + 1)) {
+    prefixes.push_back(path.substr(0, pos));
+  }
+  if (include_self && path != "/") prefixes.push_back(path);
+  for (const std::string& prefix : prefixes) {
+    if (ObjectExists(file, prefix)) continue;
+    Handle gcpl = UntimedCreationList(H5P_GROUP_CREATE);
+    Handle group(H5Gcreate2(file, prefix.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
+    if (!group.valid()) {
+      return Failure(base::StatusCode::kIOError, file_path, "cannot create group", prefix,
+                     Hdf5Reason());
+    }
+  }
+  return base::Status::Ok();
+}
+
 base::Status WriteArray(hid_t file, const std::string& file_path, const std::string& path,
                         TypePair types, std::size_t element_bytes, const std::vector<hsize_t>& dims,
                         const void* data) {
   GS_RETURN_IF_ERROR(MakeRoomForDataset(file, file_path, path));
+  GS_RETURN_IF_ERROR(CreateGroups(file, file_path, path, false));
   Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
   Handle dcpl = DatasetCreationList(dims, element_bytes);
-  Handle lcpl = IntermediateGroupsLcpl();
   Handle dataset(
-      H5Dcreate2(file, path.c_str(), types.file, space.get(), lcpl.get(), dcpl.get(), H5P_DEFAULT),
+      H5Dcreate2(file, path.c_str(), types.file, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
       H5Dclose);
   if (!dataset.valid()) {
     return Failure(base::StatusCode::kIOError, file_path, "cannot create dataset", path,
@@ -330,14 +424,7 @@ base::Status WriteArray(hid_t file, const std::string& file_path, const std::str
 base::Result<Handle> OpenOrCreateObject(hid_t file, const std::string& file_path,
                                         const std::string& path) {
   GS_RETURN_IF_ERROR(CheckParentsAreGroups(file, file_path, path));
-  if (!ObjectExists(file, path)) {
-    Handle lcpl = IntermediateGroupsLcpl();
-    Handle group(H5Gcreate2(file, path.c_str(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-    if (!group.valid()) {
-      return Failure(base::StatusCode::kIOError, file_path, "cannot create group", path,
-                     Hdf5Reason());
-    }
-  }
+  GS_RETURN_IF_ERROR(CreateGroups(file, file_path, path, true));
   Handle object(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose);
   if (!object.valid()) {
     return Failure(base::StatusCode::kIOError, file_path, "cannot open object", path, Hdf5Reason());

@@ -4,8 +4,15 @@
 // implied). Writers create missing intermediate groups and replace an existing object or
 // attribute of the same name. Doubles are stored as H5T_IEEE_F64LE, integers as H5T_STD_I64LE,
 // strings as variable-length UTF-8 (h5py reads them as str). Datasets above 64 KiB are chunked
-// and deflated. Every failure comes back as a Status naming the file and the object; HDF5's
-// own error printing is switched off.
+// and deflated. Object headers carry no timestamps, so the same writes give the same bytes.
+// Every failure comes back as a Status naming the file and the object; HDF5's own error
+// printing is switched off.
+//
+// A created file is built in memory and written to its path by Flush() and Close() (and the
+// destructor) atomically: a temporary file, fsync, rename. So a write that fails (a full disk,
+// a file size limit) reports its error, leaves no partial file and no open HDF5 identifier:
+// a disk-backed HDF5 file whose final flush fails cannot be closed at all, and the library then
+// loops at exit trying to close it.
 //
 // Thread safety: the serial library is not thread-safe, so every public call (and the
 // destructor) holds one process-wide mutex for its whole duration. Distinct File objects may be
@@ -30,6 +37,10 @@ namespace dem::h5 {
 // The process-wide lock around every HDF5 call.
 std::mutex& Mutex();
 
+// HDF5 identifiers of files, groups, datasets, ... open in this process (0 once every File is
+// closed).
+int OpenObjectCount();
+
 // Integer types other than int64 and bool.
 template <class T>
 concept OtherInteger = std::integral<T> && !std::same_as<T, std::int64_t> && !std::same_as<T, bool>;
@@ -42,7 +53,8 @@ struct Matrix {
 
 class File {
  public:
-  // Creates (truncating) a file for writing.
+  // A new file for writing, replacing `path` when written (see above). kIOError at once when
+  // the directory of `path` is missing or not writable.
   static base::Result<File> Create(const std::string& path);
   // Opens an existing file read-only. A missing file is NotFound; a file that is not HDF5 or
   // is damaged (e.g. truncated) is Corruption with HDF5's reason.
@@ -52,7 +64,7 @@ class File {
   File& operator=(File&& other) noexcept;
   File(const File&) = delete;
   File& operator=(const File&) = delete;
-  ~File();  // closes the file; errors are dropped (call Close() to see them)
+  ~File();  // closes (and writes) the file; errors are dropped (call Close() to see them)
 
   // Attributes on the group or dataset at object_path; a missing object becomes a new group.
   base::Status WriteAttribute(std::string_view object_path, std::string_view name, double value);
@@ -94,8 +106,10 @@ class File {
   // True when path names an object (group or dataset) in the file; "/" always exists.
   bool Exists(std::string_view path) const;
 
+  // Writes a created file to its path as it is now; nothing for a file opened read-only.
   base::Status Flush();
-  // Closes the file; later calls fail with FailedPrecondition. Closing twice is ok.
+  // Closes the file, writing a created one to its path; later calls fail with
+  // FailedPrecondition. Closing twice is ok.
   base::Status Close();
 
   bool is_open() const { return id_ >= 0; }
