@@ -1,8 +1,9 @@
 include(GoogleTest)
 
-# gs_add_gtest(NAME name SOURCES ... LIBS ... LABEL unit|physics|e2e [TIMEOUT s])
+# gs_add_gtest(NAME name SOURCES ... LIBS ... LABEL unit|physics|e2e|faults [TIMEOUT s])
 # "unit" tests are fast and run in every preset (also under the sanitizers); "physics" and
-# "e2e" tests are slow and run in the release build only.
+# "e2e" tests are slow and run in the release build only; "faults" (kills, damaged files, a full
+# disk) run on their own: ctest --test-dir build/release -L faults.
 function(gs_add_gtest)
   cmake_parse_arguments(T "" "NAME;LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
   if(NOT T_TIMEOUT)
@@ -14,6 +15,15 @@ function(gs_add_gtest)
   gtest_discover_tests(${T_NAME} PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT}
                        DISCOVERY_TIMEOUT 60)
 endfunction()
+
+# The fake job runner, for tests only, and grainsweep-fake: the grainsweep command line with the
+# fake runner in place of the engine (its job keys in a namespace of their own), for end-to-end
+# tests that need many quick jobs. Neither is part of the shipped grainsweep binary.
+add_library(gs_fake_runner STATIC common/fake_runner.cpp)
+target_include_directories(gs_fake_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(gs_fake_runner PUBLIC gs_pool PRIVATE gs_options)
+add_executable(grainsweep-fake common/fake_main.cpp)
+target_link_libraries(grainsweep-fake PRIVATE gs_cli gs_fake_runner gs_options)
 
 file(GLOB GS_TEST_FRAGMENTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cmake)
 list(SORT GS_TEST_FRAGMENTS)

@@ -34,6 +34,7 @@ using nlohmann::json;
 
 constexpr const char* kDefaultDb = "grainsweep.db";
 constexpr const char* kDefaultData = "grainsweep-data";
+constexpr std::int64_t kStatusNotices = 10;  // the latest runner notices `status ID` shows
 
 std::atomic<bool> g_stop{false};
 
@@ -61,23 +62,6 @@ bool ReadFile(const std::string& path, std::string& out) {
 }
 
 // ---- runner and fitter of this binary --------------------------------------------------------
-
-// GRAINSWEEP_FAKE_RUNNER=1 (test-only) swaps the engine for the deterministic fake runner;
-// GRAINSWEEP_FAKE_RUNNER_MS sets its time per job (default 300 ms).
-pool::JobRunner ProductionRunner() {
-  const char* fake = std::getenv("GRAINSWEEP_FAKE_RUNNER");
-  if (fake && std::string(fake) == "1") {
-    pool::FakeRunnerOptions o;
-    if (const char* ms = std::getenv("GRAINSWEEP_FAKE_RUNNER_MS")) {
-      o.duration = std::chrono::milliseconds(std::max(1L, std::atol(ms)));
-    } else {
-      o.duration = std::chrono::milliseconds(300);
-    }
-    o.steps = 5;
-    return pool::FakeRunner(o);
-  }
-  return pool::EngineRunner();
-}
 
 json FitRows(const std::vector<store::ResultRow>& rows, const pool::FitRequest& request) {
   std::vector<fit::ModulusPoint> points;
@@ -153,6 +137,21 @@ base::Result<std::unique_ptr<store::Store>> OpenStore(const std::string& path) {
   return store::Store::Open(path);
 }
 
+// The store of a command that will write results (run, serve): refused when SQLite finds the
+// file damaged, so that no number is served or added from a database that lost pages.
+base::Result<std::unique_ptr<store::Store>> OpenCheckedStore(const std::string& path) {
+  auto opened = store::Store::Open(path);
+  if (!opened.ok()) return opened.status();
+  base::Status checked = (*opened)->QuickCheck();
+  if (!checked.ok()) {
+    return base::Status(checked.code(),
+                        checked.message() +
+                            "; refusing to use it (restore a copy, or move it aside: results "
+                            "on disk are reused when their checksums match)");
+  }
+  return opened;
+}
+
 base::Result<std::unique_ptr<api::ApiClient>> MakeClient(const Target& t) {
   std::string token;
   if (!t.token_file.empty()) {
@@ -200,6 +199,7 @@ struct RunOptions {
   std::string data = kDefaultData;
   int workers = 0;
   int max_attempts = 3;
+  double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
 };
 
 std::string StageOf(store::Store& store, std::int64_t campaign) {
@@ -209,10 +209,10 @@ std::string StageOf(store::Store& store, std::int64_t campaign) {
   return std::string(store::KindName(j.kind)) + (j.stage.empty() ? "" : "/" + j.stage);
 }
 
-int Run(const RunOptions& o) {
+int Run(const RunOptions& o, const Hooks& hooks) {
   auto spec = LoadSpec("run", o.spec_file);
   if (!spec) return 2;
-  auto opened = OpenStore(o.db);
+  auto opened = OpenCheckedStore(o.db);
   if (!opened.ok()) return Fail("run", opened.status());
   store::Store& store = **opened;
   auto submitted = store::SubmitSpec(store, *spec, o.max_attempts);
@@ -237,11 +237,12 @@ int Run(const RunOptions& o) {
   po.workers = o.workers;
   po.data_dir = o.data;
   po.campaign = id;
+  po.checkpoint.every_seconds = o.checkpoint_seconds;
   if (auto refit = pool::RefitStale(store, fit::kFitVersion, ProductionFitter());
       refit.ok() && *refit > 0) {
     std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
   }
-  pool::WorkerPool workers(store, ProductionRunner(), po, ProductionFitter());
+  pool::WorkerPool workers(store, hooks.runner(), po, ProductionFitter());
   base::Status started = workers.Start();
   if (!started.ok()) return Fail("run", started);
 
@@ -285,6 +286,11 @@ int Run(const RunOptions& o) {
               << " --data " << o.data << "\n";
     return 1;
   }
+  // Groups completed without running anything here (jobs done by earlier campaigns) get their
+  // final fit now; the others got theirs when their last job finished.
+  if (auto fitted = pool::FitCompleteGroups(store, ProductionFitter(), id); !fitted.ok()) {
+    std::cerr << "campaign " << id << ": storing the fits: " << fitted.status().message() << "\n";
+  }
   auto fits = pool::CampaignFitsJson(store, id, ProductionFitter());
   if (fits.ok()) PrintFits(*fits, false);
   auto final_summary = store.Summarize(id);
@@ -316,27 +322,29 @@ struct ServeOptions {
   int port = 8321;
   std::string token_file;
   int max_attempts = 3;
+  double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
 };
 
-int Serve(const ServeOptions& o) {
+int Serve(const ServeOptions& o, const Hooks& hooks) {
   api::ApiOptions ao;
   if (!o.token_file.empty()) {
     auto token = api::ReadTokenFile(o.token_file);
     if (!token.ok()) return Fail("serve", token.status());
     ao.token = *token;
   }
-  auto opened = OpenStore(o.db);
+  auto opened = OpenCheckedStore(o.db);
   if (!opened.ok()) return Fail("serve", opened.status());
   store::Store& store = **opened;
   InstallStopHandlers();
   pool::PoolOptions po;
   po.workers = o.workers;
   po.data_dir = o.data;
+  po.checkpoint.every_seconds = o.checkpoint_seconds;
   if (auto refit = pool::RefitStale(store, fit::kFitVersion, ProductionFitter());
       refit.ok() && *refit > 0) {
     std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
   }
-  pool::WorkerPool workers(store, ProductionRunner(), po, ProductionFitter());
+  pool::WorkerPool workers(store, hooks.runner(), po, ProductionFitter());
   base::Status started = workers.Start();
   if (!started.ok()) return Fail("serve", started);
   ao.bind = o.bind;
@@ -453,12 +461,30 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
         out);
   }
   if (rc != 0) return rc;
+  // What the runners reported about the campaign's jobs (checkpoint fallbacks, files set
+  // aside), from the database.
+  json notices = json::array();
+  if (id && t.server.empty()) {
+    auto opened = OpenStore(t.db);
+    auto found = opened.ok() ? (*opened)->CampaignNotices(*id, kStatusNotices)
+                             : base::Result<std::vector<store::Event>>(opened.status());
+    if (found.ok()) {
+      for (const store::Event& e : *found) {
+        notices.push_back({{"at", e.at}, {"job_id", e.job_id.value_or(0)}, {"notice", e.reason}});
+      }
+    }
+    out["notices"] = notices;
+  }
   if (as_json) {
     std::cout << out.dump(2) << "\n";
     return 0;
   }
   if (id) {
     PrintCampaignLine(out);
+    for (auto it = notices.rbegin(); it != notices.rend(); ++it) {
+      std::cout << "  job " << (*it)["job_id"].get<std::int64_t>() << ": "
+                << (*it)["notice"].get<std::string>() << "\n";
+    }
   } else {
     if (out["campaigns"].empty()) std::cout << "no campaigns\n";
     for (const auto& c : out["campaigns"]) PrintCampaignLine(c);
@@ -497,15 +523,28 @@ int Fits(std::int64_t id, bool as_json, const Target& t) {
   json out;
   int rc = Show(
       "fits", t, "/api/campaigns/" + std::to_string(id) + "/fits",
-      [&](store::Store& s) { return pool::CampaignFitsJson(s, id, ProductionFitter()); }, out);
+      [&](store::Store& s) -> base::Result<json> {
+        // Complete groups whose final fit was never stored get it now, once.
+        auto fitted = pool::FitCompleteGroups(s, ProductionFitter(), id);
+        if (!fitted.ok()) return fitted.status();
+        return pool::CampaignFitsJson(s, id, ProductionFitter());
+      },
+      out);
   if (rc != 0) return rc;
   PrintFits(out, as_json);
   return 0;
 }
 
+// A hidden option of run and serve: seconds between a job's checkpoints (tests use short ones).
+void AddCheckpointOption(CLI::App* cmd, double& seconds) {
+  cmd->add_option("--checkpoint-seconds", seconds, "seconds between a job's checkpoints")
+      ->check(CLI::PositiveNumber)
+      ->group("");
+}
+
 }  // namespace
 
-void AddCampaignCommands(CLI::App& app, int& exit_code) {
+void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
   {
     auto o = std::make_shared<RunOptions>();
     CLI::App* cmd = app.add_subcommand(
@@ -518,7 +557,8 @@ void AddCampaignCommands(CLI::App& app, int& exit_code) {
     cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    cmd->callback([o, &exit_code] { exit_code = Run(*o); });
+    AddCheckpointOption(cmd, o->checkpoint_seconds);
+    cmd->callback([o, &exit_code, hooks] { exit_code = Run(*o, hooks); });
   }
   {
     auto o = std::make_shared<ServeOptions>();
@@ -536,7 +576,8 @@ void AddCampaignCommands(CLI::App& app, int& exit_code) {
     cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    cmd->callback([o, &exit_code] { exit_code = Serve(*o); });
+    AddCheckpointOption(cmd, o->checkpoint_seconds);
+    cmd->callback([o, &exit_code, hooks] { exit_code = Serve(*o, hooks); });
   }
   {
     auto spec = std::make_shared<std::string>();

@@ -54,7 +54,7 @@ int RunSimulate(const SimulateOptions& o) {
   }
   const std::string dir = o.out_dir;
   if (!o.resume) {
-    for (const char* f : {"result.json", "job.h5", "checkpoint", "checkpoint.prev"}) {
+    for (const char* f : {"result.json", "job.h5", "manifest", "checkpoint", "checkpoint.prev"}) {
       if (base::FileExists(dir + "/" + f)) {
         std::cerr << "grainsweep simulate: " << dir << " already holds a "
                   << (std::string(f).rfind("checkpoint", 0) == 0 ? "partial" : "finished")
@@ -69,6 +69,12 @@ int RunSimulate(const SimulateOptions& o) {
   RunControl control;
   control.cancel = &g_interrupted;
   control.resume = o.resume;
+  // --out names one job's folder: another job's checkpoint or result there is an error, not
+  // something to set aside.
+  control.refuse_foreign = true;
+  control.notice = [](const std::string& notice) {
+    std::fprintf(stderr, "grainsweep simulate: %s\n", notice.c_str());
+  };
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   auto last_line = std::chrono::steady_clock::now() - std::chrono::hours(1);
   control.progress = [&](const JobProgress& p) {
@@ -86,6 +92,10 @@ int RunSimulate(const SimulateOptions& o) {
   auto result = RunJob(job.value, paths, policy, control);
   if (tty) std::fprintf(stderr, "\n");
   if (!result.ok()) {
+    if (result.status().code() == base::StatusCode::kInvalidArgument) {
+      std::cerr << "grainsweep simulate: " << result.status().message() << "\n";
+      return 2;
+    }
     if (result.status().code() == base::StatusCode::kAborted) {
       std::cerr << "grainsweep simulate: interrupted (" << result.status().message()
                 << "); checkpoint saved in " << dir << "; continue with --resume\n";
@@ -94,7 +104,7 @@ int RunSimulate(const SimulateOptions& o) {
     }
     return 1;
   }
-  const nlohmann::json& r = *result;
+  const nlohmann::json& r = result->result;
   std::printf("job %s\n", r.value("job_key", "").c_str());
   for (const char* k : {"storage_modulus", "loss_modulus", "storage_modulus_h1", "loss_modulus_h1",
                         "mu_macro", "phi_mean", "z_mean", "pressure_measured"}) {

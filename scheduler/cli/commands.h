@@ -7,12 +7,15 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/cli.h"
+
 namespace gs::cli {
 
 void AddSimulateCommand(CLI::App& app, int& exit_code);  // cmd_simulate.cpp
 void AddBenchCommand(CLI::App& app, int& exit_code);     // cmd_bench.cpp
 void AddFitCommand(CLI::App& app, int& exit_code);       // cmd_fit.cpp
-// run, serve, submit, status, cancel, resume, fits
-void AddCampaignCommands(CLI::App& app, int& exit_code);  // cmd_campaign.cpp
+// run, serve, submit, status, cancel, resume, fits; run and serve use hooks.runner
+void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks);  // cmd_campaign.cpp
+void AddVerifyCommand(CLI::App& app, int& exit_code);                         // cmd_verify.cpp
 
 }  // namespace gs::cli

@@ -67,36 +67,61 @@ FitRequest FitRequestOf(const store::Campaign& campaign) {
   return r;
 }
 
+// The full fit of the group (mu, omega, n) of campaign c, stored when the group is complete.
+// Sets *stored when it stored one.
+base::Status FitGroupIfComplete(store::Store& store, std::int64_t c, double mu, double omega, int n,
+                                const Fitter& fitter, bool* stored) {
+  auto counts = store.GroupCounts(c, mu, omega, n);
+  if (!counts.ok()) return counts.status();
+  const store::FitGroup g{mu, omega, n, *counts};
+  if (g.counts.pending + g.counts.running > 0 || g.counts.done == 0) return base::Status::Ok();
+  auto campaign = store.GetCampaign(c);
+  if (!campaign.ok()) return campaign.status();
+  auto rows = store.GroupResults(c, g.mu, g.omega_hat_over_2pi, g.n);
+  if (!rows.ok()) return rows.status();
+  FitRequest request = FitRequestOf(*campaign);
+  request.provisional = g.counts.done < g.counts.total();
+  nlohmann::json entry = Fit(fitter, *rows, g, request);
+  store::FitRow row;
+  row.campaign_id = c;
+  row.group_key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n);
+  row.mu = g.mu;
+  row.omega_hat_over_2pi = g.omega_hat_over_2pi;
+  row.n = g.n;
+  std::string status = entry.value("status", "cannot_fit");
+  if (status != "final" && status != "provisional") status = "cannot_fit";
+  row.status = status;
+  row.fit_json = entry.dump();
+  row.job_ids = IdsOf(*rows);
+  GS_RETURN_IF_ERROR(store.StoreFit(row));
+  if (stored) *stored = true;
+  return base::Status::Ok();
+}
+
 base::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const Fitter& fitter) {
   if (!fitter || job.kind != store::JobKind::kShear) return base::Status::Ok();
   auto campaigns = store.CampaignsOfJob(job.id);
   if (!campaigns.ok()) return campaigns.status();
   for (std::int64_t c : *campaigns) {
-    auto counts = store.GroupCounts(c, job.point.mu, job.point.omega_hat_over_2pi, job.point.n);
-    if (!counts.ok()) return counts.status();
-    const store::FitGroup g{job.point.mu, job.point.omega_hat_over_2pi, job.point.n, *counts};
-    if (g.counts.pending + g.counts.running > 0 || g.counts.done == 0) continue;
-    auto campaign = store.GetCampaign(c);
-    if (!campaign.ok()) return campaign.status();
-    auto rows = store.GroupResults(c, g.mu, g.omega_hat_over_2pi, g.n);
-    if (!rows.ok()) return rows.status();
-    FitRequest request = FitRequestOf(*campaign);
-    request.provisional = g.counts.done < g.counts.total();
-    nlohmann::json entry = Fit(fitter, *rows, g, request);
-    store::FitRow row;
-    row.campaign_id = c;
-    row.group_key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n);
-    row.mu = g.mu;
-    row.omega_hat_over_2pi = g.omega_hat_over_2pi;
-    row.n = g.n;
-    std::string status = entry.value("status", "cannot_fit");
-    if (status != "final" && status != "provisional") status = "cannot_fit";
-    row.status = status;
-    row.fit_json = entry.dump();
-    row.job_ids = IdsOf(*rows);
-    GS_RETURN_IF_ERROR(store.StoreFit(row));
+    GS_RETURN_IF_ERROR(FitGroupIfComplete(store, c, job.point.mu, job.point.omega_hat_over_2pi,
+                                          job.point.n, fitter, nullptr));
   }
   return base::Status::Ok();
+}
+
+base::Result<int> FitCompleteGroups(store::Store& store, const Fitter& fitter,
+                                    std::optional<std::int64_t> campaign) {
+  if (!fitter) return 0;
+  auto stale = store.GroupsNeedingFit(campaign);
+  if (!stale.ok()) return stale.status();
+  int n = 0;
+  for (const store::StaleGroup& g : *stale) {
+    bool stored = false;
+    GS_RETURN_IF_ERROR(
+        FitGroupIfComplete(store, g.campaign_id, g.mu, g.omega_hat_over_2pi, g.n, fitter, &stored));
+    n += stored ? 1 : 0;
+  }
+  return n;
 }
 
 base::Result<int> RefitStale(store::Store& store, const std::string& current_version,
@@ -169,9 +194,14 @@ base::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t 
         if (cache) entry = cache->Find(campaign_id, key, ids, now);
         if (!entry.is_object()) {
           FitRequest request = FitRequestOf(*campaign);
-          request.provisional = !complete || g.counts.done < g.counts.total();
+          // A quick fit is never final: the final fit is the full one, stored once.
+          request.provisional = true;
           request.quick = true;
           entry = Fit(fitter, *rows, g, request);
+          if (complete && g.counts.done == g.counts.total() &&
+              entry.value("status", "") == "provisional") {
+            entry["reason"] = "a quick fit: the group is complete, its full fit is not stored yet";
+          }
           if (cache) cache->Put(campaign_id, key, ids, entry, now);
         }
       }

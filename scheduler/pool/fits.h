@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <vector>
 
 #include "base/status.h"
@@ -32,6 +33,12 @@ FitRequest FitRequestOf(const store::Campaign& campaign);
 // running job left, computes the group's fit and stores it (provisional when some of the
 // group's jobs failed or were cancelled). Does nothing without a fitter.
 base::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, const Fitter& fitter);
+
+// Computes and stores the full fit of every complete group (of `campaign`, or of all) that has
+// none or an older one than its newest result (store::GroupsNeedingFit): e.g. a campaign whose
+// jobs were all done by earlier campaigns. Returns how many were stored.
+base::Result<int> FitCompleteGroups(store::Store& store, const Fitter& fitter,
+                                    std::optional<std::int64_t> campaign = {});
 
 // Refits every stored fit whose "fit_version" is not `current_version` (fits stored by a binary
 // with other fitting rules), so an upgrade never keeps serving stale exponents. Returns how many
@@ -63,9 +70,9 @@ class FitCache {
 };
 
 // Every group of the campaign: the stored fit when it is current (same done jobs), otherwise a
-// provisional fit of the done results (status "provisional", computed with `quick`, through
-// `cache` when given), or a stub naming the group with "reason": "no results yet". Each entry
-// has "jobs_done" and "jobs_total" of its group.
+// provisional fit of the done results (status "provisional" — a quick fit is never "final" —
+// computed with `quick`, through `cache` when given), or a stub naming the group with "reason": "no
+// results yet". Each entry has "jobs_done" and "jobs_total" of its group.
 base::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
                                               const Fitter& fitter, FitCache* cache = nullptr);
 

@@ -167,6 +167,7 @@ base::Status WorkerPool::Start() {
   fs::create_directories(fs::path(options_.data_dir) / "prepared", ec);
   if (ec) return base::Status::IOError("create " + options_.data_dir + ": " + ec.message());
 
+  fits_due_.store(true);  // groups completed by earlier campaigns or processes
   std::lock_guard<std::mutex> lock(mu_);
   started_ = true;
   worker_clocks_.assign(static_cast<std::size_t>(options_.workers), std::nullopt);
@@ -196,6 +197,11 @@ base::Status WorkerPool::Start() {
 }
 
 void WorkerPool::Notify() {
+  fits_due_.store(true);
+  Wake();
+}
+
+void WorkerPool::Wake() {
   std::lock_guard<std::mutex> lock(mu_);
   ++generation_;
   beat_now_ = true;
@@ -232,6 +238,7 @@ void WorkerPool::WorkerMain() {
       if (stopping_) return;
       seen = generation_;
     }
+    if (fits_due_.exchange(false)) FitCompleteGroups();
     auto claimed = store_.ClaimNext(options_.owner, options_.lease_seconds, options_.campaign);
     if (claimed.ok() && claimed->has_value()) {
       RunOne(**claimed);
@@ -255,9 +262,10 @@ void WorkerPool::RunOne(const store::Job& job) {
     if (stopping_) active->Stop(StopReason::kShutdown);
   }
 
+  const std::string name =
+      std::string(store::KindName(job.kind)) + " job " + std::to_string(job.id);
   base::Status status;
-  nlohmann::json result;
-  bool have_result = false;
+  std::optional<JobOutput> output;
   auto params = ParseJobSpec(job.params_json);
   if (!params.ok()) {
     status = base::Status::InvalidArgument("stored parameters do not parse: " +
@@ -273,18 +281,20 @@ void WorkerPool::RunOne(const store::Job& job) {
       std::lock_guard<std::mutex> lock(active->mu);
       active->progress = p;
     };
+    control.notice = [this, &job, &name](const std::string& text) {
+      Log(name + ": " + text);
+      base::Status s = store_.AddNotice(job.id, options_.owner, text);
+      if (!s.ok()) Log(name + ": recording a notice: " + s.ToString());
+    };
     try {
       if (ec) {
         status = base::Status::IOError("create " + job_dir.string() + ": " + ec.message());
-      } else if (job.kind == store::JobKind::kPrep) {
-        status = runner_.prepare(params.value, paths, options_.checkpoint, control);
       } else {
-        auto r = runner_.shear(params.value, paths, options_.checkpoint, control);
+        const JobRunner::Run& run =
+            job.kind == store::JobKind::kPrep ? runner_.prepare : runner_.shear;
+        auto r = run(params.value, paths, options_.checkpoint, control);
         status = r.status();
-        if (r.ok()) {
-          result = std::move(r).value();
-          have_result = true;
-        }
+        if (r.ok()) output = std::move(r).value();
       }
     } catch (const std::exception& e) {
       status = base::Status::Internal(std::string("exception: ") + e.what());
@@ -296,14 +306,15 @@ void WorkerPool::RunOne(const store::Job& job) {
     std::lock_guard<std::mutex> lock(mu_);
     active_.erase(job.id);
   }
-  Finish(job, *active, status, have_result ? &result : nullptr);
+  Finish(job, *active, status, output ? &*output : nullptr);
 }
 
 void WorkerPool::Finish(const store::Job& job, Active& active, base::Status status,
-                        const nlohmann::json* result) {
+                        const JobOutput* output) {
   const std::string name =
       std::string(store::KindName(job.kind)) + " job " + std::to_string(job.id);
   const StopReason reason = active.Reason();
+  const nlohmann::json* result = output && !output->result.is_null() ? &output->result : nullptr;
   if (reason == StopReason::kLeaseLost) {
     Log(name + ": lease lost to another owner; outcome dropped");
     return;
@@ -322,8 +333,8 @@ void WorkerPool::Finish(const store::Job& job, Active& active, base::Status stat
     }
   }
   if (status.ok()) {
-    base::Status s =
-        store_.CompleteJob(job.id, options_.owner, result ? result->dump() : "", columns);
+    base::Status s = store_.CompleteJob(job.id, options_.owner, result ? result->dump() : "",
+                                        columns, Artifacts(*output));
     if (!s.ok()) {
       Log(name + ": recording completion: " + s.ToString());
       return;
@@ -333,7 +344,7 @@ void WorkerPool::Finish(const store::Job& job, Active& active, base::Status stat
       base::Status f = UpdateFitsAfterJob(store_, job, fitter_);
       if (!f.ok()) Log(name + ": fit: " + f.ToString());
     }
-    Notify();  // dependants may be runnable now
+    Wake();  // dependants may be runnable now
     return;
   }
   if (status.code() == base::StatusCode::kAborted && reason == StopReason::kShutdown) {
@@ -360,7 +371,27 @@ void WorkerPool::Finish(const store::Job& job, Active& active, base::Status stat
   if (failed->dependants_failed > 0) {
     Log(name + ": " + std::to_string(failed->dependants_failed) + " shear jobs failed with it");
   }
-  Notify();
+  Wake();
+}
+
+std::vector<store::Artifact> WorkerPool::Artifacts(const JobOutput& output) const {
+  std::vector<store::Artifact> out;
+  for (const OutputFile& f : output.files) {
+    const fs::path rel = fs::path(f.path).lexically_relative(options_.data_dir);
+    const bool inside = !rel.empty() && *rel.begin() != "..";
+    out.push_back(
+        {f.name, inside ? rel.string() : f.path, f.sha256, static_cast<std::int64_t>(f.bytes)});
+  }
+  return out;
+}
+
+void WorkerPool::FitCompleteGroups() {
+  auto fitted = pool::FitCompleteGroups(store_, fitter_, options_.campaign);
+  if (!fitted.ok()) {
+    Log("fitting complete groups: " + fitted.status().ToString());
+  } else if (*fitted > 0) {
+    Log("stored the final fit of " + std::to_string(*fitted) + " complete group(s)");
+  }
 }
 
 std::vector<store::Heartbeat> WorkerPool::CollectBeats() {

@@ -7,11 +7,12 @@
 // whose lease expired and passes on cancellations requested in the store (CancelCampaign) to
 // the runner's cancel flag, so a cancelled job stops at its next checkpoint.
 //
-// Outcomes: ok -> done (shear results checked for finite moduli, then the fit of each group
-// that just completed is computed and stored); a non-ok Status, an exception or a non-finite
-// modulus -> a failed attempt, retried until the job's max_attempts; kAborted after a
-// cancellation -> cancelled; kAborted at Shutdown() -> pending again without counting the
-// attempt, to be continued from its checkpoint by the next pool on this database.
+// Outcomes: ok -> done with the digests of the files the runner left (shear results checked for
+// finite moduli, then the fit of each group that just completed is computed and stored); the
+// runner's notices become job events (to_state "notice") and log lines; a non-ok Status, an
+// exception or a non-finite modulus -> a failed attempt, retried until the job's max_attempts;
+// kAborted after a cancellation -> cancelled; kAborted at Shutdown() -> pending again without
+// counting the attempt, to be continued from its checkpoint by the next pool on this database.
 //
 // At Start(), running jobs of dead owners (same host, process gone) are reclaimed at once.
 // Owner ids are hostname:pid:start-time (the process start time from /proc).
@@ -74,7 +75,9 @@ class WorkerPool {
 
   // Reclaims jobs of dead owners and expired leases, then starts the threads.
   base::Status Start();
-  // Something changed in the store (a submission, a cancel, a resume): look now.
+  // Something changed in the store (a submission, a cancel, a resume): look for work now, and
+  // store the final fit of groups that are complete without running anything (a campaign whose
+  // jobs earlier campaigns did).
   void Notify();
   // Stops: running jobs are asked to checkpoint and stop, then handed back as pending.
   // Waits for every thread. Idempotent.
@@ -89,8 +92,11 @@ class WorkerPool {
   void WorkerMain();
   void HeartbeatMain();
   void RunOne(const store::Job& job);
-  void Finish(const store::Job& job, Active& active, base::Status status,
-              const nlohmann::json* result);
+  void Finish(const store::Job& job, Active& active, base::Status status, const JobOutput* output);
+  std::vector<store::Artifact> Artifacts(const JobOutput& output) const;
+  void Wake();               // workers look for work now
+  void FitCompleteGroups();  // by a worker, when fits_due_
+
   std::vector<store::Heartbeat> CollectBeats();
   void Log(const std::string& message) const;
   double WorkerCpuSeconds() const;
@@ -115,6 +121,7 @@ class WorkerPool {
   std::vector<std::optional<clockid_t>> worker_clocks_;  // one per live worker thread
   double finished_worker_cpu_s_ = 0;  // CPU time of worker threads that have ended
 
+  std::atomic<bool> fits_due_{false};
   std::atomic<std::int64_t> jobs_done_{0}, attempts_failed_{0}, jobs_cancelled_{0},
       jobs_released_{0};
 };

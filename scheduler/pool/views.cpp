@@ -61,7 +61,9 @@ nlohmann::json JobJson(const store::Job& j) {
       {"created_at", j.created_at},
       {"started_at", Opt(j.started_at)},
       {"finished_at", Opt(j.finished_at)},
-      {"run_seconds", j.run_seconds}};
+      {"run_seconds", j.run_seconds},
+      {"result_sha256",
+       j.result_sha256.empty() ? nlohmann::json(nullptr) : nlohmann::json(j.result_sha256)}};
   return out;
 }
 

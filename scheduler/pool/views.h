@@ -18,7 +18,8 @@ nlohmann::json CountsJson(const store::JobCounts& counts);
 
 // {"id","kind","key","state","params":{...},"progress","stage","attempts","max_attempts",
 //  "interruptions","error","prep_job_id","lease_owner","lease_expires_at","steps_per_s","eta_s",
-//  "checkpoint","created_at","started_at","finished_at","run_seconds"}
+//  "checkpoint","created_at","started_at","finished_at","run_seconds","result_sha256"}
+// (result_sha256: SHA-256 of the job's result.json as recorded, null until done)
 nlohmann::json JobJson(const store::Job& job);
 
 // {"job_id","key","params":{...},"result":{...}} plus the indexed moduli at the top level.

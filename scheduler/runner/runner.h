@@ -7,15 +7,17 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "base/status.h"
 #include "dem/protocol_params.h"
+#include "runner/job_files.h"
 
 namespace gs {
 
 struct JobPaths {
-  std::string job_dir;       // DATA/jobs/<job-key>: job.h5, result.json, checkpoint(.prev)
-  std::string prepared_dir;  // DATA/prepared: <prep-key>.h5, shared between jobs
+  std::string job_dir;  // DATA/jobs/<job-key>: job.h5, result.json, manifest, checkpoint(.prev)
+  std::string prepared_dir;  // DATA/prepared: <prep-key>.state and .h5, shared between jobs
 };
 
 struct CheckpointPolicy {
@@ -33,17 +35,36 @@ struct JobProgress {
 struct RunControl {
   const std::atomic<bool>* cancel = nullptr;         // when set true: checkpoint, return kAborted
   std::function<void(const JobProgress&)> progress;  // called about once a second
+  // One line for the job's event log when something the user should know happened: it resumed
+  // from a checkpoint (and from where), a damaged checkpoint was set aside and the previous one
+  // (or none) used, finished files or a prepared state failed their checks and are recomputed.
+  std::function<void(const std::string&)> notice;
   bool resume = true;  // continue from job_dir's checkpoint if there is a good one
+  // Files in job_dir that belong to another job (another key): set them aside and start over
+  // (false), or refuse with kInvalidArgument naming both keys (true: `simulate --resume`).
+  bool refuse_foreign = false;
 };
 
-// Runs the job: loads DATA/prepared/<prep-key>.h5 or prepares it (and saves it), shears,
-// writes job.h5 and result.json atomically, and returns the content of result.json.
-// Failures (relaxation cap, NaN, blow-up, I/O) come back as a Status naming the reason.
-base::Result<nlohmann::json> RunJob(const dem::JobParams& job, const JobPaths& paths,
-                                    const CheckpointPolicy& policy, const RunControl& control);
+// What a job produced: the content of result.json (shear jobs; null for a preparation) and its
+// files with their digests, for the store to record.
+struct JobOutput {
+  nlohmann::json result;
+  std::vector<OutputFile> files;
+};
 
-// Only the preparation: makes DATA/prepared/<prep-key>.h5 if it is not there yet.
-base::Status RunPreparation(const dem::JobParams& job, const JobPaths& paths,
-                            const CheckpointPolicy& policy, const RunControl& control);
+// Runs the job: loads DATA/prepared/<prep-key>.state or prepares it (and saves it), shears,
+// writes job.h5, result.json and the manifest atomically, and returns result.json's content.
+// A finished job found in job_dir is returned as it is only when its manifest names this job
+// and every digest matches (job_files.h); otherwise its files are set aside and it runs again.
+// Checkpoints and the prepared state carry their job's key and a CRC: a damaged one is set
+// aside (a notice says so) and the previous checkpoint, or the beginning, is used instead.
+// Failures (relaxation cap, NaN, blow-up, I/O) come back as a Status naming the reason.
+base::Result<JobOutput> RunJob(const dem::JobParams& job, const JobPaths& paths,
+                               const CheckpointPolicy& policy, const RunControl& control);
+
+// Only the preparation: makes DATA/prepared/<prep-key>.state and .h5 unless a good state is
+// there already. The output lists both files.
+base::Result<JobOutput> RunPreparation(const dem::JobParams& job, const JobPaths& paths,
+                                       const CheckpointPolicy& policy, const RunControl& control);
 
 }  // namespace gs

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <unordered_map>
@@ -251,7 +252,8 @@ constexpr const char* kJobColumns =
     "j.gamma0_eff, j.omega_hat_over_2pi, j.state, j.attempts, j.max_attempts, j.interruptions, "
     "j.lease_owner, j.lease_expires_at, j.cancel_requested, j.progress, j.stage, j.steps_per_s, "
     "j.eta_s, j.checkpoint, j.error, j.created_at, j.started_at, j.finished_at, j.run_seconds, "
-    "(SELECT json FROM protocols WHERE id = j.protocol_id)";
+    "(SELECT json FROM protocols WHERE id = j.protocol_id), "
+    "(SELECT sha256 FROM artifacts WHERE job_id = j.id AND name = 'result.json')";
 
 Job ReadJob(const Stmt& s) {
   Job j;
@@ -279,6 +281,7 @@ Job ReadJob(const Stmt& s) {
   j.finished_at = s.OptReal(26);
   j.run_seconds = s.Real(27);
   if (j.params_json.empty()) j.params_json = AssembleJobSpec(j.point, s.Text(28));
+  j.result_sha256 = s.Text(29);
   return j;
 }
 
@@ -1057,7 +1060,8 @@ base::Result<LeaseRenewal> Store::RenewLeases(const std::string& owner, double l
 }
 
 base::Status Store::CompleteJob(std::int64_t id, const std::string& owner,
-                                const std::string& result_json, const ResultColumns& r) {
+                                const std::string& result_json, const ResultColumns& r,
+                                const std::vector<Artifact>& files) {
   const double now = Now();
   return impl_->Write([&](Connection& c) -> base::Status {
     auto owned = LoadOwned(c, id, owner);
@@ -1080,6 +1084,17 @@ base::Status Store::CompleteJob(std::int64_t id, const std::string& owner,
       ins.Bind(r.storage_modulus_err).Bind(r.loss_modulus_err).Bind(r.storage_modulus_h1);
       ins.Bind(r.loss_modulus_h1).Bind(r.phi_mean).Bind(r.z_mean).Bind(r.mu_macro);
       GS_RETURN_IF_ERROR(ins.Bind(r.coupled_stress_ratio_max).Bind(now).Run());
+    }
+    {
+      Stmt del(c, "DELETE FROM artifacts WHERE job_id = ?");
+      GS_RETURN_IF_ERROR(del.Bind(id).Run());
+    }
+    for (const Artifact& f : files) {
+      Stmt ins(c,
+               "INSERT OR REPLACE INTO artifacts (job_id, name, path, sha256, bytes, created_at) "
+               "VALUES (?, ?, ?, ?, ?, ?)");
+      GS_RETURN_IF_ERROR(
+          ins.Bind(id).Bind(f.name).Bind(f.path).Bind(f.sha256).Bind(f.bytes).Bind(now).Run());
     }
     return AddEvent(c, now, id, std::nullopt, "running", "done",
                     "finished, attempt " + std::to_string(owned->attempts), owner);
@@ -1119,6 +1134,42 @@ base::Result<FailOutcome> Store::FailAttempt(std::int64_t id, const std::string&
   });
   if (!s.ok()) return s;
   return out;
+}
+
+base::Status Store::AddNotice(std::int64_t id, const std::string& owner, const std::string& text) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> base::Status {
+    auto owned = LoadOwned(c, id, owner);
+    if (!owned.ok()) return owned.status();
+    return AddEvent(c, now, id, std::nullopt, "running", "notice", text, owner);
+  });
+}
+
+base::Status Store::WithdrawResult(std::int64_t id, const std::string& reason) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> base::Status {
+    {
+      Stmt q(c, "SELECT state FROM jobs WHERE id = ?");
+      q.Bind(id);
+      if (!q.Step()) {
+        GS_RETURN_IF_ERROR(q.status());
+        return base::Status::NotFound("job " + std::to_string(id) + " does not exist");
+      }
+      if (q.Text(0) != "done") {
+        return base::Status::FailedPrecondition("job " + std::to_string(id) + " is " + q.Text(0) +
+                                                ", not done");
+      }
+    }
+    for (const char* sql :
+         {"DELETE FROM results WHERE job_id = ?", "DELETE FROM artifacts WHERE job_id = ?",
+          "UPDATE jobs SET state = 'pending', attempts = 0, interruptions = 0, "
+          "progress = 0, stage = '', error = NULL, finished_at = NULL, "
+          "checkpoint = NULL WHERE id = ?"}) {
+      Stmt st(c, sql);
+      GS_RETURN_IF_ERROR(st.Bind(id).Run());
+    }
+    return AddEvent(c, now, id, std::nullopt, "done", "pending", reason);
+  });
 }
 
 base::Status Store::ReleaseJob(std::int64_t id, const std::string& owner,
@@ -1453,6 +1504,100 @@ base::Result<std::vector<FitRow>> Store::CampaignFits(std::int64_t campaign_id) 
   return out;
 }
 
+base::Result<std::vector<StaleGroup>> Store::GroupsNeedingFit(
+    std::optional<std::int64_t> campaign) {
+  std::vector<StaleGroup> out;
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
+    std::map<std::pair<std::int64_t, std::string>, double> fitted_at;
+    {
+      Stmt q(c,
+             "SELECT campaign_id, group_key, created_at FROM fits WHERE ?1 IS NULL OR "
+             "campaign_id = ?1");
+      q.Bind(campaign);
+      while (q.Step()) fitted_at[{q.Int(0), q.Text(1)}] = q.Real(2);
+      GS_RETURN_IF_ERROR(q.status());
+    }
+    Stmt q(c,
+           "SELECT cj.campaign_id, j.mu, j.omega_hat_over_2pi, j.n, "
+           "TOTAL(j.state IN ('pending', 'running')), TOTAL(j.state = 'done'), "
+           "MAX(CASE WHEN j.state = 'done' THEN j.finished_at END) "
+           "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
+           "WHERE j.kind = 'shear' AND (?1 IS NULL OR cj.campaign_id = ?1) "
+           "GROUP BY cj.campaign_id, j.mu, j.omega_hat_over_2pi, j.n "
+           "ORDER BY cj.campaign_id, j.mu, j.omega_hat_over_2pi, j.n");
+    q.Bind(campaign);
+    while (q.Step()) {
+      if (q.Real(4) > 0 || q.Real(5) == 0) continue;
+      const StaleGroup g{q.Int(0), q.Real(1), q.Real(2), q.Int32(3)};
+      auto it = fitted_at.find({g.campaign_id, GroupKey(g.mu, g.omega_hat_over_2pi, g.n)});
+      if (it != fitted_at.end() && !(it->second < q.Real(6))) continue;
+      out.push_back(g);
+    }
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Files
+
+base::Result<std::vector<DoneJob>> Store::DoneJobs(std::optional<std::int64_t> campaign) {
+  std::vector<DoneJob> out;
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
+    if (campaign) {
+      auto found = LoadCampaign(c, *campaign);
+      if (!found.ok()) return found.status();
+    }
+    std::unordered_map<std::int64_t, std::size_t> index;
+    {
+      static const JobSql sql("SELECT ",
+                              ", r.result_json, r.storage_modulus, r.loss_modulus, "
+                              "r.storage_modulus_err, r.loss_modulus_err, r.storage_modulus_h1, "
+                              "r.loss_modulus_h1, r.phi_mean, r.z_mean, r.mu_macro, "
+                              "r.coupled_stress_ratio_max FROM jobs j LEFT JOIN results r "
+                              "ON r.job_id = j.id WHERE j.state = 'done' AND (?1 IS NULL OR EXISTS "
+                              "(SELECT 1 FROM campaign_jobs cj WHERE cj.campaign_id = ?1 "
+                              "AND cj.job_id = j.id)) ORDER BY j.id");
+      Stmt q(c, sql.c_str());
+      q.Bind(campaign);
+      while (q.Step()) {
+        DoneJob d;
+        d.job = ReadJob(q);
+        if (!q.IsNull(30)) d.result_json = q.Text(30);
+        ResultColumns& k = d.columns;
+        k.storage_modulus = q.OptReal(31);
+        k.loss_modulus = q.OptReal(32);
+        k.storage_modulus_err = q.OptReal(33);
+        k.loss_modulus_err = q.OptReal(34);
+        k.storage_modulus_h1 = q.OptReal(35);
+        k.loss_modulus_h1 = q.OptReal(36);
+        k.phi_mean = q.OptReal(37);
+        k.z_mean = q.OptReal(38);
+        k.mu_macro = q.OptReal(39);
+        k.coupled_stress_ratio_max = q.OptReal(40);
+        index[d.job.id] = out.size();
+        out.push_back(std::move(d));
+      }
+      GS_RETURN_IF_ERROR(q.status());
+    }
+    Stmt q(c,
+           "SELECT a.job_id, a.name, a.path, a.sha256, a.bytes FROM artifacts a "
+           "JOIN jobs j ON j.id = a.job_id WHERE j.state = 'done' AND (?1 IS NULL OR EXISTS "
+           "(SELECT 1 FROM campaign_jobs cj WHERE cj.campaign_id = ?1 AND cj.job_id = j.id)) "
+           "ORDER BY a.job_id, a.name");
+    q.Bind(campaign);
+    while (q.Step()) {
+      auto it = index.find(q.Int(0));
+      if (it == index.end()) continue;
+      out[it->second].files.push_back({q.Text(1), q.Text(2), q.Text(3), q.Int(4)});
+    }
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Events and metrics
 
@@ -1502,6 +1647,23 @@ base::Result<std::vector<Event>> Store::CampaignEvents(std::int64_t campaign_id,
   return out;
 }
 
+base::Result<std::vector<Event>> Store::CampaignNotices(std::int64_t campaign_id,
+                                                        std::int64_t limit) {
+  std::vector<Event> out;
+  base::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c,
+           "SELECT e.id, e.at, e.job_id, e.campaign_id, e.from_state, e.to_state, e.reason, "
+           "e.owner FROM events e INDEXED BY events_notices WHERE e.to_state = 'notice' AND "
+           "EXISTS (SELECT 1 FROM campaign_jobs cj WHERE cj.campaign_id = ? "
+           "AND cj.job_id = e.job_id) ORDER BY e.id DESC LIMIT ?");
+    q.Bind(campaign_id).Bind(limit);
+    while (q.Step()) out.push_back(ReadEvent(q));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
 base::Result<JobCounts> Store::CountAllJobs() {
   JobCounts out;
   base::Status s = impl_->Read([&](Connection& c) {
@@ -1537,6 +1699,20 @@ base::Result<double> Store::TotalStepsPerSecond() {
   });
   if (!s.ok()) return s;
   return out;
+}
+
+base::Status Store::QuickCheck() {
+  std::string findings;
+  base::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c, "PRAGMA quick_check(5)");
+    while (q.Step()) findings += (findings.empty() ? "" : "; ") + q.Text(0);
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  if (findings != "ok") {
+    return base::Status::Corruption("database " + path_ + " failed its check: " + findings);
+  }
+  return base::Status::Ok();
 }
 
 base::Status Store::ExecForTest(const std::string& sql) {

@@ -89,6 +89,7 @@ struct Job {
   std::optional<double> started_at;
   std::optional<double> finished_at;
   double run_seconds = 0;
+  std::string result_sha256;  // of result.json, once a shear job is done (schema 0005)
 };
 
 struct Campaign {
@@ -147,6 +148,22 @@ struct ResultColumns {
       storage_modulus_h1, loss_modulus_h1, phi_mean, z_mean, mu_macro, coupled_stress_ratio_max;
 };
 
+// A file a finished job left, as recorded with its result (schema 0005).
+struct Artifact {
+  std::string name;  // "result.json", "job.h5", "manifest", "prepared.state", "prepared.h5"
+  std::string path;  // relative to the data directory
+  std::string sha256;
+  std::int64_t bytes = 0;
+};
+
+// A done job with what was recorded about it, for checking the files (grainsweep verify).
+struct DoneJob {
+  Job job;
+  std::vector<Artifact> files;             // empty when it finished before schema 0005
+  std::optional<std::string> result_json;  // shear jobs
+  ResultColumns columns;
+};
+
 struct ResultRow {
   std::int64_t job_id = 0;
   std::string key;
@@ -174,6 +191,14 @@ struct FitGroup {
   JobCounts counts;
 };
 std::string GroupKey(double mu, double omega_hat_over_2pi, int n);
+
+// A complete fit group (no pending or running shear job) whose stored fit is missing or older
+// than one of its results.
+struct StaleGroup {
+  std::int64_t campaign_id = 0;
+  double mu = 0, omega_hat_over_2pi = 0;
+  int n = 0;
+};
 
 struct Event {
   std::int64_t id = 0;
@@ -264,9 +289,17 @@ class Store {
   // jobs whose cancellation was requested and those this owner no longer holds.
   base::Result<LeaseRenewal> RenewLeases(const std::string& owner, double lease_seconds,
                                          const std::vector<Heartbeat>& beats);
-  // running -> done, storing the result. kFailedPrecondition when `owner` does not hold it.
+  // running -> done, storing the result and the files it left (replacing those recorded
+  // before). kFailedPrecondition when `owner` does not hold it.
   base::Status CompleteJob(std::int64_t id, const std::string& owner,
-                           const std::string& result_json, const ResultColumns& columns);
+                           const std::string& result_json, const ResultColumns& columns,
+                           const std::vector<Artifact>& files = {});
+  // An event on a running job held by `owner` that leaves its state alone (to_state "notice"):
+  // what the runner wants known, e.g. it fell back to an older checkpoint.
+  base::Status AddNotice(std::int64_t id, const std::string& owner, const std::string& text);
+  // done -> pending: the stored result and files are withdrawn and the attempts reset, so that
+  // the job is computed again (its files were found damaged). kFailedPrecondition unless done.
+  base::Status WithdrawResult(std::int64_t id, const std::string& reason);
   // running -> pending (attempts left) or failed; a preparation failed for good fails its
   // pending dependants with a reason naming it.
   base::Result<FailOutcome> FailAttempt(std::int64_t id, const std::string& owner,
@@ -296,15 +329,30 @@ class Store {
                                                     double omega_hat_over_2pi, int n);
   base::Status StoreFit(const FitRow& fit);
   base::Result<std::vector<FitRow>> CampaignFits(std::int64_t campaign_id);
+  // Complete groups (of `campaign`, or of every campaign) that need their final fit: none is
+  // stored, or a result of the group is newer than it. A campaign whose jobs were all done by
+  // earlier campaigns has such groups from the start.
+  base::Result<std::vector<StaleGroup>> GroupsNeedingFit(std::optional<std::int64_t> campaign);
+
+  // ---- files ----
+
+  // Done jobs (of `campaign`, or all) with their recorded files and stored result, by id.
+  base::Result<std::vector<DoneJob>> DoneJobs(std::optional<std::int64_t> campaign);
 
   // ---- events and metrics ----
 
   base::Result<std::vector<Event>> JobEvents(std::int64_t job_id);
   base::Result<std::vector<Event>> CampaignEvents(std::int64_t campaign_id, std::int64_t limit);
+  // The latest notices (AddNotice) of the campaign's jobs, newest first.
+  base::Result<std::vector<Event>> CampaignNotices(std::int64_t campaign_id, std::int64_t limit);
   base::Result<JobCounts> CountAllJobs();
   // Pending jobs that could start now (preparations, shear jobs whose preparation is done).
   base::Result<std::int64_t> QueueDepth();
   base::Result<double> TotalStepsPerSecond();  // over running jobs, as last reported
+
+  // PRAGMA quick_check: ok, or kCorruption with SQLite's first findings. Costs a read of the
+  // whole file (about a second per few hundred MB).
+  base::Status QuickCheck();
 
   // Runs SQL on the writer connection outside any transaction (tests: simulate a full disk with
   // PRAGMA max_page_count, inspect with PRAGMA integrity_check).

@@ -9,7 +9,32 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "spec/sha256.h"
+
 namespace gs::store {
+
+namespace {
+
+std::string& KeyNamespaceStorage() {
+  static std::string runner_version;
+  return runner_version;
+}
+
+}  // namespace
+
+void SetKeyNamespace(std::string runner_version) {
+  KeyNamespaceStorage() = std::move(runner_version);
+}
+
+const std::string& KeyNamespace() {
+  return KeyNamespaceStorage();
+}
+
+std::string NamespacedKey(const std::string& key) {
+  const std::string& ns = KeyNamespace();
+  return ns.empty() ? key : Sha256Hex(ns + ":" + key);
+}
+
 namespace {
 
 template <class T>
@@ -83,10 +108,10 @@ void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out
     job.kind = JobKind::kShear;
     auto [proto, proto_added] = memo.protocols.try_emplace(ProtocolMemoKey(p));
     if (proto_added) proto->second = {ProtocolJson(p), CanonicalProtocolOf(p)};
-    job.key = JobKey(p, proto->second.canonical);
+    job.key = NamespacedKey(JobKey(p, proto->second.canonical));
     job.protocol_json = proto->second.json;
     auto [prep, prep_added] = memo.prep_keys.try_emplace(PrepMemoKey(p));
-    if (prep_added) prep->second = PrepKey(p);
+    if (prep_added) prep->second = NamespacedKey(PrepKey(p));
     job.prep_key = prep->second;
     job.point = {p.N,          static_cast<std::int64_t>(p.seed),
                  p.mu,         p.pressure_hat,
@@ -198,7 +223,8 @@ std::vector<NewJob> JobsOfSpec(const SweepSpec& spec) {
 }
 
 std::string CanonicalSpec(const SweepSpec& spec) {
-  return spec.source.dump();
+  const std::string& ns = KeyNamespace();
+  return ns.empty() ? spec.source.dump() : ns + ":" + spec.source.dump();
 }
 
 base::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int max_attempts) {

@@ -14,10 +14,20 @@
 
 namespace gs::store {
 
+// Jobs run by something other than this engine (the test-only fake runner) get keys of their
+// own, SHA-256 of "<runner version>:<key>", and their campaigns a spec identity of their own,
+// so that their results are never taken for the engine's (whose keys name dem::kEngineVersion).
+// Set once by the binary's entry point before anything is submitted; "" (the default) is the
+// engine itself.
+void SetKeyNamespace(std::string runner_version);
+const std::string& KeyNamespace();
+std::string NamespacedKey(const std::string& key);  // `key` itself without a namespace
+
 // The preparation jobs (first, in order of first use) and the shear jobs of `spec`.
 std::vector<NewJob> JobsOfSpec(const SweepSpec& spec);
 
-// The identity of a spec within its name: the submitted JSON with keys sorted.
+// The identity of a spec within its name: the submitted JSON with keys sorted (prefixed by the
+// key namespace when there is one).
 std::string CanonicalSpec(const SweepSpec& spec);
 
 // Stores the campaign of a validated spec (the same name and spec give the same campaign).

@@ -1,4 +1,5 @@
 # Benchmarks are not tests: built with the tests, never registered with CTest.
 #   build/<preset>/tests/scheduler_bench [--seconds S] [--pollers P]
 add_executable(scheduler_bench ${CMAKE_CURRENT_LIST_DIR}/scheduler_bench.cpp)
-target_link_libraries(scheduler_bench PRIVATE gs_api gs_pool PkgConfig::HTTPLIB gs_options)
+target_link_libraries(scheduler_bench PRIVATE gs_api gs_pool gs_fake_runner PkgConfig::HTTPLIB gs_options)
+target_include_directories(scheduler_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)

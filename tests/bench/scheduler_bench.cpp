@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "api/server.h"
+#include "common/fake_runner.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
 #include "spec/spec.h"
@@ -64,13 +65,14 @@ gs::pool::JobRunner SpinRunner(double seconds) {
   };
   gs::pool::JobRunner r;
   r.prepare = [spin](const dem::JobParams&, const gs::JobPaths&, const gs::CheckpointPolicy&,
-                     const gs::RunControl& c) {
-    return spin(c) ? base::Status::Ok() : base::Status::Aborted("stopped");
+                     const gs::RunControl& c) -> base::Result<gs::JobOutput> {
+    if (!spin(c)) return base::Status::Aborted("stopped");
+    return gs::JobOutput{};
   };
   r.shear = [spin](const dem::JobParams& job, const gs::JobPaths&, const gs::CheckpointPolicy&,
-                   const gs::RunControl& c) -> base::Result<nlohmann::json> {
+                   const gs::RunControl& c) -> base::Result<gs::JobOutput> {
     if (!spin(c)) return base::Status::Aborted("stopped");
-    return gs::pool::FakeResult(job);
+    return gs::JobOutput{gs::pool::FakeResult(job), {}};
   };
   return r;
 }

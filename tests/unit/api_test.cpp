@@ -17,6 +17,7 @@
 
 #include "api/client.h"
 #include "api/server.h"
+#include "common/fake_runner.h"
 #include "common/temp_dir.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"

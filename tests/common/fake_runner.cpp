@@ -1,3 +1,5 @@
+#include "common/fake_runner.h"
+
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -8,7 +10,7 @@
 #include <system_error>
 #include <thread>
 
-#include "pool/job_runner.h"
+#include "spec/sha256.h"
 
 namespace gs::pool {
 namespace {
@@ -113,6 +115,7 @@ nlohmann::json FakeResult(const dem::JobParams& job) {
   r["z_mean"] = 4.0;
   r["mu_macro"] = std::hypot(storage, loss) * job.gamma0_eff / p;
   r["coupled_stress_ratio_max"] = 0.01;
+  r["engine_version"] = kFakeEngineVersion;
   r["fake"] = true;
   return r;
 }
@@ -120,24 +123,30 @@ nlohmann::json FakeResult(const dem::JobParams& job) {
 JobRunner FakeRunner(FakeRunnerOptions options) {
   JobRunner r;
   r.prepare = [options](const dem::JobParams&, const JobPaths& paths, const CheckpointPolicy&,
-                        const RunControl& control) -> base::Status {
+                        const RunControl& control) -> base::Result<JobOutput> {
     GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "compression"));
-    return WriteAtomically(fs::path(paths.job_dir) / "prepared.done", "ok\n");
+    GS_RETURN_IF_ERROR(WriteAtomically(fs::path(paths.job_dir) / "prepared.done", "ok\n"));
+    return JobOutput{};
   };
   r.shear = [options](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
-                      const RunControl& control) -> base::Result<nlohmann::json> {
+                      const RunControl& control) -> base::Result<JobOutput> {
     const fs::path result_path = fs::path(paths.job_dir) / "result.json";
+    const nlohmann::json result = FakeResult(job);
+    const std::string text = result.dump(2) + "\n";
+    auto done = [&] {
+      return JobOutput{result,
+                       {{"result.json", result_path.string(), Sha256Hex(text),
+                         static_cast<std::uint64_t>(text.size())}}};
+    };
     if (control.resume && fs::exists(result_path)) {
       std::ifstream in(result_path);
-      std::stringstream text;
-      text << in.rdbuf();
-      auto doc = nlohmann::json::parse(text.str(), nullptr, false);
-      if (!doc.is_discarded()) return doc;
+      std::stringstream found;
+      found << in.rdbuf();
+      if (found.str() == text) return done();
     }
     GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear"));
-    nlohmann::json result = FakeResult(job);
-    GS_RETURN_IF_ERROR(WriteAtomically(result_path, result.dump(2) + "\n"));
-    return result;
+    GS_RETURN_IF_ERROR(WriteAtomically(result_path, text));
+    return done();
   };
   return r;
 }

@@ -1,0 +1,25 @@
+// The grainsweep command line as a library: the shipped binary (main.cpp) runs it with the
+// engine, and test binaries may run the same commands with another job runner.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "pool/job_runner.h"
+
+namespace gs::cli {
+
+struct Hooks {
+  // The runner of the workers of `run` and `serve`.
+  std::function<pool::JobRunner()> runner = pool::EngineRunner;
+  // "" for the engine. Anything else names another runner: job keys and campaign identities are
+  // then namespaced by it (store::SetKeyNamespace), so that its results never pass for the
+  // engine's.
+  std::string runner_version;
+};
+
+// Parses argv and runs one subcommand; returns the exit status: 0 success, 2 bad usage or
+// invalid input, 1 a runtime failure.
+int Main(int argc, char** argv, const Hooks& hooks = {});
+
+}  // namespace gs::cli
