@@ -77,9 +77,9 @@ double LossCrossover(const PressureCurve& curve);
 
 // Which points of each pressure enter the collapse of G' and of G'' (fit.h, "Fitting windows").
 struct CollapseWindow {
-  double plateau_x_max = 0.1;  // G'_res and the G'' plateau level from gamma0/P <= this
-  double storage_level = 0.9;  // beta': from the first amplitude with G'/G'_res <= this
-  double loss_factor = 3.0;    // beta'': from the first with G'' >= this * G''-plateau level
+  double plateau_x_max = 0.1;          // G'_res and the G'' plateau level from gamma0/P <= this
+  double storage_level = 0.9;          // beta': from the first amplitude with G'/G'_res <= this
+  double loss_factor = 3.0;            // beta'': from the first with G'' >= this * G''-plateau level
   double log_x_lo = -1e300, log_x_hi = 1e300;  // ln(gamma0/P) kept (the systematic variants)
 };
 

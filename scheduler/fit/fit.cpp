@@ -520,7 +520,8 @@ std::string OptionsProblem(const FitOptions& o) {
       {positive(o.beta_min) && std::isfinite(o.beta_max) && o.beta_max > o.beta_min,
        "fit options: beta_range must be two positive numbers, the first smaller"},
       {positive(o.default_relative_error), "fit options: default_relative_error must be > 0"},
-      {std::isfinite(o.min_relative_error) && o.min_relative_error >= 0 && o.min_relative_error < 1,
+      {std::isfinite(o.min_relative_error) && o.min_relative_error >= 0 &&
+           o.min_relative_error < 1,
        "fit options: min_relative_error must lie in [0, 1)"},
       {positive(o.plateau_x_max), "fit options: plateau_x_max must be > 0"},
       {o.tail_level > 0 && o.tail_level < 1, "fit options: tail_level must lie in (0, 1)"},
@@ -574,11 +575,8 @@ std::vector<const ModulusPoint*> WithoutNonPositive(const std::vector<const Modu
       kept.push_back(p);
       continue;
     }
-    excluded->push_back({{"job_id", p->job_id},
-                         {"pressure_hat", p->pressure_hat},
-                         {"gamma0_eff", p->gamma0_eff},
-                         {"seed", p->seed},
-                         {"reason", why}});
+    excluded->push_back({{"job_id", p->job_id}, {"pressure_hat", p->pressure_hat},
+                         {"gamma0_eff", p->gamma0_eff}, {"seed", p->seed}, {"reason", why}});
   }
   return kept;
 }
