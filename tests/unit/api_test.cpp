@@ -54,6 +54,14 @@ class ApiTest : public ::testing::Test {
     auto s = store::Store::Open(dir_.File("db"));
     ASSERT_TRUE(s.ok()) << s.status().ToString();
     store_ = std::move(s).value();
+    const pool::Fitter fitter = [](const std::vector<store::ResultRow>& rows,
+                                   const pool::FitRequest& r) {
+      return json::array({{{"mu", rows.front().point.mu},
+                           {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
+                           {"N", rows.front().point.n},
+                           {"status", r.provisional ? "provisional" : "final"},
+                           {"points", rows.size()}}});
+    };
     if (with_pool) {
       pool::PoolOptions o;
       o.workers = 2;
@@ -62,20 +70,14 @@ class ApiTest : public ::testing::Test {
       o.idle_poll_seconds = 0.05;
       o.log = [](const std::string&) {};
       pool_ = std::make_unique<pool::WorkerPool>(
-          *store_, pool::FakeRunner({std::chrono::milliseconds(20), 2}), o);
+          *store_, pool::FakeRunner({std::chrono::milliseconds(20), 2}), o, fitter);
       ASSERT_TRUE(pool_->Start().ok());
     }
     ApiOptions ao;
     ao.port = 0;
     ao.token = std::move(token);
     ao.max_body_bytes = 64 * 1024;
-    ao.fitter = [](const std::vector<store::ResultRow>& rows, const pool::FitRequest& r) {
-      return json::array({{{"mu", rows.front().point.mu},
-                           {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
-                           {"N", rows.front().point.n},
-                           {"status", r.provisional ? "provisional" : "final"},
-                           {"points", rows.size()}}});
-    };
+    ao.fitter = fitter;
     server_ = std::make_unique<ApiServer>(*store_, pool_.get(), ao);
     ASSERT_TRUE(server_->Start().ok());
     client_ = std::make_unique<httplib::Client>("127.0.0.1", server_->port());
@@ -170,7 +172,13 @@ TEST_F(ApiTest, SubmitWatchAndReadResultsAndFits) {
   EXPECT_TRUE(first["loss_modulus"].is_number());
   EXPECT_TRUE(first["result"]["storage_modulus_h1"].is_number());
   EXPECT_EQ(first["params"]["N"], 64);
-  auto fits = Body(client_->Get(("/api/campaigns/" + std::to_string(id) + "/fits").c_str()));
+  // The pool stores the final fit right after the group's last job: poll until it is there.
+  json fits;
+  for (int k = 0; k < 500; ++k) {
+    fits = Body(client_->Get(("/api/campaigns/" + std::to_string(id) + "/fits").c_str()));
+    if (fits.is_array() && fits.size() == 1 && fits[0]["status"] == "final") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   ASSERT_TRUE(fits.is_array());
   ASSERT_EQ(fits.size(), 1u);
   EXPECT_EQ(fits[0]["status"], "final");

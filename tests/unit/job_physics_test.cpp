@@ -33,7 +33,7 @@ nlohmann::json RunInTemp(const dem::JobParams& j) {
                           std::to_string(j.gamma0_eff);
   auto r = RunJob(j, {(data / key).string(), (data / "prepared").string()}, {}, {});
   EXPECT_TRUE(r.ok()) << r.status().ToString();
-  return r.ok() ? *r : nlohmann::json::object();
+  return r.ok() ? r->result : nlohmann::json::object();
 }
 
 TEST(Preparation, ExtremePressuresPrepareWithinTheCaps) {

@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/fake_runner.h"
 #include "common/temp_dir.h"
 #include "pool/fits.h"
 #include "pool/views.h"
@@ -105,17 +106,16 @@ struct Script {
   JobRunner Runner() {
     JobRunner r;
     r.prepare = [this](const dem::JobParams&, const JobPaths& paths, const CheckpointPolicy&,
-                       const RunControl& control) {
+                       const RunControl& control) -> base::Result<JobOutput> {
       const std::string key = fs::path(paths.job_dir).filename().string();
       base::Status s = Step(key, true, paths, control);
-      if (s.ok()) {
-        std::lock_guard<std::mutex> l(mu);
-        ++completions[key];
-      }
-      return s;
+      if (!s.ok()) return s;
+      std::lock_guard<std::mutex> l(mu);
+      ++completions[key];
+      return JobOutput{};
     };
     r.shear = [this](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
-                     const RunControl& control) -> base::Result<nlohmann::json> {
+                     const RunControl& control) -> base::Result<JobOutput> {
       const std::string key = fs::path(paths.job_dir).filename().string();
       base::Status s = Step(key, false, paths, control);
       if (!s.ok()) return s;
@@ -124,7 +124,7 @@ struct Script {
       if (nan_result.count(key))
         result["storage_modulus"] = std::numeric_limits<double>::quiet_NaN();
       ++completions[key];
-      return result;
+      return JobOutput{result, {}};
     };
     return r;
   }
@@ -178,7 +178,7 @@ std::unique_ptr<store::Store> Open(const TempDir& dir) {
   return std::move(s).value();
 }
 
-TEST(Pool, RunsPreparationsFirstThenShearJobs) {
+TEST(PoolWithFakeRunner, RunsPreparationsFirstThenShearJobs) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("order", "[1e-3, 2e-3, 5e-3]", "[1e-5, 1e-4]"));
@@ -198,7 +198,7 @@ TEST(Pool, RunsPreparationsFirstThenShearJobs) {
   EXPECT_EQ(pool.Metrics().jobs_done, 9);
 }
 
-TEST(Pool, ShearJobsStartOnlyWhenTheirPreparationIsDone) {
+TEST(PoolWithFakeRunner, ShearJobsStartOnlyWhenTheirPreparationIsDone) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("dep", "[1e-3, 2e-3]", "[1e-5, 1e-4]"));
@@ -220,7 +220,7 @@ TEST(Pool, ShearJobsStartOnlyWhenTheirPreparationIsDone) {
   }
 }
 
-TEST(Pool, RetriesUpToMaxAttemptsThenFailsWithTheReason) {
+TEST(PoolWithFakeRunner, RetriesUpToMaxAttemptsThenFailsWithTheReason) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("retry", "[1e-3]", "[1e-5, 1e-4, 1e-3]"));
@@ -248,7 +248,7 @@ TEST(Pool, RetriesUpToMaxAttemptsThenFailsWithTheReason) {
   EXPECT_EQ(pool.Metrics().attempts_failed, 5);
 }
 
-TEST(Pool, ExceptionsAndNonFiniteModuliAreFailedAttempts) {
+TEST(PoolWithFakeRunner, ExceptionsAndNonFiniteModuliAreFailedAttempts) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("nan", "[1e-3]", "[1e-5, 1e-4]"), 1);
@@ -270,7 +270,7 @@ TEST(Pool, ExceptionsAndNonFiniteModuliAreFailedAttempts) {
   EXPECT_TRUE(s->CampaignResults(id)->empty());
 }
 
-TEST(Pool, APreparationFailedForGoodFailsItsDependants) {
+TEST(PoolWithFakeRunner, APreparationFailedForGoodFailsItsDependants) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("prepfail", "[1e-3, 2e-3]", "[1e-5, 1e-4]"), 2);
@@ -296,7 +296,7 @@ TEST(Pool, APreparationFailedForGoodFailsItsDependants) {
   EXPECT_EQ(dependants, 2);
 }
 
-TEST(Pool, CancelStopsRunningJobsAtTheirCheckpointAndResumeFinishesThem) {
+TEST(PoolWithFakeRunner, CancelStopsRunningJobsAtTheirCheckpointAndResumeFinishesThem) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("cancel", "[1e-3]", "[1e-5, 1e-4, 1e-3]"));
@@ -327,7 +327,7 @@ TEST(Pool, CancelStopsRunningJobsAtTheirCheckpointAndResumeFinishesThem) {
   EXPECT_EQ(resumed, 2);
 }
 
-TEST(Pool, ShutdownHandsJobsBackAndTheNextPoolContinuesThem) {
+TEST(PoolWithFakeRunner, ShutdownHandsJobsBackAndTheNextPoolContinuesThem) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("restart", "[1e-3]", "[1e-5, 1e-4]"));
@@ -355,7 +355,7 @@ TEST(Pool, ShutdownHandsJobsBackAndTheNextPoolContinuesThem) {
   for (auto& [key, n] : script.completions) EXPECT_EQ(n, 1) << key;
 }
 
-TEST(Pool, ReclaimsRunningJobsOfADeadOwnerAtStart) {
+TEST(PoolWithFakeRunner, ReclaimsRunningJobsOfADeadOwnerAtStart) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("dead", "[1e-3]", "[1e-5]"));
@@ -379,7 +379,7 @@ TEST(Pool, ReclaimsRunningJobsOfADeadOwnerAtStart) {
   EXPECT_EQ(job->attempts, 1);
 }
 
-TEST(Pool, NoJobIsCompletedTwiceWithManyWorkers) {
+TEST(PoolWithFakeRunner, NoJobIsCompletedTwiceWithManyWorkers) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("many", "[1e-3, 2e-3, 3e-3, 4e-3]",
@@ -404,7 +404,7 @@ TEST(Pool, NoJobIsCompletedTwiceWithManyWorkers) {
   EXPECT_EQ(*done_events, "");
 }
 
-TEST(Pool, StoresTheFitWhenAGroupCompletesAndShowsProvisionalFitsBefore) {
+TEST(PoolWithFakeRunner, StoresTheFitWhenAGroupCompletesAndShowsProvisionalFitsBefore) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("fit", "[1e-3, 2e-3]", "[1e-5, 1e-4]"));
@@ -451,7 +451,7 @@ TEST(Pool, StoresTheFitWhenAGroupCompletesAndShowsProvisionalFitsBefore) {
   EXPECT_EQ((*fits)[0]["beta_range"], nlohmann::json::array({0.5, 2.0}));
 }
 
-TEST(Pool, MeasuresWorkerAndSchedulerCpu) {
+TEST(PoolWithFakeRunner, MeasuresWorkerAndSchedulerCpu) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("cpu", "[1e-3]", "[1e-5, 1e-4]"));
@@ -467,14 +467,14 @@ TEST(Pool, MeasuresWorkerAndSchedulerCpu) {
     while (cpu() < until) x = x + std::sqrt(x + 1.0);
   };
   busy.prepare = [spin](const dem::JobParams&, const JobPaths&, const CheckpointPolicy&,
-                        const RunControl&) {
+                        const RunControl&) -> base::Result<JobOutput> {
     spin();
-    return base::Status::Ok();
+    return JobOutput{};
   };
   busy.shear = [spin](const dem::JobParams& job, const JobPaths&, const CheckpointPolicy&,
-                      const RunControl&) -> base::Result<nlohmann::json> {
+                      const RunControl&) -> base::Result<JobOutput> {
     spin();
-    return FakeResult(job);
+    return JobOutput{FakeResult(job), {}};
   };
   WorkerPool pool(*s, busy, FastOptions(dir, 1));
   ASSERT_TRUE(pool.Start().ok());
@@ -490,7 +490,7 @@ TEST(Pool, MeasuresWorkerAndSchedulerCpu) {
   EXPECT_NE(text.find("grainsweep_scheduler_cpu_seconds_total"), std::string::npos);
 }
 
-TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameResult) {
+TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameFakeResult) {
   TempDir dir;
   JobRunner fake = FakeRunner({std::chrono::milliseconds(100), 10});
   dem::JobParams job;
@@ -510,7 +510,9 @@ TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameResult) {
   cancel = false;
   auto second = fake.shear(job, paths, {}, control);
   ASSERT_TRUE(second.ok());
-  EXPECT_EQ(second->dump(), FakeResult(job).dump());
+  EXPECT_EQ(second->result.dump(), FakeResult(job).dump());
+  EXPECT_EQ(second->result["engine_version"], kFakeEngineVersion);
+  EXPECT_TRUE(second->result["fake"].get<bool>());
 }
 
 }  // namespace
@@ -519,7 +521,7 @@ TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameResult) {
 namespace gs::pool {
 namespace {
 
-TEST(Pool, RefitsFitsStoredByAnotherFitVersion) {
+TEST(PoolWithFakeRunner, RefitsFitsStoredByAnotherFitVersion) {
   TempDir dir;
   auto s = Open(dir);
   auto id = Submit(*s, SpecText("refit", "[1e-3, 2e-3]", "[1e-5, 1e-4]"));
