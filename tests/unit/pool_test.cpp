@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -552,6 +553,184 @@ TEST(PoolWithFakeRunner, RefitsFitsStoredByAnotherFitVersion) {
   ASSERT_EQ(stored->size(), 1u);
   EXPECT_EQ(nlohmann::json::parse(stored->front().fit_json)["fit_version"], "new");
   EXPECT_EQ(*RefitStale(*s, "new", fitter), 0);
+}
+
+}  // namespace
+}  // namespace gs::pool
+
+namespace gs::pool {
+namespace {
+
+// A fitter that records whether each call was a quick one and answers like the real one does:
+// "final" unless the request is provisional.
+struct RecordingFitter {
+  std::mutex mu;
+  std::vector<bool> quick;
+  Fitter Get() {
+    return [this](const std::vector<store::ResultRow>& rows, const FitRequest& r) {
+      std::lock_guard<std::mutex> l(mu);
+      quick.push_back(r.quick);
+      return nlohmann::json::array({{{"mu", rows.front().point.mu},
+                                     {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
+                                     {"N", rows.front().point.n},
+                                     {"status", r.provisional ? "provisional" : "final"},
+                                     {"quick", r.quick}}});
+    };
+  }
+  int Full() {
+    std::lock_guard<std::mutex> l(mu);
+    return static_cast<int>(std::count(quick.begin(), quick.end(), false));
+  }
+};
+
+TEST(PoolWithFakeRunner, ACampaignDoneByEarlierCampaignsGetsItsFullFitOnceWithoutRunning) {
+  TempDir dir;
+  auto s = Open(dir);
+  RecordingFitter fitter;
+  const std::string grid_p = "[1e-3, 2e-3]", grid_g = "[1e-5, 1e-4]";
+  const auto first = Submit(*s, SpecText("first", grid_p, grid_g));
+  {
+    WorkerPool pool(*s, FakeRunner({std::chrono::milliseconds(5), 1}), FastOptions(dir, 2),
+                    fitter.Get());
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFinished(*s, first));
+    ASSERT_TRUE(WaitFor([&] { return s->CampaignFits(first)->size() == 1; }));
+  }
+  // The same jobs under another name: every job is done already, nothing runs for it.
+  const auto second = Submit(*s, SpecText("second", grid_p, grid_g));
+  EXPECT_EQ(s->Summarize(second)->state, "done");
+  ASSERT_EQ(s->GroupsNeedingFit(second)->size(), 1u);
+  // Read before any full fit: a quick fit, never called final.
+  auto quick = CampaignFitsJson(*s, second, fitter.Get());
+  ASSERT_TRUE(quick.ok());
+  EXPECT_EQ((*quick)[0]["status"], "provisional");
+  EXPECT_TRUE((*quick)[0]["quick"].get<bool>());
+  EXPECT_NE((*quick)[0]["reason"].get<std::string>().find("full fit is not stored yet"),
+            std::string::npos);
+  const int full_before = fitter.Full();
+  {
+    Script script;
+    WorkerPool pool(*s, script.Runner(), FastOptions(dir, 2), fitter.Get());
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFor([&] { return s->CampaignFits(second)->size() == 1; }));
+    pool.Notify();  // another look finds nothing left to fit
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    pool.Shutdown();
+    EXPECT_TRUE(script.started.empty()) << "nothing was run";
+  }
+  EXPECT_EQ(fitter.Full(), full_before + 1) << "one full fit, computed once";
+  auto stored = s->CampaignFits(second);
+  EXPECT_EQ((*stored)[0].status, "final");
+  auto fits = CampaignFitsJson(*s, second, fitter.Get());
+  EXPECT_EQ((*fits)[0]["status"], "final");
+  EXPECT_FALSE((*fits)[0]["quick"].get<bool>());
+  EXPECT_TRUE(s->GroupsNeedingFit(std::nullopt)->empty());
+  // A fit at start-up also covers the other campaign; FitCompleteGroups then has nothing to do.
+  EXPECT_EQ(*FitCompleteGroups(*s, fitter.Get()), 0);
+}
+
+TEST(PoolWithFakeRunner, RecordsTheRunnersNoticesAsEventsAndItsFilesWithTheResult) {
+  TempDir dir;
+  auto s = Open(dir);
+  const auto id = Submit(*s, SpecText("files", "[1e-3]", "[1e-4]"));
+  JobRunner r;
+  r.prepare = [](const dem::JobParams&, const JobPaths&, const CheckpointPolicy&,
+                 const RunControl&) -> base::Result<JobOutput> { return JobOutput{}; };
+  r.shear = [](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
+               const RunControl& control) -> base::Result<JobOutput> {
+    control.notice("checkpoint damaged (test); resumed from checkpoint.prev at shear cycle 1");
+    const std::string path = paths.job_dir + "/result.json";
+    const nlohmann::json result = FakeResult(job);
+    std::ofstream(path) << result.dump();
+    auto d = DigestFile("result.json", path);
+    if (!d.ok()) return d.status();
+    return JobOutput{result, {*d}};
+  };
+  std::vector<std::string> log;
+  std::mutex log_mu;
+  PoolOptions o = FastOptions(dir, 1);
+  o.log = [&](const std::string& line) {
+    std::lock_guard<std::mutex> l(log_mu);
+    log.push_back(line);
+  };
+  {
+    WorkerPool pool(*s, r, o);
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFinished(*s, id));
+  }
+  auto done = s->DoneJobs(id);
+  ASSERT_TRUE(done.ok());
+  ASSERT_EQ(done->size(), 2u);
+  const store::DoneJob& shear = (*done)[1];
+  ASSERT_EQ(shear.files.size(), 1u);
+  EXPECT_EQ(shear.files[0].path, "jobs/" + shear.job.key + "/result.json")
+      << "relative to the data directory";
+  EXPECT_EQ(shear.files[0].sha256,
+            DigestFile("result.json", dir.File("data") + "/" + shear.files[0].path)->sha256);
+  EXPECT_EQ(JobJson(shear.job)["result_sha256"], shear.files[0].sha256);
+  auto events = s->JobEvents(shear.job.id);
+  int notices = 0;
+  for (const auto& e : *events) {
+    if (e.to_state == "notice") {
+      ++notices;
+      EXPECT_EQ(e.from_state, "running");
+      EXPECT_NE(e.reason.find("resumed from checkpoint.prev"), std::string::npos);
+    }
+  }
+  EXPECT_EQ(notices, 1);
+  EXPECT_EQ(s->CampaignNotices(id, 10)->size(), 1u);
+  std::lock_guard<std::mutex> l(log_mu);
+  EXPECT_TRUE(std::any_of(log.begin(), log.end(), [](const std::string& line) {
+    return line.find("checkpoint damaged (test)") != std::string::npos;
+  }));
+}
+
+// The real engine on 64 grains: what the runner finds on disk before the database knew of it.
+TEST(PoolWithEngine, ResultFilesThatFailTheirChecksAreSetAsideRecomputedAndReported) {
+  TempDir dir;
+  const std::string spec = R"({"name": "engine", "grid": {"pressure_hat": [2e-3],
+      "gamma0_eff": [2e-4], "omega_hat_over_2pi": [1e-2], "mu": [1.0]},
+      "system": {"N": 64, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
+  auto run = [&](const std::string& db) {
+    auto s = store::Store::Open(dir.File(db));
+    EXPECT_TRUE(s.ok());
+    const auto id = Submit(**s, spec);
+    PoolOptions o = FastOptions(dir, 1);
+    {
+      WorkerPool pool(**s, EngineRunner(), o);
+      EXPECT_TRUE(pool.Start().ok());
+      EXPECT_TRUE(WaitFinished(**s, id, 120));
+    }
+    auto rows = (*s)->CampaignResults(id);
+    EXPECT_EQ(rows->size(), 1u);
+    auto events = (*s)->JobEvents(rows->front().job_id);
+    std::string notices;
+    for (const auto& e : *events) {
+      if (e.to_state == "notice") notices += e.reason + "\n";
+    }
+    return std::make_pair(rows->front(), notices);
+  };
+  const auto [first, none] = run("db1");
+  EXPECT_EQ(none, "");
+  const fs::path job_dir = fs::path(dir.File("data")) / "jobs" / first.key;
+  // The data directory reused with a new database, result.json edited to G' = 999.
+  nlohmann::json edited = nlohmann::json::parse(first.result_json);
+  edited["storage_modulus"] = 999;
+  std::ofstream(job_dir / "result.json") << edited.dump(2) << "\n";
+  const auto [second, notices] = run("db2");
+  EXPECT_EQ(second.columns.storage_modulus, first.columns.storage_modulus);
+  EXPECT_EQ(second.result_json, first.result_json);
+  EXPECT_NE(notices.find("result.json does not match its manifest"), std::string::npos) << notices;
+  // An empty result.json and no manifest: the job used to fail on every attempt.
+  fs::remove(job_dir / "manifest");
+  std::ofstream(job_dir / "result.json") << "{}";
+  const auto [third, notices3] = run("db3");
+  EXPECT_EQ(third.result_json, first.result_json);
+  EXPECT_NE(notices3.find("no manifest"), std::string::npos) << notices3;
+  // Intact files with a new database: reused, and said so.
+  const auto [fourth, notices4] = run("db4");
+  EXPECT_EQ(fourth.result_json, first.result_json);
+  EXPECT_NE(notices4.find("not computed again"), std::string::npos) << notices4;
 }
 
 }  // namespace

@@ -637,3 +637,154 @@ TEST(Store, KillNineAtAnyMomentLeavesAConsistentDatabase) {
 
 }  // namespace
 }  // namespace gs::store
+
+namespace gs::store {
+namespace {
+
+const std::string kSha(64, 'a');
+
+TEST(Files, ResultsKeepTheirFilesDigestsAndAWithdrawalRequeuesTheJob) {
+  TempDir dir;
+  FakeClock clock;
+  StoreOptions o;
+  o.clock = clock.Fn();
+  auto s = OpenOrDie(dir.File("db"), o);
+  ASSERT_TRUE(s);
+  auto sub = SubmitSpec(*s, Spec(SpecText("files", "[1e-3]", "[1e-5]")));
+  ASSERT_TRUE(sub.ok());
+  auto prep = s->ClaimNext("w", 30);
+  ASSERT_TRUE(
+      s->CompleteJob((*prep)->id, "w", "", {}, {{"prepared.state", "p/x.state", kSha, 7}}).ok());
+  auto shear = s->ClaimNext("w", 30);
+  ResultColumns cols;
+  cols.storage_modulus = 0.3;
+  cols.loss_modulus = 0.01;
+  const std::vector<Artifact> files = {{"result.json", "jobs/k/result.json", kSha, 10},
+                                       {"job.h5", "jobs/k/job.h5", std::string(64, 'b'), 20}};
+  ASSERT_TRUE(s->CompleteJob((*shear)->id, "w", R"({"storage_modulus":0.3})", cols, files).ok());
+  EXPECT_EQ(s->GetJob((*shear)->id)->result_sha256, kSha);
+  auto done = s->DoneJobs(sub->campaign_id);
+  ASSERT_TRUE(done.ok());
+  ASSERT_EQ(done->size(), 2u);
+  EXPECT_EQ((*done)[1].files.size(), 2u);
+  EXPECT_EQ((*done)[1].files[1].name, "result.json");  // by name
+  EXPECT_EQ(*(*done)[1].result_json, R"({"storage_modulus":0.3})");
+  EXPECT_EQ((*done)[1].columns.storage_modulus, 0.3);
+  EXPECT_FALSE((*done)[0].result_json.has_value());
+  // Withdrawn: the result and files go, the job is pending with fresh attempts, an event says why.
+  clock.Advance(5);
+  ASSERT_TRUE(s->WithdrawResult((*shear)->id, "verify: result.json damaged").ok());
+  auto job = s->GetJob((*shear)->id);
+  EXPECT_EQ(job->state, JobState::kPending);
+  EXPECT_EQ(job->attempts, 0);
+  EXPECT_TRUE(job->result_sha256.empty());
+  EXPECT_EQ(Count(*s, "results"), 0);
+  EXPECT_EQ(Count(*s, "artifacts"), 1);
+  EXPECT_EQ(s->Summarize(sub->campaign_id)->state, "pending");
+  auto events = s->JobEvents((*shear)->id);
+  EXPECT_EQ(events->back().from_state, "done");
+  EXPECT_EQ(events->back().to_state, "pending");
+  EXPECT_EQ(events->back().reason, "verify: result.json damaged");
+  EXPECT_EQ(s->WithdrawResult((*shear)->id, "again").code(), base::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(s->WithdrawResult(999, "none").code(), base::StatusCode::kNotFound);
+  // And it runs again.
+  auto again = s->ClaimNext("w", 30);
+  ASSERT_TRUE(again.ok() && again->has_value());
+  EXPECT_EQ((*again)->id, (*shear)->id);
+  EXPECT_EQ(Integrity(*s), "ok");
+}
+
+TEST(Files, NoticesNeedTheOwnerAndLeaveTheStateAlone) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto sub = SubmitSpec(*s, Spec(SpecText("notice", "[1e-3]", "[1e-5]")));
+  auto prep = s->ClaimNext("w", 30);
+  EXPECT_EQ(s->AddNotice((*prep)->id, "other", "x").code(), base::StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(s->AddNotice((*prep)->id, "w", "resumed from checkpoint.prev at growth (3%)").ok());
+  EXPECT_EQ(s->GetJob((*prep)->id)->state, JobState::kRunning);
+  auto notices = s->CampaignNotices(sub->campaign_id, 10);
+  ASSERT_EQ(notices->size(), 1u);
+  EXPECT_EQ((*notices)[0].to_state, "notice");
+  EXPECT_EQ((*notices)[0].job_id, (*prep)->id);
+  EXPECT_EQ((*notices)[0].reason, "resumed from checkpoint.prev at growth (3%)");
+  EXPECT_EQ((*notices)[0].owner, "w");
+}
+
+TEST(Files, CompleteGroupsWithoutACurrentFitNeedOne) {
+  TempDir dir;
+  FakeClock clock;
+  StoreOptions o;
+  o.clock = clock.Fn();
+  auto s = OpenOrDie(dir.File("db"), o);
+  ASSERT_TRUE(s);
+  auto sub = SubmitSpec(*s, Spec(SpecText("stale", "[1e-3]", "[1e-5, 1e-4]")));
+  const std::int64_t c = sub->campaign_id;
+  EXPECT_TRUE(s->GroupsNeedingFit(c)->empty()) << "nothing done yet";
+  std::vector<std::int64_t> ids;
+  for (int k = 0; k < 3; ++k) {
+    auto j = s->ClaimNext("w", 30);
+    ids.push_back((*j)->id);
+    ResultColumns cols;
+    cols.storage_modulus = 0.3;
+    cols.loss_modulus = 0.01;
+    ASSERT_TRUE(s->CompleteJob((*j)->id, "w", "{}", cols).ok());
+    EXPECT_EQ(s->GroupsNeedingFit(c)->size(), k == 2 ? 1u : 0u) << "complete only at the end";
+    clock.Advance(1);
+  }
+  FitRow fit;
+  fit.campaign_id = c;
+  fit.mu = 1.0;
+  fit.omega_hat_over_2pi = 1e-3;
+  fit.n = 64;
+  fit.group_key = GroupKey(1.0, 1e-3, 64);
+  fit.status = "final";
+  fit.fit_json = "{}";
+  ASSERT_TRUE(s->StoreFit(fit).ok());
+  EXPECT_TRUE(s->GroupsNeedingFit(std::nullopt)->empty());
+  // A result redone after the fit makes it stale again.
+  clock.Advance(1);
+  ASSERT_TRUE(s->WithdrawResult(ids[2], "redo").ok());
+  EXPECT_TRUE(s->GroupsNeedingFit(c)->empty()) << "incomplete while it waits";
+  auto j = s->ClaimNext("w", 30);
+  ASSERT_TRUE(s->CompleteJob((*j)->id, "w", "{}", {}).ok());
+  auto stale = s->GroupsNeedingFit(c);
+  ASSERT_EQ(stale->size(), 1u);
+  EXPECT_EQ((*stale)[0].campaign_id, c);
+  EXPECT_EQ((*stale)[0].n, 64);
+}
+
+TEST(Files, QuickCheckFindsADamagedDatabase) {
+  TempDir dir;
+  const std::string db = dir.File("db");
+  {
+    auto s = OpenOrDie(db);
+    ASSERT_TRUE(s);
+    ASSERT_TRUE(
+        SubmitSpec(*s, Spec(SpecText("big", "[1e-3, 2e-3, 3e-3]",
+                                     R"({"logspace": {"from": 1e-5, "to": 1e-1, "num": 60}})")))
+            .ok());
+    EXPECT_TRUE(s->QuickCheck().ok());
+    ASSERT_TRUE(s->ExecForTest("PRAGMA wal_checkpoint(TRUNCATE)").ok());
+  }
+  // Garbage over the middle of the file: b-tree pages of jobs and their indexes.
+  const auto size = fs::file_size(db);
+  ASSERT_GT(size, 16u * 4096u);
+  {
+    std::fstream f(db, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(size / 2 / 4096 * 4096));
+    const std::string junk(4096, '\x5a');
+    f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+  }
+  auto s = Store::Open(db);
+  if (!s.ok()) {
+    EXPECT_EQ(s.status().code(), base::StatusCode::kCorruption) << s.status().ToString();
+    return;
+  }
+  const base::Status checked = (*s)->QuickCheck();
+  EXPECT_EQ(checked.code(), base::StatusCode::kCorruption) << checked.ToString();
+  EXPECT_NE(checked.message().find("failed its check"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace gs::store
