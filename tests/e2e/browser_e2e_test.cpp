@@ -31,7 +31,7 @@
 #include "common/temp_dir.h"
 
 #ifndef GRAINSWEEP_BIN
-#error "GRAINSWEEP_BIN must name the grainsweep binary"
+#error "GRAINSWEEP_BIN must name the grainsweep-fake binary"
 #endif
 #ifndef GS_EXAMPLES_DIR
 #error "GS_EXAMPLES_DIR must name the examples directory"
@@ -54,7 +54,7 @@ struct TempDir : gs::testing::TempDir {
   TempDir() : gs::testing::TempDir("gs-browser-e2e") {}
 };
 
-// `grainsweep serve` on a free loopback port with the fake runner.
+// `grainsweep-fake serve` (the fake runner) on a free loopback port.
 class Server {
  public:
   Server(const TempDir& dir, int workers, int fake_ms) : port_(FreePort()) {
@@ -62,8 +62,7 @@ class Server {
         std::vector<std::string>{GRAINSWEEP_BIN, "serve", "--db", dir.File("db"), "--data",
                                  dir.File("data"), "--workers", std::to_string(workers), "--port",
                                  std::to_string(port_)},
-        std::vector<std::string>{"GRAINSWEEP_FAKE_RUNNER=1",
-                                 "GRAINSWEEP_FAKE_RUNNER_MS=" + std::to_string(fake_ms)},
+        std::vector<std::string>{"GRAINSWEEP_FAKE_RUNNER_MS=" + std::to_string(fake_ms)},
         dir.File("serve.out"), dir.File("serve.err"));
     httplib::Client c("127.0.0.1", port_);
     const auto until = Clock::now() + std::chrono::seconds(15);
@@ -227,7 +226,7 @@ class BrowserE2E : public ::testing::Test {
   }
 };
 
-TEST_F(BrowserE2E, PageShowsCampaignProgressJobsAndFits) {
+TEST_F(BrowserE2E, PageShowsCampaignProgressJobsAndFitsWithFakeRunner) {
   TempDir dir;
   Server server(dir, 2, 100);
   ASSERT_TRUE(server.up());

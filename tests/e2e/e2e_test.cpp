@@ -1,39 +1,18 @@
 // End to end: a real `grainsweep serve` / `grainsweep run` process and a real HTTP client.
-// Most tests use the binary's test-only fake runner (GRAINSWEEP_FAKE_RUNNER=1: deterministic
-// results after a short sleep, with checkpoints) so that kill -9 and resume are quick to
-// exercise; one test runs the real engine on a tiny job.
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <gtest/gtest.h>
+// Tests named ...WithFakeRunner run grainsweep-fake, the same command line with the test-only
+// fake runner (deterministic results after a short sleep, with checkpoints), so that many jobs,
+// kill -9 and resume are quick to exercise; the others run the shipped grainsweep and the
+// engine on small jobs.
 #include <httplib.h>
-#include <netinet/in.h>
-#include <signal.h>
-#include <sqlite3.h>
-#include <sys/socket.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cstdlib>
-#include <filesystem>
 #include <fstream>
-#include <map>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <sstream>
-#include <string>
-#include <thread>
-#include <vector>
 
-#include "api/client.h"
-#include "common/process.h"
-#include "common/temp_dir.h"
-
-#ifndef GRAINSWEEP_BIN
-#error "GRAINSWEEP_BIN must name the grainsweep binary"
-#endif
+#include "e2e/e2e_common.h"
 
 namespace gs::e2e {
 namespace {
@@ -41,158 +20,10 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
-using gs::testing::FreePort;
 using gs::testing::ReadFile;
 using gs::testing::WriteFile;
 
-// The grainsweep binary run with `args`.
-struct Grainsweep : gs::testing::Process {
-  Grainsweep(std::vector<std::string> args, const std::vector<std::string>& env, std::string out,
-             std::string err)
-      : gs::testing::Process(WithProgram(std::move(args)), env, std::move(out), std::move(err)) {}
-  static std::vector<std::string> WithProgram(std::vector<std::string> args) {
-    args.insert(args.begin(), GRAINSWEEP_BIN);
-    return args;
-  }
-};
-
-// A temp dir named gs-e2e-XXXXXX.
-struct TempDir : gs::testing::TempDir {
-  TempDir() : gs::testing::TempDir("gs-e2e") {}
-};
-
-std::string SpecText(const std::string& name, int amplitudes = 6,
-                     const std::string& pressures = "[1e-3, 2e-3]") {
-  return R"({"name": ")" + name + R"(", "grid": {"pressure_hat": )" + pressures +
-         R"(, "gamma0_eff": {"logspace": {"from": 1e-5, "to": 1e-1, "num": )" +
-         std::to_string(amplitudes) +
-         R"(}}, "omega_hat_over_2pi": [1e-3], "mu": [1.0]}, "system": {"N": 64, "seeds": [1]},
-            "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
-}
-
-// A `grainsweep serve` on a free port, with the fake runner.
-class Server {
- public:
-  Server(const TempDir& dir, int workers = 2, int fake_ms = 300, std::string token_file = {})
-      : dir_(dir), workers_(workers), fake_ms_(fake_ms), token_file_(std::move(token_file)) {
-    Start();
-  }
-  void Start() {
-    port_ = FreePort();
-    std::vector<std::string> args = {"serve",
-                                     "--db",
-                                     dir_.File("db"),
-                                     "--data",
-                                     dir_.File("data"),
-                                     "--workers",
-                                     std::to_string(workers_),
-                                     "--port",
-                                     std::to_string(port_)};
-    if (!token_file_.empty()) {
-      args.push_back("--token-file");
-      args.push_back(token_file_);
-    }
-    process_ = std::make_unique<Grainsweep>(
-        args,
-        std::vector<std::string>{"GRAINSWEEP_FAKE_RUNNER=1",
-                                 "GRAINSWEEP_FAKE_RUNNER_MS=" + std::to_string(fake_ms_)},
-        dir_.File("serve.out"), dir_.File("serve.err"));
-    api::ApiClient client(Url());
-    auto until = Clock::now() + std::chrono::seconds(15);
-    while (Clock::now() < until) {
-      auto r = client.Get("/api/health");
-      if (r.ok() && r->status == 200) return;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    ADD_FAILURE() << "the server did not come up: " << ReadFile(dir_.File("serve.err"));
-  }
-  void Kill9() {
-    process_->Signal(SIGKILL);
-    process_->Wait();
-  }
-  int Terminate() {
-    process_->Signal(SIGTERM);
-    return process_->Wait();
-  }
-  std::string Url() const { return "http://127.0.0.1:" + std::to_string(port_); }
-  int port() const { return port_; }
-
- private:
-  const TempDir& dir_;
-  int workers_, fake_ms_;
-  std::string token_file_;
-  int port_ = 0;
-  std::unique_ptr<Grainsweep> process_;
-};
-
-json GetJson(api::ApiClient& c, const std::string& path) {
-  auto r = c.Get(path);
-  EXPECT_TRUE(r.ok()) << r.status().ToString();
-  if (!r.ok()) return nullptr;
-  EXPECT_EQ(r->status, 200) << path << ": " << r->body;
-  return r->json;
-}
-
-// Polls the campaign until `done(summary)` or the timeout; returns the last summary.
-template <class F>
-json WaitCampaign(api::ApiClient& c, std::int64_t id, F&& done, double timeout_s = 60) {
-  json s;
-  auto until = Clock::now() + std::chrono::duration<double>(timeout_s);
-  while (Clock::now() < until) {
-    auto r = c.Get("/api/campaigns/" + std::to_string(id));
-    if (r.ok() && r->status == 200) {
-      s = r->json;
-      if (done(s)) return s;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(25));
-  }
-  ADD_FAILURE() << "campaign " << id << " did not reach the state in time: " << s.dump();
-  return s;
-}
-
-bool Finished(const json& s) {
-  return s["jobs"]["pending"] == 0 && s["jobs"]["running"] == 0;
-}
-
-// key -> result JSON text of every result of the campaign.
-std::map<std::string, std::string> Results(api::ApiClient& c, std::int64_t id) {
-  std::map<std::string, std::string> out;
-  json r = GetJson(c, "/api/campaigns/" + std::to_string(id) + "/results");
-  for (const auto& row : r["results"]) out[row["key"]] = row["result"].dump();
-  return out;
-}
-
-std::string Sql(const std::string& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return "cannot open";
-  }
-  std::string out;
-  sqlite3_stmt* st = nullptr;
-  if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK) {
-    while (sqlite3_step(st) == SQLITE_ROW) {
-      if (!out.empty()) out += "\n";
-      const unsigned char* t = sqlite3_column_text(st, 0);
-      out += t ? reinterpret_cast<const char*>(t) : "";
-    }
-  } else {
-    out = sqlite3_errmsg(db);
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return out;
-}
-
-std::int64_t SubmitOk(api::ApiClient& c, const std::string& spec) {
-  auto r = c.Post("/api/campaigns", spec);
-  EXPECT_TRUE(r.ok()) << r.status().ToString();
-  if (!r.ok()) return 0;
-  EXPECT_EQ(r->status, 201) << r->body;
-  return r->json.value("id", 0LL);
-}
-
-TEST(ServeE2E, SubmitWatchItFinishAndReadResults) {
+TEST(ServeE2E, SubmitWatchItFinishAndReadResultsWithFakeRunner) {
   TempDir dir;
   Server server(dir, 2, 100);
   api::ApiClient client(server.Url());
@@ -215,7 +46,7 @@ TEST(ServeE2E, SubmitWatchItFinishAndReadResults) {
   EXPECT_EQ(Sql(dir.File("db"), "PRAGMA integrity_check"), "ok");
 }
 
-TEST(ServeE2E, KilledTwiceMidRunItFinishesWithBitIdenticalResults) {
+TEST(ServeE2E, KilledTwiceMidRunItReclaimsAndFinishesWithIdenticalResultsWithFakeRunner) {
   const std::string spec = SpecText("e2e-kill", 6);
   std::map<std::string, std::string> reference;
   {
@@ -261,7 +92,7 @@ TEST(ServeE2E, KilledTwiceMidRunItFinishesWithBitIdenticalResults) {
   EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM results"), "12");
 }
 
-TEST(ServeE2E, TwentyPollersForAMinuteWhileWorkersWriteSeeNoErrors) {
+TEST(ServeE2E, TwentyPollersForAMinuteWhileWorkersWriteSeeNoErrorsWithFakeRunner) {
   TempDir dir;
   // 724 jobs of 0.2 s on 2 workers: about 72 s of writes, more than the minute of polling.
   Server server(dir, 2, 200);
@@ -323,7 +154,7 @@ TEST(ServeE2E, TwentyPollersForAMinuteWhileWorkersWriteSeeNoErrors) {
   EXPECT_EQ(server.Terminate(), 0);
 }
 
-TEST(ServeE2E, ATokenRefusesMutationsWithoutChangingAnything) {
+TEST(ServeE2E, ATokenRefusesMutationsWithoutChangingAnythingWithFakeRunner) {
   TempDir dir;
   WriteFile(dir.File("token"), "tok-123\n");
   Server server(dir, 1, 50, dir.File("token"));
@@ -349,16 +180,14 @@ TEST(ServeE2E, ATokenRefusesMutationsWithoutChangingAnything) {
   server.Terminate();
 }
 
-TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumes) {
+TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumesWithFakeRunner) {
   TempDir dir;
   WriteFile(dir.File("spec.json"), SpecText("e2e-run", 6));
   const std::vector<std::string> args = {
       "run",    dir.File("spec.json"), "--db",      dir.File("db"),
       "--data", dir.File("data"),      "--workers", "2"};
-  const std::vector<std::string> env = {"GRAINSWEEP_FAKE_RUNNER=1",
-                                        "GRAINSWEEP_FAKE_RUNNER_MS=400"};
   {
-    Grainsweep run(args, env, dir.File("run1.out"), dir.File("run1.err"));
+    FakeGrainsweep run(args, 400, dir.File("run1.out"), dir.File("run1.err"));
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
     run.Signal(SIGINT);
     int status = -1;
@@ -369,7 +198,7 @@ TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumes) {
   EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs WHERE state = 'running'"), "0");
   EXPECT_NE(Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs WHERE state = 'done'"), "14");
   {
-    Grainsweep run(args, env, dir.File("run2.out"), dir.File("run2.err"));
+    FakeGrainsweep run(args, 400, dir.File("run2.out"), dir.File("run2.err"));
     int status = -1;
     ASSERT_TRUE(run.WaitFor(60, status));
     EXPECT_EQ(status, 0) << run.Stderr();
@@ -396,7 +225,7 @@ TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumes) {
   }
 }
 
-TEST(CliE2E, BadInputExits2NamingTheFieldAndClientCommandsTalkToAServer) {
+TEST(CliE2E, BadInputExits2NamingTheFieldAndClientCommandsTalkToAServerWithFakeRunner) {
   TempDir dir;
   WriteFile(dir.File("bad.json"),
             R"({"name": "bad", "grid": {"pressure_hat": [1e-3], "gamma0_eff": [1e-4],
@@ -455,9 +284,6 @@ TEST(CliE2E, BadInputExits2NamingTheFieldAndClientCommandsTalkToAServer) {
 }
 
 TEST(EngineE2E, ATinyCampaignRunsThroughTheRealEngine) {
-#ifndef GS_E2E_HAVE_RUNNER
-  GTEST_SKIP() << "grainsweep was built without gs_runner";
-#else
   TempDir dir;
   WriteFile(dir.File("spec.json"),
             R"({"name": "engine", "grid": {"pressure_hat": [2e-3], "gamma0_eff": [2e-4],
@@ -477,7 +303,155 @@ TEST(EngineE2E, ATinyCampaignRunsThroughTheRealEngine) {
   const std::string g = Sql(db, "SELECT storage_modulus FROM results");
   EXPECT_FALSE(g.empty());
   EXPECT_GT(std::atof(g.c_str()), 0.0) << g;
-#endif
+}
+
+TEST(CliE2E, ARealCampaignAfterTheFakeRunnerInTheSameDatabaseRecomputesEverything) {
+  TempDir dir;
+  WriteFile(dir.File("spec.json"), SpecText("same", 2));
+  const std::vector<std::string> args = {
+      "run",    dir.File("spec.json"), "--db",      dir.File("db"),
+      "--data", dir.File("data"),      "--workers", "2"};
+  {
+    FakeGrainsweep fake(args, 20, dir.File("fake.out"), dir.File("fake.err"));
+    ASSERT_EQ(fake.Wait(), 0) << fake.Stderr();
+  }
+  const std::string db = dir.File("db");
+  ASSERT_EQ(Sql(db, "SELECT COUNT(*) FROM results WHERE result_json LIKE '%\"fake\":true%'"), "4");
+  // The shipped binary ignores the variable the fake runner once came with.
+  Grainsweep real(args, {"GRAINSWEEP_FAKE_RUNNER=1"}, dir.File("real.out"), dir.File("real.err"));
+  int status = -1;
+  ASSERT_TRUE(real.WaitFor(600, status));
+  EXPECT_EQ(status, 0) << real.Stderr();
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM campaigns"), "2") << "not the fake campaign again";
+  EXPECT_EQ(Sql(db,
+                "SELECT COUNT(*) FROM results r JOIN campaign_jobs cj ON cj.job_id = r.job_id "
+                "WHERE cj.campaign_id = 2 AND r.result_json NOT LIKE '%\"fake\":true%' AND "
+                "r.result_json LIKE '%\"engine_version\":\"grainsweep-dem-1\"%'"),
+            "4");
+  EXPECT_EQ(Sql(db,
+                "SELECT COUNT(*) FROM campaign_jobs a JOIN campaign_jobs b "
+                "ON a.job_id = b.job_id WHERE a.campaign_id = 1 AND b.campaign_id = 2"),
+            "0")
+      << "no job shared between the fake and the real campaign";
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'"), "12");
+}
+
+// A real shear job killed with SIGKILL past its first checkpoint resumes from it: the notice
+// says where, and result.json is byte for byte the uninterrupted run's.
+TEST(EngineE2E, ServeKilledMidShearResumesFromTheCheckpointWithByteIdenticalResults) {
+  const std::string spec =
+      R"({"name": "resume", "grid": {"pressure_hat": [2e-3], "gamma0_eff": [1e-3, 1e-2],
+          "omega_hat_over_2pi": [1e-4], "mu": [1.0]}, "system": {"N": 128, "seeds": [1]},
+          "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
+  TempDir ref;
+  WriteFile(ref.File("spec.json"), spec);
+  {
+    Grainsweep run({"run", ref.File("spec.json"), "--db", ref.File("db"), "--data",
+                    ref.File("data"), "--workers", "2"},
+                   {}, ref.File("o"), ref.File("e"));
+    int status = -1;
+    ASSERT_TRUE(run.WaitFor(600, status));
+    ASSERT_EQ(status, 0) << run.Stderr();
+  }
+  TempDir dir;
+  auto server =
+      std::make_unique<Server>(dir, ServeConfig{2, 0, {}, true, {"--checkpoint-seconds", "0.3"}});
+  auto client = std::make_unique<api::ApiClient>(server->Url());
+  const auto id = SubmitOk(*client, spec);
+  const std::string db = dir.File("db");
+  // Wait for a shear job with a checkpoint in its folder, let it write one more, then kill.
+  std::string key;
+  const auto until = Clock::now() + std::chrono::seconds(300);
+  while (key.empty() && Clock::now() < until) {
+    const std::string running =
+        Sql(db, "SELECT key FROM jobs WHERE kind = 'shear' AND state = 'running'");
+    std::istringstream keys(running);
+    for (std::string k; std::getline(keys, k);) {
+      if (!k.empty() && fs::exists(fs::path(dir.File("data")) / "jobs" / k / "checkpoint")) key = k;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_FALSE(key.empty()) << "no shear job reached a checkpoint";
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  server->Kill9();
+  EXPECT_EQ(Sql(db, "SELECT state FROM jobs WHERE key = '" + key + "'"), "running");
+  server->Start();
+  client = std::make_unique<api::ApiClient>(server->Url());
+  json s = WaitCampaign(*client, id, Finished, 600);
+  EXPECT_EQ(s["state"], "done");
+  server->Terminate();
+  for (const std::string& k : {key}) {
+    EXPECT_EQ(ReadFile(dir.File("data") + "/jobs/" + k + "/result.json"),
+              ReadFile(ref.File("data") + "/jobs/" + k + "/result.json"));
+  }
+  EXPECT_EQ(Sql(db, "SELECT result_json FROM results ORDER BY job_id"),
+            Sql(ref.File("db"), "SELECT result_json FROM results ORDER BY job_id"));
+  const std::string notices =
+      Sql(db, "SELECT reason FROM events e JOIN jobs j ON j.id = e.job_id WHERE j.key = '" + key +
+                  "' AND e.to_state = 'notice'");
+  EXPECT_NE(notices.find("resumed from checkpoint"), std::string::npos) << notices;
+  EXPECT_NE(notices.find("at shear cycle"), std::string::npos) << notices;
+  // status shows it too.
+  Grainsweep status({"status", std::to_string(id), "--db", db}, {}, dir.File("st.out"),
+                    dir.File("st.err"));
+  EXPECT_EQ(status.Wait(), 0);
+  EXPECT_NE(status.Stdout().find("resumed from checkpoint"), std::string::npos) << status.Stdout();
+}
+
+TEST(CliE2E, VerifyReportsDamagedAndMissingFilesAndRepairHasThemRecomputed) {
+  TempDir dir;
+  WriteFile(dir.File("spec.json"),
+            R"({"name": "verify", "grid": {"pressure_hat": [2e-3], "gamma0_eff": [2e-4, 1e-3],
+                "omega_hat_over_2pi": [1e-2], "mu": [1.0]}, "system": {"N": 64, "seeds": [1]},
+                "protocol": {"cycles_discard": 1, "cycles_average": 1}})");
+  const std::string db = dir.File("db"), data = dir.File("data");
+  const std::vector<std::string> run_args = {"run", dir.File("spec.json"), "--db", db, "--data",
+                                             data,  "--workers",           "2"};
+  auto run = [&](const std::string& name) {
+    Grainsweep r(run_args, {}, dir.File(name + ".out"), dir.File(name + ".err"));
+    int status = -1;
+    EXPECT_TRUE(r.WaitFor(600, status));
+    EXPECT_EQ(status, 0) << r.Stderr();
+  };
+  auto verify = [&](const std::string& name, std::vector<std::string> extra, std::string* out) {
+    std::vector<std::string> args = {"verify", "1", "--db", db, "--data", data};
+    args.insert(args.end(), extra.begin(), extra.end());
+    Grainsweep v(args, {}, dir.File(name + ".out"), dir.File(name + ".err"));
+    const int rc = v.Wait();
+    *out = v.Stdout();
+    return rc;
+  };
+  run("run1");
+  const std::string results = Sql(db, "SELECT result_json FROM results ORDER BY job_id");
+  std::string out;
+  EXPECT_EQ(verify("v1", {}, &out), 0) << out;
+  EXPECT_NE(out.find("all match their recorded checksums"), std::string::npos) << out;
+  const std::string k1 = Sql(db, "SELECT key FROM jobs WHERE kind = 'shear' ORDER BY id LIMIT 1");
+  const std::string k2 =
+      Sql(db, "SELECT key FROM jobs WHERE kind = 'shear' ORDER BY id LIMIT 1 OFFSET 1");
+  {
+    std::fstream f(data + "/jobs/" + k1 + "/job.h5",
+                   std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(2000);
+    f.put('\x7f');
+  }
+  fs::remove(data + "/jobs/" + k2 + "/result.json");
+  EXPECT_EQ(verify("v2", {}, &out), 1) << out;
+  EXPECT_NE(out.find("job.h5 damaged: sha256"), std::string::npos) << out;
+  EXPECT_NE(out.find("result.json missing"), std::string::npos) << out;
+  EXPECT_NE(out.find("2 problems"), std::string::npos) << out;
+  EXPECT_EQ(verify("v3", {"--json"}, &out), 1);
+  json j = json::parse(out);
+  EXPECT_EQ(j["problems"].size(), 2u);
+  EXPECT_EQ(j["files_checked"], 8);  // prep state and h5, then 3 per shear job
+  EXPECT_EQ(verify("v4", {"--repair"}, &out), 1) << out;
+  EXPECT_NE(out.find("requeued 2 jobs"), std::string::npos) << out;
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM jobs WHERE state = 'pending'"), "2");
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM events WHERE reason LIKE 'grainsweep verify --repair:%'"),
+            "2");
+  run("run2");
+  EXPECT_EQ(verify("v5", {}, &out), 0) << out;
+  EXPECT_EQ(Sql(db, "SELECT result_json FROM results ORDER BY job_id"), results);
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 // `grainsweep simulate` as a user runs it: a real process, killed with SIGKILL mid-run and
 // resumed, gives bit-identical results; bad specs exit 2 naming the field; a finished output
-// directory is not overwritten.
+// directory is not overwritten; another job's folder is not resumed.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -158,6 +158,39 @@ TEST(SimulateE2E, RefusesToOverwriteAndRejectsBadSpecs) {
     EXPECT_NE(ReadFile(d / "log").find(b.field), std::string::npos) << ReadFile(d / "log");
     EXPECT_FALSE(fs::exists(d / "badout/result.json"));
   }
+}
+
+// --resume on a folder that holds another job's checkpoint used to continue that job and write
+// this one's key and amplitude beside its moduli.
+TEST(SimulateE2E, ResumingInAnotherJobsFolderIsRefusedNamingBothKeys) {
+  Dirs d;
+  const std::string bin = GRAINSWEEP_BIN;
+  std::ofstream(d / "a.json") << kJob;
+  std::string b = kJob;
+  b.replace(b.find("4e-3"), 4, "8e-3");
+  std::ofstream(d / "b.json") << b;
+  // Job A, killed once it has a checkpoint.
+  const pid_t pid = Spawn(
+      {bin, "simulate", d / "a.json", "--out", d / "dir", "--checkpoint-every", "0.1"}, d / "log");
+  for (int k = 0; k < 600 && !fs::exists(d / "dir/checkpoint"); ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  ASSERT_TRUE(fs::exists(d / "dir/checkpoint")) << ReadFile(d / "log");
+  const auto checkpoint = ReadFile(d / "dir/checkpoint");
+  EXPECT_EQ(RunToExit({bin, "simulate", d / "b.json", "--out", d / "dir", "--resume"}, d / "log2"),
+            2);
+  const std::string log = ReadFile(d / "log2");
+  // The keys as simulate prints them for a finished job ("job <key>").
+  ASSERT_EQ(RunToExit({bin, "simulate", d / "a.json", "--out", d / "a_done"}, d / "a.log"), 0);
+  const std::string a_log = ReadFile(d / "a.log");
+  const std::string key_a = a_log.substr(a_log.find("job ") + 4, 64);
+  EXPECT_NE(log.find("of job " + key_a), std::string::npos) << log;
+  EXPECT_NE(log.find("but this is job "), std::string::npos) << log;
+  EXPECT_NE(log.find("refusing"), std::string::npos) << log;
+  EXPECT_EQ(ReadFile(d / "dir/checkpoint"), checkpoint) << "A's checkpoint is left as it was";
+  EXPECT_FALSE(fs::exists(d / "dir/result.json"));
 }
 
 }  // namespace
