@@ -141,14 +141,17 @@ base::Result<std::unique_ptr<store::Store>> OpenStore(const std::string& path) {
 // file damaged, so that no number is served or added from a database that lost pages.
 base::Result<std::unique_ptr<store::Store>> OpenCheckedStore(const std::string& path) {
   auto opened = store::Store::Open(path);
-  if (!opened.ok()) return opened.status();
-  base::Status checked = (*opened)->QuickCheck();
-  if (!checked.ok()) {
-    return base::Status(checked.code(),
-                        checked.message() +
-                            "; refusing to use it (restore a copy, or move it aside: results "
-                            "on disk are reused when their checksums match)");
+  base::Status checked = opened.ok() ? (*opened)->QuickCheck() : opened.status();
+  if (checked.code() == base::StatusCode::kCorruption) {
+    std::string message = checked.message();
+    if (message.find("failed its check") == std::string::npos) {
+      message = "database " + path + " failed its check: " + message;
+    }
+    return base::Status::Corruption(message +
+                                    "; refusing to use it (restore a copy, or move it aside: "
+                                    "results on disk are reused when their checksums match)");
   }
+  if (!checked.ok()) return checked;
   return opened;
 }
 

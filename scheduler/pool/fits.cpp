@@ -3,6 +3,8 @@
 #include <map>
 #include <string>
 
+#include "pool/views.h"
+
 namespace gs::pool {
 namespace {
 
@@ -34,15 +36,32 @@ std::vector<std::int64_t> IdsOf(const std::vector<store::ResultRow>& rows) {
   return ids;
 }
 
-nlohmann::json Fit(const Fitter& fitter, const std::vector<store::ResultRow>& rows,
+nlohmann::json Fit(const Fitter& fitter, const std::vector<store::ResultRow>& all,
                    const store::FitGroup& g, const FitRequest& request) {
+  // A row whose indexed moduli disagree with its stored result (a damaged database) is left
+  // out and named, never fitted.
+  std::vector<store::ResultRow> rows;
+  nlohmann::json withheld = nlohmann::json::array();
+  rows.reserve(all.size());
+  for (const store::ResultRow& r : all) {
+    if (ResultIsConsistent(r)) {
+      rows.push_back(r);
+    } else {
+      withheld.push_back(r.job_id);
+    }
+  }
   nlohmann::json entry;
-  try {
-    entry = PickGroup(fitter(rows, request), g);
-  } catch (const std::exception& e) {
-    entry = GroupStub(g, "cannot_fit", std::string("fit failed: ") + e.what());
+  if (rows.empty()) {
+    entry = GroupStub(g, "cannot_fit", "no result of the group passed its consistency check");
+  } else {
+    try {
+      entry = PickGroup(fitter(rows, request), g);
+    } catch (const std::exception& e) {
+      entry = GroupStub(g, "cannot_fit", std::string("fit failed: ") + e.what());
+    }
   }
   if (!entry.is_object()) entry = GroupStub(g, "cannot_fit", "the fit returned no group");
+  if (!withheld.empty()) entry["withheld_job_ids"] = withheld;
   if (request.provisional && entry.value("status", "") == "final") entry["status"] = "provisional";
   return entry;
 }

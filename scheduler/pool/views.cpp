@@ -67,7 +67,34 @@ nlohmann::json JobJson(const store::Job& j) {
   return out;
 }
 
+bool Same(const store::ResultColumns& a, const store::ResultColumns& b) {
+  return a.storage_modulus == b.storage_modulus && a.loss_modulus == b.loss_modulus &&
+         a.storage_modulus_err == b.storage_modulus_err &&
+         a.loss_modulus_err == b.loss_modulus_err && a.storage_modulus_h1 == b.storage_modulus_h1 &&
+         a.loss_modulus_h1 == b.loss_modulus_h1 && a.phi_mean == b.phi_mean &&
+         a.z_mean == b.z_mean && a.mu_macro == b.mu_macro &&
+         a.coupled_stress_ratio_max == b.coupled_stress_ratio_max;
+}
+
+bool ResultIsConsistent(const store::ResultRow& r) {
+  const nlohmann::json doc = nlohmann::json::parse(r.result_json, nullptr, false);
+  auto columns = CheckResult(doc);
+  return columns.ok() && Same(*columns, r.columns);
+}
+
 nlohmann::json ResultJson(const store::ResultRow& r) {
+  if (!ResultIsConsistent(r)) {
+    // One of the two copies was damaged in the database, and nothing tells which: serve neither.
+    return {{"job_id", r.job_id},
+            {"key", r.key},
+            {"params", ParsedOrText(r.params_json)},
+            {"storage_modulus", nullptr},
+            {"loss_modulus", nullptr},
+            {"result", nullptr},
+            {"integrity_error",
+             "the stored moduli disagree with the stored result (a damaged database?); "
+             "grainsweep verify --repair records it again"}};
+  }
   const store::ResultColumns& c = r.columns;
   return {{"job_id", r.job_id},
           {"key", r.key},

@@ -23,7 +23,11 @@ nlohmann::json CountsJson(const store::JobCounts& counts);
 nlohmann::json JobJson(const store::Job& job);
 
 // {"job_id","key","params":{...},"result":{...}} plus the indexed moduli at the top level.
+// A row whose indexed moduli disagree with its stored result (the database was damaged) has
+// them and "result" null and says so in "integrity_error": no number is served from it.
 nlohmann::json ResultJson(const store::ResultRow& row);
+// The row's indexed moduli are the numbers of its stored result.
+bool ResultIsConsistent(const store::ResultRow& row);
 
 // One line per campaign: "id name state done/total progress% ETA".
 std::string FormatCampaignLine(const store::CampaignSummary& summary);
