@@ -18,11 +18,16 @@ nlohmann::json CountsJson(const store::JobCounts& counts);
 
 // {"id","kind","key","state","params":{...},"progress","stage","attempts","max_attempts",
 //  "interruptions","error","prep_job_id","lease_owner","lease_expires_at","steps_per_s","eta_s",
-//  "checkpoint","created_at","started_at","finished_at","run_seconds"}
+//  "checkpoint","created_at","started_at","finished_at","run_seconds","result_sha256"}
+// (result_sha256: SHA-256 of the job's result.json as recorded, null until done)
 nlohmann::json JobJson(const store::Job& job);
 
 // {"job_id","key","params":{...},"result":{...}} plus the indexed moduli at the top level.
+// A row whose indexed moduli disagree with its stored result (the database was damaged) has
+// them and "result" null and says so in "integrity_error": no number is served from it.
 nlohmann::json ResultJson(const store::ResultRow& row);
+// The row's indexed moduli are the numbers of its stored result.
+bool ResultIsConsistent(const store::ResultRow& row);
 
 // One line per campaign: "id name state done/total progress% ETA".
 std::string FormatCampaignLine(const store::CampaignSummary& summary);

@@ -74,10 +74,10 @@ std::string Sql(const std::string& db_path, const std::string& sql) {
   return out;
 }
 
-// A `grainsweep serve` on a free port; the fake runner unless `real_engine`.
+// A `grainsweep serve` on a free port, with the real engine.
 class Serve {
  public:
-  Serve(const TempDir& dir, bool real_engine = false, const std::string& token_file = {})
+  explicit Serve(const TempDir& dir, const std::string& token_file = {})
       : dir_(dir), port_(FreePort()) {
     std::vector<std::string> args = {"serve",  "--db",           dir.File("db"),
                                      "--data", dir.File("data"), "--workers",
@@ -86,10 +86,9 @@ class Serve {
       args.push_back("--token-file");
       args.push_back(token_file);
     }
-    std::vector<std::string> env;
-    if (!real_engine) env = {"GRAINSWEEP_FAKE_RUNNER=1", "GRAINSWEEP_FAKE_RUNNER_MS=200"};
-    process_ = std::make_unique<gs::testing::Process>(WithProgram(args), env, dir.File("serve.out"),
-                                                      dir.File("serve.err"));
+    // No test here runs a job on this server except with the real engine: no fake runner.
+    process_ = std::make_unique<gs::testing::Process>(WithProgram(args), std::vector<std::string>{},
+                                                      dir.File("serve.out"), dir.File("serve.err"));
     api::ApiClient client(Url());
     const auto until = Clock::now() + std::chrono::seconds(15);
     while (Clock::now() < until) {
@@ -164,7 +163,7 @@ TEST(HostileServeE2E, AChunkedBodyOverTheLimitIs413BeforeItEndsWhileTheServerSta
 TEST(HostileServeE2E, AnUnauthorizedPostIs401BeforeAnyByteOfItsBody) {
   TempDir dir;
   WriteFile(dir.File("token"), "tok\n");
-  Serve serve(dir, false, dir.File("token"));
+  Serve serve(dir, dir.File("token"));
   ASSERT_GT(serve.pid(), 0);
   const double rss0 = RssMiB(serve.pid());
   for (const char* framing :
@@ -290,7 +289,7 @@ void StopWhileAJobRunsAndHostileClientsHang(int signal_number) {
   GTEST_SKIP() << "grainsweep was built without gs_runner";
 #else
   TempDir dir;
-  Serve serve(dir, true);
+  Serve serve(dir);
   api::ApiClient client(serve.Url());
   auto submitted =
       client.Post("/api/campaigns",
@@ -427,8 +426,7 @@ TEST(ReadOnlyDatabaseE2E, ServeRunAndSubmitRefuseADatabaseTheyCannotWriteNamingW
             std::string::npos)
       << o.err;
   // With both writable, the same user's serve starts (and stops on SIGTERM).
-  gs::testing::Process serve(Unprivileged(commands[0]), {"GRAINSWEEP_FAKE_RUNNER=1"},
-                             dir.File("ok.out"), dir.File("ok.err"));
+  gs::testing::Process serve(Unprivileged(commands[0]), {}, dir.File("ok.out"), dir.File("ok.err"));
   int status = -1;
   EXPECT_FALSE(serve.WaitFor(2, status)) << "serve stopped: " << serve.Stderr();
   serve.Signal(SIGTERM);
