@@ -42,8 +42,9 @@ std::string Percent(double fraction) {
 // Bounds on what a damaged file may claim, checked before anything is allocated.
 constexpr std::uint64_t kMaxKeyBytes = 256, kMaxStateBytes = std::uint64_t{1} << 34;
 
-// A checkpoint payload (little-endian, base/bytes.h): the key of the job whose folder it is in, one byte of stage
-// (0 preparation, 1 shear), the preparation's step counts, the engine's state (opaque bytes).
+// A checkpoint payload (little-endian, base/bytes.h): the key of the job whose folder it is in, one
+// byte of stage (0 preparation, 1 shear), the preparation's step counts, the engine's state (opaque
+// bytes).
 struct Checkpoint {
   std::string key;
   std::uint8_t stage = 0;

@@ -829,13 +829,8 @@ base::Status Store::CancelCampaign(std::int64_t id, const std::string& reason) {
       return base::Status::FailedPrecondition("campaign " + std::to_string(id) + " is " +
                                               summary->state + ": nothing to cancel");
     }
-    {
-      Stmt ev(c,
-              "INSERT INTO events (at, job_id, campaign_id, from_state, to_state, reason) "
-              "SELECT ?2, id, ?1, state, 'cancelled', ?3 FROM jobs WHERE state = 'pending' AND "
-              "id IN (" GS_UNSHARED_JOBS_OF_CAMPAIGN ")");
-      GS_RETURN_IF_ERROR(ev.Bind(id).Bind(now).Bind(reason).Run());
-    }
+    // One event for the action, not one per job: a campaign of 10^5 jobs cancelled and
+    // resumed a few times would otherwise fill the log. The jobs keep the reason as their error.
     {
       Stmt up(c,
               "UPDATE jobs SET state = 'cancelled', error = ?3, finished_at = ?2 "
@@ -869,14 +864,6 @@ base::Status Store::ResumeCampaign(std::int64_t id, const std::string& reason) {
     if (k.failed + k.cancelled == 0 && k.pending + k.running == 0) {
       return base::Status::FailedPrecondition("campaign " + std::to_string(id) +
                                               " is done: nothing to resume");
-    }
-    {
-      Stmt ev(c,
-              "INSERT INTO events (at, job_id, campaign_id, from_state, to_state, reason) "
-              "SELECT ?2, j.id, ?1, j.state, 'pending', ?3 FROM jobs j JOIN campaign_jobs cj "
-              "ON cj.job_id = j.id WHERE cj.campaign_id = ?1 AND j.state IN ('failed', "
-              "'cancelled')");
-      GS_RETURN_IF_ERROR(ev.Bind(id).Bind(now).Bind(reason).Run());
     }
     {
       Stmt up(c,

@@ -485,6 +485,27 @@ TEST(Jobs, RunningJobsOfDeadOwnersAreReclaimed) {
   EXPECT_EQ(s->GetJob((*b)->id)->state, JobState::kPending);
 }
 
+TEST(Campaigns, EachCancelOrResumeIsOneEventWhateverTheNumberOfJobs) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto c = SubmitSpec(*s, Spec(SpecText("events", "[1e-3, 2e-3]", "[1e-5, 1e-4, 1e-3]")));
+  ASSERT_TRUE(c.ok());
+  auto count = [&] {
+    auto e = s->CampaignEvents(c->campaign_id, 1000000);
+    return e.ok() ? e->size() : 0u;
+  };
+  const std::size_t before = count();
+  for (int k = 0; k < 5; ++k) {
+    ASSERT_TRUE(s->CancelCampaign(c->campaign_id, "cancel " + std::to_string(k)).ok());
+    ASSERT_TRUE(s->ResumeCampaign(c->campaign_id, "resume " + std::to_string(k)).ok());
+  }
+  EXPECT_EQ(count() - before, 10u);  // was one row per job per action: 80 for these 8 jobs
+  auto job = s->ListCampaignJobs(c->campaign_id, std::nullopt, 0, 1);
+  ASSERT_TRUE(job.ok() && !job->jobs.empty());
+  EXPECT_EQ(s->GetJob(job->jobs[0].id)->state, JobState::kPending);
+}
+
 TEST(Campaigns, CancelStopsPendingAndFlagsRunningThenResumeRequeues) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
