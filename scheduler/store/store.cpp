@@ -416,7 +416,17 @@ double Store::Now() const {
 base::Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions options) {
   std::unique_ptr<Store> store(new Store(path, std::move(options)));
   auto writer = Impl::OpenConnection(path, store->options_, true);
-  if (!writer.ok()) return writer.status();
+  if (!writer.ok()) {
+    const base::Status& s = writer.status();
+    std::string message = "cannot open database " + path + ": " + s.message();
+    if (s.message().find("unable to open") != std::string::npos ||
+        s.message().find("readonly") != std::string::npos ||
+        s.message().find("read-only") != std::string::npos) {
+      message += " (the database and its directory must be writable: SQLite keeps its -wal and "
+                 "-shm files beside it)";
+    }
+    return base::Status(s.code(), message);
+  }
   store->impl_->writer = std::move(writer).value();
   GS_RETURN_IF_ERROR(ApplyMigrations(store->impl_->writer->db()));
   return store;

@@ -32,14 +32,14 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-// 4 pressures x 25 amplitudes of 128 grains, two short cycles each: 104 jobs of well under a
+// 5 pressures x 25 amplitudes of 128 grains, three short cycles each: 130 jobs of well under a
 // second, long enough to be killed mid-shear with a checkpoint every 0.15 s.
 const char* kKillSpec = R"({"name": "faults-kill",
-  "grid": {"pressure_hat": [1e-3, 2e-3, 4e-3, 8e-3],
+  "grid": {"pressure_hat": [1e-3, 2e-3, 3e-3, 5e-3, 8e-3],
            "gamma0_over_pressure": {"logspace": {"from": 0.01, "to": 100, "num": 25}},
            "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
   "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 2}})";
-constexpr int kKillJobs = 104;
+constexpr int kKillJobs = 130;
 
 // A small campaign for the damage tests: one packing, three amplitudes.
 const char* kSmallSpec = R"({"name": "faults-small",
@@ -128,11 +128,11 @@ class Faults : public ::testing::Test {
 
 TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterruptedRun) {
   const Outcome& ref = KillReference();
-  ASSERT_EQ(ref.results.size(), 100u);
+  ASSERT_EQ(ref.results.size(), 125u);
   TempDir dir;
   const std::string db = dir.File("db");
   std::mt19937 rng(20240917);
-  std::uniform_int_distribution<int> delay_ms(200, 1200);
+  std::uniform_int_distribution<int> delay_ms(100, 900);
   auto server =
       std::make_unique<Server>(dir, ServeConfig{2, 0, {}, true, {"--checkpoint-seconds", "0.15"}});
   auto client = std::make_unique<api::ApiClient>(server->Url());
