@@ -336,6 +336,33 @@ TEST(CliE2E, ARealCampaignAfterTheFakeRunnerInTheSameDatabaseRecomputesEverythin
   EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'"), "12");
 }
 
+TEST(CliE2E, ACampaignAllDoneByAnEarlierOneGetsItsFullFitStoredByRunWithFakeRunner) {
+  TempDir dir;
+  const std::string db = dir.File("db");
+  auto run = [&](const std::string& name) {
+    WriteFile(dir.File(name + ".json"), SpecText(name, 6));
+    FakeGrainsweep r(
+        {"run", dir.File(name + ".json"), "--db", db, "--data", dir.File("data"), "--workers", "2"},
+        20, dir.File(name + ".out"), dir.File(name + ".err"));
+    EXPECT_EQ(r.Wait(), 0) << r.Stderr();
+    return r.Stdout();
+  };
+  run("first");
+  const std::string printed = run("second");  // the same jobs under another name
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM events WHERE to_state = 'running'"), "14")
+      << "nothing ran twice";
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM fits"), "2");
+  EXPECT_EQ(Sql(db, "SELECT status FROM fits WHERE campaign_id = 2"),
+            Sql(db, "SELECT status FROM fits WHERE campaign_id = 1"));
+  EXPECT_EQ(printed.find("provisional"), std::string::npos) << printed;
+  Grainsweep fits({"fits", "2", "--db", db, "--json"}, {}, dir.File("f.out"), dir.File("f.err"));
+  EXPECT_EQ(fits.Wait(), 0) << fits.Stderr();
+  const json j = json::parse(fits.Stdout());
+  ASSERT_EQ(j.size(), 1u);
+  EXPECT_NE(j[0]["status"], "provisional");
+  EXPECT_EQ(j[0]["jobs_done"], 12);
+}
+
 // A real shear job killed with SIGKILL past its first checkpoint resumes from it: the notice
 // says where, and result.json is byte for byte the uninterrupted run's.
 TEST(EngineE2E, ServeKilledMidShearResumesFromTheCheckpointWithByteIdenticalResults) {

@@ -268,11 +268,17 @@ TEST_F(Faults, DamagedCheckpointsAreReportedAndJobsResumeFromTheLastGoodOneOrThe
   WriteFile(dir.File("spec.json"), spec);
   const std::string db = dir.File("db");
   const auto t0 = Clock::now();
-  {
+  auto both_checkpoints = [&](const std::string& key) {
+    const std::string d = dir.File("data") + "/jobs/" + key;
+    return fs::exists(d + "/checkpoint") && fs::exists(d + "/checkpoint.prev");
+  };
+  // Both shear jobs with two checkpoints each, then a crash; again if the kill fell between
+  // the two files of a checkpoint's rotation.
+  for (int attempt = 0;; ++attempt) {
+    ASSERT_LT(attempt, 5);
     Grainsweep run({"run", dir.File("spec.json"), "--db", db, "--data", dir.File("data"),
                     "--workers", "2", "--checkpoint-seconds", "0.2"},
                    {}, dir.File("run1.out"), dir.File("run1.err"));
-    // Both shear jobs with two checkpoints each, then a crash.
     const auto until = Clock::now() + std::chrono::seconds(300);
     for (;;) {
       ASSERT_LT(Clock::now(), until) << "no two checkpoints in time";
@@ -285,6 +291,9 @@ TEST_F(Faults, DamagedCheckpointsAreReportedAndJobsResumeFromTheLastGoodOneOrThe
     }
     run.Signal(SIGKILL);
     run.Wait();
+    bool ready = true;
+    for (const auto& [key, text] : ref.results) ready = ready && both_checkpoints(key);
+    if (ready) break;
   }
   const std::string a = ref.results.begin()->first, b = std::next(ref.results.begin())->first;
   const std::string ja = dir.File("data") + "/jobs/" + a, jb = dir.File("data") + "/jobs/" + b;
