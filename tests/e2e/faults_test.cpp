@@ -32,14 +32,14 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-// 4 pressures x 25 amplitudes of 128 grains, two short cycles each: 104 jobs of well under a
+// 5 pressures x 25 amplitudes of 128 grains, three short cycles each: 130 jobs of well under a
 // second, long enough to be killed mid-shear with a checkpoint every 0.15 s.
 const char* kKillSpec = R"({"name": "faults-kill",
-  "grid": {"pressure_hat": [1e-3, 2e-3, 4e-3, 8e-3],
+  "grid": {"pressure_hat": [1e-3, 2e-3, 3e-3, 5e-3, 8e-3],
            "gamma0_over_pressure": {"logspace": {"from": 0.01, "to": 100, "num": 25}},
            "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
   "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 2}})";
-constexpr int kKillJobs = 104;
+constexpr int kKillJobs = 130;
 
 // A small campaign for the damage tests: one packing, three amplitudes.
 const char* kSmallSpec = R"({"name": "faults-small",
@@ -128,11 +128,11 @@ class Faults : public ::testing::Test {
 
 TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterruptedRun) {
   const Outcome& ref = KillReference();
-  ASSERT_EQ(ref.results.size(), 100u);
+  ASSERT_EQ(ref.results.size(), 125u);
   TempDir dir;
   const std::string db = dir.File("db");
   std::mt19937 rng(20240917);
-  std::uniform_int_distribution<int> delay_ms(200, 1200);
+  std::uniform_int_distribution<int> delay_ms(100, 900);
   auto server =
       std::make_unique<Server>(dir, ServeConfig{2, 0, {}, true, {"--checkpoint-seconds", "0.15"}});
   auto client = std::make_unique<api::ApiClient>(server->Url());
@@ -268,11 +268,17 @@ TEST_F(Faults, DamagedCheckpointsAreReportedAndJobsResumeFromTheLastGoodOneOrThe
   WriteFile(dir.File("spec.json"), spec);
   const std::string db = dir.File("db");
   const auto t0 = Clock::now();
-  {
+  auto both_checkpoints = [&](const std::string& key) {
+    const std::string d = dir.File("data") + "/jobs/" + key;
+    return fs::exists(d + "/checkpoint") && fs::exists(d + "/checkpoint.prev");
+  };
+  // Both shear jobs with two checkpoints each, then a crash; again if the kill fell between
+  // the two files of a checkpoint's rotation.
+  for (int attempt = 0;; ++attempt) {
+    ASSERT_LT(attempt, 5);
     Grainsweep run({"run", dir.File("spec.json"), "--db", db, "--data", dir.File("data"),
                     "--workers", "2", "--checkpoint-seconds", "0.2"},
                    {}, dir.File("run1.out"), dir.File("run1.err"));
-    // Both shear jobs with two checkpoints each, then a crash.
     const auto until = Clock::now() + std::chrono::seconds(300);
     for (;;) {
       ASSERT_LT(Clock::now(), until) << "no two checkpoints in time";
@@ -285,6 +291,9 @@ TEST_F(Faults, DamagedCheckpointsAreReportedAndJobsResumeFromTheLastGoodOneOrThe
     }
     run.Signal(SIGKILL);
     run.Wait();
+    bool ready = true;
+    for (const auto& [key, text] : ref.results) ready = ready && both_checkpoints(key);
+    if (ready) break;
   }
   const std::string a = ref.results.begin()->first, b = std::next(ref.results.begin())->first;
   const std::string ja = dir.File("data") + "/jobs/" + a, jb = dir.File("data") + "/jobs/" + b;
