@@ -1,5 +1,6 @@
 #include "cli/cli.h"
 
+#include <csignal>
 #include <exception>
 #include <iostream>
 
@@ -9,6 +10,9 @@
 namespace gs::cli {
 
 int Main(int argc, char** argv, const Hooks& hooks) {
+  // Past a file size limit a write then fails with EFBIG, reported like a full disk, instead of
+  // killing the process.
+  std::signal(SIGXFSZ, SIG_IGN);
   store::SetKeyNamespace(hooks.runner_version);
   CLI::App app{"grainsweep: oscillatory-shear sweeps of 2D granular packings"};
   app.require_subcommand(1);

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -113,17 +114,21 @@ int Count(const std::string& db, const std::string& where) {
 
 class Faults : public ::testing::Test {
  protected:
-  // One uninterrupted run of kKillSpec shared by the kill tests.
+  // One uninterrupted run of kKillSpec shared by the kill tests of this process.
   static const Outcome& KillReference() {
     static TempDir* dir = new TempDir;  // kept for the whole run
     static const Outcome ref = [] {
-      double s = 0;
-      Outcome o = Reference(*dir, kKillSpec, &s);
-      std::printf("faults: uninterrupted reference run of %d jobs: %.1f s\n", kKillJobs, s);
+      Outcome o = Reference(*dir, kKillSpec, &reference_seconds_);
+      std::printf("faults: uninterrupted reference run of %d jobs: %.1f s\n", kKillJobs,
+                  reference_seconds_);
       return o;
     }();
     return ref;
   }
+  // Kill intervals scale with this machine's speed (the reference took 55 s here), so that
+  // about as many kills land before the campaign ends.
+  static double Pace() { return std::clamp(reference_seconds_ / 55.0, 0.3, 3.0); }
+  static inline double reference_seconds_ = 55;
 };
 
 TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterruptedRun) {
@@ -132,7 +137,8 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
   TempDir dir;
   const std::string db = dir.File("db");
   std::mt19937 rng(20240917);
-  std::uniform_int_distribution<int> delay_ms(100, 900);
+  std::uniform_int_distribution<int> delay_ms(static_cast<int>(100 * Pace()),
+                                              static_cast<int>(900 * Pace()));
   auto server =
       std::make_unique<Server>(dir, ServeConfig{2, 0, {}, true, {"--checkpoint-seconds", "0.15"}});
   auto client = std::make_unique<api::ApiClient>(server->Url());
@@ -185,7 +191,8 @@ TEST_F(Faults, RunKilledThirtyTimesAtRandomLosesNothingAndMatchesAnUninterrupted
       "run", dir.File("spec.json"),  "--db", db, "--data", dir.File("data"), "--workers",
       "2",   "--checkpoint-seconds", "0.15"};
   std::mt19937 rng(7);
-  std::uniform_int_distribution<int> delay_ms(300, 1500);
+  std::uniform_int_distribution<int> delay_ms(static_cast<int>(300 * Pace()),
+                                              static_cast<int>(1500 * Pace()));
   const auto t0 = Clock::now();
   int kills = 0, integrity_failures = 0, status = -1;
   for (int round = 0;; ++round) {
@@ -517,7 +524,10 @@ TEST_F(Faults, AFullDiskFailsJobsWithAClearErrorLosesNothingAndTheCampaignFinish
        fs::directory_iterator(ref_dir.File("data/jobs/" + ref.results.begin()->first))) {
     job += e.file_size();
   }
-  SmallDisk disk(data, (prepared + job * 3 / 2 + 8191) / 4096 * 4096);
+  const std::uintmax_t room = (prepared + job * 3 / 2 + 8191) / 4096 * 4096;
+  SmallDisk disk(data, room);
+  // A file size limit on the process is no stand-in: it binds the database's WAL too, which
+  // then fails first. (Runner.AFullDiskFails... covers a file size limit on the job's files.)
   if (!disk.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here (needs root)";
   EXPECT_EQ(RunToEnd(dir, db, "full", {"--max-attempts", "2"}, 1), 1);
   const std::string err = ReadFile(dir.File("full.err"));
