@@ -386,7 +386,8 @@ TEST(PoolWithFakeRunner, NoJobIsCompletedTwiceWithManyWorkers) {
   auto id = Submit(*s, SpecText("many", "[1e-3, 2e-3, 3e-3, 4e-3]",
                                 R"({"logspace": {"from": 1e-5, "to": 1e-1, "num": 10}})"));
   Script script;
-  script.work = std::chrono::milliseconds(1);
+  // Long enough that runs overlap even when a sanitizer slows every claim down.
+  script.work = std::chrono::milliseconds(5);
   // Two pools on the same database, four workers each.
   WorkerPool a(*s, script.Runner(), FastOptions(dir, 4, "a"));
   auto s2 = Open(dir);

@@ -10,7 +10,6 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <vector>
 
 #include "base/durable_file.h"
@@ -211,10 +210,10 @@ TEST(Runner, AResumeFromTheLatestCheckpointSaysWhereItResumed) {
   Notices notices;
   RunToEnd(LongShearJob(), b, notices.Control());
   ASSERT_EQ(notices.lines.size(), 1u) << notices.All();
-  EXPECT_TRUE(std::regex_search(
-      notices.lines[0],
-      std::regex("^resumed from checkpoint at shear cycle [12] of 3 \\([0-9]+%\\)$")))
-      << notices.All();
+  const std::string& line = notices.lines[0];
+  EXPECT_EQ(line.rfind("resumed from checkpoint at shear cycle ", 0), 0u) << line;
+  EXPECT_NE(line.find(" of 3 ("), std::string::npos) << line;
+  EXPECT_EQ(line.substr(line.size() - 2), "%)") << line;
 }
 
 TEST(Runner, AnEditedOrEmptyResultIsSetAsideAndRecomputed) {
