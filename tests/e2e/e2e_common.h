@@ -18,6 +18,7 @@
 
 #include "api/client.h"
 #include "common/process.h"
+#include "common/sql_text.h"
 #include "common/temp_dir.h"
 
 #if !defined(GRAINSWEEP_BIN) || !defined(GRAINSWEEP_FAKE_BIN)
@@ -180,28 +181,6 @@ inline std::map<std::string, std::string> Results(api::ApiClient& c, std::int64_
   std::map<std::string, std::string> out;
   json r = GetJson(c, "/api/campaigns/" + std::to_string(id) + "/results");
   for (const auto& row : r["results"]) out[row["key"]] = row["result"].dump();
-  return out;
-}
-
-inline std::string Sql(const std::string& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return "cannot open";
-  }
-  std::string out;
-  sqlite3_stmt* st = nullptr;
-  if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK) {
-    while (sqlite3_step(st) == SQLITE_ROW) {
-      if (!out.empty()) out += "\n";
-      const unsigned char* t = sqlite3_column_text(st, 0);
-      out += t ? reinterpret_cast<const char*>(t) : "";
-    }
-  } else {
-    out = sqlite3_errmsg(db);
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
   return out;
 }
 

@@ -19,6 +19,7 @@
 #include "api/client.h"
 #include "common/process.h"
 #include "common/raw_http.h"
+#include "common/sql_text.h"
 #include "common/temp_dir.h"
 
 #ifndef GRAINSWEEP_BIN
@@ -50,28 +51,6 @@ struct TempDir : gs::testing::TempDir {
 std::vector<std::string> WithProgram(std::vector<std::string> args) {
   args.insert(args.begin(), GRAINSWEEP_BIN);
   return args;
-}
-
-std::string Sql(const std::string& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return "cannot open";
-  }
-  std::string out;
-  sqlite3_stmt* st = nullptr;
-  if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK) {
-    while (sqlite3_step(st) == SQLITE_ROW) {
-      if (!out.empty()) out += "\n";
-      const unsigned char* t = sqlite3_column_text(st, 0);
-      out += t ? reinterpret_cast<const char*>(t) : "";
-    }
-  } else {
-    out = sqlite3_errmsg(db);
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return out;
 }
 
 // A `grainsweep serve` on a free port, with the real engine.
