@@ -15,6 +15,6 @@ add_custom_command(
   COMMENT "Embedding the status page"
   VERBATIM)
 
-add_library(gs_api STATIC server.cpp http_server.cpp client.cpp ${GS_WEB_CPP})
+add_library(gs_api STATIC server.cpp http_server.cpp client.cpp worker_client.cpp ${GS_WEB_CPP})
 target_include_directories(gs_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(gs_api PUBLIC gs_pool gs_store PRIVATE PkgConfig::HTTPLIB PkgConfig::MHD gs_options)

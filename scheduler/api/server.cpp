@@ -1,5 +1,6 @@
 #include "api/server.h"
 
+#include <algorithm>
 #include <fstream>
 #include <optional>
 #include <sstream>
@@ -113,6 +114,7 @@ struct ApiServer::Impl {
 
   void Notify() {
     if (pool) pool->Notify();
+    if (options.notify) options.notify();
   }
 
   // The guard of every mutating route: runs on the headers, before the body is read.
@@ -143,6 +145,10 @@ struct ApiServer::Impl {
   Response Fits(const Request& req);
   Response CampaignAction(const Request& req, bool cancel);
   Response Health(const Request& req);
+  Response WorkerClaim(const Request& req);
+  Response WorkerBeat(const Request& req);
+  Response WorkerFinish(const Request& req);
+  Response WorkerNotice(const Request& req);
   Response Metrics(const Request& req);
   static Response Page(const Request& req);
 };
@@ -266,6 +272,157 @@ Response ApiServer::Impl::CampaignAction(const Request& req, bool cancel) {
   return JsonReply(200, pool::CampaignJson(*summary));
 }
 
+namespace {
+
+// The JSON object of a worker route's body with its "worker" id, or the reply refusing it.
+struct WorkerBody {
+  json doc;
+  std::string worker;
+  std::optional<Response> refused;
+};
+
+WorkerBody ReadWorkerBody(const Request& req, const pool::RemoteWorkers* remote) {
+  WorkerBody b;
+  if (remote == nullptr) {
+    b.refused = ErrorReply(404, "this server takes no worker processes");
+    return b;
+  }
+  std::vector<Problem> problems;
+  auto doc = ReadJsonText(req.body, problems);
+  if (!doc || !doc->is_object()) {
+    b.refused = ErrorReply(400, doc ? std::string("the body is not a JSON object")
+                                    : "the body is not valid JSON: " + FormatProblems(problems));
+    return b;
+  }
+  b.doc = std::move(*doc);
+  auto w = b.doc.find("worker");
+  if (w == b.doc.end() || !w->is_string()) {
+    b.refused = ErrorReply(422, "worker: a string is required");
+    return b;
+  }
+  b.worker = w->get<std::string>();
+  base::Status ok = pool::CheckWorkerId(b.worker);
+  if (!ok.ok()) b.refused = ErrorReply(422, ok.message());
+  return b;
+}
+
+bool JsonId(const json& doc, const char* key, std::int64_t& id) {
+  auto it = doc.find(key);
+  if (it == doc.end() || !it->is_number_integer()) return false;
+  id = it->get<std::int64_t>();
+  return id > 0;
+}
+
+std::string StringOr(const json& doc, const char* key, std::string fallback = {}) {
+  auto it = doc.find(key);
+  return it != doc.end() && it->is_string() ? it->get<std::string>() : fallback;
+}
+
+double NumberOr(const json& doc, const char* key, double fallback) {
+  auto it = doc.find(key);
+  return it != doc.end() && it->is_number() ? it->get<double>() : fallback;
+}
+
+}  // namespace
+
+Response ApiServer::Impl::WorkerClaim(const Request& req) {
+  WorkerBody b = ReadWorkerBody(req, options.remote);
+  if (b.refused) return *b.refused;
+  std::optional<std::int64_t> campaign;
+  if (b.doc.contains("campaign") && !b.doc["campaign"].is_null()) {
+    std::int64_t id = 0;
+    if (!JsonId(b.doc, "campaign", id)) return ErrorReply(422, "campaign: a positive integer");
+    campaign = id;
+  }
+  auto claimed = options.remote->Claim(b.worker, campaign);
+  if (!claimed.ok()) return StatusReply(claimed.status());
+  json job = nullptr;
+  if (claimed->has_value()) {
+    const store::Job& j = **claimed;
+    job = {{"id", j.id},
+           {"kind", store::KindName(j.kind)},
+           {"key", j.key},
+           {"params_json", j.params_json},
+           {"attempts", j.attempts}};
+  }
+  return JsonReply(200, {{"job", job}, {"lease_seconds", options.remote->lease_seconds()}});
+}
+
+Response ApiServer::Impl::WorkerBeat(const Request& req) {
+  WorkerBody b = ReadWorkerBody(req, options.remote);
+  if (b.refused) return *b.refused;
+  auto jobs = b.doc.find("jobs");
+  if (jobs == b.doc.end() || !jobs->is_array() || jobs->size() > 256) {
+    return ErrorReply(422, "jobs: an array of at most 256 heartbeats is required");
+  }
+  std::vector<store::Heartbeat> beats;
+  for (const json& j : *jobs) {
+    store::Heartbeat beat;
+    if (!j.is_object() || !JsonId(j, "id", beat.job_id)) {
+      return ErrorReply(422, "jobs: each heartbeat needs a positive integer \"id\"");
+    }
+    beat.progress = std::clamp(NumberOr(j, "progress", 0), 0.0, 1.0);
+    beat.stage = StringOr(j, "stage").substr(0, 64);
+    beat.steps_per_s = std::max(0.0, NumberOr(j, "steps_per_s", 0));
+    const double eta = NumberOr(j, "eta_s", -1);
+    if (eta >= 0) beat.eta_s = eta;
+    beat.checkpoint = StringOr(j, "checkpoint").substr(0, 4096);
+    beats.push_back(std::move(beat));
+  }
+  auto renewal = options.remote->Beat(b.worker, beats);
+  if (!renewal.ok()) return StatusReply(renewal.status());
+  return JsonReply(200, {{"cancel", renewal->cancel_requested}, {"lost", renewal->lost}});
+}
+
+Response ApiServer::Impl::WorkerFinish(const Request& req) {
+  WorkerBody b = ReadWorkerBody(req, options.remote);
+  if (b.refused) return *b.refused;
+  std::int64_t job = 0;
+  if (!JsonId(b.doc, "job", job)) return ErrorReply(422, "job: a positive integer is required");
+  auto kind = pool::ParseReportKind(StringOr(b.doc, "outcome"));
+  if (!kind) return ErrorReply(422, "outcome: one of done, failed, released, cancelled");
+  pool::RemoteReport report;
+  report.kind = *kind;
+  report.reason = StringOr(b.doc, "reason").substr(0, 4096);
+  if (auto code = base::StatusCodeFromName(StringOr(b.doc, "code", "internal"))) {
+    report.code = *code;
+  }
+  if (auto r = b.doc.find("result"); r != b.doc.end()) report.result = *r;
+  if (auto files = b.doc.find("files"); files != b.doc.end()) {
+    if (!files->is_array() || files->size() > 16) {
+      return ErrorReply(422, "files: an array of at most 16 files");
+    }
+    for (const json& f : *files) {
+      if (!f.is_object() || !f.contains("bytes") || !f["bytes"].is_number_integer()) {
+        return ErrorReply(422, "files: each needs name, path, sha256 and an integer bytes");
+      }
+      report.files.push_back({StringOr(f, "name"), StringOr(f, "path"), StringOr(f, "sha256"),
+                              f["bytes"].get<std::int64_t>()});
+    }
+  }
+  auto recorded = options.remote->Finish(b.worker, job, report);
+  if (!recorded.ok()) {
+    const base::Status& s = recorded.status();
+    if (s.code() == base::StatusCode::kInvalidArgument) return ErrorReply(422, s.message());
+    return StatusReply(s);
+  }
+  static constexpr const char* kNames[] = {"done",   "released", "cancelled", "retried",
+                                           "failed", "dropped",  "not_recorded"};
+  return JsonReply(200, {{"recorded", kNames[static_cast<int>(*recorded)]}});
+}
+
+Response ApiServer::Impl::WorkerNotice(const Request& req) {
+  WorkerBody b = ReadWorkerBody(req, options.remote);
+  if (b.refused) return *b.refused;
+  std::int64_t job = 0;
+  if (!JsonId(b.doc, "job", job)) return ErrorReply(422, "job: a positive integer is required");
+  const std::string text = StringOr(b.doc, "text");
+  if (text.empty()) return ErrorReply(422, "text: a non-empty string is required");
+  base::Status s = options.remote->Notice(b.worker, job, text.substr(0, 4096));
+  if (!s.ok()) return StatusReply(s);
+  return JsonReply(200, {{"recorded", "notice"}});
+}
+
 Response ApiServer::Impl::Health(const Request&) {
   auto version = store.SchemaVersion();
   if (!version.ok()) return StatusReply(version.status());
@@ -314,6 +471,18 @@ http::Router ApiServer::Impl::Routes() {
   r.Add(
       "POST", "/api/campaigns/*/resume",
       [this](const Request& req) { return CampaignAction(req, false); }, token);
+  r.Add(
+      "POST", "/api/workers/claim", [this](const Request& req) { return WorkerClaim(req); },
+      token);
+  r.Add(
+      "POST", "/api/workers/heartbeat", [this](const Request& req) { return WorkerBeat(req); },
+      token);
+  r.Add(
+      "POST", "/api/workers/finish", [this](const Request& req) { return WorkerFinish(req); },
+      token);
+  r.Add(
+      "POST", "/api/workers/notice", [this](const Request& req) { return WorkerNotice(req); },
+      token);
   get("/api/health", &Impl::Health);
   get("/metrics", &Impl::Metrics);
   r.Add("GET", "/", &Impl::Page);

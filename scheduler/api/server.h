@@ -1,5 +1,14 @@
 // The HTTP API of `grainsweep serve` (DESIGN.md §2): JSON routes under /api/, Prometheus text
-// at /metrics and the status page at /. This module only translates HTTP to calls on the store,
+// at /metrics and the status page at /. The routes of worker processes (`grainsweep worker`,
+// pool/remote.h), all POST with a JSON body and the token when one is set:
+//   /api/workers/claim     {"worker", "campaign"?} -> {"job": {...} | null, "lease_seconds"}
+//   /api/workers/heartbeat {"worker", "jobs": [{"id", "progress", "stage", "steps_per_s",
+//                          "eta_s", "checkpoint"}]} -> {"cancel": [ids], "lost": [ids]}
+//   /api/workers/finish    {"worker", "job", "outcome": done|failed|released|cancelled,
+//                          "result", "files": [{"name", "path", "sha256", "bytes"}], "code",
+//                          "reason"} -> {"recorded": ...}; 409 when the worker does not hold
+//                          the job, 422 when its files do not match the report
+//   /api/workers/notice    {"worker", "job", "text"} This module only translates HTTP to calls on the store,
 // the pool and the campaign views and back; the HTTP layer itself, with its limits on clients,
 // is api/http_server.h.
 //
@@ -14,6 +23,7 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -21,6 +31,7 @@
 #include "base/status.h"
 #include "pool/fits.h"
 #include "pool/pool.h"
+#include "pool/remote.h"
 #include "store/store.h"
 
 namespace gs::api {
@@ -32,6 +43,11 @@ struct ApiOptions {
   http::Limits limits;   // body size, connections, handler threads, timeouts
   int max_attempts = 3;  // for jobs of campaigns submitted through the API
   pool::Fitter fitter;   // provisional fits in GET .../fits
+  // The routes of worker processes (/api/workers/...); null: those routes answer 404.
+  pool::RemoteWorkers* remote = nullptr;
+  // Called after a submission, a cancel or a resume, beside the pool's Notify (an executor
+  // that decides where jobs run).
+  std::function<void()> notify;
 };
 
 class ApiServer {

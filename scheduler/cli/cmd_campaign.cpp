@@ -18,10 +18,12 @@
 #include "api/client.h"
 #include "api/server.h"
 #include "cli/commands.h"
+#include "cli/executor_options.h"
 #include "fit/fit.h"
 #include "pool/fits.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
+#include "pool/remote.h"
 #include "pool/views.h"
 #include "spec/spec.h"
 #include "store/store.h"
@@ -207,7 +209,7 @@ struct RunOptions {
   std::string spec_file;
   std::string db = kDefaultDb;
   std::string data = kDefaultData;
-  int workers = 0;
+  int workers = -1;  // cores
   int max_attempts = 3;
   double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
 };
@@ -220,6 +222,11 @@ std::string StageOf(store::Store& store, std::int64_t campaign) {
 }
 
 int Run(const RunOptions& o, const Hooks& hooks) {
+  if (o.workers == 0) {
+    std::cerr << "grainsweep run: --workers: 0 would run nothing; give at least 1, or use "
+                 "grainsweep serve --executor slurm to run the jobs on a cluster\n";
+    return 2;
+  }
   auto spec = LoadSpec("run", o.spec_file);
   if (!spec) return 2;
   auto opened = OpenCheckedStore(o.db);
@@ -327,12 +334,13 @@ int Run(const RunOptions& o, const Hooks& hooks) {
 struct ServeOptions {
   std::string db = kDefaultDb;
   std::string data = kDefaultData;
-  int workers = 0;
+  int workers = -1;  // threads: cores; slurm: none
   std::string bind = "127.0.0.1";
   int port = 8321;
   std::string token_file;
   int max_attempts = 3;
   double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
+  ExecutorFlags executor;
 };
 
 int Serve(const ServeOptions& o, const Hooks& hooks) {
@@ -342,12 +350,20 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
     if (!token.ok()) return Fail("serve", token.status());
     ao.token = *token;
   }
+  if (base::Status s = CheckExposure(o.bind, !ao.token.empty()); !s.ok()) {
+    return Fail("serve", s);
+  }
+  const bool slurm = o.executor.executor == "slurm";
+  if (base::Status s = CheckDataDir(o.data); !s.ok()) return Fail("serve", s);
+  if (std::string warning = NetworkFileSystemWarning(o.db); !warning.empty()) {
+    std::cerr << "grainsweep serve: warning: " << warning << std::endl;
+  }
   auto opened = OpenCheckedStore(o.db);
   if (!opened.ok()) return Fail("serve", opened.status());
   store::Store& store = **opened;
   InstallStopHandlers();
   pool::PoolOptions po;
-  po.workers = o.workers;
+  po.workers = o.workers >= 0 ? o.workers : (slurm ? 0 : -1);
   po.data_dir = o.data;
   po.checkpoint.every_seconds = o.checkpoint_seconds;
   if (auto refit = pool::RefitStale(store, fit::kFitVersion, ProductionFitter());
@@ -357,21 +373,54 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
   pool::WorkerPool workers(store, hooks.runner(), po, ProductionFitter());
   base::Status started = workers.Start();
   if (!started.ok()) return Fail("serve", started);
+
+  std::atomic<executor::SlurmExecutor*> executor{nullptr};
+  auto notify_executor = [&executor] {
+    if (executor::SlurmExecutor* e = executor.load()) e->Notify();
+  };
+  pool::RemoteWorkers remote(
+      store, ProductionFitter(), {o.data, pool::RemoteOptions{}.lease_seconds},
+      [&] {
+        workers.Notify();
+        notify_executor();
+      },
+      [](const std::string& line) { std::cerr << "grainsweep: " << line << std::endl; });
   ao.bind = o.bind;
   ao.port = o.port;
   ao.max_attempts = o.max_attempts;
   ao.fitter = ProductionFitter();
+  ao.remote = &remote;
+  ao.notify = notify_executor;
   api::ApiServer server(store, &workers, ao);
   started = server.Start();
   if (!started.ok()) {
     workers.Shutdown();
     return Fail("serve", started);
   }
+  std::unique_ptr<executor::SlurmExecutor> slurm_executor;
+  if (slurm) {
+    ExecutorContext ctx{o.db, o.data, o.token_file, o.bind, server.port(), o.checkpoint_seconds};
+    auto made = MakeSlurmExecutor(store, o.executor, ctx);
+    if (made.ok()) {
+      slurm_executor = std::move(*made);
+      started = slurm_executor->Start();
+    }
+    if (!made.ok() || !started.ok()) {
+      workers.Shutdown();
+      server.Stop();
+      return Fail("serve", made.ok() ? started : made.status());
+    }
+    executor.store(slurm_executor.get());
+  }
   std::cerr << "grainsweep serve: http://" << o.bind << ":" << server.port() << "/ (db " << o.db
-            << ", data " << o.data << ", " << workers.workers() << " workers"
+            << ", data " << o.data << " writable, " << workers.workers() << " worker threads"
+            << (slurm ? ", executor slurm: pilots run grainsweep worker" : "")
             << (ao.token.empty() ? "" : ", token required") << ")" << std::endl;
   while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   std::cerr << "grainsweep serve: stopping; running jobs write a checkpoint..." << std::endl;
+  // Pilots keep computing while the daemon is away, and report once it is back.
+  executor.store(nullptr);
+  if (slurm_executor) slurm_executor->Stop();
   // The workers first: their checkpoints must not wait for HTTP clients, and the API keeps
   // answering while they stop. The server then closes whatever connections are left at once.
   workers.Shutdown();
@@ -577,8 +626,10 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
     CLI::App* cmd = app.add_subcommand("serve", "run workers and the HTTP API");
     cmd->add_option("--db", o->db, "the SQLite database")->capture_default_str();
     cmd->add_option("--data", o->data, "the data directory")->capture_default_str();
-    cmd->add_option("--workers", o->workers, "worker threads (default: cores)")
+    cmd->add_option("--workers", o->workers,
+                    "worker threads (default: cores; with --executor slurm: 0, API only)")
         ->check(CLI::NonNegativeNumber);
+    AddExecutorOptions(cmd, o->executor);
     cmd->add_option("--bind", o->bind, "address to listen on")->capture_default_str();
     cmd->add_option("--port", o->port, "port to listen on")
         ->check(CLI::Range(0, 65535))

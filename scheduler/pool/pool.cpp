@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include <sstream>
 #include <system_error>
 
+#include "pool/outcome.h"
 #include "spec/spec.h"
 
 namespace gs::pool {
@@ -50,6 +52,37 @@ std::string ProcessStartTime(long pid) {
 std::string MakeOwnerId() {
   const long pid = static_cast<long>(getpid());
   return HostName() + ":" + std::to_string(pid) + ":" + ProcessStartTime(pid);
+}
+
+std::string MakeWorkerId() {
+  const long pid = static_cast<long>(getpid());
+  const std::string process = std::to_string(pid) + ":" + ProcessStartTime(pid);
+  auto env = [](const char* name) -> std::string {
+    const char* v = std::getenv(name);
+    return v != nullptr ? v : "";
+  };
+  std::string node = env("SLURMD_NODENAME");
+  if (node.empty()) node = HostName();
+  std::string job = env("SLURM_JOB_ID");
+  if (!env("SLURM_ARRAY_JOB_ID").empty() && !env("SLURM_ARRAY_TASK_ID").empty()) {
+    job = env("SLURM_ARRAY_JOB_ID") + "_" + env("SLURM_ARRAY_TASK_ID");
+  }
+  if (job.empty()) return "worker:" + node + ":" + process;
+  return "slurm:" + job + ":" + node + ":" + process;
+}
+
+std::optional<WorkerPlace> PlaceOfWorker(const std::string& owner) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  for (;;) {
+    auto colon = owner.find(':', start);
+    parts.push_back(owner.substr(start, colon - start));
+    if (colon == std::string::npos) break;
+    start = colon + 1;
+  }
+  if (parts.size() == 5 && parts[0] == "slurm") return WorkerPlace{parts[1], parts[2]};
+  if (parts.size() == 4 && parts[0] == "worker") return WorkerPlace{"", parts[1]};
+  return std::nullopt;
 }
 
 bool OwnerIsDead(const std::string& owner) {
@@ -130,7 +163,7 @@ WorkerPool::WorkerPool(store::Store& store, JobRunner runner, PoolOptions option
       runner_(std::move(runner)),
       options_(std::move(options)),
       fitter_(std::move(fitter)) {
-  if (options_.workers <= 0) {
+  if (options_.workers < 0) {
     options_.workers = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   }
   if (options_.owner.empty()) options_.owner = MakeOwnerId();
@@ -311,67 +344,47 @@ void WorkerPool::RunOne(const store::Job& job) {
 
 void WorkerPool::Finish(const store::Job& job, Active& active, base::Status status,
                         const JobOutput* output) {
-  const std::string name =
-      std::string(store::KindName(job.kind)) + " job " + std::to_string(job.id);
-  const StopReason reason = active.Reason();
-  const nlohmann::json* result = output && !output->result.is_null() ? &output->result : nullptr;
-  if (reason == StopReason::kLeaseLost) {
-    Log(name + ": lease lost to another owner; outcome dropped");
-    return;
+  RunOutcome outcome;
+  outcome.status = std::move(status);
+  switch (active.Reason()) {
+    case StopReason::kNone:
+      break;
+    case StopReason::kCancelRequested:
+      outcome.stop = StopCause::kCancelRequested;
+      break;
+    case StopReason::kShutdown:
+      outcome.stop = StopCause::kOwnerStops;
+      break;
+    case StopReason::kLeaseLost:
+      outcome.stop = StopCause::kLeaseLost;
+      break;
   }
-  store::ResultColumns columns;
-  if (status.ok() && job.kind == store::JobKind::kShear) {
-    if (!result) {
-      status = base::Status::Internal("the runner returned no result");
-    } else {
-      auto checked = CheckResult(*result);
-      if (checked.ok()) {
-        columns = *checked;
-      } else {
-        status = checked.status();
-      }
-    }
+  if (output != nullptr) {
+    outcome.result = &output->result;
+    outcome.files = Artifacts(*output);
   }
-  if (status.ok()) {
-    base::Status s = store_.CompleteJob(job.id, options_.owner, result ? result->dump() : "",
-                                        columns, Artifacts(*output));
-    if (!s.ok()) {
-      Log(name + ": recording completion: " + s.ToString());
-      return;
-    }
-    ++jobs_done_;
-    if (job.kind == store::JobKind::kShear) {
-      base::Status f = UpdateFitsAfterJob(store_, job, fitter_);
-      if (!f.ok()) Log(name + ": fit: " + f.ToString());
-    }
-    Wake();  // dependants may be runnable now
-    return;
+  const RecordReport report = RecordOutcome(store_, fitter_, job, options_.owner, outcome,
+                                            [this](const std::string& m) { Log(m); });
+  switch (report.what) {
+    case Recorded::kDone:
+      ++jobs_done_;
+      Wake();  // dependants may be runnable now
+      break;
+    case Recorded::kReleased:
+      ++jobs_released_;
+      break;
+    case Recorded::kCancelled:
+      ++jobs_cancelled_;
+      break;
+    case Recorded::kRetried:
+    case Recorded::kFailed:
+      ++attempts_failed_;
+      Wake();
+      break;
+    case Recorded::kDropped:
+    case Recorded::kNotRecorded:
+      break;
   }
-  if (status.code() == base::StatusCode::kAborted && reason == StopReason::kShutdown) {
-    base::Status s = store_.ReleaseJob(job.id, options_.owner,
-                                       "stopped at shutdown; resumes from its checkpoint");
-    if (!s.ok()) Log(name + ": releasing: " + s.ToString());
-    ++jobs_released_;
-    return;
-  }
-  if (status.code() == base::StatusCode::kAborted && reason == StopReason::kCancelRequested) {
-    base::Status s = store_.FinishCancelled(job.id, options_.owner, "cancelled at a checkpoint");
-    if (!s.ok()) Log(name + ": recording cancellation: " + s.ToString());
-    ++jobs_cancelled_;
-    return;
-  }
-  auto failed = store_.FailAttempt(job.id, options_.owner, status.ToString());
-  ++attempts_failed_;
-  if (!failed.ok()) {
-    Log(name + ": recording failure: " + failed.status().ToString());
-    return;
-  }
-  Log(name + " attempt " + std::to_string(job.attempts) + " failed: " + status.ToString() +
-      (failed->state == store::JobState::kFailed ? " (failed for good)" : " (will retry)"));
-  if (failed->dependants_failed > 0) {
-    Log(name + ": " + std::to_string(failed->dependants_failed) + " shear jobs failed with it");
-  }
-  Wake();
 }
 
 std::vector<store::Artifact> WorkerPool::Artifacts(const JobOutput& output) const {
@@ -441,6 +454,7 @@ void WorkerPool::HeartbeatMain() {
         if (it != active_.end()) it->second->Stop(StopReason::kLeaseLost);
       }
     }
+    if (options_.workers == 0 && fits_due_.exchange(false)) FitCompleteGroups();
     auto expired = store_.ReclaimExpired();
     if (!expired.ok()) {
       Log("reclaiming expired leases: " + expired.status().ToString());

@@ -39,7 +39,10 @@
 namespace gs::pool {
 
 struct PoolOptions {
-  int workers = 0;  // 0: std::thread::hardware_concurrency()
+  // Worker threads; negative: std::thread::hardware_concurrency(). 0: none — the heartbeat
+  // thread still reclaims expired leases and fits complete groups (jobs run by worker
+  // processes, pool/remote.h).
+  int workers = -1;
   std::string data_dir = "grainsweep-data";
   std::string owner;  // "": MakeOwnerId()
   double lease_seconds = 30;
@@ -128,6 +131,17 @@ class WorkerPool {
 
 // hostname:pid:start-time of this process.
 std::string MakeOwnerId();
+// The owner id of a worker process (`grainsweep worker`, pool/remote.h): inside a Slurm job
+// "slurm:<job id>:<node>:<pid>:<start>" (an array task's id as JOBID_TASKID, as squeue -r
+// prints it), elsewhere "worker:<host>:<pid>:<start>".
+std::string MakeWorkerId();
+// Where a worker id says it runs: its Slurm job id ("" outside Slurm) and its node; nullopt
+// for any other owner.
+struct WorkerPlace {
+  std::string slurm_job;
+  std::string node;
+};
+std::optional<WorkerPlace> PlaceOfWorker(const std::string& owner);
 // True when `owner` names a process on this host that is not running any more. Owners on other
 // hosts are never called dead here (their leases expire instead).
 bool OwnerIsDead(const std::string& owner);

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "pool/pool.h"
+
 namespace gs::pool {
 namespace {
 
@@ -64,6 +66,15 @@ nlohmann::json JobJson(const store::Job& j) {
       {"run_seconds", j.run_seconds},
       {"result_sha256",
        j.result_sha256.empty() ? nlohmann::json(nullptr) : nlohmann::json(j.result_sha256)}};
+  // A job run by a worker process shows where: its Slurm job and node.
+  out["slurm_job"] = nullptr;
+  out["node"] = nullptr;
+  if (j.state == store::JobState::kRunning) {
+    if (auto place = PlaceOfWorker(j.lease_owner)) {
+      if (!place->slurm_job.empty()) out["slurm_job"] = place->slurm_job;
+      out["node"] = place->node;
+    }
+  }
   return out;
 }
 

@@ -173,3 +173,11 @@ std::optional<json> ParseJsonText(std::string_view text, std::vector<Problem>& p
 }
 
 }  // namespace gs::spec_internal
+
+namespace gs {
+
+std::optional<nlohmann::json> ReadJsonText(std::string_view text, std::vector<Problem>& problems) {
+  return spec_internal::ParseJsonText(text, problems);
+}
+
+}  // namespace gs

@@ -153,6 +153,11 @@ std::string JobKey(const dem::JobParams& job, const CanonicalProtocolText& proto
 // ParseJobSpec).
 nlohmann::json JobToJson(const dem::JobParams& job);
 
+// Any JSON text (a worker's report, say) read with the spec reader's guarantees: syntax
+// errors, invalid UTF-8, overflowing numbers, repeated keys and nesting deeper than 64 levels
+// are problems, never exceptions or deep recursion.
+std::optional<nlohmann::json> ReadJsonText(std::string_view text, std::vector<Problem>& problems);
+
 // "field: reason; field: reason" for messages on stderr (a problem of the whole document
 // shows its reason alone).
 std::string FormatProblems(const std::vector<Problem>& problems);

@@ -1687,6 +1687,34 @@ base::Result<std::int64_t> Store::QueueDepth() {
   return out;
 }
 
+base::Result<std::vector<CampaignQueue>> Store::QueueByCampaign() {
+  std::vector<CampaignQueue> out;
+  base::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c,
+           "SELECT cj.campaign_id, "
+           "SUM(j.state = 'pending' AND (j.kind = 'prep' OR EXISTS (SELECT 1 FROM jobs p "
+           "WHERE p.id = j.prep_job_id AND p.state = 'done'))), "
+           "SUM(j.state = 'running'), (SELECT cancelled FROM campaigns WHERE id = cj.campaign_id) "
+           "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
+           "WHERE j.state IN ('pending', 'running') GROUP BY cj.campaign_id ORDER BY cj.campaign_id");
+    while (q.Step()) out.push_back({q.Int(0), q.Int(1), q.Int(2), q.Int(3) != 0});
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
+base::Result<std::vector<std::pair<std::int64_t, std::string>>> Store::RunningOwners() {
+  std::vector<std::pair<std::int64_t, std::string>> out;
+  base::Status s = impl_->Read([&](Connection& c) {
+    Stmt q(c, "SELECT id, lease_owner FROM jobs WHERE state = 'running' ORDER BY id");
+    while (q.Step()) out.emplace_back(q.Int(0), q.Text(1));
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
 base::Result<double> Store::TotalStepsPerSecond() {
   double out = 0;
   base::Status s = impl_->Read([&](Connection& c) {

@@ -164,6 +164,13 @@ struct DoneJob {
   ResultColumns columns;
 };
 
+struct CampaignQueue {
+  std::int64_t campaign_id = 0;
+  std::int64_t runnable = 0;  // pending and claimable now (as QueueDepth counts them)
+  std::int64_t running = 0;
+  bool cancelled = false;
+};
+
 struct ResultRow {
   std::int64_t job_id = 0;
   std::string key;
@@ -349,6 +356,11 @@ class Store {
   // Pending jobs that could start now (preparations, shear jobs whose preparation is done).
   base::Result<std::int64_t> QueueDepth();
   base::Result<double> TotalStepsPerSecond();  // over running jobs, as last reported
+  // Per campaign that has pending or running jobs: how many could start now and how many run,
+  // for an executor deciding how many workers each campaign needs.
+  base::Result<std::vector<CampaignQueue>> QueueByCampaign();
+  // Running jobs and their owners, by id.
+  base::Result<std::vector<std::pair<std::int64_t, std::string>>> RunningOwners();
 
   // PRAGMA quick_check: ok, or kCorruption with SQLite's first findings. Costs a read of the
   // whole file (about a second per few hundred MB).

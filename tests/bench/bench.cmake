@@ -3,3 +3,7 @@
 add_executable(scheduler_bench ${CMAKE_CURRENT_LIST_DIR}/scheduler_bench.cpp)
 target_link_libraries(scheduler_bench PRIVATE gs_api gs_pool gs_fake_runner PkgConfig::HTTPLIB gs_options)
 target_include_directories(scheduler_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+#   build/<preset>/tests/worker_load_bench [--workers W] [--seconds S] [--pollers P]
+add_executable(worker_load_bench ${CMAKE_CURRENT_LIST_DIR}/worker_load_bench.cpp)
+target_link_libraries(worker_load_bench PRIVATE gs_api gs_pool PkgConfig::HTTPLIB gs_options)
+target_include_directories(worker_load_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)

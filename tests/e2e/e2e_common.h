@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <sstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -190,6 +191,30 @@ inline std::int64_t SubmitOk(api::ApiClient& c, const std::string& spec) {
   if (!r.ok()) return 0;
   EXPECT_EQ(r->status, 201) << r->body;
   return r->json.value("id", 0LL);
+}
+
+// What a finished campaign left: results by key, fits by group, result.json bytes by key.
+struct Outcome {
+  std::map<std::string, std::string> results, fits, files;
+};
+
+inline Outcome OutcomeOf(const std::string& db, const std::string& data) {
+  Outcome o;
+  std::istringstream rows(Sql(db,
+                              "SELECT j.key || ' ' || r.result_json FROM results r JOIN jobs j "
+                              "ON j.id = r.job_id ORDER BY j.key"));
+  for (std::string line; std::getline(rows, line);) {
+    const std::string key = line.substr(0, line.find(' '));
+    o.results[key] = line.substr(line.find(' ') + 1);
+    o.files[key] = ReadFile(data + "/jobs/" + key + "/result.json");
+  }
+  std::istringstream fits(Sql(db,
+                              "SELECT group_key || ' ' || status || ' ' || fit_json "
+                              "FROM fits ORDER BY group_key"));
+  for (std::string line; std::getline(fits, line);) {
+    o.fits[line.substr(0, line.find(' '))] = line.substr(line.find(' ') + 1);
+  }
+  return o;
 }
 
 }  // namespace gs::e2e

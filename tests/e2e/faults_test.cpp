@@ -48,30 +48,6 @@ const char* kSmallSpec = R"({"name": "faults-small",
            "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
   "system": {"N": 64, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 2}})";
 
-// What a finished campaign left: results by key, fits by group, result.json bytes by key.
-struct Outcome {
-  std::map<std::string, std::string> results, fits, files;
-};
-
-Outcome OutcomeOf(const std::string& db, const std::string& data) {
-  Outcome o;
-  std::istringstream rows(Sql(db,
-                              "SELECT j.key || ' ' || r.result_json FROM results r JOIN jobs j "
-                              "ON j.id = r.job_id ORDER BY j.key"));
-  for (std::string line; std::getline(rows, line);) {
-    const std::string key = line.substr(0, line.find(' '));
-    o.results[key] = line.substr(line.find(' ') + 1);
-    o.files[key] = ReadFile(data + "/jobs/" + key + "/result.json");
-  }
-  std::istringstream fits(Sql(db,
-                              "SELECT group_key || ' ' || status || ' ' || fit_json "
-                              "FROM fits ORDER BY group_key"));
-  for (std::string line; std::getline(fits, line);) {
-    o.fits[line.substr(0, line.find(' '))] = line.substr(line.find(' ') + 1);
-  }
-  return o;
-}
-
 // `grainsweep run SPEC` to the end in `dir` (db, data), uninterrupted.
 Outcome Reference(const TempDir& dir, const std::string& spec, double* seconds = nullptr) {
   WriteFile(dir.File("spec.json"), spec);

@@ -5,3 +5,5 @@ gs_add_gtest(NAME pool_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/pool_test.cpp
              LIBS gs_pool gs_fake_runner LABEL unit TIMEOUT 120)
 gs_add_gtest(NAME api_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/api_test.cpp
              LIBS gs_api gs_fake_runner PkgConfig::HTTPLIB LABEL unit TIMEOUT 120)
+gs_add_gtest(NAME remote_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/remote_test.cpp
+             LIBS gs_pool LABEL unit TIMEOUT 120)

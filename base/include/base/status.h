@@ -56,6 +56,8 @@ class [[nodiscard]] Status {
 };
 
 const char* StatusCodeName(StatusCode code);
+// The code StatusCodeName gives that name; nullopt for any other text.
+std::optional<StatusCode> StatusCodeFromName(const std::string& name);
 
 template <class T>
 class [[nodiscard]] Result {

@@ -1,0 +1,50 @@
+// The worker routes of the API (api/server.h) seen from a worker process: typed calls for
+// `grainsweep worker`, one HTTP request each, no retries (the caller decides).
+//
+// Errors: kIOError when the daemon cannot be reached or answers 5xx (try again later); 401 (no
+// or a wrong token) as kFailedPrecondition, with last_unauthorized() set; 409 (the worker does
+// not hold the job) as kNotFound; any other 4xx as kInvalidArgument with the daemon's message.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "api/client.h"
+#include "base/status.h"
+#include "pool/remote.h"
+#include "store/store.h"
+
+namespace gs::api {
+
+struct ClaimedJob {
+  std::int64_t id = 0;
+  std::string kind;  // "prep" or "shear"
+  std::string key;
+  std::string params_json;
+  int attempts = 0;
+};
+
+class WorkerClient {
+ public:
+  WorkerClient(const std::string& url, std::string token, std::string worker_id);
+
+  const std::string& worker_id() const { return worker_; }
+  base::Result<std::optional<ClaimedJob>> Claim(std::optional<std::int64_t> campaign);
+  base::Result<store::LeaseRenewal> Beat(const std::vector<store::Heartbeat>& beats);
+  // What the daemon recorded: "done", "released", "cancelled", "retried", "failed", ...
+  base::Result<std::string> Finish(std::int64_t job_id, const pool::RemoteReport& report);
+  base::Status Notice(std::int64_t job_id, const std::string& text);
+  // True when the last error was the daemon refusing the token (401).
+  bool last_unauthorized() const { return last_unauthorized_; }
+
+ private:
+  base::Result<nlohmann::json> Call(const std::string& path, nlohmann::json body);
+
+  ApiClient client_;
+  std::string worker_;
+  bool last_unauthorized_ = false;
+};
+
+}  // namespace gs::api

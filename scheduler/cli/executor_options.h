@@ -1,0 +1,50 @@
+// The executor flags of `grainsweep serve` and what is checked before it starts: where jobs
+// run (`--executor threads|slurm`), the Slurm options of the pilots, the address a cluster's
+// nodes reach the daemon at, and the start-up checks of the files a cluster shares.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <memory>
+#include <string>
+
+#include "base/status.h"
+#include "executor/slurm_executor.h"
+#include "store/store.h"
+
+namespace gs::cli {
+
+struct ExecutorFlags {
+  std::string executor = "threads";  // or "slurm"
+  std::string partition, account, time_limit, extra, log_dir;
+  int max_jobs = 16;
+  std::string advertise;  // the URL workers use; "" = from --bind and --port
+  double warn_before_end_seconds = 120;
+  double worker_idle_exit_seconds = 30;
+};
+
+void AddExecutorOptions(CLI::App* cmd, ExecutorFlags& flags);
+
+// A non-loopback --bind without a token: the API would take jobs and results from anyone who
+// can reach the port. kInvalidArgument naming --bind and --token-file.
+base::Status CheckExposure(const std::string& bind, bool has_token);
+
+// A warning (empty when none) when `path` lies on a network file system (NFS, Lustre, GPFS,
+// CIFS, ...), where SQLite's locking is unreliable.
+std::string NetworkFileSystemWarning(const std::string& path);
+
+// The data directory exists (created if needed) and can be written: a file is created, synced
+// and removed there. Names the directory and the reason.
+base::Status CheckDataDir(const std::string& dir);
+
+struct ExecutorContext {
+  std::string db, data, token_file, bind;
+  int port = 0;
+  double checkpoint_seconds = 0;
+};
+
+// The Slurm executor of a daemon whose API listens on `ctx.port`; the worker it submits is
+// this binary (/proc/self/exe).
+base::Result<std::unique_ptr<executor::SlurmExecutor>> MakeSlurmExecutor(
+    store::Store& store, const ExecutorFlags& flags, const ExecutorContext& ctx);
+
+}  // namespace gs::cli

@@ -1,0 +1,375 @@
+// The Slurm executor against a real single-node cluster (../shared/slurm/start-slurm.sh,
+// started by scripts/test.sh): `grainsweep serve --executor slurm --workers 0` with the shipped
+// binary and the real engine; the pilots are real Slurm jobs running `grainsweep worker`.
+// Every campaign's results and fits are compared byte for byte with the same campaign run by
+// `grainsweep run` on threads, uninterrupted. Each test prints what it measured.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "e2e/e2e_common.h"
+#include "executor/slurm_executor.h"
+#include "slurm/slurm.h"
+
+namespace gs::e2e {
+namespace {
+
+using namespace std::chrono_literals;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+// 2 pressures x 14 amplitudes of 64 grains: 2 preparations and 28 shear jobs of a fraction of
+// a second each.
+const char* kManySpec = R"({"name": "slurm-many",
+  "grid": {"pressure_hat": [1e-3, 4e-3],
+           "gamma0_over_pressure": {"logspace": {"from": 0.01, "to": 100, "num": 14}},
+           "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
+  "system": {"N": 64, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
+
+// One preparation and two shear jobs long enough (several seconds each) to be interrupted
+// in the middle, with a checkpoint every 0.2 s.
+const char* kLongSpec = R"({"name": "slurm-long",
+  "grid": {"pressure_hat": [2e-3], "gamma0_eff": [1e-3, 4e-3],
+           "omega_hat_over_2pi": [2e-4], "mu": [1.0]},
+  "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 3}})";
+
+// One shear job of well over a minute: longer than a pilot with a one-minute time limit lives.
+const char* kVeryLongSpec = R"({"name": "slurm-very-long",
+  "grid": {"pressure_hat": [2e-3], "gamma0_eff": [1e-3],
+           "omega_hat_over_2pi": [1e-4], "mu": [1.0]},
+  "system": {"N": 256, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 6}})";
+
+// The outcome of `grainsweep run SPEC --workers 2`, once per spec for the whole suite.
+const Outcome& Reference(const std::string& spec) {
+  static std::map<std::string, Outcome> cache;
+  static std::vector<std::unique_ptr<TempDir>> dirs;
+  auto it = cache.find(spec);
+  if (it != cache.end()) return it->second;
+  dirs.push_back(std::make_unique<TempDir>());
+  const TempDir& dir = *dirs.back();
+  WriteFile(dir.File("spec.json"), spec);
+  const auto t0 = Clock::now();
+  Grainsweep run({"run", dir.File("spec.json"), "--db", dir.File("db"), "--data", dir.File("data"),
+                  "--workers", "2"},
+                 {}, dir.File("ref.out"), dir.File("ref.err"));
+  int status = -1;
+  EXPECT_TRUE(run.WaitFor(900, status));
+  EXPECT_EQ(status, 0) << run.Stderr();
+  std::cout << "[ measured ] reference run on threads: " << Seconds(t0) << " s\n";
+  return cache[spec] = OutcomeOf(dir.File("db"), dir.File("data"));
+}
+
+class SlurmExecutor : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_NE(std::getenv("SLURM_CONF"), nullptr)
+        << "no Slurm cluster: run eval \"$(../shared/slurm/start-slurm.sh)\" first "
+           "(scripts/test.sh does)";
+    port_ = FreePort();
+    tag_ = executor::DaemonTag(dir_.File("db"));
+  }
+  void TearDown() override {
+    if (serve_) {
+      serve_->Signal(SIGTERM);
+      serve_->WaitOrKill(30);
+    }
+    // No pilot outlives its test.
+    slurm::SlurmClient client({});
+    if (auto q = client.Queue(); q.ok()) {
+      std::vector<std::string> mine;
+      for (const auto& e : *q) {
+        if (slurm::CampaignOfPilot(tag_, e.name)) mine.push_back(e.job_id);
+      }
+      if (!mine.empty()) (void)client.Cancel(mine);
+    }
+  }
+
+  void StartServe(std::vector<std::string> extra = {}) {
+    std::vector<std::string> args = {"serve",
+                                     "--executor",
+                                     executor_,
+                                     "--workers",
+                                     "0",
+                                     "--db",
+                                     dir_.File("db"),
+                                     "--data",
+                                     dir_.File("data"),
+                                     "--port",
+                                     std::to_string(port_),
+                                     "--checkpoint-seconds",
+                                     "0.2",
+                                     "--slurm-time",
+                                     "10",
+                                     "--slurm-max-jobs",
+                                     "2",
+                                     "--worker-idle-exit",
+                                     "3"};
+    args.insert(args.end(), extra_.begin(), extra_.end());
+    args.insert(args.end(), extra.begin(), extra.end());
+    serve_ = std::make_unique<Grainsweep>(args, std::vector<std::string>{}, dir_.File("serve.out"),
+                                          dir_.File("serve.err"));
+    api::ApiClient client(Url());
+    for (auto until = Clock::now() + 20s; Clock::now() < until; std::this_thread::sleep_for(50ms)) {
+      auto r = client.Get("/api/health");
+      if (r.ok() && r->status == 200) return;
+    }
+    ADD_FAILURE() << "serve did not come up: " << ReadFile(dir_.File("serve.err"));
+  }
+  std::string Url() const { return "http://127.0.0.1:" + std::to_string(port_); }
+
+  // The running job of `campaign` once its progress passed `progress` and it has a checkpoint.
+  json WaitRunningJob(api::ApiClient& c, std::int64_t campaign, double progress) {
+    for (auto until = Clock::now() + 300s; Clock::now() < until;
+         std::this_thread::sleep_for(50ms)) {
+      auto r = c.Get("/api/campaigns/" + std::to_string(campaign) + "/jobs?state=running");
+      if (!r.ok() || r->status != 200) continue;
+      for (const json& j : r->json["jobs"]) {
+        if (j["kind"] == "shear" && j["progress"].get<double>() > progress &&
+            !j["checkpoint"].is_null() && j["slurm_job"].is_string()) {
+          return j;
+        }
+      }
+    }
+    ADD_FAILURE() << "no shear job ran past " << progress;
+    return nullptr;
+  }
+
+  std::string Db() const { return dir_.File("db"); }
+
+  void ExpectLikeReference(const std::string& spec) {
+    const Outcome& ref = Reference(spec);
+    // The final fit is stored just after the group's last job is recorded done.
+    for (auto until = Clock::now() + 60s; Clock::now() < until;
+         std::this_thread::sleep_for(100ms)) {
+      if (Sql(Db(), "SELECT COUNT(*) FROM fits WHERE status = 'final'") ==
+          std::to_string(ref.fits.size())) {
+        break;
+      }
+    }
+    const Outcome got = OutcomeOf(Db(), dir_.File("data"));
+    EXPECT_EQ(Sql(Db(), "PRAGMA integrity_check"), "ok");
+    EXPECT_EQ(got.results, ref.results) << "results byte-identical to the thread executor's";
+    EXPECT_EQ(got.files, ref.files) << "result.json byte-identical";
+    EXPECT_EQ(got.fits, ref.fits) << "fits identical";
+    EXPECT_FALSE(ref.fits.empty());
+    EXPECT_EQ(Sql(Db(),
+                  "SELECT job_id FROM events WHERE to_state = 'done' GROUP BY job_id "
+                  "HAVING COUNT(*) > 1"),
+              "")
+        << "no job done twice";
+    // The event log says which worker finished what: a Slurm pilot, for every job.
+    EXPECT_EQ(Sql(Db(),
+                  "SELECT COUNT(*) FROM events WHERE to_state = 'done' AND job_id IS NOT NULL "
+                  "AND (owner IS NULL OR owner NOT LIKE 'slurm:%')"),
+              "0");
+  }
+
+  TempDir dir_;
+  int port_ = 0;
+  std::string tag_;
+  std::vector<std::string> extra_;
+  std::string executor_ = "slurm";
+  std::unique_ptr<Grainsweep> serve_;
+};
+
+// 1. A campaign of 30 small real-engine jobs through Slurm: the same bits as on threads, in a
+//    handful of pilots rather than one Slurm job per grainsweep job.
+TEST_F(SlurmExecutor, ACampaignThroughPilotsGivesTheThreadExecutorsBits) {
+  (void)Reference(kManySpec);
+  StartServe();
+  api::ApiClient c(Url());
+  const auto t0 = Clock::now();
+  const std::int64_t id = SubmitOk(c, kManySpec);
+  json s = WaitCampaign(c, id, Finished, 600);
+  EXPECT_EQ(s["jobs"]["done"], 30);
+  std::cout << "[ measured ] 30 jobs through Slurm pilots: " << Seconds(t0) << " s\n";
+  ExpectLikeReference(kManySpec);
+  const std::string pilots = Sql(Db(),
+                                 "SELECT COUNT(DISTINCT substr(owner, 1, instr(substr(owner, 7), "
+                                 "':') + 5)) FROM events WHERE to_state = 'done'");
+  std::cout << "[ measured ] distinct pilots that finished jobs: " << pilots << "\n";
+  EXPECT_LE(std::stoi(pilots), 10) << "pilots claim job after job";
+  EXPECT_NE(ReadFile(dir_.File("serve.err")).find("submitted"), std::string::npos);
+}
+
+// 2. scancel of a pilot in the middle of a job: the job goes back to pending at once and
+//    resumes from its checkpoint in another pilot, with the same bits.
+TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
+  (void)Reference(kLongSpec);
+  StartServe();
+  api::ApiClient c(Url());
+  const std::int64_t id = SubmitOk(c, kLongSpec);
+  json job = WaitRunningJob(c, id, 0.3);
+  ASSERT_TRUE(job.is_object());
+  const std::string pilot = job["slurm_job"];
+  EXPECT_FALSE(job["node"].get<std::string>().empty());
+  slurm::SlurmClient client({});
+  ASSERT_TRUE(client.Cancel({pilot}).ok());
+  json s = WaitCampaign(c, id, Finished, 600);
+  EXPECT_EQ(s["jobs"]["done"], 3);
+  const std::string jid = std::to_string(job["id"].get<std::int64_t>());
+  const std::string back =
+      Sql(Db(), "SELECT reason FROM events WHERE job_id = " + jid +
+                    " AND from_state = 'running' AND to_state = 'pending' ORDER BY id LIMIT 1");
+  std::cout << "[ measured ] given back: " << back << "\n";
+  EXPECT_FALSE(back.empty());
+  EXPECT_NE(Sql(Db(), "SELECT COUNT(*) FROM events WHERE job_id = " + jid +
+                          " AND to_state = 'notice' AND reason LIKE '%checkpoint%'"),
+            "0")
+      << "resumed from its checkpoint";
+  ExpectLikeReference(kLongSpec);
+}
+
+// 3. scontrol requeue of a running pilot: its job is given back and continues elsewhere.
+TEST_F(SlurmExecutor, ARequeuedPilotsJobContinuesElsewhere) {
+  (void)Reference(kLongSpec);
+  StartServe({"--slurm-max-jobs", "3"});
+  api::ApiClient c(Url());
+  const std::int64_t id = SubmitOk(c, kLongSpec);
+  json job = WaitRunningJob(c, id, 0.3);
+  ASSERT_TRUE(job.is_object());
+  const std::string pilot = job["slurm_job"];
+  gs::testing::Process requeue({"/usr/bin/scontrol", "requeue", pilot}, {},
+                               dir_.File("requeue.out"), dir_.File("requeue.err"));
+  EXPECT_EQ(requeue.WaitOrKill(30), 0) << ReadFile(dir_.File("requeue.err"));
+  json s = WaitCampaign(c, id, Finished, 600);
+  EXPECT_EQ(s["jobs"]["done"], 3);
+  ExpectLikeReference(kLongSpec);
+}
+
+// 4. kill -9 of the daemon while pilots compute, then a restart on the same port: reconciled,
+//    nothing lost, nothing completed twice.
+TEST_F(SlurmExecutor, AKilledDaemonRestartsReconciledWithItsPilots) {
+  (void)Reference(kLongSpec);
+  StartServe();
+  api::ApiClient c(Url());
+  const std::int64_t id = SubmitOk(c, kLongSpec);
+  ASSERT_TRUE(WaitRunningJob(c, id, 0.2).is_object());
+  serve_->Signal(SIGKILL);
+  serve_->Wait();
+  std::this_thread::sleep_for(2s);
+  StartServe();
+  json s = WaitCampaign(c, id, Finished, 600);
+  EXPECT_EQ(s["jobs"]["done"], 3);
+  ExpectLikeReference(kLongSpec);
+}
+
+// 5. A pilot with a one-minute time limit gets USR1 before it, checkpoints, gives its job
+//    back and exits 0; the job continues from its checkpoint in the next pilot.
+TEST_F(SlurmExecutor, APilotNearItsTimeLimitGivesItsJobBackAndExitsZero) {
+  StartServe({"--slurm-time", "1", "--slurm-warn-before", "50", "--slurm-max-jobs", "1"});
+  api::ApiClient c(Url());
+  const auto t0 = Clock::now();
+  const std::int64_t id = SubmitOk(c, kVeryLongSpec);
+  // Given back on USR1, then claimed again by another pilot.
+  std::string usr1, reclaimed;
+  for (auto until = Clock::now() + 240s; Clock::now() < until; std::this_thread::sleep_for(500ms)) {
+    usr1 = Sql(Db(),
+               "SELECT job_id || ' ' || id || ' ' || owner FROM events WHERE to_state = 'pending' "
+               "AND reason LIKE '%time limit (SIGUSR1)%' ORDER BY id LIMIT 1");
+    if (usr1.empty()) continue;
+    std::istringstream in(usr1);
+    std::string job, event, owner;
+    in >> job >> event >> owner;
+    reclaimed = Sql(Db(), "SELECT owner FROM events WHERE job_id = " + job + " AND id > " + event +
+                              " AND to_state = 'running' LIMIT 1");
+    if (!reclaimed.empty()) {
+      EXPECT_NE(reclaimed, owner) << "another pilot continues the job";
+      break;
+    }
+  }
+  std::cout << "[ measured ] USR1 give-back and reclaim after " << Seconds(t0) << " s: " << usr1
+            << " -> " << reclaimed << "\n";
+  ASSERT_FALSE(usr1.empty()) << ReadFile(dir_.File("serve.err"));
+  ASSERT_FALSE(reclaimed.empty());
+  EXPECT_EQ(Sql(Db(), "SELECT COUNT(*) FROM events WHERE to_state = 'failed'"), "0");
+  // The pilot that got USR1 ended COMPLETED with exit code 0 (jobcomp: the record Slurm keeps
+  // without accounting). It ends a moment after its report: wait for the record.
+  const char* test_dir = std::getenv("SLURM_TEST_DIR");
+  ASSERT_NE(test_dir, nullptr);
+  const std::string slurm_job = usr1.substr(
+      usr1.find("slurm:") + 6, usr1.find(':', usr1.find("slurm:") + 6) - usr1.find("slurm:") - 6);
+  std::string record;
+  for (auto until = Clock::now() + 60s; Clock::now() < until && record.empty();
+       std::this_thread::sleep_for(500ms)) {
+    std::istringstream lines(ReadFile(std::string(test_dir) + "/log/jobcomp.txt"));
+    for (std::string line; std::getline(lines, line);) {
+      if (line.find("JobId=" + slurm_job + " ") != std::string::npos) record = line;
+    }
+  }
+  EXPECT_NE(record.find("JobState=COMPLETED"), std::string::npos) << record;
+  EXPECT_NE(record.find("ExitCode=0:0"), std::string::npos) << record;
+  (void)c.Post("/api/campaigns/" + std::to_string(id) + "/cancel", "");
+}
+
+// 6. A worker without the token, run by Slurm as a pilot is, is refused, changes nothing, and
+//    exits after its retries. (The daemon is API-only here, so that nothing else moves.)
+TEST_F(SlurmExecutor, AWorkerWithoutTheTokenIsRefusedAndChangesNothing) {
+  WriteFile(dir_.File("token"), "s3cret-token-of-the-test\n");
+  extra_ = {"--token-file", dir_.File("token")};
+  executor_ = "threads";
+  StartServe();
+  api::ApiClient c(Url(), "s3cret-token-of-the-test");
+  ASSERT_GT(SubmitOk(c, kLongSpec), 0);
+  const std::string before = Sql(Db(), "SELECT COUNT(*) || ' ' || MAX(id) FROM events");
+  slurm::SlurmOptions so;
+  so.time_limit = "5";
+  so.log_dir = dir_.File("");
+  slurm::SlurmClient client(so);
+  auto pilot = client.Submit(slurm::PilotName(tag_, 999),
+                             {GRAINSWEEP_BIN, "worker", "--server", Url(), "--data",
+                              dir_.File("data"), "--retry-for", "2", "--idle-exit", "0"});
+  ASSERT_TRUE(pilot.ok()) << pilot.status().message();
+  std::string out;
+  for (auto until = Clock::now() + 120s; Clock::now() < until; std::this_thread::sleep_for(200ms)) {
+    out = ReadFile(dir_.File(slurm::PilotName(tag_, 999) + "-" + *pilot + ".out"));
+    if (out.find("check --token-file") != std::string::npos) break;
+  }
+  EXPECT_NE(out.find("401"), std::string::npos) << out;
+  EXPECT_NE(out.find("check --token-file"), std::string::npos) << out;
+  EXPECT_EQ(Sql(Db(), "SELECT COUNT(*) || ' ' || MAX(id) FROM events"), before)
+      << "the refused worker changed nothing";
+  EXPECT_EQ(Sql(Db(), "SELECT COUNT(*) FROM jobs WHERE state <> 'pending'"), "0");
+}
+
+// 7. The daemon down for 30 s while pilots compute: they keep computing, retry, and report
+//    once it is back.
+TEST_F(SlurmExecutor, PilotsOutliveA30SecondDaemonOutageAndReportWhenItIsBack) {
+  (void)Reference(kLongSpec);
+  StartServe();
+  api::ApiClient c(Url());
+  const std::int64_t id = SubmitOk(c, kLongSpec);
+  json job = WaitRunningJob(c, id, 0.1);
+  ASSERT_TRUE(job.is_object());
+  const double progress_before = job["progress"];
+  serve_->Signal(SIGTERM);
+  EXPECT_EQ(serve_->WaitOrKill(30), 0);
+  std::this_thread::sleep_for(30s);
+  StartServe();
+  json s = WaitCampaign(c, id, Finished, 600);
+  EXPECT_EQ(s["jobs"]["done"], 3);
+  // The job that ran across the outage was not started over: its first attempt finished it,
+  // or it continued from a checkpoint written while the daemon was away.
+  const std::string jid = std::to_string(job["id"].get<std::int64_t>());
+  const std::string claims =
+      Sql(Db(), "SELECT COUNT(*) FROM events WHERE job_id = " + jid + " AND to_state = 'running'");
+  std::cout << "[ measured ] progress at the outage " << progress_before << ", claims of job "
+            << jid << ": " << claims << "\n";
+  EXPECT_EQ(claims, "1") << "the pilot kept the job through the outage";
+  ExpectLikeReference(kLongSpec);
+}
+
+}  // namespace
+}  // namespace gs::e2e
