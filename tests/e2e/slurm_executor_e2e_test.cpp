@@ -85,6 +85,17 @@ class SlurmExecutor : public ::testing::Test {
       serve_->Signal(SIGTERM);
       serve_->WaitOrKill(30);
     }
+    if (HasFailure() || std::getenv("GS_SHOW_SERVE_LOG") != nullptr) {
+      std::cout << "---- serve's log\n" << ReadFile(dir_.File("serve.err")) << "---- events\n";
+      if (fs::exists(Db())) {
+        std::cout << Sql(Db(),
+                         "SELECT printf('%.1f', at - (SELECT MIN(at) FROM events)) || ' ' || "
+                         "COALESCE(job_id, '-') || ' ' || COALESCE(from_state, '-') || '>' || "
+                         "to_state || ' ' || COALESCE(owner, '-') || ' ' || COALESCE(reason, '') "
+                         "FROM events ORDER BY id")
+                  << "\n----\n";
+      }
+    }
     // No pilot outlives its test.
     slurm::SlurmClient client({});
     if (auto q = client.Queue(); q.ok()) {
@@ -96,36 +107,34 @@ class SlurmExecutor : public ::testing::Test {
     }
   }
 
-  void StartServe(std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {"serve",
-                                     "--executor",
-                                     executor_,
-                                     "--workers",
-                                     "0",
-                                     "--db",
-                                     dir_.File("db"),
-                                     "--data",
-                                     dir_.File("data"),
-                                     "--port",
-                                     std::to_string(port_),
-                                     "--checkpoint-seconds",
-                                     "0.2",
-                                     "--slurm-time",
-                                     "10",
-                                     "--slurm-max-jobs",
-                                     "2",
-                                     "--worker-idle-exit",
-                                     "3"};
-    args.insert(args.end(), extra_.begin(), extra_.end());
-    args.insert(args.end(), extra.begin(), extra.end());
+  // serve with the suite's options; `overrides` replaces or adds "--flag value" pairs.
+  void StartServe(const std::map<std::string, std::string>& overrides = {}) {
+    std::map<std::string, std::string> flags = {{"--executor", "slurm"},
+                                                {"--workers", "0"},
+                                                {"--db", dir_.File("db")},
+                                                {"--data", dir_.File("data")},
+                                                {"--port", std::to_string(port_)},
+                                                {"--checkpoint-seconds", "0.2"},
+                                                {"--slurm-time", "10"},
+                                                {"--slurm-max-jobs", "2"},
+                                                {"--worker-idle-exit", "3"}};
+    for (const auto& [k, v] : common_) flags[k] = v;
+    for (const auto& [k, v] : overrides) flags[k] = v;
+    std::vector<std::string> args = {"serve"};
+    for (const auto& [k, v] : flags) {
+      args.push_back(k);
+      args.push_back(v);
+    }
     serve_ = std::make_unique<Grainsweep>(args, std::vector<std::string>{}, dir_.File("serve.out"),
                                           dir_.File("serve.err"));
     api::ApiClient client(Url());
     for (auto until = Clock::now() + 20s; Clock::now() < until; std::this_thread::sleep_for(50ms)) {
       auto r = client.Get("/api/health");
       if (r.ok() && r->status == 200) return;
+      int status = 0;
+      if (serve_->WaitFor(0, status)) break;
     }
-    ADD_FAILURE() << "serve did not come up: " << ReadFile(dir_.File("serve.err"));
+    FAIL() << "serve did not come up: " << ReadFile(dir_.File("serve.err"));
   }
   std::string Url() const { return "http://127.0.0.1:" + std::to_string(port_); }
 
@@ -151,14 +160,11 @@ class SlurmExecutor : public ::testing::Test {
   void ExpectLikeReference(const std::string& spec) {
     const Outcome& ref = Reference(spec);
     // The final fit is stored just after the group's last job is recorded done.
-    for (auto until = Clock::now() + 60s; Clock::now() < until;
+    Outcome got = OutcomeOf(Db(), dir_.File("data"));
+    for (auto until = Clock::now() + 60s; got.fits != ref.fits && Clock::now() < until;
          std::this_thread::sleep_for(100ms)) {
-      if (Sql(Db(), "SELECT COUNT(*) FROM fits WHERE status = 'final'") ==
-          std::to_string(ref.fits.size())) {
-        break;
-      }
+      got = OutcomeOf(Db(), dir_.File("data"));
     }
-    const Outcome got = OutcomeOf(Db(), dir_.File("data"));
     EXPECT_EQ(Sql(Db(), "PRAGMA integrity_check"), "ok");
     EXPECT_EQ(got.results, ref.results) << "results byte-identical to the thread executor's";
     EXPECT_EQ(got.files, ref.files) << "result.json byte-identical";
@@ -179,8 +185,7 @@ class SlurmExecutor : public ::testing::Test {
   TempDir dir_;
   int port_ = 0;
   std::string tag_;
-  std::vector<std::string> extra_;
-  std::string executor_ = "slurm";
+  std::map<std::string, std::string> common_;  // options of every StartServe of a test
   std::unique_ptr<Grainsweep> serve_;
 };
 
@@ -188,7 +193,7 @@ class SlurmExecutor : public ::testing::Test {
 //    handful of pilots rather than one Slurm job per grainsweep job.
 TEST_F(SlurmExecutor, ACampaignThroughPilotsGivesTheThreadExecutorsBits) {
   (void)Reference(kManySpec);
-  StartServe();
+  ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url());
   const auto t0 = Clock::now();
   const std::int64_t id = SubmitOk(c, kManySpec);
@@ -208,7 +213,7 @@ TEST_F(SlurmExecutor, ACampaignThroughPilotsGivesTheThreadExecutorsBits) {
 //    resumes from its checkpoint in another pilot, with the same bits.
 TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
   (void)Reference(kLongSpec);
-  StartServe();
+  ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url());
   const std::int64_t id = SubmitOk(c, kLongSpec);
   json job = WaitRunningJob(c, id, 0.3);
@@ -235,7 +240,7 @@ TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
 // 3. scontrol requeue of a running pilot: its job is given back and continues elsewhere.
 TEST_F(SlurmExecutor, ARequeuedPilotsJobContinuesElsewhere) {
   (void)Reference(kLongSpec);
-  StartServe({"--slurm-max-jobs", "3"});
+  ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-max-jobs", "3"}}));
   api::ApiClient c(Url());
   const std::int64_t id = SubmitOk(c, kLongSpec);
   json job = WaitRunningJob(c, id, 0.3);
@@ -253,14 +258,14 @@ TEST_F(SlurmExecutor, ARequeuedPilotsJobContinuesElsewhere) {
 //    nothing lost, nothing completed twice.
 TEST_F(SlurmExecutor, AKilledDaemonRestartsReconciledWithItsPilots) {
   (void)Reference(kLongSpec);
-  StartServe();
+  ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url());
   const std::int64_t id = SubmitOk(c, kLongSpec);
   ASSERT_TRUE(WaitRunningJob(c, id, 0.2).is_object());
   serve_->Signal(SIGKILL);
   serve_->Wait();
   std::this_thread::sleep_for(2s);
-  StartServe();
+  ASSERT_NO_FATAL_FAILURE(StartServe());
   json s = WaitCampaign(c, id, Finished, 600);
   EXPECT_EQ(s["jobs"]["done"], 3);
   ExpectLikeReference(kLongSpec);
@@ -269,7 +274,8 @@ TEST_F(SlurmExecutor, AKilledDaemonRestartsReconciledWithItsPilots) {
 // 5. A pilot with a one-minute time limit gets USR1 before it, checkpoints, gives its job
 //    back and exits 0; the job continues from its checkpoint in the next pilot.
 TEST_F(SlurmExecutor, APilotNearItsTimeLimitGivesItsJobBackAndExitsZero) {
-  StartServe({"--slurm-time", "1", "--slurm-warn-before", "50", "--slurm-max-jobs", "1"});
+  ASSERT_NO_FATAL_FAILURE(StartServe(
+      {{"--slurm-time", "1"}, {"--slurm-warn-before", "50"}, {"--slurm-max-jobs", "1"}}));
   api::ApiClient c(Url());
   const auto t0 = Clock::now();
   const std::int64_t id = SubmitOk(c, kVeryLongSpec);
@@ -318,9 +324,8 @@ TEST_F(SlurmExecutor, APilotNearItsTimeLimitGivesItsJobBackAndExitsZero) {
 //    exits after its retries. (The daemon is API-only here, so that nothing else moves.)
 TEST_F(SlurmExecutor, AWorkerWithoutTheTokenIsRefusedAndChangesNothing) {
   WriteFile(dir_.File("token"), "s3cret-token-of-the-test\n");
-  extra_ = {"--token-file", dir_.File("token")};
-  executor_ = "threads";
-  StartServe();
+  common_ = {{"--token-file", dir_.File("token")}, {"--executor", "threads"}};
+  ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url(), "s3cret-token-of-the-test");
   ASSERT_GT(SubmitOk(c, kLongSpec), 0);
   const std::string before = Sql(Db(), "SELECT COUNT(*) || ' ' || MAX(id) FROM events");
@@ -348,7 +353,7 @@ TEST_F(SlurmExecutor, AWorkerWithoutTheTokenIsRefusedAndChangesNothing) {
 //    once it is back.
 TEST_F(SlurmExecutor, PilotsOutliveA30SecondDaemonOutageAndReportWhenItIsBack) {
   (void)Reference(kLongSpec);
-  StartServe();
+  ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url());
   const std::int64_t id = SubmitOk(c, kLongSpec);
   json job = WaitRunningJob(c, id, 0.1);
@@ -357,7 +362,7 @@ TEST_F(SlurmExecutor, PilotsOutliveA30SecondDaemonOutageAndReportWhenItIsBack) {
   serve_->Signal(SIGTERM);
   EXPECT_EQ(serve_->WaitOrKill(30), 0);
   std::this_thread::sleep_for(30s);
-  StartServe();
+  ASSERT_NO_FATAL_FAILURE(StartServe());
   json s = WaitCampaign(c, id, Finished, 600);
   EXPECT_EQ(s["jobs"]["done"], 3);
   // The job that ran across the outage was not started over: its first attempt finished it,
