@@ -209,9 +209,14 @@ struct RunOptions {
   std::string spec_file;
   std::string db = kDefaultDb;
   std::string data = kDefaultData;
-  int workers = -1;  // cores
+  int workers = -1;  // threads: cores; slurm: none
   int max_attempts = 3;
   double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
+  ExecutorFlags executor;
+  // With --executor slurm: where the pilots reach this process.
+  std::string bind = "127.0.0.1";
+  int port = 0;
+  std::string token_file;
 };
 
 std::string StageOf(store::Store& store, std::int64_t campaign) {
@@ -222,7 +227,18 @@ std::string StageOf(store::Store& store, std::int64_t campaign) {
 }
 
 int Run(const RunOptions& o, const Hooks& hooks) {
-  if (o.workers == 0) {
+  const bool slurm = o.executor.executor == "slurm";
+  api::ApiOptions ao;
+  if (slurm) {
+    if (!o.token_file.empty()) {
+      auto token = api::ReadTokenFile(o.token_file);
+      if (!token.ok()) return Fail("run", token.status());
+      ao.token = *token;
+    }
+    if (base::Status s = CheckExposure(o.bind, !ao.token.empty()); !s.ok()) return Fail("run", s);
+    if (base::Status s = CheckDataDir(o.data); !s.ok()) return Fail("run", s);
+  }
+  if (o.workers == 0 && !slurm) {
     std::cerr << "grainsweep run: --workers: 0 would run nothing; give at least 1, or use "
                  "grainsweep serve --executor slurm to run the jobs on a cluster\n";
     return 2;
@@ -251,7 +267,7 @@ int Run(const RunOptions& o, const Hooks& hooks) {
 
   InstallStopHandlers();
   pool::PoolOptions po;
-  po.workers = o.workers;
+  po.workers = o.workers >= 0 ? o.workers : (slurm ? 0 : -1);
   po.data_dir = o.data;
   po.campaign = id;
   po.checkpoint.every_seconds = o.checkpoint_seconds;
@@ -262,6 +278,24 @@ int Run(const RunOptions& o, const Hooks& hooks) {
   pool::WorkerPool workers(store, hooks.runner(), po, ProductionFitter());
   base::Status started = workers.Start();
   if (!started.ok()) return Fail("run", started);
+  std::unique_ptr<DaemonApi> daemon;
+  if (slurm) {
+    daemon = std::make_unique<DaemonApi>(store, workers, ProductionFitter(), o.data);
+    ao.bind = o.bind;
+    ao.port = o.port;
+    ao.max_attempts = o.max_attempts;
+    ao.fitter = ProductionFitter();
+    started = daemon->Start(ao, &o.executor,
+                            {o.db, o.data, o.token_file, o.bind, 0, o.checkpoint_seconds});
+    if (!started.ok()) {
+      daemon->StopExecutor();
+      workers.Shutdown();
+      daemon->Stop();
+      return Fail("run", started);
+    }
+    std::cerr << "campaign " << id << ": Slurm pilots report to http://" << o.bind << ":"
+              << daemon->port() << "/\n";
+  }
 
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::int64_t last_done = -1;
@@ -296,7 +330,9 @@ int Run(const RunOptions& o, const Hooks& hooks) {
   if (tty) std::cerr << "\n";
   const bool interrupted = g_stop.load();
   if (interrupted) std::cerr << "stopping: running jobs write a checkpoint...\n";
+  if (daemon) daemon->StopExecutor();
   workers.Shutdown();
+  if (daemon) daemon->Stop();
   if (interrupted) {
     std::cerr << "interrupted; campaign " << id << " keeps what is done. Run the same command "
               << "again to resume:\n  grainsweep run " << o.spec_file << " --db " << o.db
@@ -374,57 +410,31 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
   base::Status started = workers.Start();
   if (!started.ok()) return Fail("serve", started);
 
-  std::atomic<executor::SlurmExecutor*> executor{nullptr};
-  auto notify_executor = [&executor] {
-    if (executor::SlurmExecutor* e = executor.load()) e->Notify();
-  };
-  pool::RemoteWorkers remote(
-      store, ProductionFitter(), {o.data, pool::RemoteOptions{}.lease_seconds},
-      [&] {
-        workers.Notify();
-        notify_executor();
-      },
-      [](const std::string& line) { std::cerr << "grainsweep: " << line << std::endl; });
   ao.bind = o.bind;
   ao.port = o.port;
   ao.max_attempts = o.max_attempts;
   ao.fitter = ProductionFitter();
-  ao.remote = &remote;
-  ao.notify = notify_executor;
-  api::ApiServer server(store, &workers, ao);
-  started = server.Start();
+  DaemonApi daemon(store, workers, ProductionFitter(), o.data);
+  started = daemon.Start(ao, slurm ? &o.executor : nullptr,
+                         {o.db, o.data, o.token_file, o.bind, 0, o.checkpoint_seconds});
   if (!started.ok()) {
+    daemon.StopExecutor();
     workers.Shutdown();
+    daemon.Stop();
     return Fail("serve", started);
   }
-  std::unique_ptr<executor::SlurmExecutor> slurm_executor;
-  if (slurm) {
-    ExecutorContext ctx{o.db, o.data, o.token_file, o.bind, server.port(), o.checkpoint_seconds};
-    auto made = MakeSlurmExecutor(store, o.executor, ctx);
-    if (made.ok()) {
-      slurm_executor = std::move(*made);
-      started = slurm_executor->Start();
-    }
-    if (!made.ok() || !started.ok()) {
-      workers.Shutdown();
-      server.Stop();
-      return Fail("serve", made.ok() ? started : made.status());
-    }
-    executor.store(slurm_executor.get());
-  }
-  std::cerr << "grainsweep serve: http://" << o.bind << ":" << server.port() << "/ (db " << o.db
+  std::cerr << "grainsweep serve: http://" << o.bind << ":" << daemon.port() << "/ (db " << o.db
             << ", data " << o.data << " writable, " << workers.workers() << " worker threads"
             << (slurm ? ", executor slurm: pilots run grainsweep worker" : "")
             << (ao.token.empty() ? "" : ", token required") << ")" << std::endl;
   while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   std::cerr << "grainsweep serve: stopping; running jobs write a checkpoint..." << std::endl;
   // Pilots keep computing while the daemon is away, and report once it is back.
-  executor.store(nullptr);
-  if (slurm_executor) slurm_executor->Stop();
+  daemon.StopExecutor();
   // The workers first: their checkpoints must not wait for HTTP clients, and the API keeps
   // answering while they stop. The server then closes whatever connections are left at once.
   workers.Shutdown();
-  server.Stop();
+  daemon.Stop();
   std::cerr << "grainsweep serve: stopped" << std::endl;
   return 0;
 }
@@ -613,11 +623,23 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
     cmd->add_option("SPEC.json", o->spec_file, "the sweep spec")->required();
     cmd->add_option("--db", o->db, "the SQLite database")->capture_default_str();
     cmd->add_option("--data", o->data, "the data directory")->capture_default_str();
-    cmd->add_option("--workers", o->workers, "worker threads (default: cores)")
+    cmd->add_option("--workers", o->workers,
+                    "worker threads (default: cores; with --executor slurm: none)")
         ->check(CLI::NonNegativeNumber);
     cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
+    AddExecutorOptions(cmd, o->executor);
+    cmd->add_option("--bind", o->bind, "with --executor slurm: address the pilots reach")
+        ->capture_default_str()
+        ->group("Slurm executor");
+    cmd->add_option("--port", o->port, "with --executor slurm: port (0: any free one)")
+        ->check(CLI::Range(0, 65535))
+        ->capture_default_str()
+        ->group("Slurm executor");
+    cmd->add_option("--token-file", o->token_file,
+                    "with --executor slurm: bearer token the pilots must send")
+        ->group("Slurm executor");
     AddCheckpointOption(cmd, o->checkpoint_seconds);
     cmd->callback([o, &exit_code, hooks] { exit_code = Run(*o, hooks); });
   }

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <iostream>
 
 #include "base/durable_file.h"
 
@@ -177,6 +178,56 @@ base::Result<std::unique_ptr<executor::SlurmExecutor>> MakeSlurmExecutor(
   }
   GS_RETURN_IF_ERROR(slurm::ValidateOptions(o.slurm));
   return std::make_unique<executor::SlurmExecutor>(store, std::move(o));
+}
+
+DaemonApi::DaemonApi(store::Store& store, pool::WorkerPool& pool, pool::Fitter fitter,
+                     std::string data)
+    : store_(store),
+      pool_(pool),
+      remote_(
+          store, std::move(fitter), {std::move(data), pool::RemoteOptions{}.lease_seconds},
+          [this] {
+            pool_.Notify();
+            Notify();
+          },
+          [](const std::string& line) { std::cerr << "grainsweep: " << line << std::endl; }) {}
+
+DaemonApi::~DaemonApi() {
+  StopExecutor();
+  Stop();
+}
+
+void DaemonApi::Notify() {
+  if (executor::SlurmExecutor* e = live_executor_.load()) e->Notify();
+}
+
+base::Status DaemonApi::Start(api::ApiOptions options, const ExecutorFlags* slurm,
+                              ExecutorContext ctx) {
+  options.remote = &remote_;
+  options.notify = [this] { Notify(); };
+  server_ = std::make_unique<api::ApiServer>(store_, &pool_, std::move(options));
+  GS_RETURN_IF_ERROR(server_->Start());
+  if (slurm == nullptr) return base::Status::Ok();
+  ctx.port = server_->port();
+  auto made = MakeSlurmExecutor(store_, *slurm, ctx);
+  if (!made.ok()) return made.status();
+  executor_ = std::move(*made);
+  GS_RETURN_IF_ERROR(executor_->Start());
+  live_executor_.store(executor_.get());
+  return base::Status::Ok();
+}
+
+int DaemonApi::port() const {
+  return server_ ? server_->port() : 0;
+}
+
+void DaemonApi::StopExecutor() {
+  live_executor_.store(nullptr);
+  if (executor_) executor_->Stop();
+}
+
+void DaemonApi::Stop() {
+  if (server_) server_->Stop();
 }
 
 }  // namespace gs::cli

@@ -4,11 +4,15 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <memory>
 #include <string>
 
+#include "api/server.h"
 #include "base/status.h"
 #include "executor/slurm_executor.h"
+#include "pool/pool.h"
+#include "pool/remote.h"
 #include "store/store.h"
 
 namespace gs::cli {
@@ -46,5 +50,33 @@ struct ExecutorContext {
 // this binary (/proc/self/exe).
 base::Result<std::unique_ptr<executor::SlurmExecutor>> MakeSlurmExecutor(
     store::Store& store, const ExecutorFlags& flags, const ExecutorContext& ctx);
+
+// What `serve` (always) and `run --executor slurm` put beside their pool: the API server with
+// the worker routes, and the Slurm executor when asked for. Stop order: StopExecutor(), then
+// the pool's Shutdown(), then Stop() — pilots keep computing while the daemon is away.
+class DaemonApi {
+ public:
+  DaemonApi(store::Store& store, pool::WorkerPool& pool, pool::Fitter fitter, std::string data);
+  ~DaemonApi();
+  DaemonApi(const DaemonApi&) = delete;
+  DaemonApi& operator=(const DaemonApi&) = delete;
+
+  // Starts the API server with `options` (remote and notify filled in here), then, with
+  // `slurm`, the executor whose pilots reach this server; `ctx.port` is taken from the server.
+  base::Status Start(api::ApiOptions options, const ExecutorFlags* slurm, ExecutorContext ctx);
+  int port() const;
+  void StopExecutor();
+  void Stop();
+
+ private:
+  void Notify();
+
+  store::Store& store_;
+  pool::WorkerPool& pool_;
+  pool::RemoteWorkers remote_;
+  std::unique_ptr<api::ApiServer> server_;
+  std::unique_ptr<executor::SlurmExecutor> executor_;
+  std::atomic<executor::SlurmExecutor*> live_executor_{nullptr};
+};
 
 }  // namespace gs::cli

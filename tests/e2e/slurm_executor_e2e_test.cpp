@@ -237,6 +237,39 @@ TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
   ExpectLikeReference(kLongSpec);
 }
 
+// 2b. A pilot killed without a word (kill -9 of its worker: what a node failure or the OOM
+//     killer does): the daemon notices at its next squeue, not after the 180 s lease, and the
+//     job continues from its checkpoint elsewhere.
+TEST_F(SlurmExecutor, AJobOfAPilotThatDiedWithoutAWordIsGivenBackAtOnce) {
+  (void)Reference(kLongSpec);
+  ASSERT_NO_FATAL_FAILURE(StartServe());
+  api::ApiClient c(Url());
+  const std::int64_t id = SubmitOk(c, kLongSpec);
+  json job = WaitRunningJob(c, id, 0.3);
+  ASSERT_TRUE(job.is_object());
+  // slurm:<job>:<node>:<pid>:<start>
+  const std::string owner = job["lease_owner"];
+  std::vector<std::string> parts;
+  std::stringstream in(owner);
+  for (std::string part; std::getline(in, part, ':');) parts.push_back(part);
+  ASSERT_EQ(parts.size(), 5u) << owner;
+  const auto t0 = Clock::now();
+  ASSERT_EQ(::kill(std::stoi(parts[3]), SIGKILL), 0);
+  const std::string jid = std::to_string(job["id"].get<std::int64_t>());
+  std::string back;
+  for (auto until = Clock::now() + 120s; back.empty() && Clock::now() < until;
+       std::this_thread::sleep_for(100ms)) {
+    back = Sql(Db(), "SELECT reason FROM events WHERE job_id = " + jid +
+                         " AND from_state = 'running' AND to_state = 'pending' LIMIT 1");
+  }
+  std::cout << "[ measured ] given back " << Seconds(t0) << " s after the kill: " << back << "\n";
+  EXPECT_NE(back.find("its Slurm job " + parts[1]), std::string::npos) << back;
+  EXPECT_LT(Seconds(t0), 60) << "well before the lease would expire";
+  json s = WaitCampaign(c, id, Finished, 600);
+  EXPECT_EQ(s["jobs"]["done"], 3);
+  ExpectLikeReference(kLongSpec);
+}
+
 // 3. scontrol requeue of a running pilot: its job is given back and continues elsewhere.
 TEST_F(SlurmExecutor, ARequeuedPilotsJobContinuesElsewhere) {
   (void)Reference(kLongSpec);
