@@ -330,7 +330,8 @@ int Run(const RunOptions& o, const Hooks& hooks) {
   if (tty) std::cerr << "\n";
   const bool interrupted = g_stop.load();
   if (interrupted) std::cerr << "stopping: running jobs write a checkpoint...\n";
-  if (daemon) daemon->StopExecutor();
+  // No daemon is left to report to once `run` ends: its pilots give their jobs back first.
+  if (daemon) daemon->CancelPilots(30);
   workers.Shutdown();
   if (daemon) daemon->Stop();
   if (interrupted) {

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <thread>
 
 #include "base/durable_file.h"
 
@@ -224,6 +225,29 @@ int DaemonApi::port() const {
 void DaemonApi::StopExecutor() {
   live_executor_.store(nullptr);
   if (executor_) executor_->Stop();
+}
+
+void DaemonApi::CancelPilots(double grace_seconds) {
+  StopExecutor();
+  if (!executor_) return;
+  if (base::Status s = executor_->CancelPilots(); !s.ok()) {
+    std::cerr << "grainsweep: cancelling the pilots: " << s.message() << std::endl;
+    return;
+  }
+  const auto until = std::chrono::steady_clock::now() +
+                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                         std::chrono::duration<double>(grace_seconds));
+  while (std::chrono::steady_clock::now() < until) {
+    auto running = store_.RunningOwners();
+    bool any = false;
+    if (running.ok()) {
+      for (const auto& entry : *running) {
+        if (entry.second.rfind("slurm:", 0) == 0) any = true;
+      }
+    }
+    if (!any) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
 }
 
 void DaemonApi::Stop() {

@@ -66,6 +66,9 @@ class DaemonApi {
   base::Status Start(api::ApiOptions options, const ExecutorFlags* slurm, ExecutorContext ctx);
   int port() const;
   void StopExecutor();
+  // StopExecutor(), then scancel of every pilot, waiting up to `grace_seconds` for the jobs
+  // they run to be given back.
+  void CancelPilots(double grace_seconds);
   void Stop();
 
  private:

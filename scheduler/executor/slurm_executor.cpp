@@ -71,6 +71,22 @@ void SlurmExecutor::Stop() {
   if (thread_.joinable()) thread_.join();
 }
 
+base::Status SlurmExecutor::CancelPilots() {
+  auto queue = client_.Queue();
+  if (!queue.ok()) return queue.status();
+  std::vector<std::string> mine;
+  for (const slurm::QueueEntry& e : *queue) {
+    if (slurm::CampaignOfPilot(options_.daemon_tag, e.name) &&
+        slurm::PhaseOf(e.state) != slurm::Phase::kEnded) {
+      mine.push_back(e.job_id);
+    }
+  }
+  if (mine.empty()) return base::Status::Ok();
+  GS_RETURN_IF_ERROR(client_.Cancel(mine));
+  Log("scancel of " + std::to_string(mine.size()) + " pilot(s): this daemon stops");
+  return base::Status::Ok();
+}
+
 ExecutorSnapshot SlurmExecutor::Snapshot() const {
   std::lock_guard<std::mutex> lock(mu_);
   return snapshot_;

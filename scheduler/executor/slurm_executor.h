@@ -72,6 +72,9 @@ class SlurmExecutor {
   // Something changed in the store (a submission, a cancel, a job ended): cycle soon.
   void Notify();
   void Stop();
+  // scancel every pilot of this daemon (`run` at its end: no daemon will be left to report to).
+  // Their running jobs checkpoint and are given back while the daemon still answers.
+  base::Status CancelPilots();
   ExecutorSnapshot Snapshot() const;
 
   // One cycle, on the caller's thread (the thread calls it; tests may too). True when it acted.
