@@ -52,7 +52,34 @@ base::Result<std::optional<store::Job>> RemoteWorkers::Claim(const std::string& 
 base::Result<store::LeaseRenewal> RemoteWorkers::Beat(const std::string& worker,
                                                       const std::vector<store::Heartbeat>& beats) {
   GS_RETURN_IF_ERROR(CheckWorkerId(worker));
-  return store_.RenewLeases(worker, options_.lease_seconds, beats);
+  PendingBeat me{&worker, &beats, std::nullopt};
+  std::unique_lock<std::mutex> lock(beat_mu_);
+  beat_queue_.push_back(&me);
+  while (!me.result) {
+    if (beat_writing_) {
+      beat_cv_.wait(lock);
+      continue;
+    }
+    beat_writing_ = true;
+    std::vector<PendingBeat*> batch;
+    batch.swap(beat_queue_);
+    lock.unlock();
+    std::vector<store::Store::OwnerBeats> owners;
+    owners.reserve(batch.size());
+    for (const PendingBeat* p : batch) owners.push_back({*p->worker, *p->beats});
+    auto renewed = store_.RenewLeasesOfMany(owners, options_.lease_seconds);
+    lock.lock();
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+      if (renewed.ok()) {
+        batch[i]->result.emplace((*renewed)[i]);
+      } else {
+        batch[i]->result.emplace(renewed.status());
+      }
+    }
+    beat_writing_ = false;
+    beat_cv_.notify_all();
+  }
+  return std::move(*me.result);
 }
 
 base::Status RemoteWorkers::Notice(const std::string& worker, std::int64_t job_id,

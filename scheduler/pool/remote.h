@@ -12,8 +12,10 @@
 // that they never look like the daemon's own thread owners (host:pid:start).
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -66,6 +68,19 @@ class RemoteWorkers {
 
  private:
   base::Status CheckFiles(const store::Job& job, const RemoteReport& report) const;
+
+  // Heartbeats arriving together are written in one transaction (a group commit): the first
+  // caller writes the batch while the others wait for it, so a thousand workers cost a few
+  // commits a second rather than a thousand.
+  struct PendingBeat {
+    const std::string* worker;
+    const std::vector<store::Heartbeat>* beats;
+    std::optional<base::Result<store::LeaseRenewal>> result;
+  };
+  std::mutex beat_mu_;
+  std::condition_variable beat_cv_;
+  std::vector<PendingBeat*> beat_queue_;
+  bool beat_writing_ = false;
 
   store::Store& store_;
   Fitter fitter_;

@@ -422,8 +422,9 @@ base::Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreO
     if (s.message().find("unable to open") != std::string::npos ||
         s.message().find("readonly") != std::string::npos ||
         s.message().find("read-only") != std::string::npos) {
-      message += " (the database and its directory must be writable: SQLite keeps its -wal and "
-                 "-shm files beside it)";
+      message +=
+          " (the database and its directory must be writable: SQLite keeps its -wal and "
+          "-shm files beside it)";
     }
     return base::Status(s.code(), message);
   }
@@ -1029,31 +1030,42 @@ base::Result<std::optional<Job>> Store::ClaimNext(const std::string& owner, doub
 
 base::Result<LeaseRenewal> Store::RenewLeases(const std::string& owner, double lease_seconds,
                                               const std::vector<Heartbeat>& beats) {
-  LeaseRenewal stop;
-  if (beats.empty()) return stop;
+  if (beats.empty()) return LeaseRenewal{};
+  auto many = RenewLeasesOfMany({{owner, beats}}, lease_seconds);
+  if (!many.ok()) return many.status();
+  return std::move(many->front());
+}
+
+base::Result<std::vector<LeaseRenewal>> Store::RenewLeasesOfMany(
+    const std::vector<OwnerBeats>& owners, double lease_seconds) {
+  std::vector<LeaseRenewal> out(owners.size());
   const double now = Now();
   base::Status s = impl_->Write([&](Connection& c) -> base::Status {
-    for (const Heartbeat& b : beats) {
-      Stmt up(c,
-              "UPDATE jobs SET lease_expires_at = ?, progress = ?, stage = ?, steps_per_s = ?, "
-              "eta_s = ?, checkpoint = COALESCE(NULLIF(?, ''), checkpoint) "
-              "WHERE id = ? AND state = 'running' AND lease_owner = ? "
-              "RETURNING cancel_requested");
-      up.Bind(now + lease_seconds).Bind(std::clamp(b.progress, 0.0, 1.0)).Bind(b.stage);
-      up.Bind(b.steps_per_s).Bind(b.eta_s).Bind(b.checkpoint).Bind(b.job_id).Bind(owner);
-      bool found = false, cancel = false;
-      while (up.Step()) {
-        found = true;
-        cancel = up.Int(0) != 0;
+    for (std::size_t i = 0; i < owners.size(); ++i) {
+      out[i] = {};
+      for (const Heartbeat& b : owners[i].beats) {
+        Stmt up(c,
+                "UPDATE jobs SET lease_expires_at = ?, progress = ?, stage = ?, steps_per_s = ?, "
+                "eta_s = ?, checkpoint = COALESCE(NULLIF(?, ''), checkpoint) "
+                "WHERE id = ? AND state = 'running' AND lease_owner = ? "
+                "RETURNING cancel_requested");
+        up.Bind(now + lease_seconds).Bind(std::clamp(b.progress, 0.0, 1.0)).Bind(b.stage);
+        up.Bind(b.steps_per_s).Bind(b.eta_s).Bind(b.checkpoint).Bind(b.job_id);
+        up.Bind(owners[i].owner);
+        bool found = false, cancel = false;
+        while (up.Step()) {
+          found = true;
+          cancel = up.Int(0) != 0;
+        }
+        GS_RETURN_IF_ERROR(up.status());
+        if (!found) out[i].lost.push_back(b.job_id);
+        if (found && cancel) out[i].cancel_requested.push_back(b.job_id);
       }
-      GS_RETURN_IF_ERROR(up.status());
-      if (!found) stop.lost.push_back(b.job_id);
-      if (found && cancel) stop.cancel_requested.push_back(b.job_id);
     }
     return base::Status::Ok();
   });
   if (!s.ok()) return s;
-  return stop;
+  return out;
 }
 
 base::Status Store::CompleteJob(std::int64_t id, const std::string& owner,
@@ -1690,13 +1702,14 @@ base::Result<std::int64_t> Store::QueueDepth() {
 base::Result<std::vector<CampaignQueue>> Store::QueueByCampaign() {
   std::vector<CampaignQueue> out;
   base::Status s = impl_->Read([&](Connection& c) {
-    Stmt q(c,
-           "SELECT cj.campaign_id, "
-           "SUM(j.state = 'pending' AND (j.kind = 'prep' OR EXISTS (SELECT 1 FROM jobs p "
-           "WHERE p.id = j.prep_job_id AND p.state = 'done'))), "
-           "SUM(j.state = 'running'), (SELECT cancelled FROM campaigns WHERE id = cj.campaign_id) "
-           "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
-           "WHERE j.state IN ('pending', 'running') GROUP BY cj.campaign_id ORDER BY cj.campaign_id");
+    Stmt q(
+        c,
+        "SELECT cj.campaign_id, "
+        "SUM(j.state = 'pending' AND (j.kind = 'prep' OR EXISTS (SELECT 1 FROM jobs p "
+        "WHERE p.id = j.prep_job_id AND p.state = 'done'))), "
+        "SUM(j.state = 'running'), (SELECT cancelled FROM campaigns WHERE id = cj.campaign_id) "
+        "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
+        "WHERE j.state IN ('pending', 'running') GROUP BY cj.campaign_id ORDER BY cj.campaign_id");
     while (q.Step()) out.push_back({q.Int(0), q.Int(1), q.Int(2), q.Int(3) != 0});
     return q.status();
   });

@@ -296,6 +296,14 @@ class Store {
   // jobs whose cancellation was requested and those this owner no longer holds.
   base::Result<LeaseRenewal> RenewLeases(const std::string& owner, double lease_seconds,
                                          const std::vector<Heartbeat>& beats);
+  // RenewLeases for several owners in one transaction (one commit for many workers' beats):
+  // one renewal per entry, in order.
+  struct OwnerBeats {
+    std::string owner;
+    std::vector<Heartbeat> beats;
+  };
+  base::Result<std::vector<LeaseRenewal>> RenewLeasesOfMany(const std::vector<OwnerBeats>& owners,
+                                                            double lease_seconds);
   // running -> done, storing the result and the files it left (replacing those recorded
   // before). kFailedPrecondition when `owner` does not hold it.
   base::Status CompleteJob(std::int64_t id, const std::string& owner,
