@@ -270,6 +270,43 @@ TEST_F(SlurmExecutor, AJobOfAPilotThatDiedWithoutAWordIsGivenBackAtOnce) {
   ExpectLikeReference(kLongSpec);
 }
 
+// cancel of a campaign: its running jobs stop at a checkpoint, told by their heartbeat, and its
+// pilots are scancelled (none is left in the queue).
+TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
+  ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-max-jobs", "4"}}));
+  api::ApiClient c(Url());
+  const std::int64_t id = SubmitOk(c, kLongSpec);
+  ASSERT_TRUE(WaitRunningJob(c, id, 0.1).is_object());
+  auto r = c.Post("/api/campaigns/" + std::to_string(id) + "/cancel", "");
+  ASSERT_TRUE(r.ok() && r->status == 200);
+  const auto t0 = Clock::now();
+  json s = WaitCampaign(c, id, Finished, 120);
+  EXPECT_EQ(s["state"], "cancelled");
+  slurm::SlurmClient client({});
+  int left = -1;
+  for (auto until = Clock::now() + 60s; Clock::now() < until && left != 0;
+       std::this_thread::sleep_for(200ms)) {
+    auto q = client.Queue();
+    if (!q.ok()) continue;
+    left = 0;
+    for (const auto& e : *q) {
+      if (slurm::CampaignOfPilot(tag_, e.name) && slurm::PhaseOf(e.state) != slurm::Phase::kEnded &&
+          e.state != "COMPLETING") {
+        ++left;
+      }
+    }
+  }
+  std::cout << "[ measured ] campaign cancelled and its pilots gone after " << Seconds(t0)
+            << " s\n";
+  EXPECT_EQ(left, 0);
+  EXPECT_NE(ReadFile(dir_.File("serve.err")).find("scancel"), std::string::npos);
+  EXPECT_NE(Sql(Db(),
+                "SELECT COUNT(*) FROM events WHERE to_state = 'cancelled' AND owner LIKE "
+                "'slurm:%' AND reason = 'cancelled at a checkpoint'"),
+            "0")
+      << "a running job stopped at a checkpoint when its pilot heard of the cancel";
+}
+
 // 3. scontrol requeue of a running pilot: its job is given back and continues elsewhere.
 TEST_F(SlurmExecutor, ARequeuedPilotsJobContinuesElsewhere) {
   (void)Reference(kLongSpec);
