@@ -5,9 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "common/temp_dir.h"
 #include "pool/pool.h"
@@ -195,6 +198,59 @@ TEST_F(Remote, AFailureCountsAnAttemptWithTheWorkersReason) {
   EXPECT_NE(after.error.find("relaxation cap hit"), std::string::npos);
   auto beat = remote_->Beat(kWorker, {{job.id, 0.5, "shear", 10, std::nullopt, ""}});
   EXPECT_EQ(beat->lost, std::vector<std::int64_t>{job.id}) << "no longer held";
+}
+
+// Heartbeats of many workers at once are written in shared transactions: each caller still gets
+// its own answer, and every job keeps the last progress its worker sent.
+TEST_F(Remote, ConcurrentHeartbeatsOfManyWorkersAreEachRecorded) {
+  auto spec = ParseSweepSpec(R"({"name": "many", "grid": {"pressure_hat": [1e-3],
+      "gamma0_eff": {"logspace": {"from": 1e-5, "to": 1e-1, "num": 16}},
+      "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
+      "system": {"N": 64, "seeds": [2]}, "protocol": {"cycles_discard": 1, "cycles_average": 1}})");
+  ASSERT_TRUE(spec.ok());
+  auto submitted = store::SubmitSpec(*store_, spec.value, 3);
+  ASSERT_TRUE(submitted.ok());
+  const std::int64_t campaign = submitted->campaign_id;
+  auto prep = remote_->Claim(kWorker, campaign);
+  ASSERT_TRUE(prep.ok() && prep->has_value());
+  RemoteReport done;
+  done.files = {Put("prepared.state", "prepared/" + (*prep)->key + ".state", "s")};
+  ASSERT_TRUE(remote_->Finish(kWorker, (*prep)->id, done).ok());
+  constexpr int kWorkers = 8, kBeats = 40;
+  std::vector<std::string> ids;
+  std::vector<std::int64_t> jobs;
+  for (int w = 0; w < kWorkers; ++w) {
+    ids.push_back("slurm:" + std::to_string(100 + w) + ":n:1:1");
+    auto job = remote_->Claim(ids.back(), campaign);
+    ASSERT_TRUE(job.ok() && job->has_value());
+    jobs.push_back((*job)->id);
+  }
+  std::atomic<int> wrong{0};
+  std::vector<std::thread> threads;
+  for (int w = 0; w < kWorkers; ++w) {
+    threads.emplace_back([&, w] {
+      for (int k = 1; k <= kBeats; ++k) {
+        const double progress = static_cast<double>(k) / kBeats;
+        auto r = remote_->Beat(
+            ids[static_cast<std::size_t>(w)],
+            {{jobs[static_cast<std::size_t>(w)], progress, "shear", 1.0 * w, std::nullopt, ""}});
+        if (!r.ok() || !r->lost.empty() || !r->cancel_requested.empty()) ++wrong;
+      }
+      // Another worker's job is not this worker's to renew.
+      auto other = remote_->Beat(
+          ids[static_cast<std::size_t>(w)],
+          {{jobs[static_cast<std::size_t>((w + 1) % kWorkers)], 0.5, "x", 0, std::nullopt, ""}});
+      if (!other.ok() || other->lost.size() != 1) ++wrong;
+    });
+  }
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(wrong.load(), 0);
+  for (int w = 0; w < kWorkers; ++w) {
+    auto job = store_->GetJob(jobs[static_cast<std::size_t>(w)]);
+    EXPECT_EQ(job->progress, 1.0);
+    EXPECT_EQ(job->steps_per_s, 1.0 * w);
+    EXPECT_EQ(job->lease_owner, ids[static_cast<std::size_t>(w)]);
+  }
 }
 
 }  // namespace

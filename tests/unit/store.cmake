@@ -7,3 +7,5 @@ gs_add_gtest(NAME api_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/api_test.cpp
              LIBS gs_api gs_fake_runner PkgConfig::HTTPLIB LABEL unit TIMEOUT 120)
 gs_add_gtest(NAME remote_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/remote_test.cpp
              LIBS gs_pool LABEL unit TIMEOUT 120)
+gs_add_gtest(NAME executor_options_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/executor_options_test.cpp
+             LIBS gs_cli LABEL unit TIMEOUT 60)

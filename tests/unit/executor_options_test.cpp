@@ -1,0 +1,49 @@
+// The start-up checks of a daemon that a cluster's nodes reach (cli/executor_options.h): an
+// exposed address needs a token, the data directory must be writable, the database is warned
+// about on a network file system.
+#include "cli/executor_options.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "common/temp_dir.h"
+
+namespace gs::cli {
+namespace {
+
+TEST(Exposure, AnAddressOtherThanLoopbackNeedsAToken) {
+  for (const char* local : {"127.0.0.1", "127.1.2.3", "::1", "localhost"}) {
+    EXPECT_TRUE(CheckExposure(local, false).ok()) << local;
+  }
+  for (const char* exposed : {"0.0.0.0", "::", "10.1.2.3", "login1"}) {
+    base::Status s = CheckExposure(exposed, false);
+    EXPECT_EQ(s.code(), base::StatusCode::kInvalidArgument) << exposed;
+    EXPECT_NE(s.message().find("--token-file"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find(std::string("--bind ") + exposed), std::string::npos);
+    EXPECT_TRUE(CheckExposure(exposed, true).ok()) << exposed;
+  }
+}
+
+TEST(DataDir, IsCreatedAndProbedAndAFileInItsPlaceIsNamed) {
+  gs::testing::TempDir dir("gs-execopt");
+  const std::string data = dir.File("a/b/data");
+  EXPECT_TRUE(CheckDataDir(data).ok());
+  EXPECT_TRUE(std::filesystem::is_directory(data));
+  EXPECT_TRUE(std::filesystem::is_empty(data)) << "the probe file is removed";
+  const std::string file = dir.File("plain-file");
+  std::ofstream(file) << "x";
+  base::Status s = CheckDataDir(file + "/sub");
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("--data " + file + "/sub"), std::string::npos) << s.message();
+}
+
+TEST(NetworkFileSystem, ALocalDiskGetsNoWarning) {
+  gs::testing::TempDir dir("gs-execopt");
+  EXPECT_EQ(NetworkFileSystemWarning(dir.File("gs.db")), "");
+  EXPECT_EQ(NetworkFileSystemWarning(dir.File("not/yet/there/gs.db")), "");
+}
+
+}  // namespace
+}  // namespace gs::cli
