@@ -116,47 +116,27 @@ class JobRun {
 
   // The report to send; nullopt when the lease was lost (another owner has the job).
   std::optional<pool::RemoteReport> Run(const pool::JobRunner& runner, api::WorkerClient& calls) {
-    const fs::path job_dir = fs::path(o_.data) / "jobs" / job_.key;
-    checkpoint_ = (job_dir / "checkpoint").string();
+    const JobPaths paths = pool::PathsOf(o_.data, job_.key);
+    checkpoint_ = (fs::path(paths.job_dir) / "checkpoint").string();
     std::thread beat([this] { BeatMain(); });
-    base::Status status;
-    std::optional<JobOutput> output;
-    auto params = ParseJobSpecText(job_.params_json);
-    if (!params.ok()) {
-      status = base::Status::InvalidArgument("stored parameters do not parse: " +
-                                             FormatProblems(params.problems));
-    } else {
-      std::error_code ec;
-      fs::create_directories(job_dir, ec);
-      fs::create_directories(fs::path(o_.data) / "prepared", ec);
-      JobPaths paths{job_dir.string(), (fs::path(o_.data) / "prepared").string()};
-      RunControl control;
-      control.cancel = &cancel_;
-      control.resume = true;
-      control.progress = [this](const JobProgress& p) {
-        std::lock_guard<std::mutex> lock(mu_);
-        progress_ = p;
-      };
-      control.notice = [this, &calls](const std::string& text) {
-        Say(calls.worker_id(), "job " + std::to_string(job_.id) + ": " + text);
-        base::Status s = calls.Notice(job_.id, text);
-        if (!s.ok()) Say(calls.worker_id(), "recording a notice: " + s.message());
-      };
-      CheckpointPolicy policy;
-      policy.every_seconds = o_.checkpoint_seconds;
-      try {
-        if (ec) {
-          status = base::Status::IOError("create " + job_dir.string() + ": " + ec.message());
-        } else {
-          auto r = (job_.kind == "prep" ? runner.prepare : runner.shear)(params.value, paths,
-                                                                         policy, control);
-          status = r.status();
-          if (r.ok()) output = std::move(r).value();
-        }
-      } catch (const std::exception& e) {
-        status = base::Status::Internal(std::string("exception: ") + e.what());
-      }
-    }
+    RunControl control;
+    control.cancel = &cancel_;
+    control.resume = true;
+    control.progress = [this](const JobProgress& p) {
+      std::lock_guard<std::mutex> lock(mu_);
+      progress_ = p;
+    };
+    control.notice = [this, &calls](const std::string& text) {
+      Say(calls.worker_id(), "job " + std::to_string(job_.id) + ": " + text);
+      base::Status s = calls.Notice(job_.id, text);
+      if (!s.ok()) Say(calls.worker_id(), "recording a notice: " + s.message());
+    };
+    CheckpointPolicy policy;
+    policy.every_seconds = o_.checkpoint_seconds;
+    pool::RunResult run =
+        pool::RunStoredJob(runner, job_.kind == "prep", job_.params_json, paths, policy, control);
+    const base::Status& status = run.status;
+    const std::optional<JobOutput>& output = run.output;
     {
       std::lock_guard<std::mutex> lock(mu_);
       done_ = true;

@@ -11,6 +11,8 @@
 
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
 
 #include "base/status.h"
 #include "dem/protocol_params.h"
@@ -27,5 +29,19 @@ struct JobRunner {
 
 // gs::RunPreparation / gs::RunJob.
 JobRunner EngineRunner();
+
+// Where a job's files go under a data directory: DATA/jobs/<key> and DATA/prepared.
+JobPaths PathsOf(const std::string& data_dir, const std::string& job_key);
+
+// One claimed job through `runner`, as the pool's threads and `grainsweep worker` run it: its
+// stored parameters parsed, its folders made, the preparation or shear run, an exception
+// turned into a kInternal status. The output when the status is ok.
+struct RunResult {
+  base::Status status;
+  std::optional<JobOutput> output;
+};
+RunResult RunStoredJob(const JobRunner& runner, bool is_prep, const std::string& params_json,
+                       const JobPaths& paths, const CheckpointPolicy& policy,
+                       const RunControl& control);
 
 }  // namespace gs::pool

@@ -5,9 +5,9 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -287,59 +287,34 @@ void WorkerPool::WorkerMain() {
 void WorkerPool::RunOne(const store::Job& job) {
   auto active = std::make_shared<Active>();
   active->job_id = job.id;
-  const fs::path job_dir = fs::path(options_.data_dir) / "jobs" / job.key;
-  active->checkpoint_path = (job_dir / "checkpoint").string();
+  const JobPaths paths = PathsOf(options_.data_dir, job.key);
+  active->checkpoint_path = (fs::path(paths.job_dir) / "checkpoint").string();
   {
     std::lock_guard<std::mutex> lock(mu_);
     active_[job.id] = active;
     if (stopping_) active->Stop(StopReason::kShutdown);
   }
-
   const std::string name =
       std::string(store::KindName(job.kind)) + " job " + std::to_string(job.id);
-  base::Status status;
-  std::optional<JobOutput> output;
-  auto params = ParseJobSpec(job.params_json);
-  if (!params.ok()) {
-    status = base::Status::InvalidArgument("stored parameters do not parse: " +
-                                           FormatProblems(params.problems));
-  } else {
-    std::error_code ec;
-    fs::create_directories(job_dir, ec);
-    JobPaths paths{job_dir.string(), (fs::path(options_.data_dir) / "prepared").string()};
-    RunControl control;
-    control.cancel = &active->cancel;
-    control.resume = true;
-    control.progress = [active](const JobProgress& p) {
-      std::lock_guard<std::mutex> lock(active->mu);
-      active->progress = p;
-    };
-    control.notice = [this, &job, &name](const std::string& text) {
-      Log(name + ": " + text);
-      base::Status s = store_.AddNotice(job.id, options_.owner, text);
-      if (!s.ok()) Log(name + ": recording a notice: " + s.ToString());
-    };
-    try {
-      if (ec) {
-        status = base::Status::IOError("create " + job_dir.string() + ": " + ec.message());
-      } else {
-        const JobRunner::Run& run =
-            job.kind == store::JobKind::kPrep ? runner_.prepare : runner_.shear;
-        auto r = run(params.value, paths, options_.checkpoint, control);
-        status = r.status();
-        if (r.ok()) output = std::move(r).value();
-      }
-    } catch (const std::exception& e) {
-      status = base::Status::Internal(std::string("exception: ") + e.what());
-    } catch (...) {
-      status = base::Status::Internal("unknown exception");
-    }
-  }
+  RunControl control;
+  control.cancel = &active->cancel;
+  control.resume = true;
+  control.progress = [active](const JobProgress& p) {
+    std::lock_guard<std::mutex> lock(active->mu);
+    active->progress = p;
+  };
+  control.notice = [this, &job, &name](const std::string& text) {
+    Log(name + ": " + text);
+    base::Status s = store_.AddNotice(job.id, options_.owner, text);
+    if (!s.ok()) Log(name + ": recording a notice: " + s.ToString());
+  };
+  RunResult run = RunStoredJob(runner_, job.kind == store::JobKind::kPrep, job.params_json, paths,
+                               options_.checkpoint, control);
   {
     std::lock_guard<std::mutex> lock(mu_);
     active_.erase(job.id);
   }
-  Finish(job, *active, status, output ? &*output : nullptr);
+  Finish(job, *active, run.status, run.output ? &*run.output : nullptr);
 }
 
 void WorkerPool::Finish(const store::Job& job, Active& active, base::Status status,

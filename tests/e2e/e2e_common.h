@@ -217,4 +217,18 @@ inline Outcome OutcomeOf(const std::string& db, const std::string& data) {
   return o;
 }
 
+// `grainsweep run SPEC --workers 2` to the end in `dir` (db, data), uninterrupted.
+inline Outcome Reference(const TempDir& dir, const std::string& spec, double* seconds = nullptr) {
+  WriteFile(dir.File("spec.json"), spec);
+  const auto t0 = Clock::now();
+  Grainsweep run({"run", dir.File("spec.json"), "--db", dir.File("db"), "--data", dir.File("data"),
+                  "--workers", "2"},
+                 {}, dir.File("ref.out"), dir.File("ref.err"));
+  int status = -1;
+  EXPECT_TRUE(run.WaitFor(900, status));
+  EXPECT_EQ(status, 0) << run.Stderr();
+  if (seconds) *seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return OutcomeOf(dir.File("db"), dir.File("data"));
+}
+
 }  // namespace gs::e2e

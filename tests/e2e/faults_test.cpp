@@ -48,20 +48,6 @@ const char* kSmallSpec = R"({"name": "faults-small",
            "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
   "system": {"N": 64, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 2}})";
 
-// `grainsweep run SPEC` to the end in `dir` (db, data), uninterrupted.
-Outcome Reference(const TempDir& dir, const std::string& spec, double* seconds = nullptr) {
-  WriteFile(dir.File("spec.json"), spec);
-  const auto t0 = Clock::now();
-  Grainsweep run({"run", dir.File("spec.json"), "--db", dir.File("db"), "--data", dir.File("data"),
-                  "--workers", "2"},
-                 {}, dir.File("ref.out"), dir.File("ref.err"));
-  int status = -1;
-  EXPECT_TRUE(run.WaitFor(900, status));
-  EXPECT_EQ(status, 0) << run.Stderr();
-  if (seconds) *seconds = Seconds(t0);
-  return OutcomeOf(dir.File("db"), dir.File("data"));
-}
-
 // The checks of (a) after a killed campaign finished.
 void ExpectSameAsReference(const std::string& db, const std::string& data, const Outcome& ref) {
   EXPECT_EQ(Sql(db, "PRAGMA integrity_check"), "ok");

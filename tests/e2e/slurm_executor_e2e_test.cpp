@@ -52,23 +52,16 @@ const char* kVeryLongSpec = R"({"name": "slurm-very-long",
   "system": {"N": 256, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 6}})";
 
 // The outcome of `grainsweep run SPEC --workers 2`, once per spec for the whole suite.
-const Outcome& Reference(const std::string& spec) {
+const Outcome& ThreadsReference(const std::string& spec) {
   static std::map<std::string, Outcome> cache;
   static std::vector<std::unique_ptr<TempDir>> dirs;
   auto it = cache.find(spec);
   if (it != cache.end()) return it->second;
   dirs.push_back(std::make_unique<TempDir>());
-  const TempDir& dir = *dirs.back();
-  WriteFile(dir.File("spec.json"), spec);
-  const auto t0 = Clock::now();
-  Grainsweep run({"run", dir.File("spec.json"), "--db", dir.File("db"), "--data", dir.File("data"),
-                  "--workers", "2"},
-                 {}, dir.File("ref.out"), dir.File("ref.err"));
-  int status = -1;
-  EXPECT_TRUE(run.WaitFor(900, status));
-  EXPECT_EQ(status, 0) << run.Stderr();
-  std::cout << "[ measured ] reference run on threads: " << Seconds(t0) << " s\n";
-  return cache[spec] = OutcomeOf(dir.File("db"), dir.File("data"));
+  double seconds = 0;
+  Outcome o = Reference(*dirs.back(), spec, &seconds);
+  std::cout << "[ measured ] reference run on threads: " << seconds << " s\n";
+  return cache[spec] = std::move(o);
 }
 
 class SlurmExecutor : public ::testing::Test {
@@ -157,8 +150,25 @@ class SlurmExecutor : public ::testing::Test {
 
   std::string Db() const { return dir_.File("db"); }
 
+  // kLongSpec submitted to a Slurm serve (with `overrides`) and one of its shear jobs running
+  // past `progress`: the start of every interruption test.
+  json StartLongCampaignAndWaitForAJob(api::ApiClient& c, std::int64_t& id, double progress,
+                                       const std::map<std::string, std::string>& overrides = {}) {
+    (void)ThreadsReference(kLongSpec);
+    StartServe(overrides);
+    if (HasFatalFailure()) return nullptr;
+    id = SubmitOk(c, kLongSpec);
+    return WaitRunningJob(c, id, progress);
+  }
+  // The campaign finishes with all three jobs done, as the threads did them.
+  void ExpectLongCampaignLikeReference(api::ApiClient& c, std::int64_t id) {
+    json s = WaitCampaign(c, id, Finished, 600);
+    EXPECT_EQ(s["jobs"]["done"], 3);
+    ExpectLikeReference(kLongSpec);
+  }
+
   void ExpectLikeReference(const std::string& spec) {
-    const Outcome& ref = Reference(spec);
+    const Outcome& ref = ThreadsReference(spec);
     // The final fit is stored just after the group's last job is recorded done.
     Outcome got = OutcomeOf(Db(), dir_.File("data"));
     for (auto until = Clock::now() + 60s; got.fits != ref.fits && Clock::now() < until;
@@ -192,7 +202,7 @@ class SlurmExecutor : public ::testing::Test {
 // 1. A campaign of 30 small real-engine jobs through Slurm: the same bits as on threads, in a
 //    handful of pilots rather than one Slurm job per grainsweep job.
 TEST_F(SlurmExecutor, ACampaignThroughPilotsGivesTheThreadExecutorsBits) {
-  (void)Reference(kManySpec);
+  (void)ThreadsReference(kManySpec);
   ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url());
   const auto t0 = Clock::now();
@@ -212,11 +222,9 @@ TEST_F(SlurmExecutor, ACampaignThroughPilotsGivesTheThreadExecutorsBits) {
 // 2. scancel of a pilot in the middle of a job: the job goes back to pending at once and
 //    resumes from its checkpoint in another pilot, with the same bits.
 TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
-  (void)Reference(kLongSpec);
-  ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url());
-  const std::int64_t id = SubmitOk(c, kLongSpec);
-  json job = WaitRunningJob(c, id, 0.3);
+  std::int64_t id = 0;
+  json job = StartLongCampaignAndWaitForAJob(c, id, 0.3);
   ASSERT_TRUE(job.is_object());
   const std::string pilot = job["slurm_job"];
   EXPECT_FALSE(job["node"].get<std::string>().empty());
@@ -241,11 +249,9 @@ TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
 //     killer does): the daemon notices at its next squeue, not after the 180 s lease, and the
 //     job continues from its checkpoint elsewhere.
 TEST_F(SlurmExecutor, AJobOfAPilotThatDiedWithoutAWordIsGivenBackAtOnce) {
-  (void)Reference(kLongSpec);
-  ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url());
-  const std::int64_t id = SubmitOk(c, kLongSpec);
-  json job = WaitRunningJob(c, id, 0.3);
+  std::int64_t id = 0;
+  json job = StartLongCampaignAndWaitForAJob(c, id, 0.3);
   ASSERT_TRUE(job.is_object());
   // slurm:<job>:<node>:<pid>:<start>
   const std::string owner = job["lease_owner"];
@@ -265,9 +271,7 @@ TEST_F(SlurmExecutor, AJobOfAPilotThatDiedWithoutAWordIsGivenBackAtOnce) {
   std::cout << "[ measured ] given back " << Seconds(t0) << " s after the kill: " << back << "\n";
   EXPECT_NE(back.find("its Slurm job " + parts[1]), std::string::npos) << back;
   EXPECT_LT(Seconds(t0), 60) << "well before the lease would expire";
-  json s = WaitCampaign(c, id, Finished, 600);
-  EXPECT_EQ(s["jobs"]["done"], 3);
-  ExpectLikeReference(kLongSpec);
+  ExpectLongCampaignLikeReference(c, id);
 }
 
 // cancel of a campaign: its running jobs stop at a checkpoint, told by their heartbeat, and its
@@ -309,36 +313,28 @@ TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
 
 // 3. scontrol requeue of a running pilot: its job is given back and continues elsewhere.
 TEST_F(SlurmExecutor, ARequeuedPilotsJobContinuesElsewhere) {
-  (void)Reference(kLongSpec);
-  ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-max-jobs", "3"}}));
   api::ApiClient c(Url());
-  const std::int64_t id = SubmitOk(c, kLongSpec);
-  json job = WaitRunningJob(c, id, 0.3);
+  std::int64_t id = 0;
+  json job = StartLongCampaignAndWaitForAJob(c, id, 0.3, {{"--slurm-max-jobs", "3"}});
   ASSERT_TRUE(job.is_object());
   const std::string pilot = job["slurm_job"];
   gs::testing::Process requeue({"/usr/bin/scontrol", "requeue", pilot}, {},
                                dir_.File("requeue.out"), dir_.File("requeue.err"));
   EXPECT_EQ(requeue.WaitOrKill(30), 0) << ReadFile(dir_.File("requeue.err"));
-  json s = WaitCampaign(c, id, Finished, 600);
-  EXPECT_EQ(s["jobs"]["done"], 3);
-  ExpectLikeReference(kLongSpec);
+  ExpectLongCampaignLikeReference(c, id);
 }
 
 // 4. kill -9 of the daemon while pilots compute, then a restart on the same port: reconciled,
 //    nothing lost, nothing completed twice.
 TEST_F(SlurmExecutor, AKilledDaemonRestartsReconciledWithItsPilots) {
-  (void)Reference(kLongSpec);
-  ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url());
-  const std::int64_t id = SubmitOk(c, kLongSpec);
-  ASSERT_TRUE(WaitRunningJob(c, id, 0.2).is_object());
+  std::int64_t id = 0;
+  ASSERT_TRUE(StartLongCampaignAndWaitForAJob(c, id, 0.2).is_object());
   serve_->Signal(SIGKILL);
   serve_->Wait();
   std::this_thread::sleep_for(2s);
   ASSERT_NO_FATAL_FAILURE(StartServe());
-  json s = WaitCampaign(c, id, Finished, 600);
-  EXPECT_EQ(s["jobs"]["done"], 3);
-  ExpectLikeReference(kLongSpec);
+  ExpectLongCampaignLikeReference(c, id);
 }
 
 // 5. A pilot with a one-minute time limit gets USR1 before it, checkpoints, gives its job
@@ -422,11 +418,9 @@ TEST_F(SlurmExecutor, AWorkerWithoutTheTokenIsRefusedAndChangesNothing) {
 // 7. The daemon down for 30 s while pilots compute: they keep computing, retry, and report
 //    once it is back.
 TEST_F(SlurmExecutor, PilotsOutliveA30SecondDaemonOutageAndReportWhenItIsBack) {
-  (void)Reference(kLongSpec);
-  ASSERT_NO_FATAL_FAILURE(StartServe());
   api::ApiClient c(Url());
-  const std::int64_t id = SubmitOk(c, kLongSpec);
-  json job = WaitRunningJob(c, id, 0.1);
+  std::int64_t id = 0;
+  json job = StartLongCampaignAndWaitForAJob(c, id, 0.1);
   ASSERT_TRUE(job.is_object());
   const double progress_before = job["progress"];
   serve_->Signal(SIGTERM);
