@@ -45,12 +45,6 @@ const char* kLongSpec = R"({"name": "slurm-long",
            "omega_hat_over_2pi": [2e-4], "mu": [1.0]},
   "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 3}})";
 
-// One shear job of well over a minute: longer than a pilot with a one-minute time limit lives.
-const char* kVeryLongSpec = R"({"name": "slurm-very-long",
-  "grid": {"pressure_hat": [2e-3], "gamma0_eff": [1e-3],
-           "omega_hat_over_2pi": [1e-4], "mu": [1.0]},
-  "system": {"N": 256, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 6}})";
-
 // The outcome of `grainsweep run SPEC --workers 2`, once per spec for the whole suite.
 const Outcome& ThreadsReference(const std::string& spec) {
   static std::map<std::string, Outcome> cache;
@@ -118,8 +112,12 @@ class SlurmExecutor : public ::testing::Test {
       args.push_back(k);
       args.push_back(v);
     }
-    serve_ = std::make_unique<Grainsweep>(args, std::vector<std::string>{}, dir_.File("serve.out"),
-                                          dir_.File("serve.err"));
+    // With fake_ms_, grainsweep-fake: its pilots run the fake runner too (sbatch passes the
+    // environment on).
+    std::vector<std::string> env;
+    if (fake_ms_ > 0) env.push_back("GRAINSWEEP_FAKE_RUNNER_MS=" + std::to_string(fake_ms_));
+    serve_ = std::make_unique<Grainsweep>(args, env, dir_.File("serve.out"), dir_.File("serve.err"),
+                                          fake_ms_ > 0);
     api::ApiClient client(Url());
     for (auto until = Clock::now() + 20s; Clock::now() < until; std::this_thread::sleep_for(50ms)) {
       auto r = client.Get("/api/health");
@@ -196,6 +194,7 @@ class SlurmExecutor : public ::testing::Test {
   int port_ = 0;
   std::string tag_;
   std::map<std::string, std::string> common_;  // options of every StartServe of a test
+  int fake_ms_ = 0;  // > 0: grainsweep-fake with jobs of this many milliseconds
   std::unique_ptr<Grainsweep> serve_;
 };
 
@@ -338,13 +337,16 @@ TEST_F(SlurmExecutor, AKilledDaemonRestartsReconciledWithItsPilots) {
 }
 
 // 5. A pilot with a one-minute time limit gets USR1 before it, checkpoints, gives its job
-//    back and exits 0; the job continues from its checkpoint in the next pilot.
-TEST_F(SlurmExecutor, APilotNearItsTimeLimitGivesItsJobBackAndExitsZero) {
+//    back and exits 0; the job continues from its checkpoint in the next pilot. The jobs are the
+//    fake runner's, of 200 s each in 5 steps, so that the signal always finds one running however
+//    fast the machine; the engine's own stop on a signal is the SIGTERM path of the tests above.
+TEST_F(SlurmExecutor, APilotNearItsTimeLimitGivesItsJobBackAndExitsZero_FakeRunner) {
+  fake_ms_ = 200000;
   ASSERT_NO_FATAL_FAILURE(StartServe(
       {{"--slurm-time", "1"}, {"--slurm-warn-before", "50"}, {"--slurm-max-jobs", "1"}}));
   api::ApiClient c(Url());
   const auto t0 = Clock::now();
-  const std::int64_t id = SubmitOk(c, kVeryLongSpec);
+  const std::int64_t id = SubmitOk(c, kLongSpec);
   // Given back on USR1, then claimed again by another pilot.
   std::string usr1, reclaimed;
   for (auto until = Clock::now() + 240s; Clock::now() < until; std::this_thread::sleep_for(500ms)) {
