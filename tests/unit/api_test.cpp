@@ -18,11 +18,13 @@
 
 #include "api/client.h"
 #include "api/server.h"
-#include "common/raw_http.h"
 #include "common/fake_runner.h"
+#include "common/raw_http.h"
 #include "common/temp_dir.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
+#include "pool/remote.h"
+#include "spec/spec.h"
 #include "store/store.h"
 
 namespace gs::api {
@@ -472,6 +474,68 @@ TEST_F(ApiTest, AKnownRouteWithAnotherMethodIs405JsonSayingWhichMethods) {
   auto get = client_->Get("/api/campaigns/1/cancel");
   EXPECT_EQ(get->status, 405);
   EXPECT_EQ(get->get_header_value("Allow"), "POST");
+}
+
+TEST_F(ApiTest, TheWorkerRoutesNeedTheTokenCheckTheirBodyAndSpeakOnlyForTheirWorker) {
+  Start(false, "s3cret");
+  const httplib::Headers good = {{"Authorization", "Bearer s3cret"}};
+  ASSERT_GT(SubmitOk(SpecText("workers"), good), 0);
+  // The server above takes no workers: 404. A second one does.
+  auto none = client_->Post("/api/workers/claim", good, R"({"worker": "slurm:1:n:2:3"})",
+                            "application/json");
+  EXPECT_EQ(none->status, 404);
+  pool::RemoteWorkers remote(
+      *store_, {}, {dir_.File("data"), 60}, [] {}, [](const std::string&) {});
+  ApiOptions ao;
+  ao.port = 0;
+  ao.token = "s3cret";
+  ao.remote = &remote;
+  ApiServer server(*store_, nullptr, ao);
+  ASSERT_TRUE(server.Start().ok());
+  httplib::Client c("127.0.0.1", server.port());
+  auto post = [&](const char* path, const std::string& body, bool token = true) {
+    return c.Post(path, token ? good : httplib::Headers{}, body, "application/json");
+  };
+  const std::string events = Count("events");
+  for (const char* route : {"/api/workers/claim", "/api/workers/heartbeat", "/api/workers/finish",
+                            "/api/workers/notice"}) {
+    EXPECT_EQ(post(route, R"({"worker": "slurm:1:n:2:3"})", false)->status, 401) << route;
+    EXPECT_EQ(post(route, "{not json")->status, 400) << route;
+    EXPECT_EQ(post(route, R"({"jobs": []})")->status, 422) << route;
+    auto bad_id = post(route, R"({"worker": "n:2:3"})");
+    EXPECT_EQ(bad_id->status, 422) << route;
+    EXPECT_NE(Body(bad_id)["error"].get<std::string>().find("worker"), std::string::npos);
+  }
+  EXPECT_EQ(Count("events"), events) << "nothing changed";
+
+  auto claimed = post("/api/workers/claim", R"({"worker": "slurm:1:n:2:3"})");
+  ASSERT_EQ(claimed->status, 200) << claimed->body;
+  const json job = Body(claimed)["job"];
+  ASSERT_TRUE(job.is_object());
+  EXPECT_EQ(job["kind"], "prep");
+  EXPECT_TRUE(ParseJobSpec(job["params_json"].get<std::string>()).ok());
+  const std::string id = std::to_string(job["id"].get<std::int64_t>());
+  auto beat = post("/api/workers/heartbeat",
+                   R"({"worker": "slurm:1:n:2:3", "jobs": [{"id": )" + id +
+                       R"(, "progress": 0.25, "stage": "growth"}, {"id": 999}]})");
+  ASSERT_EQ(beat->status, 200) << beat->body;
+  EXPECT_EQ(Body(beat)["lost"], json::array({999}));
+  EXPECT_EQ(store_->GetJob(std::stoll(id))->progress, 0.25);
+  EXPECT_EQ(post("/api/workers/finish",
+                 R"({"worker": "slurm:1:n:2:3", "job": )" + id + R"(, "outcome": "maybe"})")
+                ->status,
+            422);
+  EXPECT_EQ(post("/api/workers/finish", R"({"worker": "slurm:9:n:2:3", "job": )" + id +
+                                            R"(, "outcome": "released", "reason": "x"})")
+                ->status,
+            409)
+      << "another worker cannot speak for the job";
+  auto released = post("/api/workers/finish", R"({"worker": "slurm:1:n:2:3", "job": )" + id +
+                                                  R"(, "outcome": "released", "reason": "USR1"})");
+  ASSERT_EQ(released->status, 200) << released->body;
+  EXPECT_EQ(Body(released)["recorded"], "released");
+  EXPECT_EQ(store_->GetJob(std::stoll(id))->state, store::JobState::kPending);
+  server.Stop();
 }
 
 TEST(ApiClient, AnUnreachableServerIsAnIOError) {
