@@ -500,8 +500,13 @@ TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameFakeResult) {
   std::atomic<bool> cancel{false};
   RunControl control;
   control.cancel = &cancel;
+  // Cancelled once it has written a checkpoint, however late the runner's thread starts.
   std::thread stopper([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(35));
+    const auto checkpoint = fs::path(paths.job_dir) / "checkpoint";
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (!fs::exists(checkpoint) && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
     cancel = true;
   });
   auto first = fake.shear(job, paths, {}, control);
