@@ -5,6 +5,24 @@ pkg_check_modules(MHD REQUIRED IMPORTED_TARGET GLOBAL libmicrohttpd)
 file(GLOB GS_WEB_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/web/*.html ${PROJECT_SOURCE_DIR}/web/*.js
      ${PROJECT_SOURCE_DIR}/web/*.css)
 list(SORT GS_WEB_FILES)
+# The page's charting library, from npm (web/package.json, web/package-lock.json; scripts/setup.sh
+# runs `npm ci` in web/), embedded too so that the page works offline. Copied under the names
+# the page loads them by (/web/NAME); a missing package stops the configuration.
+set(GS_WEB_NPM_FILES
+    "chart.umd.min.js=chart.js/dist/chart.umd.min.js"
+    "chartjs-chart-error-bars.umd.js=chartjs-chart-error-bars/build/index.umd.js")
+foreach(entry ${GS_WEB_NPM_FILES})
+  string(REPLACE "=" ";" parts ${entry})
+  list(GET parts 0 name)
+  list(GET parts 1 source)
+  set(source ${PROJECT_SOURCE_DIR}/web/node_modules/${source})
+  if(NOT EXISTS ${source})
+    message(FATAL_ERROR "The status page's charting library is missing: ${source} does not exist. "
+                        "Install it with scripts/setup.sh (or: cd web && npm ci).")
+  endif()
+  configure_file(${source} ${CMAKE_CURRENT_BINARY_DIR}/web/${name} COPYONLY)
+  list(APPEND GS_WEB_FILES ${CMAKE_CURRENT_BINARY_DIR}/web/${name})
+endforeach()
 set(GS_WEB_CPP ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
 add_custom_command(
   OUTPUT ${GS_WEB_CPP}

@@ -1,11 +1,15 @@
 #include "api/server.h"
 
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
+#include <variant>
 
 #include "api/web_assets.h"
 #include "pool/views.h"
+#include "runner/job_files.h"
+#include "runner/job_plots.h"
 #include "spec/spec.h"
 #include "store/submit.h"
 
@@ -92,6 +96,14 @@ std::string WebFile(const std::string& name) {
   return {};
 }
 
+// The content type of an embedded web file, by its extension.
+std::string WebContentType(const std::string& name) {
+  const std::string ext = std::filesystem::path(name).extension().string();
+  if (ext == ".js") return "text/javascript; charset=utf-8";
+  if (ext == ".css") return "text/css; charset=utf-8";
+  return "text/html; charset=utf-8";
+}
+
 json ProblemsJson(const std::vector<Problem>& problems) {
   json out = json::array();
   for (const Problem& p : problems) out.push_back({{"field", p.field}, {"reason", p.reason}});
@@ -145,6 +157,15 @@ struct ApiServer::Impl {
   Response Health(const Request& req);
   Response Metrics(const Request& req);
   static Response Page(const Request& req);
+  static Response WebAsset(const Request& req);
+
+  // The status page's job view: the files recorded with a job, and what it draws from job.h5.
+  Response JobFiles(const Request& req);
+  Response JobLoop(const Request& req);
+  Response JobSnapshot(const Request& req);
+  // The path of job `id`'s recorded file `name` once its bytes match the recorded SHA-256 and
+  // size; otherwise the reply to send instead (404 not recorded or missing, 409 damaged).
+  std::variant<std::string, Response> VerifiedJobFile(std::int64_t id, const std::string& name);
 };
 
 Response ApiServer::Impl::Submit(const Request& req) {
@@ -294,6 +315,86 @@ Response ApiServer::Impl::Page(const Request&) {
   return {200, "text/html; charset=utf-8", WebFile("index.html"), {}};
 }
 
+Response ApiServer::Impl::WebAsset(const Request& req) {
+  const std::string name = req.captures.empty() ? "" : req.captures[0];
+  const std::string text = name == "index.html" ? "" : WebFile(name);
+  if (text.empty()) return ErrorReply(404, "no such file");
+  Response r{200, WebContentType(name), text, {}};
+  r.headers.emplace_back("Cache-Control", "max-age=3600");
+  return r;
+}
+
+std::variant<std::string, Response> ApiServer::Impl::VerifiedJobFile(std::int64_t id,
+                                                                     const std::string& name) {
+  auto files = store.JobArtifacts(id);
+  if (!files.ok()) return StatusReply(files.status());
+  const store::Artifact* recorded = nullptr;
+  for (const store::Artifact& a : *files) {
+    if (a.name == name) recorded = &a;
+  }
+  const std::string job = "job " + std::to_string(id);
+  if (recorded == nullptr) {
+    return ErrorReply(404, job + " has no recorded " + name + " (not a finished shear job)");
+  }
+  const std::string data = options.data_dir.empty() && pool ? pool->data_dir() : options.data_dir;
+  std::filesystem::path path(recorded->path);
+  if (path.is_relative()) {
+    if (data.empty()) return ErrorReply(404, "this server does not know the data directory");
+    path = std::filesystem::path(data) / path;
+  }
+  auto found = DigestFile(name, path.string());
+  if (!found.ok()) {
+    return ErrorReply(found.status().code() == base::StatusCode::kNotFound ? 404 : 500,
+                      job + ": " + found.status().message());
+  }
+  if (found->sha256 != recorded->sha256 ||
+      static_cast<std::int64_t>(found->bytes) != recorded->bytes) {
+    return ErrorReply(
+        409, job + ": " + path.string() + " does not match the checksum recorded " +
+                 "with its result (sha256 " + found->sha256 + ", " + std::to_string(found->bytes) +
+                 " bytes; recorded " + recorded->sha256 + ", " + std::to_string(recorded->bytes) +
+                 " bytes); it is not served (grainsweep verify --repair recomputes it)");
+  }
+  return path.string();
+}
+
+Response ApiServer::Impl::JobFiles(const Request& req) {
+  std::int64_t id = 0;
+  if (!CapturedId(req, id)) return ErrorReply(404, "no such job");
+  auto files = store.JobArtifacts(id);
+  if (!files.ok()) return StatusReply(files.status());
+  json list = json::array();
+  for (const store::Artifact& a : *files) {
+    list.push_back({{"name", a.name}, {"path", a.path}, {"sha256", a.sha256}, {"bytes", a.bytes}});
+  }
+  return JsonReply(200, {{"job_id", id}, {"files", list}});
+}
+
+Response ApiServer::Impl::JobLoop(const Request& req) {
+  std::int64_t id = 0;
+  if (!CapturedId(req, id)) return ErrorReply(404, "no such job");
+  auto path = VerifiedJobFile(id, "job.h5");
+  if (auto* reply = std::get_if<Response>(&path)) return std::move(*reply);
+  auto loop = ReadJobLoop(std::get<std::string>(path));
+  if (!loop.ok()) return StatusReply(loop.status());
+  (*loop)["job_id"] = id;
+  return JsonReply(200, *loop);
+}
+
+Response ApiServer::Impl::JobSnapshot(const Request& req) {
+  std::int64_t id = 0, index = 0;
+  if (!CapturedId(req, id)) return ErrorReply(404, "no such job");
+  if (!QueryInt(req, "index", 0, index) || index > 1000) {
+    return ErrorReply(400, "index must be a non-negative integer (a snapshot of job.h5)");
+  }
+  auto path = VerifiedJobFile(id, "job.h5");
+  if (auto* reply = std::get_if<Response>(&path)) return std::move(*reply);
+  auto snapshot = ReadJobSnapshot(std::get<std::string>(path), static_cast<int>(index));
+  if (!snapshot.ok()) return StatusReply(snapshot.status());
+  (*snapshot)["job_id"] = id;
+  return JsonReply(200, *snapshot);
+}
+
 http::Router ApiServer::Impl::Routes() {
   http::Router r;
   auto get = [&](const char* pattern, Response (Impl::*handler)(const Request&)) {
@@ -308,6 +409,9 @@ http::Router ApiServer::Impl::Routes() {
   get("/api/campaigns/*/results", &Impl::Results);
   get("/api/campaigns/*/fits", &Impl::Fits);
   get("/api/jobs/*", &Impl::GetJob);
+  get("/api/jobs/*/files", &Impl::JobFiles);
+  get("/api/jobs/*/loop", &Impl::JobLoop);
+  get("/api/jobs/*/snapshot", &Impl::JobSnapshot);
   r.Add(
       "POST", "/api/campaigns/*/cancel",
       [this](const Request& req) { return CampaignAction(req, true); }, token);
@@ -318,6 +422,7 @@ http::Router ApiServer::Impl::Routes() {
   get("/metrics", &Impl::Metrics);
   r.Add("GET", "/", &Impl::Page);
   r.Add("GET", "/index.html", &Impl::Page);
+  r.Add("GET", "/web/*", &Impl::WebAsset);
   return r;
 }
 

@@ -6,8 +6,10 @@
 // Status codes: 201 created, 400 bad JSON (invalid UTF-8 included) or bad query, 401
 // missing/wrong bearer token on a mutating route (when a token is set; nothing is changed,
 // and the body is not read), 404 unknown id or route, 405 a known route with another method,
-// 409 a campaign state that forbids cancel/resume, 411 a POST without Content-Length, 413 a
-// body over limits.max_body_bytes (chunked too, as soon as it passes it), 422 an invalid spec
+// 409 a campaign state that forbids cancel/resume, or a job file that does not match the
+// SHA-256 and size recorded with its result (it is never served), 411 a POST without
+// Content-Length, 413 a body over limits.max_body_bytes (chunked too, as soon as it passes
+// it), 422 an invalid spec
 // ({"error", "problems": [{"field", "reason"}]}), 503 store busy or full, or the server busy
 // (every handler thread taken and the queue full) or stopping, 500 otherwise. Every error
 // body is JSON {"error": "..."}, with any bytes of the request that are not UTF-8 replaced.
@@ -32,6 +34,8 @@ struct ApiOptions {
   http::Limits limits;   // body size, connections, handler threads, timeouts
   int max_attempts = 3;  // for jobs of campaigns submitted through the API
   pool::Fitter fitter;   // provisional fits in GET .../fits
+  // Where the jobs' recorded files are (GET /api/jobs/ID/loop, .../snapshot); "": the pool's.
+  std::string data_dir;
 };
 
 class ApiServer {

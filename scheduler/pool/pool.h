@@ -85,6 +85,7 @@ class WorkerPool {
 
   PoolMetrics Metrics() const;
   const std::string& owner() const { return options_.owner; }
+  const std::string& data_dir() const { return options_.data_dir; }
   int workers() const { return options_.workers; }
 
  private:

@@ -1615,6 +1615,25 @@ Event ReadEvent(const Stmt& q) {
 
 }  // namespace
 
+base::Result<std::vector<Artifact>> Store::JobArtifacts(std::int64_t id) {
+  std::vector<Artifact> out;
+  base::Status s = impl_->Read([&](Connection& c) -> base::Status {
+    {
+      Stmt job(c, "SELECT 1 FROM jobs WHERE id = ?");
+      job.Bind(id);
+      const bool found = job.Step();
+      GS_RETURN_IF_ERROR(job.status());
+      if (!found) return base::Status::NotFound("job " + std::to_string(id) + " does not exist");
+    }
+    Stmt q(c, "SELECT name, path, sha256, bytes FROM artifacts WHERE job_id = ? ORDER BY name");
+    q.Bind(id);
+    while (q.Step()) out.push_back({q.Text(0), q.Text(1), q.Text(2), q.Int(3)});
+    return q.status();
+  });
+  if (!s.ok()) return s;
+  return out;
+}
+
 base::Result<std::vector<Event>> Store::JobEvents(std::int64_t job_id) {
   std::vector<Event> out;
   base::Status s = impl_->Read([&](Connection& c) {

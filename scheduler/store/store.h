@@ -338,6 +338,9 @@ class Store {
 
   // Done jobs (of `campaign`, or all) with their recorded files and stored result, by id.
   base::Result<std::vector<DoneJob>> DoneJobs(std::optional<std::int64_t> campaign);
+  // The files recorded with job `id`'s result, by name; empty when none are (not done, or done
+  // before schema 0005). kNotFound when there is no such job.
+  base::Result<std::vector<Artifact>> JobArtifacts(std::int64_t id);
 
   // ---- events and metrics ----
 

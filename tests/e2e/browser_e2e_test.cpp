@@ -272,8 +272,9 @@ TEST_F(BrowserE2E, PageShowsCampaignProgressJobsAndFitsWithFakeRunner) {
 
   // The campaign's view (#campaign=ID): title, a full first page of jobs, and the pager.
   const std::string detail_url = server.Url("/#campaign=" + ids);
-  Page detail = browser.PollDom(
-      detail_url, [&](const Page& p) { return Count(TableBody(p.dom, "jobs"), "<tr>") > 0; });
+  Page detail = browser.PollDom(detail_url, [&](const Page& p) {
+    return Count(TableBody(p.dom, "jobs"), "<tr class=\"click\" data-job=") > 0;
+  });
   ExpectHealthy(detail, "campaign view");
   {
     EXPECT_FALSE(Has(detail.dom, "<div id=\"detail\" hidden")) << "the detail stays hidden";
@@ -281,7 +282,7 @@ TEST_F(BrowserE2E, PageShowsCampaignProgressJobsAndFitsWithFakeRunner) {
     EXPECT_TRUE(title.starts_with("Campaign " + ids + " — quick-mu1 (")) << title;
     EXPECT_TRUE(Has(title, "%)")) << title;
     const std::string jobs = TableBody(detail.dom, "jobs");
-    EXPECT_EQ(Count(jobs, "<tr>"), 50u) << jobs;
+    EXPECT_EQ(Count(jobs, "<tr class=\"click\" data-job="), 50u) << jobs;
     EXPECT_TRUE(Has(jobs, "<td>shear</td>")) << jobs;
     EXPECT_EQ(ElementText(detail.dom, "page"), " 1–50 of " + std::to_string(total) + " ");
   }
