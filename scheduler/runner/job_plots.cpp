@@ -84,6 +84,9 @@ base::Result<json> ReadJobLoop(const std::string& job_h5) {
     out[key] = *mean;
     out[std::string(key) + "_err"] = *err;
   }
+  int snapshots = 0;
+  while (f.Exists(SnapshotGroup(snapshots) + "/x")) ++snapshots;
+  out["snapshots"] = snapshots;
   return out;
 }
 

@@ -14,7 +14,8 @@ namespace gs {
 //    "cycles": [{"gamma": [...], "sigma_tilde": [...]}, ...],   one per averaged cycle
 //    "mean_cycle": {"gamma", "sigma_tilde"},                      their sample-wise mean
 //    "per_cycle": {"storage_modulus": [...], "loss_modulus": [...]},
-//    "storage_modulus", "storage_modulus_err", "loss_modulus", "loss_modulus_err"}
+//    "storage_modulus", "storage_modulus_err", "loss_modulus", "loss_modulus_err",
+//    "snapshots": how many snapshots the file holds}
 // σ̃ = σ_xy − its mean over the cycle, as the moduli are read off (engine/src/protocol.cpp).
 // kCorruption when the file lacks a dataset or its series do not hold the cycles it says.
 base::Result<nlohmann::json> ReadJobLoop(const std::string& job_h5);

@@ -56,6 +56,7 @@ TEST_F(JobPlots, TheLoopsAreTheAveragedCyclesWithTheirMeanRemoved) {
   EXPECT_EQ(l["per_cycle"]["loss_modulus"], json({0.1, 0.15}));
   EXPECT_NEAR(l["storage_modulus"].get<double>(), 0.55, 1e-12);
   EXPECT_NEAR(l["storage_modulus_err"].get<double>(), 0.05, 1e-12);
+  EXPECT_EQ(l["snapshots"], 2);
 }
 
 TEST_F(JobPlots, ContactsBecomeSegmentsToTheNearestImageOrTheWallDisk) {

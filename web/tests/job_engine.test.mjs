@@ -127,6 +127,25 @@ test("BrowserPages.JobViewLoopCyclesAndForceChainsWithRealEngine", { skip, timeo
     for (const f of files) assert.ok(shown.includes(f.sha256), f.name + " not shown");
     await browser.screenshot("job-engine");
 
+    // The other shear job, the preparation, and the first job again: each view shows its own.
+    const openJob = async jid => {
+      await page.click("#back");
+      await until("the campaign view", async () => await visible(page, "#detail"));
+      await page.click(`#jobs tr[data-job="${jid}"]`);
+      await until("job " + jid, async () => (await page.locator("#job-title").innerText()).startsWith(`Job ${jid} —`));
+    };
+    const other = results.find(r => r.job_id !== jobId);
+    await openJob(other.job_id);
+    await until("the other job's loop", async () =>
+      (await chartData(page, "chart-loop")).title.includes("γ₀ = " + fmt(other.params.gamma0_eff)));
+    const prepJob = (await server.get(`/api/campaigns/${id}/jobs`)).jobs.find(j => j.kind === "prep");
+    await openJob(prepJob.id);
+    assert.equal(await visible(page, "#job-plots"), false);
+    assert.match(await page.locator("#job-plots-note").innerText(), /^a preparation/);
+    await openJob(jobId);
+    await until("the first job's plots again", async () => (await visible(page, "#job-plots")) &&
+      (await chartData(page, "chart-loop")).title.includes("γ₀ = " + fmt(g0)));
+
     // A job.h5 that does not match its recorded checksum is refused, not drawn.
     const h5 = path.join(dir, "data", files[0].path);
     const bytes = fs.readFileSync(h5);
@@ -141,8 +160,7 @@ test("BrowserPages.JobViewLoopCyclesAndForceChainsWithRealEngine", { skip, timeo
     fs.writeFileSync(h5, bytes);
     assert.equal((await server.raw(`/api/jobs/${jobId}/loop`)).status, 200);
     // A preparation has no job.h5: the route says so.
-    const prep = (await server.get(`/api/campaigns/${id}/jobs`)).jobs.find(j => j.kind === "prep");
-    const none = await server.raw(`/api/jobs/${prep.id}/loop`);
+    const none = await server.raw(`/api/jobs/${prepJob.id}/loop`);
     assert.equal(none.status, 404);
     assert.match(none.body.error, /has no recorded job\.h5/);
 
