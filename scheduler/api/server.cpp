@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "api/web_assets.h"
+#include "pool/export.h"
 #include "pool/views.h"
 #include "spec/spec.h"
 #include "store/submit.h"
@@ -140,6 +141,7 @@ struct ApiServer::Impl {
   Response ListJobs(const Request& req);
   Response GetJob(const Request& req);
   Response Results(const Request& req);
+  Response Export(const Request& req, const std::string& format);
   Response Fits(const Request& req);
   Response CampaignAction(const Request& req, bool cancel);
   Response Health(const Request& req);
@@ -239,11 +241,23 @@ Response ApiServer::Impl::GetJob(const Request& req) {
 Response ApiServer::Impl::Results(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
+  if (const std::string* format = req.Query("format")) return Export(req, *format);
   auto rows = store.CampaignResults(id);
   if (!rows.ok()) return StatusReply(rows.status());
   json list = json::array();
   for (const auto& r : *rows) list.push_back(pool::ResultJson(r));
   return JsonReply(200, {{"campaign_id", id}, {"results", list}});
+}
+
+// ?format=csv|json: the campaign as one table, a row per shear job (pool/export.h).
+Response ApiServer::Impl::Export(const Request& req, const std::string& format) {
+  if (format != "csv" && format != "json") return ErrorReply(400, "format must be csv or json");
+  std::int64_t id = 0;
+  if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
+  auto table = pool::CampaignExport(store, id);
+  if (!table.ok()) return StatusReply(table.status());
+  if (format == "json") return JsonReply(200, pool::ExportJson(*table));
+  return {200, "text/csv; charset=utf-8", pool::ExportCsv(*table), {}};
 }
 
 Response ApiServer::Impl::Fits(const Request& req) {

@@ -23,6 +23,7 @@ int Main(int argc, char** argv, const Hooks& hooks) {
   AddFitCommand(app, exit_code);
   AddCampaignCommands(app, exit_code, hooks);
   AddVerifyCommand(app, exit_code);
+  AddExportCommand(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

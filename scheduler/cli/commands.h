@@ -17,5 +17,6 @@ void AddFitCommand(CLI::App& app, int& exit_code);       // cmd_fit.cpp
 // run, serve, submit, status, cancel, resume, fits; run and serve use hooks.runner
 void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks);  // cmd_campaign.cpp
 void AddVerifyCommand(CLI::App& app, int& exit_code);                         // cmd_verify.cpp
+void AddExportCommand(CLI::App& app, int& exit_code);                         // cmd_export.cpp
 
 }  // namespace gs::cli

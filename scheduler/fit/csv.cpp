@@ -27,7 +27,9 @@ enum class Column {
   kStorageErr,
   kLossErr,
   kSeed,
-  kJobId
+  kJobId,
+  kState,   // a campaign export's job state: rows not done are skipped
+  kIgnored  // a column of a campaign export that the fit does not use
 };
 
 const std::map<std::string, Column, std::less<>>& Columns() {
@@ -135,8 +137,14 @@ class Reader {
     line_ = number;
     if (line.starts_with("\xEF\xBB\xBF")) line.remove_prefix(3);  // a UTF-8 byte-order mark
     const std::vector<std::string_view> names = Split(line);
+    export_ = std::find(names.begin(), names.end(), std::string_view("state")) != names.end();
     for (std::size_t i = 0; i < names.size(); ++i) {
-      const auto it = Columns().find(names[i]);
+      auto it = Columns().find(names[i]);
+      if (it == Columns().end() && export_) {
+        header_.push_back(names[i] == "state" ? Column::kState : Column::kIgnored);
+        names_.emplace_back(names[i]);
+        continue;
+      }
       if (it == Columns().end()) {
         return Error(i, names[i],
                      "unknown column (known: pressure_hat, gamma0_eff, "
@@ -165,6 +173,7 @@ class Reader {
                                            " cells, the header has " +
                                            std::to_string(header_.size()) + " columns");
     }
+    if (export_ && !Measured(cells)) return base::Status::Ok();
     ModulusPoint p;
     // A table without these columns does not say them: unknown, not the struct's defaults.
     p.mu = p.omega_hat_over_2pi = NaN;
@@ -178,11 +187,24 @@ class Reader {
 
   base::Result<std::vector<ModulusPoint>> Finish() {
     if (header_.empty()) return base::Status::InvalidArgument(path_ + ": no header line");
-    if (points_.empty()) return base::Status::InvalidArgument(path_ + ": no data rows");
+    if (points_.empty()) {
+      return base::Status::InvalidArgument(
+          path_ + (export_ ? ": no done job with moduli in this export" : ": no data rows"));
+    }
     return std::move(points_);
   }
 
  private:
+  // A row of a campaign export that holds moduli: its job is done, and its moduli were served.
+  bool Measured(const std::vector<std::string_view>& cells) const {
+    for (std::size_t i = 0; i < cells.size() && i < header_.size(); ++i) {
+      const Column c = header_[i];
+      if (c == Column::kState && cells[i] != "done") return false;
+      if ((c == Column::kStorage || c == Column::kLoss) && cells[i].empty()) return false;
+    }
+    return true;
+  }
+
   bool Has(Column c) const {
     for (Column h : header_) {
       if (h == c) return true;
@@ -194,7 +216,7 @@ class Reader {
 
   base::Status Error(std::size_t column, std::string_view name, const std::string& what) const {
     return base::Status::InvalidArgument(Where() + ", column " + std::to_string(column + 1) + " (" +
-                                        Printable(name) + "): " + what);
+                                         Printable(name) + "): " + what);
   }
 
   // A missing error becomes the assumed relative error, recorded on the point.
@@ -252,6 +274,9 @@ class Reader {
         p.seed = *s;
         return base::Status::Ok();
       }
+      case Column::kState:
+      case Column::kIgnored:
+        return base::Status::Ok();
       case Column::kJobId:
         if (cell.size() > kMaxJobIdLength) {
           return Error(i, names_[i],
@@ -271,6 +296,7 @@ class Reader {
   std::string path_;
   double rel_;
   std::int64_t line_ = 0;
+  bool export_ = false;  // the header has a `state` column: a campaign export
   std::vector<Column> header_;
   std::vector<std::string> names_;
   std::vector<ModulusPoint> points_;
@@ -279,8 +305,8 @@ class Reader {
 }  // namespace
 
 base::Result<std::vector<ModulusPoint>> ReadModuliCsvText(std::string_view text,
-                                                         const std::string& name,
-                                                         double default_relative_error) {
+                                                          const std::string& name,
+                                                          double default_relative_error) {
   if (!(std::isfinite(default_relative_error) && default_relative_error > 0)) {
     return base::Status::InvalidArgument("default relative error must be a positive number");
   }
@@ -305,7 +331,7 @@ base::Result<std::vector<ModulusPoint>> ReadModuliCsvText(std::string_view text,
 }
 
 base::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
-                                                     double default_relative_error) {
+                                                      double default_relative_error) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     return base::Status::NotFound(path + ": no such file");
@@ -313,8 +339,8 @@ base::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
   if (!ec && size > kMaxTableBytes) {
     return base::Status::InvalidArgument(path + ": " + std::to_string(size) +
-                                        " bytes, above the limit of " +
-                                        std::to_string(kMaxTableBytes) + " for a table");
+                                         " bytes, above the limit of " +
+                                         std::to_string(kMaxTableBytes) + " for a table");
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) return base::Status::IOError(path + ": cannot be opened");

@@ -159,6 +159,9 @@ nlohmann::json FitGroups(std::span<const ModulusPoint> points, const FitOptions&
 // 40 characters and escaped (any bytes give a printable, valid UTF-8 message). Numbers beyond a
 // double (1e999) are errors; nan and inf are read and left for the fit to exclude. A job_id must
 // be UTF-8 without control characters, at most 200 bytes. Files above 256 MiB are refused.
+// A table with a `state` column is a campaign export (`grainsweep export`): columns the fit
+// does not read are ignored there, and rows whose state is not "done" or whose moduli are empty
+// are skipped.
 base::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
                                                      double default_relative_error = 0.05);
 // The same for the table's text; `name` stands for the path in messages.

@@ -94,5 +94,27 @@ TEST(CsvHostile, LinesAreCountedWithoutATrailingNewline) {
   EXPECT_TRUE(Has(ErrorOf(text), "t.csv: line 1002, column 4 (loss_modulus): 'x' is not a number"));
 }
 
+TEST(CsvExport, AStateColumnMakesATableAnExportWhoseOtherColumnsAndUnfinishedRowsAreSkipped) {
+  const std::string table =
+      "job_id,key,state,pressure_hat,gamma0_eff,gamma0_over_pressure,storage_modulus,"
+      "storage_modulus_err,loss_modulus,loss_modulus_err,phi_mean\n"
+      "3,ab,done,1e-3,1e-4,0.1,0.3,0.01,0.02,,0.84\n"
+      "4,cd,pending,1e-3,2e-4,0.2,,,,,\n"
+      "5,ef,done,1e-3,4e-4,0.4,,,,,\n"  // done, but its moduli were withheld
+      "6,gh,done,2e-3,4e-4,0.2,0.25,0.01,0.03,0.001,0.85\n";
+  const auto r = ReadModuliCsvText(table, "export.csv");
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->size(), 2u);
+  EXPECT_EQ((*r)[0].job_id, "3");
+  EXPECT_DOUBLE_EQ((*r)[0].storage_modulus_err, 0.01);
+  EXPECT_DOUBLE_EQ((*r)[0].loss_modulus_err, 0.05 * 0.02);  // an empty error cell: assumed
+  EXPECT_EQ((*r)[1].job_id, "6");
+  EXPECT_TRUE(Has(ErrorOf("state,pressure_hat,gamma0_eff,storage_modulus,loss_modulus\n"
+                          "running,1e-3,1e-4,,\n"),
+                  "no done job with moduli in this export"));
+  // Without a state column an unknown column is still a misspelt name.
+  EXPECT_TRUE(Has(ErrorOf(kHeader + ",phi_mean\n1e-3,1e-4,0.3,0.02,0.84\n"), "unknown column"));
+}
+
 }  // namespace
 }  // namespace gs::fit

@@ -1,0 +1,222 @@
+// The command line as a user meets it, each test against the real binary: `export` (CSV that
+// pandas and `grainsweep fit` read, JSON, HDF5 that h5py and h5dump read), `extend`, and the
+// messages, headers and confirmations of the other subcommands. Tests named ...WithFakeRunner
+// run grainsweep-fake (the same command line with the test-only fake runner).
+#include <cstdlib>
+#include <sstream>
+
+#include "e2e/e2e_common.h"
+
+#ifndef GS_SOURCE_DIR
+#error "GS_SOURCE_DIR must name the source tree"
+#endif
+
+namespace gs::e2e {
+namespace {
+
+struct Ran {
+  int code = -1;
+  std::string out, err;
+};
+
+// One grainsweep command to its end (fake: grainsweep-fake with fake jobs of 20 ms).
+Ran Cli(const TempDir& dir, std::vector<std::string> args, bool fake = true) {
+  static int n = 0;
+  const std::string out = dir.File("cli" + std::to_string(++n) + ".out");
+  const std::string err = dir.File("cli" + std::to_string(n) + ".err");
+  Grainsweep p(std::move(args), {"GRAINSWEEP_FAKE_RUNNER_MS=20"}, out, err, fake);
+  Ran r;
+  r.code = p.WaitOrKill(120);
+  r.out = ReadFile(out);
+  r.err = ReadFile(err);
+  return r;
+}
+
+// A shell command's exit status and standard output.
+Ran Shell(const std::string& command) {
+  Ran r;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return r;
+  char buf[4096];
+  std::size_t got = 0;
+  while ((got = fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, got);
+  const int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+std::vector<std::string> Cells(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) out.push_back(cell);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+std::size_t Column(const std::vector<std::string>& header, const std::string& name) {
+  for (std::size_t i = 0; i < header.size(); ++i) {
+    if (header[i] == name) return i;
+  }
+  ADD_FAILURE() << "no column " << name;
+  return 0;
+}
+
+// A campaign of 3 pressures x 8 amplitudes (24 shear jobs, 3 preparations), run to its end.
+std::string RunSmallCampaign(const TempDir& dir, const std::string& name = "cli-export") {
+  const std::string spec = dir.File(name + ".json");
+  WriteFile(spec, SpecText(name, 8, "[1e-3, 2e-3, 4e-3]"));
+  Ran run =
+      Cli(dir, {"run", spec, "--db", dir.File("db"), "--data", dir.File("data"), "--workers", "2"});
+  EXPECT_EQ(run.code, 0) << run.err;
+  return spec;
+}
+
+TEST(ExportE2E, CsvHasARowPerJobAndFeedsFitToTheSameExponentsWithFakeRunner) {
+  TempDir dir;
+  RunSmallCampaign(dir);
+  Ran csv = Cli(dir, {"export", "1", "--db", dir.File("db"), "--out", dir.File("t.csv")});
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  const auto lines = Lines(ReadFile(dir.File("t.csv")));
+  ASSERT_EQ(lines.size(), 25u);  // the header and one row per shear job, not per preparation
+  const auto header = Cells(lines[0]);
+  for (const char* name :
+       {"job_id", "key", "state", "N", "seed", "mu", "pressure_hat", "gamma0_eff",
+        "omega_hat_over_2pi", "storage_modulus", "storage_modulus_err", "loss_modulus",
+        "loss_modulus_err", "phi_mean", "phi_mean_err", "zeta_t_c_strain_max_err"}) {
+    Column(header, name);
+  }
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const auto row = Cells(lines[i]);
+    ASSERT_EQ(row.size(), header.size()) << lines[i];
+    EXPECT_EQ(row[Column(header, "state")], "done");
+    EXPECT_EQ(row[Column(header, "key")].size(), 64u);
+    EXPECT_FALSE(row[Column(header, "storage_modulus")].empty());
+  }
+  // Job ids ascend as numbers.
+  EXPECT_LT(std::stoll(Cells(lines[1])[0]), std::stoll(Cells(lines[24])[0]));
+
+  Ran fits = Cli(dir, {"fits", "1", "--db", dir.File("db"), "--json"});
+  ASSERT_EQ(fits.code, 0) << fits.err;
+  Ran fit = Cli(dir, {"fit", dir.File("t.csv"), "--json"});
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  const json a = json::parse(fits.out), b = json::parse(fit.out);
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  for (const char* q : {"beta_prime", "beta_double_prime"}) {
+    ASSERT_TRUE(a[0][q]["value"].is_number()) << a[0][q];
+    EXPECT_DOUBLE_EQ(a[0][q]["value"].get<double>(), b[0][q]["value"].get<double>()) << q;
+  }
+  EXPECT_DOUBLE_EQ(a[0]["g_res"]["offset"]["value"].get<double>(),
+                   b[0]["g_res"]["offset"]["value"].get<double>());
+  EXPECT_EQ(b[0]["mu"], 1.0);  // the export says mu, Omega and N: the group is not "unknown"
+  EXPECT_EQ(b[0]["N"], 64);
+
+  // pandas reads it as it is, with numbers as numbers.
+  Ran pandas =
+      Shell("/usr/bin/python3 -c \"import pandas as pd; t = pd.read_csv('" + dir.File("t.csv") +
+            "'); print(len(t), t.storage_modulus.dtype, t.state.iloc[0], "
+            "int(t.groupby('pressure_hat').size().min()))\"");
+  EXPECT_EQ(pandas.code, 0) << pandas.out;
+  EXPECT_EQ(pandas.out, "24 float64 done 8\n");
+
+  // scripts/figures.py draws from the export.
+  Ran figures = Shell("/usr/bin/python3 " GS_SOURCE_DIR "/scripts/figures.py " + dir.File("t.csv") +
+                      " --out " + dir.File("figs"));
+  EXPECT_EQ(figures.code, 0) << figures.out;
+  EXPECT_TRUE(fs::exists(dir.File("figs/mu=1-omega=0.001-N=64-moduli.png"))) << figures.out;
+}
+
+TEST(ExportE2E, JsonAndHdf5HoldTheSameTableWithFakeRunner) {
+  TempDir dir;
+  RunSmallCampaign(dir);
+  Ran csv = Cli(dir, {"export", "1", "--db", dir.File("db")});
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  Ran js = Cli(dir, {"export", "1", "--db", dir.File("db"), "--format", "json"});
+  ASSERT_EQ(js.code, 0) << js.err;
+  const json doc = json::parse(js.out);
+  ASSERT_EQ(doc["rows"].size(), 24u);
+  EXPECT_EQ(doc["columns"].size(), Cells(Lines(csv.out)[0]).size());
+  const json& first = doc["rows"][0];
+  EXPECT_EQ(first["state"], "done");
+  EXPECT_TRUE(first["storage_modulus"].is_number());
+  EXPECT_TRUE(first["storage_modulus_m"].is_null());  // the fake runner does not measure it
+
+  Ran h5 = Cli(dir, {"export", "1", "--db", dir.File("db"), "--out", dir.File("t.h5")});
+  ASSERT_EQ(h5.code, 0) << h5.err;
+  Ran dump = Shell("h5dump -d /storage_modulus " + dir.File("t.h5"));
+  EXPECT_EQ(dump.code, 0) << dump.out;
+  EXPECT_NE(dump.out.find("DATASPACE  SIMPLE { ( 24 ) / ( 24 ) }"), std::string::npos) << dump.out;
+  Ran py = Shell("/usr/bin/python3 -c \"import h5py; f = h5py.File('" + dir.File("t.h5") +
+                 "', 'r'); print(len(f['job_id']), f['state'][0].decode(), "
+                 "'%.17g' % f['storage_modulus'][0], f.attrs['columns'].split(',')[0])\"");
+  EXPECT_EQ(py.code, 0) << py.out;
+  char expected[128];
+  std::snprintf(expected, sizeof expected, "24 done %.17g job_id\n",
+                first["storage_modulus"].get<double>());
+  EXPECT_EQ(py.out, expected);
+
+  Ran no_out = Cli(dir, {"export", "1", "--db", dir.File("db"), "--format", "hdf5"});
+  EXPECT_EQ(no_out.code, 2);
+  EXPECT_NE(no_out.err.find("--out"), std::string::npos) << no_out.err;
+}
+
+TEST(ExportE2E, JobsNotDoneHaveEmptyResultCellsAndFitSaysSoWithFakeRunner) {
+  TempDir dir;
+  const std::string spec = dir.File("s.json");
+  WriteFile(spec, SpecText("cli-pending", 3));
+  Ran submit = Cli(dir, {"submit", spec, "--db", dir.File("db")});
+  ASSERT_EQ(submit.code, 0) << submit.err;
+  Ran csv = Cli(dir, {"export", "1", "--db", dir.File("db"), "--out", dir.File("t.csv")});
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  const auto lines = Lines(ReadFile(dir.File("t.csv")));
+  ASSERT_EQ(lines.size(), 7u);
+  const auto header = Cells(lines[0]);
+  const auto row = Cells(lines[1]);
+  EXPECT_EQ(row[Column(header, "state")], "pending");
+  EXPECT_EQ(row[Column(header, "pressure_hat")], "0.001");
+  EXPECT_EQ(row[Column(header, "storage_modulus")], "");
+  EXPECT_EQ(row[Column(header, "storage_modulus_err")], "");
+  Ran fit = Cli(dir, {"fit", dir.File("t.csv")});
+  EXPECT_EQ(fit.code, 2);
+  EXPECT_NE(fit.err.find("no done job with moduli in this export"), std::string::npos) << fit.err;
+  Ran missing = Cli(dir, {"export", "7", "--db", dir.File("db")});
+  EXPECT_EQ(missing.code, 2) << missing.err;
+}
+
+TEST(ExportE2E, ServerRoutesGiveTheSameTableAsTheDatabaseWithFakeRunner) {
+  TempDir dir;
+  Server server(dir, 2, 30);
+  api::ApiClient client(server.Url());
+  const auto id = SubmitOk(client, SpecText("cli-route", 4));
+  WaitCampaign(client, id, Finished);
+  auto csv = client.Get("/api/campaigns/" + std::to_string(id) + "/results?format=csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_EQ(csv->status, 200);
+  EXPECT_EQ(Lines(csv->body).size(), 9u);
+  Ran via_server =
+      Cli(dir, {"export", std::to_string(id), "--server", server.Url(), "--format", "csv"});
+  ASSERT_EQ(via_server.code, 0) << via_server.err;
+  EXPECT_EQ(via_server.out, csv->body);
+  json doc = GetJson(client, "/api/campaigns/" + std::to_string(id) + "/results?format=json");
+  EXPECT_EQ(doc["rows"].size(), 8u);
+  auto bad = client.Get("/api/campaigns/" + std::to_string(id) + "/results?format=xls");
+  ASSERT_TRUE(bad.ok());
+  EXPECT_EQ(bad->status, 400);
+  // Without a format the route keeps its former shape.
+  EXPECT_EQ(GetJson(client, "/api/campaigns/" + std::to_string(id) + "/results")["results"].size(),
+            8u);
+  server.Terminate();
+  Ran via_db = Cli(dir, {"export", std::to_string(id), "--db", dir.File("db")});
+  EXPECT_EQ(via_db.out, csv->body);
+}
+
+}  // namespace
+}  // namespace gs::e2e
