@@ -127,6 +127,18 @@ TEST(ExportE2E, CsvHasARowPerJobAndFeedsFitToTheSameExponentsWithFakeRunner) {
   EXPECT_EQ(pandas.code, 0) << pandas.out;
   EXPECT_EQ(pandas.out, "24 float64 done 8\n");
 
+  // The README's lines that plot G'(gamma0) from an export run as they are.
+  const std::string readme = ReadFile(GS_SOURCE_DIR "/README.md");
+  const std::size_t from = readme.find("```python\nimport pandas");
+  ASSERT_NE(from, std::string::npos);
+  const std::size_t begin = readme.find('\n', from) + 1;
+  std::string snippet = readme.substr(begin, readme.find("```", begin) - begin);
+  snippet.replace(snippet.find("plt.show()"), 10, "plt.savefig('g.png')");
+  WriteFile(dir.File("plot.py"), snippet);
+  Ran plot = Shell("cd " + dir.File("") + " && MPLBACKEND=Agg /usr/bin/python3 plot.py");
+  EXPECT_EQ(plot.code, 0) << plot.out;
+  EXPECT_GT(fs::file_size(dir.File("g.png")), 1000u);
+
   // scripts/figures.py draws from the export.
   Ran figures = Shell("/usr/bin/python3 " GS_SOURCE_DIR "/scripts/figures.py " + dir.File("t.csv") +
                       " --out " + dir.File("figs"));
