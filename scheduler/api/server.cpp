@@ -144,6 +144,7 @@ struct ApiServer::Impl {
   Response Export(const Request& req, const std::string& format);
   Response Fits(const Request& req);
   Response CampaignAction(const Request& req, bool cancel);
+  Response Extend(const Request& req);
   Response Health(const Request& req);
   Response Metrics(const Request& req);
   static Response Page(const Request& req);
@@ -272,12 +273,38 @@ Response ApiServer::Impl::CampaignAction(const Request& req, bool cancel) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
   base::Status s = cancel ? store.CancelCampaign(id, "cancelled through the API")
-                         : store.ResumeCampaign(id, "resumed through the API");
+                          : store.ResumeCampaign(id, "resumed through the API");
   if (!s.ok()) return StatusReply(s);
   Notify();
   auto summary = store.Summarize(id);
   if (!summary.ok()) return StatusReply(summary.status());
   return JsonReply(200, pool::CampaignJson(*summary));
+}
+
+// POST /api/campaigns/ID/extend with a sweep spec: the campaign grown to its grid
+// (store::ExtendSpec). 422 for a spec that is invalid or cannot extend this campaign (the
+// message names the field that differs).
+Response ApiServer::Impl::Extend(const Request& req) {
+  std::int64_t id = 0;
+  if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
+  auto spec = ParseSweepSpecText(req.body);
+  if (!spec.ok()) {
+    if (!json::accept(req.body)) {
+      return JsonReply(400, {{"error", "the body is not valid JSON"},
+                             {"problems", ProblemsJson(spec.problems)}});
+    }
+    return JsonReply(422, {{"error", "invalid sweep spec: " + FormatProblems(spec.problems)},
+                           {"problems", ProblemsJson(spec.problems)}});
+  }
+  auto extended = store::ExtendSpec(store, id, spec.value, options.max_attempts);
+  if (!extended.ok()) {
+    if (extended.status().code() == base::StatusCode::kInvalidArgument) {
+      return ErrorReply(422, extended.status().message());
+    }
+    return StatusReply(extended.status());
+  }
+  Notify();  // the new jobs, and the fits of groups complete at once
+  return JsonReply(200, pool::ExtendResultJson(*extended));
 }
 
 Response ApiServer::Impl::Health(const Request&) {
@@ -328,6 +355,8 @@ http::Router ApiServer::Impl::Routes() {
   r.Add(
       "POST", "/api/campaigns/*/resume",
       [this](const Request& req) { return CampaignAction(req, false); }, token);
+  r.Add(
+      "POST", "/api/campaigns/*/extend", [this](const Request& req) { return Extend(req); }, token);
   get("/api/health", &Impl::Health);
   get("/metrics", &Impl::Metrics);
   r.Add("GET", "/", &Impl::Page);

@@ -6,9 +6,11 @@
 // Status codes: 201 created, 400 bad JSON (invalid UTF-8 included) or bad query, 401
 // missing/wrong bearer token on a mutating route (when a token is set; nothing is changed,
 // and the body is not read), 404 unknown id or route, 405 a known route with another method,
-// 409 a campaign state that forbids cancel/resume, 411 a POST without Content-Length, 413 a
+// 409 a campaign state that forbids cancel/resume (or, for extend, another campaign that is the
+// spec already), 411 a POST without Content-Length, 413 a
 // body over limits.max_body_bytes (chunked too, as soon as it passes it), 422 an invalid spec
-// ({"error", "problems": [{"field", "reason"}]}), 503 store busy or full, or the server busy
+// ({"error", "problems": [{"field", "reason"}]}; for extend also a spec that differs from the
+// campaign's in more than its grid, the field named), 503 store busy or full, or the server busy
 // (every handler thread taken and the queue full) or stopping, 500 otherwise. Every error
 // body is JSON {"error": "..."}, with any bytes of the request that are not UTF-8 replaced.
 #pragma once

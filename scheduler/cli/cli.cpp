@@ -24,6 +24,7 @@ int Main(int argc, char** argv, const Hooks& hooks) {
   AddCampaignCommands(app, exit_code, hooks);
   AddVerifyCommand(app, exit_code);
   AddExportCommand(app, exit_code);
+  AddExtendCommand(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

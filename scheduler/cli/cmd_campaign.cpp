@@ -18,6 +18,7 @@
 #include "api/client.h"
 #include "api/server.h"
 #include "cli/commands.h"
+#include "cli/shared.h"
 #include "fit/fit.h"
 #include "pool/fits.h"
 #include "pool/job_runner.h"
@@ -67,74 +68,15 @@ bool ReadFile(const std::string& path, std::string& out) {
 
 // ---- runner and fitter of this binary --------------------------------------------------------
 
-json FitRows(const std::vector<store::ResultRow>& rows, const pool::FitRequest& request) {
-  std::vector<fit::ModulusPoint> points;
-  points.reserve(rows.size());
-  for (const store::ResultRow& r : rows) {
-    fit::ModulusPoint p;
-    p.mu = r.point.mu;
-    p.omega_hat_over_2pi = r.point.omega_hat_over_2pi;
-    p.N = r.point.n;
-    p.seed = static_cast<std::uint64_t>(r.point.seed);
-    p.pressure_hat = r.point.pressure_hat;
-    p.gamma0_eff = r.point.gamma0_eff;
-    p.storage_modulus = r.columns.storage_modulus.value_or(fit::NaN);
-    p.loss_modulus = r.columns.loss_modulus.value_or(fit::NaN);
-    p.storage_modulus_err = r.columns.storage_modulus_err.value_or(fit::NaN);
-    p.loss_modulus_err = r.columns.loss_modulus_err.value_or(fit::NaN);
-    p.job_id = std::to_string(r.job_id);
-    points.push_back(std::move(p));
-  }
-  fit::FitOptions options;
-  options.beta_min = request.beta_min;
-  options.beta_max = request.beta_max;
-  options.provisional = request.provisional;
-  if (request.quick) {
-    options.bootstrap_replicas = 0;  // a provisional view: skip the bootstrap errors
-    options.beta_scan_steps = 200;
-  }
-  return fit::FitGroups(points, options);
-}
-
 pool::Fitter ProductionFitter() {
-  return FitRows;
+  return CampaignFitter();
 }
 
 // ---- shared options ----------------------------------------------------------------------------
 
-struct Target {
-  std::string server;  // http://host:port, or "" for the database
-  std::string db = kDefaultDb;
-  std::string token_file;
-};
-
-void AddTargetOptions(CLI::App* cmd, Target& t) {
-  auto* server =
-      cmd->add_option("--server", t.server, "URL of a grainsweep serve (http://host:port)");
-  auto* db = cmd->add_option("--db", t.db, "the SQLite database (when no --server)")
-                 ->capture_default_str();
-  server->excludes(db);
-  cmd->add_option("--token-file", t.token_file, "file holding the server's bearer token");
-}
-
-// Exit status of a Status: invalid input and unknown ids 2, everything else 1.
-int ExitOf(const base::Status& s) {
-  if (s.ok()) return 0;
-  if (s.code() == base::StatusCode::kInvalidArgument || s.code() == base::StatusCode::kNotFound) {
-    return 2;
-  }
-  return 1;
-}
-
-int ExitOfHttp(int status) {
-  if (status >= 200 && status < 300) return 0;
-  if (status == 400 || status == 404 || status == 413 || status == 422) return 2;
-  return 1;
-}
-
 int Fail(const std::string& cmd, const base::Status& s) {
   std::cerr << "grainsweep " << cmd << ": " << s.message() << "\n";
-  return ExitOf(s);
+  return ExitStatusOf(s);
 }
 
 // `write`: the command changes the database, so a file it could only read is refused here, by
@@ -160,16 +102,6 @@ base::Result<std::unique_ptr<store::Store>> OpenCheckedStore(const std::string& 
   }
   if (!checked.ok()) return checked;
   return opened;
-}
-
-base::Result<std::unique_ptr<api::ApiClient>> MakeClient(const Target& t) {
-  std::string token;
-  if (!t.token_file.empty()) {
-    auto read = api::ReadTokenFile(t.token_file);
-    if (!read.ok()) return read.status();
-    token = *read;
-  }
-  return std::make_unique<api::ApiClient>(t.server, token);
 }
 
 // Parses SPEC.json; on problems prints them (naming the fields) and returns nullopt.
@@ -390,13 +322,13 @@ int Submit(const std::string& spec_file, const Target& t) {
       std::cerr << "grainsweep submit: cannot read " << spec_file << "\n";
       return 2;
     }
-    auto client = MakeClient(t);
+    auto client = ClientOf(t);
     if (!client.ok()) return Fail("submit", client.status());
     auto reply = (*client)->Post("/api/campaigns", text);
     if (!reply.ok()) return Fail("submit", reply.status());
     if (reply->status != 200 && reply->status != 201) {
       std::cerr << "grainsweep submit: " << api::ReplyError(*reply) << "\n";
-      return ExitOfHttp(reply->status);
+      return ExitStatusOfHttp(reply->status);
     }
     std::cout << reply->json.value("id", 0LL) << "\n";
     return 0;
@@ -415,13 +347,13 @@ int Submit(const std::string& spec_file, const Target& t) {
 int Show(const std::string& cmd, const Target& t, const std::string& path,
          const std::function<base::Result<json>(store::Store&)>& local, json& out) {
   if (!t.server.empty()) {
-    auto client = MakeClient(t);
+    auto client = ClientOf(t);
     if (!client.ok()) return Fail(cmd, client.status());
     auto reply = (*client)->Get(path);
     if (!reply.ok()) return Fail(cmd, reply.status());
     if (reply->status != 200) {
       std::cerr << "grainsweep " << cmd << ": " << api::ReplyError(*reply) << "\n";
-      return ExitOfHttp(reply->status);
+      return ExitStatusOfHttp(reply->status);
     }
     out = reply->json;
     return 0;
@@ -507,13 +439,13 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
 int Action(const std::string& cmd, std::int64_t id, const Target& t) {
   json out;
   if (!t.server.empty()) {
-    auto client = MakeClient(t);
+    auto client = ClientOf(t);
     if (!client.ok()) return Fail(cmd, client.status());
     auto reply = (*client)->Post("/api/campaigns/" + std::to_string(id) + "/" + cmd, "");
     if (!reply.ok()) return Fail(cmd, reply.status());
     if (reply->status != 200) {
       std::cerr << "grainsweep " << cmd << ": " << api::ReplyError(*reply) << "\n";
-      return ExitOfHttp(reply->status);
+      return ExitStatusOfHttp(reply->status);
     }
     out = reply->json;
   } else {
@@ -596,7 +528,7 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
     auto t = std::make_shared<Target>();
     CLI::App* cmd = app.add_subcommand("submit", "submit a campaign; prints its id");
     cmd->add_option("SPEC.json", *spec, "the sweep spec")->required();
-    AddTargetOptions(cmd, *t);
+    AddTargetOptionsTo(cmd, *t);
     cmd->callback([spec, t, &exit_code] { exit_code = Submit(*spec, *t); });
   }
   {
@@ -606,7 +538,7 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
     CLI::App* cmd = app.add_subcommand("status", "campaigns, or one campaign, and their progress");
     cmd->add_option("ID", *id, "a campaign id");
     cmd->add_flag("--json", *as_json, "JSON output");
-    AddTargetOptions(cmd, *t);
+    AddTargetOptionsTo(cmd, *t);
     cmd->callback([id, as_json, t, &exit_code] { exit_code = Status(*id, *as_json, *t); });
   }
   for (const char* name : {"cancel", "resume"}) {
@@ -617,7 +549,7 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
         name, action == "cancel" ? "cancel a campaign: running jobs stop at their next checkpoint"
                                  : "re-queue a campaign's unfinished, cancelled and failed jobs");
     cmd->add_option("ID", *id, "the campaign id")->required();
-    AddTargetOptions(cmd, *t);
+    AddTargetOptionsTo(cmd, *t);
     cmd->callback([id, t, action, &exit_code] { exit_code = Action(action, *id, *t); });
   }
   {
@@ -629,7 +561,7 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
     cmd->add_option("ID", *id, "the campaign id (required unless --explain alone)");
     cmd->add_flag("--json", *as_json, "JSON output");
     cmd->add_flag("--explain", *explain, "say what each quantity means and how it is fitted");
-    AddTargetOptions(cmd, *t);
+    AddTargetOptionsTo(cmd, *t);
     cmd->callback([id, as_json, explain, t, &exit_code] {
       if (!id->has_value() && !*explain) {
         std::cerr << "grainsweep fits: a campaign ID is required (or --explain)\n";

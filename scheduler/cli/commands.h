@@ -18,5 +18,6 @@ void AddFitCommand(CLI::App& app, int& exit_code);       // cmd_fit.cpp
 void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks);  // cmd_campaign.cpp
 void AddVerifyCommand(CLI::App& app, int& exit_code);                         // cmd_verify.cpp
 void AddExportCommand(CLI::App& app, int& exit_code);                         // cmd_export.cpp
+void AddExtendCommand(CLI::App& app, int& exit_code);                         // cmd_extend.cpp
 
 }  // namespace gs::cli

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "api/server.h"
+#include "fit/fit.h"
 
 namespace gs::cli {
 
@@ -37,6 +38,43 @@ base::Result<std::unique_ptr<api::ApiClient>> ClientOf(const Target& t) {
     token = *read;
   }
   return std::make_unique<api::ApiClient>(t.server, token);
+}
+
+namespace {
+
+nlohmann::json FitRows(const std::vector<store::ResultRow>& rows, const pool::FitRequest& request) {
+  std::vector<fit::ModulusPoint> points;
+  points.reserve(rows.size());
+  for (const store::ResultRow& r : rows) {
+    fit::ModulusPoint p;
+    p.mu = r.point.mu;
+    p.omega_hat_over_2pi = r.point.omega_hat_over_2pi;
+    p.N = r.point.n;
+    p.seed = static_cast<std::uint64_t>(r.point.seed);
+    p.pressure_hat = r.point.pressure_hat;
+    p.gamma0_eff = r.point.gamma0_eff;
+    p.storage_modulus = r.columns.storage_modulus.value_or(fit::NaN);
+    p.loss_modulus = r.columns.loss_modulus.value_or(fit::NaN);
+    p.storage_modulus_err = r.columns.storage_modulus_err.value_or(fit::NaN);
+    p.loss_modulus_err = r.columns.loss_modulus_err.value_or(fit::NaN);
+    p.job_id = std::to_string(r.job_id);
+    points.push_back(std::move(p));
+  }
+  fit::FitOptions options;
+  options.beta_min = request.beta_min;
+  options.beta_max = request.beta_max;
+  options.provisional = request.provisional;
+  if (request.quick) {
+    options.bootstrap_replicas = 0;  // a provisional view: skip the bootstrap errors
+    options.beta_scan_steps = 200;
+  }
+  return fit::FitGroups(points, options);
+}
+
+}  // namespace
+
+pool::Fitter CampaignFitter() {
+  return FitRows;
 }
 
 int ExitStatusOf(const base::Status& s) {

@@ -8,6 +8,7 @@
 
 #include "api/client.h"
 #include "base/status.h"
+#include "pool/fits.h"
 #include "store/store.h"
 
 namespace gs::cli {
@@ -28,6 +29,9 @@ base::Result<std::unique_ptr<store::Store>> OpenExistingStore(const std::string&
 // A client of t.server. kInvalidArgument when the URL has no http:// (or https://) scheme,
 // saying so; the token file's errors otherwise.
 base::Result<std::unique_ptr<api::ApiClient>> ClientOf(const Target& t);
+
+// The fitter of the campaign commands: gs::fit::FitGroups over a group's results.
+pool::Fitter CampaignFitter();
 
 // Exit status of a Status: invalid input and unknown ids 2, everything else 1.
 int ExitStatusOf(const base::Status& s);

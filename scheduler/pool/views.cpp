@@ -110,6 +110,17 @@ nlohmann::json ResultJson(const store::ResultRow& r) {
           {"result", ParsedOrText(r.result_json)}};
 }
 
+nlohmann::json ExtendResultJson(const store::ExtendResult& r) {
+  return {{"id", r.campaign_id},
+          {"jobs", r.jobs_total},
+          {"jobs_added", r.jobs_added},
+          {"jobs_new", r.jobs_new},
+          {"jobs_requeued", r.jobs_requeued},
+          {"shear_jobs_added", r.shear_jobs_added},
+          {"shear_jobs_done_already", r.shear_jobs_done_already},
+          {"groups_changed", r.groups_changed}};
+}
+
 std::string FormatDuration(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return "?";
   long s = std::lround(seconds);

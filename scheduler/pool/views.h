@@ -29,6 +29,10 @@ nlohmann::json ResultJson(const store::ResultRow& row);
 // The row's indexed moduli are the numbers of its stored result.
 bool ResultIsConsistent(const store::ResultRow& row);
 
+// {"id","jobs","jobs_added","jobs_new","jobs_requeued","shear_jobs_added",
+//  "shear_jobs_done_already","groups_changed"}: what extending a campaign did.
+nlohmann::json ExtendResultJson(const store::ExtendResult& result);
+
 // One line per campaign: "id name state done/total progress% ETA".
 std::string FormatCampaignLine(const store::CampaignSummary& summary);
 std::string FormatDuration(double seconds);

@@ -8,6 +8,7 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <unordered_map>
 #include <utility>
 
@@ -422,8 +423,9 @@ base::Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreO
     if (s.message().find("unable to open") != std::string::npos ||
         s.message().find("readonly") != std::string::npos ||
         s.message().find("read-only") != std::string::npos) {
-      message += " (the database and its directory must be writable: SQLite keeps its -wal and "
-                 "-shm files beside it)";
+      message +=
+          " (the database and its directory must be writable: SQLite keeps its -wal and "
+          "-shm files beside it)";
     }
     return base::Status(s.code(), message);
   }
@@ -557,6 +559,98 @@ base::Status CountCampaignJobs(Store::Connection& c, std::int64_t campaign_id) {
   return started.Bind(campaign_id).Run();
 }
 
+// Adds the jobs of `next_batch` that are not stored yet and links every one to the campaign
+// (a failed or cancelled stored job is put back to pending); `ids` maps the keys seen to their
+// ids. `linked`, when given, is told of each job newly linked to the campaign and the state it
+// had before ("new" for a row just added).
+using LinkedJob =
+    std::function<void(const NewJob& job, std::int64_t id, const std::string& state_before)>;
+base::Status LinkJobs(Store::Connection& c, double now, std::int64_t campaign_id,
+                      const Store::JobBatchSource& next_batch, int max_attempts,
+                      std::unordered_map<std::string, std::int64_t>& ids, SubmitResult& out,
+                      const char* requeue_reason, const LinkedJob& linked = {}) {
+  std::unordered_map<std::string, std::int64_t> protocol_ids;
+  ids.reserve(1024);
+  // Preparations first, so that every shear job finds its preparation's id.
+  std::vector<NewJob> jobs;
+  for (;;) {
+    GS_RETURN_IF_ERROR(next_batch(jobs));
+    if (jobs.empty()) break;
+    for (JobKind pass : {JobKind::kPrep, JobKind::kShear}) {
+      for (const NewJob& job : jobs) {
+        if (job.kind != pass || ids.count(job.key)) continue;
+        std::optional<std::int64_t> prep_id;
+        if (job.kind == JobKind::kShear) {
+          auto it = ids.find(job.prep_key);
+          if (it == ids.end()) {
+            Stmt find(c, "SELECT id FROM jobs WHERE key = ? AND kind = 'prep'");
+            find.Bind(job.prep_key);
+            if (find.Step()) prep_id = find.Int(0);
+            GS_RETURN_IF_ERROR(find.status());
+            if (!prep_id) {
+              return base::Status::InvalidArgument("shear job " + job.key +
+                                                   " names an unknown preparation " + job.prep_key);
+            }
+          } else {
+            prep_id = it->second;
+          }
+        }
+        auto [proto, proto_added] = protocol_ids.try_emplace(job.protocol_json, 0);
+        if (proto_added) {
+          Stmt up(c,
+                  "INSERT INTO protocols (json) VALUES (?) ON CONFLICT (json) DO UPDATE SET "
+                  "json = excluded.json RETURNING id");
+          up.Bind(job.protocol_json);
+          if (up.Step()) proto->second = up.Int(0);
+          GS_RETURN_IF_ERROR(up.Run());
+        }
+        Stmt ins(c,
+                 "INSERT INTO jobs (kind, key, params_json, protocol_id, prep_job_id, n, seed, "
+                 "mu, pressure_hat, gamma0_eff, omega_hat_over_2pi, max_attempts, created_at) "
+                 "VALUES (?, ?, '', ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (key) DO NOTHING");
+        ins.Bind(KindName(job.kind)).Bind(job.key).Bind(proto->second).Bind(prep_id);
+        ins.Bind(job.point.n).Bind(job.point.seed).Bind(job.point.mu).Bind(job.point.pressure_hat);
+        ins.Bind(job.point.gamma0_eff).Bind(job.point.omega_hat_over_2pi).Bind(max_attempts);
+        GS_RETURN_IF_ERROR(ins.Bind(now).Run());
+        std::int64_t id = 0;
+        std::string state_before = "new";
+        if (sqlite3_changes(c.db()) == 1) {
+          id = sqlite3_last_insert_rowid(c.db());
+          ++out.jobs_new;
+        } else {
+          Stmt find(c, "SELECT id, state, kind FROM jobs WHERE key = ?");
+          find.Bind(job.key);
+          if (!find.Step()) {
+            GS_RETURN_IF_ERROR(find.status());
+            return base::Status::Internal("job " + job.key + " vanished during submission");
+          }
+          id = find.Int(0);
+          std::string state = find.Text(1);
+          state_before = state;
+          if (find.Text(2) != KindName(job.kind)) {
+            return base::Status::FailedPrecondition("key " + job.key +
+                                                    " is stored as a job of another kind");
+          }
+          if (state == "failed" || state == "cancelled") {
+            const std::string reason = std::string(requeue_reason) + std::to_string(campaign_id);
+            GS_RETURN_IF_ERROR(AddEvent(c, now, id, campaign_id, state.c_str(), "pending", reason));
+            Stmt up(c,
+                    "UPDATE jobs SET state = 'pending', attempts = 0, interruptions = 0, "
+                    "error = NULL, cancel_requested = 0, finished_at = NULL WHERE id = ?");
+            GS_RETURN_IF_ERROR(up.Bind(id).Run());
+            ++out.jobs_requeued;
+          }
+        }
+        ids.emplace(job.key, id);
+        Stmt link(c, "INSERT OR IGNORE INTO campaign_jobs (campaign_id, job_id) VALUES (?, ?)");
+        GS_RETURN_IF_ERROR(link.Bind(campaign_id).Bind(id).Run());
+        if (linked && sqlite3_changes(c.db()) == 1) linked(job, id, state_before);
+      }
+    }
+  }
+  return base::Status::Ok();
+}
+
 }  // namespace
 
 base::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
@@ -593,87 +687,8 @@ base::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
       out.campaign_id = sqlite3_last_insert_rowid(c.db());
     }
     std::unordered_map<std::string, std::int64_t> ids;
-    std::unordered_map<std::string, std::int64_t> protocol_ids;
-    ids.reserve(1024);
-    // Preparations first, so that every shear job finds its preparation's id.
-    std::vector<NewJob> jobs;
-    for (;;) {
-      GS_RETURN_IF_ERROR(next_batch(jobs));
-      if (jobs.empty()) break;
-      for (JobKind pass : {JobKind::kPrep, JobKind::kShear}) {
-        for (const NewJob& job : jobs) {
-          if (job.kind != pass || ids.count(job.key)) continue;
-          std::optional<std::int64_t> prep_id;
-          if (job.kind == JobKind::kShear) {
-            auto it = ids.find(job.prep_key);
-            if (it == ids.end()) {
-              Stmt find(c, "SELECT id FROM jobs WHERE key = ? AND kind = 'prep'");
-              find.Bind(job.prep_key);
-              if (find.Step()) prep_id = find.Int(0);
-              GS_RETURN_IF_ERROR(find.status());
-              if (!prep_id) {
-                return base::Status::InvalidArgument(
-                    "shear job " + job.key + " names an unknown preparation " + job.prep_key);
-              }
-            } else {
-              prep_id = it->second;
-            }
-          }
-          auto [proto, proto_added] = protocol_ids.try_emplace(job.protocol_json, 0);
-          if (proto_added) {
-            Stmt up(c,
-                    "INSERT INTO protocols (json) VALUES (?) ON CONFLICT (json) DO UPDATE SET "
-                    "json = excluded.json RETURNING id");
-            up.Bind(job.protocol_json);
-            if (up.Step()) proto->second = up.Int(0);
-            GS_RETURN_IF_ERROR(up.Run());
-          }
-          Stmt ins(c,
-                   "INSERT INTO jobs (kind, key, params_json, protocol_id, prep_job_id, n, seed, "
-                   "mu, pressure_hat, gamma0_eff, omega_hat_over_2pi, max_attempts, created_at) "
-                   "VALUES (?, ?, '', ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (key) DO NOTHING");
-          ins.Bind(KindName(job.kind)).Bind(job.key).Bind(proto->second).Bind(prep_id);
-          ins.Bind(job.point.n)
-              .Bind(job.point.seed)
-              .Bind(job.point.mu)
-              .Bind(job.point.pressure_hat);
-          ins.Bind(job.point.gamma0_eff).Bind(job.point.omega_hat_over_2pi).Bind(max_attempts);
-          GS_RETURN_IF_ERROR(ins.Bind(now).Run());
-          std::int64_t id = 0;
-          if (sqlite3_changes(c.db()) == 1) {
-            id = sqlite3_last_insert_rowid(c.db());
-            ++out.jobs_new;
-          } else {
-            Stmt find(c, "SELECT id, state, kind FROM jobs WHERE key = ?");
-            find.Bind(job.key);
-            if (!find.Step()) {
-              GS_RETURN_IF_ERROR(find.status());
-              return base::Status::Internal("job " + job.key + " vanished during submission");
-            }
-            id = find.Int(0);
-            std::string state = find.Text(1);
-            if (find.Text(2) != KindName(job.kind)) {
-              return base::Status::FailedPrecondition("key " + job.key +
-                                                      " is stored as a job of another kind");
-            }
-            if (state == "failed" || state == "cancelled") {
-              const std::string reason =
-                  "requeued by new campaign " + std::to_string(out.campaign_id);
-              GS_RETURN_IF_ERROR(
-                  AddEvent(c, now, id, out.campaign_id, state.c_str(), "pending", reason));
-              Stmt up(c,
-                      "UPDATE jobs SET state = 'pending', attempts = 0, interruptions = 0, "
-                      "error = NULL, cancel_requested = 0, finished_at = NULL WHERE id = ?");
-              GS_RETURN_IF_ERROR(up.Bind(id).Run());
-              ++out.jobs_requeued;
-            }
-          }
-          ids.emplace(job.key, id);
-          Stmt link(c, "INSERT OR IGNORE INTO campaign_jobs (campaign_id, job_id) VALUES (?, ?)");
-          GS_RETURN_IF_ERROR(link.Bind(out.campaign_id).Bind(id).Run());
-        }
-      }
-    }
+    GS_RETURN_IF_ERROR(LinkJobs(c, now, out.campaign_id, next_batch, max_attempts, ids, out,
+                                "requeued by new campaign "));
     out.jobs_total = static_cast<std::int64_t>(ids.size());
     GS_RETURN_IF_ERROR(CountCampaignJobs(c, out.campaign_id));
     return AddEvent(c, now, std::nullopt, out.campaign_id, nullptr, "created",
@@ -764,6 +779,71 @@ base::Result<CampaignSummary> LoadSummary(Store::Connection& c, std::int64_t id,
 }
 
 }  // namespace
+
+base::Result<ExtendResult> Store::ExtendCampaign(std::int64_t id, const std::string& spec_canonical,
+                                                 const std::string& spec_json,
+                                                 const JobBatchSource& next_batch,
+                                                 int max_attempts) {
+  if (max_attempts < 1) return base::Status::InvalidArgument("max_attempts must be at least 1");
+  ExtendResult out;
+  out.campaign_id = id;
+  const double now = Now();
+  base::Status s = impl_->Write([&](Connection& c) -> base::Status {
+    auto campaign = LoadCampaign(c, id);
+    if (!campaign.ok()) return campaign.status();
+    {
+      Stmt find(c, "SELECT id FROM campaigns WHERE name = ? AND spec_canonical = ? AND id <> ?");
+      find.Bind(campaign->name).Bind(spec_canonical).Bind(id);
+      if (find.Step()) {
+        return base::Status::FailedPrecondition(
+            "campaign " + std::to_string(find.Int(0)) +
+            " is this spec already (it was submitted as a campaign of its own)");
+      }
+      GS_RETURN_IF_ERROR(find.status());
+    }
+    std::unordered_map<std::string, std::int64_t> ids;
+    SubmitResult linked;
+    linked.campaign_id = id;
+    std::set<std::string> groups;  // fit groups that gained jobs: their stored fits are stale
+    GS_RETURN_IF_ERROR(LinkJobs(
+        c, now, id, next_batch, max_attempts, ids, linked, "requeued by extending campaign ",
+        [&](const NewJob& job, std::int64_t, const std::string& state_before) {
+          ++out.jobs_added;
+          if (job.kind != JobKind::kShear) return;
+          ++out.shear_jobs_added;
+          if (state_before == "done") ++out.shear_jobs_done_already;
+          groups.insert(GroupKey(job.point.mu, job.point.omega_hat_over_2pi, job.point.n));
+        }));
+    out.jobs_new = linked.jobs_new;
+    out.jobs_requeued = linked.jobs_requeued;
+    out.groups_changed = static_cast<std::int64_t>(groups.size());
+    for (const std::string& g : groups) {
+      Stmt drop(c, "DELETE FROM fits WHERE campaign_id = ? AND group_key = ?");
+      GS_RETURN_IF_ERROR(drop.Bind(id).Bind(g).Run());
+    }
+    {
+      Stmt up(c,
+              "UPDATE campaigns SET spec_canonical = ?, spec_json = ?, cancelled = 0, "
+              "updated_at = ? WHERE id = ?");
+      GS_RETURN_IF_ERROR(up.Bind(spec_canonical).Bind(spec_json).Bind(now).Bind(id).Run());
+    }
+    {
+      Stmt count(c, "SELECT COUNT(*) FROM campaign_jobs WHERE campaign_id = ?");
+      count.Bind(id);
+      if (count.Step()) out.jobs_total = count.Int(0);
+      GS_RETURN_IF_ERROR(count.status());
+    }
+    GS_RETURN_IF_ERROR(CountCampaignJobs(c, id));
+    return AddEvent(
+        c, now, std::nullopt, id, nullptr, "extended",
+        "extended: " + std::to_string(out.jobs_added) + " jobs added (" +
+            std::to_string(out.jobs_new) + " new, " + std::to_string(out.shear_jobs_done_already) +
+            " shear jobs done already), " + std::to_string(out.jobs_total) + " in all; " +
+            std::to_string(out.groups_changed) + " fit group(s) to fit again");
+  });
+  if (!s.ok()) return s;
+  return out;
+}
 
 base::Result<Campaign> Store::GetCampaign(std::int64_t id) {
   std::optional<Campaign> out;

@@ -127,6 +127,17 @@ struct SubmitResult {
   std::int64_t jobs_requeued = 0;  // failed/cancelled shared jobs put back to pending
 };
 
+struct ExtendResult {
+  std::int64_t campaign_id = 0;
+  std::int64_t jobs_total = 0;               // linked to the campaign afterwards
+  std::int64_t jobs_added = 0;               // newly linked (prep + shear)
+  std::int64_t jobs_new = 0;                 // rows added to `jobs`
+  std::int64_t jobs_requeued = 0;            // failed/cancelled shared jobs put back to pending
+  std::int64_t shear_jobs_added = 0;         // of jobs_added
+  std::int64_t shear_jobs_done_already = 0;  // of shear_jobs_added: reused, nothing to run
+  std::int64_t groups_changed = 0;           // fit groups that gained jobs (fits dropped)
+};
+
 // What a worker reports about one running job at a heartbeat.
 struct Heartbeat {
   std::int64_t job_id = 0;
@@ -257,6 +268,16 @@ class Store {
                                                    const std::string& spec_json,
                                                    const JobBatchSource& next_batch,
                                                    int max_attempts);
+  // Grows campaign `id` in place: links the jobs of `next_batch` (adding those not stored yet,
+  // reusing stored ones by key, putting failed or cancelled ones back to pending, as a
+  // submission does), makes spec_canonical/spec_json the campaign's identity and spec, clears
+  // its cancelled flag, and drops the stored fits of the groups that gained jobs, so that each
+  // is fitted again once complete (GroupsNeedingFit). One transaction and one event
+  // ("extended"). kFailedPrecondition when another campaign is that spec already. Whether the
+  // spec may extend the campaign is the caller's to check (store::ExtendSpec).
+  base::Result<ExtendResult> ExtendCampaign(std::int64_t id, const std::string& spec_canonical,
+                                            const std::string& spec_json,
+                                            const JobBatchSource& next_batch, int max_attempts);
   base::Result<std::optional<std::int64_t>> FindCampaign(const std::string& name,
                                                          const std::string& spec_canonical);
   base::Result<Campaign> GetCampaign(std::int64_t id);

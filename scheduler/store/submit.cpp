@@ -5,6 +5,7 @@
 #include <cstring>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <thread>
 #include <unordered_map>
 #include <unordered_set>
@@ -234,6 +235,136 @@ base::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int m
   JobChunks chunks(shear, kChunk);
   return store.SubmitCampaignBatches(
       spec.name, CanonicalSpec(spec), spec.source.dump(2),
+      [&](std::vector<NewJob>& batch) {
+        batch = chunks.Next();
+        return base::Status::Ok();
+      },
+      max_attempts);
+}
+
+}  // namespace gs::store
+
+namespace gs::store {
+namespace {
+
+// The protocol of a spec with every field written out ("job" where mu_growth or mu_compression
+// follow the job's mu), as JobToJson gives it.
+nlohmann::json ProtocolOfSpec(const SweepSpec& spec) {
+  dem::JobParams p;
+  p.prep = spec.prep;
+  p.shear = spec.shear;
+  nlohmann::json protocol = JobToJson(p)["protocol"];
+  if (spec.mu_growth_from_job) protocol["preparation"]["mu_growth"] = "job";
+  if (spec.mu_compression_from_job) protocol["preparation"]["mu_compression"] = "job";
+  return protocol;
+}
+
+std::string Shown(const nlohmann::json& v) {
+  return v.is_null() ? "absent" : CanonicalDump(v);
+}
+
+// The first field under `path` where a and b differ, as "path: A in campaign ID, B in the spec".
+std::optional<std::string> FirstDifference(const std::string& path, const nlohmann::json& a,
+                                           const nlohmann::json& b, std::int64_t id) {
+  if (a.is_object() && b.is_object()) {
+    std::set<std::string> keys;
+    for (const auto& [k, v] : a.items()) keys.insert(k);
+    for (const auto& [k, v] : b.items()) keys.insert(k);
+    for (const std::string& k : keys) {
+      auto d = FirstDifference(path + "." + k, a.contains(k) ? a[k] : nlohmann::json(),
+                               b.contains(k) ? b[k] : nlohmann::json(), id);
+      if (d) return d;
+    }
+    return std::nullopt;
+  }
+  if (CanonicalDump(a) == CanonicalDump(b)) return std::nullopt;
+  return path + ": " + Shown(a) + " in campaign " + std::to_string(id) + ", " + Shown(b) +
+         " in the spec";
+}
+
+template <class T>
+std::optional<T> FirstMissing(const std::vector<T>& old_values, const std::vector<T>& new_values) {
+  for (const T& v : old_values) {
+    if (std::find(new_values.begin(), new_values.end(), v) == new_values.end()) return v;
+  }
+  return std::nullopt;
+}
+
+std::string NumberText(double v) {
+  return CanonicalDump(nlohmann::json(v));
+}
+
+// Why `spec` cannot extend campaign `id` (whose spec is `old`), or nullopt when it can.
+std::optional<std::string> ExtendProblem(const SweepSpec& old, const SweepSpec& spec,
+                                         std::int64_t id) {
+  if (old.name != spec.name) {
+    return "name: \"" + old.name + "\" in campaign " + std::to_string(id) + ", \"" + spec.name +
+           "\" in the spec (extend keeps the campaign's name)";
+  }
+  if (auto d = FirstDifference("protocol", ProtocolOfSpec(old), ProtocolOfSpec(spec), id)) {
+    return *d + " (extend adds grid points of the same protocol)";
+  }
+  if (old.beta_min != spec.beta_min || old.beta_max != spec.beta_max) {
+    return "fit.beta_range: [" + NumberText(old.beta_min) + ", " + NumberText(old.beta_max) +
+           "] in campaign " + std::to_string(id) + ", [" + NumberText(spec.beta_min) + ", " +
+           NumberText(spec.beta_max) + "] in the spec";
+  }
+  const std::string removed = " of campaign " + std::to_string(id) +
+                              " is not in the spec (extend adds points, it never removes any)";
+  auto axis = [&](const char* field, const std::vector<double>& a,
+                  const std::vector<double>& b) -> std::optional<std::string> {
+    if (auto v = FirstMissing(a, b)) return std::string(field) + ": " + NumberText(*v) + removed;
+    return std::nullopt;
+  };
+  if (auto p = axis("grid.pressure_hat", old.pressure_hat, spec.pressure_hat)) return p;
+  if (auto p = axis("grid.omega_hat_over_2pi", old.omega_hat_over_2pi, spec.omega_hat_over_2pi)) {
+    return p;
+  }
+  if (auto p = axis("grid.mu", old.mu, spec.mu)) return p;
+  if (auto v = FirstMissing(old.N, spec.N)) return "system.N: " + std::to_string(*v) + removed;
+  if (auto v = FirstMissing(old.seeds, spec.seeds)) {
+    return "system.seeds: " + std::to_string(*v) + removed;
+  }
+  // The amplitudes, as (P, gamma0) points: either form of the axis may stand in either spec.
+  const bool old_relative = !old.gamma0_over_pressure.empty();
+  const bool relative = !spec.gamma0_over_pressure.empty();
+  if (old_relative == relative) {
+    if (old_relative) {
+      return axis("grid.gamma0_over_pressure", old.gamma0_over_pressure, spec.gamma0_over_pressure);
+    }
+    return axis("grid.gamma0_eff", old.gamma0_eff, spec.gamma0_eff);
+  }
+  std::set<std::pair<double, double>> points;
+  for (const dem::JobParams& j : Expand(spec)) points.insert({j.pressure_hat, j.gamma0_eff});
+  for (const dem::JobParams& j : Expand(old)) {
+    if (!points.count({j.pressure_hat, j.gamma0_eff})) {
+      return std::string(old_relative ? "grid.gamma0_over_pressure" : "grid.gamma0_eff") +
+             ": the amplitude " + NumberText(j.gamma0_eff) + " at pressure_hat " +
+             NumberText(j.pressure_hat) + removed;
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+base::Result<ExtendResult> ExtendSpec(Store& store, std::int64_t id, const SweepSpec& spec,
+                                      int max_attempts) {
+  auto campaign = store.GetCampaign(id);
+  if (!campaign.ok()) return campaign.status();
+  auto old = ParseSweepSpecText(campaign->spec_json);
+  if (!old.ok()) {
+    return base::Status::Internal("the stored spec of campaign " + std::to_string(id) +
+                                  " does not parse: " + FormatProblems(old.problems));
+  }
+  if (auto problem = ExtendProblem(old.value, spec, id)) {
+    return base::Status::InvalidArgument("cannot extend campaign " + std::to_string(id) + ": " +
+                                         *problem);
+  }
+  const std::vector<dem::JobParams> shear = Expand(spec);
+  JobChunks chunks(shear, kChunk);
+  return store.ExtendCampaign(
+      id, CanonicalSpec(spec), spec.source.dump(2),
       [&](std::vector<NewJob>& batch) {
         batch = chunks.Next();
         return base::Status::Ok();

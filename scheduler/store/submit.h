@@ -33,4 +33,12 @@ std::string CanonicalSpec(const SweepSpec& spec);
 // Stores the campaign of a validated spec (the same name and spec give the same campaign).
 base::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int max_attempts = 3);
 
+// Grows campaign `id` to `spec` (Store::ExtendCampaign), reusing what is stored by key. The spec
+// must be the campaign's but for its grid: the same name, protocol (every field, defaults
+// written out), preparation friction modes and fit range; and every point of the campaign must
+// be in it (each axis of grid and system a superset: extend adds, never removes). Otherwise
+// kInvalidArgument naming the first field that differs, with both values.
+base::Result<ExtendResult> ExtendSpec(Store& store, std::int64_t id, const SweepSpec& spec,
+                                      int max_attempts = 3);
+
 }  // namespace gs::store

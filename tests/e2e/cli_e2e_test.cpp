@@ -230,5 +230,127 @@ TEST(ExportE2E, ServerRoutesGiveTheSameTableAsTheDatabaseWithFakeRunner) {
   EXPECT_EQ(via_db.out, csv->body);
 }
 
+// The spec of SpecText with other pressures and the same amplitudes.
+std::string Pressures(const std::string& name, const std::string& pressures) {
+  return SpecText(name, 5, pressures);
+}
+
+TEST(ExtendE2E, AddsTheSpecsPointsReusingDoneJobsAndFitsAgainWithFakeRunner) {
+  TempDir dir;
+  WriteFile(dir.File("a.json"), Pressures("grow", "[1e-3, 2e-3]"));
+  WriteFile(dir.File("other.json"), Pressures("other", "[4e-3]"));
+  WriteFile(dir.File("b.json"), Pressures("grow", "[1e-3, 2e-3, 4e-3]"));
+  const std::vector<std::string> db = {"--db", dir.File("db"), "--data", dir.File("data")};
+  auto with_db = [&](std::vector<std::string> args) {
+    args.insert(args.end(), db.begin(), db.end());
+    return args;
+  };
+  ASSERT_EQ(Cli(dir, with_db({"run", dir.File("a.json")})).code, 0);
+  ASSERT_EQ(Cli(dir, with_db({"run", dir.File("other.json")})).code, 0);  // campaign 2: P = 4e-3
+  const std::string jobs_before = Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs");
+  ASSERT_EQ(jobs_before, "18");
+  Ran fits_before = Cli(dir, {"fits", "1", "--db", dir.File("db"), "--json"});
+  ASSERT_EQ(json::parse(fits_before.out)[0]["job_ids"].size(), 10u);
+
+  Ran extend = Cli(dir, {"extend", "1", dir.File("b.json"), "--db", dir.File("db"), "--json"});
+  ASSERT_EQ(extend.code, 0) << extend.err;
+  const json r = json::parse(extend.out);
+  EXPECT_EQ(r["id"], 1);
+  EXPECT_EQ(r["jobs"], 18);
+  EXPECT_EQ(r["jobs_added"], 6);  // the preparation and 5 shear jobs of campaign 2, linked
+  EXPECT_EQ(r["jobs_new"], 0);
+  EXPECT_EQ(r["shear_jobs_done_already"], 5);
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs"), jobs_before);  // nothing to run
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM campaigns"), "2");
+  EXPECT_EQ(Sql(dir.File("db"),
+                "SELECT COUNT(*) FROM events WHERE campaign_id = 1 AND "
+                "to_state = 'extended'"),
+            "1");
+  // Every added job was done already: the group's fit is final again, from all 15 jobs.
+  Ran fits = Cli(dir, {"fits", "1", "--db", dir.File("db"), "--json"});
+  const json f = json::parse(fits.out);
+  EXPECT_EQ(f[0]["status"], "final") << f[0].dump();
+  EXPECT_EQ(f[0]["job_ids"].size(), 15u);
+  EXPECT_EQ(f[0]["pressures"], 3) << f[0].dump();
+  // The grown campaign is the spec's campaign: running the spec finds it, nothing runs again.
+  Ran again = Cli(dir, with_db({"run", dir.File("b.json")}));
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.err.find("campaign 1 (grow): already done"), std::string::npos) << again.err;
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM campaigns"), "2");
+}
+
+TEST(ExtendE2E, ASpecThatDiffersInMoreThanItsGridIsRefusedNamingTheFieldWithFakeRunner) {
+  TempDir dir;
+  WriteFile(dir.File("a.json"), Pressures("grow", "[1e-3, 2e-3]"));
+  ASSERT_EQ(Cli(dir, {"submit", dir.File("a.json"), "--db", dir.File("db")}).code, 0);
+  const std::string spec_before = Sql(dir.File("db"), "SELECT spec_json FROM campaigns");
+  struct Case {
+    std::string spec, expected;
+  };
+  std::string protocol = Pressures("grow", "[1e-3, 2e-3, 4e-3]");
+  const std::string one = "\"cycles_average\": 1";
+  protocol.replace(protocol.find(one), one.size(), "\"cycles_average\": 2");
+  const Case cases[] = {
+      {protocol, "protocol.cycles_average: 1 in campaign 1, 2 in the spec"},
+      {Pressures("grow", "[2e-3, 4e-3]"),
+       "grid.pressure_hat: 0.001 of campaign 1 is not in the spec"},
+      {Pressures("renamed", "[1e-3, 2e-3, 4e-3]"),
+       "name: \"grow\" in campaign 1, \"renamed\" in the spec"},
+      {SpecText("grow", 4, "[1e-3, 2e-3]"), "grid.gamma0_eff: "},  // other amplitudes
+  };
+  for (const Case& c : cases) {
+    WriteFile(dir.File("b.json"), c.spec);
+    Ran r = Cli(dir, {"extend", "1", dir.File("b.json"), "--db", dir.File("db")});
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(c.expected), std::string::npos) << r.err;
+  }
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT spec_json FROM campaigns"), spec_before);
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM campaign_jobs"), "12");
+  Ran unknown = Cli(dir, {"extend", "9", dir.File("a.json"), "--db", dir.File("db")});
+  EXPECT_EQ(unknown.code, 2) << unknown.err;
+}
+
+TEST(ExtendE2E, TheHttpRouteGrowsACampaignThatThenFinishesAndFitsWithFakeRunner) {
+  TempDir dir;
+  WriteFile(dir.File("token"), "s3cret\n");
+  Server server(dir, 2, 30, dir.File("token"));
+  api::ApiClient client(server.Url(), "s3cret");
+  const auto id = SubmitOk(client, Pressures("grow-http", "[1e-3, 2e-3]"));
+  WaitCampaign(client, id, Finished);
+  const std::string path = "/api/campaigns/" + std::to_string(id) + "/extend";
+  api::ApiClient anonymous(server.Url());
+  auto refused = anonymous.Post(path, Pressures("grow-http", "[1e-3, 2e-3, 4e-3]"));
+  ASSERT_TRUE(refused.ok());
+  EXPECT_EQ(refused->status, 401);
+  auto bad = client.Post(path, Pressures("grow-http", "[4e-3]"));
+  ASSERT_TRUE(bad.ok());
+  EXPECT_EQ(bad->status, 422) << bad->body;
+  EXPECT_NE(bad->body.find("grid.pressure_hat"), std::string::npos) << bad->body;
+  auto grown = client.Post(path, Pressures("grow-http", "[1e-3, 2e-3, 4e-3]"));
+  ASSERT_TRUE(grown.ok());
+  EXPECT_EQ(grown->status, 200) << grown->body;
+  EXPECT_EQ(grown->json["jobs_new"], 6);
+  json s = WaitCampaign(client, id, Finished);
+  EXPECT_EQ(s["jobs"]["done"], 18);
+  // The fit follows the last new job; poll briefly for it.
+  json fits;
+  for (int i = 0; i < 200; ++i) {
+    fits = GetJson(client, "/api/campaigns/" + std::to_string(id) + "/fits");
+    if (fits[0]["status"] == "final" && fits[0]["job_ids"].size() == 15u) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  EXPECT_EQ(fits[0]["status"], "final") << fits[0].dump();
+  EXPECT_EQ(fits[0]["job_ids"].size(), 15u);
+  // The CLI through the server: a grid that is there already adds nothing.
+  Ran same = Cli(dir, {"extend", std::to_string(id), dir.File("none"), "--server", server.Url(),
+                       "--token-file", dir.File("token")});
+  EXPECT_EQ(same.code, 2);  // no such file
+  WriteFile(dir.File("b.json"), Pressures("grow-http", "[1e-3, 2e-3, 4e-3]"));
+  Ran again = Cli(dir, {"extend", std::to_string(id), dir.File("b.json"), "--server", server.Url(),
+                        "--token-file", dir.File("token")});
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.out.find("0 jobs added"), std::string::npos) << again.out;
+}
+
 }  // namespace
 }  // namespace gs::e2e
