@@ -4,6 +4,31 @@
 
 namespace gs::api {
 
+namespace {
+
+// What a failed request means for the person who typed the URL.
+std::string Why(httplib::Error error) {
+  switch (error) {
+    case httplib::Error::Connection:
+      return "the connection was refused or failed (is grainsweep serve running at that address "
+             "and port?)";
+    case httplib::Error::ConnectionTimeout:
+      return "no answer within 5 s (the host is down, or a firewall drops the connection?)";
+    case httplib::Error::Read:
+      return "the connection broke or timed out while reading the reply";
+    case httplib::Error::Write:
+      return "the connection broke while sending the request";
+    case httplib::Error::SSLConnection:
+    case httplib::Error::SSLLoadingCerts:
+    case httplib::Error::SSLServerVerification:
+      return "TLS failed (grainsweep serve speaks plain http://)";
+    default:
+      return "HTTP client error " + httplib::to_string(error);
+  }
+}
+
+}  // namespace
+
 struct ApiClient::Impl {
   httplib::Client client;
   std::string url;
@@ -18,8 +43,7 @@ struct ApiClient::Impl {
 
   base::Result<HttpReply> Reply(const httplib::Result& r, const std::string& path) {
     if (!r) {
-      return base::Status::IOError("cannot reach " + url + path + ": " +
-                                   httplib::to_string(r.error()));
+      return base::Status::IOError("cannot reach " + url + path + ": " + Why(r.error()));
     }
     HttpReply out;
     out.status = r->status;

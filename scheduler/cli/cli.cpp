@@ -1,20 +1,115 @@
 #include "cli/cli.h"
 
+#include <algorithm>
 #include <csignal>
 #include <exception>
 #include <iostream>
+#include <string_view>
+#include <vector>
 
 #include "cli/commands.h"
+#include "dem/version.h"
 #include "store/submit.h"
 
+#ifndef GS_VERSION
+#define GS_VERSION "unknown"
+#endif
+
 namespace gs::cli {
+namespace {
+
+// Edits between a and b, a swap of neighbours counting one ("stauts" is one from "status").
+std::size_t EditDistance(std::string_view a, std::string_view b) {
+  std::vector<std::vector<std::size_t>> d(a.size() + 1, std::vector<std::size_t>(b.size() + 1));
+  for (std::size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+  for (std::size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      }
+    }
+  }
+  return d[a.size()][b.size()];
+}
+
+// The candidate nearest to `word`, or "" when none is near (at most a third of it differs, or
+// `word` begins it: "--worker" -> "--workers").
+std::string Nearest(std::string_view word, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_distance = word.size() / 3 + 1;
+  for (const std::string& c : candidates) {
+    const std::size_t dist = c.rfind(word, 0) == 0 ? 1 : EditDistance(word, c);
+    if (dist < best_distance || (dist == best_distance && best.empty())) {
+      best = c;
+      best_distance = dist;
+    }
+  }
+  return best_distance <= word.size() / 3 + 1 ? best : "";
+}
+
+std::vector<std::string> SubcommandNames(CLI::App& app) {
+  std::vector<std::string> out;
+  for (const CLI::App* sub : app.get_subcommands({})) out.push_back(sub->get_name());
+  return out;
+}
+
+std::vector<std::string> LongOptionNames(const CLI::App& cmd) {
+  std::vector<std::string> out;
+  for (const CLI::Option* o : cmd.get_options()) {
+    for (const std::string& name : o->get_lnames()) out.push_back("--" + name);
+  }
+  return out;
+}
+
+void PrintVersion() {
+  std::cout << "grainsweep " << GS_VERSION << " (engine " << dem::EngineVersion() << ", commit "
+            << dem::EngineCommit() << ")\n";
+}
+
+// `grainsweep runn ...`: the word, and the command it probably meant.
+int UnknownCommand(CLI::App& app, const std::string& word) {
+  std::cerr << "grainsweep: unknown command '" << word << "'";
+  const std::string near = Nearest(word, SubcommandNames(app));
+  if (!near.empty()) std::cerr << "; did you mean '" << near << "'?";
+  std::cerr << "\nThe commands: ";
+  const auto names = SubcommandNames(app);
+  for (std::size_t i = 0; i < names.size(); ++i) std::cerr << (i ? ", " : "") << names[i];
+  std::cerr << ". grainsweep help COMMAND says more.\n";
+  return 2;
+}
+
+// Arguments CLI11 did not expect: an unknown option gets the nearest option of its command.
+int Unexpected(CLI::App& app, const CLI::ParseError& e) {
+  CLI::App* cmd = &app;
+  for (CLI::App* sub : app.get_subcommands()) cmd = sub;
+  const std::string prefix = "grainsweep" + (cmd == &app ? "" : " " + cmd->get_name()) + ": ";
+  std::vector<std::string> extras = cmd->remaining();
+  if (extras.empty()) extras = app.remaining();
+  for (const std::string& arg : extras) {
+    if (arg.rfind("-", 0) != 0) continue;
+    const std::string name = arg.substr(0, arg.find('='));
+    std::cerr << prefix << "unknown option " << name;
+    const std::string near = Nearest(name, LongOptionNames(*cmd));
+    if (!near.empty()) std::cerr << "; did you mean " << near << "?";
+    std::cerr << "\n(grainsweep help " << (cmd == &app ? "" : cmd->get_name())
+              << " lists its options)\n";
+    return 2;
+  }
+  std::cerr << prefix << e.what() << "\n";
+  return 2;
+}
+
+}  // namespace
 
 int Main(int argc, char** argv, const Hooks& hooks) {
   // Past a file size limit a write then fails with EFBIG, reported like a full disk, instead of
   // killing the process.
   std::signal(SIGXFSZ, SIG_IGN);
   store::SetKeyNamespace(hooks.runner_version);
-  CLI::App app{"grainsweep: oscillatory-shear sweeps of 2D granular packings"};
+  CLI::App app{"grainsweep: oscillatory-shear sweeps of 2D granular packings", "grainsweep"};
   app.require_subcommand(1);
   app.fallthrough(false);
   int exit_code = 0;
@@ -25,8 +120,35 @@ int Main(int argc, char** argv, const Hooks& hooks) {
   AddVerifyCommand(app, exit_code);
   AddExportCommand(app, exit_code);
   AddExtendCommand(app, exit_code);
+  const std::vector<std::string> names = SubcommandNames(app);
+  if (argc < 2) {
+    std::cerr << app.help() << "\ngrainsweep: a command is required\n";
+    return 2;
+  }
+  const std::string first = argv[1];
+  if (first == "--version" || first == "-V" || first == "version") {
+    PrintVersion();
+    return 0;
+  }
+  if (first == "help") {
+    if (argc < 3) {
+      std::cout << app.help();
+      return 0;
+    }
+    const std::string what = argv[2];
+    if (std::find(names.begin(), names.end(), what) == names.end()) {
+      return UnknownCommand(app, what);
+    }
+    std::cout << app.get_subcommand(what)->help();
+    return 0;
+  }
+  if (first.rfind("-", 0) != 0 && std::find(names.begin(), names.end(), first) == names.end()) {
+    return UnknownCommand(app, first);
+  }
   try {
     app.parse(argc, argv);
+  } catch (const CLI::ExtrasError& e) {
+    return Unexpected(app, e);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;

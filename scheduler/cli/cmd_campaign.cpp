@@ -81,8 +81,10 @@ int Fail(const std::string& cmd, const base::Status& s) {
 
 // `write`: the command changes the database, so a file it could only read is refused here, by
 // name, rather than failing at every write later.
+// A command that only reads (`write` false) never creates the database: "no database at PATH".
 base::Result<std::unique_ptr<store::Store>> OpenStore(const std::string& path, bool write) {
-  if (write) GS_RETURN_IF_ERROR(store::CheckWritable(path));
+  if (!write) return OpenExistingStore(path);
+  GS_RETURN_IF_ERROR(store::CheckWritable(path));
   return store::Store::Open(path);
 }
 
@@ -144,11 +146,18 @@ struct RunOptions {
   double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
 };
 
-std::string StageOf(store::Store& store, std::int64_t campaign) {
-  auto running = store.ListCampaignJobs(campaign, store::JobState::kRunning, 0, 1);
-  if (!running.ok() || running->jobs.empty()) return "";
-  const store::Job& j = running->jobs.front();
-  return std::string(store::KindName(j.kind)) + (j.stage.empty() ? "" : "/" + j.stage);
+// What runs, for the progress line: "preparations 5/5 · shear 31/70 · 44% · ETA 6m".
+std::string ProgressLine(const store::CampaignSummary& s) {
+  const store::JobCounts& all = s.counts;
+  const store::JobCounts& shear = s.shear_counts;
+  char pct[32];
+  std::snprintf(pct, sizeof pct, "%.0f%%", 100.0 * s.progress);
+  std::string line = "preparations " + std::to_string(all.done - shear.done) + "/" +
+                     std::to_string(all.total() - shear.total()) + " · shear " +
+                     std::to_string(shear.done) + "/" + std::to_string(shear.total()) + " · " +
+                     pct + " · ETA " + (s.eta_s ? pool::FormatDuration(*s.eta_s) : "-");
+  if (all.failed) line += " · failed " + std::to_string(all.failed);
+  return line;
 }
 
 int Run(const RunOptions& o, const Hooks& hooks) {
@@ -198,13 +207,7 @@ int Run(const RunOptions& o, const Hooks& hooks) {
       summary = *s;
       const auto now = std::chrono::steady_clock::now();
       const bool finished = s->counts.pending + s->counts.running == 0;
-      std::string line = "[" + StageOf(store, id) + "] " + std::to_string(s->counts.done) + "/" +
-                         std::to_string(s->counts.total()) + " jobs done";
-      char pct[32];
-      std::snprintf(pct, sizeof pct, "  %5.1f%%", 100.0 * s->progress);
-      line += pct;
-      line += "  ETA " + (s->eta_s ? pool::FormatDuration(*s->eta_s) : std::string("-"));
-      if (s->counts.failed) line += "  failed " + std::to_string(s->counts.failed);
+      const std::string line = ProgressLine(*s);
       if (tty) {
         std::cerr << "\r\033[K" << line << std::flush;
       } else if (s->counts.done != last_done || now - last_line > std::chrono::seconds(30) ||
@@ -315,7 +318,19 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
 // ---- client commands
 // ------------------------------------------------------------------------------
 
-int Submit(const std::string& spec_file, const Target& t) {
+// {"id", "created", "jobs", "jobs_new"}, as the API's reply to a submission.
+void PrintSubmitted(const json& r, bool as_json) {
+  if (as_json) {
+    std::cout << r.dump(2) << "\n";
+    return;
+  }
+  std::cout << "campaign " << r.value("id", 0LL)
+            << (r.value("created", false) ? " submitted: " : " was submitted before: ")
+            << r.value("jobs", 0LL) << " jobs, " << r.value("jobs_new", 0LL)
+            << " new (grainsweep status " << r.value("id", 0LL) << " follows it)\n";
+}
+
+int Submit(const std::string& spec_file, bool as_json, const Target& t) {
   std::string text;
   if (!t.server.empty()) {
     if (!ReadFile(spec_file, text)) {
@@ -330,7 +345,7 @@ int Submit(const std::string& spec_file, const Target& t) {
       std::cerr << "grainsweep submit: " << api::ReplyError(*reply) << "\n";
       return ExitStatusOfHttp(reply->status);
     }
-    std::cout << reply->json.value("id", 0LL) << "\n";
+    PrintSubmitted(reply->json, as_json);
     return 0;
   }
   auto spec = LoadSpec("submit", spec_file);
@@ -339,7 +354,11 @@ int Submit(const std::string& spec_file, const Target& t) {
   if (!opened.ok()) return Fail("submit", opened.status());
   auto submitted = store::SubmitSpec(**opened, *spec);
   if (!submitted.ok()) return Fail("submit", submitted.status());
-  std::cout << submitted->campaign_id << "\n";
+  PrintSubmitted({{"id", submitted->campaign_id},
+                  {"created", submitted->created},
+                  {"jobs", submitted->jobs_total},
+                  {"jobs_new", submitted->jobs_new}},
+                 as_json);
   return 0;
 }
 
@@ -366,18 +385,53 @@ int Show(const std::string& cmd, const Target& t, const std::string& path,
   return 0;
 }
 
+constexpr const char* kCampaignColumns = "%-5s %-24s %-10s %13s %9s  %s";
+
+void PrintCampaignHeader() {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, kCampaignColumns, "ID", "NAME", "STATE", "DONE/TOTAL", "PROGRESS",
+                "ETA");
+  std::cout << buf << "\n";
+}
+
 void PrintCampaignLine(const json& c) {
-  char buf[512];
+  char buf[512], done[64], progress[32];
   const json& jobs = c["jobs"];
+  std::snprintf(done, sizeof done, "%lld/%lld", jobs.value("done", 0LL), jobs.value("total", 0LL));
+  std::snprintf(progress, sizeof progress, "%.1f%%", 100.0 * c.value("progress", 0.0));
   std::snprintf(
-      buf, sizeof buf, "%-5lld %-24s %-10s %6lld/%-6lld %5.1f%%  ETA %s", c.value("id", 0LL),
-      c.value("name", std::string()).c_str(), c.value("state", std::string()).c_str(),
-      jobs.value("done", 0LL), jobs.value("total", 0LL), 100.0 * c.value("progress", 0.0),
+      buf, sizeof buf, kCampaignColumns, std::to_string(c.value("id", 0LL)).c_str(),
+      c.value("name", std::string()).c_str(), c.value("state", std::string()).c_str(), done,
+      progress,
       c["eta_s"].is_number() ? pool::FormatDuration(c["eta_s"].get<double>()).c_str() : "-");
   std::cout << buf;
   if (jobs.value("failed", 0LL)) std::cout << "  failed " << jobs.value("failed", 0LL);
   if (jobs.value("cancelled", 0LL)) std::cout << "  cancelled " << jobs.value("cancelled", 0LL);
   std::cout << "\n";
+  if (const std::int64_t unheld = c.value("running_unheld", 0LL); unheld > 0) {
+    std::cout << "      " << unheld << " of its running jobs are held by no live process (the "
+              << "serve or run that took them was stopped or killed); they resume from their "
+              << "checkpoints when serve or run starts on this database\n";
+  }
+}
+
+// Running jobs whose holder is gone (a serve or run killed with kill -9 keeps its leases until a
+// pool on this database reclaims them) are counted in "running_unheld", and the ETA is shown
+// only while a live process holds one of the campaign's running jobs.
+void AnnotateHolders(store::Store& s, json& c) {
+  c["running_unheld"] = 0;
+  std::int64_t live = 0, gone = 0;
+  if (c["jobs"].value("running", 0LL) > 0) {
+    auto page =
+        s.ListCampaignJobs(c.value("id", std::int64_t{0}), store::JobState::kRunning, 0, 100000);
+    if (!page.ok()) return;
+    const double now = s.Now();
+    for (const store::Job& j : page->jobs) {
+      (pool::OwnerIsDead(j.lease_owner) || j.lease_expires_at < now ? gone : live) += 1;
+    }
+  }
+  c["running_unheld"] = gone;
+  if (live == 0) c["eta_s"] = nullptr;
 }
 
 int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
@@ -389,7 +443,9 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
         [&](store::Store& s) -> base::Result<json> {
           auto summary = s.Summarize(*id);
           if (!summary.ok()) return summary.status();
-          return pool::CampaignJson(*summary);
+          json c = pool::CampaignJson(*summary);
+          AnnotateHolders(s, c);
+          return c;
         },
         out);
   } else {
@@ -399,7 +455,10 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
           auto all = s.SummarizeAll();
           if (!all.ok()) return all.status();
           json list = json::array();
-          for (const auto& c : *all) list.push_back(pool::CampaignJson(c));
+          for (const auto& c : *all) {
+            list.push_back(pool::CampaignJson(c));
+            AnnotateHolders(s, list.back());
+          }
           return json{{"campaigns", list}};
         },
         out);
@@ -424,19 +483,24 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
     return 0;
   }
   if (id) {
+    PrintCampaignHeader();
     PrintCampaignLine(out);
     for (auto it = notices.rbegin(); it != notices.rend(); ++it) {
       std::cout << "  job " << (*it)["job_id"].get<std::int64_t>() << ": "
                 << (*it)["notice"].get<std::string>() << "\n";
     }
   } else {
-    if (out["campaigns"].empty()) std::cout << "no campaigns\n";
+    if (out["campaigns"].empty()) {
+      std::cout << "no campaigns\n";
+      return 0;
+    }
+    PrintCampaignHeader();
     for (const auto& c : out["campaigns"]) PrintCampaignLine(c);
   }
   return 0;
 }
 
-int Action(const std::string& cmd, std::int64_t id, const Target& t) {
+int Action(const std::string& cmd, std::int64_t id, bool as_json, const Target& t) {
   json out;
   if (!t.server.empty()) {
     auto client = ClientOf(t);
@@ -449,7 +513,8 @@ int Action(const std::string& cmd, std::int64_t id, const Target& t) {
     }
     out = reply->json;
   } else {
-    auto opened = OpenStore(t.db, true);
+    auto opened = OpenExistingStore(t.db);  // nothing to cancel or resume in a new database
+    if (opened.ok()) opened = OpenStore(t.db, true);
     if (!opened.ok()) return Fail(cmd, opened.status());
     store::Store& s = **opened;
     base::Status done = cmd == "cancel" ? s.CancelCampaign(id, "grainsweep cancel")
@@ -458,7 +523,19 @@ int Action(const std::string& cmd, std::int64_t id, const Target& t) {
     auto summary = s.Summarize(id);
     if (!summary.ok()) return Fail(cmd, summary.status());
     out = pool::CampaignJson(*summary);
+    AnnotateHolders(s, out);
   }
+  if (as_json) {
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << "campaign " << id << " (" << out.value("name", std::string()) << ") "
+            << (cmd == "cancel" ? "cancelled: its pending jobs will not run, and its running ones "
+                                  "stop at their next checkpoint (grainsweep resume "
+                                : "resumed: its failed and cancelled jobs are pending again (")
+            << (cmd == "cancel" ? std::to_string(id) + " undoes it)" : "run or serve runs them)")
+            << "\n";
+  PrintCampaignHeader();
   PrintCampaignLine(out);
   return 0;
 }
@@ -482,7 +559,7 @@ int Fits(std::int64_t id, bool as_json, const Target& t) {
 // A hidden option of run and serve: seconds between a job's checkpoints (tests use short ones).
 void AddCheckpointOption(CLI::App* cmd, double& seconds) {
   cmd->add_option("--checkpoint-seconds", seconds, "seconds between a job's checkpoints")
-      ->check(CLI::PositiveNumber)
+      ->check(PositiveReal())
       ->group("");
 }
 
@@ -497,9 +574,9 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
     cmd->add_option("--db", o->db, "the SQLite database")->capture_default_str();
     cmd->add_option("--data", o->data, "the data directory")->capture_default_str();
     cmd->add_option("--workers", o->workers, "worker threads (default: cores)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(IntegerIn(0, 1024));
     cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
-        ->check(CLI::PositiveNumber)
+        ->check(IntegerIn(1, 1000))
         ->capture_default_str();
     AddCheckpointOption(cmd, o->checkpoint_seconds);
     cmd->callback([o, &exit_code, hooks] { exit_code = Run(*o, hooks); });
@@ -510,15 +587,15 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
     cmd->add_option("--db", o->db, "the SQLite database")->capture_default_str();
     cmd->add_option("--data", o->data, "the data directory")->capture_default_str();
     cmd->add_option("--workers", o->workers, "worker threads (default: cores)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(IntegerIn(0, 1024));
     cmd->add_option("--bind", o->bind, "address to listen on")->capture_default_str();
     cmd->add_option("--port", o->port, "port to listen on")
-        ->check(CLI::Range(0, 65535))
+        ->check(IntegerIn(0, 65535))
         ->capture_default_str();
     cmd->add_option("--token-file", o->token_file,
                     "file with a bearer token required on every mutating route");
     cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
-        ->check(CLI::PositiveNumber)
+        ->check(IntegerIn(1, 1000))
         ->capture_default_str();
     AddCheckpointOption(cmd, o->checkpoint_seconds);
     cmd->callback([o, &exit_code, hooks] { exit_code = Serve(*o, hooks); });
@@ -526,10 +603,12 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
   {
     auto spec = std::make_shared<std::string>();
     auto t = std::make_shared<Target>();
+    auto as_json = std::make_shared<bool>(false);
     CLI::App* cmd = app.add_subcommand("submit", "submit a campaign; prints its id");
     cmd->add_option("SPEC.json", *spec, "the sweep spec")->required();
+    cmd->add_flag("--json", *as_json, "JSON output: {\"id\", \"created\", \"jobs\", \"jobs_new\"}");
     AddTargetOptionsTo(cmd, *t);
-    cmd->callback([spec, t, &exit_code] { exit_code = Submit(*spec, *t); });
+    cmd->callback([spec, as_json, t, &exit_code] { exit_code = Submit(*spec, *as_json, *t); });
   }
   {
     auto id = std::make_shared<std::optional<std::int64_t>>();
@@ -548,9 +627,12 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
     CLI::App* cmd = app.add_subcommand(
         name, action == "cancel" ? "cancel a campaign: running jobs stop at their next checkpoint"
                                  : "re-queue a campaign's unfinished, cancelled and failed jobs");
+    auto as_json = std::make_shared<bool>(false);
     cmd->add_option("ID", *id, "the campaign id")->required();
+    cmd->add_flag("--json", *as_json, "JSON output: the campaign's status afterwards");
     AddTargetOptionsTo(cmd, *t);
-    cmd->callback([id, t, action, &exit_code] { exit_code = Action(action, *id, *t); });
+    cmd->callback(
+        [id, as_json, t, action, &exit_code] { exit_code = Action(action, *id, *as_json, *t); });
   }
   {
     auto id = std::make_shared<std::optional<std::int64_t>>();

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "cli/commands.h"
+#include "cli/shared.h"
 #include "fit/fit.h"
 
 namespace gs::cli {
@@ -53,7 +54,7 @@ void AddFitCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--beta-max", o->beta_max, "upper end of the beta scan")->capture_default_str();
   cmd->add_option("--relative-error", o->relative_error,
                   "relative error assumed for points without an error column")
-      ->check(CLI::PositiveNumber)
+      ->check(PositiveReal())
       ->capture_default_str();
   cmd->callback([o, &exit_code] { exit_code = RunFit(*o); });
 }

@@ -9,6 +9,7 @@
 
 #include "base/durable_file.h"
 #include "cli/commands.h"
+#include "cli/shared.h"
 #include "runner/runner.h"
 #include "spec/spec.h"
 
@@ -63,7 +64,9 @@ int RunSimulate(const SimulateOptions& o) {
       }
     }
   }
-  JobPaths paths{dir, o.data_dir.empty() ? dir : o.data_dir};
+  // One place for a prepared packing: DIR/prepared/ of --data, or of --out without it, as in a
+  // campaign's data directory. So a job run with --out D finds its packing again with --data D.
+  JobPaths paths{dir, (o.data_dir.empty() ? dir : o.data_dir) + "/prepared"};
   CheckpointPolicy policy;
   policy.every_seconds = o.checkpoint_every;
   RunControl control;
@@ -124,14 +127,12 @@ void AddSimulateCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--out", opts->out_dir, "output directory (job.h5, result.json, checkpoint)")
       ->required();
   cmd->add_option("--data", opts->data_dir,
-                  "shared data dir for prepared packings (default: --out)");
+                  "directory whose prepared/ keeps the prepared packings (default: --out); a "
+                  "campaign's data directory or another job's --out");
   cmd->add_flag("--resume", opts->resume, "continue from the checkpoint in --out");
   cmd->add_option("--checkpoint-every", opts->checkpoint_every, "seconds between checkpoints")
-      ->check(CLI::PositiveNumber);
-  cmd->callback([opts, &exit_code] {
-    if (!opts->data_dir.empty()) opts->data_dir += "/prepared";
-    exit_code = RunSimulate(*opts);
-  });
+      ->check(PositiveReal());
+  cmd->callback([opts, &exit_code] { exit_code = RunSimulate(*opts); });
 }
 
 }  // namespace gs::cli

@@ -108,7 +108,7 @@ std::string JobLabel(const store::DoneJob& d) {
 
 int Verify(const VerifyOptions& o) {
   if (!fs::exists(o.db)) {
-    std::cerr << "grainsweep verify: no database " << o.db << "\n";
+    std::cerr << "grainsweep verify: no database at " << o.db << "\n";
     return 2;
   }
   auto opened = store::Store::Open(o.db);

@@ -1,5 +1,7 @@
 #include "cli/shared.h"
 
+#include <charconv>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 
@@ -75,6 +77,35 @@ nlohmann::json FitRows(const std::vector<store::ResultRow>& rows, const pool::Fi
 
 pool::Fitter CampaignFitter() {
   return FitRows;
+}
+
+CLI::Validator IntegerIn(long long lo, long long hi) {
+  const std::string range = std::to_string(lo) + ".." + std::to_string(hi);
+  return CLI::Validator(
+      [lo, hi, range](std::string& text) -> std::string {
+        long long v = 0;
+        const char* end = text.data() + text.size();
+        const auto [stop, ec] = std::from_chars(text.data(), end, v);
+        if (ec != std::errc() || stop != end || text.empty() || v < lo || v > hi) {
+          return "'" + text + "' is not an integer in " + range;
+        }
+        return {};
+      },
+      "INT in " + range);
+}
+
+CLI::Validator PositiveReal() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double v = 0;
+        const char* end = text.data() + text.size();
+        const auto [stop, ec] = std::from_chars(text.data(), end, v);
+        if (ec != std::errc() || stop != end || text.empty() || !(v > 0) || !std::isfinite(v)) {
+          return "'" + text + "' is not a positive number";
+        }
+        return {};
+      },
+      "POSITIVE");
 }
 
 int ExitStatusOf(const base::Status& s) {

@@ -33,6 +33,11 @@ base::Result<std::unique_ptr<api::ApiClient>> ClientOf(const Target& t);
 // The fitter of the campaign commands: gs::fit::FitGroups over a group's results.
 pool::Fitter CampaignFitter();
 
+// Option checks whose messages say the range plainly: "--workers: 'abc' is not an integer in
+// 0..1024". IntegerIn accepts integers in [lo, hi]; PositiveReal any finite number above 0.
+CLI::Validator IntegerIn(long long lo, long long hi);
+CLI::Validator PositiveReal();
+
 // Exit status of a Status: invalid input and unknown ids 2, everything else 1.
 int ExitStatusOf(const base::Status& s);
 // Exit status of an HTTP reply's status code.

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "dem/version.h"
 #include "e2e/e2e_common.h"
 
 #ifndef GS_SOURCE_DIR
@@ -350,6 +351,167 @@ TEST(ExtendE2E, TheHttpRouteGrowsACampaignThatThenFinishesAndFitsWithFakeRunner)
                         "--token-file", dir.File("token")});
   EXPECT_EQ(again.code, 0) << again.err;
   EXPECT_NE(again.out.find("0 jobs added"), std::string::npos) << again.out;
+}
+
+// The .state files (prepared packings) anywhere under `root`.
+std::vector<std::string> StateFiles(const std::string& root) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    if (e.path().extension() == ".state") out.push_back(e.path().string());
+  }
+  return out;
+}
+
+TEST(SimulateE2E, AJobRunWithDataOfAnotherJobsOutReusesItsOnePreparedPacking) {
+  TempDir dir;
+  const std::string job = R"({"N": 16, "seed": 2, "mu": 1.0, "pressure_hat": 2e-3,
+    "omega_hat_over_2pi": 0.05, "protocol": {"cycles_discard": 1, "cycles_average": 1,
+    "snapshots": 0}, "gamma0_eff": )";
+  WriteFile(dir.File("a.json"), job + "1e-3}");
+  WriteFile(dir.File("b.json"), job + "2e-3}");
+  Ran a = Cli(dir, {"simulate", dir.File("a.json"), "--out", dir.File("A")}, false);
+  ASSERT_EQ(a.code, 0) << a.err;
+  const auto first = StateFiles(dir.File("A"));
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(fs::path(first[0]).parent_path(), fs::path(dir.File("A/prepared")));
+  const auto written = fs::last_write_time(first[0]);
+  Ran b =
+      Cli(dir, {"simulate", dir.File("b.json"), "--out", dir.File("B"), "--data", dir.File("A")},
+          false);
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(StateFiles(dir.File("A")), first);  // the same one file, not a second copy
+  EXPECT_EQ(fs::last_write_time(first[0]), written);
+  EXPECT_TRUE(StateFiles(dir.File("B")).empty());
+}
+
+bool Has(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+TEST(CliE2E, AnUnknownCommandIsNamedWithTheNearestOne) {
+  TempDir dir;
+  for (const auto& [word, near] : std::vector<std::pair<std::string, std::string>>{
+           {"runn", "run"}, {"stauts", "status"}, {"exprot", "export"}}) {
+    Ran r = Cli(dir, {word, "x.json"}, false);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(Has(r.err, "unknown command '" + word + "'; did you mean '" + near + "'?"))
+        << r.err;
+  }
+  Ran far = Cli(dir, {"xyzzy"}, false);
+  EXPECT_EQ(far.code, 2);
+  EXPECT_TRUE(Has(far.err, "unknown command 'xyzzy'")) << far.err;
+  EXPECT_FALSE(Has(far.err, "did you mean")) << far.err;
+  EXPECT_TRUE(Has(far.err, "status")) << "the commands are listed: " << far.err;
+}
+
+TEST(CliE2E, HelpAndVersionAnswer) {
+  TempDir dir;
+  Ran help = Cli(dir, {"help"}, false);
+  EXPECT_EQ(help.code, 0) << help.err;
+  EXPECT_TRUE(Has(help.out, "Usage: grainsweep")) << help.out;
+  EXPECT_TRUE(Has(help.out, "export")) << help.out;
+  Ran help_status = Cli(dir, {"help", "status"}, false);
+  EXPECT_EQ(help_status.code, 0);
+  EXPECT_TRUE(Has(help_status.out, "--json")) << help_status.out;
+  Ran version = Cli(dir, {"--version"}, false);
+  EXPECT_EQ(version.code, 0) << version.err;
+  EXPECT_TRUE(Has(version.out, "grainsweep ")) << version.out;
+  EXPECT_TRUE(Has(version.out, std::string("engine ") + dem::kEngineVersion)) << version.out;
+}
+
+TEST(CliE2E, RangesArePlainIntegersAndAMisspeltOptionGetsTheNearestOne) {
+  TempDir dir;
+  Ran workers = Cli(dir, {"run", "x.json", "--workers", "abc"}, false);
+  EXPECT_EQ(workers.code, 2);
+  EXPECT_TRUE(Has(workers.err, "--workers: 'abc' is not an integer in 0..1024")) << workers.err;
+  EXPECT_FALSE(Has(workers.err, "179769")) << workers.err;
+  Ran steps = Cli(dir, {"bench", "--steps", "0"}, false);
+  EXPECT_EQ(steps.code, 2);
+  EXPECT_TRUE(Has(steps.err, "--steps: '0' is not an integer in 1..")) << steps.err;
+  EXPECT_FALSE(Has(steps.err, "0.000000")) << steps.err;
+  Ran worker = Cli(dir, {"run", "x.json", "--worker", "1"}, false);
+  EXPECT_EQ(worker.code, 2);
+  EXPECT_TRUE(Has(worker.err, "unknown option --worker; did you mean --workers?")) << worker.err;
+}
+
+TEST(CliE2E, CommandsThatOnlyReadNeverCreateADatabase) {
+  TempDir dir;
+  const std::string db = dir.File("nothere.db");
+  WriteFile(dir.File("s.json"), SpecText("ro", 3));
+  const std::vector<std::vector<std::string>> commands = {
+      {"status", "--db", db},      {"status", "1", "--db", db},
+      {"fits", "1", "--db", db},   {"verify", "--db", db},
+      {"export", "1", "--db", db}, {"cancel", "1", "--db", db},
+      {"resume", "1", "--db", db}, {"extend", "1", dir.File("s.json"), "--db", db}};
+  for (const auto& c : commands) {
+    Ran r = Cli(dir, c);
+    EXPECT_EQ(r.code, 2) << c[0] << ": " << r.err;
+    EXPECT_TRUE(Has(r.err, "no database at " + db)) << c[0] << ": " << r.err;
+    EXPECT_FALSE(fs::exists(db)) << c[0] << " created it";
+  }
+}
+
+TEST(CliE2E, AServerUrlWithoutSchemeOrServerSaysWhy) {
+  TempDir dir;
+  WriteFile(dir.File("s.json"), SpecText("url", 3));
+  const std::string port = std::to_string(FreePort());
+  Ran bare = Cli(dir, {"submit", dir.File("s.json"), "--server", "127.0.0.1:" + port});
+  EXPECT_EQ(bare.code, 2);
+  EXPECT_TRUE(Has(bare.err, "the URL needs its scheme, e.g. http://127.0.0.1:" + port)) << bare.err;
+  Ran nobody = Cli(dir, {"status", "--server", "http://127.0.0.1:" + port});
+  EXPECT_EQ(nobody.code, 1);
+  EXPECT_TRUE(Has(nobody.err, "the connection was refused or failed (is grainsweep serve running"))
+      << nobody.err;
+}
+
+TEST(CliE2E, StatusHasHeadersAndSubmitCancelResumeConfirmWithFakeRunner) {
+  TempDir dir;
+  const std::string db = dir.File("db");
+  WriteFile(dir.File("s.json"), SpecText("confirm", 3));
+  Ran submit = Cli(dir, {"submit", dir.File("s.json"), "--db", db});
+  EXPECT_EQ(submit.code, 0) << submit.err;
+  EXPECT_EQ(submit.out, "campaign 1 submitted: 8 jobs, 8 new (grainsweep status 1 follows it)\n");
+  Ran again = Cli(dir, {"submit", dir.File("s.json"), "--db", db, "--json"});
+  EXPECT_EQ(json::parse(again.out), json::parse(R"({"id": 1, "created": false, "jobs": 8,
+                                                   "jobs_new": 0})"));
+  Ran status = Cli(dir, {"status", "--db", db});
+  const auto lines = Lines(status.out);
+  ASSERT_EQ(lines.size(), 2u) << status.out;
+  EXPECT_EQ(lines[0].substr(0, 9), "ID    NAM");
+  EXPECT_TRUE(Has(lines[0], "DONE/TOTAL") && Has(lines[0], "ETA")) << lines[0];
+  EXPECT_TRUE(Has(lines[1], "confirm") && Has(lines[1], "0/8")) << lines[1];
+  Ran cancel = Cli(dir, {"cancel", "1", "--db", db});
+  EXPECT_EQ(cancel.code, 0) << cancel.err;
+  EXPECT_TRUE(Has(cancel.out, "campaign 1 (confirm) cancelled: its pending jobs will not run"))
+      << cancel.out;
+  EXPECT_TRUE(Has(cancel.out, "cancelled 8")) << cancel.out;
+  Ran resume = Cli(dir, {"resume", "1", "--db", db, "--json"});
+  EXPECT_EQ(resume.code, 0) << resume.err;
+  const json r = json::parse(resume.out);
+  EXPECT_EQ(r["jobs"]["pending"], 8);
+  EXPECT_TRUE(r["eta_s"].is_null()) << "nothing runs: no ETA";
+  Ran run = Cli(dir, {"run", dir.File("s.json"), "--db", db, "--data", dir.File("data")});
+  EXPECT_EQ(run.code, 0) << run.err;
+  EXPECT_TRUE(Has(run.err, "preparations 2/2 · shear 6/6 · 100% · ETA")) << run.err;
+}
+
+TEST(CliE2E, AfterAKillOfServeStatusSaysNoLiveProcessHoldsItsRunningJobsWithFakeRunner) {
+  TempDir dir;
+  auto server = std::make_unique<Server>(dir, 2, 20000);  // jobs that outlast the test
+  api::ApiClient client(server->Url());
+  const auto id = SubmitOk(client, SpecText("killed", 3));
+  WaitCampaign(client, id, [](const json& s) { return s["jobs"]["running"].get<int>() > 0; });
+  Ran alive = Cli(dir, {"status", std::to_string(id), "--db", dir.File("db"), "--json"});
+  EXPECT_EQ(json::parse(alive.out)["running_unheld"], 0) << alive.out;
+  server->Kill9();
+  Ran dead = Cli(dir, {"status", std::to_string(id), "--db", dir.File("db"), "--json"});
+  const json d = json::parse(dead.out);
+  EXPECT_GT(d["jobs"]["running"].get<int>(), 0) << dead.out;
+  EXPECT_EQ(d["running_unheld"], d["jobs"]["running"]) << dead.out;
+  EXPECT_TRUE(d["eta_s"].is_null()) << dead.out;
+  Ran text = Cli(dir, {"status", std::to_string(id), "--db", dir.File("db")});
+  EXPECT_TRUE(Has(text.out, "of its running jobs are held by no live process")) << text.out;
+  EXPECT_TRUE(Has(Lines(text.out)[1], "  -")) << "no ETA: " << text.out;
 }
 
 }  // namespace

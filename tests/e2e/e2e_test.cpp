@@ -247,7 +247,8 @@ TEST(CliE2E, BadInputExits2NamingTheFieldAndClientCommandsTalkToAServerWithFakeR
     Grainsweep submit({"submit", dir.File("spec.json"), "--server", server.Url()}, {},
                       dir.File("s.out"), dir.File("s.err"));
     EXPECT_EQ(submit.Wait(), 0) << submit.Stderr();
-    EXPECT_EQ(submit.Stdout(), "1\n");
+    EXPECT_EQ(submit.Stdout(),
+              "campaign 1 submitted: 6 jobs, 6 new (grainsweep status 1 follows it)\n");
   }
   {
     Grainsweep submit({"submit", dir.File("bad.json"), "--server", server.Url()}, {},
