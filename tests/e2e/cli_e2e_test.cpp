@@ -388,7 +388,7 @@ bool Has(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
 }
 
-TEST(CliE2E, AnUnknownCommandIsNamedWithTheNearestOne) {
+TEST(CommandLineE2E, AnUnknownCommandIsNamedWithTheNearestOne) {
   TempDir dir;
   for (const auto& [word, near] : std::vector<std::pair<std::string, std::string>>{
            {"runn", "run"}, {"stauts", "status"}, {"exprot", "export"}}) {
@@ -404,7 +404,7 @@ TEST(CliE2E, AnUnknownCommandIsNamedWithTheNearestOne) {
   EXPECT_TRUE(Has(far.err, "status")) << "the commands are listed: " << far.err;
 }
 
-TEST(CliE2E, HelpAndVersionAnswer) {
+TEST(CommandLineE2E, HelpAndVersionAnswer) {
   TempDir dir;
   Ran help = Cli(dir, {"help"}, false);
   EXPECT_EQ(help.code, 0) << help.err;
@@ -419,7 +419,7 @@ TEST(CliE2E, HelpAndVersionAnswer) {
   EXPECT_TRUE(Has(version.out, std::string("engine ") + dem::kEngineVersion)) << version.out;
 }
 
-TEST(CliE2E, RangesArePlainIntegersAndAMisspeltOptionGetsTheNearestOne) {
+TEST(CommandLineE2E, RangesArePlainIntegersAndAMisspeltOptionGetsTheNearestOne) {
   TempDir dir;
   Ran workers = Cli(dir, {"run", "x.json", "--workers", "abc"}, false);
   EXPECT_EQ(workers.code, 2);
@@ -434,7 +434,7 @@ TEST(CliE2E, RangesArePlainIntegersAndAMisspeltOptionGetsTheNearestOne) {
   EXPECT_TRUE(Has(worker.err, "unknown option --worker; did you mean --workers?")) << worker.err;
 }
 
-TEST(CliE2E, CommandsThatOnlyReadNeverCreateADatabase) {
+TEST(CommandLineE2E, CommandsThatOnlyReadNeverCreateADatabase) {
   TempDir dir;
   const std::string db = dir.File("nothere.db");
   WriteFile(dir.File("s.json"), SpecText("ro", 3));
@@ -451,7 +451,7 @@ TEST(CliE2E, CommandsThatOnlyReadNeverCreateADatabase) {
   }
 }
 
-TEST(CliE2E, AServerUrlWithoutSchemeOrServerSaysWhy) {
+TEST(CommandLineE2E, AServerUrlWithoutSchemeOrServerSaysWhy) {
   TempDir dir;
   WriteFile(dir.File("s.json"), SpecText("url", 3));
   const std::string port = std::to_string(FreePort());
@@ -464,7 +464,7 @@ TEST(CliE2E, AServerUrlWithoutSchemeOrServerSaysWhy) {
       << nobody.err;
 }
 
-TEST(CliE2E, StatusHasHeadersAndSubmitCancelResumeConfirmWithFakeRunner) {
+TEST(CommandLineE2E, StatusHasHeadersAndSubmitCancelResumeConfirmWithFakeRunner) {
   TempDir dir;
   const std::string db = dir.File("db");
   WriteFile(dir.File("s.json"), SpecText("confirm", 3));
@@ -495,7 +495,7 @@ TEST(CliE2E, StatusHasHeadersAndSubmitCancelResumeConfirmWithFakeRunner) {
   EXPECT_TRUE(Has(run.err, "preparations 2/2 · shear 6/6 · 100% · ETA")) << run.err;
 }
 
-TEST(CliE2E, AfterAKillOfServeStatusSaysNoLiveProcessHoldsItsRunningJobsWithFakeRunner) {
+TEST(CommandLineE2E, AfterAKillOfServeStatusSaysNoLiveProcessHoldsItsRunningJobsWithFakeRunner) {
   TempDir dir;
   auto server = std::make_unique<Server>(dir, 2, 20000);  // jobs that outlast the test
   api::ApiClient client(server->Url());

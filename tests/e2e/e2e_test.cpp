@@ -248,7 +248,7 @@ TEST(CliE2E, BadInputExits2NamingTheFieldAndClientCommandsTalkToAServerWithFakeR
                       dir.File("s.out"), dir.File("s.err"));
     EXPECT_EQ(submit.Wait(), 0) << submit.Stderr();
     EXPECT_EQ(submit.Stdout(),
-              "campaign 1 submitted: 6 jobs, 6 new (grainsweep status 1 follows it)\n");
+              "campaign 1 submitted: 8 jobs, 8 new (grainsweep status 1 follows it)\n");
   }
   {
     Grainsweep submit({"submit", dir.File("bad.json"), "--server", server.Url()}, {},
