@@ -807,5 +807,67 @@ TEST(Files, QuickCheckFindsADamagedDatabase) {
   EXPECT_NE(checked.message().find("failed its check"), std::string::npos);
 }
 
+TEST(Extend, LinksTheNewJobsKeepsTheCountsAndDropsTheFitsOfGroupsThatGrew) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto a = SubmitSpec(*s, Spec(SpecText("grow", "[1e-3]", "[1e-5, 1e-4]", "[1]", "[1.0, 2.0]")));
+  ASSERT_TRUE(a.ok());
+  for (double mu : {1.0, 2.0}) {
+    FitRow f;
+    f.campaign_id = a->campaign_id;
+    f.mu = mu;
+    f.omega_hat_over_2pi = 1e-3;
+    f.n = 64;
+    f.group_key = GroupKey(mu, 1e-3, 64);
+    f.status = "final";
+    f.fit_json = "{}";
+    ASSERT_TRUE(s->StoreFit(f).ok());
+  }
+  auto wrong = ExtendSpec(*s, a->campaign_id, Spec(SpecText("grow", "[2e-3]", "[1e-5]")));
+  EXPECT_EQ(wrong.status().code(), base::StatusCode::kInvalidArgument);
+  EXPECT_NE(wrong.status().message().find("grid.pressure_hat: 0.001 of campaign 1"),
+            std::string::npos)
+      << wrong.status().message();
+  // A new mu is a new group: the fits of mu = 1 and 2 stay.
+  auto e = ExtendSpec(*s, a->campaign_id,
+                      Spec(SpecText("grow", "[1e-3]", "[1e-5, 1e-4]", "[1]", "[1.0, 2.0, 3.0]")));
+  ASSERT_TRUE(e.ok()) << e.status().ToString();
+  EXPECT_EQ(e->jobs_added, 2);  // mu = 3 at both amplitudes (the preparation is shared)
+  EXPECT_EQ(e->jobs_new, 2);
+  EXPECT_EQ(e->jobs_total, 7);
+  EXPECT_EQ(e->groups_changed, 1);
+  auto fits = s->CampaignFits(a->campaign_id);
+  ASSERT_TRUE(fits.ok());
+  EXPECT_EQ(fits->size(), 2u);
+  // A new amplitude grows every group: no stored fit is current any more.
+  const SweepSpec grown =
+      Spec(SpecText("grow", "[1e-3]", "[1e-5, 1e-4, 1e-3]", "[1]", "[1.0, 2.0, 3.0]"));
+  e = ExtendSpec(*s, a->campaign_id, grown);
+  ASSERT_TRUE(e.ok()) << e.status().ToString();
+  EXPECT_EQ(e->jobs_added, 3);
+  EXPECT_EQ(e->groups_changed, 3);
+  auto summary = s->Summarize(a->campaign_id);
+  ASSERT_TRUE(summary.ok());
+  EXPECT_EQ(summary->counts.total(), 10);
+  EXPECT_EQ(summary->shear_counts.pending, 9);
+  fits = s->CampaignFits(a->campaign_id);
+  ASSERT_TRUE(fits.ok());
+  EXPECT_EQ(fits->size(), 0u);
+  EXPECT_EQ(Count(*s, "events WHERE to_state = 'extended'"), 2);
+  EXPECT_EQ(Count(*s, "campaigns"), 1);
+  // The grown campaign is the spec's: submitting it finds campaign 1.
+  auto again = SubmitSpec(*s, grown);
+  ASSERT_TRUE(again.ok());
+  EXPECT_FALSE(again->created);
+  EXPECT_EQ(again->campaign_id, a->campaign_id);
+  // Another campaign that is a spec already cannot be grown into.
+  auto b = SubmitSpec(*s, Spec(SpecText("grow", "[1e-3]", "[1e-5]", "[1]", "[1.0, 2.0, 3.0]")));
+  ASSERT_TRUE(b.ok() && b->created);
+  auto clash = ExtendSpec(*s, b->campaign_id, grown);
+  EXPECT_EQ(clash.status().code(), base::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(Integrity(*s), "ok");
+}
+
 }  // namespace
 }  // namespace gs::store
