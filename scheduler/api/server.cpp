@@ -8,6 +8,7 @@
 #include <variant>
 
 #include "api/web_assets.h"
+#include "pool/export.h"
 #include "pool/views.h"
 #include "runner/job_files.h"
 #include "runner/job_plots.h"
@@ -154,8 +155,10 @@ struct ApiServer::Impl {
   Response ListJobs(const Request& req);
   Response GetJob(const Request& req);
   Response Results(const Request& req);
+  Response Export(const Request& req, const std::string& format);
   Response Fits(const Request& req);
   Response CampaignAction(const Request& req, bool cancel);
+  Response Extend(const Request& req);
   Response Health(const Request& req);
   Response WorkerClaim(const Request& req);
   Response WorkerBeat(const Request& req);
@@ -266,11 +269,23 @@ Response ApiServer::Impl::GetJob(const Request& req) {
 Response ApiServer::Impl::Results(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
+  if (const std::string* format = req.Query("format")) return Export(req, *format);
   auto rows = store.CampaignResults(id);
   if (!rows.ok()) return StatusReply(rows.status());
   json list = json::array();
   for (const auto& r : *rows) list.push_back(pool::ResultJson(r));
   return JsonReply(200, {{"campaign_id", id}, {"results", list}});
+}
+
+// ?format=csv|json: the campaign as one table, a row per shear job (pool/export.h).
+Response ApiServer::Impl::Export(const Request& req, const std::string& format) {
+  if (format != "csv" && format != "json") return ErrorReply(400, "format must be csv or json");
+  std::int64_t id = 0;
+  if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
+  auto table = pool::CampaignExport(store, id);
+  if (!table.ok()) return StatusReply(table.status());
+  if (format == "json") return JsonReply(200, pool::ExportJson(*table));
+  return {200, "text/csv; charset=utf-8", pool::ExportCsv(*table), {}};
 }
 
 Response ApiServer::Impl::Fits(const Request& req) {
@@ -285,12 +300,38 @@ Response ApiServer::Impl::CampaignAction(const Request& req, bool cancel) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
   base::Status s = cancel ? store.CancelCampaign(id, "cancelled through the API")
-                         : store.ResumeCampaign(id, "resumed through the API");
+                          : store.ResumeCampaign(id, "resumed through the API");
   if (!s.ok()) return StatusReply(s);
   Notify();
   auto summary = store.Summarize(id);
   if (!summary.ok()) return StatusReply(summary.status());
   return JsonReply(200, pool::CampaignJson(*summary));
+}
+
+// POST /api/campaigns/ID/extend with a sweep spec: the campaign grown to its grid
+// (store::ExtendSpec). 422 for a spec that is invalid or cannot extend this campaign (the
+// message names the field that differs).
+Response ApiServer::Impl::Extend(const Request& req) {
+  std::int64_t id = 0;
+  if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
+  auto spec = ParseSweepSpecText(req.body);
+  if (!spec.ok()) {
+    if (!json::accept(req.body)) {
+      return JsonReply(400, {{"error", "the body is not valid JSON"},
+                             {"problems", ProblemsJson(spec.problems)}});
+    }
+    return JsonReply(422, {{"error", "invalid sweep spec: " + FormatProblems(spec.problems)},
+                           {"problems", ProblemsJson(spec.problems)}});
+  }
+  auto extended = store::ExtendSpec(store, id, spec.value, options.max_attempts);
+  if (!extended.ok()) {
+    if (extended.status().code() == base::StatusCode::kInvalidArgument) {
+      return ErrorReply(422, extended.status().message());
+    }
+    return StatusReply(extended.status());
+  }
+  Notify();  // the new jobs, and the fits of groups complete at once
+  return JsonReply(200, pool::ExtendResultJson(*extended));
 }
 
 namespace {
@@ -575,6 +616,8 @@ http::Router ApiServer::Impl::Routes() {
   r.Add(
       "POST", "/api/campaigns/*/resume",
       [this](const Request& req) { return CampaignAction(req, false); }, token);
+  r.Add(
+      "POST", "/api/campaigns/*/extend", [this](const Request& req) { return Extend(req); }, token);
   r.Add(
       "POST", "/api/workers/claim", [this](const Request& req) { return WorkerClaim(req); },
       token);

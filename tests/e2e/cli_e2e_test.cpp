@@ -1,0 +1,518 @@
+// The command line as a user meets it, each test against the real binary: `export` (CSV that
+// pandas and `grainsweep fit` read, JSON, HDF5 that h5py and h5dump read), `extend`, and the
+// messages, headers and confirmations of the other subcommands. Tests named ...WithFakeRunner
+// run grainsweep-fake (the same command line with the test-only fake runner).
+#include <cstdlib>
+#include <sstream>
+
+#include "dem/version.h"
+#include "e2e/e2e_common.h"
+
+#ifndef GS_SOURCE_DIR
+#error "GS_SOURCE_DIR must name the source tree"
+#endif
+
+namespace gs::e2e {
+namespace {
+
+struct Ran {
+  int code = -1;
+  std::string out, err;
+};
+
+// One grainsweep command to its end (fake: grainsweep-fake with fake jobs of 20 ms).
+Ran Cli(const TempDir& dir, std::vector<std::string> args, bool fake = true) {
+  static int n = 0;
+  const std::string out = dir.File("cli" + std::to_string(++n) + ".out");
+  const std::string err = dir.File("cli" + std::to_string(n) + ".err");
+  Grainsweep p(std::move(args), {"GRAINSWEEP_FAKE_RUNNER_MS=20"}, out, err, fake);
+  Ran r;
+  r.code = p.WaitOrKill(120);
+  r.out = ReadFile(out);
+  r.err = ReadFile(err);
+  return r;
+}
+
+// A shell command's exit status and standard output.
+Ran Shell(const std::string& command) {
+  Ran r;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return r;
+  char buf[4096];
+  std::size_t got = 0;
+  while ((got = fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, got);
+  const int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+std::vector<std::string> Cells(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) out.push_back(cell);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+std::size_t Column(const std::vector<std::string>& header, const std::string& name) {
+  for (std::size_t i = 0; i < header.size(); ++i) {
+    if (header[i] == name) return i;
+  }
+  ADD_FAILURE() << "no column " << name;
+  return 0;
+}
+
+// A campaign of 3 pressures x 8 amplitudes (24 shear jobs, 3 preparations), run to its end.
+std::string RunSmallCampaign(const TempDir& dir, const std::string& name = "cli-export") {
+  const std::string spec = dir.File(name + ".json");
+  WriteFile(spec, SpecText(name, 8, "[1e-3, 2e-3, 4e-3]"));
+  Ran run =
+      Cli(dir, {"run", spec, "--db", dir.File("db"), "--data", dir.File("data"), "--workers", "2"});
+  EXPECT_EQ(run.code, 0) << run.err;
+  return spec;
+}
+
+TEST(ExportE2E, CsvHasARowPerJobAndFeedsFitToTheSameExponentsWithFakeRunner) {
+  TempDir dir;
+  RunSmallCampaign(dir);
+  Ran csv = Cli(dir, {"export", "1", "--db", dir.File("db"), "--out", dir.File("t.csv")});
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  const auto lines = Lines(ReadFile(dir.File("t.csv")));
+  ASSERT_EQ(lines.size(), 25u);  // the header and one row per shear job, not per preparation
+  const auto header = Cells(lines[0]);
+  for (const char* name :
+       {"job_id", "key", "state", "N", "seed", "mu", "pressure_hat", "gamma0_eff",
+        "omega_hat_over_2pi", "storage_modulus", "storage_modulus_err", "loss_modulus",
+        "loss_modulus_err", "phi_mean", "phi_mean_err", "zeta_t_c_strain_max_err"}) {
+    Column(header, name);
+  }
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const auto row = Cells(lines[i]);
+    ASSERT_EQ(row.size(), header.size()) << lines[i];
+    EXPECT_EQ(row[Column(header, "state")], "done");
+    EXPECT_EQ(row[Column(header, "key")].size(), 64u);
+    EXPECT_FALSE(row[Column(header, "storage_modulus")].empty());
+  }
+  // Job ids ascend as numbers.
+  EXPECT_LT(std::stoll(Cells(lines[1])[0]), std::stoll(Cells(lines[24])[0]));
+
+  Ran fits = Cli(dir, {"fits", "1", "--db", dir.File("db"), "--json"});
+  ASSERT_EQ(fits.code, 0) << fits.err;
+  Ran fit = Cli(dir, {"fit", dir.File("t.csv"), "--json"});
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  const json a = json::parse(fits.out), b = json::parse(fit.out);
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  for (const char* q : {"beta_prime", "beta_double_prime"}) {
+    ASSERT_TRUE(a[0][q]["value"].is_number()) << a[0][q];
+    EXPECT_DOUBLE_EQ(a[0][q]["value"].get<double>(), b[0][q]["value"].get<double>()) << q;
+  }
+  EXPECT_DOUBLE_EQ(a[0]["g_res"]["offset"]["value"].get<double>(),
+                   b[0]["g_res"]["offset"]["value"].get<double>());
+  EXPECT_EQ(b[0]["mu"], 1.0);  // the export says mu, Omega and N: the group is not "unknown"
+  EXPECT_EQ(b[0]["N"], 64);
+
+  // pandas reads it as it is, with numbers as numbers.
+  Ran pandas =
+      Shell("/usr/bin/python3 -c \"import pandas as pd; t = pd.read_csv('" + dir.File("t.csv") +
+            "'); print(len(t), t.storage_modulus.dtype, t.state.iloc[0], "
+            "int(t.groupby('pressure_hat').size().min()))\"");
+  EXPECT_EQ(pandas.code, 0) << pandas.out;
+  EXPECT_EQ(pandas.out, "24 float64 done 8\n");
+
+  // The README's lines that plot G'(gamma0) from an export run as they are.
+  const std::string readme = ReadFile(GS_SOURCE_DIR "/README.md");
+  const std::size_t from = readme.find("```python\nimport pandas");
+  ASSERT_NE(from, std::string::npos);
+  const std::size_t begin = readme.find('\n', from) + 1;
+  std::string snippet = readme.substr(begin, readme.find("```", begin) - begin);
+  snippet.replace(snippet.find("plt.show()"), 10, "plt.savefig('g.png')");
+  WriteFile(dir.File("plot.py"), snippet);
+  Ran plot = Shell("cd " + dir.File("") + " && MPLBACKEND=Agg /usr/bin/python3 plot.py");
+  EXPECT_EQ(plot.code, 0) << plot.out;
+  EXPECT_GT(fs::file_size(dir.File("g.png")), 1000u);
+
+  // scripts/figures.py draws from the export.
+  Ran figures = Shell("/usr/bin/python3 " GS_SOURCE_DIR "/scripts/figures.py " + dir.File("t.csv") +
+                      " --out " + dir.File("figs"));
+  EXPECT_EQ(figures.code, 0) << figures.out;
+  EXPECT_TRUE(fs::exists(dir.File("figs/mu=1-omega=0.001-N=64-moduli.png"))) << figures.out;
+}
+
+TEST(ExportE2E, JsonAndHdf5HoldTheSameTableWithFakeRunner) {
+  TempDir dir;
+  RunSmallCampaign(dir);
+  Ran csv = Cli(dir, {"export", "1", "--db", dir.File("db")});
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  Ran js = Cli(dir, {"export", "1", "--db", dir.File("db"), "--format", "json"});
+  ASSERT_EQ(js.code, 0) << js.err;
+  const json doc = json::parse(js.out);
+  ASSERT_EQ(doc["rows"].size(), 24u);
+  EXPECT_EQ(doc["columns"].size(), Cells(Lines(csv.out)[0]).size());
+  const json& first = doc["rows"][0];
+  EXPECT_EQ(first["state"], "done");
+  EXPECT_TRUE(first["storage_modulus"].is_number());
+  EXPECT_TRUE(first["storage_modulus_m"].is_null());  // the fake runner does not measure it
+
+  Ran h5 = Cli(dir, {"export", "1", "--db", dir.File("db"), "--out", dir.File("t.h5")});
+  ASSERT_EQ(h5.code, 0) << h5.err;
+  Ran dump = Shell("h5dump -d /storage_modulus " + dir.File("t.h5"));
+  EXPECT_EQ(dump.code, 0) << dump.out;
+  EXPECT_NE(dump.out.find("DATASPACE  SIMPLE { ( 24 ) / ( 24 ) }"), std::string::npos) << dump.out;
+  Ran py = Shell("/usr/bin/python3 -c \"import h5py; f = h5py.File('" + dir.File("t.h5") +
+                 "', 'r'); print(len(f['job_id']), f['state'][0].decode(), "
+                 "'%.17g' % f['storage_modulus'][0], f.attrs['columns'].split(',')[0])\"");
+  EXPECT_EQ(py.code, 0) << py.out;
+  char expected[128];
+  std::snprintf(expected, sizeof expected, "24 done %.17g job_id\n",
+                first["storage_modulus"].get<double>());
+  EXPECT_EQ(py.out, expected);
+
+  Ran no_out = Cli(dir, {"export", "1", "--db", dir.File("db"), "--format", "hdf5"});
+  EXPECT_EQ(no_out.code, 2);
+  EXPECT_NE(no_out.err.find("--out"), std::string::npos) << no_out.err;
+}
+
+TEST(ExportE2E, JobsNotDoneHaveEmptyResultCellsAndFitSaysSoWithFakeRunner) {
+  TempDir dir;
+  const std::string spec = dir.File("s.json");
+  WriteFile(spec, SpecText("cli-pending", 3));
+  Ran submit = Cli(dir, {"submit", spec, "--db", dir.File("db")});
+  ASSERT_EQ(submit.code, 0) << submit.err;
+  Ran csv = Cli(dir, {"export", "1", "--db", dir.File("db"), "--out", dir.File("t.csv")});
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  const auto lines = Lines(ReadFile(dir.File("t.csv")));
+  ASSERT_EQ(lines.size(), 7u);
+  const auto header = Cells(lines[0]);
+  const auto row = Cells(lines[1]);
+  EXPECT_EQ(row[Column(header, "state")], "pending");
+  EXPECT_EQ(row[Column(header, "pressure_hat")], "0.001");
+  EXPECT_EQ(row[Column(header, "storage_modulus")], "");
+  EXPECT_EQ(row[Column(header, "storage_modulus_err")], "");
+  Ran fit = Cli(dir, {"fit", dir.File("t.csv")});
+  EXPECT_EQ(fit.code, 2);
+  EXPECT_NE(fit.err.find("no done job with moduli in this export"), std::string::npos) << fit.err;
+  Ran missing = Cli(dir, {"export", "7", "--db", dir.File("db")});
+  EXPECT_EQ(missing.code, 2) << missing.err;
+}
+
+TEST(ExportE2E, ServerRoutesGiveTheSameTableAsTheDatabaseWithFakeRunner) {
+  TempDir dir;
+  Server server(dir, 2, 30);
+  api::ApiClient client(server.Url());
+  const auto id = SubmitOk(client, SpecText("cli-route", 4));
+  WaitCampaign(client, id, Finished);
+  auto csv = client.Get("/api/campaigns/" + std::to_string(id) + "/results?format=csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_EQ(csv->status, 200);
+  EXPECT_EQ(Lines(csv->body).size(), 9u);
+  Ran via_server =
+      Cli(dir, {"export", std::to_string(id), "--server", server.Url(), "--format", "csv"});
+  ASSERT_EQ(via_server.code, 0) << via_server.err;
+  EXPECT_EQ(via_server.out, csv->body);
+  json doc = GetJson(client, "/api/campaigns/" + std::to_string(id) + "/results?format=json");
+  EXPECT_EQ(doc["rows"].size(), 8u);
+  auto bad = client.Get("/api/campaigns/" + std::to_string(id) + "/results?format=xls");
+  ASSERT_TRUE(bad.ok());
+  EXPECT_EQ(bad->status, 400);
+  // Without a format the route keeps its former shape.
+  EXPECT_EQ(GetJson(client, "/api/campaigns/" + std::to_string(id) + "/results")["results"].size(),
+            8u);
+  server.Terminate();
+  Ran via_db = Cli(dir, {"export", std::to_string(id), "--db", dir.File("db")});
+  EXPECT_EQ(via_db.out, csv->body);
+}
+
+// The spec of SpecText with other pressures and the same amplitudes.
+std::string Pressures(const std::string& name, const std::string& pressures) {
+  return SpecText(name, 5, pressures);
+}
+
+TEST(ExtendE2E, AddsTheSpecsPointsReusingDoneJobsAndFitsAgainWithFakeRunner) {
+  TempDir dir;
+  WriteFile(dir.File("a.json"), Pressures("grow", "[1e-3, 2e-3]"));
+  WriteFile(dir.File("other.json"), Pressures("other", "[4e-3]"));
+  WriteFile(dir.File("b.json"), Pressures("grow", "[1e-3, 2e-3, 4e-3]"));
+  const std::vector<std::string> db = {"--db", dir.File("db"), "--data", dir.File("data")};
+  auto with_db = [&](std::vector<std::string> args) {
+    args.insert(args.end(), db.begin(), db.end());
+    return args;
+  };
+  ASSERT_EQ(Cli(dir, with_db({"run", dir.File("a.json")})).code, 0);
+  ASSERT_EQ(Cli(dir, with_db({"run", dir.File("other.json")})).code, 0);  // campaign 2: P = 4e-3
+  const std::string jobs_before = Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs");
+  ASSERT_EQ(jobs_before, "18");
+  Ran fits_before = Cli(dir, {"fits", "1", "--db", dir.File("db"), "--json"});
+  ASSERT_EQ(json::parse(fits_before.out)[0]["job_ids"].size(), 10u);
+
+  Ran extend = Cli(dir, {"extend", "1", dir.File("b.json"), "--db", dir.File("db"), "--json"});
+  ASSERT_EQ(extend.code, 0) << extend.err;
+  const json r = json::parse(extend.out);
+  EXPECT_EQ(r["id"], 1);
+  EXPECT_EQ(r["jobs"], 18);
+  EXPECT_EQ(r["jobs_added"], 6);  // the preparation and 5 shear jobs of campaign 2, linked
+  EXPECT_EQ(r["jobs_new"], 0);
+  EXPECT_EQ(r["shear_jobs_done_already"], 5);
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs"), jobs_before);  // nothing to run
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM campaigns"), "2");
+  EXPECT_EQ(Sql(dir.File("db"),
+                "SELECT COUNT(*) FROM events WHERE campaign_id = 1 AND "
+                "to_state = 'extended'"),
+            "1");
+  // Every added job was done already: the group's fit is final again, from all 15 jobs.
+  Ran fits = Cli(dir, {"fits", "1", "--db", dir.File("db"), "--json"});
+  const json f = json::parse(fits.out);
+  EXPECT_EQ(f[0]["status"], "final") << f[0].dump();
+  EXPECT_EQ(f[0]["job_ids"].size(), 15u);
+  EXPECT_EQ(f[0]["pressures"], 3) << f[0].dump();
+  // The grown campaign is the spec's campaign: running the spec finds it, nothing runs again.
+  Ran again = Cli(dir, with_db({"run", dir.File("b.json")}));
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.err.find("campaign 1 (grow): already done"), std::string::npos) << again.err;
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM campaigns"), "2");
+}
+
+TEST(ExtendE2E, ASpecThatDiffersInMoreThanItsGridIsRefusedNamingTheFieldWithFakeRunner) {
+  TempDir dir;
+  WriteFile(dir.File("a.json"), Pressures("grow", "[1e-3, 2e-3]"));
+  ASSERT_EQ(Cli(dir, {"submit", dir.File("a.json"), "--db", dir.File("db")}).code, 0);
+  const std::string spec_before = Sql(dir.File("db"), "SELECT spec_json FROM campaigns");
+  struct Case {
+    std::string spec, expected;
+  };
+  std::string protocol = Pressures("grow", "[1e-3, 2e-3, 4e-3]");
+  const std::string one = "\"cycles_average\": 1";
+  protocol.replace(protocol.find(one), one.size(), "\"cycles_average\": 2");
+  const Case cases[] = {
+      {protocol, "protocol.cycles_average: 1 in campaign 1, 2 in the spec"},
+      {Pressures("grow", "[2e-3, 4e-3]"),
+       "grid.pressure_hat: 0.001 of campaign 1 is not in the spec"},
+      {Pressures("renamed", "[1e-3, 2e-3, 4e-3]"),
+       "name: \"grow\" in campaign 1, \"renamed\" in the spec"},
+      {SpecText("grow", 4, "[1e-3, 2e-3]"), "grid.gamma0_eff: "},  // other amplitudes
+  };
+  for (const Case& c : cases) {
+    WriteFile(dir.File("b.json"), c.spec);
+    Ran r = Cli(dir, {"extend", "1", dir.File("b.json"), "--db", dir.File("db")});
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(c.expected), std::string::npos) << r.err;
+  }
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT spec_json FROM campaigns"), spec_before);
+  EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM campaign_jobs"), "12");
+  Ran unknown = Cli(dir, {"extend", "9", dir.File("a.json"), "--db", dir.File("db")});
+  EXPECT_EQ(unknown.code, 2) << unknown.err;
+}
+
+TEST(ExtendE2E, TheHttpRouteGrowsACampaignThatThenFinishesAndFitsWithFakeRunner) {
+  TempDir dir;
+  WriteFile(dir.File("token"), "s3cret\n");
+  Server server(dir, 2, 30, dir.File("token"));
+  api::ApiClient client(server.Url(), "s3cret");
+  const auto id = SubmitOk(client, Pressures("grow-http", "[1e-3, 2e-3]"));
+  WaitCampaign(client, id, Finished);
+  const std::string path = "/api/campaigns/" + std::to_string(id) + "/extend";
+  api::ApiClient anonymous(server.Url());
+  auto refused = anonymous.Post(path, Pressures("grow-http", "[1e-3, 2e-3, 4e-3]"));
+  ASSERT_TRUE(refused.ok());
+  EXPECT_EQ(refused->status, 401);
+  auto bad = client.Post(path, Pressures("grow-http", "[4e-3]"));
+  ASSERT_TRUE(bad.ok());
+  EXPECT_EQ(bad->status, 422) << bad->body;
+  EXPECT_NE(bad->body.find("grid.pressure_hat"), std::string::npos) << bad->body;
+  auto grown = client.Post(path, Pressures("grow-http", "[1e-3, 2e-3, 4e-3]"));
+  ASSERT_TRUE(grown.ok());
+  EXPECT_EQ(grown->status, 200) << grown->body;
+  EXPECT_EQ(grown->json["jobs_new"], 6);
+  json s = WaitCampaign(client, id, Finished);
+  EXPECT_EQ(s["jobs"]["done"], 18);
+  // The fit follows the last new job; poll briefly for it.
+  json fits;
+  for (int i = 0; i < 200; ++i) {
+    fits = GetJson(client, "/api/campaigns/" + std::to_string(id) + "/fits");
+    if (fits[0]["status"] == "final" && fits[0]["job_ids"].size() == 15u) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  EXPECT_EQ(fits[0]["status"], "final") << fits[0].dump();
+  EXPECT_EQ(fits[0]["job_ids"].size(), 15u);
+  // The CLI through the server: a grid that is there already adds nothing.
+  Ran same = Cli(dir, {"extend", std::to_string(id), dir.File("none"), "--server", server.Url(),
+                       "--token-file", dir.File("token")});
+  EXPECT_EQ(same.code, 2);  // no such file
+  WriteFile(dir.File("b.json"), Pressures("grow-http", "[1e-3, 2e-3, 4e-3]"));
+  Ran again = Cli(dir, {"extend", std::to_string(id), dir.File("b.json"), "--server", server.Url(),
+                        "--token-file", dir.File("token")});
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.out.find("0 jobs added"), std::string::npos) << again.out;
+}
+
+// The .state files (prepared packings) anywhere under `root`.
+std::vector<std::string> StateFiles(const std::string& root) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    if (e.path().extension() == ".state") out.push_back(e.path().string());
+  }
+  return out;
+}
+
+TEST(SimulateE2E, AJobRunWithDataOfAnotherJobsOutReusesItsOnePreparedPacking) {
+  TempDir dir;
+  const std::string job = R"({"N": 16, "seed": 2, "mu": 1.0, "pressure_hat": 2e-3,
+    "omega_hat_over_2pi": 0.05, "protocol": {"cycles_discard": 1, "cycles_average": 1,
+    "snapshots": 0}, "gamma0_eff": )";
+  WriteFile(dir.File("a.json"), job + "1e-3}");
+  WriteFile(dir.File("b.json"), job + "2e-3}");
+  Ran a = Cli(dir, {"simulate", dir.File("a.json"), "--out", dir.File("A")}, false);
+  ASSERT_EQ(a.code, 0) << a.err;
+  const auto first = StateFiles(dir.File("A"));
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(fs::path(first[0]).parent_path(), fs::path(dir.File("A/prepared")));
+  const auto written = fs::last_write_time(first[0]);
+  Ran b =
+      Cli(dir, {"simulate", dir.File("b.json"), "--out", dir.File("B"), "--data", dir.File("A")},
+          false);
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(StateFiles(dir.File("A")), first);  // the same one file, not a second copy
+  EXPECT_EQ(fs::last_write_time(first[0]), written);
+  EXPECT_TRUE(StateFiles(dir.File("B")).empty());
+}
+
+bool Has(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+TEST(CommandLineE2E, AnUnknownCommandIsNamedWithTheNearestOne) {
+  TempDir dir;
+  for (const auto& [word, near] : std::vector<std::pair<std::string, std::string>>{
+           {"runn", "run"}, {"stauts", "status"}, {"exprot", "export"}}) {
+    Ran r = Cli(dir, {word, "x.json"}, false);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(Has(r.err, "unknown command '" + word + "'; did you mean '" + near + "'?"))
+        << r.err;
+  }
+  Ran far = Cli(dir, {"xyzzy"}, false);
+  EXPECT_EQ(far.code, 2);
+  EXPECT_TRUE(Has(far.err, "unknown command 'xyzzy'")) << far.err;
+  EXPECT_FALSE(Has(far.err, "did you mean")) << far.err;
+  EXPECT_TRUE(Has(far.err, "status")) << "the commands are listed: " << far.err;
+}
+
+TEST(CommandLineE2E, HelpAndVersionAnswer) {
+  TempDir dir;
+  Ran help = Cli(dir, {"help"}, false);
+  EXPECT_EQ(help.code, 0) << help.err;
+  EXPECT_TRUE(Has(help.out, "Usage: grainsweep")) << help.out;
+  EXPECT_TRUE(Has(help.out, "export")) << help.out;
+  Ran help_status = Cli(dir, {"help", "status"}, false);
+  EXPECT_EQ(help_status.code, 0);
+  EXPECT_TRUE(Has(help_status.out, "--json")) << help_status.out;
+  Ran version = Cli(dir, {"--version"}, false);
+  EXPECT_EQ(version.code, 0) << version.err;
+  EXPECT_TRUE(Has(version.out, "grainsweep ")) << version.out;
+  EXPECT_TRUE(Has(version.out, std::string("engine ") + dem::kEngineVersion)) << version.out;
+}
+
+TEST(CommandLineE2E, RangesArePlainIntegersAndAMisspeltOptionGetsTheNearestOne) {
+  TempDir dir;
+  Ran workers = Cli(dir, {"run", "x.json", "--workers", "abc"}, false);
+  EXPECT_EQ(workers.code, 2);
+  EXPECT_TRUE(Has(workers.err, "--workers: 'abc' is not an integer in 0..1024")) << workers.err;
+  EXPECT_FALSE(Has(workers.err, "179769")) << workers.err;
+  Ran steps = Cli(dir, {"bench", "--steps", "0"}, false);
+  EXPECT_EQ(steps.code, 2);
+  EXPECT_TRUE(Has(steps.err, "--steps: '0' is not an integer in 1..")) << steps.err;
+  EXPECT_FALSE(Has(steps.err, "0.000000")) << steps.err;
+  Ran worker = Cli(dir, {"run", "x.json", "--worker", "1"}, false);
+  EXPECT_EQ(worker.code, 2);
+  EXPECT_TRUE(Has(worker.err, "unknown option --worker; did you mean --workers?")) << worker.err;
+}
+
+TEST(CommandLineE2E, CommandsThatOnlyReadNeverCreateADatabase) {
+  TempDir dir;
+  const std::string db = dir.File("nothere.db");
+  WriteFile(dir.File("s.json"), SpecText("ro", 3));
+  const std::vector<std::vector<std::string>> commands = {
+      {"status", "--db", db},      {"status", "1", "--db", db},
+      {"fits", "1", "--db", db},   {"verify", "--db", db},
+      {"export", "1", "--db", db}, {"cancel", "1", "--db", db},
+      {"resume", "1", "--db", db}, {"extend", "1", dir.File("s.json"), "--db", db}};
+  for (const auto& c : commands) {
+    Ran r = Cli(dir, c);
+    EXPECT_EQ(r.code, 2) << c[0] << ": " << r.err;
+    EXPECT_TRUE(Has(r.err, "no database at " + db)) << c[0] << ": " << r.err;
+    EXPECT_FALSE(fs::exists(db)) << c[0] << " created it";
+  }
+}
+
+TEST(CommandLineE2E, AServerUrlWithoutSchemeOrServerSaysWhy) {
+  TempDir dir;
+  WriteFile(dir.File("s.json"), SpecText("url", 3));
+  const std::string port = std::to_string(FreePort());
+  Ran bare = Cli(dir, {"submit", dir.File("s.json"), "--server", "127.0.0.1:" + port});
+  EXPECT_EQ(bare.code, 2);
+  EXPECT_TRUE(Has(bare.err, "the URL needs its scheme, e.g. http://127.0.0.1:" + port)) << bare.err;
+  Ran nobody = Cli(dir, {"status", "--server", "http://127.0.0.1:" + port});
+  EXPECT_EQ(nobody.code, 1);
+  EXPECT_TRUE(Has(nobody.err, "the connection was refused or failed (is grainsweep serve running"))
+      << nobody.err;
+}
+
+TEST(CommandLineE2E, StatusHasHeadersAndSubmitCancelResumeConfirmWithFakeRunner) {
+  TempDir dir;
+  const std::string db = dir.File("db");
+  WriteFile(dir.File("s.json"), SpecText("confirm", 3));
+  Ran submit = Cli(dir, {"submit", dir.File("s.json"), "--db", db});
+  EXPECT_EQ(submit.code, 0) << submit.err;
+  EXPECT_EQ(submit.out, "campaign 1 submitted: 8 jobs, 8 new (grainsweep status 1 follows it)\n");
+  Ran again = Cli(dir, {"submit", dir.File("s.json"), "--db", db, "--json"});
+  EXPECT_EQ(json::parse(again.out), json::parse(R"({"id": 1, "created": false, "jobs": 8,
+                                                   "jobs_new": 0})"));
+  Ran status = Cli(dir, {"status", "--db", db});
+  const auto lines = Lines(status.out);
+  ASSERT_EQ(lines.size(), 2u) << status.out;
+  EXPECT_EQ(lines[0].substr(0, 9), "ID    NAM");
+  EXPECT_TRUE(Has(lines[0], "DONE/TOTAL") && Has(lines[0], "ETA")) << lines[0];
+  EXPECT_TRUE(Has(lines[1], "confirm") && Has(lines[1], "0/8")) << lines[1];
+  Ran cancel = Cli(dir, {"cancel", "1", "--db", db});
+  EXPECT_EQ(cancel.code, 0) << cancel.err;
+  EXPECT_TRUE(Has(cancel.out, "campaign 1 (confirm) cancelled: its pending jobs will not run"))
+      << cancel.out;
+  EXPECT_TRUE(Has(cancel.out, "cancelled 8")) << cancel.out;
+  Ran resume = Cli(dir, {"resume", "1", "--db", db, "--json"});
+  EXPECT_EQ(resume.code, 0) << resume.err;
+  const json r = json::parse(resume.out);
+  EXPECT_EQ(r["jobs"]["pending"], 8);
+  EXPECT_TRUE(r["eta_s"].is_null()) << "nothing runs: no ETA";
+  Ran run = Cli(dir, {"run", dir.File("s.json"), "--db", db, "--data", dir.File("data")});
+  EXPECT_EQ(run.code, 0) << run.err;
+  EXPECT_TRUE(Has(run.err, "preparations 2/2 · shear 6/6 · 100% · ETA")) << run.err;
+}
+
+TEST(CommandLineE2E, AfterAKillOfServeStatusSaysNoLiveProcessHoldsItsRunningJobsWithFakeRunner) {
+  TempDir dir;
+  auto server = std::make_unique<Server>(dir, 2, 20000);  // jobs that outlast the test
+  api::ApiClient client(server->Url());
+  const auto id = SubmitOk(client, SpecText("killed", 3));
+  WaitCampaign(client, id, [](const json& s) { return s["jobs"]["running"].get<int>() > 0; });
+  Ran alive = Cli(dir, {"status", std::to_string(id), "--db", dir.File("db"), "--json"});
+  EXPECT_EQ(json::parse(alive.out)["running_unheld"], 0) << alive.out;
+  server->Kill9();
+  Ran dead = Cli(dir, {"status", std::to_string(id), "--db", dir.File("db"), "--json"});
+  const json d = json::parse(dead.out);
+  EXPECT_GT(d["jobs"]["running"].get<int>(), 0) << dead.out;
+  EXPECT_EQ(d["running_unheld"], d["jobs"]["running"]) << dead.out;
+  EXPECT_TRUE(d["eta_s"].is_null()) << dead.out;
+  Ran text = Cli(dir, {"status", std::to_string(id), "--db", dir.File("db")});
+  EXPECT_TRUE(Has(text.out, "of its running jobs are held by no live process")) << text.out;
+  EXPECT_TRUE(Has(Lines(text.out)[1], "  -")) << "no ETA: " << text.out;
+}
+
+}  // namespace
+}  // namespace gs::e2e
