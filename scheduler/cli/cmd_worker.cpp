@@ -26,6 +26,7 @@
 #include "api/server.h"
 #include "api/worker_client.h"
 #include "cli/commands.h"
+#include "cli/shared.h"
 #include "pool/pool.h"
 #include "pool/remote.h"
 #include "spec/spec.h"
@@ -323,20 +324,20 @@ void AddWorkerCommand(CLI::App& app, int& exit_code, const Hooks& hooks) {
   cmd->add_option("--campaign", o->campaign, "only this campaign's jobs");
   cmd->add_option("--idle-exit", o->idle_exit_seconds,
                   "exit after this many seconds with nothing to claim")
-      ->check(CLI::NonNegativeNumber)
+      ->check(RealIn(0, 86400))
       ->capture_default_str();
   cmd->add_option("--retry-for", o->retry_for_seconds,
                   "seconds to keep retrying an unreachable or refusing daemon")
-      ->check(CLI::NonNegativeNumber)
+      ->check(RealIn(0, 604800))
       ->capture_default_str();
   cmd->add_option("--heartbeat", o->heartbeat_seconds, "seconds between heartbeats")
-      ->check(CLI::PositiveNumber)
+      ->check(RealIn(0.05, 3600))
       ->capture_default_str();
   cmd->add_option("--max-jobs", o->max_jobs, "exit after this many jobs (0: no limit)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(IntegerIn(0, 1000000000));
   cmd->add_option("--checkpoint-seconds", o->checkpoint_seconds,
                   "seconds between a job's checkpoints")
-      ->check(CLI::PositiveNumber)
+      ->check(PositiveReal())
       ->group("");
   cmd->callback([o, &exit_code, hooks] { exit_code = Worker(*o, hooks); });
 }

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "base/durable_file.h"
+#include "cli/shared.h"
 
 namespace gs::cli {
 
@@ -27,7 +28,7 @@ void AddExecutorOptions(CLI::App* cmd, ExecutorFlags& f) {
   cmd->add_option("--slurm-account", f.account, "sbatch --account of the pilots")->group(g);
   cmd->add_option("--slurm-time", f.time_limit, "time limit of a pilot (e.g. 02:00:00)")->group(g);
   cmd->add_option("--slurm-max-jobs", f.max_jobs, "pilots queued or running at once")
-      ->check(CLI::Range(1, 100000))
+      ->check(IntegerIn(1, 100000))
       ->capture_default_str()
       ->group(g);
   cmd->add_option("--slurm-extra", f.extra, "more sbatch arguments, quoted as for a shell")
@@ -36,12 +37,12 @@ void AddExecutorOptions(CLI::App* cmd, ExecutorFlags& f) {
       ->group(g);
   cmd->add_option("--slurm-warn-before", f.warn_before_end_seconds,
                   "seconds before the time limit a pilot checkpoints and gives its job back")
-      ->check(CLI::Range(10.0, 86400.0))
+      ->check(RealIn(10, 86400))
       ->capture_default_str()
       ->group(g);
   cmd->add_option("--worker-idle-exit", f.worker_idle_exit_seconds,
                   "a pilot exits after this many seconds with nothing to claim")
-      ->check(CLI::Range(0.0, 86400.0))
+      ->check(RealIn(0, 86400))
       ->capture_default_str()
       ->group(g);
   cmd->add_option("--advertise", f.advertise,

@@ -108,6 +108,27 @@ CLI::Validator PositiveReal() {
       "POSITIVE");
 }
 
+CLI::Validator RealIn(double lo, double hi) {
+  auto shortest = [](double v) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
+  };
+  const std::string range = shortest(lo) + ".." + shortest(hi);
+  return CLI::Validator(
+      [lo, hi, range](std::string& text) -> std::string {
+        double v = 0;
+        const char* end = text.data() + text.size();
+        const auto [stop, ec] = std::from_chars(text.data(), end, v);
+        if (ec != std::errc() || stop != end || text.empty() || !std::isfinite(v) || v < lo ||
+            v > hi) {
+          return "'" + text + "' is not a number in " + range;
+        }
+        return {};
+      },
+      range);
+}
+
 int ExitStatusOf(const base::Status& s) {
   if (s.ok()) return 0;
   if (s.code() == base::StatusCode::kInvalidArgument || s.code() == base::StatusCode::kNotFound) {

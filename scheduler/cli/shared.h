@@ -37,6 +37,8 @@ pool::Fitter CampaignFitter();
 // 0..1024". IntegerIn accepts integers in [lo, hi]; PositiveReal any finite number above 0.
 CLI::Validator IntegerIn(long long lo, long long hi);
 CLI::Validator PositiveReal();
+// A finite number in [lo, hi], said as "'x' is not a number in lo..hi".
+CLI::Validator RealIn(double lo, double hi);
 
 // Exit status of a Status: invalid input and unknown ids 2, everything else 1.
 int ExitStatusOf(const base::Status& s);
