@@ -39,6 +39,7 @@ using nlohmann::json;
 constexpr const char* kDefaultDb = "grainsweep.db";
 constexpr const char* kDefaultData = "grainsweep-data";
 constexpr std::int64_t kStatusNotices = 10;  // the latest runner notices `status ID` shows
+constexpr std::int64_t kStatusRunning = 10;  // the running jobs `status ID` lists
 
 std::atomic<bool> g_stop{false};
 
@@ -545,6 +546,35 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
   if (id) {
     PrintCampaignHeader();
     PrintCampaignLine(out);
+    // The running jobs and where they run (a Slurm pilot's job and node, or this machine).
+    json running;
+    if (out["jobs"].value("running", 0LL) > 0 &&
+        Show(
+            "status", t,
+            "/api/campaigns/" + std::to_string(*id) +
+                "/jobs?state=running&limit=" + std::to_string(kStatusRunning),
+            [&](store::Store& s) -> base::Result<json> {
+              auto page = s.ListCampaignJobs(*id, store::JobState::kRunning, 0, kStatusRunning);
+              if (!page.ok()) return page.status();
+              json jobs = json::array();
+              for (const store::Job& j : page->jobs) jobs.push_back(pool::JobJson(j));
+              return json{{"jobs", jobs}};
+            },
+            running) == 0) {
+      for (const json& j : running["jobs"]) {
+        char line[256];
+        std::snprintf(line, sizeof line, "  running: job %lld (%s, %.0f%%)", j.value("id", 0LL),
+                      j.value("kind", std::string()).c_str(), 100.0 * j.value("progress", 0.0));
+        std::cout << line;
+        if (j["slurm_job"].is_string()) {
+          std::cout << " in Slurm job " << j["slurm_job"].get<std::string>() << " on "
+                    << j.value("node", std::string());
+        } else if (j["node"].is_string()) {
+          std::cout << " by a worker on " << j["node"].get<std::string>();
+        }
+        std::cout << "\n";
+      }
+    }
     for (auto it = notices.rbegin(); it != notices.rend(); ++it) {
       std::cout << "  job " << (*it)["job_id"].get<std::int64_t>() << ": "
                 << (*it)["notice"].get<std::string>() << "\n";

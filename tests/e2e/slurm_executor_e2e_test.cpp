@@ -38,12 +38,12 @@ const char* kManySpec = R"({"name": "slurm-many",
            "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
   "system": {"N": 64, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
 
-// One preparation and two shear jobs long enough (several seconds each) to be interrupted
-// in the middle, with a checkpoint every 0.2 s.
+// One preparation and two shear jobs long enough (5-10 s each on an idle 2-core machine) to be
+// interrupted in the middle, with a checkpoint every 0.2 s.
 const char* kLongSpec = R"({"name": "slurm-long",
   "grid": {"pressure_hat": [2e-3], "gamma0_eff": [1e-3, 4e-3],
            "omega_hat_over_2pi": [2e-4], "mu": [1.0]},
-  "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 3}})";
+  "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 8}})";
 
 // The outcome of `grainsweep run SPEC --workers 2`, once per spec for the whole suite.
 const Outcome& ThreadsReference(const std::string& spec) {
@@ -227,6 +227,13 @@ TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
   ASSERT_TRUE(job.is_object());
   const std::string pilot = job["slurm_job"];
   EXPECT_FALSE(job["node"].get<std::string>().empty());
+  // The CLI shows where the job runs.
+  Grainsweep status({"status", "1", "--server", Url()}, {}, dir_.File("status.out"),
+                    dir_.File("status.err"));
+  EXPECT_EQ(status.WaitOrKill(30), 0) << status.Stderr();
+  EXPECT_NE(status.Stdout().find("in Slurm job " + pilot + " on " + job["node"].get<std::string>()),
+            std::string::npos)
+      << status.Stdout();
   slurm::SlurmClient client({});
   ASSERT_TRUE(client.Cancel({pilot}).ok());
   json s = WaitCampaign(c, id, Finished, 600);
