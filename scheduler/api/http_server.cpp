@@ -180,9 +180,16 @@ struct Server::Impl {
   bool reaper_stop = false;
   std::thread reaper;
 
+  // Handler threads. An idle one waits on its own condition variable; a request wakes the one
+  // that went idle last (its cache and its core are still warm), so a light load keeps one or
+  // two threads busy instead of rotating through all of them.
+  struct Idle {
+    std::condition_variable cv;
+    bool woken = false;
+  };
   std::mutex queue_mu;
-  std::condition_variable queue_cv;
   std::deque<Exchange*> queue;
+  std::vector<Idle*> idle;  // a stack
   bool handlers_stop = false;
   std::vector<std::thread> handlers;
 
@@ -367,24 +374,31 @@ struct Server::Impl {
   }
 
   MHD_Result Dispatch(Exchange& ex) {
-    {
-      std::lock_guard<std::mutex> lock(queue_mu);
-      if (!handlers_stop && queue.size() < static_cast<std::size_t>(limits().handler_queue)) {
-        SetDeadline(ex.connection, kNever);
-        // Suspended before it is handed over, so that the resume cannot come first.
-        MHD_suspend_connection(ex.connection);
-        ex.phase = Exchange::Phase::kQueued;
-        {
-          std::lock_guard<std::mutex> count(dispatched_mu);
-          ++dispatched;
-        }
-        queue.push_back(&ex);
-        queue_cv.notify_one();
-        return MHD_YES;
-      }
+    SetDeadline(ex.connection, kNever);  // the handler's time is not the client's
+    std::unique_lock<std::mutex> lock(queue_mu);
+    if (handlers_stop || queue.size() >= static_cast<std::size_t>(limits().handler_queue)) {
+      lock.unlock();
+      ++refused_busy;
+      return Refuse(ex, 503, "the server is busy or stopping; try again");
     }
-    ++refused_busy;
-    return Refuse(ex, 503, "the server is busy or stopping; try again");
+    // Suspended before it is handed over, so that the resume cannot come first.
+    MHD_suspend_connection(ex.connection);
+    ex.phase = Exchange::Phase::kQueued;
+    {
+      std::lock_guard<std::mutex> count(dispatched_mu);
+      ++dispatched;
+    }
+    queue.push_back(&ex);
+    Idle* wake = nullptr;
+    if (!idle.empty()) {
+      wake = idle.back();
+      idle.pop_back();
+      wake->woken = true;
+    }
+    lock.unlock();
+    // Woken after the unlock, so that the handler thread does not wake into a held mutex.
+    if (wake != nullptr) wake->cv.notify_one();
+    return MHD_YES;
   }
 
   MHD_Result Access(MHD_Connection* connection, const char* url, const char* method,
@@ -415,11 +429,17 @@ struct Server::Impl {
   // ---- handler threads
 
   void HandlerMain() {
+    Idle me;
     for (;;) {
       Exchange* ex = nullptr;
       {
         std::unique_lock<std::mutex> lock(queue_mu);
-        queue_cv.wait(lock, [&] { return handlers_stop || !queue.empty(); });
+        while (queue.empty() && !handlers_stop) {
+          me.woken = false;
+          idle.push_back(&me);
+          me.cv.wait(lock, [&] { return me.woken || handlers_stop; });
+          if (!me.woken) idle.erase(std::find(idle.begin(), idle.end(), &me));
+        }
         if (queue.empty()) return;
         ex = queue.front();
         queue.pop_front();
@@ -443,7 +463,7 @@ struct Server::Impl {
       std::lock_guard<std::mutex> lock(queue_mu);
       handlers_stop = true;
       waiting.swap(queue);
-      queue_cv.notify_all();
+      for (Idle* i : idle) i->cv.notify_one();
     }
     for (Exchange* ex : waiting) {
       ex->response = options.error(503, "the server is stopping");
