@@ -134,6 +134,80 @@ Router::Match Router::Find(std::string_view method, std::string_view path) const
   return out;
 }
 
+// ---- the steps without a socket --------------------------------------------------------------
+
+namespace {
+
+Response ErrorReply(const ServerOptions& options, int status, const std::string& message) {
+  return options.error ? options.error(status, message) : PlainError(status, message);
+}
+
+}  // namespace
+
+Admission Admit(const Router& router, Request& req, const ServerOptions& options) {
+  Admission out;
+  const std::string* length = req.Header(MHD_HTTP_HEADER_CONTENT_LENGTH);
+  if (req.method == "POST" && length == nullptr &&
+      req.Header(MHD_HTTP_HEADER_TRANSFER_ENCODING) == nullptr) {
+    out.refusal = ErrorReply(
+        options, 411, "a POST needs a Content-Length header, 0 for no body (curl -X POST -d '' URL)");
+    return out;
+  }
+  Router::Match match = router.Find(req.method, req.path);
+  if (match.route == nullptr) {
+    if (match.status == 405) {
+      out.refusal =
+          ErrorReply(options, 405, "method not allowed; this path takes " + match.allow);
+      out.refusal->headers.emplace_back("Allow", match.allow);
+    } else {
+      out.refusal = ErrorReply(options, 404, "not found");
+    }
+    return out;
+  }
+  req.captures = std::move(match.captures);
+  if (match.route->guard) {
+    if (std::optional<Response> refusal = match.route->guard(req)) {
+      out.refusal = std::move(refusal);
+      return out;
+    }
+  }
+  if (length != nullptr) {
+    const std::size_t limit = options.limits.max_body_bytes;
+    if (std::strtoull(length->c_str(), nullptr, 10) > limit) {
+      out.refusal = ErrorReply(options, 413,
+                               "request body too large: " + *length + " bytes, the limit is " +
+                                   std::to_string(limit));
+      return out;
+    }
+  }
+  out.route = match.route;
+  return out;
+}
+
+Response Handle(const Router::Route& route, const Request& request, const ServerOptions& options) {
+  try {
+    return route.handler(request);
+  } catch (const std::exception& e) {
+    return ErrorReply(options, 500, std::string("internal error: ") + e.what());
+  } catch (...) {
+    return ErrorReply(options, 500, "internal error");
+  }
+}
+
+Response ServeInProcess(const Router& router, Request request, const ServerOptions& options) {
+  std::string body = std::move(request.body);
+  request.body.clear();
+  Admission admission = Admit(router, request, options);
+  if (admission.refusal) return std::move(*admission.refusal);
+  if (body.size() > options.limits.max_body_bytes) {
+    return ErrorReply(options, 413,
+                      "request body too large: more than " +
+                          std::to_string(options.limits.max_body_bytes) + " bytes");
+  }
+  request.body = std::move(body);
+  return Handle(*admission.route, request, options);
+}
+
 // ---- the server ------------------------------------------------------------------------------
 
 namespace {
@@ -190,6 +264,10 @@ struct Server::Impl {
   std::mutex queue_mu;
   std::deque<Exchange*> queue;
   std::vector<Idle*> idle;  // a stack
+  // One per handler thread, owned here rather than by the thread: Dispatch notifies after
+  // releasing queue_mu, by which time the thread it woke may have handled the request and
+  // exited; the condition variable outlives it until the daemon (Dispatch's thread) stops.
+  std::vector<std::unique_ptr<Idle>> idle_slots;
   bool handlers_stop = false;
   std::vector<std::thread> handlers;
 
@@ -315,36 +393,12 @@ struct Server::Impl {
     req.path = url;
     MHD_get_connection_values(ex.connection, MHD_HEADER_KIND, &CollectPair, &req.headers);
     MHD_get_connection_values(ex.connection, MHD_GET_ARGUMENT_KIND, &CollectPair, &req.query);
-    const std::string* length = req.Header(MHD_HTTP_HEADER_CONTENT_LENGTH);
-    if (req.method == "POST" && length == nullptr &&
-        req.Header(MHD_HTTP_HEADER_TRANSFER_ENCODING) == nullptr) {
-      return Refuse(ex, 411,
-                    "a POST needs a Content-Length header, 0 for no body (curl -X POST -d '' URL)");
-    }
-    Router::Match match = router.Find(req.method, req.path);
-    if (match.route == nullptr) {
-      if (match.status == 405) {
-        Response r = options.error(405, "method not allowed; this path takes " + match.allow);
-        r.headers.emplace_back("Allow", match.allow);
-        return Queue(ex, std::move(r));
-      }
-      return Refuse(ex, 404, "not found");
-    }
-    ex.route = match.route;
-    req.captures = std::move(match.captures);
-    if (ex.route->guard) {
-      if (std::optional<Response> refusal = ex.route->guard(req)) {
-        return Queue(ex, std::move(*refusal));
-      }
-    }
-    if (length != nullptr) {
-      // The library has checked that it is a number.
+    Admission admission = Admit(router, req, options);
+    if (admission.refusal) return Queue(ex, std::move(*admission.refusal));
+    ex.route = admission.route;
+    if (const std::string* length = req.Header(MHD_HTTP_HEADER_CONTENT_LENGTH)) {
+      // The library has checked that it is a number; Admit, that it is within the limit.
       const unsigned long long bytes = std::strtoull(length->c_str(), nullptr, 10);
-      if (bytes > limits().max_body_bytes) {
-        return Refuse(ex, 413,
-                      "request body too large: " + *length + " bytes, the limit is " +
-                          std::to_string(limits().max_body_bytes));
-      }
       if (!Reserve(ex, static_cast<std::size_t>(bytes))) {
         ++refused_busy;
         return Refuse(ex, 503, "too many uploads at once; try again");
@@ -428,8 +482,7 @@ struct Server::Impl {
 
   // ---- handler threads
 
-  void HandlerMain() {
-    Idle me;
+  void HandlerMain(Idle& me) {
     for (;;) {
       Exchange* ex = nullptr;
       {
@@ -444,15 +497,7 @@ struct Server::Impl {
         ex = queue.front();
         queue.pop_front();
       }
-      Response r;
-      try {
-        r = ex->route->handler(ex->request);
-      } catch (const std::exception& e) {
-        r = options.error(500, std::string("internal error: ") + e.what());
-      } catch (...) {
-        r = options.error(500, "internal error");
-      }
-      ex->response = std::move(r);
+      ex->response = Handle(*ex->route, ex->request, options);
       MHD_resume_connection(ex->connection);
     }
   }
@@ -576,8 +621,10 @@ base::Status Server::Start() {
                                 std::to_string(i.port));
   }
   i.handlers_stop = false;
+  i.idle_slots.clear();
   for (int k = 0; k < std::max(1, l.handler_threads); ++k) {
-    i.handlers.emplace_back([&i] { i.HandlerMain(); });
+    Impl::Idle& slot = *i.idle_slots.emplace_back(std::make_unique<Impl::Idle>());
+    i.handlers.emplace_back([&i, &slot] { i.HandlerMain(slot); });
   }
   i.reaper_stop = false;
   i.reaper = std::thread([&i] { i.ReaperMain(); });

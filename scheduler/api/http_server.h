@@ -107,6 +107,24 @@ struct ServerOptions {
   std::function<Response(int status, const std::string& message)> error;
 };
 
+// The steps of a request that need no socket, as the server runs them (tests and fuzzers drive
+// a Router with them in-process). `options.error` makes the refusals, as in the server.
+//   Admit: the request line and headers (request.body not read yet): 411 for a POST with neither
+//     Content-Length nor Transfer-Encoding, the route (404, or 405 with Allow), its guard, 413 for
+//     a Content-Length over max_body_bytes. Either a refusal, or the route with
+//     request.captures set. A Content-Length header must be a decimal number (the library
+//     answers 400 to any other before this step).
+//   Handle: the route's handler; an exception it throws becomes a 500.
+//   ServeInProcess: Admit, the 413 of a body (chunked) past max_body_bytes, then Handle: the
+//     reply to a client that sent `request` in full, but for the 503s of a busy server.
+struct Admission {
+  const Router::Route* route = nullptr;  // null: refused
+  std::optional<Response> refusal;
+};
+Admission Admit(const Router& router, Request& request, const ServerOptions& options);
+Response Handle(const Router::Route& route, const Request& request, const ServerOptions& options);
+Response ServeInProcess(const Router& router, Request request, const ServerOptions& options);
+
 class Server {
  public:
   Server(Router router, ServerOptions options);

@@ -107,6 +107,7 @@ struct ApiServer::Impl {
   pool::FitCache fit_cache;
   std::unique_ptr<http::Server> server;
   int port = 0;
+  std::optional<http::Router> in_process;  // the routes of ServeInProcess, made once
 
   Impl(store::Store& s, pool::WorkerPool* p, ApiOptions o)
       : store(s), pool(p), options(std::move(o)) {}
@@ -133,6 +134,7 @@ struct ApiServer::Impl {
   }
 
   http::Router Routes();
+  http::ServerOptions HttpOptions() const;
 
   Response Submit(const Request& req);
   Response ListCampaigns(const Request& req);
@@ -150,7 +152,7 @@ struct ApiServer::Impl {
 Response ApiServer::Impl::Submit(const Request& req) {
   // The one place a body becomes a spec: the text goes as it came to the parser that `submit
   // --db` uses (repeated keys, overflowing numbers, nesting depth, every field checked).
-  auto spec = ParseSweepSpecText(req.body);
+  auto spec = ParseSweepSpecText(req.body, options.spec_limits);
   if (!spec.ok()) {
     // The parser lists syntax errors and invalid content alike; well-formed JSON decides which.
     // json::accept is a non-recursive scan, safe on any nesting depth.
@@ -321,6 +323,15 @@ http::Router ApiServer::Impl::Routes() {
   return r;
 }
 
+http::ServerOptions ApiServer::Impl::HttpOptions() const {
+  http::ServerOptions so;
+  so.bind = options.bind;
+  so.port = options.port;
+  so.limits = options.limits;
+  so.error = ErrorReply;
+  return so;
+}
+
 ApiServer::ApiServer(store::Store& store, pool::WorkerPool* pool, ApiOptions options)
     : impl_(std::make_unique<Impl>(store, pool, std::move(options))) {}
 
@@ -331,12 +342,7 @@ ApiServer::~ApiServer() {
 base::Status ApiServer::Start() {
   Impl& i = *impl_;
   if (i.server) return base::Status::FailedPrecondition("the server is running already");
-  http::ServerOptions so;
-  so.bind = i.options.bind;
-  so.port = i.options.port;
-  so.limits = i.options.limits;
-  so.error = ErrorReply;
-  auto server = std::make_unique<http::Server>(i.Routes(), so);
+  auto server = std::make_unique<http::Server>(i.Routes(), i.HttpOptions());
   GS_RETURN_IF_ERROR(server->Start());
   i.port = server->port();
   i.server = std::move(server);
@@ -351,6 +357,12 @@ void ApiServer::Stop() {
   if (!impl_->server) return;
   impl_->server->Stop();
   impl_->server.reset();
+}
+
+http::Response ApiServer::ServeInProcess(http::Request request) {
+  Impl& i = *impl_;
+  if (!i.in_process) i.in_process = i.Routes();
+  return http::ServeInProcess(*i.in_process, std::move(request), i.HttpOptions());
 }
 
 base::Result<std::string> ReadTokenFile(const std::string& path) {

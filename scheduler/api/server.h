@@ -21,6 +21,7 @@
 #include "base/status.h"
 #include "pool/fits.h"
 #include "pool/pool.h"
+#include "spec/spec.h"
 #include "store/store.h"
 
 namespace gs::api {
@@ -32,6 +33,8 @@ struct ApiOptions {
   http::Limits limits;   // body size, connections, handler threads, timeouts
   int max_attempts = 3;  // for jobs of campaigns submitted through the API
   pool::Fitter fitter;   // provisional fits in GET .../fits
+  // Of a submitted spec (the fuzzer lowers max_jobs).
+  SpecLimits spec_limits;
 };
 
 class ApiServer {
@@ -49,6 +52,11 @@ class ApiServer {
   // Stops accepting, finishes the requests being handled, closes every connection, joins.
   // Prompt whatever the clients do.
   void Stop();
+
+  // The reply to `request` sent in full, without a socket (Start() is not needed): the same
+  // routes, guards, limits and error bodies, through http::ServeInProcess. For tests and the
+  // fuzzer (tests/fuzz/http_request_fuzz.cpp).
+  http::Response ServeInProcess(http::Request request);
 
   struct Impl;
 

@@ -13,13 +13,15 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "api/client.h"
 #include "api/server.h"
-#include "common/raw_http.h"
 #include "common/fake_runner.h"
+#include "common/raw_http.h"
 #include "common/temp_dir.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
@@ -488,6 +490,69 @@ TEST(ApiToken, TokenFilesAreTrimmedAndMustNotBeEmpty) {
   EXPECT_EQ(*ReadTokenFile(dir.File("t")), "abc");
   EXPECT_FALSE(ReadTokenFile(dir.File("e")).ok());
   EXPECT_FALSE(ReadTokenFile(dir.File("missing")).ok());
+}
+
+// ServeInProcess (the seam of the request fuzzer) answers what the server answers on its socket:
+// the same status and body for each refusal and for a handler's reply.
+TEST_F(ApiTest, ServeInProcessAnswersWhatTheSocketAnswers) {
+  Start(false, "s3cret");
+  struct Case {
+    std::string wire;      // the request on the socket
+    http::Request direct;  // the same request, as the library hands it over
+  };
+  const std::string auth = "Bearer s3cret";
+  const std::string bad = R"({"name": 1})";
+  std::vector<Case> cases = {
+      {"GET /api/campaigns/77 HTTP/1.1\r\nHost: t\r\n\r\n",
+       {"GET", "/api/campaigns/77", {}, {{"Host", "t"}}, {}, {}}},
+      {"DELETE /api/campaigns HTTP/1.1\r\nHost: t\r\n\r\n",
+       {"DELETE", "/api/campaigns", {}, {{"Host", "t"}}, {}, {}}},
+      {"POST /api/campaigns/1/cancel HTTP/1.1\r\nHost: t\r\n\r\n",
+       {"POST", "/api/campaigns/1/cancel", {}, {{"Host", "t"}}, {}, {}}},
+      {"POST /api/campaigns HTTP/1.1\r\nHost: t\r\nContent-Length: 2\r\n\r\n{}",
+       {"POST", "/api/campaigns", {}, {{"Host", "t"}, {"Content-Length", "2"}}, {}, "{}"}},
+      {"POST /api/campaigns HTTP/1.1\r\nHost: t\r\nAuthorization: " + auth +
+           "\r\nContent-Length: 90000\r\n\r\n",
+       {"POST",
+        "/api/campaigns",
+        {},
+        {{"Host", "t"}, {"Authorization", auth}, {"Content-Length", "90000"}},
+        {},
+        {}}},
+      {"POST /api/campaigns HTTP/1.1\r\nHost: t\r\nAuthorization: " + auth +
+           "\r\nContent-Length: 3\r\n\r\n{x}",
+       {"POST",
+        "/api/campaigns",
+        {},
+        {{"Host", "t"}, {"Authorization", auth}, {"Content-Length", "3"}},
+        {},
+        "{x}"}},
+      {"POST /api/campaigns HTTP/1.1\r\nHost: t\r\nAuthorization: " + auth +
+           "\r\nContent-Length: " + std::to_string(bad.size()) + "\r\n\r\n" + bad,
+       {"POST",
+        "/api/campaigns",
+        {},
+        {{"Host", "t"}, {"Authorization", auth}, {"Content-Length", std::to_string(bad.size())}},
+        {},
+        bad}},
+      {"GET /api/campaigns/1/jobs?limit=0 HTTP/1.1\r\nHost: t\r\n\r\n",
+       {"GET", "/api/campaigns/1/jobs", {{"limit", "0"}}, {{"Host", "t"}}, {}, {}}},
+      {"GET /api/campaigns HTTP/1.1\r\nHost: t\r\n\r\n",
+       {"GET", "/api/campaigns", {}, {{"Host", "t"}}, {}, {}}},
+  };
+  std::set<int> statuses;
+  for (const Case& c : cases) {
+    gs::testing::RawSocket s(server_->port());
+    ASSERT_TRUE(s.Send(c.wire));
+    const std::string reply = s.ReadReply(5);
+    const http::Response direct = server_->ServeInProcess(c.direct);
+    EXPECT_EQ(gs::testing::StatusOf(reply), direct.status) << c.wire << "\n" << reply;
+    EXPECT_EQ(gs::testing::BodyOf(reply), direct.body) << c.wire;
+    EXPECT_EQ(direct.content_type, "application/json") << c.wire;
+    statuses.insert(direct.status);
+  }
+  EXPECT_EQ(statuses, (std::set<int>{200, 400, 401, 404, 405, 411, 413, 422}));
+  EXPECT_EQ(Count("campaigns"), "0");
 }
 
 }  // namespace

@@ -313,7 +313,9 @@ TEST(PoolWithFakeRunner, CancelStopsRunningJobsAtTheirCheckpointAndResumeFinishe
   EXPECT_EQ(sum->counts.done, 1);       // the preparation is kept
   EXPECT_EQ(sum->counts.cancelled, 3);  // two stopped at their checkpoint, one never started
   EXPECT_EQ(sum->state, "cancelled");
-  EXPECT_EQ(pool.Metrics().jobs_cancelled, 2);
+  // The counter follows the store's commit: on a slow run (a sanitizer) it may lag behind.
+  EXPECT_TRUE(WaitFor([&] { return pool.Metrics().jobs_cancelled == 2; }))
+      << pool.Metrics().jobs_cancelled;
   // Resume: all three run again, the two from their checkpoints.
   script.release_hang = true;
   ASSERT_TRUE(s->ResumeCampaign(id, "test").ok());
