@@ -18,3 +18,5 @@ gs_add_fuzzer(csv gs_fit)
 gs_add_fuzzer(state dem_core)
 # The state fuzzer reads the engine's private image envelope (engine/src/state_image.h).
 target_include_directories(state_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)
+# The API's request handling in-process (api/server.h ServeInProcess) on a real store.
+gs_add_fuzzer(http_request gs_api gs_pool gs_store)
