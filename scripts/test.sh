@@ -3,7 +3,8 @@
 #   scripts/test.sh              release build, every test (unit, physics, e2e; a private Slurm
 #                                cluster is started for the Slurm tests and stopped at the end)
 #   scripts/test.sh --sanitize   ASan+UBSan build, the unit tests
-#   scripts/test.sh --tsan       ThreadSanitizer build, the unit tests
+#   scripts/test.sh --tsan       ThreadSanitizer build, the unit tests that exercise threads
+#                                (the HTTP server, the store, the pool, the API: GS_TSAN_TESTS)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 preset=release

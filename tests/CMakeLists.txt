@@ -4,6 +4,11 @@ include(GoogleTest)
 # "unit" tests are fast and run in every preset (also under the sanitizers); "physics" and
 # "e2e" tests are slow and run in the release build only; "faults" (kills, damaged files, a full
 # disk) run on their own: ctest --test-dir build/release -L faults.
+# Under ThreadSanitizer (GS_TSAN, scripts/test.sh --tsan) only the tests of GS_TSAN_TESTS, those
+# that exercise threads, are built and registered: the others run single-threaded code that the
+# ASan build checks, and building and running the whole suite under TSan costs CI too much.
+set(GS_TSAN_TESTS http_server_test store_test pool_test api_test
+    CACHE STRING "The tests built and run under GS_TSAN")
 function(gs_add_gtest)
   cmake_parse_arguments(T "" "NAME;LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
   if(NOT T_TIMEOUT)
@@ -12,6 +17,10 @@ function(gs_add_gtest)
   add_executable(${T_NAME} ${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main gs_options)
   target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/engine/src ${PROJECT_SOURCE_DIR}/tests)
+  if(GS_TSAN AND NOT T_NAME IN_LIST GS_TSAN_TESTS)
+    set_target_properties(${T_NAME} PROPERTIES EXCLUDE_FROM_ALL ON)
+    return()
+  endif()
   gtest_discover_tests(${T_NAME} PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT}
                        DISCOVERY_TIMEOUT 60)
 endfunction()
