@@ -182,7 +182,11 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
   EXPECT_GT(resumed, 0);
 }
 
-TEST_F(Faults, RunKilledThirtyTimesAtRandomLosesNothingAndMatchesAnUninterruptedRun) {
+// A hundred kills cost little more than the campaign itself: the delays are short (a kill
+// lands on average 0.45 s after a start, scaled by Pace), and each restart resumes what the
+// checkpoints kept, so the kills land during the first part of the campaign and the last run
+// finishes it.
+TEST_F(Faults, RunKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterruptedRun) {
   const Outcome& ref = KillReference();
   TempDir dir;
   WriteFile(dir.File("spec.json"), kKillSpec);
@@ -191,13 +195,13 @@ TEST_F(Faults, RunKilledThirtyTimesAtRandomLosesNothingAndMatchesAnUninterrupted
       "run", dir.File("spec.json"),  "--db", db, "--data", dir.File("data"), "--workers",
       "2",   "--checkpoint-seconds", "0.15"};
   std::mt19937 rng(7);
-  std::uniform_int_distribution<int> delay_ms(static_cast<int>(300 * Pace()),
-                                              static_cast<int>(1500 * Pace()));
+  std::uniform_int_distribution<int> delay_ms(static_cast<int>(100 * Pace()),
+                                              static_cast<int>(800 * Pace()));
   const auto t0 = Clock::now();
   int kills = 0, integrity_failures = 0, status = -1;
   for (int round = 0;; ++round) {
     Grainsweep run(args, {}, dir.File("run.out"), dir.File("run.err"));
-    if (kills >= 30) {
+    if (kills >= 100) {
       ASSERT_TRUE(run.WaitFor(900, status));
       break;
     }
@@ -217,7 +221,8 @@ TEST_F(Faults, RunKilledThirtyTimesAtRandomLosesNothingAndMatchesAnUninterrupted
       "0 done twice\n",
       kills, wall, resumed);
   RecordProperty("kills", kills);
-  EXPECT_GE(kills, 15);
+  RecordProperty("resumed", resumed);
+  EXPECT_EQ(kills, 100) << "the campaign should outlast the kills";
   EXPECT_GT(resumed, 0);
 }
 
