@@ -39,7 +39,7 @@ using nlohmann::json;
 constexpr const char* kToken = "fuzz-token";
 // A fresh database every so many inputs: campaigns submitted by the inputs pile up otherwise,
 // and every listing gets slower.
-constexpr int kInputsPerDatabase = 20000;
+constexpr int kInputsPerDatabase = 2000;
 
 struct World {
   fs::path dir;
