@@ -149,15 +149,15 @@ Admission Admit(const Router& router, Request& req, const ServerOptions& options
   const std::string* length = req.Header(MHD_HTTP_HEADER_CONTENT_LENGTH);
   if (req.method == "POST" && length == nullptr &&
       req.Header(MHD_HTTP_HEADER_TRANSFER_ENCODING) == nullptr) {
-    out.refusal = ErrorReply(
-        options, 411, "a POST needs a Content-Length header, 0 for no body (curl -X POST -d '' URL)");
+    out.refusal =
+        ErrorReply(options, 411,
+                   "a POST needs a Content-Length header, 0 for no body (curl -X POST -d '' URL)");
     return out;
   }
   Router::Match match = router.Find(req.method, req.path);
   if (match.route == nullptr) {
     if (match.status == 405) {
-      out.refusal =
-          ErrorReply(options, 405, "method not allowed; this path takes " + match.allow);
+      out.refusal = ErrorReply(options, 405, "method not allowed; this path takes " + match.allow);
       out.refusal->headers.emplace_back("Allow", match.allow);
     } else {
       out.refusal = ErrorReply(options, 404, "not found");
@@ -174,9 +174,9 @@ Admission Admit(const Router& router, Request& req, const ServerOptions& options
   if (length != nullptr) {
     const std::size_t limit = options.limits.max_body_bytes;
     if (std::strtoull(length->c_str(), nullptr, 10) > limit) {
-      out.refusal = ErrorReply(options, 413,
-                               "request body too large: " + *length + " bytes, the limit is " +
-                                   std::to_string(limit));
+      out.refusal = ErrorReply(
+          options, 413,
+          "request body too large: " + *length + " bytes, the limit is " + std::to_string(limit));
       return out;
     }
   }
