@@ -205,7 +205,13 @@ TEST_F(Faults, RunKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterrupt
       ASSERT_TRUE(run.WaitFor(900, status));
       break;
     }
-    if (run.WaitFor(delay_ms(rng) / 1000.0, status)) break;  // finished before the kill
+    // Sooner when the campaign runs ahead of the kills (the machine got faster than during the
+    // reference run), so that all of them land before it ends.
+    const double jobs_left =
+        1 -
+        std::atof(Sql(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'").c_str()) / kKillJobs;
+    const double hurry = std::clamp(jobs_left / ((100 - kills) / 100.0), 0.2, 1.0);
+    if (run.WaitFor(hurry * delay_ms(rng) / 1000.0, status)) break;  // finished before the kill
     run.Signal(SIGKILL);
     run.Wait();
     ++kills;
