@@ -35,6 +35,7 @@
 #include "pool/fits.h"
 #include "pool/pool.h"
 #include "pool/remote.h"
+#include "spec/spec.h"
 #include "store/store.h"
 
 namespace gs::api {
@@ -53,6 +54,8 @@ struct ApiOptions {
   std::function<void()> notify;
   // Where the jobs' recorded files are (GET /api/jobs/ID/loop, .../snapshot); "": the pool's.
   std::string data_dir;
+  // Of a submitted spec (the fuzzer lowers max_jobs).
+  SpecLimits spec_limits;
 };
 
 class ApiServer {
@@ -70,6 +73,11 @@ class ApiServer {
   // Stops accepting, finishes the requests being handled, closes every connection, joins.
   // Prompt whatever the clients do.
   void Stop();
+
+  // The reply to `request` sent in full, without a socket (Start() is not needed): the same
+  // routes, guards, limits and error bodies, through http::ServeInProcess. For tests and the
+  // fuzzer (tests/fuzz/http_request_fuzz.cpp).
+  http::Response ServeInProcess(http::Request request);
 
   struct Impl;
 
