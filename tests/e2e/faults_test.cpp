@@ -110,7 +110,13 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
   int kills = 0, integrity_failures = 0;
   bool finished = false;
   while (kills < 100) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
+    // Sooner when the campaign runs ahead of the kills, as for run below, so that all of them
+    // land before it ends.
+    const double jobs_left =
+        1 -
+        std::atof(Sql(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'").c_str()) / kKillJobs;
+    const double hurry = std::clamp(jobs_left / ((100 - kills) / 100.0), 0.2, 1.0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(hurry * delay_ms(rng))));
     auto r = client->Get("/api/campaigns/" + std::to_string(id));
     if (r.ok() && r->status == 200 && Finished(r->json)) {
       finished = true;
@@ -140,7 +146,7 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
       rejected);
   RecordProperty("kills", kills);
   RecordProperty("resumed", resumed);
-  EXPECT_GE(kills, 50) << "the campaign should outlast most of the kills";
+  EXPECT_EQ(kills, 100) << "the campaign should outlast the kills";
   EXPECT_GT(resumed, 0);
 }
 
