@@ -33,6 +33,10 @@ add_custom_command(
   COMMENT "Embedding the status page"
   VERBATIM)
 
+# The embedded charting library is one string literal of some 220 KB: longer than the 64 KiB
+# that -Wpedantic (clang's -Woverlength-strings) expects every compiler to support. GCC and
+# clang both take it.
+set_source_files_properties(${GS_WEB_CPP} PROPERTIES COMPILE_OPTIONS -Wno-overlength-strings)
 add_library(gs_api STATIC server.cpp http_server.cpp client.cpp worker_client.cpp ${GS_WEB_CPP})
 target_include_directories(gs_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(gs_api PUBLIC gs_pool gs_store PRIVATE PkgConfig::HTTPLIB PkgConfig::MHD gs_options)
