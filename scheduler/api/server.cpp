@@ -151,6 +151,23 @@ struct ApiServer::Impl {
   http::Router Routes();
   http::ServerOptions HttpOptions() const;
 
+  // The one place a body becomes a spec (submit and extend): the text goes as it came to the
+  // parser that `submit --db` uses (repeated keys, overflowing numbers, nesting depth, every
+  // field checked).
+  Validated<SweepSpec> SpecOfBody(const Request& req) const {
+    return ParseSweepSpecText(req.body, options.spec_limits);
+  }
+  // 400 for a body that is not JSON, 422 for JSON that is no valid spec, with every problem.
+  static Response SpecRefusal(const Request& req, const Validated<SweepSpec>& spec) {
+    // The parser lists syntax errors and invalid content alike; well-formed JSON decides which.
+    // json::accept is a non-recursive scan, safe on any nesting depth.
+    if (!json::accept(req.body)) {
+      return JsonReply(400, {{"error", "the body is not valid JSON"},
+                             {"problems", ProblemsJson(spec.problems)}});
+    }
+    return JsonReply(422, {{"error", "invalid sweep spec: " + FormatProblems(spec.problems)},
+                           {"problems", ProblemsJson(spec.problems)}});
+  }
   Response Submit(const Request& req);
   Response ListCampaigns(const Request& req);
   Response GetCampaign(const Request& req);
@@ -180,19 +197,8 @@ struct ApiServer::Impl {
 };
 
 Response ApiServer::Impl::Submit(const Request& req) {
-  // The one place a body becomes a spec: the text goes as it came to the parser that `submit
-  // --db` uses (repeated keys, overflowing numbers, nesting depth, every field checked).
-  auto spec = ParseSweepSpecText(req.body, options.spec_limits);
-  if (!spec.ok()) {
-    // The parser lists syntax errors and invalid content alike; well-formed JSON decides which.
-    // json::accept is a non-recursive scan, safe on any nesting depth.
-    if (!json::accept(req.body)) {
-      return JsonReply(400, {{"error", "the body is not valid JSON"},
-                             {"problems", ProblemsJson(spec.problems)}});
-    }
-    return JsonReply(422, {{"error", "invalid sweep spec: " + FormatProblems(spec.problems)},
-                           {"problems", ProblemsJson(spec.problems)}});
-  }
+  auto spec = SpecOfBody(req);
+  if (!spec.ok()) return SpecRefusal(req, spec);
   auto submitted = store::SubmitSpec(store, spec.value, options.max_attempts);
   if (!submitted.ok()) return StatusReply(submitted.status());
   Notify();
@@ -316,15 +322,8 @@ Response ApiServer::Impl::CampaignAction(const Request& req, bool cancel) {
 Response ApiServer::Impl::Extend(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  auto spec = ParseSweepSpecText(req.body);
-  if (!spec.ok()) {
-    if (!json::accept(req.body)) {
-      return JsonReply(400, {{"error", "the body is not valid JSON"},
-                             {"problems", ProblemsJson(spec.problems)}});
-    }
-    return JsonReply(422, {{"error", "invalid sweep spec: " + FormatProblems(spec.problems)},
-                           {"problems", ProblemsJson(spec.problems)}});
-  }
+  auto spec = SpecOfBody(req);
+  if (!spec.ok()) return SpecRefusal(req, spec);
   auto extended = store::ExtendSpec(store, id, spec.value, options.max_attempts);
   if (!extended.ok()) {
     if (extended.status().code() == base::StatusCode::kInvalidArgument) {
