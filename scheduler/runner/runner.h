@@ -1,6 +1,17 @@
 // The job runner: one job, from its spec to its files. It takes (job spec, data paths,
 // checkpoint policy) and nothing else — no database, no threads — so that the worker threads
 // of `serve`/`run`, `grainsweep simulate` and a cluster worker process run the same code.
+//
+// Who writes a job's directory. One runner at a time by intent: the store hands a job to one
+// owner under a lease. Not by force: a lease can expire while its holder still runs (a stalled
+// node, a daemon restart), and the job's next owner then shares the directory with it. Two
+// runners of one job are safe because every file is written to a temporary name unique to its
+// writer and renamed over the old one (base/durable_file.h), so a reader sees a whole file of one
+// of them, and because a job's bits depend only on its spec: both write the same bytes. What a
+// runner trusts in the directory: nothing by its name. A checkpoint or prepared state is used
+// only when its frame, CRC and job (or prep) key check; finished files only when the manifest
+// names this job and every digest matches. The daemon trusts a runner's report no more: it
+// re-hashes the files before recording them (pool/remote.h).
 #pragma once
 
 #include <atomic>

@@ -3,6 +3,10 @@
 // reader (or a crash at any moment) sees either the old file or the whole new one.
 // RenameDurably does the last two steps for a file written by other means (HDF5).
 //
+// Concurrent writers of one path are allowed and never see each other's temporary file; the
+// last rename wins, whole. Nothing here says whether the winner's bytes are right: a reader
+// checks what it reads (the framed files below, or digests recorded elsewhere).
+//
 // Framed files add a magic, a length and a CRC-32, so that a damaged or truncated file is
 // detected on read and never parsed.
 #pragma once
