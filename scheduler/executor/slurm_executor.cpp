@@ -167,7 +167,9 @@ bool SlurmExecutor::Cycle() {
       seen.insert(owner);
       const bool pending_again = it != phase_of.end() && it->second == slurm::Phase::kPending;
       const std::string reason = VanishedReason(place->slurm_job, pending_again);
-      auto n = store_.ReclaimOwners([&](const std::string& o) { return o == owner; }, reason);
+      // clang before 16 cannot capture a structured binding.
+      auto n =
+          store_.ReclaimOwners([&who = owner](const std::string& o) { return o == who; }, reason);
       if (n.ok() && *n > 0) {
         Log("job " + std::to_string(job_id) + ": " + reason);
         given_back += *n;
