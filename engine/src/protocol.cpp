@@ -153,8 +153,9 @@ double Preparation::progress() const {
   if (stage_ == Stage::kGrowth) {
     return 0.7 * increments_done_ / std::max(1, increments_total_);
   }
+  const std::int64_t typical_steps = job_.prep.compress_step_cap / 20 + 1;
   return 0.7 + 0.3 * std::min(0.99, static_cast<double>(compression_steps_) /
-                                        static_cast<double>(job_.prep.compress_step_cap / 20 + 1));
+                                        static_cast<double>(typical_steps));
 }
 
 base::Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {

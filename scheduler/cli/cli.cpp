@@ -89,7 +89,7 @@ int Unexpected(CLI::App& app, const CLI::ParseError& e) {
   std::vector<std::string> extras = cmd->remaining();
   if (extras.empty()) extras = app.remaining();
   for (const std::string& arg : extras) {
-    if (arg.rfind("-", 0) != 0) continue;
+    if (!arg.starts_with('-')) continue;
     const std::string name = arg.substr(0, arg.find('='));
     std::cerr << prefix << "unknown option " << name;
     const std::string near = Nearest(name, LongOptionNames(*cmd));
@@ -143,7 +143,7 @@ int Main(int argc, char** argv, const Hooks& hooks) {
     std::cout << app.get_subcommand(what)->help();
     return 0;
   }
-  if (first.rfind("-", 0) != 0 && std::find(names.begin(), names.end(), first) == names.end()) {
+  if (!first.starts_with('-') && std::find(names.begin(), names.end(), first) == names.end()) {
     return UnknownCommand(app, first);
   }
   try {

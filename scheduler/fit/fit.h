@@ -163,11 +163,11 @@ nlohmann::json FitGroups(std::span<const ModulusPoint> points, const FitOptions&
 // does not read are ignored there, and rows whose state is not "done" or whose moduli are empty
 // are skipped.
 base::Result<std::vector<ModulusPoint>> ReadModuliCsv(const std::string& path,
-                                                     double default_relative_error = 0.05);
+                                                      double default_relative_error = 0.05);
 // The same for the table's text; `name` stands for the path in messages.
 base::Result<std::vector<ModulusPoint>> ReadModuliCsvText(std::string_view text,
-                                                         const std::string& name,
-                                                         double default_relative_error = 0.05);
+                                                          const std::string& name,
+                                                          double default_relative_error = 0.05);
 
 // Human-readable, with the paper's values beside: beta' = 1.00 ± 0.03, beta'' = 1.05 ± 0.01,
 // G'_mu = 0.26 ± 0.01, a = 1.49 ± 0.12.

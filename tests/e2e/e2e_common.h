@@ -10,9 +10,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
-#include <sstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
