@@ -1,4 +1,5 @@
-# gs_store: the SQLite job store (campaigns, jobs, results, fits, events) and its migrations.
+# gs_store: the SQLite job store (campaigns, jobs, results, fits, events) and its migrations,
+# one file per room (see store.h).
 # The migrations in schema/*.sql are embedded into the library at build time, so the binary
 # carries exactly the migration set it was built and tested with.
 file(GLOB GS_SCHEMA_SQL CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/[0-9][0-9][0-9][0-9]_*.sql)
@@ -13,7 +14,10 @@ add_custom_command(
   COMMENT "Embedding schema migrations"
   VERBATIM)
 
-add_library(gs_store STATIC store.cpp migrations.cpp submit.cpp writable.cpp ${GS_SCHEMA_CPP})
+add_library(
+  gs_store STATIC
+  connection.cpp rows.cpp campaigns.cpp campaign_jobs.cpp jobs.cpp results.cpp fits.cpp events.cpp
+  migrations.cpp submit.cpp writable.cpp ${GS_SCHEMA_CPP})
 target_include_directories(gs_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(gs_store PUBLIC SQLite::SQLite3 dem_core gs_spec nlohmann_json::nlohmann_json
                                PRIVATE gs_options)

@@ -1,0 +1,117 @@
+// Fits: the stored collapse fit of each group of a campaign, and which complete groups need
+// one (none stored, or a result newer than it).
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "store/store.h"
+#include "store/store_internal.h"
+
+namespace gs::store {
+
+namespace {
+
+std::string IdsToJson(const std::vector<std::int64_t>& ids) {
+  return nlohmann::json(ids).dump();
+}
+
+// The ids of a stored job_ids_json array; what is not an integer in it is skipped.
+std::vector<std::int64_t> IdsFromJson(const std::string& text) {
+  std::vector<std::int64_t> out;
+  const nlohmann::json ids = nlohmann::json::parse(text, nullptr, false);
+  if (!ids.is_array()) return out;
+  for (const nlohmann::json& id : ids) {
+    if (id.is_number_integer()) out.push_back(id.get<std::int64_t>());
+  }
+  return out;
+}
+
+FitRow ReadFit(const Stmt& q) {
+  FitRow f;
+  f.campaign_id = q.Int(0);
+  f.group_key = q.Text(1);
+  f.mu = q.Real(2);
+  f.omega_hat_over_2pi = q.Real(3);
+  f.n = q.Int32(4);
+  f.status = q.Text(5);
+  f.fit_json = q.Text(6);
+  f.job_ids = IdsFromJson(q.Text(7));
+  f.created_at = q.Real(8);
+  return f;
+}
+
+// When each stored fit (of `campaign`, or all) was made, by (campaign, group key).
+using FittedAt = std::map<std::pair<std::int64_t, std::string>, double>;
+base::Result<FittedAt> LoadFittedAt(Store::Connection& c, std::optional<std::int64_t> campaign) {
+  FittedAt out;
+  Stmt q(c,
+         "SELECT campaign_id, group_key, created_at FROM fits WHERE ?1 IS NULL OR "
+         "campaign_id = ?1");
+  q.Bind(campaign);
+  while (q.Step()) out[{q.Int(0), q.Text(1)}] = q.Real(2);
+  GS_RETURN_IF_ERROR(q.status());
+  return out;
+}
+
+}  // namespace
+
+base::Status DropFit(Store::Connection& c, std::int64_t campaign_id, const std::string& group_key) {
+  Stmt drop(c, "DELETE FROM fits WHERE campaign_id = ? AND group_key = ?");
+  return drop.Bind(campaign_id).Bind(group_key).Run();
+}
+
+base::Status Store::StoreFit(const FitRow& fit) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> base::Status {
+    Stmt ins(c,
+             "INSERT INTO fits (campaign_id, group_key, mu, omega_hat_over_2pi, n, status, "
+             "fit_json, job_ids_json, created_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
+             "ON CONFLICT (campaign_id, group_key) DO UPDATE SET status = ?6, fit_json = ?7, "
+             "job_ids_json = ?8, created_at = ?9");
+    ins.Bind(fit.campaign_id).Bind(fit.group_key).Bind(fit.mu).Bind(fit.omega_hat_over_2pi);
+    ins.Bind(fit.n).Bind(fit.status).Bind(fit.fit_json).Bind(IdsToJson(fit.job_ids)).Bind(now);
+    GS_RETURN_IF_ERROR(ins.Run());
+    return AddEvent(c, now, std::nullopt, fit.campaign_id, nullptr, "fit",
+                    fit.group_key + ": " + fit.status + " from " +
+                        std::to_string(fit.job_ids.size()) + " jobs");
+  });
+}
+
+base::Result<std::vector<FitRow>> Store::CampaignFits(std::int64_t campaign_id) {
+  return impl_->Read([&](Connection& c) -> base::Result<std::vector<FitRow>> {
+    GS_RETURN_IF_ERROR(LoadCampaign(c, campaign_id).status());
+    Stmt q(c,
+           "SELECT campaign_id, group_key, mu, omega_hat_over_2pi, n, status, fit_json, "
+           "job_ids_json, created_at FROM fits WHERE campaign_id = ? "
+           "ORDER BY mu, omega_hat_over_2pi, n");
+    return q.Bind(campaign_id).Rows(ReadFit);
+  });
+}
+
+base::Result<std::vector<StaleGroup>> Store::GroupsNeedingFit(
+    std::optional<std::int64_t> campaign) {
+  return impl_->Read([&](Connection& c) -> base::Result<std::vector<StaleGroup>> {
+    auto fitted_at = LoadFittedAt(c, campaign);
+    if (!fitted_at.ok()) return fitted_at.status();
+    Stmt q(c,
+           "SELECT cj.campaign_id, j.mu, j.omega_hat_over_2pi, j.n, "
+           "TOTAL(j.state IN ('pending', 'running')), TOTAL(j.state = 'done'), "
+           "MAX(CASE WHEN j.state = 'done' THEN j.finished_at END) "
+           "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id "
+           "WHERE j.kind = 'shear' AND (?1 IS NULL OR cj.campaign_id = ?1) "
+           "GROUP BY cj.campaign_id, j.mu, j.omega_hat_over_2pi, j.n "
+           "ORDER BY cj.campaign_id, j.mu, j.omega_hat_over_2pi, j.n");
+    q.Bind(campaign);
+    std::vector<StaleGroup> out;
+    while (q.Step()) {
+      if (q.Real(4) > 0 || q.Real(5) == 0) continue;  // not complete, or nothing done
+      const StaleGroup g{q.Int(0), q.Real(1), q.Real(2), q.Int32(3)};
+      auto it = fitted_at->find({g.campaign_id, GroupKey(g.mu, g.omega_hat_over_2pi, g.n)});
+      if (it != fitted_at->end() && !(it->second < q.Real(6))) continue;
+      out.push_back(g);
+    }
+    GS_RETURN_IF_ERROR(q.status());
+    return out;
+  });
+}
+
+}  // namespace gs::store
