@@ -247,8 +247,7 @@ base::Result<SubmitResult> Store::SubmitCampaignBatches(const std::string& name,
                                                         const JobBatchSource& next_batch,
                                                         int max_attempts) {
   if (max_attempts < 1) return base::Status::InvalidArgument("max_attempts must be at least 1");
-  const double now = Now();
-  return impl_->Write([&](Connection& c) -> base::Result<SubmitResult> {
+  return impl_->Write([&, now = Now()](Connection& c) -> base::Result<SubmitResult> {
     SubmitResult out;
     auto found = FindCampaignIn(c, name, spec_canonical);
     if (!found.ok()) return found.status();
@@ -280,8 +279,7 @@ base::Result<ExtendResult> Store::ExtendCampaign(std::int64_t id, const std::str
                                                  const JobBatchSource& next_batch,
                                                  int max_attempts) {
   if (max_attempts < 1) return base::Status::InvalidArgument("max_attempts must be at least 1");
-  const double now = Now();
-  return impl_->Write([&](Connection& c) -> base::Result<ExtendResult> {
+  return impl_->Write([&, now = Now()](Connection& c) -> base::Result<ExtendResult> {
     auto campaign = LoadCampaign(c, id);
     if (!campaign.ok()) return campaign.status();
     GS_RETURN_IF_ERROR(CheckSpecIsFree(c, id, campaign->name, spec_canonical));

@@ -12,15 +12,9 @@ namespace {
 
 #define GS_CAMPAIGN_COLUMNS "c.id, c.name, c.spec_json, c.cancelled, c.created_at, c.updated_at"
 
+// The columns in the order of GS_CAMPAIGN_COLUMNS, which is Campaign's.
 Campaign ReadCampaign(const Stmt& s) {
-  Campaign c;
-  c.id = s.Int(0);
-  c.name = s.Text(1);
-  c.spec_json = s.Text(2);
-  c.cancelled = s.Int(3) != 0;
-  c.created_at = s.Real(4);
-  c.updated_at = s.Real(5);
-  return c;
+  return Campaign{s.Int(0), s.Text(1), s.Text(2), s.Int(3) != 0, s.Real(4), s.Real(5)};
 }
 
 // The job counts of a summary, from the counts kept by triggers (schema 0002): a few rows

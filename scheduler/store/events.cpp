@@ -31,17 +31,10 @@ namespace {
 #define GS_EVENT_COLUMNS \
   "e.id, e.at, e.job_id, e.campaign_id, e.from_state, e.to_state, e.reason, e.owner"
 
+// The columns in the order of GS_EVENT_COLUMNS, which is Event's.
 Event ReadEvent(const Stmt& q) {
-  Event e;
-  e.id = q.Int(0);
-  e.at = q.Real(1);
-  e.job_id = q.OptInt(2);
-  e.campaign_id = q.OptInt(3);
-  e.from_state = q.Text(4);
-  e.to_state = q.Text(5);
-  e.reason = q.Text(6);
-  e.owner = q.Text(7);
-  return e;
+  return Event{q.Int(0),  q.Real(1), q.OptInt(2), q.OptInt(3),
+               q.Text(4), q.Text(5), q.Text(6),   q.Text(7)};
 }
 
 }  // namespace

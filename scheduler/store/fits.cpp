@@ -25,18 +25,11 @@ std::vector<std::int64_t> IdsFromJson(const std::string& text) {
   return out;
 }
 
+// The columns in the order of FitRow's fields (as CampaignFits selects them).
 FitRow ReadFit(const Stmt& q) {
-  FitRow f;
-  f.campaign_id = q.Int(0);
-  f.group_key = q.Text(1);
-  f.mu = q.Real(2);
-  f.omega_hat_over_2pi = q.Real(3);
-  f.n = q.Int32(4);
-  f.status = q.Text(5);
-  f.fit_json = q.Text(6);
-  f.job_ids = IdsFromJson(q.Text(7));
-  f.created_at = q.Real(8);
-  return f;
+  return FitRow{q.Int(0),   q.Text(1), q.Real(2), q.Real(3),
+                q.Int32(4), q.Text(5), q.Text(6), IdsFromJson(q.Text(7)),
+                q.Real(8)};
 }
 
 // When each stored fit (of `campaign`, or all) was made, by (campaign, group key).
@@ -77,14 +70,11 @@ base::Status Store::StoreFit(const FitRow& fit) {
 }
 
 base::Result<std::vector<FitRow>> Store::CampaignFits(std::int64_t campaign_id) {
-  return impl_->Read([&](Connection& c) -> base::Result<std::vector<FitRow>> {
-    GS_RETURN_IF_ERROR(LoadCampaign(c, campaign_id).status());
-    Stmt q(c,
-           "SELECT campaign_id, group_key, mu, omega_hat_over_2pi, n, status, fit_json, "
-           "job_ids_json, created_at FROM fits WHERE campaign_id = ? "
-           "ORDER BY mu, omega_hat_over_2pi, n");
-    return q.Bind(campaign_id).Rows(ReadFit);
-  });
+  static constexpr const char* kSql =
+      "SELECT campaign_id, group_key, mu, omega_hat_over_2pi, n, status, fit_json, "
+      "job_ids_json, created_at FROM fits WHERE campaign_id = ? "
+      "ORDER BY mu, omega_hat_over_2pi, n";
+  return impl_->Read([&](Connection& c) { return CampaignRows(c, campaign_id, kSql, ReadFit); });
 }
 
 base::Result<std::vector<StaleGroup>> Store::GroupsNeedingFit(

@@ -111,6 +111,29 @@ base::Status RenewOne(Store::Connection& c, double expires_at, const std::string
   return base::Status::Ok();
 }
 
+// The attempt of running job `id` held by `owner` ends without a result: back to pending, the
+// attempt not counted (`to` kPending), or cancelled with `reason` as its error (kCancelled).
+base::Status StopAttempt(Store::Connection& c, double now, std::int64_t id,
+                         const std::string& owner, JobState to, const std::string& reason) {
+  GS_RETURN_IF_ERROR(LoadOwned(c, id, owner).status());
+  if (to == JobState::kPending) {
+    Stmt up(c,
+            "UPDATE jobs SET state = 'pending', lease_owner = NULL, lease_expires_at = NULL, "
+            "cancel_requested = 0, attempts = MAX(0, attempts - 1), "
+            "run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, ?1)) "
+            "WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
+    GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Run());
+  } else {
+    Stmt up(c,
+            "UPDATE jobs SET state = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, "
+            "cancel_requested = 0, error = ?4, finished_at = ?1, "
+            "run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, ?1)) "
+            "WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
+    GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Bind(reason).Run());
+  }
+  return AddEvent(c, now, id, std::nullopt, "running", StateName(to), reason, owner);
+}
+
 // Running job `id` goes back to pending as interrupted, or fails after too many
 // interruptions (failing its dependants if it is a preparation). False when it is not running.
 base::Result<bool> InterruptOne(Store::Connection& c, double now, std::int64_t id,
@@ -352,31 +375,15 @@ base::Status Store::AddNotice(std::int64_t id, const std::string& owner, const s
 
 base::Status Store::ReleaseJob(std::int64_t id, const std::string& owner,
                                const std::string& reason) {
-  const double now = Now();
-  return impl_->Write([&](Connection& c) -> base::Status {
-    GS_RETURN_IF_ERROR(LoadOwned(c, id, owner).status());
-    Stmt up(c,
-            "UPDATE jobs SET state = 'pending', lease_owner = NULL, lease_expires_at = NULL, "
-            "cancel_requested = 0, attempts = MAX(0, attempts - 1), "
-            "run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, ?1)) "
-            "WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
-    GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Run());
-    return AddEvent(c, now, id, std::nullopt, "running", "pending", reason, owner);
+  return impl_->Write([&, now = Now()](Connection& c) {
+    return StopAttempt(c, now, id, owner, JobState::kPending, reason);
   });
 }
 
 base::Status Store::FinishCancelled(std::int64_t id, const std::string& owner,
                                     const std::string& reason) {
-  const double now = Now();
-  return impl_->Write([&](Connection& c) -> base::Status {
-    GS_RETURN_IF_ERROR(LoadOwned(c, id, owner).status());
-    Stmt up(c,
-            "UPDATE jobs SET state = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, "
-            "cancel_requested = 0, error = ?4, finished_at = ?1, "
-            "run_seconds = run_seconds + MAX(0, ?1 - COALESCE(attempt_started_at, ?1)) "
-            "WHERE id = ?2 AND state = 'running' AND lease_owner = ?3");
-    GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Bind(owner).Bind(reason).Run());
-    return AddEvent(c, now, id, std::nullopt, "running", "cancelled", reason, owner);
+  return impl_->Write([&, now = Now()](Connection& c) {
+    return StopAttempt(c, now, id, owner, JobState::kCancelled, reason);
   });
 }
 

@@ -95,37 +95,40 @@ base::Status AttachArtifacts(Store::Connection& c, std::optional<std::int64_t> c
 }  // namespace
 
 base::Result<std::vector<ResultRow>> Store::CampaignResults(std::int64_t campaign_id) {
-  return impl_->Read([&](Connection& c) -> base::Result<std::vector<ResultRow>> {
-    GS_RETURN_IF_ERROR(LoadCampaign(c, campaign_id).status());
-    Stmt q(c, "SELECT " GS_RESULT_COLUMNS
-              "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id JOIN results r ON r.job_id = "
-              "j.id WHERE cj.campaign_id = ?1 AND j.state = 'done' ORDER BY j.id");
-    return q.Bind(campaign_id).Rows(ReadResult);
-  });
+  static constexpr const char* kSql =
+      "SELECT " GS_RESULT_COLUMNS
+      "FROM campaign_jobs cj JOIN jobs j ON j.id = cj.job_id JOIN results r ON r.job_id = "
+      "j.id WHERE cj.campaign_id = ?1 AND j.state = 'done' ORDER BY j.id";
+  return impl_->Read([&](Connection& c) { return CampaignRows(c, campaign_id, kSql, ReadResult); });
 }
 
 base::Result<std::vector<FitGroup>> Store::CampaignGroups(std::int64_t campaign_id) {
-  return impl_->Read([&](Connection& c) -> base::Result<std::vector<FitGroup>> {
-    GS_RETURN_IF_ERROR(LoadCampaign(c, campaign_id).status());
-    Stmt q(c,
-           "SELECT j.mu, j.omega_hat_over_2pi, j.n, j.state, COUNT(*) FROM campaign_jobs cj "
-           "JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ? AND j.kind = 'shear' "
-           "GROUP BY j.mu, j.omega_hat_over_2pi, j.n, j.state "
-           "ORDER BY j.mu, j.omega_hat_over_2pi, j.n");
-    q.Bind(campaign_id);
-    std::vector<FitGroup> out;
-    while (q.Step()) {
-      double mu = q.Real(0), omega = q.Real(1);
-      int n = q.Int32(2);
-      if (out.empty() || out.back().mu != mu || out.back().omega_hat_over_2pi != omega ||
-          out.back().n != n) {
-        out.push_back(FitGroup{mu, omega, n, {}});
-      }
-      AddToCounts(out.back().counts, q.Text(3), q.Int(4));
-    }
-    GS_RETURN_IF_ERROR(q.status());
-    return out;
+  static constexpr const char* kSql =
+      "SELECT j.mu, j.omega_hat_over_2pi, j.n, j.state, COUNT(*) FROM campaign_jobs cj "
+      "JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ? AND j.kind = 'shear' "
+      "GROUP BY j.mu, j.omega_hat_over_2pi, j.n, j.state "
+      "ORDER BY j.mu, j.omega_hat_over_2pi, j.n";
+  struct GroupState {
+    double mu, omega;
+    int n;
+    std::string state;
+    std::int64_t jobs;
+  };
+  auto rows = impl_->Read([&](Connection& c) {
+    return CampaignRows(c, campaign_id, kSql, [](const Stmt& q) {
+      return GroupState{q.Real(0), q.Real(1), q.Int32(2), q.Text(3), q.Int(4)};
+    });
   });
+  if (!rows.ok()) return rows.status();
+  std::vector<FitGroup> out;
+  for (const GroupState& r : *rows) {
+    if (out.empty() || out.back().mu != r.mu || out.back().omega_hat_over_2pi != r.omega ||
+        out.back().n != r.n) {
+      out.push_back(FitGroup{r.mu, r.omega, r.n, {}});
+    }
+    AddToCounts(out.back().counts, r.state, r.jobs);
+  }
+  return out;
 }
 
 base::Result<JobCounts> Store::GroupCounts(std::int64_t campaign_id, double mu,

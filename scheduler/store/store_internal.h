@@ -232,6 +232,15 @@ void AddToCounts(JobCounts& counts, std::string_view state, std::int64_t n);
 
 // campaigns.cpp: the campaign, or kNotFound.
 base::Result<Campaign> LoadCampaign(Store::Connection& c, std::int64_t id);
+// The rows `read` reads from `sql` with ?1 bound to the campaign; kNotFound when there is no
+// campaign `campaign_id`.
+template <class Read>
+auto CampaignRows(Store::Connection& c, std::int64_t campaign_id, const char* sql, Read&& read)
+    -> decltype(std::declval<Stmt&>().Rows(read)) {
+  GS_RETURN_IF_ERROR(LoadCampaign(c, campaign_id).status());
+  Stmt q(c, sql);
+  return q.Bind(campaign_id).Rows(read);
+}
 // campaigns.cpp: SELECT COUNT(*) of the campaign's links.
 base::Result<std::int64_t> CountLinks(Store::Connection& c, std::int64_t campaign_id);
 
