@@ -120,6 +120,24 @@ void FillJobs(const std::vector<dem::JobParams>& shear, std::vector<NewJob>& out
   }
 }
 
+// `shear` preceded by the preparation jobs they name, each once, in order of first use.
+std::vector<NewJob> WithPreparations(std::vector<NewJob> shear) {
+  std::vector<NewJob> out;
+  out.reserve(shear.size() + 4);
+  std::unordered_set<std::string> preps;
+  for (const NewJob& job : shear) {
+    if (!preps.insert(job.prep_key).second) continue;
+    NewJob prep = job;
+    prep.kind = JobKind::kPrep;
+    prep.key = job.prep_key;
+    prep.prep_key.clear();
+    out.push_back(std::move(prep));
+  }
+  out.insert(out.end(), std::make_move_iterator(shear.begin()),
+             std::make_move_iterator(shear.end()));
+  return out;
+}
+
 // The jobs of an expansion in chunks, computed ahead by background threads (content keys are
 // hashes of canonical JSON, the costly part of a large submission) and handed out in order.
 // Each chunk holds the preparation jobs its shear jobs need, before them.
@@ -166,19 +184,7 @@ class JobChunks {
       const std::size_t begin = i * chunk_, end = std::min(begin + chunk_, shear_.size());
       std::vector<NewJob> shear(end - begin);
       FillJobs(shear_, shear, begin, end, memo);
-      std::vector<NewJob> out;
-      out.reserve(shear.size() + 4);
-      std::unordered_set<std::string> preps;
-      for (const NewJob& job : shear) {
-        if (!preps.insert(job.prep_key).second) continue;
-        NewJob prep = job;
-        prep.kind = JobKind::kPrep;
-        prep.key = job.prep_key;
-        prep.prep_key.clear();
-        out.push_back(std::move(prep));
-      }
-      out.insert(out.end(), std::make_move_iterator(shear.begin()),
-                 std::make_move_iterator(shear.end()));
+      std::vector<NewJob> out = WithPreparations(std::move(shear));
       std::lock_guard<std::mutex> lock(mu_);
       ready_[i] = std::move(out);
       cv_.notify_all();
@@ -190,10 +196,11 @@ class JobChunks {
   const std::size_t chunk_, count_;
   std::mutex mu_;
   std::condition_variable cv_;
-  std::vector<std::optional<std::vector<NewJob>>> ready_;
-  std::size_t next_ = 0;   // the next chunk to compute
-  std::size_t taken_ = 0;  // chunks handed out
-  bool stop_ = false;
+  std::vector<std::optional<std::vector<NewJob>>> ready_;  // guarded by mu_
+  std::size_t next_ = 0;  // guarded by mu_: the next chunk to compute
+  // guarded by mu_: chunks handed out. Written only by the consumer, which may read it unlocked.
+  std::size_t taken_ = 0;
+  bool stop_ = false;  // guarded by mu_
   std::vector<std::thread> threads_;
 };
 
@@ -294,9 +301,26 @@ std::string NumberText(double v) {
   return CanonicalDump(nlohmann::json(v));
 }
 
-// Why `spec` cannot extend campaign `id` (whose spec is `old`), or nullopt when it can.
-std::optional<std::string> ExtendProblem(const SweepSpec& old, const SweepSpec& spec,
-                                         std::int64_t id) {
+// The first (P, gamma0) point of `old` missing from `spec` when one gives its amplitudes relative
+// to the pressure and the other absolute.
+std::optional<std::string> MixedAmplitudeProblem(const SweepSpec& old, const SweepSpec& spec,
+                                                 const std::string& removed) {
+  std::set<std::pair<double, double>> points;
+  for (const dem::JobParams& j : Expand(spec)) points.insert({j.pressure_hat, j.gamma0_eff});
+  for (const dem::JobParams& j : Expand(old)) {
+    if (!points.count({j.pressure_hat, j.gamma0_eff})) {
+      return std::string(old.gamma0_over_pressure.empty() ? "grid.gamma0_eff"
+                                                          : "grid.gamma0_over_pressure") +
+             ": the amplitude " + NumberText(j.gamma0_eff) + " at pressure_hat " +
+             NumberText(j.pressure_hat) + removed;
+    }
+  }
+  return std::nullopt;
+}
+
+// Where `spec` is another campaign than `old` (campaign `id`): its name, protocol or fit range.
+std::optional<std::string> IdentityProblem(const SweepSpec& old, const SweepSpec& spec,
+                                           std::int64_t id) {
   if (old.name != spec.name) {
     return "name: \"" + old.name + "\" in campaign " + std::to_string(id) + ", \"" + spec.name +
            "\" in the spec (extend keeps the campaign's name)";
@@ -309,6 +333,12 @@ std::optional<std::string> ExtendProblem(const SweepSpec& old, const SweepSpec& 
            "] in campaign " + std::to_string(id) + ", [" + NumberText(spec.beta_min) + ", " +
            NumberText(spec.beta_max) + "] in the spec";
   }
+  return std::nullopt;
+}
+
+// The first point of campaign `id` (spec `old`) that `spec` leaves out; nullopt when none.
+std::optional<std::string> RemovedPointProblem(const SweepSpec& old, const SweepSpec& spec,
+                                               std::int64_t id) {
   const std::string removed = " of campaign " + std::to_string(id) +
                               " is not in the spec (extend adds points, it never removes any)";
   auto axis = [&](const char* field, const std::vector<double>& a,
@@ -334,16 +364,14 @@ std::optional<std::string> ExtendProblem(const SweepSpec& old, const SweepSpec& 
     }
     return axis("grid.gamma0_eff", old.gamma0_eff, spec.gamma0_eff);
   }
-  std::set<std::pair<double, double>> points;
-  for (const dem::JobParams& j : Expand(spec)) points.insert({j.pressure_hat, j.gamma0_eff});
-  for (const dem::JobParams& j : Expand(old)) {
-    if (!points.count({j.pressure_hat, j.gamma0_eff})) {
-      return std::string(old_relative ? "grid.gamma0_over_pressure" : "grid.gamma0_eff") +
-             ": the amplitude " + NumberText(j.gamma0_eff) + " at pressure_hat " +
-             NumberText(j.pressure_hat) + removed;
-    }
-  }
-  return std::nullopt;
+  return MixedAmplitudeProblem(old, spec, removed);
+}
+
+// Why `spec` cannot extend campaign `id` (whose spec is `old`), or nullopt when it can.
+std::optional<std::string> ExtendProblem(const SweepSpec& old, const SweepSpec& spec,
+                                         std::int64_t id) {
+  if (auto p = IdentityProblem(old, spec, id)) return p;
+  return RemovedPointProblem(old, spec, id);
 }
 
 }  // namespace
