@@ -15,6 +15,18 @@
 // Errors: SQLITE_FULL (disk or database full) is kResourceExhausted and rolls the transaction
 // back, so nothing committed is lost; SQLITE_BUSY past the timeout is kResourceExhausted too;
 // unknown ids are kNotFound; a state that forbids the operation is kFailedPrecondition.
+//
+// Threads: a Store is shared by all threads; every method may be called from any of them.
+// Writers wait for each other (one mutex), readers for nobody; a read method sees one snapshot
+// throughout, and a write method is all or nothing.
+//
+// Where things are (scheduler/store/): connection.cpp opens connections and runs every method
+// through Impl::Read or Impl::Write (store_internal.h: the one transaction each, the statement
+// cache, the reader pool); campaigns.cpp reads, summarises, cancels and resumes campaigns;
+// campaign_jobs.cpp submits and extends them (links jobs); jobs.cpp reads jobs and holds the
+// state machine and leases; results.cpp results and files; fits.cpp fits; events.cpp the event
+// log and the metrics; rows.cpp names, keys and the row readers the rooms share. submit.h turns
+// a spec into jobs; migrations.h the schema.
 #pragma once
 
 #include <cstdint>
