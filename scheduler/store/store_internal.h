@@ -157,7 +157,7 @@ struct Store::Impl {
   std::unique_ptr<Connection> writer;  // guarded by writer_mu
   std::mutex readers_mu;
   std::vector<std::unique_ptr<Connection>> idle_readers;  // guarded by readers_mu
-  std::string path;
+  std::string path;  // path and options: set before the store is shared, read-only after
   StoreOptions options;
 
   static base::Result<std::unique_ptr<Connection>> OpenConnection(const std::string& path,
