@@ -11,8 +11,20 @@ namespace dem {
 
 struct ContactLaw {
   double kn, eta_n, kt, eta_t, mu, dt;
+  // The lever arm is r - arm_shrink * delta: one constant per world instead of a branch, and
+  // with the default 0 the arm is r exactly (r - 0 * delta == r), so its bits are the seed's.
+  double arm_shrink;
   ContactLaw(const ContactParams& c, double step)
-      : kn(c.kn), eta_n(c.eta_n), kt(c.kt), eta_t(c.eta_t), mu(c.mu), dt(step) {}
+      : kn(c.kn),
+        eta_n(c.eta_n),
+        kt(c.kt),
+        eta_t(c.eta_t),
+        mu(c.mu),
+        dt(step),
+        arm_shrink(c.lever_arm == LeverArm::kContactPoint ? 0.5 : 0.0) {}
+
+  // The torque lever arm of a grain of radius r in a contact of overlap delta.
+  double Arm(double r, double delta) const { return r - arm_shrink * delta; }
 
   // Normal force along n, dashpot included, not clipped at 0. vn = (v_i - v_j) . n.
   double Normal(double delta, double vn) const { return kn * delta - eta_n * vn; }

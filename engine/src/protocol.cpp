@@ -119,6 +119,7 @@ base::Result<Preparation> Preparation::Start(const JobParams& job) {
   if (!placed.ok()) return placed.status();
   WorldParams wp;
   wp.contact.mu = job.prep.mu_growth;
+  wp.contact.lever_arm = job.lever_arm;
   wp.dt = job.prep.dt;
   wp.lx = p.l0_;
   wp.periodic_x = true;
@@ -257,7 +258,7 @@ namespace {
 // dem/state_format.h and bump kStateFormatVersion.
 static_assert(sizeof(PreparationParams) == 11 * 8);
 static_assert(sizeof(ShearParams) == 32);
-static_assert(sizeof(JobParams) == 168);
+static_assert(sizeof(JobParams) == 176);
 static_assert(sizeof(ShearSample) == 14 * 8);
 static_assert(sizeof(ContactRecord) == 40);
 
@@ -287,6 +288,7 @@ void PutJob(base::ByteWriter& w, const JobParams& job) {
   w.PutF64(s.dt);
   w.PutI32(s.angular_bins);
   w.PutI32(s.snapshots);
+  w.PutU8(static_cast<std::uint8_t>(job.lever_arm));
 }
 
 void GetJob(base::ByteReader& r, JobParams* job) {
@@ -314,6 +316,9 @@ void GetJob(base::ByteReader& r, JobParams* job) {
   r.GetF64(&s.dt);
   r.GetI32(&s.angular_bins);
   r.GetI32(&s.snapshots);
+  std::uint8_t arm = 0;
+  if (r.GetU8(&arm) && arm > 1) r.Fail("lever arm " + std::to_string(arm) + " is not 0, 1");
+  job->lever_arm = static_cast<LeverArm>(arm);
   if (r.ok() && (job->N < 4 || job->N % 4 != 0)) {
     r.Fail("N = " + std::to_string(job->N) + " is not a multiple of 4 >= 4");
   }
@@ -344,7 +349,7 @@ void GetWorld(base::ByteReader& r, const JobParams& job, World* world) {
 std::string Preparation::Save() const {
   // A new member of Preparation: write it below, read it back, describe it in
   // dem/state_format.h and bump kStateFormatVersion.
-  static_assert(sizeof(Preparation) == 248);
+  static_assert(sizeof(Preparation) == 256);
   state::ImageWriter image(state::Kind::kPreparation);
   image.Section("JOB_", [&](base::ByteWriter& w) { PutJob(w, job_); });
   image.Section("PREP", [&](base::ByteWriter& w) {
@@ -414,6 +419,8 @@ base::Result<Shear> Shear::Start(const JobParams& job, World prepared, double bo
   s.world_ = std::move(prepared);
   s.world_.SetDt(period / s.steps_per_cycle_);
   s.world_.SetFriction(job.mu);
+  // A packing prepared without friction is shared by both lever arms; the job's applies here.
+  s.world_.SetLeverArm(job.lever_arm);
   s.world_.SetWallMode(WallMode::kPressure);
   s.world_.SetPressure(job.pressure_hat);
   Drive d;
@@ -604,7 +611,7 @@ ShearResult Shear::Measurements() const {
 std::string Shear::Save() const {
   // A new member of Shear or SnapshotFrame: write it below, read it back, describe it in
   // dem/state_format.h and bump kStateFormatVersion.
-  static_assert(sizeof(Shear) == 456);
+  static_assert(sizeof(Shear) == 464);
   static_assert(sizeof(SnapshotFrame) == 8 + 4 * 24);
   state::ImageWriter image(state::Kind::kShear);
   image.Section("JOB_", [&](base::ByteWriter& w) { PutJob(w, job_); });

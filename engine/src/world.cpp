@@ -251,10 +251,7 @@ void World::Impl::Rebuild() {
 }
 
 void World::Impl::UpdateDriveWalls() {
-  if (!drive.on) {
-    wall[0].vx = wall[1].vx = 0;
-    return;
-  }
+  if (!drive.on) return;  // x and vx stay as set (SetDrive, SetWall)
   auto offset = [&](std::int64_t s) {
     return drive.amplitude *
            std::sin(drive.omega * static_cast<double>(s - drive.start_step) * p.dt);
@@ -324,8 +321,8 @@ void World::Impl::Forces(Accum* acc) {
       if constexpr (kFriction) {
         const double ct = dvy * nx - dvx * ny - (bi.rad * bi.om + bj.rad * bj.om);
         ft = law.Tangential(fn, ct, &hist[k]);
-        li.tq -= bi.rad * ft;
-        lj.tq -= bj.rad * ft;
+        li.tq -= law.Arm(bi.rad, delta) * ft;
+        lj.tq -= law.Arm(bj.rad, delta) * ft;
       }
       const double fxk = fn * nx - ft * ny;
       const double fyk = fn * ny + ft * nx;
@@ -384,7 +381,7 @@ void World::Impl::WallForces(int side, Accum* acc) {
         new_disk[m_new] = disk;
         new_hist[m_new] = ht;
         ++m_new;
-        li.tq -= bi.rad * ft;
+        li.tq -= law.Arm(bi.rad, delta) * ft;
         if constexpr (kObserve) acc->vt += ht * ht;
       }
       const double fxk = fn * nx - ft * ny;
@@ -508,6 +505,8 @@ base::Status CheckParams(const WorldParams& params) {
   }
   if (!std::isfinite(c.kt) || (c.mu > 0 && !(c.kt > 0)))
     return base::Status::InvalidArgument("contact.kt must be finite, and > 0 when mu > 0");
+  if (c.lever_arm != LeverArm::kRadius && c.lever_arm != LeverArm::kContactPoint)
+    return base::Status::InvalidArgument("contact.lever_arm is neither radius nor contact_point");
   if (!finite_pos(params.dt)) return base::Status::InvalidArgument("dt must be > 0");
   if (!finite_pos(params.skin)) return base::Status::InvalidArgument("skin must be > 0");
   if (!std::isfinite(params.lx) || !std::isfinite(params.ly))
@@ -703,6 +702,96 @@ std::vector<SpringRecord> World::Springs() const {
   return out;
 }
 
+std::vector<GrainLoad> World::Loads() const {
+  Impl copy = *impl_;
+  Accum acc;
+  copy.ForcePass(&acc, false);
+  std::vector<GrainLoad> out(copy.body.size());
+  for (int k = 0; k < copy.n(); ++k) {
+    out[copy.id[k]] = {copy.load[k].fx, copy.load[k].fy, copy.load[k].tq};
+  }
+  return out;
+}
+
+base::Status World::PlaceGrain(std::uint32_t pid, const Particle& q) {
+  Impl& m = *impl_;
+  if (pid >= static_cast<std::uint32_t>(m.n()))
+    return base::Status::InvalidArgument("grain " + std::to_string(pid) + " does not exist");
+  if (!(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.vx) && std::isfinite(q.vy) &&
+        std::isfinite(q.omega)))
+    return base::Status::InvalidArgument("grain " + std::to_string(pid) + ": a non-finite state");
+  Impl::Body& b = m.body[m.slot_of_id[pid]];
+  b.x = q.x;
+  b.y = q.y;
+  b.vx = q.vx;
+  b.vy = q.vy;
+  b.om = q.omega;
+  m.needs_rebuild = true;
+  return base::Status::Ok();
+}
+
+base::Status World::SetSpring(std::uint32_t i, std::uint32_t j, double delta_t) {
+  Impl& m = *impl_;
+  const auto n = static_cast<std::uint32_t>(m.n());
+  const std::string which = "contact (" + std::to_string(i) + ", " + std::to_string(j) + ")";
+  if (!std::isfinite(delta_t))
+    return base::Status::InvalidArgument(which + ": a non-finite spring");
+  if (i >= n || i == j) return base::Status::InvalidArgument(which + " names no grain i");
+  if (m.needs_rebuild) m.Rebuild();
+  if (j < n) {
+    for (std::size_t k = 0; k < m.pairs.size(); ++k) {
+      const std::uint32_t a = m.id[m.pairs.i[k]], b = m.id[m.pairs.j[k]];
+      if ((a == i && b == j) || (a == j && b == i)) {
+        m.pairs.delta_t[k] = delta_t;
+        return base::Status::Ok();
+      }
+    }
+    return base::Status::NotFound(which + " is not within the neighbour reach");
+  }
+  const std::uint32_t nw = static_cast<std::uint32_t>(std::max(m.p.wall_disks, 0));
+  if (!m.has_walls() || j >= n + 2 * nw)
+    return base::Status::InvalidArgument(which + " names no wall disk");
+  const int side = j - n >= nw ? 1 : 0;
+  const std::uint32_t disk = (j - n) % nw;
+  const std::uint32_t slot = m.slot_of_id[i];
+  const std::vector<std::uint32_t>& cand = m.wall_cand[side];
+  for (std::size_t c = 0; c < cand.size(); ++c) {
+    if (cand[c] != slot) continue;
+    int free = -1;
+    for (int q = kWallSlots - 1; q >= 0; --q) {
+      const std::size_t k = c * kWallSlots + q;
+      if (m.wall_disk[side][k] == disk) {
+        m.wall_hist[side][k] = delta_t;
+        return base::Status::Ok();
+      }
+      if (m.wall_disk[side][k] == kNoDisk) free = q;
+    }
+    if (free < 0) return base::Status::ResourceExhausted(which + ": no free wall history slot");
+    m.wall_disk[side][c * kWallSlots + free] = disk;
+    m.wall_hist[side][c * kWallSlots + free] = delta_t;
+    return base::Status::Ok();
+  }
+  return base::Status::NotFound(which + " is not within the wall's reach");
+}
+
+void World::SetWall(int side, const WallState& state) {
+  impl_->wall[side] = state;
+  impl_->needs_rebuild = true;
+}
+
+Particle World::WallDisk(int side, int k) const {
+  const Impl& m = *impl_;
+  const WallState& w = m.wall[side];
+  Particle out;
+  out.x = w.x + (k + 0.5) * m.wall_spacing();
+  out.y = w.y;
+  out.vx = w.vx;
+  out.vy = w.vy;
+  out.radius = m.wall_radius();
+  out.mass = m.p.wall_mass;
+  return out;
+}
+
 base::Status World::CheckHealth(double max_speed) const {
   const Impl& m = *impl_;
   const double max2 = max_speed * max_speed;
@@ -801,6 +890,9 @@ void World::SetFriction(double mu) {
     }
   }
 }
+void World::SetLeverArm(LeverArm arm) {
+  impl_->p.contact.lever_arm = arm;
+}
 void World::SetContactParams(const ContactParams& contact) {
   const double mu = contact.mu;
   impl_->p.contact = contact;
@@ -815,6 +907,7 @@ void World::SetPressure(double pressure) {
 }
 void World::SetDrive(const Drive& drive) {
   impl_->drive = drive;
+  if (!drive.on) impl_->wall[0].vx = impl_->wall[1].vx = 0;
 }
 void World::SetDt(double dt) {
   impl_->p.dt = dt;
@@ -868,8 +961,8 @@ namespace {
 
 // A new field in one of these structs: write it below, read it in World::Load, describe it in
 // dem/state_format.h and bump kStateFormatVersion.
-static_assert(sizeof(ContactParams) == 5 * 8);
-static_assert(sizeof(WorldParams) == 112);
+static_assert(sizeof(ContactParams) == 6 * 8);
+static_assert(sizeof(WorldParams) == 120);
 static_assert(sizeof(WallState) == 4 * 8);
 static_assert(sizeof(Drive) == 32);
 
@@ -898,6 +991,7 @@ void PutParams(base::ByteWriter& w, const WorldParams& p) {
   w.PutF64(p.wall_mass);
   w.PutF64(p.wall_damping);
   w.PutF64(p.pressure);
+  w.PutU8(static_cast<std::uint8_t>(p.contact.lever_arm));
 }
 
 void GetParams(base::ByteReader& r, WorldParams* p) {
@@ -921,6 +1015,9 @@ void GetParams(base::ByteReader& r, WorldParams* p) {
   r.GetF64(&p->wall_mass);
   r.GetF64(&p->wall_damping);
   r.GetF64(&p->pressure);
+  std::uint8_t arm = 0;
+  if (r.GetU8(&arm) && arm > 1) r.Fail("lever arm " + std::to_string(arm) + " is not 0, 1");
+  p->contact.lever_arm = static_cast<LeverArm>(arm);
   if (r.ok()) {
     if (base::Status s = CheckParams(*p); !s.ok()) r.Fail(s.message());
   }
@@ -940,7 +1037,7 @@ std::string World::Save() const {
   // A new member of Impl: if it is state (not scratch), write it below, read it in Load,
   // describe it in dem/state_format.h and bump kStateFormatVersion.
   static_assert(sizeof(Impl::Body) == 6 * 8);
-  static_assert(sizeof(Impl) == 1136);
+  static_assert(sizeof(Impl) == 1144);
   const std::size_t n = m.body.size();
   state::ImageWriter image(state::Kind::kWorld);
   image.Section("PARM", [&](base::ByteWriter& w) { PutParams(w, m.p); });

@@ -158,7 +158,7 @@ TEST(StateImage, HeaderNamesFormatKindAndEngine) {
   ASSERT_EQ(sections.size(), 5u);
   const char* tags[] = {"PARM", "GRNS", "NBRS", "WALL", "CLCK"};
   for (int k = 0; k < 5; ++k) EXPECT_EQ(sections[k].first, tags[k]);
-  EXPECT_EQ(sections[0].second, 111u);
+  EXPECT_EQ(sections[0].second, 112u);
   EXPECT_EQ(sections[1].second, 8u + 68u * 32u);
   EXPECT_EQ(sections[4].second, 1u + 6 * 8);
 }
@@ -174,7 +174,7 @@ TEST(StateImage, JobSectionHoldsEveryJobField) {
   base::ByteReader r(std::string_view(image).substr(at + 4, 8));
   std::uint64_t length = 0;
   ASSERT_TRUE(r.GetU64(&length));
-  EXPECT_EQ(length, 160u);
+  EXPECT_EQ(length, 161u);
 }
 
 TEST(Snapshot, SaveLoadSaveGivesTheSameBytes) {

@@ -7,6 +7,8 @@
 
 #include <cstdint>
 
+#include "dem/lever_arm.h"
+
 namespace dem {
 
 // The preparation (growth at fixed walls, then compression by the walls under P). Depends on
@@ -44,6 +46,7 @@ struct JobParams {
   double pressure_hat = 2e-3;
   double gamma0_eff = 1e-3;
   double omega_hat_over_2pi = 1e-3;
+  LeverArm lever_arm = LeverArm::kRadius;  // the job spec's contact.lever_arm
   PreparationParams prep;
   ShearParams shear;
 };

@@ -31,7 +31,7 @@
 //
 // World image (kind 1). Reduced units m0 = kn = d0 = 1; slots are the current memory order of
 // the grains (re-sorted at every neighbour rebuild), ids their stable numbers.
-//   PARM  world parameters (WorldParams), 111 bytes
+//   PARM  world parameters (WorldParams), 112 bytes
 //           f64 kn, eta_n, kt, eta_t, mu          contact law
 //           f64 dt                                time step
 //           f64 skin                              Verlet skin, d0
@@ -42,6 +42,7 @@
 //           f64 wall_diameter, wall_mass          per wall
 //           f64 wall_damping                      xi_d
 //           f64 pressure                          P
+//           u8 lever_arm                          0 radius, 1 contact point (format 3)
 //         refused unless World::Create would accept it.
 //   GRNS  grains: u64 n (1..2^30), then per slot, 68 bytes:
 //           u32 id                                0..n-1, each once
@@ -72,13 +73,14 @@
 //           f64 grain_area                        sum of pi r^2
 //
 // Preparation image (kind 2)
-//   JOB_  the job (JobParams), 160 bytes
+//   JOB_  the job (JobParams), 161 bytes
 //           i32 N; u64 seed; f64 mu, pressure_hat, gamma0_eff, omega_hat_over_2pi
 //           f64 phi_ini, growth_increment, growth_vn_tol; i64 growth_relax_cap
 //           f64 compress_vn_rel_tol; i64 compress_window; f64 compress_wall_speed_tol
 //           i64 compress_step_cap; f64 mu_growth, mu_compression, dt
 //           i32 cycles_discard, cycles_average, samples_per_cycle; f64 dt
 //           i32 angular_bins, snapshots
+//           u8 lever_arm (format 3)
 //   PREP  u8 stage (0 growth, 1 compression, 2 done); f64 box length L0
 //         i32 increments_total, increments_done
 //         i64 relax_steps, growth_steps, compression_steps, window_steps
@@ -111,6 +113,6 @@
 namespace dem {
 
 inline constexpr char kStateMagic[9] = "GS-STATE";  // 8 bytes in the image, no terminator
-inline constexpr std::uint32_t kStateFormatVersion = 2;
+inline constexpr std::uint32_t kStateFormatVersion = 3;
 
 }  // namespace dem

@@ -6,7 +6,8 @@
 //                   contact's life (a signed scalar along t = n rotated by +90 degrees); if
 //                   |f_t| > mu |f_n| then f_t = mu |f_n| sign(f_t) and delta_t is reset so the
 //                   formula gives that value. mu = 0: no tangential force at all.
-//  - c_t = (v_i - v_j) . t - (r_i omega_i + r_j omega_j); torques -r_i f_t and -r_j f_t.
+//  - c_t = (v_i - v_j) . t - (r_i omega_i + r_j omega_j); torques -a_i f_t and -a_j f_t with the
+//    lever arm a_i = r_i (the seed's, the default) or r_i - delta/2 (ContactParams::lever_arm).
 //  - Walls: two rigid rows of disks (diameter wall_diameter) at y_bottom and y_top, periodic
 //    in x; x prescribed (a sinusoidal drive), y either fixed or obeying
 //    m_w dv/dt = +-(P_w - P) Lx - xi_d v.
@@ -25,6 +26,7 @@
 #include <vector>
 
 #include "base/status.h"
+#include "dem/lever_arm.h"
 
 namespace dem {
 
@@ -40,6 +42,7 @@ struct ContactParams {
   double kt = 0.5;
   double eta_t = 1.0;
   double mu = 0.0;
+  LeverArm lever_arm = LeverArm::kRadius;
 };
 
 struct WorldParams {
@@ -102,6 +105,10 @@ struct ContactRecord {  // one touching pair, for snapshots and angular distribu
   double f_t;           // tangential force along t = (-ny, nx)
 };
 
+struct GrainLoad {  // the force and torque on one grain from its contacts
+  double fx = 0, fy = 0, torque = 0;
+};
+
 struct SpringRecord {  // one tangential spring (contact history) of the current state
   std::uint32_t i, j;  // stable ids, i < j; j >= N marks a wall disk, as in ContactRecord
   double delta_t;      // the spring along t, units of d0
@@ -130,6 +137,10 @@ class World {
   // The non-zero tangential springs, sorted by (i, j) (allocates; for tests and diagnostics).
   std::vector<SpringRecord> Springs() const;
 
+  // The force and torque on every grain (by id) that the next step would apply: a force pass
+  // of the current state on a copy, so the state (springs included) is left as it is.
+  std::vector<GrainLoad> Loads() const;
+
   // Checks for NaN/Inf, runaway velocities (|v| > max_speed) and runaway spins (rim speed
   // |omega| r > max_speed); a non-ok Status names the particle and what ran away.
   base::Status CheckHealth(double max_speed = 10.0) const;
@@ -146,6 +157,7 @@ class World {
 
   // --- protocol controls ---
   void SetFriction(double mu);
+  void SetLeverArm(LeverArm arm);
   void SetContactParams(const ContactParams& contact);
   void SetWallMode(WallMode mode);
   void SetPressure(double pressure);
@@ -157,6 +169,22 @@ class World {
   void SetRadii(std::span<const double> radius_by_id);
   void SetWallY(double y_bottom, double y_top);
   void SetVelocitiesToZero();
+
+  // --- validation surface: set a state by hand, without the protocol ---
+  // Puts grain `id` at (x, y) with velocity (vx, vy) and spin omega; its radius, mass and
+  // inertia stay. The neighbour list is rebuilt before the next force pass.
+  base::Status PlaceGrain(std::uint32_t id, const Particle& state);
+  // Sets the tangential spring (along t of n = (r_i - r_j)/r_ij; the same scalar for (j, i)) of
+  // the contact between grain i and j, or wall disk j >= N (numbered as in ContactRecord). The
+  // pair must be within the neighbour reach; a pair that does not touch at the next force
+  // pass drops its spring there, as any contact does.
+  base::Status SetSpring(std::uint32_t i, std::uint32_t j, double delta_t);
+  // Sets a wall row's centre line y, its velocity vy, and its x offset and velocity vx. While
+  // the drive is on, x and vx are the drive's at every force pass.
+  void SetWall(int side, const WallState& state);
+  // Centre and velocity of disk k (0..wall_disks-1) of a wall row: x = x_offset + (k + 1/2)
+  // lx / wall_disks.
+  Particle WallDisk(int side, int k) const;
 
   // --- persistence: the whole state, bit for bit, as the world image of dem/state_format.h ---
   std::string Save() const;
