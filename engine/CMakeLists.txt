@@ -9,6 +9,7 @@ set(DEM_CORE_SOURCES
   src/protocol.cpp
   src/moduli.cpp
   src/angular.cpp
+  src/lammps_data.cpp
 )
 add_library(dem_core STATIC ${DEM_CORE_SOURCES})
 target_include_directories(dem_core PUBLIC include PRIVATE src)

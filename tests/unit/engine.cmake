@@ -8,3 +8,6 @@ gs_add_gtest(NAME engine_golden_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_go
              LIBS dem_core LABEL unit)
 gs_add_gtest(NAME engine_state_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_state_test.cpp
              LIBS dem_core LABEL unit)
+gs_add_gtest(NAME lammps_reference_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/lammps_reference_test.cpp
+             LIBS dem_core LABEL physics)
+target_compile_definitions(lammps_reference_test PRIVATE GS_LAMMPS_DIR="${PROJECT_SOURCE_DIR}/tests/lammps")
