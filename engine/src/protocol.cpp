@@ -119,7 +119,8 @@ base::Result<Preparation> Preparation::Start(const JobParams& job) {
   if (!placed.ok()) return placed.status();
   WorldParams wp;
   wp.contact.mu = job.prep.mu_growth;
-  wp.contact.lever_arm = job.lever_arm;
+  // A frictionless preparation is shared by both lever arms, so it keeps the default.
+  if (PreparationHasFriction(job.prep)) wp.contact.lever_arm = job.lever_arm;
   wp.dt = job.prep.dt;
   wp.lx = p.l0_;
   wp.periodic_x = true;

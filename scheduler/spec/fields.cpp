@@ -96,7 +96,7 @@ static_assert(CountMembers<dem::ShearParams>() == std::tuple_size_v<decltype(kSh
 static_assert(CountMembers<dem::PreparationParams>() ==
                   std::tuple_size_v<decltype(kPreparationFields)>,
               "a new PreparationParams field must be added to kPreparationFields");
-static_assert(CountMembers<dem::JobParams>() == 8,
+static_assert(CountMembers<dem::JobParams>() == 9,
               "a new JobParams field must be added to the job spec and the canonical form");
 
 NumberRange LogspaceRange(NumberRange axis) {

@@ -73,9 +73,17 @@ void Dump(const json& v, std::string& out) {
   }
 }
 
-}  // namespace
+// "contact" joins the canonical form only when it is not the seed's default, so that every
+// key computed before the field existed stays what it was.
+bool HasDefaultContact(const dem::JobParams& job) {
+  return job.lever_arm == dem::LeverArm::kRadius;
+}
+json ContactJson(const dem::JobParams& job) {
+  return {
+      {"lever_arm", job.lever_arm == dem::LeverArm::kContactPoint ? "contact_point" : "radius"}};
+}
 
-json CanonicalJob(const dem::JobParams& job) {
+json CanonicalJobWithoutContact(const dem::JobParams& job) {
   const Protocol p = ProtocolOf(job);
   return {{"engine", dem::kEngineVersion},
           {"N", job.N},
@@ -88,12 +96,25 @@ json CanonicalJob(const dem::JobParams& job) {
           {"shear", FieldsToJson(spec_internal::kShearFields, p)}};
 }
 
+}  // namespace
+
+json CanonicalJob(const dem::JobParams& job) {
+  json out = CanonicalJobWithoutContact(job);
+  if (!HasDefaultContact(job)) out["contact"] = ContactJson(job);
+  return out;
+}
+
 json CanonicalPreparation(const dem::JobParams& job) {
-  return {{"engine", dem::kEngineVersion},
-          {"N", job.N},
-          {"seed", job.seed},
-          {"pressure_hat", job.pressure_hat},
-          {"preparation", FieldsToJson(spec_internal::kPreparationFields, ProtocolOf(job))}};
+  json out = {{"engine", dem::kEngineVersion},
+              {"N", job.N},
+              {"seed", job.seed},
+              {"pressure_hat", job.pressure_hat},
+              {"preparation", FieldsToJson(spec_internal::kPreparationFields, ProtocolOf(job))}};
+  // Without friction the lever arm moves nothing, and one packing serves both arms.
+  if (!HasDefaultContact(job) && dem::PreparationHasFriction(job.prep)) {
+    out["contact"] = ContactJson(job);
+  }
+  return out;
 }
 
 std::string CanonicalDump(const json& canonical) {
@@ -116,6 +137,10 @@ std::string CanonicalJobText(const dem::JobParams& job, const CanonicalProtocolT
   out.reserve(96 + protocol.preparation.size() + protocol.shear.size());
   out += "{\"N\":";
   out += std::to_string(job.N);
+  if (!HasDefaultContact(job)) {
+    out += ",\"contact\":";
+    out += ContactJson(job).dump();
+  }
   out += ",\"engine\":";
   out += engine;
   out += ",\"gamma0_eff\":";
@@ -152,13 +177,15 @@ json JobToJson(const dem::JobParams& job) {
   const Protocol p = ProtocolOf(job);
   json protocol = FieldsToJson(spec_internal::kShearFields, p);
   protocol["preparation"] = FieldsToJson(spec_internal::kPreparationFields, p);
-  return {{"N", job.N},
-          {"seed", job.seed},
-          {"mu", job.mu},
-          {"pressure_hat", job.pressure_hat},
-          {"gamma0_eff", job.gamma0_eff},
-          {"omega_hat_over_2pi", job.omega_hat_over_2pi},
-          {"protocol", std::move(protocol)}};
+  json out = {{"N", job.N},
+              {"seed", job.seed},
+              {"mu", job.mu},
+              {"pressure_hat", job.pressure_hat},
+              {"gamma0_eff", job.gamma0_eff},
+              {"omega_hat_over_2pi", job.omega_hat_over_2pi},
+              {"protocol", std::move(protocol)}};
+  if (!HasDefaultContact(job)) out["contact"] = ContactJson(job);
+  return out;
 }
 
 std::string FormatProblems(const std::vector<Problem>& problems) {

@@ -23,8 +23,9 @@ using spec_internal::ProtocolField;
 
 constexpr std::size_t kMaxNameLength = 200;
 
-constexpr std::array<std::string_view, 5> kSweepKeys = {"name", "grid", "system", "protocol",
-                                                        "fit"};
+constexpr std::array<std::string_view, 6> kSweepKeys = {"name",     "grid", "system",
+                                                        "protocol", "fit",  "contact"};
+constexpr std::array<std::string_view, 1> kContactKeys = {"lever_arm"};
 constexpr std::array<std::string_view, 2> kSystemKeys = {"N", "seeds"};
 constexpr std::array<std::string_view, 1> kFitKeys = {"beta_range"};
 constexpr std::array<std::string_view, 2> kSpaceKinds = {"logspace", "linspace"};
@@ -58,7 +59,26 @@ std::vector<std::string_view> JobKeys() {
   std::vector<std::string_view> keys;
   for (const JobField& f : kJobFields) keys.push_back(f.key);
   keys.push_back("protocol");
+  keys.push_back("contact");
   return keys;
+}
+
+// "contact": {"lever_arm": "radius" | "contact_point"}, optional; absent means the seed's
+// "radius".
+dem::LeverArm ReadContact(Checker& c, const json& doc) {
+  const auto it = doc.find("contact");
+  if (it == doc.end()) return dem::LeverArm::kRadius;
+  const json* contact = c.ReadObject(*it, "contact", kContactKeys);
+  if (contact == nullptr) return dem::LeverArm::kRadius;
+  const auto arm = contact->find("lever_arm");
+  if (arm == contact->end()) return dem::LeverArm::kRadius;
+  const auto text = c.ReadString(*arm, "contact.lever_arm");
+  if (!text) return dem::LeverArm::kRadius;
+  if (*text == "radius") return dem::LeverArm::kRadius;
+  if (*text == "contact_point") return dem::LeverArm::kContactPoint;
+  c.Add("contact.lever_arm",
+        "must be \"radius\" or \"contact_point\", not " + spec_internal::Quote(*text));
+  return dem::LeverArm::kRadius;
 }
 
 template <std::size_t n>
@@ -469,6 +489,7 @@ Validated<SweepSpec> ReadSweepSpec(const json& doc, const SpecLimits& limits) {
   const Protocol protocol =
       ReadProtocol(c, protocol_it == doc.end() ? nullptr : &*protocol_it, "protocol");
   ReadFit(c, doc, spec);
+  spec.lever_arm = ReadContact(c, doc);
   CheckGridSize(c, counts, limits.max_jobs);
   out.problems = c.Take();
   if (!out.problems.empty()) return out;
@@ -523,6 +544,7 @@ Validated<dem::JobParams> ReadJobSpec(const json& doc) {
   const auto protocol_it = doc.find("protocol");
   const Protocol protocol =
       ReadProtocol(c, protocol_it == doc.end() ? nullptr : &*protocol_it, "protocol");
+  job.lever_arm = ReadContact(c, doc);
   out.problems = c.Take();
   if (!out.problems.empty()) return out;
   job.prep = protocol.prep;
@@ -576,6 +598,7 @@ std::vector<dem::JobParams> Expand(const SweepSpec& spec) {
   dem::JobParams job;
   job.prep = spec.prep;
   job.shear = spec.shear;
+  job.lever_arm = spec.lever_arm;
   for (int n : spec.N) {
     job.N = n;
     for (std::uint64_t seed : spec.seeds) {
@@ -642,6 +665,8 @@ std::vector<FieldRule> SweepSpecFields() {
   AddProtocolRules(rules);
   rules.push_back({"fit", std::nullopt});
   rules.push_back({"fit.beta_range", spec_internal::kBeta});
+  rules.push_back({"contact", std::nullopt});
+  rules.push_back({"contact.lever_arm", std::nullopt});
   return rules;
 }
 
@@ -649,6 +674,8 @@ std::vector<FieldRule> JobSpecFields() {
   std::vector<FieldRule> rules;
   for (const JobField& f : kJobFields) rules.push_back({std::string(f.key), f.range});
   AddProtocolRules(rules);
+  rules.push_back({"contact", std::nullopt});
+  rules.push_back({"contact.lever_arm", std::nullopt});
   return rules;
 }
 

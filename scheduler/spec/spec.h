@@ -79,10 +79,11 @@ struct SweepSpec {
   std::vector<std::uint64_t> seeds;
   dem::PreparationParams prep;  // from "protocol"/"preparation" fields
   dem::ShearParams shear;
-  bool mu_growth_from_job = false;        // preparation.mu_growth was "job"
-  bool mu_compression_from_job = false;   // preparation.mu_compression was "job"
-  double beta_min = 0.5, beta_max = 2.0;  // fit.beta_range
-  nlohmann::json source;                  // the spec as submitted
+  bool mu_growth_from_job = false;                   // preparation.mu_growth was "job"
+  bool mu_compression_from_job = false;              // preparation.mu_compression was "job"
+  double beta_min = 0.5, beta_max = 2.0;             // fit.beta_range
+  dem::LeverArm lever_arm = dem::LeverArm::kRadius;  // contact.lever_arm
+  nlohmann::json source;                             // the spec as submitted
 };
 
 // THE reader of sweep-spec text, for every path that takes one (CLI files, HTTP bodies).

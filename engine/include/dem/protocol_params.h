@@ -39,6 +39,11 @@ struct ShearParams {
                                 // last cycle (0 disables)
 };
 
+// Whether the lever arm can change the preparation (it acts only through friction).
+inline bool PreparationHasFriction(const PreparationParams& p) {
+  return p.mu_growth > 0 || p.mu_compression > 0;
+}
+
 struct JobParams {
   int N = 512;
   std::uint64_t seed = 1;
