@@ -11,3 +11,5 @@ gs_add_gtest(NAME engine_state_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_sta
 gs_add_gtest(NAME lammps_reference_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/lammps_reference_test.cpp
              LIBS dem_core LABEL physics)
 target_compile_definitions(lammps_reference_test PRIVATE GS_LAMMPS_DIR="${PROJECT_SOURCE_DIR}/tests/lammps")
+gs_add_gtest(NAME energy_drift_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/energy_drift_test.cpp
+             LIBS dem_core LABEL physics)
