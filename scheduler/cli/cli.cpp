@@ -120,6 +120,7 @@ int Main(int argc, char** argv, const Hooks& hooks) {
   AddVerifyCommand(app, exit_code);
   AddExportCommand(app, exit_code);
   AddExtendCommand(app, exit_code);
+  AddExportPackingCommand(app, exit_code);
   AddWorkerCommand(app, exit_code, hooks);
   const std::vector<std::string> names = SubcommandNames(app);
   if (argc < 2) {

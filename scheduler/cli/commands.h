@@ -19,6 +19,7 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks);  //
 void AddVerifyCommand(CLI::App& app, int& exit_code);                         // cmd_verify.cpp
 void AddExportCommand(CLI::App& app, int& exit_code);                         // cmd_export.cpp
 void AddExtendCommand(CLI::App& app, int& exit_code);                         // cmd_extend.cpp
+void AddExportPackingCommand(CLI::App& app, int& exit_code);  // cmd_export_packing.cpp
 // worker: a daemon's jobs over HTTP, run with hooks.runner
 void AddWorkerCommand(CLI::App& app, int& exit_code, const Hooks& hooks);  // cmd_worker.cpp
 

@@ -555,4 +555,36 @@ base::Result<JobOutput> RunJob(const dem::JobParams& job, const JobPaths& jp,
   return Finish(job, key, paths, info, *shear);
 }
 
+base::Result<dem::World> ReadStoredWorld(const std::string& path) {
+  if (auto packed = base::ReadFramedFile(path, std::string_view(kPreparedMagic, 8)); packed.ok()) {
+    base::ByteReader r(*packed);
+    std::string key, state;
+    double l0 = 0;
+    std::int64_t growth = 0, compression = 0;
+    if (!r.GetString(&key, kMaxKeyBytes, "preparation key") || !r.GetF64(&l0) ||
+        !r.GetI64(&growth) || !r.GetI64(&compression) ||
+        !r.GetString(&state, kMaxStateBytes, "engine state") || !r.at_end()) {
+      return base::Status::Corruption(path + ": malformed: " + r.error());
+    }
+    return dem::World::Load(state);
+  } else if (packed.status().code() == base::StatusCode::kNotFound) {
+    return packed.status();
+  }
+  auto raw = base::ReadFramedFile(path, std::string_view(kCheckpointMagic, 8));
+  if (!raw.ok()) {
+    return base::Status::Corruption(path + " is neither a prepared packing nor a checkpoint (" +
+                                    raw.status().message() + ")");
+  }
+  auto c = DecodeCheckpoint(*raw);
+  if (!c.ok()) return c.status();
+  if (c->stage == 1) {
+    auto sh = dem::Shear::Load(c->state);
+    if (!sh.ok()) return sh.status();
+    return sh->world();
+  }
+  auto p = dem::Preparation::Load(c->state);
+  if (!p.ok()) return p.status();
+  return p->world();
+}
+
 }  // namespace gs

@@ -11,6 +11,7 @@
 
 #include "base/status.h"
 #include "dem/protocol_params.h"
+#include "dem/world.h"
 #include "runner/job_files.h"
 
 namespace gs {
@@ -66,5 +67,10 @@ base::Result<JobOutput> RunJob(const dem::JobParams& job, const JobPaths& paths,
 // there already. The output lists both files.
 base::Result<JobOutput> RunPreparation(const dem::JobParams& job, const JobPaths& paths,
                                        const CheckpointPolicy& policy, const RunControl& control);
+
+// The engine world in a stored file: a prepared packing (DATA/prepared/<prep-key>.state) or a
+// job's checkpoint (its preparation or shear at that moment). kNotFound when absent,
+// kCorruption when damaged or neither.
+base::Result<dem::World> ReadStoredWorld(const std::string& path);
 
 }  // namespace gs
