@@ -21,7 +21,11 @@ struct ExportPackingOptions {
   std::string data = "grainsweep-data";
 };
 
-// A job spec names its prepared packing in DATA/prepared; anything else is a stored file.
+bool IsKey(const std::string& s) {
+  return s.size() == 64 && s.find_first_not_of("0123456789abcdef") == std::string::npos;
+}
+
+// A job spec or a preparation key names a packing in DATA/prepared; anything else is a file.
 base::Result<std::string> StatePath(const ExportPackingOptions& o, std::string* title) {
   if (o.source.ends_with(".json")) {
     auto text = base::ReadWholeFile(o.source);
@@ -31,6 +35,10 @@ base::Result<std::string> StatePath(const ExportPackingOptions& o, std::string* 
     const std::string key = PrepKey(job.value);
     *title = "grainsweep prepared packing " + key;
     return o.data + "/prepared/" + key + ".state";
+  }
+  if (IsKey(o.source) && !base::FileExists(o.source)) {
+    *title = "grainsweep prepared packing " + o.source;
+    return o.data + "/prepared/" + o.source + ".state";
   }
   *title = "grainsweep state of " + o.source;
   return o.source;
@@ -76,13 +84,14 @@ void AddExportPackingCommand(CLI::App& app, int& exit_code) {
   CLI::App* cmd = app.add_subcommand(
       "export-packing", "a prepared packing or a checkpoint's state as a LAMMPS data file");
   cmd->add_option("JOB_OR_FILE", o->source,
-                  "a job spec (its packing in DATA/prepared), a prepared .state file or a "
-                  "job's checkpoint")
+                  "a job spec or a preparation key (its packing in DATA/prepared), a prepared "
+                  ".state file or a job's checkpoint")
       ->required();
   cmd->add_option("--format", o->format, "output format")
       ->check(CLI::IsMember({"lammps"}))
       ->capture_default_str();
-  cmd->add_option("-o,--out", o->out, "output file (default: standard output)");
+  cmd->add_option("-o,--out,--lammps", o->out,
+                  "output file (default: standard output); --lammps FILE is DESIGN.md's form");
   cmd->add_option("--data", o->data, "data directory of a job spec's packing")
       ->capture_default_str();
   cmd->callback([o, &exit_code] { exit_code = RunExportPacking(*o); });

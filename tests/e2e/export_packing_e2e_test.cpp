@@ -53,6 +53,12 @@ TEST(ExportPackingE2E, APreparedPackingRoundTripsThroughALammpsDataFile) {
                   " --format lammps -o " + tmp.File("packing.data")),
             0);
   ASSERT_EQ(Shell(bin + " export-packing " + state + " > " + tmp.File("stdout.data")), 0);
+  ASSERT_EQ(Shell(bin + " export-packing " + PrepKey(job.value) + " --data " + data + " --lammps " +
+                  tmp.File("by_key.data")),
+            0);
+  EXPECT_EQ(
+      ReadText(tmp.File("by_key.data")).substr(ReadText(tmp.File("by_key.data")).find('\n')),
+      ReadText(tmp.File("packing.data")).substr(ReadText(tmp.File("packing.data")).find('\n')));
   auto parsed = dem::ParseLammpsData(ReadText(tmp.File("packing.data")));
   ASSERT_TRUE(parsed.ok()) << parsed.status().ToString();
   const auto grains = dem::GrainsOfLammpsData(*parsed);
