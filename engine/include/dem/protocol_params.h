@@ -7,6 +7,8 @@
 
 #include <cstdint>
 
+#include "dem/lever_arm.h"
+
 namespace dem {
 
 // The preparation (growth at fixed walls, then compression by the walls under P). Depends on
@@ -37,6 +39,11 @@ struct ShearParams {
                                 // last cycle (0 disables)
 };
 
+// Whether the lever arm can change the preparation (it acts only through friction).
+inline bool PreparationHasFriction(const PreparationParams& p) {
+  return p.mu_growth > 0 || p.mu_compression > 0;
+}
+
 struct JobParams {
   int N = 512;
   std::uint64_t seed = 1;
@@ -44,6 +51,7 @@ struct JobParams {
   double pressure_hat = 2e-3;
   double gamma0_eff = 1e-3;
   double omega_hat_over_2pi = 1e-3;
+  LeverArm lever_arm = LeverArm::kRadius;  // the job spec's contact.lever_arm
   PreparationParams prep;
   ShearParams shear;
 };
