@@ -1,4 +1,4 @@
-# gs_api: the HTTP API over the store and the pool, and its client. The server side is GNU
+# gs_api: the HTTP API over the service layer (and the pool's remote workers), and its client. The server side is GNU
 # libmicrohttpd behind http_server.h (the only file that includes microhttpd.h); the client
 # side is cpp-httplib, used only in client.cpp. web/* is embedded at build time.
 pkg_check_modules(MHD REQUIRED IMPORTED_TARGET GLOBAL libmicrohttpd)
@@ -39,4 +39,4 @@ add_custom_command(
 set_source_files_properties(${GS_WEB_CPP} PROPERTIES COMPILE_OPTIONS -Wno-overlength-strings)
 add_library(gs_api STATIC server.cpp http_server.cpp client.cpp worker_client.cpp ${GS_WEB_CPP})
 target_include_directories(gs_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(gs_api PUBLIC gs_pool gs_store PRIVATE PkgConfig::HTTPLIB PkgConfig::MHD gs_options)
+target_link_libraries(gs_api PUBLIC gs_service gs_pool gs_store PRIVATE PkgConfig::HTTPLIB PkgConfig::MHD gs_options)

@@ -5,15 +5,13 @@
 #include <fstream>
 #include <optional>
 #include <sstream>
-#include <variant>
 
 #include "api/web_assets.h"
-#include "pool/export.h"
-#include "pool/views.h"
-#include "runner/job_files.h"
-#include "runner/job_plots.h"
+#include "service/export.h"
+#include "service/fits.h"
+#include "service/service.h"
+#include "service/views.h"
 #include "spec/spec.h"
-#include "store/submit.h"
 
 namespace gs::api {
 namespace {
@@ -34,13 +32,18 @@ Response ErrorReply(int status, const std::string& message) {
   return JsonReply(status, {{"error", message}});
 }
 
+// What a route's kInvalidArgument means: a bad request (400), or a well-formed body whose
+// content cannot be taken (422: a spec that cannot extend the campaign, a worker's report
+// that does not match).
+enum class Invalid { kRequest, kContent };
+
 // The one place where a Status becomes an HTTP status code.
-int HttpStatusOf(const base::Status& s) {
+int HttpStatusOf(const base::Status& s, Invalid invalid = Invalid::kRequest) {
   switch (s.code()) {
     case base::StatusCode::kOk:
       return 200;
     case base::StatusCode::kInvalidArgument:
-      return 400;
+      return invalid == Invalid::kContent ? 422 : 400;
     case base::StatusCode::kNotFound:
       return 404;
     case base::StatusCode::kAlreadyExists:
@@ -53,8 +56,14 @@ int HttpStatusOf(const base::Status& s) {
   }
 }
 
-Response StatusReply(const base::Status& s) {
-  return ErrorReply(HttpStatusOf(s), s.message());
+Response StatusReply(const base::Status& s, Invalid invalid = Invalid::kRequest) {
+  return ErrorReply(HttpStatusOf(s, invalid), s.message());
+}
+
+// 200 with the document, or the status's error reply.
+Response JsonOrError(const base::Result<json>& doc) {
+  if (!doc.ok()) return StatusReply(doc.status());
+  return JsonReply(200, *doc);
 }
 
 bool ParseId(const std::string& text, std::int64_t& id) {
@@ -118,7 +127,7 @@ struct ApiServer::Impl {
   store::Store& store;
   pool::WorkerPool* pool;
   ApiOptions options;
-  pool::FitCache fit_cache;
+  service::FitCache fit_cache;
   std::unique_ptr<http::Server> server;
   int port = 0;
   std::optional<http::Router> in_process;  // the routes of ServeInProcess, made once
@@ -129,6 +138,11 @@ struct ApiServer::Impl {
   void Notify() {
     if (pool) pool->Notify();
     if (options.notify) options.notify();
+  }
+
+  // Where the jobs' recorded files are: the option, else the pool's.
+  std::string DataDir() const {
+    return options.data_dir.empty() && pool ? pool->data_dir() : options.data_dir;
   }
 
   // The guard of every mutating route: runs on the headers, before the body is read.
@@ -168,15 +182,18 @@ struct ApiServer::Impl {
     return JsonReply(422, {{"error", "invalid sweep spec: " + FormatProblems(spec.problems)},
                            {"problems", ProblemsJson(spec.problems)}});
   }
+  Response ExportReply(std::int64_t id, const std::string& format);
+
+  // One handler per route (the table kRoutes below), each a call into the service layer.
   Response Submit(const Request& req);
   Response ListCampaigns(const Request& req);
   Response GetCampaign(const Request& req);
   Response ListJobs(const Request& req);
   Response GetJob(const Request& req);
   Response Results(const Request& req);
-  Response Export(const Request& req, const std::string& format);
   Response Fits(const Request& req);
-  Response CampaignAction(const Request& req, bool cancel);
+  Response Cancel(const Request& req);
+  Response Resume(const Request& req);
   Response Extend(const Request& req);
   Response Health(const Request& req);
   Response WorkerClaim(const Request& req);
@@ -184,155 +201,111 @@ struct ApiServer::Impl {
   Response WorkerFinish(const Request& req);
   Response WorkerNotice(const Request& req);
   Response Metrics(const Request& req);
-  static Response Page(const Request& req);
-  static Response WebAsset(const Request& req);
-
+  Response Page(const Request& req);
+  Response WebAsset(const Request& req);
   // The status page's job view: the files recorded with a job, and what it draws from job.h5.
   Response JobFiles(const Request& req);
   Response JobLoop(const Request& req);
   Response JobSnapshot(const Request& req);
-  // The path of job `id`'s recorded file `name` once its bytes match the recorded SHA-256 and
-  // size; otherwise the reply to send instead (404 not recorded or missing, 409 damaged).
-  std::variant<std::string, Response> VerifiedJobFile(std::int64_t id, const std::string& name);
 };
 
 Response ApiServer::Impl::Submit(const Request& req) {
   auto spec = SpecOfBody(req);
   if (!spec.ok()) return SpecRefusal(req, spec);
-  auto submitted = store::SubmitSpec(store, spec.value, options.max_attempts);
+  auto submitted = service::Submit(store, spec.value, options.max_attempts);
   if (!submitted.ok()) return StatusReply(submitted.status());
   Notify();
-  return JsonReply(submitted->created ? 201 : 200, {{"id", submitted->campaign_id},
-                                                    {"created", submitted->created},
-                                                    {"jobs", submitted->jobs_total},
-                                                    {"jobs_new", submitted->jobs_new}});
+  return JsonReply(submitted->created ? 201 : 200, service::SubmittedJson(*submitted));
 }
 
 Response ApiServer::Impl::ListCampaigns(const Request&) {
-  auto all = store.SummarizeAll();
-  if (!all.ok()) return StatusReply(all.status());
-  json list = json::array();
-  for (const auto& s : *all) list.push_back(pool::CampaignJson(s));
-  return JsonReply(200, {{"campaigns", list}});
+  return JsonOrError(service::CampaignList(store));
 }
 
 Response ApiServer::Impl::GetCampaign(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  auto s = store.Summarize(id);
-  if (!s.ok()) return StatusReply(s.status());
-  return JsonReply(200, pool::CampaignJson(*s));
+  return JsonOrError(service::CampaignStatus(store, id));
 }
 
 Response ApiServer::Impl::ListJobs(const Request& req) {
-  std::int64_t id = 0, offset = 0, limit = 0;
+  std::int64_t id = 0;
+  service::JobsQuery query;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  if (!QueryInt(req, "offset", 0, offset)) {
+  if (!QueryInt(req, "offset", 0, query.offset)) {
     return ErrorReply(400, "offset must be a non-negative integer");
   }
-  if (!QueryInt(req, "limit", 100, limit) || limit < 1 || limit > 1000) {
+  // The service refuses such a limit too; checked here first, as the query is read in order.
+  if (!QueryInt(req, "limit", 100, query.limit) || query.limit < 1 || query.limit > 1000) {
     return ErrorReply(400, "limit must be an integer in 1..1000");
   }
-  std::optional<store::JobState> state;
   if (const std::string* text = req.Query("state"); text != nullptr && !text->empty()) {
-    state = store::ParseState(*text);
-    if (!state) {
+    query.state = store::ParseState(*text);
+    if (!query.state) {
       return ErrorReply(400, "state must be one of pending, running, done, failed, cancelled");
     }
   }
-  auto page = store.ListCampaignJobs(id, state, offset, limit);
-  if (!page.ok()) return StatusReply(page.status());
-  json jobs = json::array();
-  for (const auto& j : page->jobs) jobs.push_back(pool::JobJson(j));
-  return JsonReply(200, {{"campaign_id", id},
-                         {"total", page->total},
-                         {"offset", offset},
-                         {"limit", limit},
-                         {"jobs", jobs}});
+  return JsonOrError(service::CampaignJobs(store, id, query));
 }
 
 Response ApiServer::Impl::GetJob(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such job");
-  auto job = store.GetJob(id);
-  if (!job.ok()) return StatusReply(job.status());
-  json out = pool::JobJson(*job);
-  auto campaigns = store.CampaignsOfJob(id);
-  if (campaigns.ok()) out["campaigns"] = *campaigns;
-  auto events = store.JobEvents(id);
-  if (events.ok()) {
-    json list = json::array();
-    for (const auto& e : *events) {
-      list.push_back({{"at", e.at},
-                      {"from", e.from_state},
-                      {"to", e.to_state},
-                      {"reason", e.reason},
-                      {"owner", e.owner}});
-    }
-    out["events"] = list;
-  }
-  return JsonReply(200, out);
+  return JsonOrError(service::JobStatus(store, id));
 }
 
 Response ApiServer::Impl::Results(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  if (const std::string* format = req.Query("format")) return Export(req, *format);
-  auto rows = store.CampaignResults(id);
-  if (!rows.ok()) return StatusReply(rows.status());
-  json list = json::array();
-  for (const auto& r : *rows) list.push_back(pool::ResultJson(r));
-  return JsonReply(200, {{"campaign_id", id}, {"results", list}});
+  if (const std::string* format = req.Query("format")) return ExportReply(id, *format);
+  return JsonOrError(service::CampaignResults(store, id));
 }
 
-// ?format=csv|json: the campaign as one table, a row per shear job (pool/export.h).
-Response ApiServer::Impl::Export(const Request& req, const std::string& format) {
+// ?format=csv|json: the campaign as one table, a row per shear job (service/export.h).
+Response ApiServer::Impl::ExportReply(std::int64_t id, const std::string& format) {
   if (format != "csv" && format != "json") return ErrorReply(400, "format must be csv or json");
-  std::int64_t id = 0;
-  if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  auto table = pool::CampaignExport(store, id);
+  auto table = service::CampaignExport(store, id);
   if (!table.ok()) return StatusReply(table.status());
-  if (format == "json") return JsonReply(200, pool::ExportJson(*table));
-  return {200, "text/csv; charset=utf-8", pool::ExportCsv(*table), {}};
+  if (format == "json") return JsonReply(200, service::ExportJson(*table));
+  return {200, "text/csv; charset=utf-8", service::ExportCsv(*table), {}};
 }
 
 Response ApiServer::Impl::Fits(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  auto fits = pool::CampaignFitsJson(store, id, options.fitter, &fit_cache);
-  if (!fits.ok()) return StatusReply(fits.status());
-  return JsonReply(200, *fits);
+  return JsonOrError(service::CampaignFitsJson(store, id, options.fitter, &fit_cache));
 }
 
-Response ApiServer::Impl::CampaignAction(const Request& req, bool cancel) {
+Response ApiServer::Impl::Cancel(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  base::Status s = cancel ? store.CancelCampaign(id, "cancelled through the API")
-                          : store.ResumeCampaign(id, "resumed through the API");
+  base::Status s = service::Cancel(store, id, "cancelled through the API");
   if (!s.ok()) return StatusReply(s);
   Notify();
-  auto summary = store.Summarize(id);
-  if (!summary.ok()) return StatusReply(summary.status());
-  return JsonReply(200, pool::CampaignJson(*summary));
+  return JsonOrError(service::CampaignStatus(store, id));
+}
+
+Response ApiServer::Impl::Resume(const Request& req) {
+  std::int64_t id = 0;
+  if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
+  base::Status s = service::Resume(store, id, "resumed through the API");
+  if (!s.ok()) return StatusReply(s);
+  Notify();
+  return JsonOrError(service::CampaignStatus(store, id));
 }
 
 // POST /api/campaigns/ID/extend with a sweep spec: the campaign grown to its grid
-// (store::ExtendSpec). 422 for a spec that is invalid or cannot extend this campaign (the
+// (service::Extend). 422 for a spec that is invalid or cannot extend this campaign (the
 // message names the field that differs).
 Response ApiServer::Impl::Extend(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
   auto spec = SpecOfBody(req);
   if (!spec.ok()) return SpecRefusal(req, spec);
-  auto extended = store::ExtendSpec(store, id, spec.value, options.max_attempts);
-  if (!extended.ok()) {
-    if (extended.status().code() == base::StatusCode::kInvalidArgument) {
-      return ErrorReply(422, extended.status().message());
-    }
-    return StatusReply(extended.status());
-  }
+  auto extended = service::Extend(store, id, spec.value, options.max_attempts);
+  if (!extended.ok()) return StatusReply(extended.status(), Invalid::kContent);
   Notify();  // the new jobs, and the fits of groups complete at once
-  return JsonReply(200, pool::ExtendResultJson(*extended));
+  return JsonReply(200, service::ExtendResultJson(*extended));
 }
 
 namespace {
@@ -464,12 +437,8 @@ Response ApiServer::Impl::WorkerFinish(const Request& req) {
     }
   }
   auto recorded = options.remote->Finish(b.worker, job, report);
-  if (!recorded.ok()) {
-    const base::Status& s = recorded.status();
-    if (s.code() == base::StatusCode::kInvalidArgument) return ErrorReply(422, s.message());
-    return StatusReply(s);
-  }
-  static constexpr const char* kNames[] = {"done",   "released", "cancelled", "retried",
+  if (!recorded.ok()) return StatusReply(recorded.status(), Invalid::kContent);
+  static constexpr const char* kNames[] = {"done",   "released", "cancelled",   "retried",
                                            "failed", "dropped",  "not_recorded"};
   return JsonReply(200, {{"recorded", kNames[static_cast<int>(*recorded)]}});
 }
@@ -487,27 +456,13 @@ Response ApiServer::Impl::WorkerNotice(const Request& req) {
 }
 
 Response ApiServer::Impl::Health(const Request&) {
-  auto version = store.SchemaVersion();
-  if (!version.ok()) return StatusReply(version.status());
-  json out = {{"status", "ok"}, {"schema_version", *version}, {"workers", nullptr}};
-  if (pool) {
-    out["workers"] = pool->workers();
-    out["owner"] = pool->owner();
-  }
-  return JsonReply(200, out);
+  return JsonOrError(service::Health(store, pool));
 }
 
 Response ApiServer::Impl::Metrics(const Request&) {
-  auto counts = store.CountAllJobs();
-  if (!counts.ok()) return StatusReply(counts.status());
-  auto depth = store.QueueDepth();
-  if (!depth.ok()) return StatusReply(depth.status());
-  auto steps = store.TotalStepsPerSecond();
-  if (!steps.ok()) return StatusReply(steps.status());
-  std::optional<pool::PoolMetrics> metrics;
-  if (pool) metrics = pool->Metrics();
-  return {
-      200, "text/plain; version=0.0.4", pool::MetricsText(*counts, *depth, *steps, metrics), {}};
+  auto text = service::Metrics(store, pool);
+  if (!text.ok()) return StatusReply(text.status());
+  return {200, "text/plain; version=0.0.4", *text, {}};
 }
 
 Response ApiServer::Impl::Page(const Request&) {
@@ -523,61 +478,16 @@ Response ApiServer::Impl::WebAsset(const Request& req) {
   return r;
 }
 
-std::variant<std::string, Response> ApiServer::Impl::VerifiedJobFile(std::int64_t id,
-                                                                     const std::string& name) {
-  auto files = store.JobArtifacts(id);
-  if (!files.ok()) return StatusReply(files.status());
-  const store::Artifact* recorded = nullptr;
-  for (const store::Artifact& a : *files) {
-    if (a.name == name) recorded = &a;
-  }
-  const std::string job = "job " + std::to_string(id);
-  if (recorded == nullptr) {
-    return ErrorReply(404, job + " has no recorded " + name + " (not a finished shear job)");
-  }
-  const std::string data = options.data_dir.empty() && pool ? pool->data_dir() : options.data_dir;
-  std::filesystem::path path(recorded->path);
-  if (path.is_relative()) {
-    if (data.empty()) return ErrorReply(404, "this server does not know the data directory");
-    path = std::filesystem::path(data) / path;
-  }
-  auto found = DigestFile(name, path.string());
-  if (!found.ok()) {
-    return ErrorReply(found.status().code() == base::StatusCode::kNotFound ? 404 : 500,
-                      job + ": " + found.status().message());
-  }
-  if (found->sha256 != recorded->sha256 ||
-      static_cast<std::int64_t>(found->bytes) != recorded->bytes) {
-    return ErrorReply(
-        409, job + ": " + path.string() + " does not match the checksum recorded " +
-                 "with its result (sha256 " + found->sha256 + ", " + std::to_string(found->bytes) +
-                 " bytes; recorded " + recorded->sha256 + ", " + std::to_string(recorded->bytes) +
-                 " bytes); it is not served (grainsweep verify --repair recomputes it)");
-  }
-  return path.string();
-}
-
 Response ApiServer::Impl::JobFiles(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such job");
-  auto files = store.JobArtifacts(id);
-  if (!files.ok()) return StatusReply(files.status());
-  json list = json::array();
-  for (const store::Artifact& a : *files) {
-    list.push_back({{"name", a.name}, {"path", a.path}, {"sha256", a.sha256}, {"bytes", a.bytes}});
-  }
-  return JsonReply(200, {{"job_id", id}, {"files", list}});
+  return JsonOrError(service::JobFiles(store, id));
 }
 
 Response ApiServer::Impl::JobLoop(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such job");
-  auto path = VerifiedJobFile(id, "job.h5");
-  if (auto* reply = std::get_if<Response>(&path)) return std::move(*reply);
-  auto loop = ReadJobLoop(std::get<std::string>(path));
-  if (!loop.ok()) return StatusReply(loop.status());
-  (*loop)["job_id"] = id;
-  return JsonReply(200, *loop);
+  return JsonOrError(service::JobLoop(store, DataDir(), id));
 }
 
 Response ApiServer::Impl::JobSnapshot(const Request& req) {
@@ -586,56 +496,58 @@ Response ApiServer::Impl::JobSnapshot(const Request& req) {
   if (!QueryInt(req, "index", 0, index) || index > 1000) {
     return ErrorReply(400, "index must be a non-negative integer (a snapshot of job.h5)");
   }
-  auto path = VerifiedJobFile(id, "job.h5");
-  if (auto* reply = std::get_if<Response>(&path)) return std::move(*reply);
-  auto snapshot = ReadJobSnapshot(std::get<std::string>(path), static_cast<int>(index));
-  if (!snapshot.ok()) return StatusReply(snapshot.status());
-  (*snapshot)["job_id"] = id;
-  return JsonReply(200, *snapshot);
+  return JsonOrError(service::JobSnapshot(store, DataDir(), id, static_cast<int>(index)));
 }
+
+namespace {
+
+// Every route: its method and pattern, its handler, and whether it needs the bearer token
+// (every mutating route does, when one is set).
+struct Route {
+  const char* method;
+  const char* pattern;
+  Response (ApiServer::Impl::*handler)(const Request&);
+  bool needs_token;
+};
+
+using I = ApiServer::Impl;
+constexpr Route kRoutes[] = {
+    {"POST", "/api/campaigns", &I::Submit, true},
+    {"GET", "/api/campaigns", &I::ListCampaigns, false},
+    {"GET", "/api/campaigns/*", &I::GetCampaign, false},
+    {"GET", "/api/campaigns/*/jobs", &I::ListJobs, false},
+    {"GET", "/api/campaigns/*/results", &I::Results, false},
+    {"GET", "/api/campaigns/*/fits", &I::Fits, false},
+    {"GET", "/api/jobs/*", &I::GetJob, false},
+    {"GET", "/api/jobs/*/files", &I::JobFiles, false},
+    {"GET", "/api/jobs/*/loop", &I::JobLoop, false},
+    {"GET", "/api/jobs/*/snapshot", &I::JobSnapshot, false},
+    {"POST", "/api/campaigns/*/cancel", &I::Cancel, true},
+    {"POST", "/api/campaigns/*/resume", &I::Resume, true},
+    {"POST", "/api/campaigns/*/extend", &I::Extend, true},
+    {"POST", "/api/workers/claim", &I::WorkerClaim, true},
+    {"POST", "/api/workers/heartbeat", &I::WorkerBeat, true},
+    {"POST", "/api/workers/finish", &I::WorkerFinish, true},
+    {"POST", "/api/workers/notice", &I::WorkerNotice, true},
+    {"GET", "/api/health", &I::Health, false},
+    {"GET", "/metrics", &I::Metrics, false},
+    {"GET", "/", &I::Page, false},
+    {"GET", "/index.html", &I::Page, false},
+    {"GET", "/web/*", &I::WebAsset, false},
+};
+
+}  // namespace
 
 http::Router ApiServer::Impl::Routes() {
   http::Router r;
-  auto get = [&](const char* pattern, Response (Impl::*handler)(const Request&)) {
-    r.Add("GET", pattern, [this, handler](const Request& req) { return (this->*handler)(req); });
-  };
   const http::Guard token = [this](const Request& req) { return RequireToken(req); };
-  r.Add(
-      "POST", "/api/campaigns", [this](const Request& req) { return Submit(req); }, token);
-  get("/api/campaigns", &Impl::ListCampaigns);
-  get("/api/campaigns/*", &Impl::GetCampaign);
-  get("/api/campaigns/*/jobs", &Impl::ListJobs);
-  get("/api/campaigns/*/results", &Impl::Results);
-  get("/api/campaigns/*/fits", &Impl::Fits);
-  get("/api/jobs/*", &Impl::GetJob);
-  get("/api/jobs/*/files", &Impl::JobFiles);
-  get("/api/jobs/*/loop", &Impl::JobLoop);
-  get("/api/jobs/*/snapshot", &Impl::JobSnapshot);
-  r.Add(
-      "POST", "/api/campaigns/*/cancel",
-      [this](const Request& req) { return CampaignAction(req, true); }, token);
-  r.Add(
-      "POST", "/api/campaigns/*/resume",
-      [this](const Request& req) { return CampaignAction(req, false); }, token);
-  r.Add(
-      "POST", "/api/campaigns/*/extend", [this](const Request& req) { return Extend(req); }, token);
-  r.Add(
-      "POST", "/api/workers/claim", [this](const Request& req) { return WorkerClaim(req); },
-      token);
-  r.Add(
-      "POST", "/api/workers/heartbeat", [this](const Request& req) { return WorkerBeat(req); },
-      token);
-  r.Add(
-      "POST", "/api/workers/finish", [this](const Request& req) { return WorkerFinish(req); },
-      token);
-  r.Add(
-      "POST", "/api/workers/notice", [this](const Request& req) { return WorkerNotice(req); },
-      token);
-  get("/api/health", &Impl::Health);
-  get("/metrics", &Impl::Metrics);
-  r.Add("GET", "/", &Impl::Page);
-  r.Add("GET", "/index.html", &Impl::Page);
-  r.Add("GET", "/web/*", &Impl::WebAsset);
+  for (const Route& route : kRoutes) {
+    auto handler = route.handler;
+    r.Add(
+        route.method, route.pattern,
+        [this, handler](const Request& req) { return (this->*handler)(req); },
+        route.needs_token ? token : http::Guard{});
+  }
   return r;
 }
 

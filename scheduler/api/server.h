@@ -8,9 +8,10 @@
 //                          "result", "files": [{"name", "path", "sha256", "bytes"}], "code",
 //                          "reason"} -> {"recorded": ...}; 409 when the worker does not hold
 //                          the job, 422 when its files do not match the report
-//   /api/workers/notice    {"worker", "job", "text"} This module only translates HTTP to calls on the store,
-// the pool and the campaign views and back; the HTTP layer itself, with its limits on clients,
-// is api/http_server.h.
+//   /api/workers/notice    {"worker", "job", "text"}
+// This module only translates HTTP to calls on the service layer (service/service.h: one
+// handler per route) and the pool's remote workers, and back; the HTTP layer itself, with its
+// limits on clients, is api/http_server.h.
 //
 // Status codes: 201 created, 400 bad JSON (invalid UTF-8 included) or bad query, 401
 // missing/wrong bearer token on a mutating route (when a token is set; nothing is changed,

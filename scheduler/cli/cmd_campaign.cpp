@@ -25,7 +25,8 @@
 #include "pool/job_runner.h"
 #include "pool/pool.h"
 #include "pool/remote.h"
-#include "pool/views.h"
+#include "service/fits.h"
+#include "service/views.h"
 #include "spec/spec.h"
 #include "store/store.h"
 #include "store/submit.h"
@@ -163,7 +164,7 @@ std::string ProgressLine(const store::CampaignSummary& s) {
   std::string line = "preparations " + std::to_string(all.done - shear.done) + "/" +
                      std::to_string(all.total() - shear.total()) + " · shear " +
                      std::to_string(shear.done) + "/" + std::to_string(shear.total()) + " · " +
-                     pct + " · ETA " + (s.eta_s ? pool::FormatDuration(*s.eta_s) : "-");
+                     pct + " · ETA " + (s.eta_s ? service::FormatDuration(*s.eta_s) : "-");
   if (all.failed) line += " · failed " + std::to_string(all.failed);
   return line;
 }
@@ -213,7 +214,7 @@ int Run(const RunOptions& o, const Hooks& hooks) {
   po.data_dir = o.data;
   po.campaign = id;
   po.checkpoint.every_seconds = o.checkpoint_seconds;
-  if (auto refit = pool::RefitStale(store, fit::kFitVersion, ProductionFitter());
+  if (auto refit = service::RefitStale(store, fit::kFitVersion, ProductionFitter());
       refit.ok() && *refit > 0) {
     std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
   }
@@ -281,7 +282,7 @@ int Run(const RunOptions& o, const Hooks& hooks) {
   if (auto fitted = pool::FitCompleteGroups(store, ProductionFitter(), id); !fitted.ok()) {
     std::cerr << "campaign " << id << ": storing the fits: " << fitted.status().message() << "\n";
   }
-  auto fits = pool::CampaignFitsJson(store, id, ProductionFitter());
+  auto fits = service::CampaignFitsJson(store, id, ProductionFitter());
   if (fits.ok()) PrintFits(*fits, false);
   auto final_summary = store.Summarize(id);
   if (final_summary.ok()) summary = *final_summary;
@@ -339,7 +340,7 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
   po.workers = o.workers >= 0 ? o.workers : (slurm ? 0 : -1);
   po.data_dir = o.data;
   po.checkpoint.every_seconds = o.checkpoint_seconds;
-  if (auto refit = pool::RefitStale(store, fit::kFitVersion, ProductionFitter());
+  if (auto refit = service::RefitStale(store, fit::kFitVersion, ProductionFitter());
       refit.ok() && *refit > 0) {
     std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
   }
@@ -464,7 +465,7 @@ void PrintCampaignLine(const json& c) {
       buf, sizeof buf, kCampaignColumns, std::to_string(c.value("id", 0LL)).c_str(),
       c.value("name", std::string()).c_str(), c.value("state", std::string()).c_str(), done,
       progress,
-      c["eta_s"].is_number() ? pool::FormatDuration(c["eta_s"].get<double>()).c_str() : "-");
+      c["eta_s"].is_number() ? service::FormatDuration(c["eta_s"].get<double>()).c_str() : "-");
   std::cout << buf;
   if (jobs.value("failed", 0LL)) std::cout << "  failed " << jobs.value("failed", 0LL);
   if (jobs.value("cancelled", 0LL)) std::cout << "  cancelled " << jobs.value("cancelled", 0LL);
@@ -504,7 +505,7 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
         [&](store::Store& s) -> base::Result<json> {
           auto summary = s.Summarize(*id);
           if (!summary.ok()) return summary.status();
-          json c = pool::CampaignJson(*summary);
+          json c = service::CampaignJson(*summary);
           AnnotateHolders(s, c);
           return c;
         },
@@ -517,7 +518,7 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
           if (!all.ok()) return all.status();
           json list = json::array();
           for (const auto& c : *all) {
-            list.push_back(pool::CampaignJson(c));
+            list.push_back(service::CampaignJson(c));
             AnnotateHolders(s, list.back());
           }
           return json{{"campaigns", list}};
@@ -557,7 +558,7 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
               auto page = s.ListCampaignJobs(*id, store::JobState::kRunning, 0, kStatusRunning);
               if (!page.ok()) return page.status();
               json jobs = json::array();
-              for (const store::Job& j : page->jobs) jobs.push_back(pool::JobJson(j));
+              for (const store::Job& j : page->jobs) jobs.push_back(service::JobJson(j));
               return json{{"jobs", jobs}};
             },
             running) == 0) {
@@ -612,7 +613,7 @@ int Action(const std::string& cmd, std::int64_t id, bool as_json, const Target& 
     if (!done.ok()) return Fail(cmd, done);
     auto summary = s.Summarize(id);
     if (!summary.ok()) return Fail(cmd, summary.status());
-    out = pool::CampaignJson(*summary);
+    out = service::CampaignJson(*summary);
     AnnotateHolders(s, out);
   }
   if (as_json) {
@@ -638,7 +639,7 @@ int Fits(std::int64_t id, bool as_json, const Target& t) {
         // Complete groups whose final fit was never stored get it now, once.
         auto fitted = pool::FitCompleteGroups(s, ProductionFitter(), id);
         if (!fitted.ok()) return fitted.status();
-        return pool::CampaignFitsJson(s, id, ProductionFitter());
+        return service::CampaignFitsJson(s, id, ProductionFitter());
       },
       out);
   if (rc != 0) return rc;

@@ -1,5 +1,5 @@
 // grainsweep export ID [--format csv|json|hdf5] [--out FILE] [--db F | --server URL]: a
-// campaign as one table, a row per shear job (pool/export.h).
+// campaign as one table, a row per shear job (service/export.h).
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -8,7 +8,7 @@
 #include "base/durable_file.h"
 #include "cli/commands.h"
 #include "cli/shared.h"
-#include "pool/export.h"
+#include "service/export.h"
 
 namespace gs::cli {
 namespace {
@@ -31,11 +31,11 @@ std::string FormatOf(const ExportOptions& o) {
   return "csv";
 }
 
-base::Result<pool::ExportTable> Fetch(const ExportOptions& o) {
+base::Result<service::ExportTable> Fetch(const ExportOptions& o) {
   if (o.target.server.empty()) {
     auto opened = OpenExistingStore(o.target.db);
     if (!opened.ok()) return opened.status();
-    return pool::CampaignExport(**opened, o.id);
+    return service::CampaignExport(**opened, o.id);
   }
   auto client = ClientOf(o.target);
   if (!client.ok()) return client.status();
@@ -45,7 +45,7 @@ base::Result<pool::ExportTable> Fetch(const ExportOptions& o) {
     const std::string message = api::ReplyError(*reply);
     return reply->status == 404 ? base::Status::NotFound(message) : base::Status::IOError(message);
   }
-  return pool::ExportFromJson(reply->json);
+  return service::ExportFromJson(reply->json);
 }
 
 int Export(const ExportOptions& o) {
@@ -57,11 +57,11 @@ int Export(const ExportOptions& o) {
   auto table = Fetch(o);
   if (!table.ok()) return Report("export", table.status());
   if (format == "hdf5") {
-    base::Status written = pool::WriteExportH5(o.out, *table);
+    base::Status written = service::WriteExportH5(o.out, *table);
     if (!written.ok()) return Report("export", written);
   } else {
     const std::string text =
-        format == "json" ? pool::ExportJson(*table).dump(1) + "\n" : pool::ExportCsv(*table);
+        format == "json" ? service::ExportJson(*table).dump(1) + "\n" : service::ExportCsv(*table);
     if (o.out.empty()) {
       std::cout << text << std::flush;
     } else if (base::Status written = base::WriteFileAtomically(o.out, text); !written.ok()) {

@@ -11,7 +11,7 @@
 #include "cli/commands.h"
 #include "cli/shared.h"
 #include "pool/fits.h"
-#include "pool/views.h"
+#include "service/views.h"
 #include "spec/spec.h"
 #include "store/submit.h"
 #include "store/writable.h"
@@ -82,7 +82,7 @@ int Extend(const ExtendOptions& o) {
   if (auto fitted = pool::FitCompleteGroups(store, CampaignFitter(), o.id); !fitted.ok()) {
     std::cerr << "grainsweep extend: storing the fits: " << fitted.status().message() << "\n";
   }
-  PrintExtended(pool::ExtendResultJson(*extended), o.as_json);
+  PrintExtended(service::ExtendResultJson(*extended), o.as_json);
   return 0;
 }
 

@@ -1,5 +1,6 @@
-// Fits of a campaign's groups: computed when a group's last shear job finishes, stored with
-// the ids of the jobs they used, and shown as provisional while a group is incomplete.
+// The fit stored when a group's last shear job finishes, with the ids of the jobs it used: part
+// of recording a job's outcome, so the worker threads (pool.h) and remote workers (remote.h)
+// do it. Views of the fits, refits and the provisional-fit cache are service/fits.h.
 //
 // The fit itself is a Fitter (production: gs::fit::FitGroups over the points, wired by the
 // CLI), so the pool and its tests do not depend on the fitting code.
@@ -9,6 +10,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "base/status.h"
@@ -40,40 +42,14 @@ base::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, cons
 base::Result<int> FitCompleteGroups(store::Store& store, const Fitter& fitter,
                                     std::optional<std::int64_t> campaign = {});
 
-// Refits every stored fit whose "fit_version" is not `current_version` (fits stored by a binary
-// with other fitting rules), so an upgrade never keeps serving stale exponents. Returns how many
-// groups were refitted.
-base::Result<int> RefitStale(store::Store& store, const std::string& current_version,
-                             const Fitter& fitter);
-
-// Provisional fits recently computed, so that many pollers of GET .../fits do not refit a
-// group on every request: an entry is reused while its group's done jobs are unchanged, or for
-// max_age_seconds after it was computed. Thread-safe.
-class FitCache {
- public:
-  explicit FitCache(double max_age_seconds = 10) : max_age_s_(max_age_seconds) {}
-  // The cached fit of (campaign, group) computed from `job_ids`, or within max age; null if none.
-  nlohmann::json Find(std::int64_t campaign, const std::string& group,
-                      const std::vector<std::int64_t>& job_ids, double now) const;
-  void Put(std::int64_t campaign, const std::string& group, std::vector<std::int64_t> job_ids,
-           nlohmann::json fit, double now);
-
- private:
-  struct Entry {
-    std::vector<std::int64_t> job_ids;
-    nlohmann::json fit;
-    double at = 0;
-  };
-  double max_age_s_;
-  mutable std::mutex mu_;
-  std::map<std::pair<std::int64_t, std::string>, Entry> entries_;
-};
-
-// Every group of the campaign: the stored fit when it is current (same done jobs), otherwise a
-// provisional fit of the done results (status "provisional" — a quick fit is never "final" —
-// computed with `quick`, through `cache` when given), or a stub naming the group with "reason": "no
-// results yet". Each entry has "jobs_done" and "jobs_total" of its group.
-base::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
-                                              const Fitter& fitter, FitCache* cache = nullptr);
+// The fit entry of group `g` from `rows` (its done results): rows that fail ResultIsConsistent
+// are left out and named in "withheld_job_ids"; a fitter that throws or returns no group gives
+// a "cannot_fit" stub; a provisional request never yields "final".
+nlohmann::json FitGroupEntry(const Fitter& fitter, const std::vector<store::ResultRow>& rows,
+                             const store::FitGroup& g, const FitRequest& request);
+// {"mu", "omega_hat_over_2pi", "N", "status", "reason"}: a group without a fit.
+nlohmann::json GroupStub(const store::FitGroup& g, const char* status, const std::string& reason);
+// The job ids of `rows`, in order: what a stored fit was computed from.
+std::vector<std::int64_t> JobIdsOf(const std::vector<store::ResultRow>& rows);
 
 }  // namespace gs::pool

@@ -137,6 +137,25 @@ base::Result<store::ResultColumns> CheckResult(const nlohmann::json& result) {
   return c;
 }
 
+namespace {
+
+bool Same(const store::ResultColumns& a, const store::ResultColumns& b) {
+  return a.storage_modulus == b.storage_modulus && a.loss_modulus == b.loss_modulus &&
+         a.storage_modulus_err == b.storage_modulus_err &&
+         a.loss_modulus_err == b.loss_modulus_err && a.storage_modulus_h1 == b.storage_modulus_h1 &&
+         a.loss_modulus_h1 == b.loss_modulus_h1 && a.phi_mean == b.phi_mean &&
+         a.z_mean == b.z_mean && a.mu_macro == b.mu_macro &&
+         a.coupled_stress_ratio_max == b.coupled_stress_ratio_max;
+}
+
+}  // namespace
+
+bool ResultIsConsistent(const store::ResultRow& r) {
+  const nlohmann::json doc = nlohmann::json::parse(r.result_json, nullptr, false);
+  auto columns = CheckResult(doc);
+  return columns.ok() && Same(*columns, r.columns);
+}
+
 // ---------------------------------------------------------------------------------------------
 // The pool
 

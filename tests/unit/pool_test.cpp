@@ -24,10 +24,14 @@
 #include "common/fake_runner.h"
 #include "common/temp_dir.h"
 #include "pool/fits.h"
-#include "pool/views.h"
+#include "service/fits.h"
+#include "service/views.h"
 #include "spec/spec.h"
 #include "store/store.h"
 #include "store/submit.h"
+
+// The views and fits of campaigns moved to the service layer; the tests name them as before.
+using namespace gs::service;
 
 namespace gs::pool {
 namespace {

@@ -1,11 +1,11 @@
-#include "pool/views.h"
+#include "service/views.h"
 
 #include <cmath>
 #include <cstdio>
 
 #include "pool/pool.h"
 
-namespace gs::pool {
+namespace gs::service {
 namespace {
 
 nlohmann::json Opt(const std::optional<double>& v) {
@@ -70,7 +70,7 @@ nlohmann::json JobJson(const store::Job& j) {
   out["slurm_job"] = nullptr;
   out["node"] = nullptr;
   if (j.state == store::JobState::kRunning) {
-    if (auto place = PlaceOfWorker(j.lease_owner)) {
+    if (auto place = pool::PlaceOfWorker(j.lease_owner)) {
       if (!place->slurm_job.empty()) out["slurm_job"] = place->slurm_job;
       out["node"] = place->node;
     }
@@ -78,23 +78,8 @@ nlohmann::json JobJson(const store::Job& j) {
   return out;
 }
 
-bool Same(const store::ResultColumns& a, const store::ResultColumns& b) {
-  return a.storage_modulus == b.storage_modulus && a.loss_modulus == b.loss_modulus &&
-         a.storage_modulus_err == b.storage_modulus_err &&
-         a.loss_modulus_err == b.loss_modulus_err && a.storage_modulus_h1 == b.storage_modulus_h1 &&
-         a.loss_modulus_h1 == b.loss_modulus_h1 && a.phi_mean == b.phi_mean &&
-         a.z_mean == b.z_mean && a.mu_macro == b.mu_macro &&
-         a.coupled_stress_ratio_max == b.coupled_stress_ratio_max;
-}
-
-bool ResultIsConsistent(const store::ResultRow& r) {
-  const nlohmann::json doc = nlohmann::json::parse(r.result_json, nullptr, false);
-  auto columns = CheckResult(doc);
-  return columns.ok() && Same(*columns, r.columns);
-}
-
-nlohmann::json ResultJson(const store::ResultRow& r) {
-  if (!ResultIsConsistent(r)) {
+nlohmann::json ResultRowJson(const store::ResultRow& r) {
+  if (!pool::ResultIsConsistent(r)) {
     // One of the two copies was damaged in the database, and nothing tells which: serve neither.
     return {{"job_id", r.job_id},
             {"key", r.key},
@@ -161,7 +146,7 @@ std::string FormatCampaignLine(const store::CampaignSummary& s) {
 }
 
 std::string MetricsText(const store::JobCounts& k, std::int64_t queue_depth,
-                        double stored_steps_per_s, const std::optional<PoolMetrics>& pool) {
+                        double stored_steps_per_s, const std::optional<pool::PoolMetrics>& pool) {
   std::string out;
   auto line = [&out](const std::string& text) { out += text + "\n"; };
   auto num = [](double v) {
@@ -214,4 +199,4 @@ std::string MetricsText(const store::JobCounts& k, std::int64_t queue_depth,
   return out;
 }
 
-}  // namespace gs::pool
+}  // namespace gs::service

@@ -1,4 +1,4 @@
-#include "pool/export.h"
+#include "service/export.h"
 
 #include <charconv>
 #include <cmath>
@@ -7,9 +7,9 @@
 #include <unordered_map>
 
 #include "hdf5_file.h"
-#include "pool/views.h"
+#include "pool/pool.h"
 
-namespace gs::pool {
+namespace gs::service {
 namespace {
 
 using nlohmann::json;
@@ -89,7 +89,7 @@ base::Result<ExportTable> CampaignExport(store::Store& store, std::int64_t id) {
   std::set<std::string> extra;
   const std::set<std::string> known(std::begin(kQuantities), std::end(kQuantities));
   for (const store::ResultRow& r : *results) {
-    if (!ResultIsConsistent(r)) continue;  // served by no view: its cells stay empty
+    if (!pool::ResultIsConsistent(r)) continue;  // served by no view: its cells stay empty
     json doc = json::parse(r.result_json, nullptr, false);
     if (!doc.is_object()) continue;
     for (const auto& [key, value] : doc.items()) {
@@ -257,4 +257,4 @@ base::Status WriteExportH5(const std::string& path, const ExportTable& t) {
   return f.Close();
 }
 
-}  // namespace gs::pool
+}  // namespace gs::service

@@ -20,7 +20,7 @@
 #include "base/status.h"
 #include "store/store.h"
 
-namespace gs::pool {
+namespace gs::service {
 
 struct ExportTable {
   enum class Type { kInteger, kReal, kText };
@@ -52,4 +52,4 @@ base::Result<ExportTable> ExportFromJson(const nlohmann::json& doc);
 // order).
 base::Status WriteExportH5(const std::string& path, const ExportTable& table);
 
-}  // namespace gs::pool
+}  // namespace gs::service

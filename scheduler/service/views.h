@@ -9,7 +9,7 @@
 #include "pool/pool.h"
 #include "store/store.h"
 
-namespace gs::pool {
+namespace gs::service {
 
 // {"id","name","state","cancelled","created_at","progress","eta_s","jobs":{"total","pending",
 //  "running","done","failed","cancelled"},"shear_jobs":{...}}
@@ -19,15 +19,14 @@ nlohmann::json CountsJson(const store::JobCounts& counts);
 // {"id","kind","key","state","params":{...},"progress","stage","attempts","max_attempts",
 //  "interruptions","error","prep_job_id","lease_owner","lease_expires_at","steps_per_s","eta_s",
 //  "checkpoint","created_at","started_at","finished_at","run_seconds","result_sha256"}
-// (result_sha256: SHA-256 of the job's result.json as recorded, null until done)
+// (result_sha256: SHA-256 of the job's result.json as recorded, null until done), and where a
+// worker process runs it: "slurm_job", "node" (pool::PlaceOfWorker).
 nlohmann::json JobJson(const store::Job& job);
 
 // {"job_id","key","params":{...},"result":{...}} plus the indexed moduli at the top level.
 // A row whose indexed moduli disagree with its stored result (the database was damaged) has
 // them and "result" null and says so in "integrity_error": no number is served from it.
-nlohmann::json ResultJson(const store::ResultRow& row);
-// The row's indexed moduli are the numbers of its stored result.
-bool ResultIsConsistent(const store::ResultRow& row);
+nlohmann::json ResultRowJson(const store::ResultRow& row);
 
 // {"id","jobs","jobs_added","jobs_new","jobs_requeued","shear_jobs_added",
 //  "shear_jobs_done_already","groups_changed"}: what extending a campaign did.
@@ -39,6 +38,6 @@ std::string FormatDuration(double seconds);
 
 // Prometheus text exposition: jobs by state, queue depth, steps/s, CPU seconds.
 std::string MetricsText(const store::JobCounts& counts, std::int64_t queue_depth,
-                        double stored_steps_per_s, const std::optional<PoolMetrics>& pool);
+                        double stored_steps_per_s, const std::optional<pool::PoolMetrics>& pool);
 
-}  // namespace gs::pool
+}  // namespace gs::service

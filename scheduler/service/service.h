@@ -1,0 +1,97 @@
+// The campaign and job operations of grainsweep, in one place for every front end: the HTTP API
+// (api/server.h maps each route to one of these), and the command line with --db (cli/). Each
+// takes the store it works on, knows nothing of HTTP or terminals, and answers with a value or a
+// base::Status: kInvalidArgument (bad input, the field named), kNotFound (no such campaign, job
+// or file), kAlreadyExists / kFailedPrecondition (a state that forbids it, a file that does not
+// match its checksum), kResourceExhausted (the store busy or full), anything else a failure.
+//
+// The JSON documents are those of DESIGN.md §2, built by service/views.h; the fits of a
+// campaign are service/fits.h, its table (CSV, JSON, HDF5) service/export.h. What runs the jobs
+// is the pool (pool/): this module reads and changes the store, and the caller tells the pool
+// when something changed (WorkerPool::Notify).
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "base/status.h"
+#include "pool/pool.h"
+#include "spec/spec.h"
+#include "store/store.h"
+
+namespace gs::service {
+
+// ---- campaigns ------------------------------------------------------------------------------
+
+// Stores the campaign of a validated spec (store::SubmitSpec): the same name and spec give the
+// same campaign, not a second one (`created` false).
+base::Result<store::SubmitResult> Submit(store::Store& store, const SweepSpec& spec,
+                                         int max_attempts = 3);
+// {"id", "created", "jobs", "jobs_new"}
+nlohmann::json SubmittedJson(const store::SubmitResult& submitted);
+
+// Grows campaign `id` to the grid of `spec` (store::ExtendSpec); kInvalidArgument naming the
+// field when the spec differs from the campaign's in more than its grid.
+base::Result<store::ExtendResult> Extend(store::Store& store, std::int64_t id,
+                                         const SweepSpec& spec, int max_attempts = 3);
+
+// Cancel: pending jobs will not run, running ones stop at their next checkpoint. Resume: failed
+// and cancelled jobs are pending again. kFailedPrecondition when the campaign's state forbids
+// it; `reason` goes into the jobs' events. CampaignStatus says what the campaign is afterwards.
+base::Status Cancel(store::Store& store, std::int64_t id, const std::string& reason);
+base::Status Resume(store::Store& store, std::int64_t id, const std::string& reason);
+
+// The status of campaign `id` (CampaignJson), and of every campaign: {"campaigns": [...]}.
+base::Result<nlohmann::json> CampaignStatus(store::Store& store, std::int64_t id);
+base::Result<nlohmann::json> CampaignList(store::Store& store);
+
+// For a reader of the database that holds no job itself (`status --db`): "running_unheld", the
+// campaign's running jobs held by no live process (a serve or run killed with kill -9 keeps its
+// leases until a pool on the database reclaims them), and "eta_s" null unless a live process
+// holds one of them.
+void AddHolders(store::Store& store, nlohmann::json& campaign);
+
+// A page of the campaign's jobs (JobJson each), in id order, of one state or all:
+// {"campaign_id", "total", "offset", "limit", "jobs"}. kInvalidArgument unless 1 <= limit <= 1000.
+struct JobsQuery {
+  std::optional<store::JobState> state;
+  std::int64_t offset = 0;
+  std::int64_t limit = 100;
+};
+base::Result<nlohmann::json> CampaignJobs(store::Store& store, std::int64_t id,
+                                          const JobsQuery& query);
+
+// The campaign's results, a ResultRowJson each: {"campaign_id", "results"}.
+base::Result<nlohmann::json> CampaignResults(store::Store& store, std::int64_t id);
+
+// ---- jobs -----------------------------------------------------------------------------------
+
+// JobJson of job `id` with "campaigns" (the ids holding it) and "events" [{"at", "from", "to",
+// "reason", "owner"}].
+base::Result<nlohmann::json> JobStatus(store::Store& store, std::int64_t id);
+// The files recorded with job `id`: {"job_id", "files": [{"name", "path", "sha256", "bytes"}]}.
+base::Result<nlohmann::json> JobFiles(store::Store& store, std::int64_t id);
+
+// The path of job `id`'s recorded file `name` (under `data_dir` when recorded relative) once
+// its bytes match the SHA-256 and size recorded with its result. kNotFound when it is not
+// recorded or missing (or no data directory is known), kFailedPrecondition naming both digests
+// when it does not match: a damaged file is never read.
+base::Result<std::string> VerifiedJobFile(store::Store& store, const std::string& data_dir,
+                                          std::int64_t id, const std::string& name);
+// What the status page draws from a finished shear job's verified job.h5 (runner/job_plots.h),
+// with "job_id": the stress-strain loops, and the packing of snapshot `index`.
+base::Result<nlohmann::json> JobLoop(store::Store& store, const std::string& data_dir,
+                                     std::int64_t id);
+base::Result<nlohmann::json> JobSnapshot(store::Store& store, const std::string& data_dir,
+                                         std::int64_t id, int index);
+
+// ---- the process ----------------------------------------------------------------------------
+
+// {"status": "ok", "schema_version", "workers" (null without a pool), "owner" (with one)}.
+base::Result<nlohmann::json> Health(store::Store& store, const pool::WorkerPool* pool);
+// The Prometheus text of /metrics (MetricsText): the store's counts, and the pool's when given.
+base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* pool);
+
+}  // namespace gs::service
