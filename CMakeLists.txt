@@ -20,6 +20,11 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # Identical bits across builds: no contraction of a*b+c into FMA, no fast-math.
 set(GS_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+# clang checks the lock annotations of base/thread_annotations.h (GS_GUARDED_BY, ...); GCC has
+# no such analysis and ignores them.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  list(APPEND GS_WARNINGS -Wthread-safety)
+endif()
 add_library(gs_options INTERFACE)
 target_compile_options(gs_options INTERFACE ${GS_WARNINGS} -ffp-contract=off)
 option(GS_TSAN "Build with ThreadSanitizer (not together with GS_SANITIZE)" OFF)

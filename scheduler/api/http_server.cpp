@@ -11,13 +11,14 @@
 #include <cctype>
 #include <cerrno>
 #include <chrono>
-#include <condition_variable>
 #include <cstring>
 #include <deque>
 #include <exception>
 #include <mutex>
 #include <thread>
 #include <unordered_map>
+
+#include "base/thread_annotations.h"
 
 namespace gs::http {
 namespace {
@@ -248,33 +249,33 @@ struct Server::Impl {
     int fd = -1;
     Clock::time_point deadline = kNever;
   };
-  mutable std::mutex conns_mu;
-  std::unordered_map<MHD_Connection*, Tracked> conns;
-  std::condition_variable reaper_cv;
-  bool reaper_stop = false;
+  mutable base::Mutex conns_mu;
+  std::unordered_map<MHD_Connection*, Tracked> conns GS_GUARDED_BY(conns_mu);
+  base::CondVar reaper_cv;
+  bool reaper_stop GS_GUARDED_BY(conns_mu) = false;
   std::thread reaper;
 
   // Handler threads. An idle one waits on its own condition variable; a request wakes the one
   // that went idle last (its cache and its core are still warm), so a light load keeps one or
   // two threads busy instead of rotating through all of them.
   struct Idle {
-    std::condition_variable cv;
-    bool woken = false;
+    base::CondVar cv;    // waited on with queue_mu
+    bool woken = false;  // guarded by queue_mu
   };
-  std::mutex queue_mu;
-  std::deque<Exchange*> queue;
-  std::vector<Idle*> idle;  // a stack
+  base::Mutex queue_mu;
+  std::deque<Exchange*> queue GS_GUARDED_BY(queue_mu);
+  std::vector<Idle*> idle GS_GUARDED_BY(queue_mu);  // a stack
   // One per handler thread, owned here rather than by the thread: Dispatch notifies after
   // releasing queue_mu, by which time the thread it woke may have handled the request and
   // exited; the condition variable outlives it until the daemon (Dispatch's thread) stops.
   std::vector<std::unique_ptr<Idle>> idle_slots;
-  bool handlers_stop = false;
+  bool handlers_stop GS_GUARDED_BY(queue_mu) = false;
   std::vector<std::thread> handlers;
 
   // Requests handed to a handler whose reply is not written yet: Stop() lets them finish.
-  std::mutex dispatched_mu;
-  std::condition_variable dispatched_cv;
-  int dispatched = 0;
+  base::Mutex dispatched_mu;
+  base::CondVar dispatched_cv;
+  int dispatched GS_GUARDED_BY(dispatched_mu) = 0;
 
   std::atomic<std::size_t> body_bytes{0};
   std::atomic<std::int64_t> closed_past_deadline{0}, refused_busy{0};
@@ -288,13 +289,13 @@ struct Server::Impl {
   // ---- deadlines
 
   void SetDeadline(MHD_Connection* c, Clock::time_point deadline) {
-    std::lock_guard<std::mutex> lock(conns_mu);
+    base::MutexLock lock(conns_mu);
     auto it = conns.find(c);
     if (it != conns.end()) it->second.deadline = deadline;
   }
 
   int FdOf(MHD_Connection* c) const {
-    std::lock_guard<std::mutex> lock(conns_mu);
+    base::MutexLock lock(conns_mu);
     auto it = conns.find(c);
     return it == conns.end() ? -1 : it->second.fd;
   }
@@ -303,9 +304,9 @@ struct Server::Impl {
   // owns the descriptor, sees the end of the stream and closes the connection itself; entries
   // leave the map (MHD_CONNECTION_NOTIFY_CLOSED) before their descriptor is closed.
   void ReaperMain() {
-    std::unique_lock<std::mutex> lock(conns_mu);
+    base::MutexLock lock(conns_mu);
     while (!reaper_stop) {
-      reaper_cv.wait_for(lock, std::chrono::milliseconds(200));
+      reaper_cv.WaitFor(conns_mu, std::chrono::milliseconds(200));
       const auto now = Clock::now();
       for (auto& [connection, t] : conns) {
         if (t.deadline > now) continue;
@@ -429,9 +430,9 @@ struct Server::Impl {
 
   MHD_Result Dispatch(Exchange& ex) {
     SetDeadline(ex.connection, kNever);  // the handler's time is not the client's
-    std::unique_lock<std::mutex> lock(queue_mu);
+    base::MutexLock lock(queue_mu);
     if (handlers_stop || queue.size() >= static_cast<std::size_t>(limits().handler_queue)) {
-      lock.unlock();
+      lock.Unlock();
       ++refused_busy;
       return Refuse(ex, 503, "the server is busy or stopping; try again");
     }
@@ -439,7 +440,7 @@ struct Server::Impl {
     MHD_suspend_connection(ex.connection);
     ex.phase = Exchange::Phase::kQueued;
     {
-      std::lock_guard<std::mutex> count(dispatched_mu);
+      base::MutexLock count(dispatched_mu);
       ++dispatched;
     }
     queue.push_back(&ex);
@@ -449,9 +450,9 @@ struct Server::Impl {
       idle.pop_back();
       wake->woken = true;
     }
-    lock.unlock();
+    lock.Unlock();
     // Woken after the unlock, so that the handler thread does not wake into a held mutex.
-    if (wake != nullptr) wake->cv.notify_one();
+    if (wake != nullptr) wake->cv.NotifyOne();
     return MHD_YES;
   }
 
@@ -486,11 +487,11 @@ struct Server::Impl {
     for (;;) {
       Exchange* ex = nullptr;
       {
-        std::unique_lock<std::mutex> lock(queue_mu);
+        base::MutexLock lock(queue_mu);
         while (queue.empty() && !handlers_stop) {
           me.woken = false;
           idle.push_back(&me);
-          me.cv.wait(lock, [&] { return me.woken || handlers_stop; });
+          while (!me.woken && !handlers_stop) me.cv.Wait(queue_mu);
           if (!me.woken) idle.erase(std::find(idle.begin(), idle.end(), &me));
         }
         if (queue.empty()) return;
@@ -505,10 +506,10 @@ struct Server::Impl {
   void StopHandlers() {
     std::deque<Exchange*> waiting;
     {
-      std::lock_guard<std::mutex> lock(queue_mu);
+      base::MutexLock lock(queue_mu);
       handlers_stop = true;
       waiting.swap(queue);
-      for (Idle* i : idle) i->cv.notify_one();
+      for (Idle* i : idle) i->cv.NotifyOne();
     }
     for (Exchange* ex : waiting) {
       ex->response = options.error(503, "the server is stopping");
@@ -532,9 +533,9 @@ struct Server::Impl {
     if (auto* ex = static_cast<Exchange*>(*con_cls)) {
       self->Release(*ex);
       if (ex->phase == Exchange::Phase::kQueued) {
-        std::lock_guard<std::mutex> lock(self->dispatched_mu);
+        base::MutexLock lock(self->dispatched_mu);
         --self->dispatched;
-        self->dispatched_cv.notify_all();
+        self->dispatched_cv.NotifyAll();
       }
       delete ex;
       *con_cls = nullptr;
@@ -545,7 +546,7 @@ struct Server::Impl {
   static void OnConnection(void* cls, MHD_Connection* connection, void**,
                            MHD_ConnectionNotificationCode code) {
     auto* self = static_cast<Impl*>(cls);
-    std::lock_guard<std::mutex> lock(self->conns_mu);
+    base::MutexLock lock(self->conns_mu);
     if (code == MHD_CONNECTION_NOTIFY_STARTED) {
       const MHD_ConnectionInfo* info =
           MHD_get_connection_info(connection, MHD_CONNECTION_INFO_CONNECTION_FD);
@@ -582,7 +583,7 @@ struct Server::Impl {
       if (listen_fd >= 0) close(listen_fd);
       listen_fd = -1;
       return base::Status::IOError("cannot bind " + where + ": " + std::strerror(error) +
-                                  (error == EADDRINUSE ? " (in use?)" : ""));
+                                   (error == EADDRINUSE ? " (in use?)" : ""));
     }
     sockaddr_storage bound{};
     socklen_t len = sizeof bound;
@@ -618,15 +619,21 @@ base::Status Server::Start() {
     close(i.listen_fd);
     i.listen_fd = -1;
     return base::Status::IOError("the HTTP server did not start on " + i.options.bind + ":" +
-                                std::to_string(i.port));
+                                 std::to_string(i.port));
   }
-  i.handlers_stop = false;
+  {
+    base::MutexLock lock(i.queue_mu);
+    i.handlers_stop = false;
+  }
   i.idle_slots.clear();
   for (int k = 0; k < std::max(1, l.handler_threads); ++k) {
     Impl::Idle& slot = *i.idle_slots.emplace_back(std::make_unique<Impl::Idle>());
     i.handlers.emplace_back([&i, &slot] { i.HandlerMain(slot); });
   }
-  i.reaper_stop = false;
+  {
+    base::MutexLock lock(i.conns_mu);
+    i.reaper_stop = false;
+  }
   i.reaper = std::thread([&i] { i.ReaperMain(); });
   return base::Status::Ok();
 }
@@ -642,17 +649,20 @@ void Server::Stop() {
   i.StopHandlers();
   {
     // The replies of the requests just handled are written unless the client dawdles.
-    std::unique_lock<std::mutex> lock(i.dispatched_mu);
-    i.dispatched_cv.wait_for(lock, std::chrono::seconds(1), [&i] { return i.dispatched == 0; });
+    base::MutexLock lock(i.dispatched_mu);
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+    while (i.dispatched != 0) {
+      if (i.dispatched_cv.WaitUntil(i.dispatched_mu, until) == std::cv_status::timeout) break;
+    }
   }
   MHD_stop_daemon(i.daemon);
   i.daemon = nullptr;
   if (quiesced != MHD_INVALID_SOCKET) close(quiesced);
   i.listen_fd = -1;
   {
-    std::lock_guard<std::mutex> lock(i.conns_mu);
+    base::MutexLock lock(i.conns_mu);
     i.reaper_stop = true;
-    i.reaper_cv.notify_all();
+    i.reaper_cv.NotifyAll();
   }
   i.reaper.join();
 }
@@ -660,7 +670,7 @@ void Server::Stop() {
 Server::Counters Server::counters() const {
   Counters c;
   {
-    std::lock_guard<std::mutex> lock(impl_->conns_mu);
+    base::MutexLock lock(impl_->conns_mu);
     c.connections_open = static_cast<std::int64_t>(impl_->conns.size());
   }
   c.closed_past_deadline = impl_->closed_past_deadline.load();

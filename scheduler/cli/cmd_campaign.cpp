@@ -26,10 +26,10 @@
 #include "pool/pool.h"
 #include "pool/remote.h"
 #include "service/fits.h"
+#include "service/service.h"
 #include "service/views.h"
 #include "spec/spec.h"
 #include "store/store.h"
-#include "store/submit.h"
 #include "store/writable.h"
 
 namespace gs::cli {
@@ -169,10 +169,18 @@ std::string ProgressLine(const store::CampaignSummary& s) {
   return line;
 }
 
-int Run(const RunOptions& o, const Hooks& hooks) {
-  const bool slurm = o.executor.executor == "slurm";
-  api::ApiOptions ao;
-  if (slurm) {
+// The refit at start-up of run and serve: fits stored by a binary with other fitting rules.
+void RefitStaleFits(store::Store& store) {
+  if (auto refit = service::RefitStale(store, fit::kFitVersion, ProductionFitter());
+      refit.ok() && *refit > 0) {
+    std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
+  }
+}
+
+// `run`'s checks before anything is opened: the token and exposure of a Slurm daemon, and a
+// worker count that runs something. Returns the exit status to end with, or nullopt.
+std::optional<int> CheckRunOptions(const RunOptions& o, api::ApiOptions& ao) {
+  if (o.executor.executor == "slurm") {
     if (!o.token_file.empty()) {
       auto token = api::ReadTokenFile(o.token_file);
       if (!token.ok()) return Fail("run", token.status());
@@ -180,66 +188,39 @@ int Run(const RunOptions& o, const Hooks& hooks) {
     }
     if (base::Status s = CheckExposure(o.bind, !ao.token.empty()); !s.ok()) return Fail("run", s);
     if (base::Status s = CheckDataDir(o.data); !s.ok()) return Fail("run", s);
-  }
-  if (o.workers == 0 && !slurm) {
+  } else if (o.workers == 0) {
     std::cerr << "grainsweep run: --workers: 0 would run nothing; give at least 1, or use "
                  "grainsweep serve --executor slurm to run the jobs on a cluster\n";
     return 2;
   }
-  auto spec = LoadSpec("run", o.spec_file);
-  if (!spec) return 2;
-  auto opened = OpenCheckedStore(o.db);
-  if (!opened.ok()) return Fail("run", opened.status());
-  store::Store& store = **opened;
-  auto submitted = store::SubmitSpec(store, *spec, o.max_attempts);
-  if (!submitted.ok()) return Fail("run", submitted.status());
+  return std::nullopt;
+}
+
+// Submits the spec, or resumes its campaign when it was submitted before and is not done.
+base::Result<std::int64_t> SubmitOrResume(store::Store& store, const SweepSpec& spec,
+                                          int max_attempts) {
+  auto submitted = service::Submit(store, spec, max_attempts);
+  if (!submitted.ok()) return submitted.status();
   const std::int64_t id = submitted->campaign_id;
   if (submitted->created) {
-    std::cerr << "campaign " << id << " (" << spec->name << "): " << submitted->jobs_total
+    std::cerr << "campaign " << id << " (" << spec.name << "): " << submitted->jobs_total
               << " jobs, " << submitted->jobs_new << " new\n";
+    return id;
+  }
+  auto before = store.Summarize(id);
+  if (before.ok() && before->state == "done") {
+    std::cerr << "campaign " << id << " (" << spec.name << "): already done\n";
   } else {
-    auto before = store.Summarize(id);
-    if (before.ok() && before->state == "done") {
-      std::cerr << "campaign " << id << " (" << spec->name << "): already done\n";
-    } else {
-      base::Status resumed = store.ResumeCampaign(id, "grainsweep run again");
-      std::cerr << "campaign " << id << " (" << spec->name << "): resuming"
-                << (resumed.ok() ? " (failed and cancelled jobs re-queued)" : "") << "\n";
-    }
+    base::Status resumed = service::Resume(store, id, "grainsweep run again");
+    std::cerr << "campaign " << id << " (" << spec.name << "): resuming"
+              << (resumed.ok() ? " (failed and cancelled jobs re-queued)" : "") << "\n";
   }
+  return id;
+}
 
-  InstallStopHandlers();
-  pool::PoolOptions po;
-  po.workers = o.workers >= 0 ? o.workers : (slurm ? 0 : -1);
-  po.data_dir = o.data;
-  po.campaign = id;
-  po.checkpoint.every_seconds = o.checkpoint_seconds;
-  if (auto refit = service::RefitStale(store, fit::kFitVersion, ProductionFitter());
-      refit.ok() && *refit > 0) {
-    std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
-  }
-  pool::WorkerPool workers(store, hooks.runner(), po, ProductionFitter());
-  base::Status started = workers.Start();
-  if (!started.ok()) return Fail("run", started);
-  std::unique_ptr<DaemonApi> daemon;
-  if (slurm) {
-    daemon = std::make_unique<DaemonApi>(store, workers, ProductionFitter(), o.data);
-    ao.bind = o.bind;
-    ao.port = o.port;
-    ao.max_attempts = o.max_attempts;
-    ao.fitter = ProductionFitter();
-    started = daemon->Start(ao, &o.executor,
-                            {o.db, o.data, o.token_file, o.bind, 0, o.checkpoint_seconds});
-    if (!started.ok()) {
-      daemon->StopExecutor();
-      workers.Shutdown();
-      daemon->Stop();
-      return Fail("run", started);
-    }
-    std::cerr << "campaign " << id << ": Slurm pilots report to http://" << o.bind << ":"
-              << daemon->port() << "/\n";
-  }
-
+// Prints the progress line until the campaign has nothing pending or running, or a stop signal
+// came. Returns the last summary read.
+std::optional<store::CampaignSummary> WatchProgress(store::Store& store, std::int64_t id) {
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::int64_t last_done = -1;
   auto last_line = std::chrono::steady_clock::now() - std::chrono::hours(1);
@@ -265,6 +246,77 @@ int Run(const RunOptions& o, const Hooks& hooks) {
     std::this_thread::sleep_for(std::chrono::milliseconds(tty ? 250 : 500));
   }
   if (tty) std::cerr << "\n";
+  return summary;
+}
+
+// The end of a finished `run`: the final fits of groups completed without running anything
+// here (jobs done by earlier campaigns; the others got theirs when their last job finished),
+// the fit table, and the failed jobs. Returns the exit status.
+int ReportRun(store::Store& store, const RunOptions& o, std::int64_t id,
+              std::optional<store::CampaignSummary> summary) {
+  if (auto fitted = pool::FitCompleteGroups(store, ProductionFitter(), id); !fitted.ok()) {
+    std::cerr << "campaign " << id << ": storing the fits: " << fitted.status().message() << "\n";
+  }
+  auto fits = service::CampaignFitsJson(store, id, ProductionFitter());
+  if (fits.ok()) PrintFits(*fits, false);
+  auto final_summary = store.Summarize(id);
+  if (final_summary.ok()) summary = *final_summary;
+  if (!summary || summary->counts.failed == 0) return 0;
+  std::cerr << "campaign " << id << ": " << summary->counts.failed << " jobs failed:\n";
+  auto failed = store.ListCampaignJobs(id, store::JobState::kFailed, 0, 10);
+  if (failed.ok()) {
+    for (const auto& j : failed->jobs) {
+      std::cerr << "  job " << j.id << " (" << store::KindName(j.kind) << "): " << j.error << "\n";
+    }
+  }
+  std::cerr << "re-run them with: grainsweep resume " << id << " --db " << o.db
+            << " and grainsweep run again\n";
+  return 1;
+}
+
+int Run(const RunOptions& o, const Hooks& hooks) {
+  const bool slurm = o.executor.executor == "slurm";
+  api::ApiOptions ao;
+  if (auto refused = CheckRunOptions(o, ao)) return *refused;
+  auto spec = LoadSpec("run", o.spec_file);
+  if (!spec) return 2;
+  auto opened = OpenCheckedStore(o.db);
+  if (!opened.ok()) return Fail("run", opened.status());
+  store::Store& store = **opened;
+  auto submitted = SubmitOrResume(store, *spec, o.max_attempts);
+  if (!submitted.ok()) return Fail("run", submitted.status());
+  const std::int64_t id = *submitted;
+
+  InstallStopHandlers();
+  pool::PoolOptions po;
+  po.workers = o.workers >= 0 ? o.workers : (slurm ? 0 : -1);
+  po.data_dir = o.data;
+  po.campaign = id;
+  po.checkpoint.every_seconds = o.checkpoint_seconds;
+  RefitStaleFits(store);
+  pool::WorkerPool workers(store, hooks.runner(), po, ProductionFitter());
+  base::Status started = workers.Start();
+  if (!started.ok()) return Fail("run", started);
+  std::unique_ptr<DaemonApi> daemon;
+  if (slurm) {
+    daemon = std::make_unique<DaemonApi>(store, workers, ProductionFitter(), o.data);
+    ao.bind = o.bind;
+    ao.port = o.port;
+    ao.max_attempts = o.max_attempts;
+    ao.fitter = ProductionFitter();
+    started = daemon->Start(ao, &o.executor,
+                            {o.db, o.data, o.token_file, o.bind, 0, o.checkpoint_seconds});
+    if (!started.ok()) {
+      daemon->StopExecutor();
+      workers.Shutdown();
+      daemon->Stop();
+      return Fail("run", started);
+    }
+    std::cerr << "campaign " << id << ": Slurm pilots report to http://" << o.bind << ":"
+              << daemon->port() << "/\n";
+  }
+
+  std::optional<store::CampaignSummary> summary = WatchProgress(store, id);
   const bool interrupted = g_stop.load();
   if (interrupted) std::cerr << "stopping: running jobs write a checkpoint...\n";
   // No daemon is left to report to once `run` ends: its pilots give their jobs back first.
@@ -277,29 +329,7 @@ int Run(const RunOptions& o, const Hooks& hooks) {
               << " --data " << o.data << "\n";
     return 1;
   }
-  // Groups completed without running anything here (jobs done by earlier campaigns) get their
-  // final fit now; the others got theirs when their last job finished.
-  if (auto fitted = pool::FitCompleteGroups(store, ProductionFitter(), id); !fitted.ok()) {
-    std::cerr << "campaign " << id << ": storing the fits: " << fitted.status().message() << "\n";
-  }
-  auto fits = service::CampaignFitsJson(store, id, ProductionFitter());
-  if (fits.ok()) PrintFits(*fits, false);
-  auto final_summary = store.Summarize(id);
-  if (final_summary.ok()) summary = *final_summary;
-  if (summary && summary->counts.failed > 0) {
-    std::cerr << "campaign " << id << ": " << summary->counts.failed << " jobs failed:\n";
-    auto failed = store.ListCampaignJobs(id, store::JobState::kFailed, 0, 10);
-    if (failed.ok()) {
-      for (const auto& j : failed->jobs) {
-        std::cerr << "  job " << j.id << " (" << store::KindName(j.kind) << "): " << j.error
-                  << "\n";
-      }
-    }
-    std::cerr << "re-run them with: grainsweep resume " << id << " --db " << o.db
-              << " and grainsweep run again\n";
-    return 1;
-  }
-  return 0;
+  return ReportRun(store, o, id, std::move(summary));
 }
 
 // ---- serve
@@ -340,10 +370,7 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
   po.workers = o.workers >= 0 ? o.workers : (slurm ? 0 : -1);
   po.data_dir = o.data;
   po.checkpoint.every_seconds = o.checkpoint_seconds;
-  if (auto refit = service::RefitStale(store, fit::kFitVersion, ProductionFitter());
-      refit.ok() && *refit > 0) {
-    std::cerr << "refitted " << *refit << " group(s) stored by another fit version\n";
-  }
+  RefitStaleFits(store);
   pool::WorkerPool workers(store, hooks.runner(), po, ProductionFitter());
   base::Status started = workers.Start();
   if (!started.ok()) return Fail("serve", started);
@@ -414,13 +441,9 @@ int Submit(const std::string& spec_file, bool as_json, const Target& t) {
   if (!spec) return 2;
   auto opened = OpenStore(t.db, true);
   if (!opened.ok()) return Fail("submit", opened.status());
-  auto submitted = store::SubmitSpec(**opened, *spec);
+  auto submitted = service::Submit(**opened, *spec);
   if (!submitted.ok()) return Fail("submit", submitted.status());
-  PrintSubmitted({{"id", submitted->campaign_id},
-                  {"created", submitted->created},
-                  {"jobs", submitted->jobs_total},
-                  {"jobs_new", submitted->jobs_new}},
-                 as_json);
+  PrintSubmitted(service::SubmittedJson(*submitted), as_json);
   return 0;
 }
 
@@ -477,25 +500,6 @@ void PrintCampaignLine(const json& c) {
   }
 }
 
-// Running jobs whose holder is gone (a serve or run killed with kill -9 keeps its leases until a
-// pool on this database reclaims them) are counted in "running_unheld", and the ETA is shown
-// only while a live process holds one of the campaign's running jobs.
-void AnnotateHolders(store::Store& s, json& c) {
-  c["running_unheld"] = 0;
-  std::int64_t live = 0, gone = 0;
-  if (c["jobs"].value("running", 0LL) > 0) {
-    auto page =
-        s.ListCampaignJobs(c.value("id", std::int64_t{0}), store::JobState::kRunning, 0, 100000);
-    if (!page.ok()) return;
-    const double now = s.Now();
-    for (const store::Job& j : page->jobs) {
-      (pool::OwnerIsDead(j.lease_owner) || j.lease_expires_at < now ? gone : live) += 1;
-    }
-  }
-  c["running_unheld"] = gone;
-  if (live == 0) c["eta_s"] = nullptr;
-}
-
 int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
   json out;
   int rc = 0;
@@ -503,10 +507,8 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
     rc = Show(
         "status", t, "/api/campaigns/" + std::to_string(*id),
         [&](store::Store& s) -> base::Result<json> {
-          auto summary = s.Summarize(*id);
-          if (!summary.ok()) return summary.status();
-          json c = service::CampaignJson(*summary);
-          AnnotateHolders(s, c);
+          auto c = service::CampaignStatus(s, *id);
+          if (c.ok()) service::AddHolders(s, *c);
           return c;
         },
         out);
@@ -514,14 +516,11 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
     rc = Show(
         "status", t, "/api/campaigns",
         [&](store::Store& s) -> base::Result<json> {
-          auto all = s.SummarizeAll();
-          if (!all.ok()) return all.status();
-          json list = json::array();
-          for (const auto& c : *all) {
-            list.push_back(service::CampaignJson(c));
-            AnnotateHolders(s, list.back());
+          auto all = service::CampaignList(s);
+          if (all.ok()) {
+            for (json& c : (*all)["campaigns"]) service::AddHolders(s, c);
           }
-          return json{{"campaigns", list}};
+          return all;
         },
         out);
   }
@@ -554,12 +553,8 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
             "status", t,
             "/api/campaigns/" + std::to_string(*id) +
                 "/jobs?state=running&limit=" + std::to_string(kStatusRunning),
-            [&](store::Store& s) -> base::Result<json> {
-              auto page = s.ListCampaignJobs(*id, store::JobState::kRunning, 0, kStatusRunning);
-              if (!page.ok()) return page.status();
-              json jobs = json::array();
-              for (const store::Job& j : page->jobs) jobs.push_back(service::JobJson(j));
-              return json{{"jobs", jobs}};
+            [&](store::Store& s) {
+              return service::CampaignJobs(s, *id, {store::JobState::kRunning, 0, kStatusRunning});
             },
             running) == 0) {
       for (const json& j : running["jobs"]) {
@@ -608,13 +603,13 @@ int Action(const std::string& cmd, std::int64_t id, bool as_json, const Target& 
     if (opened.ok()) opened = OpenStore(t.db, true);
     if (!opened.ok()) return Fail(cmd, opened.status());
     store::Store& s = **opened;
-    base::Status done = cmd == "cancel" ? s.CancelCampaign(id, "grainsweep cancel")
-                                        : s.ResumeCampaign(id, "grainsweep resume");
+    base::Status done = cmd == "cancel" ? service::Cancel(s, id, "grainsweep cancel")
+                                        : service::Resume(s, id, "grainsweep resume");
     if (!done.ok()) return Fail(cmd, done);
-    auto summary = s.Summarize(id);
-    if (!summary.ok()) return Fail(cmd, summary.status());
-    out = service::CampaignJson(*summary);
-    AnnotateHolders(s, out);
+    auto status = service::CampaignStatus(s, id);
+    if (!status.ok()) return Fail(cmd, status.status());
+    out = std::move(*status);
+    service::AddHolders(s, out);
   }
   if (as_json) {
     std::cout << out.dump(2) << "\n";

@@ -1,5 +1,5 @@
 // grainsweep extend ID SPEC.json [--db F | --server URL]: grows campaign ID in place to the
-// spec's grid (store::ExtendSpec), reusing every job that is stored; the fits of the groups
+// spec's grid (service::Extend), reusing every job that is stored; the fits of the groups
 // that gained jobs are computed again once those are complete.
 #include <fstream>
 #include <iostream>
@@ -11,9 +11,9 @@
 #include "cli/commands.h"
 #include "cli/shared.h"
 #include "pool/fits.h"
+#include "service/service.h"
 #include "service/views.h"
 #include "spec/spec.h"
-#include "store/submit.h"
 #include "store/writable.h"
 
 namespace gs::cli {
@@ -76,7 +76,7 @@ int Extend(const ExtendOptions& o) {
   if (!opened.ok()) return Report("extend", opened.status());
   if (base::Status w = store::CheckWritable(o.target.db); !w.ok()) return Report("extend", w);
   store::Store& store = **opened;
-  auto extended = store::ExtendSpec(store, o.id, spec.value);
+  auto extended = service::Extend(store, o.id, spec.value);
   if (!extended.ok()) return Report("extend", extended.status());
   // Groups complete at once (every added job was done already) get their fit now.
   if (auto fitted = pool::FitCompleteGroups(store, CampaignFitter(), o.id); !fitted.ok()) {

@@ -49,7 +49,7 @@ base::Status SlurmExecutor::Start() {
     return base::Status::IOError("--slurm-log-dir " + options_.slurm.log_dir + ": " + ec.message());
   }
   Cycle();
-  std::lock_guard<std::mutex> lock(mu_);
+  base::MutexLock lock(mu_);
   if (thread_.joinable()) return base::Status::FailedPrecondition("started already");
   stop_ = false;
   thread_ = std::thread([this] { Main(); });
@@ -57,16 +57,16 @@ base::Status SlurmExecutor::Start() {
 }
 
 void SlurmExecutor::Notify() {
-  std::lock_guard<std::mutex> lock(mu_);
+  base::MutexLock lock(mu_);
   poke_ = true;
-  cv_.notify_all();
+  cv_.NotifyAll();
 }
 
 void SlurmExecutor::Stop() {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    base::MutexLock lock(mu_);
     stop_ = true;
-    cv_.notify_all();
+    cv_.NotifyAll();
   }
   if (thread_.joinable()) thread_.join();
 }
@@ -88,7 +88,7 @@ base::Status SlurmExecutor::CancelPilots() {
 }
 
 ExecutorSnapshot SlurmExecutor::Snapshot() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  base::MutexLock lock(mu_);
   return snapshot_;
 }
 
@@ -96,8 +96,11 @@ void SlurmExecutor::Main() {
   auto wait = options_.min_poll;
   for (;;) {
     {
-      std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait_for(lock, wait, [&] { return stop_ || poke_; });
+      base::MutexLock lock(mu_);
+      const auto until = std::chrono::steady_clock::now() + wait;
+      while (!stop_ && !poke_) {
+        if (cv_.WaitUntil(mu_, until) == std::cv_status::timeout) break;
+      }
       if (stop_) return;
       if (poke_) wait = options_.min_poll;
       poke_ = false;
@@ -130,7 +133,7 @@ bool SlurmExecutor::Cycle() {
   bool acted = false;
   auto queue = client_.Queue();
   if (!queue.ok()) {
-    std::lock_guard<std::mutex> lock(mu_);
+    base::MutexLock lock(mu_);
     if (snapshot_.queue_known || snapshot_.last_error != queue.status().message()) {
       Log("squeue: " + queue.status().message() + "; the pilots' state is unknown, retrying");
     }
@@ -167,7 +170,9 @@ bool SlurmExecutor::Cycle() {
       seen.insert(owner);
       const bool pending_again = it != phase_of.end() && it->second == slurm::Phase::kPending;
       const std::string reason = VanishedReason(place->slurm_job, pending_again);
-      auto n = store_.ReclaimOwners([&](const std::string& o) { return o == owner; }, reason);
+      // A named reference: clang 14 captures no structured binding in a lambda.
+      const std::string& held = owner;
+      auto n = store_.ReclaimOwners([&held](const std::string& o) { return o == held; }, reason);
       if (n.ok() && *n > 0) {
         Log("job " + std::to_string(job_id) + ": " + reason);
         given_back += *n;
@@ -233,7 +238,7 @@ bool SlurmExecutor::Cycle() {
     auto id = client_.Submit(slurm::PilotName(options_.daemon_tag, campaign), argv, count);
     if (!id.ok()) {
       Log("sbatch for campaign " + std::to_string(campaign) + ": " + id.status().message());
-      std::lock_guard<std::mutex> lock(mu_);
+      base::MutexLock lock(mu_);
       snapshot_.last_error = id.status().message();
       break;
     }
@@ -244,7 +249,7 @@ bool SlurmExecutor::Cycle() {
     acted = true;
   }
 
-  std::lock_guard<std::mutex> lock(mu_);
+  base::MutexLock lock(mu_);
   snapshot_.queue_known = true;
   snapshot_.pilots.clear();
   for (auto& [campaign, pilots] : by_campaign) {

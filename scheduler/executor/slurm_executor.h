@@ -19,7 +19,6 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -30,6 +29,7 @@
 #include <vector>
 
 #include "base/status.h"
+#include "base/thread_annotations.h"
 #include "slurm/slurm.h"
 #include "store/store.h"
 
@@ -90,11 +90,12 @@ class SlurmExecutor {
   slurm::SlurmClient client_;
   bool accounting_off_ = false;
 
-  mutable std::mutex mu_;
-  std::condition_variable cv_;
-  bool stop_ = false, poke_ = false;
-  std::thread thread_;
-  ExecutorSnapshot snapshot_;
+  mutable base::Mutex mu_;
+  base::CondVar cv_;
+  bool stop_ GS_GUARDED_BY(mu_) = false;
+  bool poke_ GS_GUARDED_BY(mu_) = false;
+  std::thread thread_;  // started by Start() under mu_, joined by Stop()
+  ExecutorSnapshot snapshot_ GS_GUARDED_BY(mu_);
 };
 
 }  // namespace gs::executor

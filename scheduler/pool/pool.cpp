@@ -159,6 +159,13 @@ bool ResultIsConsistent(const store::ResultRow& r) {
 // ---------------------------------------------------------------------------------------------
 // The pool
 
+// `seconds` from now, for a wait that may wake early and wait again.
+std::chrono::steady_clock::time_point Deadline(double seconds) {
+  return std::chrono::steady_clock::now() +
+         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+             std::chrono::duration<double>(seconds));
+}
+
 enum class StopReason : int { kNone = 0, kCancelRequested, kShutdown, kLeaseLost };
 
 struct WorkerPool::Active {
@@ -166,8 +173,8 @@ struct WorkerPool::Active {
   std::string checkpoint_path;
   std::atomic<bool> cancel{false};
   std::atomic<int> reason{static_cast<int>(StopReason::kNone)};
-  std::mutex mu;
-  JobProgress progress;  // guarded by mu
+  base::Mutex mu;
+  JobProgress progress GS_GUARDED_BY(mu);
 
   void Stop(StopReason why) {
     int none = static_cast<int>(StopReason::kNone);
@@ -202,7 +209,7 @@ void WorkerPool::Log(const std::string& message) const {
 
 base::Status WorkerPool::Start() {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    base::MutexLock lock(mu_);
     if (started_) return base::Status::FailedPrecondition("the pool is started already");
   }
   auto dead = store_.ReclaimOwners(
@@ -220,7 +227,7 @@ base::Status WorkerPool::Start() {
   if (ec) return base::Status::IOError("create " + options_.data_dir + ": " + ec.message());
 
   fits_due_.store(true);  // groups completed by earlier campaigns or processes
-  std::lock_guard<std::mutex> lock(mu_);
+  base::MutexLock lock(mu_);
   started_ = true;
   worker_clocks_.assign(static_cast<std::size_t>(options_.workers), std::nullopt);
   for (int i = 0; i < options_.workers; ++i) {
@@ -231,12 +238,12 @@ base::Status WorkerPool::Start() {
       }
       clockid_t clock{};
       if (pthread_getcpuclockid(pthread_self(), &clock) == 0) {
-        std::lock_guard<std::mutex> l(mu_);
+        base::MutexLock l(mu_);
         worker_clocks_[static_cast<std::size_t>(i)] = clock;
       }
       WorkerMain();
       timespec ts{};
-      std::lock_guard<std::mutex> l(mu_);
+      base::MutexLock l(mu_);
       if (clock_gettime(clock, &ts) == 0) {
         finished_worker_cpu_s_ +=
             static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
@@ -254,30 +261,30 @@ void WorkerPool::Notify() {
 }
 
 void WorkerPool::Wake() {
-  std::lock_guard<std::mutex> lock(mu_);
+  base::MutexLock lock(mu_);
   ++generation_;
   beat_now_ = true;
-  work_cv_.notify_all();
-  beat_cv_.notify_all();
+  work_cv_.NotifyAll();
+  beat_cv_.NotifyAll();
 }
 
 void WorkerPool::Shutdown() {
-  std::lock_guard<std::mutex> once(shutdown_mu_);
+  base::MutexLock once(shutdown_mu_);
   std::vector<std::thread> threads;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    base::MutexLock lock(mu_);
     stopping_ = true;
     for (auto& [id, active] : active_) active->Stop(StopReason::kShutdown);
-    work_cv_.notify_all();
+    work_cv_.NotifyAll();
     threads.swap(threads_);
   }
   for (auto& t : threads) {
     if (t.joinable()) t.join();
   }
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    base::MutexLock lock(mu_);
     beat_stop_ = true;
-    beat_cv_.notify_all();
+    beat_cv_.NotifyAll();
   }
   if (heartbeat_.joinable()) heartbeat_.join();
 }
@@ -286,7 +293,7 @@ void WorkerPool::WorkerMain() {
   for (;;) {
     std::uint64_t seen = 0;
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      base::MutexLock lock(mu_);
       if (stopping_) return;
       seen = generation_;
     }
@@ -297,9 +304,11 @@ void WorkerPool::WorkerMain() {
       continue;
     }
     if (!claimed.ok()) Log("claiming a job: " + claimed.status().ToString());
-    std::unique_lock<std::mutex> lock(mu_);
-    work_cv_.wait_for(lock, std::chrono::duration<double>(options_.idle_poll_seconds),
-                      [&] { return stopping_ || generation_ != seen; });
+    base::MutexLock lock(mu_);
+    const auto until = Deadline(options_.idle_poll_seconds);
+    while (!stopping_ && generation_ == seen) {
+      if (work_cv_.WaitUntil(mu_, until) == std::cv_status::timeout) break;
+    }
   }
 }
 
@@ -309,7 +318,7 @@ void WorkerPool::RunOne(const store::Job& job) {
   const JobPaths paths = PathsOf(options_.data_dir, job.key);
   active->checkpoint_path = (fs::path(paths.job_dir) / "checkpoint").string();
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    base::MutexLock lock(mu_);
     active_[job.id] = active;
     if (stopping_) active->Stop(StopReason::kShutdown);
   }
@@ -319,7 +328,7 @@ void WorkerPool::RunOne(const store::Job& job) {
   control.cancel = &active->cancel;
   control.resume = true;
   control.progress = [active](const JobProgress& p) {
-    std::lock_guard<std::mutex> lock(active->mu);
+    base::MutexLock lock(active->mu);
     active->progress = p;
   };
   control.notice = [this, &job, &name](const std::string& text) {
@@ -330,7 +339,7 @@ void WorkerPool::RunOne(const store::Job& job) {
   RunResult run = RunStoredJob(runner_, job.kind == store::JobKind::kPrep, job.params_json, paths,
                                options_.checkpoint, control);
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    base::MutexLock lock(mu_);
     active_.erase(job.id);
   }
   Finish(job, *active, run.status, run.output ? &*run.output : nullptr);
@@ -404,7 +413,7 @@ void WorkerPool::FitCompleteGroups() {
 std::vector<store::Heartbeat> WorkerPool::CollectBeats() {
   std::vector<std::shared_ptr<Active>> actives;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    base::MutexLock lock(mu_);
     for (auto& [id, a] : active_) actives.push_back(a);
   }
   std::vector<store::Heartbeat> beats;
@@ -412,7 +421,7 @@ std::vector<store::Heartbeat> WorkerPool::CollectBeats() {
     store::Heartbeat b;
     b.job_id = a->job_id;
     {
-      std::lock_guard<std::mutex> lock(a->mu);
+      base::MutexLock lock(a->mu);
       b.progress = a->progress.fraction;
       b.stage = a->progress.stage;
       b.steps_per_s = a->progress.steps_per_s;
@@ -428,9 +437,11 @@ std::vector<store::Heartbeat> WorkerPool::CollectBeats() {
 void WorkerPool::HeartbeatMain() {
   for (;;) {
     {
-      std::unique_lock<std::mutex> lock(mu_);
-      beat_cv_.wait_for(lock, std::chrono::duration<double>(options_.heartbeat_seconds),
-                        [&] { return beat_now_ || beat_stop_; });
+      base::MutexLock lock(mu_);
+      const auto until = Deadline(options_.heartbeat_seconds);
+      while (!beat_now_ && !beat_stop_) {
+        if (beat_cv_.WaitUntil(mu_, until) == std::cv_status::timeout) break;
+      }
       beat_now_ = false;
       if (beat_stop_) return;
     }
@@ -438,7 +449,7 @@ void WorkerPool::HeartbeatMain() {
     if (!renewal.ok()) {
       Log("renewing leases: " + renewal.status().ToString());
     } else {
-      std::lock_guard<std::mutex> lock(mu_);
+      base::MutexLock lock(mu_);
       for (std::int64_t id : renewal->cancel_requested) {
         auto it = active_.find(id);
         if (it != active_.end()) it->second->Stop(StopReason::kCancelRequested);
@@ -454,9 +465,9 @@ void WorkerPool::HeartbeatMain() {
       Log("reclaiming expired leases: " + expired.status().ToString());
     } else if (*expired > 0) {
       Log("reclaimed " + std::to_string(*expired) + " jobs with expired leases");
-      std::lock_guard<std::mutex> lock(mu_);
+      base::MutexLock lock(mu_);
       ++generation_;
-      work_cv_.notify_all();
+      work_cv_.NotifyAll();
     }
   }
 }
@@ -476,14 +487,14 @@ PoolMetrics WorkerPool::Metrics() const {
   PoolMetrics m;
   std::vector<std::shared_ptr<Active>> actives;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    base::MutexLock lock(mu_);
     m.workers = options_.workers;
     m.busy = static_cast<int>(active_.size());
     m.worker_cpu_s = WorkerCpuSeconds();
     for (auto& [id, a] : active_) actives.push_back(a);
   }
   for (auto& a : actives) {
-    std::lock_guard<std::mutex> lock(a->mu);
+    base::MutexLock lock(a->mu);
     m.steps_per_s += a->progress.steps_per_s;
   }
   rusage usage{};

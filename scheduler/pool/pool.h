@@ -19,7 +19,6 @@
 #pragma once
 
 #include <atomic>
-#include <condition_variable>
 #include <cstdint>
 #include <ctime>
 #include <functional>
@@ -32,6 +31,7 @@
 #include <vector>
 
 #include "base/status.h"
+#include "base/thread_annotations.h"
 #include "pool/fits.h"
 #include "pool/job_runner.h"
 #include "store/store.h"
@@ -103,27 +103,29 @@ class WorkerPool {
 
   std::vector<store::Heartbeat> CollectBeats();
   void Log(const std::string& message) const;
-  double WorkerCpuSeconds() const;
+  double WorkerCpuSeconds() const GS_REQUIRES(mu_);
 
   store::Store& store_;
   JobRunner runner_;
   PoolOptions options_;
   Fitter fitter_;
 
-  mutable std::mutex mu_;
-  std::condition_variable work_cv_;  // workers wait here for work
-  std::condition_variable beat_cv_;  // the heartbeat thread waits here
-  std::uint64_t generation_ = 0;     // bumped by Notify()
-  bool started_ = false;
-  bool stopping_ = false;
-  bool beat_now_ = false;
-  bool beat_stop_ = false;  // set once the workers have ended
-  std::mutex shutdown_mu_;  // serialises Shutdown() callers
-  std::map<std::int64_t, std::shared_ptr<Active>> active_;
-  std::vector<std::thread> threads_;
+  mutable base::Mutex mu_;
+  base::CondVar work_cv_;                            // workers wait here for work
+  base::CondVar beat_cv_;                            // the heartbeat thread waits here
+  std::uint64_t generation_ GS_GUARDED_BY(mu_) = 0;  // bumped by Notify()
+  bool started_ GS_GUARDED_BY(mu_) = false;
+  bool stopping_ GS_GUARDED_BY(mu_) = false;
+  bool beat_now_ GS_GUARDED_BY(mu_) = false;
+  bool beat_stop_ GS_GUARDED_BY(mu_) = false;  // set once the workers have ended
+  base::Mutex shutdown_mu_;                    // serialises Shutdown() callers
+  std::map<std::int64_t, std::shared_ptr<Active>> active_ GS_GUARDED_BY(mu_);
+  std::vector<std::thread> threads_ GS_GUARDED_BY(mu_);
+  // Started by Start() and joined by Shutdown(), each once (shutdown_mu_ serialises Shutdown).
   std::thread heartbeat_;
-  std::vector<std::optional<clockid_t>> worker_clocks_;  // one per live worker thread
-  double finished_worker_cpu_s_ = 0;  // CPU time of worker threads that have ended
+  // One per live worker thread.
+  std::vector<std::optional<clockid_t>> worker_clocks_ GS_GUARDED_BY(mu_);
+  double finished_worker_cpu_s_ GS_GUARDED_BY(mu_) = 0;  // of worker threads that have ended
 
   std::atomic<bool> fits_due_{false};
   std::atomic<std::int64_t> jobs_done_{0}, attempts_failed_{0}, jobs_cancelled_{0},

@@ -53,22 +53,22 @@ base::Result<store::LeaseRenewal> RemoteWorkers::Beat(const std::string& worker,
                                                       const std::vector<store::Heartbeat>& beats) {
   GS_RETURN_IF_ERROR(CheckWorkerId(worker));
   PendingBeat me{&worker, &beats, std::nullopt};
-  std::unique_lock<std::mutex> lock(beat_mu_);
+  base::MutexLock lock(beat_mu_);
   beat_queue_.push_back(&me);
   while (!me.result) {
     if (beat_writing_) {
-      beat_cv_.wait(lock);
+      beat_cv_.Wait(beat_mu_);
       continue;
     }
     beat_writing_ = true;
     std::vector<PendingBeat*> batch;
     batch.swap(beat_queue_);
-    lock.unlock();
+    lock.Unlock();
     std::vector<store::Store::OwnerBeats> owners;
     owners.reserve(batch.size());
     for (const PendingBeat* p : batch) owners.push_back({*p->worker, *p->beats});
     auto renewed = store_.RenewLeasesOfMany(owners, options_.lease_seconds);
-    lock.lock();
+    lock.Lock();
     for (std::size_t i = 0; i < batch.size(); ++i) {
       if (renewed.ok()) {
         batch[i]->result.emplace((*renewed)[i]);
@@ -77,7 +77,7 @@ base::Result<store::LeaseRenewal> RemoteWorkers::Beat(const std::string& worker,
       }
     }
     beat_writing_ = false;
-    beat_cv_.notify_all();
+    beat_cv_.NotifyAll();
   }
   return std::move(*me.result);
 }

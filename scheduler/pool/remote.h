@@ -12,7 +12,6 @@
 // that they never look like the daemon's own thread owners (host:pid:start).
 #pragma once
 
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <mutex>
@@ -22,6 +21,7 @@
 #include <vector>
 
 #include "base/status.h"
+#include "base/thread_annotations.h"
 #include "pool/fits.h"
 #include "pool/outcome.h"
 #include "store/store.h"
@@ -77,10 +77,10 @@ class RemoteWorkers {
     const std::vector<store::Heartbeat>* beats;
     std::optional<base::Result<store::LeaseRenewal>> result;
   };
-  std::mutex beat_mu_;
-  std::condition_variable beat_cv_;
-  std::vector<PendingBeat*> beat_queue_;
-  bool beat_writing_ = false;
+  base::Mutex beat_mu_;
+  base::CondVar beat_cv_;
+  std::vector<PendingBeat*> beat_queue_ GS_GUARDED_BY(beat_mu_);
+  bool beat_writing_ GS_GUARDED_BY(beat_mu_) = false;
 
   store::Store& store_;
   Fitter fitter_;

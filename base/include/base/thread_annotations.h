@@ -47,16 +47,27 @@ class GS_CAPABILITY("mutex") Mutex {
   std::mutex mu_;
 };
 
-// Holds `mu` for its scope (std::lock_guard).
+// Holds `mu` for its scope (std::unique_lock): Unlock() lets go early, Lock() takes it again.
 class GS_SCOPED_CAPABILITY MutexLock {
  public:
   explicit MutexLock(Mutex& mu) GS_ACQUIRE(mu) : mu_(mu) { mu_.lock(); }
-  ~MutexLock() GS_RELEASE() { mu_.unlock(); }
+  ~MutexLock() GS_RELEASE() {
+    if (held_) mu_.unlock();
+  }
   MutexLock(const MutexLock&) = delete;
   MutexLock& operator=(const MutexLock&) = delete;
+  void Unlock() GS_RELEASE() {
+    mu_.unlock();
+    held_ = false;
+  }
+  void Lock() GS_ACQUIRE() {
+    mu_.lock();
+    held_ = true;
+  }
 
  private:
   Mutex& mu_;
+  bool held_ = true;
 };
 
 // A condition variable over a base::Mutex (std::condition_variable_any). Every wait is called
