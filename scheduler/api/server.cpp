@@ -183,6 +183,9 @@ struct ApiServer::Impl {
                            {"problems", ProblemsJson(spec.problems)}});
   }
   Response ExportReply(std::int64_t id, const std::string& format);
+  // Cancel and resume: the change, then the campaign's status afterwards.
+  using ChangeOp = base::Status (*)(store::Store&, std::int64_t, const std::string&);
+  Response CampaignChange(const Request& req, ChangeOp change, const char* reason);
 
   // One handler per route (the table kRoutes below), each a call into the service layer.
   Response Submit(const Request& req);
@@ -277,18 +280,17 @@ Response ApiServer::Impl::Fits(const Request& req) {
 }
 
 Response ApiServer::Impl::Cancel(const Request& req) {
-  std::int64_t id = 0;
-  if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  base::Status s = service::Cancel(store, id, "cancelled through the API");
-  if (!s.ok()) return StatusReply(s);
-  Notify();
-  return JsonOrError(service::CampaignStatus(store, id));
+  return CampaignChange(req, service::Cancel, "cancelled through the API");
 }
 
 Response ApiServer::Impl::Resume(const Request& req) {
+  return CampaignChange(req, service::Resume, "resumed through the API");
+}
+
+Response ApiServer::Impl::CampaignChange(const Request& req, ChangeOp change, const char* reason) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  base::Status s = service::Resume(store, id, "resumed through the API");
+  base::Status s = change(store, id, reason);
   if (!s.ok()) return StatusReply(s);
   Notify();
   return JsonOrError(service::CampaignStatus(store, id));
