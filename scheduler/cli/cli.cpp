@@ -4,6 +4,7 @@
 #include <csignal>
 #include <exception>
 #include <iostream>
+#include <optional>
 #include <string_view>
 #include <vector>
 
@@ -102,17 +103,9 @@ int Unexpected(CLI::App& app, const CLI::ParseError& e) {
   return 2;
 }
 
-}  // namespace
-
-int Main(int argc, char** argv, const Hooks& hooks) {
-  // Past a file size limit a write then fails with EFBIG, reported like a full disk, instead of
-  // killing the process.
-  std::signal(SIGXFSZ, SIG_IGN);
-  store::SetKeyNamespace(hooks.runner_version);
-  CLI::App app{"grainsweep: oscillatory-shear sweeps of 2D granular packings", "grainsweep"};
+void AddCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
   app.require_subcommand(1);
   app.fallthrough(false);
-  int exit_code = 0;
   AddSimulateCommand(app, exit_code);
   AddBenchCommand(app, exit_code);
   AddFitCommand(app, exit_code);
@@ -121,6 +114,11 @@ int Main(int argc, char** argv, const Hooks& hooks) {
   AddExportCommand(app, exit_code);
   AddExtendCommand(app, exit_code);
   AddWorkerCommand(app, exit_code, hooks);
+}
+
+// What is answered before CLI11 parses anything: no command, --version, help [COMMAND], and a
+// misspelt command. Returns the exit status, or nullopt to parse.
+std::optional<int> AnswerBeforeParsing(CLI::App& app, int argc, char** argv) {
   const std::vector<std::string> names = SubcommandNames(app);
   if (argc < 2) {
     std::cerr << app.help() << "\ngrainsweep: a command is required\n";
@@ -146,6 +144,11 @@ int Main(int argc, char** argv, const Hooks& hooks) {
   if (first.rfind("-", 0) != 0 && std::find(names.begin(), names.end(), first) == names.end()) {
     return UnknownCommand(app, first);
   }
+  return std::nullopt;
+}
+
+// Parses and runs the command (its callback sets exit_code); parse errors exit 2.
+int Parse(CLI::App& app, int argc, char** argv, const int& exit_code) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ExtrasError& e) {
@@ -158,6 +161,20 @@ int Main(int argc, char** argv, const Hooks& hooks) {
     return 1;
   }
   return exit_code;
+}
+
+}  // namespace
+
+int Main(int argc, char** argv, const Hooks& hooks) {
+  // Past a file size limit a write then fails with EFBIG, reported like a full disk, instead of
+  // killing the process.
+  std::signal(SIGXFSZ, SIG_IGN);
+  store::SetKeyNamespace(hooks.runner_version);
+  CLI::App app{"grainsweep: oscillatory-shear sweeps of 2D granular packings", "grainsweep"};
+  int exit_code = 0;
+  AddCommands(app, exit_code, hooks);
+  if (auto answered = AnswerBeforeParsing(app, argc, argv)) return *answered;
+  return Parse(app, argc, argv, exit_code);
 }
 
 }  // namespace gs::cli
