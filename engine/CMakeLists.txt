@@ -9,6 +9,7 @@ set(DEM_CORE_SOURCES
   src/protocol.cpp
   src/moduli.cpp
   src/angular.cpp
+  src/steady_state.cpp
 )
 add_library(dem_core STATIC ${DEM_CORE_SOURCES})
 target_include_directories(dem_core PUBLIC include PRIVATE src)

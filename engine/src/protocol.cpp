@@ -254,10 +254,11 @@ base::Status Preparation::Advance(std::int64_t max_steps, bool* done) {
 namespace {
 
 // A new field in one of these structs: write it below, read it back, describe it in
-// dem/state_format.h and bump kStateFormatVersion.
+// dem/state_format.h and bump kStateFormatVersion. (ShearParams::steady is an optional tail of
+// JOB_, written only when on, so that images of every other job stay format 2 byte for byte.)
 static_assert(sizeof(PreparationParams) == 11 * 8);
-static_assert(sizeof(ShearParams) == 32);
-static_assert(sizeof(JobParams) == 168);
+static_assert(sizeof(ShearParams) == 48);
+static_assert(sizeof(JobParams) == 184);
 static_assert(sizeof(ShearSample) == 14 * 8);
 static_assert(sizeof(ContactRecord) == 40);
 
@@ -287,6 +288,11 @@ void PutJob(base::ByteWriter& w, const JobParams& job) {
   w.PutF64(s.dt);
   w.PutI32(s.angular_bins);
   w.PutI32(s.snapshots);
+  // Only with cycles_discard "auto", so that every other job's image is as before.
+  if (s.steady.on) {
+    w.PutI32(s.steady.min);
+    w.PutI32(s.steady.max);
+  }
 }
 
 void GetJob(base::ByteReader& r, JobParams* job) {
@@ -314,6 +320,15 @@ void GetJob(base::ByteReader& r, JobParams* job) {
   r.GetF64(&s.dt);
   r.GetI32(&s.angular_bins);
   r.GetI32(&s.snapshots);
+  if (r.ok() && r.remaining() > 0) {
+    s.steady.on = true;
+    r.GetI32(&s.steady.min);
+    r.GetI32(&s.steady.max);
+    if (r.ok() && (s.steady.min < kSteadyMinCycles || s.steady.max < s.steady.min)) {
+      r.Fail("steady-state cycles " + std::to_string(s.steady.min) + ".." +
+             std::to_string(s.steady.max) + " out of range");
+    }
+  }
   if (r.ok() && (job->N < 4 || job->N % 4 != 0)) {
     r.Fail("N = " + std::to_string(job->N) + " is not a multiple of 4 >= 4");
   }
@@ -344,7 +359,7 @@ void GetWorld(base::ByteReader& r, const JobParams& job, World* world) {
 std::string Preparation::Save() const {
   // A new member of Preparation: write it below, read it back, describe it in
   // dem/state_format.h and bump kStateFormatVersion.
-  static_assert(sizeof(Preparation) == 248);
+  static_assert(sizeof(Preparation) == 264);
   state::ImageWriter image(state::Kind::kPreparation);
   image.Section("JOB_", [&](base::ByteWriter& w) { PutJob(w, job_); });
   image.Section("PREP", [&](base::ByteWriter& w) {
@@ -402,14 +417,19 @@ base::Result<Shear> Shear::Start(const JobParams& job, World prepared, double bo
   }
   if (!(job.omega_hat_over_2pi > 0))
     return base::Status::InvalidArgument("omega_hat_over_2pi <= 0");
+  if (sp.steady.on && (sp.steady.min < kSteadyMinCycles || sp.steady.max < sp.steady.min)) {
+    return base::Status::InvalidArgument("protocol.cycles_discard_min/max out of range");
+  }
   Shear s;
   s.job_ = job;
   s.l0_ = box_length;
   const double period = 1.0 / job.omega_hat_over_2pi;
-  const double blocks = std::ceil(period / (sp.dt * sp.samples_per_cycle) - 1e-9);
-  const double spc = blocks * sp.samples_per_cycle;
-  if (spc > 2e9) return base::Status::InvalidArgument("a period needs more than 2e9 steps");
+  const std::int64_t spc = ShearStepsPerCycle(job);
+  if (spc > 2'000'000'000) {
+    return base::Status::InvalidArgument("a period needs more than 2e9 steps");
+  }
   s.steps_per_cycle_ = static_cast<int>(spc);
+  s.discarded_ = sp.steady.on ? -1 : sp.cycles_discard;
   s.stride_ = s.steps_per_cycle_ / sp.samples_per_cycle;
   s.world_ = std::move(prepared);
   s.world_.SetDt(period / s.steps_per_cycle_);
@@ -427,8 +447,17 @@ base::Result<Shear> Shear::Start(const JobParams& job, World prepared, double bo
   return s;
 }
 
+std::int64_t ShearStepsPerCycle(const JobParams& job) {
+  const ShearParams& sp = job.shear;
+  if (sp.samples_per_cycle < 8 || !(job.omega_hat_over_2pi > 0) || !(sp.dt > 0)) return 0;
+  const double period = 1.0 / job.omega_hat_over_2pi;
+  const double blocks = std::ceil(period / (sp.dt * sp.samples_per_cycle) - 1e-9);
+  const double spc = blocks * sp.samples_per_cycle;
+  return spc > 1e15 ? std::int64_t{1'000'000'000'000'000} : static_cast<std::int64_t>(spc);
+}
+
 int Shear::cycles_total() const {
-  return job_.shear.cycles_discard + job_.shear.cycles_average;
+  return (discarded_ >= 0 ? discarded_ : job_.shear.steady.max) + job_.shear.cycles_average;
 }
 std::int64_t Shear::steps_total() const {
   return static_cast<std::int64_t>(cycles_total()) * steps_per_cycle_;
@@ -445,7 +474,8 @@ int Shear::cycle() const {
 
 void Shear::TakeSample(std::int64_t k, const Observables& o) {
   const double dt = world_.params().dt;
-  const double t = static_cast<double>(k - static_cast<std::int64_t>(job_.shear.cycles_discard) *
+  // While a steady.on job discards, t counts from the start; TestSteadyAfter shifts it.
+  const double t = static_cast<double>(k - static_cast<std::int64_t>(std::max(discarded_, 0)) *
                                                steps_per_cycle_) *
                    dt;
   const double phase =
@@ -488,15 +518,40 @@ void Shear::TakeSnapshot(double phase) {
   snapshots_.push_back(std::move(f));
 }
 
+void Shear::TestSteadyAfter(int n) {
+  const SteadyDiscard& sd = job_.shear.steady;
+  if (n < sd.min) return;
+  const int s = job_.shear.samples_per_cycle;
+  std::vector<double> storage, loss, sigma(static_cast<std::size_t>(s));
+  for (int c = n - kSteadyWindow; c < n; ++c) {
+    const std::size_t b = static_cast<std::size_t>(c) * static_cast<std::size_t>(s);
+    for (int k = 0; k < s; ++k) sigma[k] = samples_[b + k].sigma_xy;
+    const WaveformModuli m = WaveformModuliOf(sigma, job_.gamma0_eff);
+    storage.push_back(m.storage);
+    loss.push_back(m.loss);
+  }
+  verdict_ = TestSteady(storage, loss);
+  if (!verdict_.steady && n < sd.max) return;
+  discarded_ = n;
+  const double dt = world_.params().dt;
+  const std::int64_t shift = static_cast<std::int64_t>(n) * steps_per_cycle_;
+  for (std::size_t i = 0; i < samples_.size(); ++i) {
+    samples_[i].t = static_cast<double>(static_cast<std::int64_t>(i) * stride_ - shift) * dt;
+  }
+}
+
 base::Status Shear::Advance(std::int64_t max_steps, bool* done) {
-  const std::int64_t total = steps_total();
-  const std::int64_t discard =
-      static_cast<std::int64_t>(job_.shear.cycles_discard) * steps_per_cycle_;
-  const std::int64_t last_cycle = total - steps_per_cycle_;
   const int snaps = job_.shear.snapshots;
   std::int64_t budget = max_steps;
-  while (budget > 0 && done_ < total) {
+  while (budget > 0 && done_ < steps_total()) {
     const std::int64_t within = done_ % steps_per_cycle_;
+    if (discarded_ < 0 && within == 0 && done_ > 0) {
+      TestSteadyAfter(static_cast<int>(done_ / steps_per_cycle_));
+    }
+    // Undecided: no step is past the discarded cycles, none in the last cycle.
+    const std::int64_t discard = discarded_ < 0 ? std::numeric_limits<std::int64_t>::max()
+                                                : std::int64_t{discarded_} * steps_per_cycle_;
+    const std::int64_t last_cycle = steps_total() - steps_per_cycle_;
     if (within % stride_ == 0) {
       if (done_ >= discard && (within == 0 || within == steps_per_cycle_ / 4)) {
         TakeAngular(within != 0);
@@ -517,7 +572,7 @@ base::Status Shear::Advance(std::int64_t max_steps, bool* done) {
     budget -= run;
   }
   GS_RETURN_IF_ERROR(world_.CheckHealth());
-  *done = done_ >= total;
+  *done = discarded_ >= 0 && done_ >= steps_total();
   return base::Status::Ok();
 }
 
@@ -530,7 +585,11 @@ ShearResult Shear::Measurements() const {
   r.amplitude = 0.5 * job_.gamma0_eff * l0_;
   r.samples = samples_;
   const double omega = 2 * std::numbers::pi * job_.omega_hat_over_2pi;
-  const std::size_t first = static_cast<std::size_t>(job_.shear.cycles_discard) * s;
+  r.cycles_discarded = std::max(discarded_, 0);
+  r.steady_reached = job_.shear.steady.on && verdict_.steady;
+  r.steady_t_storage = verdict_.t_storage;
+  r.steady_t_loss = verdict_.t_loss;
+  const std::size_t first = static_cast<std::size_t>(r.cycles_discarded) * s;
   for (int c = 0; c < job_.shear.cycles_average; ++c) {
     const std::size_t b = first + static_cast<std::size_t>(c) * s;
     if (b + s > samples_.size()) break;
@@ -604,7 +663,7 @@ ShearResult Shear::Measurements() const {
 std::string Shear::Save() const {
   // A new member of Shear or SnapshotFrame: write it below, read it back, describe it in
   // dem/state_format.h and bump kStateFormatVersion.
-  static_assert(sizeof(Shear) == 456);
+  static_assert(sizeof(Shear) == 504);
   static_assert(sizeof(SnapshotFrame) == 8 + 4 * 24);
   state::ImageWriter image(state::Kind::kShear);
   image.Section("JOB_", [&](base::ByteWriter& w) { PutJob(w, job_); });
@@ -616,6 +675,12 @@ std::string Shear::Save() const {
     w.PutI64(done_);
     w.PutI32(angular_count_[0]);
     w.PutI32(angular_count_[1]);
+    if (job_.shear.steady.on) {  // only then, so that every other job's image is as before
+      w.PutI32(discarded_);
+      w.PutBool(verdict_.steady);
+      w.PutF64(verdict_.t_storage);
+      w.PutF64(verdict_.t_loss);
+    }
   });
   image.Section("SMPL", [&](base::ByteWriter& w) {
     w.PutU64(samples_.size());
@@ -657,10 +722,11 @@ base::Result<Shear> Shear::Load(std::string_view bytes) {
   image->Section("JOB_", [&](base::ByteReader& r) {
     GetJob(r, &s.job_);
     const ShearParams& sp = s.job_.shear;
-    if (r.ok() && (sp.samples_per_cycle < 8 || sp.samples_per_cycle % 4 != 0 ||
-                   sp.angular_bins < 0 || sp.cycles_discard < 0 || sp.cycles_average < 0 ||
-                   static_cast<std::int64_t>(sp.cycles_discard) + sp.cycles_average >
-                       std::numeric_limits<int>::max())) {
+    if (r.ok() &&
+        (sp.samples_per_cycle < 8 || sp.samples_per_cycle % 4 != 0 || sp.angular_bins < 0 ||
+         sp.cycles_discard < 0 || sp.cycles_average < 0 ||
+         static_cast<std::int64_t>(std::max(sp.cycles_discard, sp.steady.max)) + sp.cycles_average >
+             std::numeric_limits<int>::max())) {
       r.Fail("shear settings out of range (samples_per_cycle, angular_bins or cycle counts)");
     }
   });
@@ -672,6 +738,18 @@ base::Result<Shear> Shear::Load(std::string_view bytes) {
     r.GetI64(&s.done_);
     r.GetI32(&s.angular_count_[0]);
     r.GetI32(&s.angular_count_[1]);
+    const SteadyDiscard& sd = s.job_.shear.steady;
+    s.discarded_ = s.job_.shear.cycles_discard;
+    if (sd.on) {
+      r.GetI32(&s.discarded_);
+      r.GetBool(&s.verdict_.steady);
+      r.GetF64(&s.verdict_.t_storage);
+      r.GetF64(&s.verdict_.t_loss);
+      if (r.ok() && s.discarded_ != -1 && (s.discarded_ < sd.min || s.discarded_ > sd.max)) {
+        r.Fail("cycles discarded " + std::to_string(s.discarded_) + " outside " +
+               std::to_string(sd.min) + ".." + std::to_string(sd.max));
+      }
+    }
     if (!r.ok()) return;
     if (s.steps_per_cycle_ <= 0 || s.stride_ <= 0 ||
         s.steps_per_cycle_ !=

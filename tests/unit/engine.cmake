@@ -8,3 +8,5 @@ gs_add_gtest(NAME engine_golden_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_go
              LIBS dem_core LABEL unit)
 gs_add_gtest(NAME engine_state_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_state_test.cpp
              LIBS dem_core LABEL unit)
+gs_add_gtest(NAME steady_state_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/steady_state_test.cpp
+             LIBS dem_core LABEL unit)

@@ -15,6 +15,7 @@
 #include "dem/angular.h"
 #include "dem/moduli.h"
 #include "dem/protocol_params.h"
+#include "dem/steady_state.h"
 #include "dem/world.h"
 
 namespace dem {
@@ -22,6 +23,9 @@ namespace dem {
 // Box of the seed: L0 such that the full-size grains fill 0.82 of L0 x L0.
 double BoxLengthForN(int n, double phi_full = 0.82);
 double FullDiameter(std::uint32_t id);  // 1.0, 0.9, 0.8, 0.7 by id % 4
+// Steps of one shear period: the nominal dt shortened so that a period is a whole number of
+// samples_per_cycle-step blocks (what Shear::Start uses); 0 when the job's shear is invalid.
+std::int64_t ShearStepsPerCycle(const JobParams& job);
 
 // Growth at fixed walls, then compression by the walls under P. Frictionless by default.
 class Preparation {
@@ -91,6 +95,12 @@ struct ShearResult {
   AngularDistribution angular_strain_max;   // at Omega t = (2 n + 1/2) pi
   std::vector<double> b_strain_zero, c_strain_zero, b_strain_max, c_strain_max;  // per cycle
   std::vector<SnapshotFrame> snapshots;
+  // The cycles discarded before the averaged ones: cycles_discard, or with steady.on the
+  // number the steady-state test chose; then steady_reached says whether it passed (false:
+  // steady.max was reached first) and steady_t_* are its statistics at the last test.
+  int cycles_discarded = 0;
+  bool steady_reached = false;
+  double steady_t_storage = 0, steady_t_loss = 0;
 };
 
 class Shear {
@@ -100,7 +110,9 @@ class Shear {
   base::Status Advance(std::int64_t max_steps, bool* done);
   double progress() const;
   int cycle() const;  // 1-based cycle being run
+  // While a steady.on job still discards, cycles_total() and steps_total() assume steady.max.
   int cycles_total() const;
+  int cycles_discarded() const { return discarded_; }  // -1 while the test has not passed
   std::int64_t steps_done() const;
   std::int64_t steps_total() const;
   const World& world() const { return world_; }
@@ -115,6 +127,8 @@ class Shear {
   void TakeSample(std::int64_t k, const Observables& o);
   void TakeAngular(bool strain_max);
   void TakeSnapshot(double phase);
+  // At the end of completed cycle n of a steady.on job that is still discarding.
+  void TestSteadyAfter(int n);
 
   JobParams job_;
   World world_;
@@ -128,6 +142,8 @@ class Shear {
   std::vector<double> bc_[4];        // per cycle b0, c0, bmax, cmax
   int angular_count_[2] = {0, 0};
   std::vector<SnapshotFrame> snapshots_;
+  int discarded_ = -1;  // cycles discarded; -1 while a steady.on job is still discarding
+  SteadyVerdict verdict_;
 };
 
 }  // namespace dem

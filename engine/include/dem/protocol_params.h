@@ -25,6 +25,14 @@ struct PreparationParams {
   double dt = 0.05;
 };
 
+// cycles_discard "auto": discard until the per-cycle G' and G'' are steady (dem/steady_state.h),
+// at least min and at most max cycles; cycles_discard is then unused.
+struct SteadyDiscard {
+  bool on = false;
+  int min = 4;
+  int max = 10;
+};
+
 // The oscillatory shear. t = 0 at the end of the discarded cycles.
 struct ShearParams {
   int cycles_discard = 10;      // N_ini
@@ -35,6 +43,7 @@ struct ShearParams {
   int angular_bins = 36;        // bins of the contact-angle histograms over [0, 2pi)
   int snapshots = 4;            // force-chain snapshots at phases 0, pi/2, pi, 3pi/2 of the
                                 // last cycle (0 disables)
+  SteadyDiscard steady;         // off: cycles_discard is the number discarded
 };
 
 struct JobParams {

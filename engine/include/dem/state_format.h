@@ -79,6 +79,7 @@
 //           i64 compress_step_cap; f64 mu_growth, mu_compression, dt
 //           i32 cycles_discard, cycles_average, samples_per_cycle; f64 dt
 //           i32 angular_bins, snapshots
+//           only with cycles_discard "auto" (ShearParams::steady.on): i32 min, max
 //   PREP  u8 stage (0 growth, 1 compression, 2 done); f64 box length L0
 //         i32 increments_total, increments_done
 //         i64 relax_steps, growth_steps, compression_steps, window_steps
@@ -90,6 +91,8 @@
 //   SHR_  f64 L0; i32 steps_per_cycle, stride (steps_per_cycle = stride * samples_per_cycle)
 //         i64 start_step (world step at which the shear began), done (shear steps done)
 //         i32 angular samples taken at strain zero, at strain maximum
+//         only with cycles_discard "auto": i32 cycles discarded (-1 while still discarding);
+//         bool steady; f64 t_storage, t_loss (the last steady-state test, dem/steady_state.h)
 //   SMPL  u64 k, then k x 14 f64: t, gamma, sigma_xy, sigma_xx, sigma_yy, R, Ly, phi, z, Vn,
 //         Pw_top, Pw_bottom, wall_shear_top, wall_shear_bottom (ShearSample)
 //   ANGL  4 x vec<f64> of angular_bins sums: zeta_n, zeta_t at strain zero, then at maximum
@@ -97,6 +100,10 @@
 //   SNAP  u64 s (<= 64), then per snapshot: f64 phase; vec<f64> x, y, diameter (by id);
 //         u64 c, then c x {u32 i, j; f64 nx, ny, f_n, f_t} (ContactRecord)
 //   WRLD  a whole world image; its N must be the job's.
+//
+// The two "only with" tails are optional: a section that ends before them is a job with a
+// fixed cycles_discard, so those jobs' images are unchanged; a reader older than the tails
+// refuses an image that has them (trailing bytes) and the work is redone.
 //
 // Changing the format: a field added, removed, reordered, retyped or given another meaning
 // bumps kStateFormatVersion, updates this description and the serialiser (world.cpp,
