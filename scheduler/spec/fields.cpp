@@ -91,13 +91,26 @@ const std::array<Axis, 5> kAxes = {{
 }};
 // clang-format on
 
-static_assert(CountMembers<dem::ShearParams>() == std::tuple_size_v<decltype(kShearFields)>,
+// ShearParams::steady is not in the table: it is cycles_discard "auto" (ShearToJson).
+static_assert(CountMembers<dem::ShearParams>() == std::tuple_size_v<decltype(kShearFields)> + 1,
               "a new ShearParams field must be added to kShearFields");
 static_assert(CountMembers<dem::PreparationParams>() ==
                   std::tuple_size_v<decltype(kPreparationFields)>,
               "a new PreparationParams field must be added to kPreparationFields");
 static_assert(CountMembers<dem::JobParams>() == 8,
               "a new JobParams field must be added to the job spec and the canonical form");
+
+nlohmann::json ShearToJson(const Protocol& p, bool for_key) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const ProtocolField& f : kShearFields) out[std::string(f.key)] = f.get(p);
+  if (p.shear.steady.on) {
+    out["cycles_discard"] = "auto";
+    out[std::string(kCyclesDiscardMin)] = p.shear.steady.min;
+    out[std::string(kCyclesDiscardMax)] = p.shear.steady.max;
+    if (for_key) out["cycles_discard_test"] = dem::kSteadyTestName;
+  }
+  return out;
+}
 
 NumberRange LogspaceRange(NumberRange axis) {
   if (axis.min <= 0) {

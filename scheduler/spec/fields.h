@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "dem/protocol_params.h"
+#include "dem/steady_state.h"
 #include "spec/spec.h"
 
 namespace gs::spec_internal {
@@ -60,6 +61,15 @@ struct ProtocolField {
 // "protocol.<key>" (dt sets the preparation's dt too) and "protocol.preparation.<key>".
 extern const std::array<ProtocolField, 6> kShearFields;
 extern const std::array<ProtocolField, 11> kPreparationFields;
+
+// cycles_discard "auto" (ShearParams::steady): the bounds cycles_discard_min, _max.
+inline constexpr NumberRange kSteadyBound = Integer(dem::kSteadyMinCycles, 100'000);
+inline constexpr std::string_view kCyclesDiscardMin = "cycles_discard_min";
+inline constexpr std::string_view kCyclesDiscardMax = "cycles_discard_max";
+// The shear object of a job spec (for_key: of the canonical form, which also names the
+// steady-state test): the table's fields, and with steady.on cycles_discard "auto" and its
+// bounds.
+nlohmann::json ShearToJson(const Protocol& p, bool for_key);
 
 // The grid axes of a sweep spec.
 struct Axis {

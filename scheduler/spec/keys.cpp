@@ -85,7 +85,7 @@ json CanonicalJob(const dem::JobParams& job) {
           {"gamma0_eff", job.gamma0_eff},
           {"omega_hat_over_2pi", job.omega_hat_over_2pi},
           {"preparation", FieldsToJson(spec_internal::kPreparationFields, p)},
-          {"shear", FieldsToJson(spec_internal::kShearFields, p)}};
+          {"shear", spec_internal::ShearToJson(p, true)}};
 }
 
 json CanonicalPreparation(const dem::JobParams& job) {
@@ -105,7 +105,7 @@ std::string CanonicalDump(const json& canonical) {
 CanonicalProtocolText CanonicalProtocolOf(const dem::JobParams& job) {
   const Protocol p = ProtocolOf(job);
   return {CanonicalDump(FieldsToJson(spec_internal::kPreparationFields, p)),
-          CanonicalDump(FieldsToJson(spec_internal::kShearFields, p))};
+          CanonicalDump(spec_internal::ShearToJson(p, true))};
 }
 
 std::string CanonicalJobText(const dem::JobParams& job, const CanonicalProtocolText& protocol) {
@@ -150,7 +150,7 @@ std::string PrepKey(const dem::JobParams& job) {
 
 json JobToJson(const dem::JobParams& job) {
   const Protocol p = ProtocolOf(job);
-  json protocol = FieldsToJson(spec_internal::kShearFields, p);
+  json protocol = spec_internal::ShearToJson(p, false);
   protocol["preparation"] = FieldsToJson(spec_internal::kPreparationFields, p);
   return {{"N", job.N},
           {"seed", job.seed},

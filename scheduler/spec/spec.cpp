@@ -76,6 +76,8 @@ std::vector<std::string_view> GridKeys() {
 
 std::vector<std::string_view> ProtocolKeys() {
   std::vector<std::string_view> keys = KeysOf(spec_internal::kShearFields);
+  keys.push_back(spec_internal::kCyclesDiscardMin);
+  keys.push_back(spec_internal::kCyclesDiscardMax);
   keys.push_back("preparation");
   return keys;
 }
@@ -126,12 +128,55 @@ void ReadPreparation(Checker& c, const json& v, const std::string& path, Protoco
   if (c.count() == before) CheckCompressionCaps(c, path, p.prep);
 }
 
+// cycles_discard "auto" and its bounds (the number form is the table's); removes the string
+// from obj so that the table does not read it as a number.
+void ReadSteadyDiscard(Checker& c, json& obj, const std::string& path, Protocol& p) {
+  dem::SteadyDiscard& sd = p.shear.steady;
+  if (const auto it = obj.find("cycles_discard"); it != obj.end() && it->is_string()) {
+    if (it->get<std::string>() == "auto") {
+      sd.on = true;
+    } else {
+      const NumberRange& range = spec_internal::kShearFields[0].range;
+      c.Add(Member(path, "cycles_discard"),
+            "must be an integer " + spec_internal::DescribeRange(range) +
+                " or \"auto\" (until G' and G'' are steady), got string " +
+                spec_internal::Shown(*it));
+    }
+    obj.erase(it);
+  }
+  bool bounds_ok = true;
+  for (const std::string_view key :
+       {spec_internal::kCyclesDiscardMin, spec_internal::kCyclesDiscardMax}) {
+    const auto it = obj.find(key);
+    if (it == obj.end()) continue;
+    const std::string field = Member(path, key);
+    if (!sd.on) {
+      c.Add(field, "only with \"cycles_discard\": \"auto\"");
+      bounds_ok = false;
+    } else if (const auto x = c.ReadNumber(*it, field, spec_internal::kSteadyBound)) {
+      (key == spec_internal::kCyclesDiscardMin ? sd.min : sd.max) = static_cast<int>(*x);
+    } else {
+      bounds_ok = false;
+    }
+  }
+  if (sd.on && bounds_ok && sd.max < sd.min) {
+    c.Add(Member(path, spec_internal::kCyclesDiscardMax),
+          "must be >= cycles_discard_min (" + std::to_string(sd.min) + "), got " +
+              std::to_string(sd.max) +
+              (obj.contains(spec_internal::kCyclesDiscardMax) ? std::string()
+                                                              : std::string(" (the default)")));
+  }
+}
+
 // Fields of "protocol" first, so that preparation.dt overrides what protocol.dt set.
 Protocol ReadProtocol(Checker& c, const json* v, const std::string& path) {
   Protocol p;
   if (v == nullptr) return p;
-  const json* obj = c.ReadObject(*v, path, ProtocolKeys());
-  if (obj == nullptr) return p;
+  const json* read = c.ReadObject(*v, path, ProtocolKeys());
+  if (read == nullptr) return p;
+  json rest = *read;
+  const json* obj = &rest;
+  ReadSteadyDiscard(c, rest, path, p);
   ReadProtocolFields(c, *obj, path, spec_internal::kShearFields, p);
   if (const auto it = obj->find("preparation"); it != obj->end()) {
     ReadPreparation(c, *it, Member(path, "preparation"), p);
@@ -615,6 +660,10 @@ void AddProtocolRules(std::vector<FieldRule>& rules, const std::string& path,
 void AddProtocolRules(std::vector<FieldRule>& rules) {
   rules.push_back({"protocol", std::nullopt});
   AddProtocolRules(rules, "protocol", spec_internal::kShearFields);
+  for (const std::string_view key :
+       {spec_internal::kCyclesDiscardMin, spec_internal::kCyclesDiscardMax}) {
+    rules.push_back({Member("protocol", key), spec_internal::kSteadyBound});
+  }
   rules.push_back({"protocol.preparation", std::nullopt});
   AddProtocolRules(rules, "protocol.preparation", spec_internal::kPreparationFields);
 }

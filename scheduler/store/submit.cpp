@@ -68,7 +68,7 @@ std::string PrepMemoKey(const dem::JobParams& p) {
 
 // Everything but the point, as bytes: jobs that agree on it have the same protocol JSON.
 std::string ProtocolMemoKey(const dem::JobParams& p) {
-  static_assert(sizeof(dem::ShearParams) == 32,
+  static_assert(sizeof(dem::ShearParams) == 48,
                 "dem::ShearParams changed: list every field in ProtocolMemoKey");
   std::string k = PrepMemoKey(p);
   const dem::ShearParams& q = p.shear;
@@ -76,6 +76,7 @@ std::string ProtocolMemoKey(const dem::JobParams& p) {
        {q.cycles_discard, q.cycles_average, q.samples_per_cycle, q.angular_bins, q.snapshots}) {
     AppendBytes(k, v);
   }
+  for (int v : {q.steady.on ? 1 : 0, q.steady.min, q.steady.max}) AppendBytes(k, v);
   AppendBytes(k, q.dt);
   return k;
 }

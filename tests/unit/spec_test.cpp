@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "dem/steady_state.h"
 #include "dem/version.h"
 #include "spec/sha256.h"
 
@@ -499,12 +500,14 @@ dem::JobParams UnusualJob() {
   j.gamma0_eff = 1.0 / 3.0;
   j.omega_hat_over_2pi = 2.5e-4;
   j.prep = {0.3, 0.01, 1e-7, 123, 2e-4, 5000, 2e-6, 999'999, 0.5, 0.25, 0.025};
-  j.shear = {1, 2, 400, 0.04, 72, 0};
+  j.shear = {1, 2, 400, 0.04, 72, 0, {}};
   return j;
 }
 
 TEST(JobSpec, JobToJsonRoundTrips) {
-  std::vector<dem::JobParams> jobs = {dem::JobParams{}, UnusualJob()};
+  dem::JobParams steady = UnusualJob();
+  steady.shear.steady = {true, 5, 12};
+  std::vector<dem::JobParams> jobs = {dem::JobParams{}, UnusualJob(), steady};
   const auto expanded = ExpandText(kGoodSpec);
   jobs.insert(jobs.end(), expanded.begin(), expanded.end());
   for (const dem::JobParams& job : jobs) {
@@ -753,6 +756,83 @@ TEST(Keys, SameNumberWrittenDifferentlyGivesTheSameKey) {
             key);
   // Defaults written out or left implicit are the same job.
   EXPECT_EQ(KeyOfJobText(JobWith("/protocol/samples_per_cycle", 200)), key);
+}
+
+// Keys computed before cycles_discard "auto" existed: a fixed count keeps its key exactly.
+TEST(Keys, AFixedCyclesDiscardKeepsTodaysKey) {
+  EXPECT_EQ(JobKey(dem::JobParams{}),
+            "10cb46c34c5768a2e508c5c40199d9cfc0167b1efe3ccd602d084a1cd767f41f");
+  EXPECT_EQ(KeyOfJobText(kGoodJob),
+            "57092aa2f1b0e0ceba9dc01ab5fb9e23373426b4f77d521dd8dd010cbb8e23db");
+}
+
+TEST(Keys, CyclesDiscardAutoAndItsBoundsArePartOfTheKey) {
+  const std::string fixed = KeyOfJobText(kGoodJob);
+  const json automatic = json::parse(JobWith("/protocol/cycles_discard", "auto"));
+  const std::string key = KeyOfJobText(automatic.dump());
+  EXPECT_NE(key, fixed);
+  json with_max = automatic;
+  with_max["protocol"]["cycles_discard_max"] = 12;
+  EXPECT_NE(KeyOfJobText(with_max.dump()), key);
+  json defaults = automatic;
+  defaults["protocol"]["cycles_discard_min"] = 4;
+  defaults["protocol"]["cycles_discard_max"] = 10;
+  EXPECT_EQ(KeyOfJobText(defaults.dump()), key);
+  const auto parsed = ParseJobSpec(automatic.dump());
+  ASSERT_TRUE(parsed.ok()) << FormatProblems(parsed.problems);
+  EXPECT_TRUE(parsed.value.shear.steady.on);
+  const json canonical = CanonicalJob(parsed.value)["shear"];
+  EXPECT_EQ(canonical["cycles_discard"], "auto");
+  EXPECT_EQ(canonical["cycles_discard_min"], 4);
+  EXPECT_EQ(canonical["cycles_discard_max"], 10);
+  EXPECT_EQ(canonical["cycles_discard_test"], dem::kSteadyTestName);
+  // The fast path of large grids builds the same text.
+  EXPECT_EQ(JobKey(parsed.value, CanonicalProtocolOf(parsed.value)), JobKey(parsed.value));
+  EXPECT_EQ(JobToJson(parsed.value)["protocol"].count("cycles_discard_test"), 0u);
+}
+
+TEST(JobSpec, CyclesDiscardAutoProblemsNameTheirField) {
+  struct Case {
+    const char* name;
+    json protocol;
+    const char* field;
+  };
+  const std::vector<Case> cases = {
+      {"other_string", {{"cycles_discard", "steady"}}, "protocol.cycles_discard"},
+      {"min_without_auto",
+       {{"cycles_discard", 2}, {"cycles_discard_min", 5}},
+       "protocol.cycles_discard_min"},
+      {"max_without_auto", {{"cycles_discard_max", 5}}, "protocol.cycles_discard_max"},
+      {"min_below_window",
+       {{"cycles_discard", "auto"}, {"cycles_discard_min", 2}},
+       "protocol.cycles_discard_min"},
+      {"max_below_min",
+       {{"cycles_discard", "auto"}, {"cycles_discard_min", 8}, {"cycles_discard_max", 6}},
+       "protocol.cycles_discard_max"},
+      {"min_above_default_max",
+       {{"cycles_discard", "auto"}, {"cycles_discard_min", 12}},
+       "protocol.cycles_discard_max"},
+      {"max_fraction",
+       {{"cycles_discard", "auto"}, {"cycles_discard_max", 6.5}},
+       "protocol.cycles_discard_max"},
+  };
+  for (const Case& c : cases) {
+    json job = json::parse(kGoodJob);
+    job["protocol"] = c.protocol;
+    const auto parsed = ParseJobSpec(job.dump());
+    ASSERT_FALSE(parsed.ok()) << c.name;
+    ASSERT_EQ(parsed.problems.size(), 1u) << c.name << ": " << FormatProblems(parsed.problems);
+    EXPECT_EQ(parsed.problems[0].field, c.field) << c.name << ": " << parsed.problems[0].reason;
+  }
+  json spec = Good();
+  spec["protocol"]["cycles_discard"] = "auto";
+  spec["protocol"]["cycles_discard_max"] = 7;
+  const auto sweep = ParseSweepSpec(spec.dump());
+  ASSERT_TRUE(sweep.ok()) << FormatProblems(sweep.problems);
+  for (const dem::JobParams& j : Expand(sweep.value)) {
+    EXPECT_TRUE(j.shear.steady.on);
+    EXPECT_EQ(j.shear.steady.max, 7);
+  }
 }
 
 TEST(Keys, NegativeZeroIsZero) {
@@ -1145,6 +1225,12 @@ TEST(SpecSchema, ProtocolDefaultsAreTheEngines) {
   json written = json::object();
   for (const auto& [key, field] : protocol["properties"].items()) {
     if (key == "preparation") continue;
+    if (key == "cycles_discard_min" || key == "cycles_discard_max") {  // only with "auto"
+      dem::JobParams automatic;
+      automatic.shear.steady.on = true;
+      EXPECT_EQ(field["default"], JobToJson(automatic)["protocol"][key]) << key;
+      continue;
+    }
     EXPECT_EQ(field["default"], engine[key]) << key;
     written[key] = field["default"];
   }
