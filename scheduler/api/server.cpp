@@ -8,6 +8,8 @@
 #include <variant>
 
 #include "api/web_assets.h"
+#include "base/durable_file.h"
+#include "pool/discard.h"
 #include "pool/export.h"
 #include "pool/views.h"
 #include "runner/job_files.h"
@@ -270,6 +272,15 @@ Response ApiServer::Impl::GetJob(const Request& req) {
                       {"owner", e.owner}});
     }
     out["events"] = list;
+  }
+  // A finished shear job: what cycles_discard "auto" chose, from its verified result.json.
+  if (job->kind == store::JobKind::kShear && job->state == store::JobState::kDone) {
+    const auto path = VerifiedJobFile(id, "result.json");
+    const auto text = std::holds_alternative<std::string>(path)
+                          ? base::ReadWholeFile(std::get<std::string>(path))
+                          : base::Result<std::string>(base::Status::NotFound("result.json"));
+    out.update(
+        pool::DiscardOfResult(text.ok() ? json::parse(*text, nullptr, false) : json(nullptr)));
   }
   return JsonReply(200, out);
 }

@@ -21,6 +21,7 @@
 #include "cli/executor_options.h"
 #include "cli/shared.h"
 #include "fit/fit.h"
+#include "pool/discard.h"
 #include "pool/fits.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
@@ -38,8 +39,9 @@ using nlohmann::json;
 
 constexpr const char* kDefaultDb = "grainsweep.db";
 constexpr const char* kDefaultData = "grainsweep-data";
-constexpr std::int64_t kStatusNotices = 10;  // the latest runner notices `status ID` shows
-constexpr std::int64_t kStatusRunning = 10;  // the running jobs `status ID` lists
+constexpr std::int64_t kStatusNotices = 10;         // the latest runner notices `status ID` shows
+constexpr std::int64_t kStatusRunning = 10;         // the running jobs `status ID` lists
+constexpr std::int64_t kStatusDiscardJobs = 20000;  // above: no discard summary in `status ID`
 
 std::atomic<bool> g_stop{false};
 
@@ -539,6 +541,29 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
     }
     out["notices"] = notices;
   }
+  // What cycles_discard "auto" chose over the done jobs (skipped for very large campaigns,
+  // whose results would be read whole: their export has it per job).
+  if (id && out["shear_jobs"].value("done", 0LL) <= kStatusDiscardJobs) {
+    json results;
+    if (Show(
+            "status", t, "/api/campaigns/" + std::to_string(*id) + "/results",
+            [&](store::Store& s) -> base::Result<json> {
+              auto rows = s.CampaignResults(*id);
+              if (!rows.ok()) return rows.status();
+              json list = json::array();
+              for (const store::ResultRow& r : *rows) {
+                list.push_back({{"result", json::parse(r.result_json, nullptr, false)}});
+              }
+              return json{{"results", list}};
+            },
+            results) == 0) {
+      std::vector<json> docs;
+      for (const json& r : results.value("results", json::array())) {
+        docs.push_back(r.value("result", json()));
+      }
+      out["discard"] = pool::DiscardSummary(docs);
+    }
+  }
   if (as_json) {
     std::cout << out.dump(2) << "\n";
     return 0;
@@ -546,6 +571,11 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
   if (id) {
     PrintCampaignHeader();
     PrintCampaignLine(out);
+    if (out.contains("discard")) {
+      if (const std::string line = pool::FormatDiscardSummary(out["discard"]); !line.empty()) {
+        std::cout << "  " << line << "\n";
+      }
+    }
     // The running jobs and where they run (a Slurm pilot's job and node, or this machine).
     json running;
     if (out["jobs"].value("running", 0LL) > 0 &&

@@ -84,10 +84,12 @@ int RunSimulate(const SimulateOptions& o) {
     const auto now = std::chrono::steady_clock::now();
     if (!tty && now - last_line < std::chrono::seconds(10)) return;
     last_line = now;
-    std::fprintf(stderr, "%s%-11s %5.1f%%  cycle %d/%d  %.3g steps/s  ETA %s%s", tty ? "\r" : "",
-                 p.stage.c_str(), 100 * p.fraction, p.cycle,
-                 job.value.shear.cycles_discard + job.value.shear.cycles_average, p.steps_per_s,
-                 FormatSeconds(p.eta_s).c_str(), tty ? "   " : "\n");
+    std::fprintf(
+        stderr, "%s%-11s %5.1f%%  cycle %d/%d  %.3g steps/s  ETA %s%s", tty ? "\r" : "",
+        p.stage.c_str(), 100 * p.fraction, p.cycle,
+        (job.value.shear.steady.on ? job.value.shear.steady.max : job.value.shear.cycles_discard) +
+            job.value.shear.cycles_average,
+        p.steps_per_s, FormatSeconds(p.eta_s).c_str(), tty ? "   " : "\n");
     std::fflush(stderr);
   };
   std::signal(SIGINT, OnSignal);
@@ -113,6 +115,13 @@ int RunSimulate(const SimulateOptions& o) {
                         "mu_macro", "phi_mean", "z_mean", "pressure_measured"}) {
     std::printf("  %-20s %.6g +- %.2g\n", k, r.value(k, 0.0),
                 r.value(std::string(k) + "_err", 0.0));
+  }
+  if (const auto it = r.find("steady_state"); it != r.end() && it->is_object()) {
+    std::printf("  cycles discarded     %d (%s: |t| G' %.2f, G'' %.2f against %.2f)\n",
+                r.value("cycles_discarded", 0),
+                it->value("steady", false) ? "steady" : "not steady at the maximum",
+                std::abs(it->value("t_storage", 0.0)), std::abs(it->value("t_loss", 0.0)),
+                it->value("t_critical", 0.0));
   }
   std::printf("wrote %s/job.h5 and %s/result.json\n", dir.c_str(), dir.c_str());
   return 0;

@@ -45,6 +45,10 @@ constexpr const char* kQuantities[] = {"storage_modulus",
 constexpr const char* kProtocolColumns[] = {"cycles_discard", "cycles_average", "samples_per_cycle",
                                             "dt"};
 
+// What the steady-state test of cycles_discard "auto" decided, from result.json (integer, real,
+// real): the cycles discarded and the test's statistics.
+constexpr const char* kDiscardColumns[] = {"cycles_discarded", "steady_t_storage", "steady_t_loss"};
+
 json Finite(const json& v) {
   if (!v.is_number()) return nullptr;
   if (v.is_number_float() && !std::isfinite(v.get<double>())) return nullptr;
@@ -114,6 +118,9 @@ base::Result<ExportTable> CampaignExport(store::Store& store, std::int64_t id) {
   for (const char* name : kProtocolColumns) {
     t.columns.push_back({name, std::string(name) == "dt" ? Type::kReal : Type::kInteger});
   }
+  t.columns.push_back({kDiscardColumns[0], Type::kInteger});
+  t.columns.push_back({kDiscardColumns[1], Type::kReal});
+  t.columns.push_back({kDiscardColumns[2], Type::kReal});
   std::vector<std::string> quantities(std::begin(kQuantities), std::end(kQuantities));
   quantities.insert(quantities.end(), extra.begin(), extra.end());
   for (const std::string& q : quantities) {
@@ -137,6 +144,16 @@ base::Result<ExportTable> CampaignExport(store::Store& store, std::int64_t id) {
     }
     auto it = result_of.find(j.id);
     const bool done = j.state == store::JobState::kDone && it != result_of.end();
+    const json* steady =
+        done && it->second.contains("steady_state") && it->second["steady_state"].is_object()
+            ? &it->second["steady_state"]
+            : nullptr;
+    row.push_back(done && it->second.contains("cycles_discarded")
+                      ? Finite(it->second["cycles_discarded"])
+                      : nullptr);
+    for (const char* name : {"t_storage", "t_loss"}) {
+      row.push_back(steady && steady->contains(name) ? Finite((*steady)[name]) : nullptr);
+    }
     for (const std::string& q : quantities) {
       for (const std::string& name : {q, q + "_err"}) {
         row.push_back(done && it->second.contains(name) ? Finite(it->second[name]) : nullptr);

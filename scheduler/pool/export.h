@@ -5,11 +5,12 @@
 //
 // Columns, in order: job_id, key, state, N, seed, mu, pressure_hat, gamma0_eff,
 // gamma0_over_pressure, omega_hat_over_2pi, cycles_discard, cycles_average, samples_per_cycle,
-// dt; then q, q_err for each quantity of result.json (storage_modulus, loss_modulus, ... in the
-// order of README "Files", then any others a result holds, sorted). The CSV has one header line,
-// no quoted cells (keys and states are plain words), numbers in their shortest round-trip form
-// and an empty cell for a missing value: pandas reads it as it is, and `grainsweep fit` reads it
-// as a table of moduli (a table with a `state` column is an export: rows not done are skipped).
+// dt; cycles_discarded, steady_t_storage, steady_t_loss (what cycles_discard "auto" chose, from
+// result.json); then q, q_err for each quantity of result.json (storage_modulus, loss_modulus, ...
+// in the order of README "Files", then any others a result holds, sorted). The CSV has one header
+// line, no quoted cells (keys and states are plain words), numbers in their shortest round-trip
+// form and an empty cell for a missing value: pandas reads it as it is, and `grainsweep fit` reads
+// it as a table of moduli (a table with a `state` column is an export: rows not done are skipped).
 #pragma once
 
 #include <cstdint>

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "base/durable_file.h"
+#include "dem/steady_state.h"
 #include "dem/version.h"
 #include "hdf5_file.h"
 #include "spec/spec.h"
@@ -86,6 +87,13 @@ json ResultJson(const dem::JobParams& job, const std::string& job_key, const Pre
   j["growth_steps"] = prep.growth_steps;
   j["compression_steps"] = prep.compression_steps;
   j["cycles_averaged"] = c.size();
+  j["cycles_discarded"] = r.cycles_discarded;
+  if (job.shear.steady.on) {
+    j["steady_state"] = {{"test", dem::kSteadyTestName},        {"window", dem::kSteadyWindow},
+                         {"t_critical", dem::kSteadyTCritical}, {"t_storage", r.steady_t_storage},
+                         {"t_loss", r.steady_t_loss},           {"steady", r.steady_reached},
+                         {"min", job.shear.steady.min},         {"max", job.shear.steady.max}};
+  }
   j["units"] = {
       {"moduli", "kn (2D: force per length)"},
       {"stress", "kn"},
@@ -123,8 +131,16 @@ base::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
   GS_RETURN_IF_ERROR(f.WriteAttribute("/", "pressure_hat", job.pressure_hat));
   GS_RETURN_IF_ERROR(f.WriteAttribute("/", "gamma0_eff", job.gamma0_eff));
   GS_RETURN_IF_ERROR(f.WriteAttribute("/", "omega_hat_over_2pi", job.omega_hat_over_2pi));
+  // The cycles discarded: cycles_discard, or what the steady-state test chose.
   GS_RETURN_IF_ERROR(
-      f.WriteAttribute("/", "cycles_discard", static_cast<std::int64_t>(job.shear.cycles_discard)));
+      f.WriteAttribute("/", "cycles_discard", static_cast<std::int64_t>(r.cycles_discarded)));
+  if (job.shear.steady.on) {
+    GS_RETURN_IF_ERROR(f.WriteAttribute("/", "steady_state_test", dem::kSteadyTestName));
+    GS_RETURN_IF_ERROR(f.WriteAttribute("/", "steady_t_storage", r.steady_t_storage));
+    GS_RETURN_IF_ERROR(f.WriteAttribute("/", "steady_t_loss", r.steady_t_loss));
+    GS_RETURN_IF_ERROR(
+        f.WriteAttribute("/", "steady_reached", static_cast<std::int64_t>(r.steady_reached)));
+  }
   GS_RETURN_IF_ERROR(
       f.WriteAttribute("/", "cycles_average", static_cast<std::int64_t>(job.shear.cycles_average)));
   GS_RETURN_IF_ERROR(f.WriteAttribute("/", "samples_per_cycle",

@@ -115,8 +115,9 @@ std::string ForeignMessage(const std::string& dir, const std::string& what,
 
 // Where a job stands, for notices.
 std::string Where(const dem::Shear& s) {
-  return "shear cycle " + std::to_string(s.cycle()) + " of " + std::to_string(s.cycles_total()) +
-         " (" + Percent(kPrepShare + (1 - kPrepShare) * s.progress()) + ")";
+  return "shear cycle " + std::to_string(s.cycle()) + " of " +
+         (s.cycles_discarded() < 0 ? "at most " : "") + std::to_string(s.cycles_total()) + " (" +
+         Percent(kPrepShare + (1 - kPrepShare) * s.progress()) + ")";
 }
 std::string Where(const dem::Preparation& p) {
   return std::string(p.stage_name()) + " (" + Percent(kPrepShare * p.progress()) + ")";
