@@ -39,4 +39,4 @@ add_custom_command(
 set_source_files_properties(${GS_WEB_CPP} PROPERTIES COMPILE_OPTIONS -Wno-overlength-strings)
 add_library(gs_api STATIC server.cpp http_server.cpp client.cpp worker_client.cpp ${GS_WEB_CPP})
 target_include_directories(gs_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(gs_api PUBLIC gs_pool gs_store PRIVATE PkgConfig::HTTPLIB PkgConfig::MHD gs_options)
+target_link_libraries(gs_api PUBLIC gs_pool gs_store gs_plan PRIVATE PkgConfig::HTTPLIB PkgConfig::MHD gs_options)

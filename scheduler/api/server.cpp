@@ -9,6 +9,7 @@
 
 #include "api/web_assets.h"
 #include "base/durable_file.h"
+#include "plan/estimates.h"
 #include "pool/discard.h"
 #include "pool/export.h"
 #include "pool/views.h"
@@ -124,9 +125,13 @@ struct ApiServer::Impl {
   std::unique_ptr<http::Server> server;
   int port = 0;
   std::optional<http::Router> in_process;  // the routes of ServeInProcess, made once
+  plan::EstimateCache estimates;
 
   Impl(store::Store& s, pool::WorkerPool* p, ApiOptions o)
-      : store(s), pool(p), options(std::move(o)) {}
+      : store(s),
+        pool(p),
+        options(std::move(o)),
+        estimates(options.engine_speed, options.estimate_workers) {}
 
   void Notify() {
     if (pool) pool->Notify();
@@ -204,10 +209,12 @@ Response ApiServer::Impl::Submit(const Request& req) {
   auto submitted = store::SubmitSpec(store, spec.value, options.max_attempts);
   if (!submitted.ok()) return StatusReply(submitted.status());
   Notify();
-  return JsonReply(submitted->created ? 201 : 200, {{"id", submitted->campaign_id},
-                                                    {"created", submitted->created},
-                                                    {"jobs", submitted->jobs_total},
-                                                    {"jobs_new", submitted->jobs_new}});
+  return JsonReply(submitted->created ? 201 : 200,
+                   {{"id", submitted->campaign_id},
+                    {"created", submitted->created},
+                    {"jobs", submitted->jobs_total},
+                    {"jobs_new", submitted->jobs_new},
+                    {"estimate", estimates.Of(submitted->campaign_id, req.body)}});
 }
 
 Response ApiServer::Impl::ListCampaigns(const Request&) {
@@ -223,7 +230,9 @@ Response ApiServer::Impl::GetCampaign(const Request& req) {
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
   auto s = store.Summarize(id);
   if (!s.ok()) return StatusReply(s.status());
-  return JsonReply(200, pool::CampaignJson(*s));
+  json out = pool::CampaignJson(*s);
+  out["estimate"] = estimates.Of(id, s->campaign.spec_json);
+  return JsonReply(200, out);
 }
 
 Response ApiServer::Impl::ListJobs(const Request& req) {

@@ -32,6 +32,7 @@
 
 #include "api/http_server.h"
 #include "base/status.h"
+#include "plan/speed.h"
 #include "pool/fits.h"
 #include "pool/pool.h"
 #include "pool/remote.h"
@@ -56,6 +57,11 @@ struct ApiOptions {
   std::string data_dir;
   // Of a submitted spec (the fuzzer lowers max_jobs).
   SpecLimits spec_limits;
+  // The engine speed of the cost estimates in submit's reply and the campaign view
+  // ("estimate", plan/cost.h), called once; null: "estimate" is null. Their wall time is on
+  // estimate_workers workers.
+  std::function<plan::Speed()> engine_speed;
+  int estimate_workers = 1;
 };
 
 class ApiServer {

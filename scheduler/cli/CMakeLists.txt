@@ -2,10 +2,11 @@
 # engine) and test binaries that inject another job runner (tests/common/fake_main.cpp).
 add_library(gs_cli STATIC cli.cpp cmd_simulate.cpp cmd_bench.cpp cmd_fit.cpp cmd_campaign.cpp
                           cmd_verify.cpp cmd_worker.cpp
-                          executor_options.cpp cmd_export.cpp cmd_extend.cpp shared.cpp)
+                          executor_options.cpp cmd_export.cpp cmd_extend.cpp shared.cpp
+                          cmd_plan.cpp)
 target_include_directories(gs_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_definitions(gs_cli PRIVATE GS_VERSION="${PROJECT_VERSION}")
-target_link_libraries(gs_cli PUBLIC gs_api gs_executor gs_pool gs_store gs_spec gs_fit gs_runner CLI11::CLI11
+target_link_libraries(gs_cli PUBLIC gs_api gs_executor gs_pool gs_store gs_spec gs_fit gs_runner gs_plan CLI11::CLI11
                                     Threads::Threads PRIVATE gs_options)
 
 add_executable(grainsweep main.cpp)

@@ -115,6 +115,7 @@ int Main(int argc, char** argv, const Hooks& hooks) {
   int exit_code = 0;
   AddSimulateCommand(app, exit_code);
   AddBenchCommand(app, exit_code);
+  AddPlanCommand(app, exit_code);
   AddFitCommand(app, exit_code);
   AddCampaignCommands(app, exit_code, hooks);
   AddVerifyCommand(app, exit_code);

@@ -21,6 +21,8 @@
 #include "cli/executor_options.h"
 #include "cli/shared.h"
 #include "fit/fit.h"
+#include "plan/cost.h"
+#include "plan/speed.h"
 #include "pool/discard.h"
 #include "pool/fits.h"
 #include "pool/job_runner.h"
@@ -41,7 +43,8 @@ constexpr const char* kDefaultDb = "grainsweep.db";
 constexpr const char* kDefaultData = "grainsweep-data";
 constexpr std::int64_t kStatusNotices = 10;         // the latest runner notices `status ID` shows
 constexpr std::int64_t kStatusRunning = 10;         // the running jobs `status ID` lists
-constexpr std::int64_t kStatusDiscardJobs = 20000;  // above: no discard summary in `status ID`
+constexpr std::int64_t kStatusDiscardJobs = 20000;
+constexpr const char* kDefaultDataDir = "grainsweep-data";  // run's and serve's --data  // above: no discard summary in `status ID`
 
 std::atomic<bool> g_stop{false};
 
@@ -353,6 +356,10 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
   ao.port = o.port;
   ao.max_attempts = o.max_attempts;
   ao.fitter = ProductionFitter();
+  ao.engine_speed = [data = o.data] { return plan::MeasuredSpeed(data); };
+  ao.estimate_workers = workers.workers() > 0
+                            ? workers.workers()
+                            : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   DaemonApi daemon(store, workers, ProductionFitter(), o.data);
   started = daemon.Start(ao, slurm ? &o.executor : nullptr,
                          {o.db, o.data, o.token_file, o.bind, 0, o.checkpoint_seconds});
@@ -391,6 +398,9 @@ void PrintSubmitted(const json& r, bool as_json) {
             << (r.value("created", false) ? " submitted: " : " was submitted before: ")
             << r.value("jobs", 0LL) << " jobs, " << r.value("jobs_new", 0LL)
             << " new (grainsweep status " << r.value("id", 0LL) << " follows it)\n";
+  if (const std::string line = plan::FormatEstimateLine(r.value("estimate", json())); !line.empty()) {
+    std::cout << line << "\n";
+  }
 }
 
 int Submit(const std::string& spec_file, bool as_json, const Target& t) {
@@ -417,10 +427,16 @@ int Submit(const std::string& spec_file, bool as_json, const Target& t) {
   if (!opened.ok()) return Fail("submit", opened.status());
   auto submitted = store::SubmitSpec(**opened, *spec);
   if (!submitted.ok()) return Fail("submit", submitted.status());
+  // The estimate the API's reply carries, on this machine's cores (run's default workers).
+  const plan::Speed speed = plan::MeasuredSpeed(kDefaultDataDir);
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   PrintSubmitted({{"id", submitted->campaign_id},
                   {"created", submitted->created},
                   {"jobs", submitted->jobs_total},
-                  {"jobs_new", submitted->jobs_new}},
+                  {"jobs_new", submitted->jobs_new},
+                  {"estimate", speed.particle_steps_per_s > 0
+                                   ? plan::EstimateJson(plan::EstimateCost(*spec, speed, cores))
+                                   : json(nullptr)}},
                  as_json);
   return 0;
 }
@@ -571,6 +587,10 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
   if (id) {
     PrintCampaignHeader();
     PrintCampaignLine(out);
+    if (const std::string line = plan::FormatEstimateLine(out.value("estimate", json()));
+        !line.empty()) {
+      std::cout << "  " << line << "\n";
+    }
     if (out.contains("discard")) {
       if (const std::string line = pool::FormatDiscardSummary(out["discard"]); !line.empty()) {
         std::cout << "  " << line << "\n";

@@ -13,6 +13,7 @@ namespace gs::cli {
 
 void AddSimulateCommand(CLI::App& app, int& exit_code);  // cmd_simulate.cpp
 void AddBenchCommand(CLI::App& app, int& exit_code);     // cmd_bench.cpp
+void AddPlanCommand(CLI::App& app, int& exit_code);      // cmd_plan.cpp
 void AddFitCommand(CLI::App& app, int& exit_code);       // cmd_fit.cpp
 // run, serve, submit, status, cancel, resume, fits; run and serve use hooks.runner
 void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks);  // cmd_campaign.cpp

@@ -1,0 +1,57 @@
+// What a sweep spec costs before it runs: jobs, shared preparations, particle-steps, CPU-hours
+// at a measured engine speed (plan/speed.h), and the wall time on W workers.
+//
+// Exact: the shear jobs and their particle-steps, sum over jobs of N x steps per period x
+// (discarded + averaged cycles), the period in whole steps as the engine makes it
+// (dem::ShearStepsPerCycle). With cycles_discard "auto" the discarded cycles lie between
+// cycles_discard_min and _max, so every figure is a range lo..hi (lo = hi otherwise).
+// Estimated: a preparation relaxes until it converges, so its steps are not known before;
+// each counts kPreparationStepsEstimate steps of its N grains.
+// CPU-hours = particle-steps / speed / 3600. Wall time: preparations first, then the shear jobs,
+// each list placed longest first on the least loaded of W workers (one job per worker, as the
+// pool runs them).
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "plan/speed.h"
+#include "spec/spec.h"
+
+namespace gs::plan {
+
+// Steps of one preparation of the demo's packings here (N = 512: growth ~6 000, compression
+// 30 000 - 150 000 steps, more at lower pressure).
+inline constexpr double kPreparationStepsEstimate = 100'000;
+
+struct Range {
+  double lo = 0, hi = 0;
+};
+
+struct Estimate {
+  std::int64_t jobs = 0;          // shear jobs
+  std::int64_t preparations = 0;  // prepared packings, each shared by its shear jobs
+  Range shear_particle_steps;     // exact
+  double preparation_particle_steps = 0;  // estimate
+  Range particle_steps;                   // both
+  Range cpu_hours;
+  Range wall_seconds;
+  int workers = 1;
+  Speed speed;
+};
+
+// workers >= 1; speed.particle_steps_per_s > 0.
+Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers);
+
+// {"jobs", "preparations", "shear_particle_steps": {"lo", "hi"}, "preparation_particle_steps",
+//  "particle_steps": {...}, "cpu_hours": {...}, "wall_seconds": {...}, "workers",
+//  "speed": {"particle_steps_per_s", "source"}}
+nlohmann::json EstimateJson(const Estimate& e);
+// The lines `plan` prints.
+std::string FormatEstimate(const Estimate& e);
+// One line, for submit and status: "estimate: 70 jobs, 2.1e10 particle-steps, 0.15 CPU-h,
+// 4m30s on 2 workers".
+std::string FormatEstimateLine(const nlohmann::json& estimate);
+
+}  // namespace gs::plan
