@@ -37,8 +37,9 @@ int RunPlan(const PlanOptions& o) {
     }
     return 2;
   }
-  const int workers =
-      o.workers > 0 ? o.workers : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int workers = o.workers > 0
+                          ? o.workers
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const plan::Speed speed = plan::MeasuredSpeed(o.data);
   if (!(speed.particle_steps_per_s > 0)) {
     std::cerr << "grainsweep plan: no engine speed: " << speed.source << "\n";

@@ -120,9 +120,8 @@ std::string FormatEstimate(const Estimate& e) {
   out += "preparations    " + std::to_string(e.preparations) + " packings, shared by those jobs\n";
   out += "particle-steps  " + RangeText(j["particle_steps"], Number) + " (shear " +
          RangeText(j["shear_particle_steps"], Number) + " exact" +
-         (e.shear_particle_steps.lo != e.shear_particle_steps.hi
-              ? ", cycles_discard auto: min..max"
-              : "") +
+         (e.shear_particle_steps.lo != e.shear_particle_steps.hi ? ", cycles_discard auto: min..max"
+                                                                 : "") +
          "; preparations ~" + Number(e.preparation_particle_steps) + ", estimated)\n";
   out += "CPU-hours       " + RangeText(j["cpu_hours"], Number) + "\n";
   out += "wall time       " + RangeText(j["wall_seconds"], Seconds) + " on " +
@@ -136,9 +135,8 @@ std::string FormatEstimateLine(const json& e) {
   if (!e.is_object() || !e.contains("cpu_hours")) return "";
   return "estimate: " + std::to_string(e.value("jobs", 0LL)) + " jobs, " +
          RangeText(e["particle_steps"], Number) + " particle-steps, " +
-         RangeText(e["cpu_hours"], Number) + " CPU-h, " +
-         RangeText(e["wall_seconds"], Seconds) + " on " + std::to_string(e.value("workers", 1)) +
-         " workers";
+         RangeText(e["cpu_hours"], Number) + " CPU-h, " + RangeText(e["wall_seconds"], Seconds) +
+         " on " + std::to_string(e.value("workers", 1)) + " workers";
 }
 
 }  // namespace gs::plan

@@ -30,9 +30,9 @@ struct Range {
 };
 
 struct Estimate {
-  std::int64_t jobs = 0;          // shear jobs
-  std::int64_t preparations = 0;  // prepared packings, each shared by its shear jobs
-  Range shear_particle_steps;     // exact
+  std::int64_t jobs = 0;                  // shear jobs
+  std::int64_t preparations = 0;          // prepared packings, each shared by its shear jobs
+  Range shear_particle_steps;             // exact
   double preparation_particle_steps = 0;  // estimate
   Range particle_steps;                   // both
   Range cpu_hours;

@@ -1,0 +1,2 @@
+gs_add_gtest(NAME plan_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/plan_test.cpp
+             LIBS gs_plan LABEL unit)

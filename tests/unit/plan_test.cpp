@@ -1,0 +1,83 @@
+// plan/cost.h against a hand computation, and the estimate cache of the server's views.
+#include <gtest/gtest.h>
+
+#include "plan/cost.h"
+#include "plan/estimates.h"
+#include "spec/spec.h"
+
+namespace gs::plan {
+namespace {
+
+// 2 seeds x 2 pressures x 2 mu x 3 amplitudes = 24 shear jobs at N = 64; the preparation is
+// frictionless, so mu does not enter it: 2 seeds x 2 pressures = 4 packings. Omega/2pi = 0.01,
+// dt = 0.05, 16 samples: a period of 100 time units = 125 blocks of 16 steps = 2000 steps.
+constexpr const char* kSpec = R"({"name": "hand",
+  "grid": {"pressure_hat": [1e-3, 2e-3], "gamma0_eff": [1e-3, 2e-3, 3e-3],
+           "omega_hat_over_2pi": [0.01], "mu": [1.0, 0.5]},
+  "system": {"N": 64, "seeds": [1, 2]},
+  "protocol": {"cycles_discard": 1, "cycles_average": 2, "samples_per_cycle": 16, "dt": 0.05}})";
+
+SweepSpec Parse(const std::string& text) {
+  auto spec = ParseSweepSpecText(text);
+  EXPECT_TRUE(spec.ok()) << FormatProblems(spec.problems);
+  return spec.value;
+}
+
+TEST(Plan, CountsAndStepsMatchAHandComputation) {
+  const Speed speed{1e6, "fixed for the test"};
+  const Estimate e = EstimateCost(Parse(kSpec), speed, 2);
+  EXPECT_EQ(e.jobs, 24);
+  EXPECT_EQ(e.preparations, 4);
+  const double shear = 24.0 * 64 * 2000 * (1 + 2);
+  EXPECT_EQ(e.shear_particle_steps.lo, shear);
+  EXPECT_EQ(e.shear_particle_steps.hi, shear);
+  const double prep = 4.0 * 64 * kPreparationStepsEstimate;
+  EXPECT_EQ(e.preparation_particle_steps, prep);
+  EXPECT_DOUBLE_EQ(e.cpu_hours.lo, (shear + prep) / 1e6 / 3600);
+  // Four equal preparations on two workers, then twelve shear jobs on each.
+  EXPECT_DOUBLE_EQ(e.wall_seconds.lo,
+                   2 * 64 * kPreparationStepsEstimate / 1e6 + 12 * 64 * 2000.0 * 3 / 1e6);
+  EXPECT_EQ(EstimateJson(e)["speed"]["source"], "fixed for the test");
+}
+
+TEST(Plan, CyclesDiscardAutoGivesTheRangeMinToMax) {
+  std::string text = kSpec;
+  text.replace(text.find("\"cycles_discard\": 1"), 19,
+               R"("cycles_discard": "auto", "cycles_discard_min": 4, "cycles_discard_max": 6)");
+  const Estimate e = EstimateCost(Parse(text), {1e6, "test"}, 3);
+  EXPECT_EQ(e.shear_particle_steps.lo, 24.0 * 64 * 2000 * (4 + 2));
+  EXPECT_EQ(e.shear_particle_steps.hi, 24.0 * 64 * 2000 * (6 + 2));
+  EXPECT_LT(e.wall_seconds.lo, e.wall_seconds.hi);
+  EXPECT_NE(FormatEstimate(e).find(".."), std::string::npos) << FormatEstimate(e);
+}
+
+TEST(Plan, OneWorkerTakesTheSumAndManyTheLongestJob) {
+  const SweepSpec spec = Parse(kSpec);
+  const Estimate one = EstimateCost(spec, {1e6, "test"}, 1);
+  EXPECT_DOUBLE_EQ(one.wall_seconds.lo, one.particle_steps.lo / 1e6);
+  const Estimate many = EstimateCost(spec, {1e6, "test"}, 1000);
+  EXPECT_DOUBLE_EQ(many.wall_seconds.lo, (64 * kPreparationStepsEstimate + 64 * 2000.0 * 3) / 1e6);
+}
+
+TEST(Plan, TheCacheCallsAFakeSpeedOnceAndFollowsTheSpec) {
+  int calls = 0;
+  EstimateCache cache(
+      [&calls] {
+        ++calls;
+        return Speed{2e6, "fake"};
+      },
+      2);
+  const nlohmann::json a = cache.Of(1, kSpec);
+  ASSERT_TRUE(a.is_object());
+  EXPECT_EQ(a["jobs"], 24);
+  EXPECT_EQ(cache.Of(1, kSpec), a);
+  std::string bigger = kSpec;
+  bigger.replace(bigger.find("[1.0, 0.5]"), 10, "[1.0, 0.5, 0.1]");
+  EXPECT_EQ(cache.Of(1, bigger)["jobs"], 36);  // extended: the spec changed
+  EXPECT_TRUE(cache.Of(2, "not a spec").is_null());
+  EXPECT_EQ(calls, 1);
+  EXPECT_TRUE(EstimateCache(nullptr, 2).Of(1, kSpec).is_null());
+}
+
+}  // namespace
+}  // namespace gs::plan
