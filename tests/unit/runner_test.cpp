@@ -151,6 +151,45 @@ TEST(Runner, CancelThenResumeIsBitIdentical) {
   }
 }
 
+// cycles_discard "auto", cancelled at every progress report (mid-discard among them) and
+// resumed from its checkpoints: the same decision and the same bytes as a straight run.
+TEST(Runner, CyclesDiscardAutoResumedFromCheckpointsDecidesTheSame) {
+  dem::JobParams job = LongShearJob();  // a checkpoint at every chunk: several per cycle
+  job.shear.steady = {true, 4, 6};
+  const std::string a = TempDir("auto_straight"), b = TempDir("auto_interrupted");
+  const nlohmann::json straight = RunToEnd(job, a, {});
+  int aborts = 0;
+  for (int attempt = 0; attempt < 200; ++attempt) {
+    std::atomic<bool> cancel{true};
+    RunControl c;
+    c.cancel = &cancel;
+    auto r = RunJob(job, {b, b + "/prepared"}, CheckpointPolicy{0.0}, c);
+    if (r.ok()) break;
+    ASSERT_EQ(r.status().code(), base::StatusCode::kAborted) << r.status().ToString();
+    ++aborts;
+  }
+  EXPECT_GT(aborts, 4);
+  const nlohmann::json resumed = RunToEnd(job, b, {});
+  EXPECT_EQ(straight.dump(), resumed.dump());
+  for (const char* f : {"/result.json", "/job.h5"}) {
+    EXPECT_EQ(*base::ReadWholeFile(a + f), *base::ReadWholeFile(b + f)) << f;
+  }
+  const int n = straight.value("cycles_discarded", -1);
+  EXPECT_GE(n, 4);
+  EXPECT_LE(n, 6);
+  ASSERT_TRUE(straight["steady_state"].is_object()) << straight.dump();
+  EXPECT_TRUE(straight["steady_state"]["t_storage"].is_number());
+  EXPECT_EQ(straight["steady_state"]["max"], 6);
+  auto f = dem::h5::File::Open(a + "/job.h5");
+  ASSERT_TRUE(f.ok());
+  EXPECT_EQ(*f->ReadAttributeInt("/", "cycles_discard"), n);
+  EXPECT_TRUE(f->ReadAttributeDouble("/", "steady_t_storage").ok());
+  auto sxy = f->ReadDataset("/series/sigma_xy");
+  ASSERT_TRUE(sxy.ok());
+  EXPECT_EQ(sxy->size(), static_cast<std::size_t>(n + 2) * 40u);
+  EXPECT_NE(JobKey(job), JobKey(LongShearJob()));
+}
+
 TEST(Runner, DamagedCheckpointFallsBackToThePreviousOne) {
   const std::string a = TempDir("ref"), b = TempDir("damaged");
   const nlohmann::json straight = RunToEnd(SmallJob(), a, {});
