@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -84,6 +85,8 @@ class ApiTest : public ::testing::Test {
     ao.token = std::move(token);
     ao.limits.max_body_bytes = 64 * 1024;
     ao.fitter = fitter;
+    ao.engine_speed = engine_speed_;
+    ao.estimate_workers = 2;
     server_ = std::make_unique<ApiServer>(*store_, pool_.get(), ao);
     ASSERT_TRUE(server_->Start().ok());
     client_ = std::make_unique<httplib::Client>("127.0.0.1", server_->port());
@@ -121,6 +124,7 @@ class ApiTest : public ::testing::Test {
     return *store_->QueryTextForTest("SELECT COUNT(*) FROM " + table);
   }
 
+  std::function<plan::Speed()> engine_speed_;  // of the estimates; null: none
   TempDir dir_;
   std::unique_ptr<store::Store> store_;
   std::unique_ptr<pool::WorkerPool> pool_;
@@ -189,6 +193,38 @@ TEST_F(ApiTest, SubmitWatchAndReadResultsAndFits) {
   ASSERT_EQ(fits.size(), 1u);
   EXPECT_EQ(fits[0]["status"], "final");
   EXPECT_EQ(fits[0]["jobs_done"], 6);
+}
+
+// The estimate of plan/cost.h in submit's reply and the campaign view, at a fake speed.
+TEST_F(ApiTest, SubmitAndTheCampaignViewCarryTheCostEstimateAtAFakeSpeed) {
+  engine_speed_ = [] { return plan::Speed{1e7, "fake speed"}; };
+  Start(false);
+  auto r = PostSpec(SpecText("estimated"));
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const json reply = Body(r);
+  const json& e = reply["estimate"];
+  ASSERT_TRUE(e.is_object()) << r->body;
+  // 2 pressures x 3 amplitudes at N = 64, 1 + 1 cycles of the default 200 samples at
+  // Omega/2pi = 1e-3, dt = 0.05: a period of 20 000 steps.
+  EXPECT_EQ(e["jobs"], 6);
+  EXPECT_EQ(e["preparations"], 2);
+  EXPECT_EQ(e["shear_particle_steps"]["lo"].get<double>(), 6.0 * 64 * 20000 * 2);
+  EXPECT_EQ(e["workers"], 2);
+  EXPECT_EQ(e["speed"]["source"], "fake speed");
+  EXPECT_DOUBLE_EQ(e["cpu_hours"]["hi"].get<double>(),
+                   e["particle_steps"]["hi"].get<double>() / 1e7 / 3600);
+  auto view = client_->Get(("/api/campaigns/" + reply["id"].dump()).c_str());
+  ASSERT_TRUE(view);
+  EXPECT_EQ(Body(view)["estimate"], e);
+}
+
+TEST_F(ApiTest, WithoutAnEngineSpeedTheEstimateIsNull) {
+  Start(false);
+  auto r = PostSpec(SpecText("unestimated"));
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(Body(r).contains("estimate"));
+  EXPECT_TRUE(Body(r)["estimate"].is_null());
 }
 
 TEST_F(ApiTest, BadJsonIs400AndAnInvalidSpecIs422WithEveryProblemAndWritesNothing) {
