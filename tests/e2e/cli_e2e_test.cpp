@@ -516,3 +516,68 @@ TEST(CommandLineE2E, AfterAKillOfServeStatusSaysNoLiveProcessHoldsItsRunningJobs
 
 }  // namespace
 }  // namespace gs::e2e
+
+namespace gs::e2e {
+namespace {
+
+// plan_test's hand-computed spec: 24 shear jobs at N = 64, 4 packings, 2000 steps a period.
+constexpr const char* kPlanSpec = R"({"name": "hand",
+  "grid": {"pressure_hat": [1e-3, 2e-3], "gamma0_eff": [1e-3, 2e-3, 3e-3],
+           "omega_hat_over_2pi": [0.01], "mu": [1.0, 0.5]},
+  "system": {"N": 64, "seeds": [1, 2]},
+  "protocol": {"cycles_discard": 1, "cycles_average": 2, "samples_per_cycle": 16, "dt": 0.05}})";
+
+TEST(PlanE2E, PrintsJobsStepsCpuHoursAndWallTimeAndKeepsTheSpeed) {
+  TempDir dir;
+  WriteFile(dir.File("spec.json"), kPlanSpec);
+  fs::create_directories(dir.File("data"));
+  Ran j = Cli(
+      dir, {"plan", dir.File("spec.json"), "--workers", "3", "--data", dir.File("data"), "--json"},
+      false);
+  ASSERT_EQ(j.code, 0) << j.err;
+  const json e = json::parse(j.out);
+  EXPECT_EQ(e["jobs"], 24);
+  EXPECT_EQ(e["preparations"], 4);
+  EXPECT_EQ(e["shear_particle_steps"]["lo"].get<double>(), 24.0 * 64 * 2000 * 3);
+  EXPECT_EQ(e["workers"], 3);
+  const double speed = e["speed"]["particle_steps_per_s"].get<double>();
+  ASSERT_GT(speed, 0);
+  EXPECT_DOUBLE_EQ(e["cpu_hours"]["lo"].get<double>(),
+                   e["particle_steps"]["lo"].get<double>() / speed / 3600);
+  EXPECT_TRUE(fs::exists(dir.File("data/engine-speed.json")));
+  // The second plan reads the kept speed and says where it came from.
+  Ran text = Cli(dir, {"plan", dir.File("spec.json"), "--workers", "3", "--data", dir.File("data")},
+                 false);
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_NE(text.out.find("24 shear jobs"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("on 3 workers"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("engine-speed.json"), std::string::npos) << text.out;
+}
+
+TEST(PlanE2E, ABadSpecIsRefusedNamingTheField) {
+  TempDir dir;
+  std::string spec = kPlanSpec;
+  spec.replace(spec.find("\"cycles_average\": 2"), 19, "\"cycles_average\": 0");
+  WriteFile(dir.File("bad.json"), spec);
+  Ran r = Cli(dir, {"plan", dir.File("bad.json")}, false);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("protocol.cycles_average"), std::string::npos) << r.err;
+  Ran missing = Cli(dir, {"plan", dir.File("none.json")}, false);
+  EXPECT_EQ(missing.code, 2);
+}
+
+TEST(PlanE2E, SubmitReportsTheSameEstimateWithFakeRunner) {
+  TempDir dir;
+  WriteFile(dir.File("spec.json"), kPlanSpec);
+  Ran r = Cli(dir, {"submit", dir.File("spec.json"), "--db", dir.File("db"), "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json reply = json::parse(r.out);
+  EXPECT_EQ(reply["estimate"]["jobs"], 24);
+  EXPECT_EQ(reply["estimate"]["shear_particle_steps"]["hi"].get<double>(), 24.0 * 64 * 2000 * 3);
+  Ran text = Cli(dir, {"submit", dir.File("spec.json"), "--db", dir.File("db")});
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_NE(text.out.find("estimate: 24 jobs"), std::string::npos) << text.out;
+}
+
+}  // namespace
+}  // namespace gs::e2e
