@@ -21,9 +21,9 @@
 
 namespace gs::plan {
 
-// Steps of one preparation of the demo's packings here (N = 512: growth ~6 000, compression
-// 30 000 - 150 000 steps, more at lower pressure).
-inline constexpr double kPreparationStepsEstimate = 100'000;
+// Steps of one preparation: the demo's five N = 512 packings here took growth 6 100 and
+// compression 50 000 - 170 000 steps, 138 000 in all on average.
+inline constexpr double kPreparationStepsEstimate = 140'000;
 
 struct Range {
   double lo = 0, hi = 0;
