@@ -87,7 +87,7 @@ json ResultJson(const dem::JobParams& job, const std::string& job_key, const Pre
   j["growth_steps"] = prep.growth_steps;
   j["compression_steps"] = prep.compression_steps;
   j["cycles_averaged"] = c.size();
-  j["cycles_discarded"] = r.cycles_discarded;
+  j["cycles_discarded"] = job.shear.steady.on ? r.cycles_discarded : job.shear.cycles_discard;
   if (job.shear.steady.on) {
     j["steady_state"] = {{"test", dem::kSteadyTestName},        {"window", dem::kSteadyWindow},
                          {"t_critical", dem::kSteadyTCritical}, {"t_storage", r.steady_t_storage},
@@ -133,7 +133,9 @@ base::Status WriteJobH5(const std::string& path, const dem::JobParams& job,
   GS_RETURN_IF_ERROR(f.WriteAttribute("/", "omega_hat_over_2pi", job.omega_hat_over_2pi));
   // The cycles discarded: cycles_discard, or what the steady-state test chose.
   GS_RETURN_IF_ERROR(
-      f.WriteAttribute("/", "cycles_discard", static_cast<std::int64_t>(r.cycles_discarded)));
+      f.WriteAttribute("/", "cycles_discard",
+                       static_cast<std::int64_t>(job.shear.steady.on ? r.cycles_discarded
+                                                                     : job.shear.cycles_discard)));
   if (job.shear.steady.on) {
     GS_RETURN_IF_ERROR(f.WriteAttribute("/", "steady_state_test", dem::kSteadyTestName));
     GS_RETURN_IF_ERROR(f.WriteAttribute("/", "steady_t_storage", r.steady_t_storage));

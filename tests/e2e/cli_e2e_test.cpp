@@ -470,10 +470,14 @@ TEST(CommandLineE2E, StatusHasHeadersAndSubmitCancelResumeConfirmWithFakeRunner)
   WriteFile(dir.File("s.json"), SpecText("confirm", 3));
   Ran submit = Cli(dir, {"submit", dir.File("s.json"), "--db", db});
   EXPECT_EQ(submit.code, 0) << submit.err;
-  EXPECT_EQ(submit.out, "campaign 1 submitted: 8 jobs, 8 new (grainsweep status 1 follows it)\n");
+  EXPECT_EQ(Lines(submit.out).at(0),
+            "campaign 1 submitted: 8 jobs, 8 new (grainsweep status 1 follows it)");
+  EXPECT_EQ(Lines(submit.out).at(1).rfind("estimate: 6 jobs, ", 0), 0u) << submit.out;
   Ran again = Cli(dir, {"submit", dir.File("s.json"), "--db", db, "--json"});
-  EXPECT_EQ(json::parse(again.out), json::parse(R"({"id": 1, "created": false, "jobs": 8,
-                                                   "jobs_new": 0})"));
+  json reply = json::parse(again.out);
+  EXPECT_EQ(reply["estimate"]["jobs"], 6);
+  reply.erase("estimate");
+  EXPECT_EQ(reply, json::parse(R"({"id": 1, "created": false, "jobs": 8, "jobs_new": 0})"));
   Ran status = Cli(dir, {"status", "--db", db});
   const auto lines = Lines(status.out);
   ASSERT_EQ(lines.size(), 2u) << status.out;

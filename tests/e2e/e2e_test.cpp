@@ -247,7 +247,8 @@ TEST(CliE2E, BadInputExits2NamingTheFieldAndClientCommandsTalkToAServerWithFakeR
     Grainsweep submit({"submit", dir.File("spec.json"), "--server", server.Url()}, {},
                       dir.File("s.out"), dir.File("s.err"));
     EXPECT_EQ(submit.Wait(), 0) << submit.Stderr();
-    EXPECT_EQ(submit.Stdout(),
+    // The first line; an estimate line follows when the server has an engine speed.
+    EXPECT_EQ(submit.Stdout().substr(0, submit.Stdout().find('\n') + 1),
               "campaign 1 submitted: 8 jobs, 8 new (grainsweep status 1 follows it)\n");
   }
   {
