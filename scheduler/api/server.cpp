@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "api/web_assets.h"
+#include "plan/estimates.h"
 #include "service/export.h"
 #include "service/fits.h"
 #include "service/service.h"
@@ -131,9 +132,13 @@ struct ApiServer::Impl {
   std::unique_ptr<http::Server> server;
   int port = 0;
   std::optional<http::Router> in_process;  // the routes of ServeInProcess, made once
+  plan::EstimateCache estimates;
 
   Impl(store::Store& s, pool::WorkerPool* p, ApiOptions o)
-      : store(s), pool(p), options(std::move(o)) {}
+      : store(s),
+        pool(p),
+        options(std::move(o)),
+        estimates(options.engine_speed, options.estimate_workers) {}
 
   void Notify() {
     if (pool) pool->Notify();
@@ -218,7 +223,9 @@ Response ApiServer::Impl::Submit(const Request& req) {
   auto submitted = service::Submit(store, spec.value, options.max_attempts);
   if (!submitted.ok()) return StatusReply(submitted.status());
   Notify();
-  return JsonReply(submitted->created ? 201 : 200, service::SubmittedJson(*submitted));
+  json out = service::SubmittedJson(*submitted);
+  out["estimate"] = estimates.Of(submitted->campaign_id, req.body);
+  return JsonReply(submitted->created ? 201 : 200, out);
 }
 
 Response ApiServer::Impl::ListCampaigns(const Request&) {
@@ -228,7 +235,11 @@ Response ApiServer::Impl::ListCampaigns(const Request&) {
 Response ApiServer::Impl::GetCampaign(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such campaign");
-  return JsonOrError(service::CampaignStatus(store, id));
+  auto out = service::CampaignStatus(store, id);
+  if (!out.ok()) return StatusReply(out.status());
+  auto campaign = store.GetCampaign(id);
+  if (campaign.ok()) (*out)["estimate"] = estimates.Of(id, campaign->spec_json);
+  return JsonReply(200, *out);
 }
 
 Response ApiServer::Impl::ListJobs(const Request& req) {
@@ -254,7 +265,11 @@ Response ApiServer::Impl::ListJobs(const Request& req) {
 Response ApiServer::Impl::GetJob(const Request& req) {
   std::int64_t id = 0;
   if (!CapturedId(req, id)) return ErrorReply(404, "no such job");
-  return JsonOrError(service::JobStatus(store, id));
+  auto out = service::JobStatus(store, id);
+  if (!out.ok()) return StatusReply(out.status());
+  // A finished shear job: what cycles_discard "auto" chose, from its verified result.json.
+  out->update(service::JobDiscard(store, DataDir(), id));
+  return JsonReply(200, *out);
 }
 
 Response ApiServer::Impl::Results(const Request& req) {

@@ -108,6 +108,7 @@ void AddCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
   app.fallthrough(false);
   AddSimulateCommand(app, exit_code);
   AddBenchCommand(app, exit_code);
+  AddPlanCommand(app, exit_code);
   AddFitCommand(app, exit_code);
   AddCampaignCommands(app, exit_code, hooks);
   AddVerifyCommand(app, exit_code);

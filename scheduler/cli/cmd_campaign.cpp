@@ -21,6 +21,9 @@
 #include "cli/executor_options.h"
 #include "cli/shared.h"
 #include "fit/fit.h"
+#include "plan/cost.h"
+#include "plan/speed.h"
+#include "service/discard.h"
 #include "pool/fits.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
@@ -39,8 +42,10 @@ using nlohmann::json;
 
 constexpr const char* kDefaultDb = "grainsweep.db";
 constexpr const char* kDefaultData = "grainsweep-data";
-constexpr std::int64_t kStatusNotices = 10;  // the latest runner notices `status ID` shows
-constexpr std::int64_t kStatusRunning = 10;  // the running jobs `status ID` lists
+constexpr std::int64_t kStatusNotices = 10;         // the latest runner notices `status ID` shows
+constexpr std::int64_t kStatusRunning = 10;         // the running jobs `status ID` lists
+constexpr std::int64_t kStatusDiscardJobs = 20000;
+constexpr const char* kDefaultDataDir = "grainsweep-data";  // run's and serve's --data  // above: no discard summary in `status ID`
 
 std::atomic<bool> g_stop{false};
 
@@ -379,6 +384,10 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
   ao.port = o.port;
   ao.max_attempts = o.max_attempts;
   ao.fitter = ProductionFitter();
+  ao.engine_speed = [data = o.data] { return plan::MeasuredSpeed(data); };
+  ao.estimate_workers = workers.workers() > 0
+                            ? workers.workers()
+                            : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   DaemonApi daemon(store, workers, ProductionFitter(), o.data);
   started = daemon.Start(ao, slurm ? &o.executor : nullptr,
                          {o.db, o.data, o.token_file, o.bind, 0, o.checkpoint_seconds});
@@ -417,6 +426,9 @@ void PrintSubmitted(const json& r, bool as_json) {
             << (r.value("created", false) ? " submitted: " : " was submitted before: ")
             << r.value("jobs", 0LL) << " jobs, " << r.value("jobs_new", 0LL)
             << " new (grainsweep status " << r.value("id", 0LL) << " follows it)\n";
+  if (const std::string line = plan::FormatEstimateLine(r.value("estimate", json())); !line.empty()) {
+    std::cout << line << "\n";
+  }
 }
 
 int Submit(const std::string& spec_file, bool as_json, const Target& t) {
@@ -443,7 +455,14 @@ int Submit(const std::string& spec_file, bool as_json, const Target& t) {
   if (!opened.ok()) return Fail("submit", opened.status());
   auto submitted = service::Submit(**opened, *spec);
   if (!submitted.ok()) return Fail("submit", submitted.status());
-  PrintSubmitted(service::SubmittedJson(*submitted), as_json);
+  // The estimate the API's reply carries, on this machine's cores (run's default workers).
+  const plan::Speed speed = plan::MeasuredSpeed(kDefaultDataDir);
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  json submitted_json = service::SubmittedJson(*submitted);
+  submitted_json["estimate"] = speed.particle_steps_per_s > 0
+                                   ? plan::EstimateJson(plan::EstimateCost(*spec, speed, cores))
+                                   : json(nullptr);
+  PrintSubmitted(submitted_json, as_json);
   return 0;
 }
 
@@ -539,6 +558,29 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
     }
     out["notices"] = notices;
   }
+  // What cycles_discard "auto" chose over the done jobs (skipped for very large campaigns,
+  // whose results would be read whole: their export has it per job).
+  if (id && out["shear_jobs"].value("done", 0LL) <= kStatusDiscardJobs) {
+    json results;
+    if (Show(
+            "status", t, "/api/campaigns/" + std::to_string(*id) + "/results",
+            [&](store::Store& s) -> base::Result<json> {
+              auto rows = s.CampaignResults(*id);
+              if (!rows.ok()) return rows.status();
+              json list = json::array();
+              for (const store::ResultRow& r : *rows) {
+                list.push_back({{"result", json::parse(r.result_json, nullptr, false)}});
+              }
+              return json{{"results", list}};
+            },
+            results) == 0) {
+      std::vector<json> docs;
+      for (const json& r : results.value("results", json::array())) {
+        docs.push_back(r.value("result", json()));
+      }
+      out["discard"] = service::DiscardSummary(docs);
+    }
+  }
   if (as_json) {
     std::cout << out.dump(2) << "\n";
     return 0;
@@ -546,6 +588,15 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
   if (id) {
     PrintCampaignHeader();
     PrintCampaignLine(out);
+    if (const std::string line = plan::FormatEstimateLine(out.value("estimate", json()));
+        !line.empty()) {
+      std::cout << "  " << line << "\n";
+    }
+    if (out.contains("discard")) {
+      if (const std::string line = service::FormatDiscardSummary(out["discard"]); !line.empty()) {
+        std::cout << "  " << line << "\n";
+      }
+    }
     // The running jobs and where they run (a Slurm pilot's job and node, or this machine).
     json running;
     if (out["jobs"].value("running", 0LL) > 0 &&

@@ -4,8 +4,10 @@
 #include <utility>
 #include <vector>
 
+#include "base/durable_file.h"
 #include "runner/job_files.h"
 #include "runner/job_plots.h"
+#include "service/discard.h"
 #include "service/views.h"
 #include "store/submit.h"
 
@@ -115,6 +117,12 @@ base::Result<json> JobStatus(store::Store& store, std::int64_t id) {
     out["events"] = list;
   }
   return out;
+}
+
+json JobDiscard(store::Store& store, const std::string& data_dir, std::int64_t id) {
+  auto path = VerifiedJobFile(store, data_dir, id, "result.json");
+  auto text = path.ok() ? base::ReadWholeFile(*path) : base::Result<std::string>(path.status());
+  return DiscardOfResult(text.ok() ? json::parse(*text, nullptr, false) : json(nullptr));
 }
 
 base::Result<json> JobFiles(store::Store& store, std::int64_t id) {

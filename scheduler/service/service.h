@@ -80,6 +80,10 @@ base::Result<nlohmann::json> JobFiles(store::Store& store, std::int64_t id);
 // when it does not match: a damaged file is never read.
 base::Result<std::string> VerifiedJobFile(store::Store& store, const std::string& data_dir,
                                           std::int64_t id, const std::string& name);
+// What cycles_discard "auto" chose for job `id` (service/discard.h, DiscardOfResult), from its
+// verified result.json: {"cycles_discarded": null, "steady_state": null} when the job is not a
+// finished shear job or its file cannot be trusted.
+nlohmann::json JobDiscard(store::Store& store, const std::string& data_dir, std::int64_t id);
 // What the status page draws from a finished shear job's verified job.h5 (runner/job_plots.h),
 // with "job_id": the stress-strain loops, and the packing of snapshot `index`.
 base::Result<nlohmann::json> JobLoop(store::Store& store, const std::string& data_dir,

@@ -13,3 +13,5 @@ gs_add_gtest(NAME lammps_reference_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/lammps
 target_compile_definitions(lammps_reference_test PRIVATE GS_LAMMPS_DIR="${PROJECT_SOURCE_DIR}/tests/lammps")
 gs_add_gtest(NAME energy_drift_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/energy_drift_test.cpp
              LIBS dem_core LABEL physics)
+gs_add_gtest(NAME steady_state_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/steady_state_test.cpp
+             LIBS dem_core LABEL unit)
