@@ -23,11 +23,11 @@
 #include "fit/fit.h"
 #include "plan/cost.h"
 #include "plan/speed.h"
-#include "service/discard.h"
 #include "pool/fits.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
 #include "pool/remote.h"
+#include "service/discard.h"
 #include "service/fits.h"
 #include "service/service.h"
 #include "service/views.h"
@@ -42,10 +42,11 @@ using nlohmann::json;
 
 constexpr const char* kDefaultDb = "grainsweep.db";
 constexpr const char* kDefaultData = "grainsweep-data";
-constexpr std::int64_t kStatusNotices = 10;         // the latest runner notices `status ID` shows
-constexpr std::int64_t kStatusRunning = 10;         // the running jobs `status ID` lists
+constexpr std::int64_t kStatusNotices = 10;  // the latest runner notices `status ID` shows
+constexpr std::int64_t kStatusRunning = 10;  // the running jobs `status ID` lists
 constexpr std::int64_t kStatusDiscardJobs = 20000;
-constexpr const char* kDefaultDataDir = "grainsweep-data";  // run's and serve's --data  // above: no discard summary in `status ID`
+constexpr const char* kDefaultDataDir =
+    "grainsweep-data";  // run's and serve's --data  // above: no discard summary in `status ID`
 
 std::atomic<bool> g_stop{false};
 
@@ -426,7 +427,8 @@ void PrintSubmitted(const json& r, bool as_json) {
             << (r.value("created", false) ? " submitted: " : " was submitted before: ")
             << r.value("jobs", 0LL) << " jobs, " << r.value("jobs_new", 0LL)
             << " new (grainsweep status " << r.value("id", 0LL) << " follows it)\n";
-  if (const std::string line = plan::FormatEstimateLine(r.value("estimate", json())); !line.empty()) {
+  if (const std::string line = plan::FormatEstimateLine(r.value("estimate", json()));
+      !line.empty()) {
     std::cout << line << "\n";
   }
 }

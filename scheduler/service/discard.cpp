@@ -1,4 +1,4 @@
-#include "pool/discard.h"
+#include "service/discard.h"
 
 #include <algorithm>
 #include <cstdio>
