@@ -126,7 +126,7 @@ class World {
   World& operator=(const World&);
   ~World();
 
-  // Advances n steps. With `observe`, the last step's force pass measures Observables.
+  // Advances n steps (StepObserved: one step that also measures Observables).
   void Step(std::int64_t n = 1);
   Observables StepObserved();   // one step; observables of its force pass (state x_n, v_n)
   Observables Measure() const;  // observables of the current state, without stepping
