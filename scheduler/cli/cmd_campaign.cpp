@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -225,18 +226,34 @@ base::Result<std::int64_t> SubmitOrResume(store::Store& store, const SweepSpec& 
 }
 
 // Prints the progress line until the campaign has nothing pending or running, or a stop signal
-// came. Returns the last summary read.
-std::optional<store::CampaignSummary> WatchProgress(store::Store& store, std::int64_t id) {
+// came. With `refine` nothing pending or running is not the end while a complete group has no
+// current fit: the fit of a group's last job may add a refine round (pool/refine.h); `nudge`
+// (the pool's Notify, which fits such groups) is called every few seconds meanwhile. Returns the
+// last summary read.
+std::optional<store::CampaignSummary> WatchProgress(store::Store& store, std::int64_t id,
+                                                    bool refine,
+                                                    const std::function<void()>& nudge) {
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::int64_t last_done = -1;
   auto last_line = std::chrono::steady_clock::now() - std::chrono::hours(1);
+  auto last_nudge = std::chrono::steady_clock::now();
   std::optional<store::CampaignSummary> summary;
   for (;;) {
     auto s = store.Summarize(id);
     if (s.ok()) {
       summary = *s;
       const auto now = std::chrono::steady_clock::now();
-      const bool finished = s->counts.pending + s->counts.running == 0;
+      bool finished = s->counts.pending + s->counts.running == 0;
+      if (finished && refine) {
+        auto unfitted = store.GroupsNeedingFit(id);
+        if (!unfitted.ok() || !unfitted->empty()) {
+          finished = false;
+          if (now - last_nudge > std::chrono::seconds(5)) {
+            nudge();
+            last_nudge = now;
+          }
+        }
+      }
       const std::string line = ProgressLine(*s);
       if (tty) {
         std::cerr << "\r\033[K" << line << std::flush;
@@ -322,7 +339,8 @@ int Run(const RunOptions& o, const Hooks& hooks) {
               << daemon->port() << "/\n";
   }
 
-  std::optional<store::CampaignSummary> summary = WatchProgress(store, id);
+  std::optional<store::CampaignSummary> summary =
+      WatchProgress(store, id, spec->refine.has_value(), [&] { workers.Notify(); });
   const bool interrupted = g_stop.load();
   if (interrupted) std::cerr << "stopping: running jobs write a checkpoint...\n";
   // No daemon is left to report to once `run` ends: its pilots give their jobs back first.
@@ -521,6 +539,25 @@ void PrintCampaignLine(const json& c) {
   }
 }
 
+// The refine lines of `status ID`: where each group stands and why the latest jobs were added.
+void PrintRefine(const json& r) {
+  if (!r.is_object()) return;
+  std::cout << "  refine: " << r.value("jobs_added", 0LL) << " jobs added in "
+            << r.value("rounds", 0LL) << " round(s), at most " << r.value("max_jobs", 0LL)
+            << ", target error " << r.value("target_error", json()).dump() << "\n";
+  for (const json& g : r.value("groups", json::array())) {
+    std::cout << "    " << g.value("group", std::string()) << ": "
+              << (g.value("done", false) ? "done, " + g.value("why_done", std::string())
+                                         : "round " + std::to_string(g.value("round", 0)))
+              << " (" << g.value("jobs_added", 0LL) << " jobs added, last fit of "
+              << g.value("fit_jobs", 0LL) << ")\n";
+  }
+  for (const json& l : r.value("latest", json::array())) {
+    std::cout << "    job " << l.value("job_id", 0LL) << ": " << l.value("reason", std::string())
+              << "\n";
+  }
+}
+
 int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
   json out;
   int rc = 0;
@@ -599,6 +636,7 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
         std::cout << "  " << line << "\n";
       }
     }
+    PrintRefine(out.value("refine", json()));
     // The running jobs and where they run (a Slurm pilot's job and node, or this machine).
     json running;
     if (out["jobs"].value("running", 0LL) > 0 &&

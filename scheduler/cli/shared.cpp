@@ -7,6 +7,7 @@
 
 #include "api/server.h"
 #include "fit/fit.h"
+#include "fit/refine.h"
 
 namespace gs::cli {
 
@@ -70,7 +71,25 @@ nlohmann::json FitRows(const std::vector<store::ResultRow>& rows, const pool::Fi
     options.bootstrap_replicas = 0;  // a provisional view: skip the bootstrap errors
     options.beta_scan_steps = 200;
   }
-  return fit::FitGroups(points, options);
+  nlohmann::json groups = fit::FitGroups(points, options);
+  if (request.refine && groups.is_array()) {
+    fit::RefineOptions refine;
+    refine.target_error = request.refine->target_error;
+    refine.batch = request.refine->batch;
+    for (nlohmann::json& group : groups) {
+      const fit::RefinePlan plan =
+          fit::ProposeAmplitudes(points, group, refine, request.refine->budget);
+      nlohmann::json add = nlohmann::json::array();
+      for (const fit::ProposedAmplitude& a : plan.add) {
+        add.push_back({{"pressure_hat", a.pressure_hat},
+                       {"gamma0_eff", a.gamma0_eff},
+                       {"exponent", a.exponent},
+                       {"reason", a.reason}});
+      }
+      group["refine_plan"] = {{"done", plan.done}, {"why_done", plan.why_done}, {"add", add}};
+    }
+  }
+  return groups;
 }
 
 }  // namespace

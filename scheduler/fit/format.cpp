@@ -96,6 +96,20 @@ void Exponent(std::ostringstream& out, const char* name, const json& x, const ch
   Line(out, s, paper);
 }
 
+// "refine: 3 rounds, 25 jobs added of 40 (this fit: 65 jobs); done: target reached (0.02)".
+void Refine(std::ostringstream& out, const json& r) {
+  if (!r.is_object()) return;
+  out << "  refine: " << Get(r, "rounds") << " round(s), " << Get(r, "jobs_added")
+      << " jobs added of at most " << Get(r, "max_jobs") << " (this fit: " << Get(r, "jobs")
+      << " jobs); ";
+  if (At(r, "done").is_boolean() && At(r, "done").get<bool>()) {
+    out << "done, " << r.value("why_done", std::string()) << " (target error "
+        << At(r, "target_error").dump() << ")\n";
+  } else {
+    out << "round " << Get(r, "round") << " adds " << At(r, "adding").size() << " amplitude(s)\n";
+  }
+}
+
 void Group(std::ostringstream& out, const json& g) {
   out << "mu=" << KeyValue(g, "mu") << " Omega/2pi=" << KeyValue(g, "omega_hat_over_2pi")
       << " N=" << KeyValue(g, "N") << ": " << g.value("status", std::string("?")) << " ("
@@ -105,6 +119,7 @@ void Group(std::ostringstream& out, const json& g) {
   if (g.contains("reason") && At(g, "reason").is_string()) {
     out << "  reason: " << At(g, "reason").get<std::string>() << "\n";
   }
+  Refine(out, At(g, "refine"));
   if (!At(g, "beta_prime").is_object() && !At(At(g, "g_res"), "offset").is_object()) return;
   const json& errors = At(g, "errors");
   if (Get(errors, "amplitudes_with_assumed_error") > 0) {

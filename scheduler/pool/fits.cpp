@@ -4,6 +4,7 @@
 #include <string>
 
 #include "pool/pool.h"
+#include "pool/refine.h"
 
 namespace gs::pool {
 namespace {
@@ -95,6 +96,13 @@ base::Status FitGroupIfComplete(store::Store& store, std::int64_t c, double mu, 
   if (!rows.ok()) return rows.status();
   FitRequest request = FitRequestOf(*campaign);
   request.provisional = g.counts.done < g.counts.total();
+  std::optional<RefineStep> refine;
+  if (!request.provisional) {
+    auto planned = PlanRefineStep(store, *campaign, g, static_cast<std::int64_t>(rows->size()));
+    if (!planned.ok()) return planned.status();
+    refine = std::move(*planned);
+    if (refine) request.refine = refine->ask;
+  }
   nlohmann::json entry = FitGroupEntry(fitter, *rows, g, request);
   store::FitRow row;
   row.campaign_id = c;
@@ -107,7 +115,11 @@ base::Status FitGroupIfComplete(store::Store& store, std::int64_t c, double mu, 
   row.status = status;
   row.fit_json = entry.dump();
   row.job_ids = JobIdsOf(*rows);
-  GS_RETURN_IF_ERROR(store.StoreFit(row));
+  if (refine) {
+    GS_RETURN_IF_ERROR(StoreFitWithRound(store, *refine, std::move(entry), std::move(row)));
+  } else {
+    GS_RETURN_IF_ERROR(store.StoreFit(row));
+  }
   if (stored) *stored = true;
   return base::Status::Ok();
 }

@@ -18,10 +18,21 @@
 
 namespace gs::pool {
 
+// What a refine round asks of the fitter besides the fit (pool/refine.h).
+struct RefineAsk {
+  double target_error = 0;
+  int batch = 0;   // amplitudes a round; 0: one per pressure
+  int budget = 0;  // amplitudes that may still be added
+};
+
 struct FitRequest {
   double beta_min = 0.5, beta_max = 2.0;  // the spec's fit.beta_range
   bool provisional = false;               // the group is not complete
   bool quick = false;                     // a provisional view: cheaper error estimates
+  // Set for a complete group of a campaign with "refine": the fitter adds to the group's entry
+  // "refine_plan": {"done", "why_done", "add": [{"pressure_hat", "gamma0_eff", "reason"}]}
+  // (gs::fit::ProposeAmplitudes).
+  std::optional<RefineAsk> refine;
 };
 
 // Returns the JSON list of fit groups (DESIGN.md §2) for `points`, all of one group.

@@ -51,10 +51,60 @@ base::Status Resume(store::Store& store, std::int64_t id, const std::string& rea
   return store.ResumeCampaign(id, reason);
 }
 
+namespace {
+
+constexpr std::size_t kRefineLatest = 10;  // the latest refine jobs a campaign's status lists
+
+// Where the campaign's refinement stands (pool/refine.h); null without "refine" in its spec.
+base::Result<json> RefineStatus(store::Store& store, const store::Campaign& campaign) {
+  const json spec = json::parse(campaign.spec_json, nullptr, false);
+  if (!spec.is_object() || !spec.contains("refine")) return json(nullptr);
+  auto rounds = store.RefineRounds(campaign.id);
+  if (!rounds.ok()) return rounds.status();
+  auto links = store.CampaignRefineLinks(campaign.id);
+  if (!links.ok()) return links.status();
+  json groups = json::array();
+  std::int64_t added = 0, with_jobs = 0;
+  for (const store::RefineRound& r : *rounds) {
+    if (groups.empty() || groups.back()["group"] != r.group_key) {
+      groups.push_back({{"group", r.group_key}, {"rounds", 0}, {"jobs_added", 0}});
+    }
+    json& g = groups.back();
+    g["round"] = r.round;
+    g["fit_jobs"] = r.fit_jobs;
+    g["done"] = !r.why_done.empty();
+    g["why_done"] = r.why_done;
+    if (r.jobs_added > 0) {
+      g["rounds"] = g["rounds"].get<int>() + 1;
+      g["jobs_added"] = g["jobs_added"].get<std::int64_t>() + r.jobs_added;
+      added += r.jobs_added;
+      ++with_jobs;
+    }
+  }
+  json latest = json::array();
+  const std::size_t first = links->size() > kRefineLatest ? links->size() - kRefineLatest : 0;
+  for (std::size_t i = first; i < links->size(); ++i) {
+    const store::RefineLink& l = (*links)[i];
+    latest.push_back({{"job_id", l.job_id}, {"round", l.round}, {"reason", l.reason}});
+  }
+  json out = spec["refine"];
+  out["rounds"] = with_jobs;
+  out["jobs_added"] = added;
+  out["groups"] = groups;
+  out["latest"] = latest;
+  return out;
+}
+
+}  // namespace
+
 base::Result<json> CampaignStatus(store::Store& store, std::int64_t id) {
   auto summary = store.Summarize(id);
   if (!summary.ok()) return summary.status();
-  return CampaignJson(*summary);
+  json out = CampaignJson(*summary);
+  auto refine = RefineStatus(store, summary->campaign);
+  if (!refine.ok()) return refine.status();
+  out["refine"] = *refine;
+  return out;
 }
 
 base::Result<json> CampaignList(store::Store& store) {
@@ -110,6 +160,14 @@ base::Result<json> JobStatus(store::Store& store, std::int64_t id) {
   json out = JobJson(*job);
   auto campaigns = store.CampaignsOfJob(id);
   if (campaigns.ok()) out["campaigns"] = *campaigns;
+  auto refine = store.JobRefineLinks(id);
+  if (refine.ok()) {
+    json list = json::array();
+    for (const store::RefineLink& l : *refine) {
+      list.push_back({{"campaign_id", l.campaign_id}, {"round", l.round}, {"reason", l.reason}});
+    }
+    out["added_by_refine"] = list;
+  }
   auto events = store.JobEvents(id);
   if (events.ok()) {
     json list = json::array();

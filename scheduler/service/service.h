@@ -43,7 +43,11 @@ base::Result<store::ExtendResult> Extend(store::Store& store, std::int64_t id,
 base::Status Cancel(store::Store& store, std::int64_t id, const std::string& reason);
 base::Status Resume(store::Store& store, std::int64_t id, const std::string& reason);
 
-// The status of campaign `id` (CampaignJson), and of every campaign: {"campaigns": [...]}.
+// The status of campaign `id` (CampaignJson) with "refine": null without "refine" in its spec,
+// else the spec's refine object with "rounds" and "jobs_added" (rounds that added jobs, and their
+// jobs), "groups" [{"group", "round", "rounds", "jobs_added", "fit_jobs", "done", "why_done"}]
+// and "latest" [{"job_id", "round", "reason"}] (the last jobs refinement added); and the status
+// of every campaign: {"campaigns": [...]}.
 base::Result<nlohmann::json> CampaignStatus(store::Store& store, std::int64_t id);
 base::Result<nlohmann::json> CampaignList(store::Store& store);
 
@@ -68,8 +72,9 @@ base::Result<nlohmann::json> CampaignResults(store::Store& store, std::int64_t i
 
 // ---- jobs -----------------------------------------------------------------------------------
 
-// JobJson of job `id` with "campaigns" (the ids holding it) and "events" [{"at", "from", "to",
-// "reason", "owner"}].
+// JobJson of job `id` with "campaigns" (the ids holding it), "added_by_refine" [{"campaign_id",
+// "round", "reason"}] (why a refine round added it) and "events" [{"at", "from", "to", "reason",
+// "owner"}].
 base::Result<nlohmann::json> JobStatus(store::Store& store, std::int64_t id);
 // The files recorded with job `id`: {"job_id", "files": [{"name", "path", "sha256", "bytes"}]}.
 base::Result<nlohmann::json> JobFiles(store::Store& store, std::int64_t id);

@@ -37,6 +37,10 @@ inline constexpr NumberRange kN = Integer(16, 1'000'000, 4);
 inline constexpr NumberRange kSeed = Integer(0, 9'007'199'254'740'991.0);
 inline constexpr NumberRange kSpaceNum = Integer(1, kInf);
 inline constexpr NumberRange kBeta = Real(0, true, 5, false);
+// refine: an exponent's error above 1 says nothing; a round of more than 1000 jobs is a grid.
+inline constexpr NumberRange kRefineTarget = Real(0, true, 1, false);
+inline constexpr NumberRange kRefineMaxJobs = Integer(1, 100'000);
+inline constexpr NumberRange kRefineBatch = Integer(1, 1000);
 // dt: twice the default; single contacts become unstable near omega0 dt = 2 (DESIGN §1).
 inline constexpr NumberRange kDt = Real(0, true, 0.1, false);
 // More steps than this would run for weeks even at the smallest N.

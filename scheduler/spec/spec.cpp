@@ -23,11 +23,12 @@ using spec_internal::ProtocolField;
 
 constexpr std::size_t kMaxNameLength = 200;
 
-constexpr std::array<std::string_view, 6> kSweepKeys = {"name",     "grid", "system",
-                                                        "protocol", "fit",  "contact"};
+constexpr std::array<std::string_view, 7> kSweepKeys = {"name", "grid",    "system", "protocol",
+                                                        "fit",  "contact", "refine"};
 constexpr std::array<std::string_view, 1> kContactKeys = {"lever_arm"};
 constexpr std::array<std::string_view, 2> kSystemKeys = {"N", "seeds"};
 constexpr std::array<std::string_view, 1> kFitKeys = {"beta_range"};
+constexpr std::array<std::string_view, 3> kRefineKeys = {"target_error", "max_jobs", "batch"};
 constexpr std::array<std::string_view, 2> kSpaceKinds = {"logspace", "linspace"};
 constexpr std::array<std::string_view, 3> kSpaceKeys = {"from", "to", "num"};
 
@@ -461,6 +462,36 @@ void ReadFit(Checker& c, const json& doc, SweepSpec& spec) {
   spec.beta_max = *hi;
 }
 
+std::optional<RefineSpec> ReadRefine(Checker& c, const json& doc) {
+  const auto it = doc.find("refine");
+  if (it == doc.end()) return std::nullopt;
+  const json* refine = c.ReadObject(*it, "refine", kRefineKeys);
+  if (refine == nullptr) return std::nullopt;
+  RefineSpec out;
+  bool ok = true;
+  if (const json* v = c.Require(*refine, "refine", "target_error")) {
+    const auto x = c.ReadNumber(*v, "refine.target_error", spec_internal::kRefineTarget);
+    ok = ok && x.has_value();
+    out.target_error = x.value_or(0);
+  } else {
+    ok = false;
+  }
+  if (const json* v = c.Require(*refine, "refine", "max_jobs")) {
+    const auto x = c.ReadNumber(*v, "refine.max_jobs", spec_internal::kRefineMaxJobs);
+    ok = ok && x.has_value();
+    out.max_jobs = static_cast<int>(x.value_or(0));
+  } else {
+    ok = false;
+  }
+  if (const auto b = refine->find("batch"); b != refine->end()) {
+    const auto x = c.ReadNumber(*b, "refine.batch", spec_internal::kRefineBatch);
+    ok = ok && x.has_value();
+    out.batch = static_cast<int>(x.value_or(0));
+  }
+  if (!ok) return std::nullopt;
+  return out;
+}
+
 std::int64_t SaturatingProduct(const std::vector<std::int64_t>& factors) {
   std::int64_t product = 1;
   for (std::int64_t f : factors) {
@@ -535,6 +566,7 @@ Validated<SweepSpec> ReadSweepSpec(const json& doc, const SpecLimits& limits) {
       ReadProtocol(c, protocol_it == doc.end() ? nullptr : &*protocol_it, "protocol");
   ReadFit(c, doc, spec);
   spec.lever_arm = ReadContact(c, doc);
+  spec.refine = ReadRefine(c, doc);
   CheckGridSize(c, counts, limits.max_jobs);
   out.problems = c.Take();
   if (!out.problems.empty()) return out;
@@ -635,30 +667,35 @@ std::int64_t JobCount(const SweepSpec& spec) {
   return SaturatingProduct(factors);
 }
 
+dem::JobParams JobOf(const SweepSpec& spec, int n, std::uint64_t seed, double pressure_hat,
+                     double mu, double omega_hat_over_2pi, double gamma0_eff) {
+  dem::JobParams job;
+  job.prep = spec.prep;
+  job.shear = spec.shear;
+  job.lever_arm = spec.lever_arm;
+  job.N = n;
+  job.seed = seed;
+  job.pressure_hat = pressure_hat;
+  job.mu = mu;
+  if (spec.mu_growth_from_job) job.prep.mu_growth = mu;
+  if (spec.mu_compression_from_job) job.prep.mu_compression = mu;
+  job.omega_hat_over_2pi = omega_hat_over_2pi;
+  job.gamma0_eff = gamma0_eff;
+  return job;
+}
+
 std::vector<dem::JobParams> Expand(const SweepSpec& spec) {
   const bool by_ratio = spec.gamma0_eff.empty();
   const auto& gammas = by_ratio ? spec.gamma0_over_pressure : spec.gamma0_eff;
   std::vector<dem::JobParams> jobs;
   jobs.reserve(static_cast<std::size_t>(JobCount(spec)));
-  dem::JobParams job;
-  job.prep = spec.prep;
-  job.shear = spec.shear;
-  job.lever_arm = spec.lever_arm;
   for (int n : spec.N) {
-    job.N = n;
     for (std::uint64_t seed : spec.seeds) {
-      job.seed = seed;
       for (double p : spec.pressure_hat) {
-        job.pressure_hat = p;
         for (double mu : spec.mu) {
-          job.mu = mu;
-          if (spec.mu_growth_from_job) job.prep.mu_growth = mu;
-          if (spec.mu_compression_from_job) job.prep.mu_compression = mu;
           for (double omega : spec.omega_hat_over_2pi) {
-            job.omega_hat_over_2pi = omega;
             for (double g : gammas) {
-              job.gamma0_eff = by_ratio ? g * p : g;
-              jobs.push_back(job);
+              jobs.push_back(JobOf(spec, n, seed, p, mu, omega, by_ratio ? g * p : g));
             }
           }
         }
@@ -716,6 +753,10 @@ std::vector<FieldRule> SweepSpecFields() {
   rules.push_back({"fit.beta_range", spec_internal::kBeta});
   rules.push_back({"contact", std::nullopt});
   rules.push_back({"contact.lever_arm", std::nullopt});
+  rules.push_back({"refine", std::nullopt});
+  rules.push_back({"refine.target_error", spec_internal::kRefineTarget});
+  rules.push_back({"refine.max_jobs", spec_internal::kRefineMaxJobs});
+  rules.push_back({"refine.batch", spec_internal::kRefineBatch});
   return rules;
 }
 

@@ -14,7 +14,10 @@
 //             "mu": [1.0]},                      0 <= mu <= 100
 //    "system": {"N": 512, "seeds": [1]},         N: multiple of 4 in 16..1e6; seeds >= 0
 //    "protocol": {"cycles_discard": 2, "cycles_average": 3, "dt": 0.05},
-//    "fit": {"beta_range": [0.5, 2.0]}}          0 < lo < hi <= 5
+//    "fit": {"beta_range": [0.5, 2.0]},          0 < lo < hi <= 5
+//    "refine": {"target_error": 0.02,            optional; > 0
+//               "max_jobs": 40, "batch": 5}}     integers >= 1; batch optional (default: one
+//                                                per pressure)
 // An axis is a number, a non-empty list of numbers, or {"logspace": {"from", "to", "num"}} /
 // {"linspace": {...}} (from and to are the end values themselves, both included; num >= 1;
 // logspace needs from, to > 0). "gamma0_over_pressure" may stand instead of "gamma0_eff"
@@ -28,6 +31,12 @@
 // growth_relax_cap, compress_vn_rel_tol, compress_window, compress_wall_speed_tol,
 // compress_step_cap, mu_growth, mu_compression, dt}. mu_growth and mu_compression are a
 // number or "job": the job's own mu, resolved by Expand / ParseJobSpec.
+//
+// "refine" makes the amplitudes adaptive (fit/refine.h): once a fit group is complete and fitted,
+// the scheduler adds the amplitudes that fit/refine.h proposes, at most `batch` a round, and
+// fits again, until beta' and beta'' both have an error <= target_error, max_jobs shear jobs were
+// added, or no gap is left to split. max_jobs is the campaign's: each of its fit groups gets an
+// equal share (pool/refine.h). Without "refine" a spec's jobs and keys are what they were.
 //
 // Job spec of `grainsweep simulate`: {"N", "seed" (default 1), "mu", "pressure_hat",
 // "gamma0_eff", "omega_hat_over_2pi", "protocol": {...as above...}}, one value each.
@@ -68,6 +77,13 @@ struct SpecLimits {
 // saying how many were left out.
 inline constexpr std::size_t kMaxProblems = 100;
 
+// The sweep spec's "refine" (see above).
+struct RefineSpec {
+  double target_error = 0;
+  int max_jobs = 0;
+  int batch = 0;  // 0: one per pressure
+};
+
 struct SweepSpec {
   std::string name;
   std::vector<double> pressure_hat;
@@ -83,6 +99,7 @@ struct SweepSpec {
   bool mu_compression_from_job = false;              // preparation.mu_compression was "job"
   double beta_min = 0.5, beta_max = 2.0;             // fit.beta_range
   dem::LeverArm lever_arm = dem::LeverArm::kRadius;  // contact.lever_arm
+  std::optional<RefineSpec> refine;                  // "refine", when given
   nlohmann::json source;                             // the spec as submitted
 };
 
@@ -121,6 +138,10 @@ Validated<dem::JobParams> ParseJobSpec(const char* text);         // ParseJobSpe
 // omega_hat_over_2pi, gamma0 (so consecutive jobs share a prepared packing). "job" in
 // mu_growth / mu_compression becomes the job's mu.
 std::vector<dem::JobParams> Expand(const SweepSpec& spec);
+// One job of the spec's protocol at the given point (as Expand makes each; the point need not be
+// on the grid: a refine round's amplitudes are not).
+dem::JobParams JobOf(const SweepSpec& spec, int n, std::uint64_t seed, double pressure_hat,
+                     double mu, double omega_hat_over_2pi, double gamma0_eff);
 std::int64_t JobCount(const SweepSpec& spec);  // Expand(spec).size(), without expanding
 
 // Canonical JSON of everything that changes a result, keys sorted, plus "engine":

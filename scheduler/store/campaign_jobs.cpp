@@ -1,8 +1,10 @@
 // Linking jobs to campaigns: SubmitCampaign creates a campaign and links its jobs,
-// ExtendCampaign links more to one. A job whose key is stored already is linked, not added
-// again (and put back to pending when it had failed or was cancelled). Each is one
-// transaction; the jobs themselves come from store/submit.h (a spec's job graph).
+// ExtendCampaign links more to one, StoreFitAndRound those of a refine round with its fit. A job
+// whose key is stored already is linked, not added again (and put back to pending when it had
+// failed or was cancelled). Each is one transaction; the jobs themselves come from store/submit.h
+// (a spec's job graph).
 #include <functional>
+#include <map>
 #include <set>
 #include <unordered_map>
 
@@ -222,6 +224,26 @@ std::string ExtendedText(const ExtendResult& out) {
          std::to_string(out.groups_changed) + " fit group(s) to fit again";
 }
 
+// The refine rounds already stored for the round's group: whether `round` is the next one.
+base::Result<bool> IsNextRound(Store::Connection& c, const RefineRound& round) {
+  Stmt last(c,
+            "SELECT round, fit_jobs FROM refine_rounds WHERE campaign_id = ? AND group_key = ? "
+            "ORDER BY round DESC LIMIT 1");
+  last.Bind(round.campaign_id).Bind(round.group_key);
+  const bool any = last.Step();
+  GS_RETURN_IF_ERROR(last.status());
+  if (!any) return round.round == 1;
+  return round.round == last.Int32(0) + 1 && round.fit_jobs != last.Int(1);
+}
+
+std::string RoundText(const RefineRound& r) {
+  std::string text = r.group_key + " round " + std::to_string(r.round) + " (fit of " +
+                     std::to_string(r.fit_jobs) + " jobs" +
+                     (r.exponents.empty() ? std::string() : ", " + r.exponents) + "): ";
+  if (r.why_done.empty()) return text + std::to_string(r.jobs_added) + " jobs added";
+  return text + "done, " + r.why_done;
+}
+
 }  // namespace
 
 base::Result<SubmitResult> Store::SubmitCampaign(const std::string& name,
@@ -314,6 +336,64 @@ base::Result<ExtendResult> Store::ExtendCampaign(std::int64_t id, const std::str
     GS_RETURN_IF_ERROR(CountCampaignJobs(c, id));
     GS_RETURN_IF_ERROR(AddEvent(c, now, std::nullopt, id, nullptr, "extended", ExtendedText(out)));
     return out;
+  });
+}
+
+base::Result<bool> Store::StoreFitAndRound(const FitRow& fit, RefineRound round,
+                                           const std::vector<NewJob>& jobs,
+                                           const std::map<std::string, std::string>& reasons) {
+  return impl_->Write([&, now = Now()](Connection& c) -> base::Result<bool> {
+    GS_RETURN_IF_ERROR(WriteFit(c, now, fit));
+    auto next = IsNextRound(c, round);
+    if (!next.ok()) return next.status();
+    if (!*next) return false;
+    Stmt attempts(c,
+                  "SELECT MAX(j.max_attempts) FROM campaign_jobs cj JOIN jobs j ON j.id = "
+                  "cj.job_id WHERE cj.campaign_id = ?");
+    auto max_attempts = attempts.Bind(round.campaign_id).IntOr(3);
+    if (!max_attempts.ok()) return max_attempts.status();
+    SubmitResult linked;
+    linked.campaign_id = round.campaign_id;
+    std::vector<std::pair<std::int64_t, std::string>> added;  // shear jobs and their reasons
+    Linker linker(c, now, round.campaign_id,
+                  static_cast<int>(std::max<std::int64_t>(1, *max_attempts)),
+                  "requeued by a refine round of campaign ", linked,
+                  [&](const NewJob& job, std::int64_t id, const std::string&) {
+                    if (job.kind != JobKind::kShear) return;
+                    const auto it = reasons.find(job.key);
+                    added.emplace_back(id, it == reasons.end() ? std::string() : it->second);
+                  });
+    bool given = false;
+    GS_RETURN_IF_ERROR(linker.LinkAll([&](std::vector<NewJob>& batch) {
+      batch.clear();
+      if (!given) batch = jobs;
+      given = true;
+      return base::Status::Ok();
+    }));
+    for (const auto& [id, reason] : added) {
+      Stmt up(c,
+              "UPDATE campaign_jobs SET refine_round = ?, reason = ? WHERE campaign_id = ? AND "
+              "job_id = ?");
+      GS_RETURN_IF_ERROR(
+          up.Bind(round.round).BindOrNull(reason.c_str()).Bind(round.campaign_id).Bind(id).Run());
+    }
+    round.jobs_added = static_cast<std::int64_t>(added.size());
+    {
+      Stmt ins(c,
+               "INSERT INTO refine_rounds (campaign_id, group_key, round, fit_jobs, jobs_added, "
+               "why_done, created_at) VALUES (?, ?, ?, ?, ?, ?, ?)");
+      ins.Bind(round.campaign_id).Bind(round.group_key).Bind(round.round).Bind(round.fit_jobs);
+      ins.Bind(round.jobs_added).BindOrNull(round.why_done.c_str()).Bind(now);
+      GS_RETURN_IF_ERROR(ins.Run());
+    }
+    if (!added.empty()) {
+      Stmt up(c, "UPDATE campaigns SET updated_at = ? WHERE id = ?");
+      GS_RETURN_IF_ERROR(up.Bind(now).Bind(round.campaign_id).Run());
+      GS_RETURN_IF_ERROR(CountCampaignJobs(c, round.campaign_id));
+    }
+    GS_RETURN_IF_ERROR(
+        AddEvent(c, now, std::nullopt, round.campaign_id, nullptr, "refine", RoundText(round)));
+    return true;
   });
 }
 

@@ -52,9 +52,8 @@ base::Status DropFit(Store::Connection& c, std::int64_t campaign_id, const std::
   return drop.Bind(campaign_id).Bind(group_key).Run();
 }
 
-base::Status Store::StoreFit(const FitRow& fit) {
-  const double now = Now();
-  return impl_->Write([&](Connection& c) -> base::Status {
+base::Status WriteFit(Store::Connection& c, double now, const FitRow& fit) {
+  {
     Stmt ins(c,
              "INSERT INTO fits (campaign_id, group_key, mu, omega_hat_over_2pi, n, status, "
              "fit_json, job_ids_json, created_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
@@ -63,10 +62,15 @@ base::Status Store::StoreFit(const FitRow& fit) {
     ins.Bind(fit.campaign_id).Bind(fit.group_key).Bind(fit.mu).Bind(fit.omega_hat_over_2pi);
     ins.Bind(fit.n).Bind(fit.status).Bind(fit.fit_json).Bind(IdsToJson(fit.job_ids)).Bind(now);
     GS_RETURN_IF_ERROR(ins.Run());
-    return AddEvent(c, now, std::nullopt, fit.campaign_id, nullptr, "fit",
-                    fit.group_key + ": " + fit.status + " from " +
-                        std::to_string(fit.job_ids.size()) + " jobs");
-  });
+  }
+  return AddEvent(
+      c, now, std::nullopt, fit.campaign_id, nullptr, "fit",
+      fit.group_key + ": " + fit.status + " from " + std::to_string(fit.job_ids.size()) + " jobs");
+}
+
+base::Status Store::StoreFit(const FitRow& fit) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> base::Status { return WriteFit(c, now, fit); });
 }
 
 base::Result<std::vector<FitRow>> Store::CampaignFits(std::int64_t campaign_id) {
@@ -101,6 +105,41 @@ base::Result<std::vector<StaleGroup>> Store::GroupsNeedingFit(
     }
     GS_RETURN_IF_ERROR(q.status());
     return out;
+  });
+}
+
+base::Result<std::vector<RefineRound>> Store::RefineRounds(std::int64_t campaign_id) {
+  static constexpr const char* kSql =
+      "SELECT campaign_id, group_key, round, fit_jobs, jobs_added, why_done, created_at "
+      "FROM refine_rounds WHERE campaign_id = ? ORDER BY group_key, round";
+  return impl_->Read([&](Connection& c) {
+    return CampaignRows(c, campaign_id, kSql, [](const Stmt& q) {
+      return RefineRound{q.Int(0), q.Text(1), q.Int32(2), q.Int(3), q.Int(4), q.Text(5), q.Real(6)};
+    });
+  });
+}
+
+namespace {
+
+RefineLink ReadLink(const Stmt& q) {
+  return RefineLink{q.Int(0), q.Int(1), q.Int32(2), q.Text(3)};
+}
+
+}  // namespace
+
+base::Result<std::vector<RefineLink>> Store::CampaignRefineLinks(std::int64_t campaign_id) {
+  static constexpr const char* kSql =
+      "SELECT campaign_id, job_id, refine_round, COALESCE(reason, '') FROM campaign_jobs "
+      "WHERE campaign_id = ? AND refine_round IS NOT NULL ORDER BY job_id";
+  return impl_->Read([&](Connection& c) { return CampaignRows(c, campaign_id, kSql, ReadLink); });
+}
+
+base::Result<std::vector<RefineLink>> Store::JobRefineLinks(std::int64_t job_id) {
+  return impl_->Read([&](Connection& c) -> base::Result<std::vector<RefineLink>> {
+    Stmt q(c,
+           "SELECT campaign_id, job_id, refine_round, COALESCE(reason, '') FROM campaign_jobs "
+           "WHERE job_id = ? AND refine_round IS NOT NULL ORDER BY campaign_id");
+    return q.Bind(job_id).Rows(ReadLink);
   });
 }
 

@@ -230,6 +230,26 @@ struct StaleGroup {
   int n = 0;
 };
 
+// A round of adaptive amplitudes of one fit group (the sweep spec's "refine", pool/refine.h):
+// what one fit of the complete group decided.
+struct RefineRound {
+  std::int64_t campaign_id = 0;
+  std::string group_key;
+  int round = 0;                // 1, 2, ... per group
+  std::int64_t fit_jobs = 0;    // shear jobs of the fit the round read
+  std::int64_t jobs_added = 0;  // shear jobs it linked to the campaign
+  std::string why_done;         // "" while refining; "target reached", "budget spent", ...
+  double created_at = 0;
+  std::string exponents;  // written to the round's event only: "beta' 0.98 ± 0.02, ..."
+};
+
+// A job that a refine round linked to a campaign, and why.
+struct RefineLink {
+  std::int64_t campaign_id = 0, job_id = 0;
+  int round = 0;
+  std::string reason;
+};
+
 struct Event {
   std::int64_t id = 0;
   double at = 0;
@@ -377,6 +397,22 @@ class Store {
                                                     double omega_hat_over_2pi, int n);
   base::Status StoreFit(const FitRow& fit);
   base::Result<std::vector<FitRow>> CampaignFits(std::int64_t campaign_id);
+  // Stores `fit` and the refine round that read it in one transaction (one event, "refine"): the
+  // round's row, and its jobs (`jobs`, linked as ExtendCampaign links them: reused by key, a
+  // failed or cancelled one put back to pending, with the largest max_attempts of the
+  // campaign's jobs), each shear job's link recording its round and `reasons[key]`;
+  // round.jobs_added is counted here. The round is written only when it is the group's next
+  // (round.round is one more than the last stored) and the last stored round read a fit of
+  // other jobs (round.fit_jobs): otherwise another writer recorded it already, and only the
+  // fit is stored. Returns whether the round was written.
+  base::Result<bool> StoreFitAndRound(const FitRow& fit, RefineRound round,
+                                      const std::vector<NewJob>& jobs,
+                                      const std::map<std::string, std::string>& reasons);
+  // The refine rounds of the campaign, by group key and round.
+  base::Result<std::vector<RefineRound>> RefineRounds(std::int64_t campaign_id);
+  // The jobs refine rounds linked: to campaign `campaign_id` (by id), or job `job_id`'s links.
+  base::Result<std::vector<RefineLink>> CampaignRefineLinks(std::int64_t campaign_id);
+  base::Result<std::vector<RefineLink>> JobRefineLinks(std::int64_t job_id);
   // Complete groups (of `campaign`, or of every campaign) that need their final fit: none is
   // stored, or a result of the group is newer than it. A campaign whose jobs were all done by
   // earlier campaigns has such groups from the start.

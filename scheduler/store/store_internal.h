@@ -258,6 +258,8 @@ base::Status ReplaceArtifacts(Store::Connection& c, double now, std::int64_t id,
 // results.cpp: drops the result and files of job `id`.
 base::Status DropResult(Store::Connection& c, std::int64_t id);
 
+// fits.cpp: stores the fit of one group (replacing the one stored before), with its event.
+base::Status WriteFit(Store::Connection& c, double now, const FitRow& fit);
 // fits.cpp: drops the stored fit of one group of the campaign.
 base::Status DropFit(Store::Connection& c, std::int64_t campaign_id, const std::string& group_key);
 

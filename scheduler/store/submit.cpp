@@ -231,6 +231,13 @@ std::vector<NewJob> JobsOfSpec(const SweepSpec& spec) {
   return preps;
 }
 
+std::vector<NewJob> JobsOfPoints(const std::vector<dem::JobParams>& shear) {
+  std::vector<NewJob> jobs(shear.size());
+  Memo memo;
+  FillJobs(shear, jobs, 0, shear.size(), memo);
+  return WithPreparations(std::move(jobs));
+}
+
 std::string CanonicalSpec(const SweepSpec& spec) {
   const std::string& ns = KeyNamespace();
   return ns.empty() ? spec.source.dump() : ns + ":" + spec.source.dump();

@@ -26,6 +26,10 @@ std::string NamespacedKey(const std::string& key);  // `key` itself without a na
 // The preparation jobs (first, in order of first use) and the shear jobs of `spec`.
 std::vector<NewJob> JobsOfSpec(const SweepSpec& spec);
 
+// The jobs of the shear points `shear` (each a complete job, as Expand gives them): their
+// preparations first, each once, then the shear jobs, keyed as JobsOfSpec keys them.
+std::vector<NewJob> JobsOfPoints(const std::vector<dem::JobParams>& shear);
+
 // The identity of a spec within its name: the submitted JSON with keys sorted (prefixed by the
 // key namespace when there is one).
 std::string CanonicalSpec(const SweepSpec& spec);

@@ -307,6 +307,40 @@ TEST(EngineE2E, ATinyCampaignRunsThroughTheRealEngine) {
   EXPECT_GT(std::atof(g.c_str()), 0.0) << g;
 }
 
+TEST(EngineE2E, ARefineCampaignAddsAmplitudesThroughTheRealEngineAndSaysHowManyJobsItTook) {
+  TempDir dir;
+  WriteFile(dir.File("spec.json"),
+            R"({"name": "refine", "grid": {"pressure_hat": [1e-3, 4e-3],
+                "gamma0_over_pressure": [0.1, 3, 100], "omega_hat_over_2pi": [1e-2], "mu": [1.0]},
+                "system": {"N": 64, "seeds": [1]},
+                "protocol": {"cycles_discard": 1, "cycles_average": 1},
+                "refine": {"target_error": 1e-6, "max_jobs": 4, "batch": 2}})");
+  Grainsweep run({"run", dir.File("spec.json"), "--db", dir.File("db"), "--data", dir.File("data"),
+                  "--workers", "1"},
+                 {}, dir.File("o"), dir.File("e"));
+  int status = -1;
+  ASSERT_TRUE(run.WaitFor(1100, status)) << "the engine run took too long";
+  EXPECT_EQ(status, 0) << run.Stderr();
+  const std::string db = dir.File("db");
+  // The target is out of reach: refinement ends when the budget is spent or no gap is left.
+  const std::string added =
+      Sql(db, "SELECT COUNT(*) FROM campaign_jobs WHERE refine_round IS NOT NULL");
+  EXPECT_GT(std::atoi(added.c_str()), 0) << run.Stderr();
+  EXPECT_LE(std::atoi(added.c_str()), 4);
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM jobs WHERE kind = 'shear' AND state <> 'done'"), "0");
+  EXPECT_EQ(Sql(db,
+                "SELECT COUNT(*) FROM campaign_jobs WHERE refine_round IS NOT NULL AND "
+                "reason NOT LIKE 'refine round %'"),
+            "0");
+  const std::string why = Sql(db, "SELECT why_done FROM refine_rounds ORDER BY round DESC LIMIT 1");
+  EXPECT_TRUE(why == "budget spent" || why == "no gap left to split") << why;
+  const json fit = json::parse(Sql(db, "SELECT fit_json FROM fits"));
+  EXPECT_EQ(fit["refine"]["jobs"].get<int>(), 6 + std::atoi(added.c_str())) << fit.dump();
+  EXPECT_EQ(fit["refine"]["jobs_added"].get<int>(), std::atoi(added.c_str()));
+  EXPECT_TRUE(fit["refine"]["done"].get<bool>());
+  EXPECT_NE(ReadFile(dir.File("o")).find("refine: "), std::string::npos) << "the fit table says so";
+}
+
 TEST(CliE2E, ARealCampaignAfterTheFakeRunnerInTheSameDatabaseRecomputesEverything) {
   TempDir dir;
   WriteFile(dir.File("spec.json"), SpecText("same", 2));

@@ -19,12 +19,14 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "common/fake_runner.h"
 #include "common/temp_dir.h"
 #include "pool/fits.h"
 #include "service/fits.h"
+#include "service/service.h"
 #include "service/views.h"
 #include "spec/spec.h"
 #include "store/store.h"
@@ -639,6 +641,168 @@ TEST(PoolWithFakeRunner, ACampaignDoneByEarlierCampaignsGetsItsFullFitOnceWithou
   EXPECT_TRUE(s->GroupsNeedingFit(std::nullopt)->empty());
   // A fit at start-up also covers the other campaign; FitCompleteGroups then has nothing to do.
   EXPECT_EQ(*FitCompleteGroups(*s, fitter.Get()), 0);
+}
+
+// A fake of the fitter with "refine": beta' and beta'' with the error 1 / (points of the fit),
+// and, when asked, one amplitude per pressure (at most batch, within the budget): the geometric
+// middle of the pressure's widest gap, so that its proposals follow from the finished points.
+Fitter FakeRefiningFitter() {
+  return [](const std::vector<store::ResultRow>& rows, const FitRequest& r) {
+    const double error = 1.0 / static_cast<double>(rows.size());
+    nlohmann::json group = {{"mu", rows.front().point.mu},
+                            {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
+                            {"N", rows.front().point.n},
+                            {"status", r.provisional ? "provisional" : "final"},
+                            {"beta_prime", {{"value", 1.0}, {"error", error}}},
+                            {"beta_double_prime", {{"value", 1.0}, {"error", error}}}};
+    if (!r.refine) return nlohmann::json::array({group});
+    std::map<double, std::vector<double>> gammas;
+    for (const auto& row : rows) gammas[row.point.pressure_hat].push_back(row.point.gamma0_eff);
+    nlohmann::json plan = {{"done", false}, {"why_done", ""}, {"add", nlohmann::json::array()}};
+    const int batch = r.refine->batch > 0 ? r.refine->batch : static_cast<int>(gammas.size());
+    if (error <= r.refine->target_error) {
+      plan = {{"done", true}, {"why_done", "target reached"}, {"add", nlohmann::json::array()}};
+    } else if (r.refine->budget <= 0) {
+      plan = {{"done", true}, {"why_done", "budget spent"}, {"add", nlohmann::json::array()}};
+    } else {
+      for (auto& [p, g] : gammas) {
+        if (static_cast<int>(plan["add"].size()) == std::min(batch, r.refine->budget)) break;
+        std::sort(g.begin(), g.end());
+        std::size_t widest = 0;
+        for (std::size_t k = 0; k + 1 < g.size(); ++k) {
+          if (g[k + 1] / g[k] > g[widest + 1] / g[widest]) widest = k;
+        }
+        plan["add"].push_back({{"pressure_hat", p},
+                               {"gamma0_eff", std::sqrt(g[widest] * g[widest + 1])},
+                               {"reason", "widest gap at P = " + std::to_string(p)}});
+      }
+    }
+    group["refine_plan"] = plan;
+    return nlohmann::json::array({group});
+  };
+}
+
+// 2 pressures x 3 amplitudes; refine to an error of 1/12 with at most 5 jobs, 2 a round: rounds
+// of 2, 2 and 1 jobs, then "budget spent" at 11 points (the fake's error 1/11 > 1/12).
+std::string RefineSpecText(const std::string& name) {
+  nlohmann::json spec = nlohmann::json::parse(SpecText(name, "[1e-3, 2e-3]", "[1e-5, 1e-4, 1e-3]"));
+  spec["refine"] = {{"target_error", 1.0 / 12}, {"max_jobs", 5}, {"batch", 2}};
+  return spec.dump();
+}
+
+bool RefineEnded(store::Store& s, std::int64_t id) {
+  auto rounds = s.RefineRounds(id);
+  return rounds.ok() && !rounds->empty() && !rounds->back().why_done.empty();
+}
+
+// The (P, gamma0) of the jobs the campaign's refine rounds added, with their reasons.
+std::vector<std::tuple<double, double, std::string>> RefinePoints(store::Store& s,
+                                                                  std::int64_t id) {
+  std::vector<std::tuple<double, double, std::string>> out;
+  for (const store::RefineLink& l : *s.CampaignRefineLinks(id)) {
+    const store::Job job = *s.GetJob(l.job_id);
+    out.emplace_back(job.point.pressure_hat, job.point.gamma0_eff, l.reason);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(PoolWithFakeRunner, RefineAddsRoundsWithTheirReasonsWithinTheBudget) {
+  TempDir dir;
+  auto s = Open(dir);
+  const auto id = Submit(*s, RefineSpecText("refine"));
+  {
+    WorkerPool pool(*s, FakeRunner({std::chrono::milliseconds(5), 1}), FastOptions(dir, 2),
+                    FakeRefiningFitter());
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFor([&] { return RefineEnded(*s, id); }, 30));
+    ASSERT_TRUE(WaitFinished(*s, id));
+  }
+  const auto rounds = *s->RefineRounds(id);
+  ASSERT_EQ(rounds.size(), 4u);
+  const std::vector<std::int64_t> added = {2, 2, 1, 0}, fitted = {6, 8, 10, 11};
+  for (std::size_t i = 0; i < rounds.size(); ++i) {
+    EXPECT_EQ(rounds[i].round, static_cast<int>(i) + 1);
+    EXPECT_EQ(rounds[i].jobs_added, added[i]) << "round " << i + 1;
+    EXPECT_EQ(rounds[i].fit_jobs, fitted[i]) << "round " << i + 1;
+  }
+  EXPECT_EQ(rounds.back().why_done, "budget spent");
+  EXPECT_EQ(s->Summarize(id)->shear_counts.done, 11);
+  const auto links = *s->CampaignRefineLinks(id);
+  ASSERT_EQ(links.size(), 5u);
+  for (const store::RefineLink& l : links) {
+    EXPECT_EQ(l.reason.rfind("refine round " + std::to_string(l.round) + ": widest gap", 0), 0u)
+        << l.reason;
+    const auto job = JobStatus(*s, l.job_id);
+    ASSERT_TRUE(job.ok());
+    EXPECT_EQ((*job)["added_by_refine"][0]["reason"], l.reason);
+  }
+  const auto fit = nlohmann::json::parse((*s->CampaignFits(id))[0].fit_json);
+  EXPECT_EQ(fit["refine"]["jobs"], 11);
+  EXPECT_EQ(fit["refine"]["jobs_added"], 5);
+  EXPECT_EQ(fit["refine"]["rounds"], 3);
+  EXPECT_TRUE(fit["refine"]["done"].get<bool>());
+  EXPECT_EQ(fit["refine"]["why_done"], "budget spent");
+  EXPECT_FALSE(fit.contains("refine_plan"));
+  const auto status = CampaignStatus(*s, id);
+  ASSERT_TRUE(status.ok());
+  EXPECT_EQ((*status)["refine"]["jobs_added"], 5);
+  EXPECT_EQ((*status)["refine"]["groups"][0]["why_done"], "budget spent");
+  // A spec without "refine" has no rounds and no refine status.
+  const auto plain = Submit(*s, SpecText("plain", "[1e-3]", "[1e-5]"));
+  EXPECT_TRUE((*CampaignStatus(*s, plain))["refine"].is_null());
+}
+
+TEST(PoolWithFakeRunner, RefineAddsTheSameJobsWhateverTheWorkersAndAfterARestart) {
+  std::vector<std::tuple<double, double, std::string>> expected;
+  {
+    TempDir dir;
+    auto s = Open(dir);
+    const auto id = Submit(*s, RefineSpecText("refine"));
+    WorkerPool pool(*s, FakeRunner({std::chrono::milliseconds(5), 1}), FastOptions(dir, 1),
+                    FakeRefiningFitter());
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFor([&] { return RefineEnded(*s, id); }, 30));
+    expected = RefinePoints(*s, id);
+  }
+  ASSERT_EQ(expected.size(), 5u);
+  {
+    TempDir dir;
+    auto s = Open(dir);
+    const auto id = Submit(*s, RefineSpecText("refine"));
+    WorkerPool pool(*s, FakeRunner({std::chrono::milliseconds(5), 1}), FastOptions(dir, 4),
+                    FakeRefiningFitter());
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFor([&] { return RefineEnded(*s, id); }, 30));
+    EXPECT_EQ(RefinePoints(*s, id), expected) << "four workers";
+  }
+  TempDir dir;
+  auto s = Open(dir);
+  const auto id = Submit(*s, RefineSpecText("refine"));
+  {
+    // The grid's jobs finish but no fit is stored: as a process killed after a group's last
+    // job completed, before its fit and round were written.
+    WorkerPool pool(*s, FakeRunner({std::chrono::milliseconds(5), 1}), FastOptions(dir, 2));
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFinished(*s, id));
+  }
+  EXPECT_TRUE(s->RefineRounds(id)->empty());
+  {
+    WorkerPool pool(*s, FakeRunner({std::chrono::milliseconds(5), 1}), FastOptions(dir, 2),
+                    FakeRefiningFitter());
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFor([&] { return RefineEnded(*s, id); }, 30));
+    ASSERT_TRUE(WaitFinished(*s, id));
+  }
+  EXPECT_EQ(RefinePoints(*s, id), expected) << "after the restart";
+  // Fitting again (a restart, a refit) repeats no round and adds no job.
+  EXPECT_EQ(*FitCompleteGroups(*s, FakeRefiningFitter()), 0);
+  auto last = s->GetJob(s->CampaignRefineLinks(id)->back().job_id);
+  ASSERT_TRUE(UpdateFitsAfterJob(*s, *last, FakeRefiningFitter()).ok());
+  EXPECT_EQ(s->RefineRounds(id)->size(), 4u);
+  EXPECT_EQ(RefinePoints(*s, id), expected);
+  EXPECT_EQ(nlohmann::json::parse((*s->CampaignFits(id))[0].fit_json)["refine"]["why_done"],
+            "budget spent");
 }
 
 TEST(PoolWithFakeRunner, RecordsTheRunnersNoticesAsEventsAndItsFilesWithTheResult) {

@@ -173,6 +173,21 @@ std::vector<BadSpec> BadSpecs() {
       {"document_is_an_array", "[1, 2]", ""},
       {"repeated_key", Replace(kGoodSpec, "\"mu\": [1.0]", "\"mu\": [1.0], \"mu\": [2.0]"),
        "grid.mu"},
+      {"refine_not_an_object", With("/refine", 3), "refine"},
+      {"refine_without_target", With("/refine", {{"max_jobs", 10}}), "refine.target_error"},
+      {"refine_without_max_jobs", With("/refine", {{"target_error", 0.02}}), "refine.max_jobs"},
+      {"refine_target_zero", With("/refine", {{"target_error", 0}, {"max_jobs", 10}}),
+       "refine.target_error"},
+      {"refine_target_text", With("/refine", {{"target_error", "small"}, {"max_jobs", 10}}),
+       "refine.target_error"},
+      {"refine_max_jobs_zero", With("/refine", {{"target_error", 0.02}, {"max_jobs", 0}}),
+       "refine.max_jobs"},
+      {"refine_max_jobs_fraction", With("/refine", {{"target_error", 0.02}, {"max_jobs", 2.5}}),
+       "refine.max_jobs"},
+      {"refine_batch_zero",
+       With("/refine", {{"target_error", 0.02}, {"max_jobs", 10}, {"batch", 0}}), "refine.batch"},
+      {"refine_unknown_field",
+       With("/refine", {{"target_error", 0.02}, {"max_jobs", 10}, {"rounds", 3}}), "refine.rounds"},
   };
 }
 
@@ -266,6 +281,36 @@ TEST(SweepSpec, GoodSpecParses) {
   EXPECT_EQ(s.beta_min, 0.5);
   EXPECT_EQ(s.beta_max, 2.0);
   EXPECT_EQ(s.source, Good());
+}
+
+TEST(SweepSpec, RefineIsReadAndLeavesTheJobKeysAlone) {
+  const auto plain = ParseSweepSpec(kGoodSpec);
+  ASSERT_TRUE(plain.ok());
+  EXPECT_FALSE(plain.value.refine.has_value());
+  const auto refined =
+      ParseSweepSpec(With("/refine", {{"target_error", 0.015}, {"max_jobs", 47}, {"batch", 3}}));
+  ASSERT_TRUE(refined.ok()) << FormatProblems(refined.problems);
+  ASSERT_TRUE(refined.value.refine.has_value());
+  EXPECT_EQ(refined.value.refine->target_error, 0.015);
+  EXPECT_EQ(refined.value.refine->max_jobs, 47);
+  EXPECT_EQ(refined.value.refine->batch, 3);
+  const auto no_batch = ParseSweepSpec(With("/refine", {{"target_error", 0.1}, {"max_jobs", 1}}));
+  ASSERT_TRUE(no_batch.ok()) << FormatProblems(no_batch.problems);
+  EXPECT_EQ(no_batch.value.refine->batch, 0) << "default: one per pressure";
+  const auto a = Expand(plain.value), b = Expand(refined.value);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(JobKey(a[i]), JobKey(b[i]));
+}
+
+TEST(SweepSpec, JobOfIsTheJobExpandMakes) {
+  const auto parsed = ParseSweepSpec(With("/protocol/preparation", {{"mu_growth", "job"}}));
+  ASSERT_TRUE(parsed.ok()) << FormatProblems(parsed.problems);
+  for (const dem::JobParams& j : Expand(parsed.value)) {
+    const dem::JobParams k =
+        JobOf(parsed.value, j.N, j.seed, j.pressure_hat, j.mu, j.omega_hat_over_2pi, j.gamma0_eff);
+    EXPECT_EQ(JobKey(k), JobKey(j));
+    EXPECT_EQ(PrepKey(k), PrepKey(j));
+  }
 }
 
 TEST(SweepSpec, OmittedProtocolFieldsKeepTheEngineDefaults) {

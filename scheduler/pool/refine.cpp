@@ -1,0 +1,156 @@
+#include "pool/refine.h"
+
+#include <cstdio>
+#include <map>
+#include <string>
+
+#include "store/submit.h"
+
+namespace gs::pool {
+namespace {
+
+using nlohmann::json;
+
+std::string RoundReason(int round, const std::string& why) {
+  std::string text = "refine round ";
+  text.append(std::to_string(round)).append(": ").append(why);
+  return text;
+}
+
+// "beta' 0.98 ± 0.015, beta'' 1.1 ± 0.27" (n/a for an exponent not fitted).
+std::string Exponents(const json& entry) {
+  std::string out;
+  for (const auto& [key, name] :
+       {std::pair{"beta_prime", "beta'"}, {"beta_double_prime", "beta''"}}) {
+    const json e = entry.value(key, json::object());
+    char text[96];
+    if (e.is_object() && e.value("value", json()).is_number() &&
+        e.value("error", json()).is_number()) {
+      std::snprintf(text, sizeof text, "%s %.4g ± %.2g", name, e["value"].get<double>(),
+                    e["error"].get<double>());
+    } else {
+      std::snprintf(text, sizeof text, "%s n/a", name);
+    }
+    if (!out.empty()) out += ", ";
+    out += text;
+  }
+  return out;
+}
+
+}  // namespace
+
+int GroupShare(const SweepSpec& spec, double mu, double omega_hat_over_2pi, int n) {
+  if (!spec.refine) return 0;
+  const long groups =
+      static_cast<long>(spec.N.size() * spec.mu.size() * spec.omega_hat_over_2pi.size());
+  if (groups == 0) return 0;
+  long index = 0;
+  for (int gn : spec.N) {
+    for (double gmu : spec.mu) {
+      for (double gomega : spec.omega_hat_over_2pi) {
+        if (gn == n && gmu == mu && gomega == omega_hat_over_2pi) {
+          const long max_jobs = spec.refine->max_jobs;
+          return static_cast<int>(max_jobs / groups + (index < max_jobs % groups ? 1 : 0));
+        }
+        ++index;
+      }
+    }
+  }
+  return 0;
+}
+
+base::Result<std::optional<RefineStep>> PlanRefineStep(store::Store& store,
+                                                       const store::Campaign& campaign,
+                                                       const store::FitGroup& group,
+                                                       std::int64_t fit_jobs) {
+  auto spec = ParseSweepSpecText(campaign.spec_json);
+  if (!spec.ok() || !spec.value.refine) return std::optional<RefineStep>();
+  auto rounds = store.RefineRounds(campaign.id);
+  if (!rounds.ok()) return rounds.status();
+  RefineStep step;
+  step.round.campaign_id = campaign.id;
+  step.round.group_key = store::GroupKey(group.mu, group.omega_hat_over_2pi, group.n);
+  step.round.fit_jobs = fit_jobs;
+  step.share = GroupShare(spec.value, group.mu, group.omega_hat_over_2pi, group.n);
+  for (const store::RefineRound& r : *rounds) {
+    if (r.group_key != step.round.group_key) continue;
+    step.added_before += r.jobs_added;
+    step.rounds_before += r.jobs_added > 0 ? 1 : 0;
+    step.round.round = r.round;
+    step.decided = r.fit_jobs == fit_jobs ? std::optional<store::RefineRound>(r) : std::nullopt;
+  }
+  ++step.round.round;
+  if (!step.decided) {
+    const int seeds = std::max<int>(1, static_cast<int>(spec.value.seeds.size()));
+    const std::int64_t left = std::max<std::int64_t>(0, step.share - step.added_before);
+    step.ask = RefineAsk{spec.value.refine->target_error, spec.value.refine->batch,
+                         static_cast<int>(left / seeds)};
+  }
+  step.spec = std::move(spec.value);
+  return std::optional<RefineStep>(std::move(step));
+}
+
+base::Status StoreFitWithRound(store::Store& store, const RefineStep& step, json entry,
+                               store::FitRow row) {
+  const RefineSpec& refine = *step.spec.refine;
+  json summary = {{"target_error", refine.target_error},
+                  {"max_jobs", step.share},
+                  {"jobs", step.round.fit_jobs},
+                  {"adding", json::array()}};
+  const json plan = entry.value("refine_plan", json::object());
+  entry.erase("refine_plan");
+  if (step.decided) {
+    summary["round"] = step.decided->round;
+    summary["rounds"] = step.rounds_before;
+    summary["jobs_added"] = step.added_before;
+    summary["done"] = !step.decided->why_done.empty();
+    summary["why_done"] = step.decided->why_done;
+    entry["refine"] = summary;
+    row.fit_json = entry.dump();
+    return store.StoreFit(row);
+  }
+  store::RefineRound round = step.round;
+  round.exponents = Exponents(entry);
+  std::vector<dem::JobParams> points;
+  std::vector<std::string> reasons;
+  const json add = plan.value("add", json::array());
+  for (const json& a : add) {
+    if (!a.is_object() || !a.value("pressure_hat", json()).is_number() ||
+        !a.value("gamma0_eff", json()).is_number()) {
+      continue;
+    }
+    const std::string reason = RoundReason(round.round, a.value("reason", std::string()));
+    for (std::uint64_t seed : step.spec.seeds) {
+      points.push_back(JobOf(step.spec, row.n, seed, a["pressure_hat"].get<double>(), row.mu,
+                             row.omega_hat_over_2pi, a["gamma0_eff"].get<double>()));
+      reasons.push_back(reason);
+    }
+    summary["adding"].push_back(
+        {{"pressure_hat", a["pressure_hat"]}, {"gamma0_eff", a["gamma0_eff"]}, {"reason", reason}});
+  }
+  const bool done = points.empty();
+  if (done) {
+    round.why_done = plan.value("why_done", std::string());
+    if (round.why_done.empty()) {
+      round.why_done = plan.is_object() && plan.contains("done") ? "no gap left to split"
+                                                                 : "the fit proposed nothing";
+    }
+  }
+  std::vector<store::NewJob> jobs = store::JobsOfPoints(points);
+  std::map<std::string, std::string> reasons_by_key;
+  std::size_t shear = 0;
+  for (const store::NewJob& j : jobs) {
+    if (j.kind == store::JobKind::kShear) reasons_by_key[j.key] = reasons[shear++];
+  }
+  summary["round"] = round.round;
+  summary["rounds"] = step.rounds_before + (done ? 0 : 1);
+  summary["jobs_added"] = step.added_before + static_cast<std::int64_t>(points.size());
+  summary["done"] = done;
+  summary["why_done"] = round.why_done;
+  entry["refine"] = summary;
+  row.fit_json = entry.dump();
+  auto written = store.StoreFitAndRound(row, round, jobs, reasons_by_key);
+  return written.status();
+}
+
+}  // namespace gs::pool
