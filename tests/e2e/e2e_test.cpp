@@ -311,7 +311,7 @@ TEST(EngineE2E, ARefineCampaignAddsAmplitudesThroughTheRealEngineAndSaysHowManyJ
   TempDir dir;
   WriteFile(dir.File("spec.json"),
             R"({"name": "refine", "grid": {"pressure_hat": [1e-3, 4e-3],
-                "gamma0_over_pressure": [0.1, 3, 100], "omega_hat_over_2pi": [1e-2], "mu": [1.0]},
+                "gamma0_over_pressure": [0.01, 0.05, 1, 10, 100], "omega_hat_over_2pi": [1e-2], "mu": [1.0]},
                 "system": {"N": 64, "seeds": [1]},
                 "protocol": {"cycles_discard": 1, "cycles_average": 1},
                 "refine": {"target_error": 1e-6, "max_jobs": 4, "batch": 2}})");
@@ -335,7 +335,7 @@ TEST(EngineE2E, ARefineCampaignAddsAmplitudesThroughTheRealEngineAndSaysHowManyJ
   const std::string why = Sql(db, "SELECT why_done FROM refine_rounds ORDER BY round DESC LIMIT 1");
   EXPECT_TRUE(why == "budget spent" || why == "no gap left to split") << why;
   const json fit = json::parse(Sql(db, "SELECT fit_json FROM fits"));
-  EXPECT_EQ(fit["refine"]["jobs"].get<int>(), 6 + std::atoi(added.c_str())) << fit.dump();
+  EXPECT_EQ(fit["refine"]["jobs"].get<int>(), 10 + std::atoi(added.c_str())) << fit.dump();
   EXPECT_EQ(fit["refine"]["jobs_added"].get<int>(), std::atoi(added.c_str()));
   EXPECT_TRUE(fit["refine"]["done"].get<bool>());
   EXPECT_NE(ReadFile(dir.File("o")).find("refine: "), std::string::npos) << "the fit table says so";
