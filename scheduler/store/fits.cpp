@@ -114,7 +114,8 @@ base::Result<std::vector<RefineRound>> Store::RefineRounds(std::int64_t campaign
       "FROM refine_rounds WHERE campaign_id = ? ORDER BY group_key, round";
   return impl_->Read([&](Connection& c) {
     return CampaignRows(c, campaign_id, kSql, [](const Stmt& q) {
-      return RefineRound{q.Int(0), q.Text(1), q.Int32(2), q.Int(3), q.Int(4), q.Text(5), q.Real(6)};
+      return RefineRound{q.Int(0), q.Text(1), q.Int32(2), q.Int(3),
+                         q.Int(4), q.Text(5), q.Real(6),  {}};
     });
   });
 }
