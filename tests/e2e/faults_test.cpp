@@ -254,31 +254,37 @@ TEST_F(Faults, DamagedCheckpointsAreReportedAndJobsResumeFromTheLastGoodOneOrThe
   WriteFile(dir.File("spec.json"), spec);
   const std::string db = dir.File("db");
   const auto t0 = Clock::now();
-  auto both_checkpoints = [&](const std::string& key) {
+  // Both files of a checkpoint's rotation, the latest one written since `since`.
+  auto both_checkpoints = [&](const std::string& key, fs::file_time_type since) {
     const std::string d = dir.File("data") + "/jobs/" + key;
-    return fs::exists(d + "/checkpoint") && fs::exists(d + "/checkpoint.prev");
+    std::error_code ec;
+    const auto written = fs::last_write_time(d + "/checkpoint", ec);
+    return !ec && written >= since && fs::exists(d + "/checkpoint.prev");
   };
   // Both shear jobs with two checkpoints each, then a crash; again if the kill fell between
-  // the two files of a checkpoint's rotation.
+  // the two files of a checkpoint's rotation (the old one is renamed before the new one is
+  // written). The kill waits for both files, not for the first sight of checkpoint.prev: that
+  // comes at the start of a rotation and would put the kill inside it.
   for (int attempt = 0;; ++attempt) {
     ASSERT_LT(attempt, 5);
+    const auto started = fs::file_time_type::clock::now();
     Grainsweep run({"run", dir.File("spec.json"), "--db", db, "--data", dir.File("data"),
                     "--workers", "2", "--checkpoint-seconds", "0.2"},
                    {}, dir.File("run1.out"), dir.File("run1.err"));
     const auto until = Clock::now() + std::chrono::seconds(300);
     for (;;) {
       ASSERT_LT(Clock::now(), until) << "no two checkpoints in time";
-      int with_prev = 0;
-      for (const auto& [key, text] : ref.results) {
-        with_prev += fs::exists(dir.File("data") + "/jobs/" + key + "/checkpoint.prev") ? 1 : 0;
-      }
-      if (with_prev == 2) break;
+      int ready = 0;
+      for (const auto& [key, text] : ref.results) ready += both_checkpoints(key, started) ? 1 : 0;
+      if (ready == 2) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     run.Signal(SIGKILL);
     run.Wait();
     bool ready = true;
-    for (const auto& [key, text] : ref.results) ready = ready && both_checkpoints(key);
+    for (const auto& [key, text] : ref.results) {
+      ready = ready && both_checkpoints(key, fs::file_time_type::min());
+    }
     if (ready) break;
   }
   const std::string a = ref.results.begin()->first, b = std::next(ref.results.begin())->first;
