@@ -129,6 +129,8 @@ CollapseMinimum MinimiseQuality(std::span<const CollapseCurve> curves, double lo
   // Noise alone moves S by ~sqrt(2/N) as the curves slide past each other; a collapse that
   // constrains beta makes S at least double somewhere in the range.
   out.flat = s_max - coarse[ib].s < std::max(1.0, coarse[ib].s);
+  out.scan_min = coarse[ib].s;
+  out.scan_max = s_max;
   // Window: where S stays within ~3 sigma (delta chi2 = 9, widened like the error) of the grid
   // minimum, and at least two grid steps either side.
   const double s_min = coarse[ib].s;

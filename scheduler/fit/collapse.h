@@ -32,6 +32,7 @@ struct CollapseMinimum {
   int terms = 0;
   bool at_edge = false;  // the best grid point is an end of [lo, hi]
   bool flat = false;     // S never doubles over the range: the data carry no information on beta
+  double scan_min = 0, scan_max = 0;  // S's smallest and largest over the admissible scan
 };
 
 // Dense scan of [lo, hi] in `steps` steps, finer scan around the best point, parabola through

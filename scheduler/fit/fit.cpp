@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <iomanip>
 #include <map>
 #include <numbers>
 #include <set>
@@ -20,6 +21,10 @@ using detail::Amplitude;
 using detail::Estimate;
 using detail::PressureCurve;
 using nlohmann::json;
+
+// A flat collapse whose smallest S exceeds this is called disagreeing rather than slope-less:
+// the points' errors would have to be twice as large for the pressures to agree.
+constexpr double kDisagreeingQuality = 4;
 
 json Num(double v) {
   return std::isfinite(v) ? json(v) : json(nullptr);
@@ -366,8 +371,17 @@ std::string ExponentProblem(const char* name, const detail::CollapseMinimum& m,
     s << name << ": " << m.problem;
   } else if (m.flat) {
     s << name << ": the collapse quality hardly changes over beta_range [" << o.beta_min << ", "
-      << o.beta_max << "], so the data do not determine the exponent (no amplitude past the "
-      << "bending point?)";
+      << o.beta_max << "] (S from " << std::setprecision(3) << m.scan_min << " to " << m.scan_max
+      << "), so the data do not determine the exponent";
+    // Curves that disagree everywhere by more than their errors (different G'' peak heights over
+    // G'_res, packings that differ more than their cycles do) keep S high whatever beta is;
+    // curves that agree but have no slope to slide along keep it low.
+    if (m.scan_min > kDisagreeingQuality) {
+      s << ": the pressures' curves disagree by more than their errors whatever beta is (S_min "
+        << m.scan_min << "; more seeds or grains per pressure narrow the curves' spread)";
+    } else {
+      s << " (no amplitude past the bending point?)";
+    }
   } else if (m.at_edge) {
     s << name << ": the collapse quality is smallest at the edge of beta_range [" << o.beta_min
       << ", " << o.beta_max << "]";

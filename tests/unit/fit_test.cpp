@@ -342,7 +342,12 @@ TEST(FitGroups, PlateauOnlyDataDoNotDetermineBeta) {
   s.gamma0_to = 1e-7;
   s.g0 = 1.0;  // and G'' flat as well
   s.rise = 1e-9;
-  ExpectCannotFit(FitOne(Generate(s, 1)), "do not determine the exponent");
+  const json g = FitOne(Generate(s, 1));
+  ExpectCannotFit(g, "do not determine the exponent");
+  // Curves that agree but have no slope: the hint is the missing amplitudes, not disagreement.
+  EXPECT_NE(g["reason"].get<std::string>().find("no amplitude past the bending point"),
+            std::string::npos)
+      << g["reason"];
 }
 
 // A flat G'' (never 3x its plateau) leaves beta'' without a window; beta' and G'_res do not
@@ -465,6 +470,24 @@ TEST(ReadModuliCsv, FitsTheRealQuickN512Table) {
   EXPECT_LT(Num(g_mu["value"]), 0.34);
   EXPECT_GT(Num(g_mu["error"]), 0);
   EXPECT_GT(Num(g["errors"]["amplitudes_at_floor"]), 0);
+}
+
+// A real table where beta'' is not determined for the other reason: one packing of 512 grains
+// per pressure at Omega_hat/2pi = 1e-4 (3 + 3 cycles), whose G'' curves differ between pressures
+// by more than their errors (the peak height over G'_res grows about 1.5x over the pressures)
+// whatever beta is. The reason must say that, not suggest that amplitudes are missing.
+TEST(ReadModuliCsv, DisagreeingPressuresAreNamedAsTheReasonBetaIsUndetermined) {
+  const auto r = ReadModuliCsv(std::string(GS_FIT_TEST_DATA) + "/omega1e-4_n512_seed2_real.csv");
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ASSERT_EQ(r->size(), 70u);
+  const json g = FitOne(*r);
+  const json& bpp = g["beta_double_prime"];
+  ASSERT_EQ(bpp["status"], "cannot_fit") << g.dump();
+  const std::string why = bpp["reason"].get<std::string>();
+  EXPECT_NE(why.find("disagree by more than their errors"), std::string::npos) << why;
+  EXPECT_EQ(why.find("no amplitude past"), std::string::npos) << why;
+  EXPECT_EQ(g["beta_prime"]["status"], "final") << g["beta_prime"];
+  EXPECT_NEAR(Num(g["beta_prime"]["value"]), 1.0, 0.05);
 }
 
 TEST(ReadModuliCsv, BadCellNamesLineAndColumn) {
