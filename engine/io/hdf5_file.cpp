@@ -632,151 +632,147 @@ base::Result<std::vector<std::string>> ReadFixedStrings(const OpenDataset& d,
 
 // ---- Writes ------------------------------------------------------------------------------
 
-base::Status File::WriteAttribute(std::string_view object_path, std::string_view name,
-                                  double value) {
+template <class Op>
+std::invoke_result_t<Op&, const std::string&> File::Access(std::string_view object_path, bool write,
+                                                           Op&& op) const {
   Guard guard;
   const std::string path = Normalize(object_path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
-  return WriteScalarAttribute(id_, path_, path, name, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, &value);
+  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, write, writable_));
+  return op(path);
+}
+
+base::Status File::WriteAttribute(std::string_view object_path, std::string_view name,
+                                  double value) {
+  return Access(object_path, true, [&](const std::string& path) {
+    return WriteScalarAttribute(id_, path_, path, name, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE},
+                                &value);
+  });
 }
 
 base::Status File::WriteAttribute(std::string_view object_path, std::string_view name,
                                   std::int64_t value) {
-  Guard guard;
-  const std::string path = Normalize(object_path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
-  return WriteScalarAttribute(id_, path_, path, name, {H5T_STD_I64LE, H5T_NATIVE_INT64}, &value);
+  return Access(object_path, true, [&](const std::string& path) {
+    return WriteScalarAttribute(id_, path_, path, name, {H5T_STD_I64LE, H5T_NATIVE_INT64}, &value);
+  });
 }
 
 base::Status File::WriteAttribute(std::string_view object_path, std::string_view name,
                                   std::string_view value) {
-  Guard guard;
-  const std::string path = Normalize(object_path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, true, writable_));
-  const std::string text(value);
-  const char* data = text.c_str();
-  Handle type = Utf8StringType();
-  return WriteScalarAttribute(id_, path_, path, name, {type.get(), type.get()}, &data);
+  return Access(object_path, true, [&](const std::string& path) {
+    const std::string text(value);
+    const char* data = text.c_str();
+    Handle type = Utf8StringType();
+    return WriteScalarAttribute(id_, path_, path, name, {type.get(), type.get()}, &data);
+  });
 }
 
 base::Status File::WriteDataset(std::string_view path, std::span<const double> values) {
-  Guard guard;
-  const std::string p = Normalize(path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
-  return WriteArray(id_, path_, p, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, sizeof(double),
-                    {values.size()}, values.data());
+  return Access(path, true, [&](const std::string& p) {
+    return WriteArray(id_, path_, p, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, sizeof(double),
+                      {values.size()}, values.data());
+  });
 }
 
 base::Status File::WriteDataset(std::string_view path, std::span<const std::int64_t> values) {
-  Guard guard;
-  const std::string p = Normalize(path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
-  return WriteArray(id_, path_, p, {H5T_STD_I64LE, H5T_NATIVE_INT64}, sizeof(std::int64_t),
-                    {values.size()}, values.data());
+  return Access(path, true, [&](const std::string& p) {
+    return WriteArray(id_, path_, p, {H5T_STD_I64LE, H5T_NATIVE_INT64}, sizeof(std::int64_t),
+                      {values.size()}, values.data());
+  });
 }
 
 base::Status File::WriteStringDataset(std::string_view path, std::span<const std::string> values) {
-  Guard guard;
-  const std::string p = Normalize(path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
-  std::vector<const char*> texts;
-  for (const std::string& v : values) texts.push_back(v.c_str());
-  Handle type = Utf8StringType();
-  // Deflate would only see the heap pointers of variable-length strings, so skip it.
-  return WriteArray(id_, path_, p, {type.get(), type.get()}, 1, {values.size()}, texts.data());
+  return Access(path, true, [&](const std::string& p) {
+    std::vector<const char*> texts;
+    for (const std::string& v : values) texts.push_back(v.c_str());
+    Handle type = Utf8StringType();
+    // Deflate would only see the heap pointers of variable-length strings, so skip it.
+    return WriteArray(id_, path_, p, {type.get(), type.get()}, 1, {values.size()}, texts.data());
+  });
 }
 
 base::Status File::WriteMatrix(std::string_view path, std::size_t rows, std::size_t cols,
                                std::span<const double> data) {
-  Guard guard;
-  const std::string p = Normalize(path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, true, writable_));
-  if (data.size() != rows * cols) {
-    return Failure(base::StatusCode::kInvalidArgument, path_, "cannot write matrix", p,
-                   std::to_string(data.size()) + " values for " + std::to_string(rows) + " x " +
-                       std::to_string(cols));
-  }
-  return WriteArray(id_, path_, p, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, sizeof(double),
-                    {rows, cols}, data.data());
+  return Access(path, true, [&](const std::string& p) -> base::Status {
+    if (data.size() != rows * cols) {
+      return Failure(base::StatusCode::kInvalidArgument, path_, "cannot write matrix", p,
+                     std::to_string(data.size()) + " values for " + std::to_string(rows) + " x " +
+                         std::to_string(cols));
+    }
+    return WriteArray(id_, path_, p, {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE}, sizeof(double),
+                      {rows, cols}, data.data());
+  });
 }
 
 // ---- Reads -------------------------------------------------------------------------------
 
 base::Result<double> File::ReadAttributeDouble(std::string_view object_path,
                                                std::string_view name) const {
-  Guard guard;
-  const std::string path = Normalize(object_path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
-  return ReadNumericAttribute<double>(id_, path_, path, name, H5T_FLOAT, H5T_NATIVE_DOUBLE,
-                                      "floating-point");
+  return Access(object_path, false, [&](const std::string& path) {
+    return ReadNumericAttribute<double>(id_, path_, path, name, H5T_FLOAT, H5T_NATIVE_DOUBLE,
+                                        "floating-point");
+  });
 }
 
 base::Result<std::int64_t> File::ReadAttributeInt(std::string_view object_path,
                                                   std::string_view name) const {
-  Guard guard;
-  const std::string path = Normalize(object_path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
-  return ReadNumericAttribute<std::int64_t>(id_, path_, path, name, H5T_INTEGER, H5T_NATIVE_INT64,
-                                            "an integer");
+  return Access(object_path, false, [&](const std::string& path) {
+    return ReadNumericAttribute<std::int64_t>(id_, path_, path, name, H5T_INTEGER, H5T_NATIVE_INT64,
+                                              "an integer");
+  });
 }
 
 base::Result<std::string> File::ReadAttributeString(std::string_view object_path,
                                                     std::string_view name) const {
-  Guard guard;
-  const std::string path = Normalize(object_path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, path, object_path, false, writable_));
-  base::Result<OpenAttribute> a = OpenAttributeAt(id_, path_, path, name);
-  if (!a.ok()) return a.status();
-  return ReadStringAttribute(*a, path_);
+  return Access(object_path, false, [&](const std::string& path) -> base::Result<std::string> {
+    base::Result<OpenAttribute> a = OpenAttributeAt(id_, path_, path, name);
+    if (!a.ok()) return a.status();
+    return ReadStringAttribute(*a, path_);
+  });
 }
 
 base::Result<std::vector<double>> File::ReadDataset(std::string_view path) const {
-  Guard guard;
-  const std::string p = Normalize(path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
-  base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
-  if (!d.ok()) return d.status();
-  return ReadNumericDataset<double>(*d, path_, p, H5T_FLOAT, H5T_NATIVE_DOUBLE, "floating-point");
+  return Access(path, false, [&](const std::string& p) -> base::Result<std::vector<double>> {
+    base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+    if (!d.ok()) return d.status();
+    return ReadNumericDataset<double>(*d, path_, p, H5T_FLOAT, H5T_NATIVE_DOUBLE, "floating-point");
+  });
 }
 
 base::Result<std::vector<std::int64_t>> File::ReadDatasetInt(std::string_view path) const {
-  Guard guard;
-  const std::string p = Normalize(path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
-  base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
-  if (!d.ok()) return d.status();
-  return ReadNumericDataset<std::int64_t>(*d, path_, p, H5T_INTEGER, H5T_NATIVE_INT64,
-                                          "an integer");
+  return Access(path, false, [&](const std::string& p) -> base::Result<std::vector<std::int64_t>> {
+    base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+    if (!d.ok()) return d.status();
+    return ReadNumericDataset<std::int64_t>(*d, path_, p, H5T_INTEGER, H5T_NATIVE_INT64,
+                                            "an integer");
+  });
 }
 
 base::Result<std::vector<std::string>> File::ReadStringDataset(std::string_view path) const {
-  Guard guard;
-  const std::string p = Normalize(path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
-  base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
-  if (!d.ok()) return d.status();
-  if (H5Tget_class(d->type.get()) != H5T_STRING) {
-    return Failure(base::StatusCode::kInvalidArgument, path_, "cannot read dataset", p,
-                   "not strings");
-  }
-  if (H5Tis_variable_str(d->type.get()) > 0) return ReadVariableStrings(*d, path_, p);
-  return ReadFixedStrings(*d, path_, p);
+  return Access(path, false, [&](const std::string& p) -> base::Result<std::vector<std::string>> {
+    base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+    if (!d.ok()) return d.status();
+    if (H5Tget_class(d->type.get()) != H5T_STRING) {
+      return Failure(base::StatusCode::kInvalidArgument, path_, "cannot read dataset", p,
+                     "not strings");
+    }
+    if (H5Tis_variable_str(d->type.get()) > 0) return ReadVariableStrings(*d, path_, p);
+    return ReadFixedStrings(*d, path_, p);
+  });
 }
 
 base::Result<Matrix> File::ReadMatrix(std::string_view path) const {
-  Guard guard;
-  const std::string p = Normalize(path);
-  GS_RETURN_IF_ERROR(CheckAccess(*this, p, path, false, writable_));
-  base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
-  if (!d.ok()) return d.status();
-  if (d->dims.size() != 2) {
-    return Failure(base::StatusCode::kInvalidArgument, path_, "cannot read matrix", p,
-                   "rank " + std::to_string(d->dims.size()) + ", not 2");
-  }
-  base::Result<std::vector<double>> values =
-      ReadNumericDataset<double>(*d, path_, p, H5T_FLOAT, H5T_NATIVE_DOUBLE, "floating-point");
-  if (!values.ok()) return values.status();
-  return Matrix{d->dims[0], d->dims[1], std::move(values).value()};
+  return Access(path, false, [&](const std::string& p) -> base::Result<Matrix> {
+    base::Result<OpenDataset> d = OpenDatasetAt(id_, path_, p);
+    if (!d.ok()) return d.status();
+    if (d->dims.size() != 2) {
+      return Failure(base::StatusCode::kInvalidArgument, path_, "cannot read matrix", p,
+                     "rank " + std::to_string(d->dims.size()) + ", not 2");
+    }
+    base::Result<std::vector<double>> values =
+        ReadNumericDataset<double>(*d, path_, p, H5T_FLOAT, H5T_NATIVE_DOUBLE, "floating-point");
+    if (!values.ok()) return values.status();
+    return Matrix{d->dims[0], d->dims[1], std::move(values).value()};
+  });
 }
 
 bool File::Exists(std::string_view path) const {

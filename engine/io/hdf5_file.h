@@ -27,6 +27,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -118,6 +119,11 @@ class File {
  private:
   File(std::int64_t id, std::string path, bool writable)
       : id_(id), path_(std::move(path)), writable_(writable) {}
+  // Every access: under the library's lock, object_path normalised and checked (writable when
+  // `write`), then op(the normalised path).
+  template <class Op>
+  std::invoke_result_t<Op&, const std::string&> Access(std::string_view object_path, bool write,
+                                                       Op&& op) const;
 
   std::int64_t id_ = -1;  // hid_t, kept as its underlying type so HDF5 stays out of this header
   std::string path_;

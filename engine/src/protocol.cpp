@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <limits>
 #include <numbers>
+#include <type_traits>
 
 #include "base/bytes.h"
 #include "base/rng.h"
@@ -95,6 +97,17 @@ int IncrementsFor(int n, double l0, double phi_ini, double increment) {
   return best;
 }
 
+// The preparation's stepping: `n` steps (or one observed step), added to every counter.
+void StepCounted(World& world, std::int64_t n, std::initializer_list<std::int64_t*> counters) {
+  world.Step(n);
+  for (std::int64_t* c : counters) *c += n;
+}
+Observables StepObservedCounted(World& world, std::initializer_list<std::int64_t*> counters) {
+  const Observables o = world.StepObserved();
+  for (std::int64_t* c : counters) ++*c;
+  return o;
+}
+
 }  // namespace
 
 double FullDiameter(std::uint32_t id) {
@@ -178,16 +191,10 @@ base::Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* us
     const std::int64_t to_check = kGrowthCheckEvery - 1 - relax_steps_ % kGrowthCheckEvery;
     const std::int64_t chunk = std::min(to_check, max_steps - *used);
     if (chunk > 0) {
-      world_.Step(chunk);
-      *used += chunk;
-      relax_steps_ += chunk;
-      growth_steps_ += chunk;
+      StepCounted(world_, chunk, {used, &relax_steps_, &growth_steps_});
       continue;
     }
-    const Observables o = world_.StepObserved();
-    ++*used;
-    ++relax_steps_;
-    ++growth_steps_;
+    const Observables o = StepObservedCounted(world_, {used, &relax_steps_, &growth_steps_});
     if (o.vn / job_.N < pp.growth_vn_tol) {
       ++increments_done_;
       relax_steps_ = 0;
@@ -216,15 +223,10 @@ base::Status Preparation::AdvanceCompression(std::int64_t max_steps, std::int64_
     const std::int64_t left = pp.compress_window - window_steps_;
     const std::int64_t chunk = std::min(left - 1, max_steps - *used);
     if (chunk > 0) {
-      world_.Step(chunk);
-      *used += chunk;
-      window_steps_ += chunk;
-      compression_steps_ += chunk;
+      StepCounted(world_, chunk, {used, &window_steps_, &compression_steps_});
       continue;
     }
-    const Observables o = world_.StepObserved();
-    ++*used;
-    ++compression_steps_;
+    const Observables o = StepObservedCounted(world_, {used, &compression_steps_});
     window_steps_ = 0;
     const double v0 = std::abs(world_.wall(0).vy), v1 = std::abs(world_.wall(1).vy);
     const bool settled = last_window_vn_ > 0 && o.vn > 0 &&
@@ -256,7 +258,7 @@ base::Status Preparation::Advance(std::int64_t max_steps, bool* done) {
 
 namespace {
 
-// A new field in one of these structs: write it below, read it back, describe it in
+// A new field in one of these structs: add it to VisitFields below, describe it in
 // dem/state_format.h and bump kStateFormatVersion. (ShearParams::steady is an optional tail of
 // JOB_, written only when on, so that images of every other job stay format 2 byte for byte.)
 static_assert(sizeof(PreparationParams) == 11 * 8);
@@ -268,31 +270,25 @@ static_assert(sizeof(ContactRecord) == 40);
 constexpr std::uint64_t kMaxSnapshots = 64;
 constexpr std::uint64_t kMaxSeries = std::uint64_t{1} << 40;
 
+// The fields of JOB_ in their order, but for the optional tail; J is JobParams or const
+// JobParams.
+template <class J, class F>
+void VisitFields(J& job, F&& f) {
+  static_assert(std::is_same_v<std::remove_const_t<J>, JobParams>);
+  auto& p = job.prep;
+  auto& s = job.shear;
+  f(job.N, job.seed, job.mu, job.pressure_hat, job.gamma0_eff, job.omega_hat_over_2pi);
+  f(p.phi_ini, p.growth_increment, p.growth_vn_tol, p.growth_relax_cap, p.compress_vn_rel_tol,
+    p.compress_window, p.compress_wall_speed_tol, p.compress_step_cap, p.mu_growth,
+    p.mu_compression, p.dt);
+  f(s.cycles_discard, s.cycles_average, s.samples_per_cycle, s.dt, s.angular_bins, s.snapshots,
+    base::Enum8(job.lever_arm, 1, "lever arm"));
+}
+
 void PutJob(base::ByteWriter& w, const JobParams& job) {
-  w.PutI32(job.N);
-  w.PutU64(job.seed);
-  for (double v : {job.mu, job.pressure_hat, job.gamma0_eff, job.omega_hat_over_2pi}) w.PutF64(v);
-  const PreparationParams& p = job.prep;
-  w.PutF64(p.phi_ini);
-  w.PutF64(p.growth_increment);
-  w.PutF64(p.growth_vn_tol);
-  w.PutI64(p.growth_relax_cap);
-  w.PutF64(p.compress_vn_rel_tol);
-  w.PutI64(p.compress_window);
-  w.PutF64(p.compress_wall_speed_tol);
-  w.PutI64(p.compress_step_cap);
-  w.PutF64(p.mu_growth);
-  w.PutF64(p.mu_compression);
-  w.PutF64(p.dt);
-  const ShearParams& s = job.shear;
-  w.PutI32(s.cycles_discard);
-  w.PutI32(s.cycles_average);
-  w.PutI32(s.samples_per_cycle);
-  w.PutF64(s.dt);
-  w.PutI32(s.angular_bins);
-  w.PutI32(s.snapshots);
-  w.PutU8(static_cast<std::uint8_t>(job.lever_arm));
+  VisitFields(job, base::FieldWriter(w));
   // Only with cycles_discard "auto", so that every other job's image is as before.
+  const ShearParams& s = job.shear;
   if (s.steady.on) {
     w.PutI32(s.steady.min);
     w.PutI32(s.steady.max);
@@ -300,33 +296,8 @@ void PutJob(base::ByteWriter& w, const JobParams& job) {
 }
 
 void GetJob(base::ByteReader& r, JobParams* job) {
-  r.GetI32(&job->N);
-  r.GetU64(&job->seed);
-  for (double* v : {&job->mu, &job->pressure_hat, &job->gamma0_eff, &job->omega_hat_over_2pi}) {
-    r.GetF64(v);
-  }
-  PreparationParams& p = job->prep;
-  r.GetF64(&p.phi_ini);
-  r.GetF64(&p.growth_increment);
-  r.GetF64(&p.growth_vn_tol);
-  r.GetI64(&p.growth_relax_cap);
-  r.GetF64(&p.compress_vn_rel_tol);
-  r.GetI64(&p.compress_window);
-  r.GetF64(&p.compress_wall_speed_tol);
-  r.GetI64(&p.compress_step_cap);
-  r.GetF64(&p.mu_growth);
-  r.GetF64(&p.mu_compression);
-  r.GetF64(&p.dt);
+  VisitFields(*job, base::FieldReader(r));
   ShearParams& s = job->shear;
-  r.GetI32(&s.cycles_discard);
-  r.GetI32(&s.cycles_average);
-  r.GetI32(&s.samples_per_cycle);
-  r.GetF64(&s.dt);
-  r.GetI32(&s.angular_bins);
-  r.GetI32(&s.snapshots);
-  std::uint8_t arm = 0;
-  if (r.GetU8(&arm) && arm > 1) r.Fail("lever arm " + std::to_string(arm) + " is not 0, 1");
-  job->lever_arm = static_cast<LeverArm>(arm);
   if (r.ok() && r.remaining() > 0) {
     s.steady.on = true;
     r.GetI32(&s.steady.min);

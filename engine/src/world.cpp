@@ -5,6 +5,7 @@
 #include <cstring>
 #include <initializer_list>
 #include <numbers>
+#include <type_traits>
 #include <utility>
 
 #include "base/bytes.h"
@@ -959,8 +960,8 @@ void World::Momentum(double* px, double* py, double* lz) const {
 
 namespace {
 
-// A new field in one of these structs: write it below, read it in World::Load, describe it in
-// dem/state_format.h and bump kStateFormatVersion.
+// A new field in one of these structs: add it to VisitFields below (or to Save and Load), describe
+// it in dem/state_format.h and bump kStateFormatVersion.
 static_assert(sizeof(ContactParams) == 6 * 8);
 static_assert(sizeof(WorldParams) == 120);
 static_assert(sizeof(WallState) == 4 * 8);
@@ -973,51 +974,22 @@ constexpr std::size_t kReferenceBytes = 2 * 8;
 constexpr std::size_t kPairBytes = 4 + 4 + 1 + 1 + 8;
 constexpr std::size_t kCandidateBytes = 4 + kWallSlots * (4 + 8);
 
+// The fields of PARM in their order; P is WorldParams or const WorldParams.
+template <class P, class F>
+void VisitFields(P& p, F&& f) {
+  static_assert(std::is_same_v<std::remove_const_t<P>, WorldParams>);
+  f(p.contact.kn, p.contact.eta_n, p.contact.kt, p.contact.eta_t, p.contact.mu, p.dt, p.skin, p.lx,
+    p.ly, p.periodic_x, p.periodic_y, base::Enum8(p.walls, 2, "wall mode"), p.wall_disks,
+    p.wall_diameter, p.wall_mass, p.wall_damping, p.pressure,
+    base::Enum8(p.contact.lever_arm, 1, "lever arm"));
+}
+
 void PutParams(base::ByteWriter& w, const WorldParams& p) {
-  w.PutF64(p.contact.kn);
-  w.PutF64(p.contact.eta_n);
-  w.PutF64(p.contact.kt);
-  w.PutF64(p.contact.eta_t);
-  w.PutF64(p.contact.mu);
-  w.PutF64(p.dt);
-  w.PutF64(p.skin);
-  w.PutF64(p.lx);
-  w.PutF64(p.ly);
-  w.PutBool(p.periodic_x);
-  w.PutBool(p.periodic_y);
-  w.PutU8(static_cast<std::uint8_t>(p.walls));
-  w.PutI32(p.wall_disks);
-  w.PutF64(p.wall_diameter);
-  w.PutF64(p.wall_mass);
-  w.PutF64(p.wall_damping);
-  w.PutF64(p.pressure);
-  w.PutU8(static_cast<std::uint8_t>(p.contact.lever_arm));
+  VisitFields(p, base::FieldWriter(w));
 }
 
 void GetParams(base::ByteReader& r, WorldParams* p) {
-  r.GetF64(&p->contact.kn);
-  r.GetF64(&p->contact.eta_n);
-  r.GetF64(&p->contact.kt);
-  r.GetF64(&p->contact.eta_t);
-  r.GetF64(&p->contact.mu);
-  r.GetF64(&p->dt);
-  r.GetF64(&p->skin);
-  r.GetF64(&p->lx);
-  r.GetF64(&p->ly);
-  r.GetBool(&p->periodic_x);
-  r.GetBool(&p->periodic_y);
-  std::uint8_t walls = 0;
-  if (r.GetU8(&walls) && walls > 2)
-    r.Fail("wall mode " + std::to_string(walls) + " is not 0, 1, 2");
-  p->walls = static_cast<WallMode>(walls);
-  r.GetI32(&p->wall_disks);
-  r.GetF64(&p->wall_diameter);
-  r.GetF64(&p->wall_mass);
-  r.GetF64(&p->wall_damping);
-  r.GetF64(&p->pressure);
-  std::uint8_t arm = 0;
-  if (r.GetU8(&arm) && arm > 1) r.Fail("lever arm " + std::to_string(arm) + " is not 0, 1");
-  p->contact.lever_arm = static_cast<LeverArm>(arm);
+  VisitFields(*p, base::FieldReader(r));
   if (r.ok()) {
     if (base::Status s = CheckParams(*p); !s.ok()) r.Fail(s.message());
   }

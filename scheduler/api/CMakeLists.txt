@@ -24,14 +24,13 @@ foreach(entry ${GS_WEB_NPM_FILES})
   list(APPEND GS_WEB_FILES ${CMAKE_CURRENT_BINARY_DIR}/web/${name})
 endforeach()
 set(GS_WEB_CPP ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
-add_custom_command(
-  OUTPUT ${GS_WEB_CPP}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${GS_WEB_CPP} -DNAMESPACE=gs::api -DSYMBOL=kWebFiles
-          -DHEADER=api/web_assets.h "-DFILES=${GS_WEB_FILES}"
-          -P ${PROJECT_SOURCE_DIR}/scheduler/store/embed_files.cmake
-  DEPENDS ${GS_WEB_FILES} ${PROJECT_SOURCE_DIR}/scheduler/store/embed_files.cmake
+gs_embed_files(
+  OUT ${GS_WEB_CPP}
+  NAMESPACE gs::api
+  SYMBOL kWebFiles
+  HEADER api/web_assets.h
   COMMENT "Embedding the status page"
-  VERBATIM)
+  FILES ${GS_WEB_FILES})
 
 # The embedded charting library is one string literal of some 220 KB: longer than the 64 KiB
 # that -Wpedantic (clang's -Woverlength-strings) expects every compiler to support. GCC and

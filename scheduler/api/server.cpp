@@ -102,8 +102,8 @@ bool TokensEqual(const std::string& a, const std::string& b) {
 }
 
 std::string WebFile(const std::string& name) {
-  for (int i = 0; i < kWebFiles_count; ++i) {
-    if (name == kWebFiles[i].name) return kWebFiles[i].text;
+  for (const base::EmbeddedFile& file : kWebFiles) {
+    if (name == file.name) return file.text;
   }
   return {};
 }

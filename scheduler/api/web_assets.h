@@ -1,13 +1,10 @@
 // The status page (web/*), embedded at build time.
 #pragma once
 
+#include "base/embedded_file.h"
+
 namespace gs::api {
 
-struct EmbeddedFile {
-  const char* name;
-  const char* text;
-};
-extern const EmbeddedFile kWebFiles[];
-extern const int kWebFiles_count;
+extern const base::EmbeddedFiles kWebFiles;
 
 }  // namespace gs::api

@@ -91,13 +91,12 @@ int RunBench(const BenchOptions& o) {
 }  // namespace
 
 void AddBenchCommand(CLI::App& app, int& exit_code) {
-  auto opts = std::make_shared<BenchOptions>();
-  CLI::App* cmd = app.add_subcommand("bench", "engine throughput (particle-steps per second)");
+  auto [cmd, opts] = AddCommand<BenchOptions>(
+      app, "bench", "engine throughput (particle-steps per second)", exit_code, RunBench);
   cmd->add_option("--n", opts->n, "system sizes")->delimiter(',');
   cmd->add_option("--steps", opts->steps, "timed steps per size")->check(IntegerIn(1, 1000000000));
   cmd->add_option("--pressure", opts->pressure_hat, "confining pressure P/kn");
   cmd->add_option("--cache", opts->cache_dir, "directory keeping prepared packings between runs");
-  cmd->callback([opts, &exit_code] { exit_code = RunBench(*opts); });
 }
 
 }  // namespace gs::cli

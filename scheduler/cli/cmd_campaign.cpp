@@ -67,15 +67,6 @@ void InstallStopHandlers() {
   std::signal(SIGPIPE, SIG_IGN);
 }
 
-bool ReadFile(const std::string& path, std::string& out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::stringstream s;
-  s << in.rdbuf();
-  out = s.str();
-  return true;
-}
-
 // ---- runner and fitter of this binary --------------------------------------------------------
 
 pool::Fitter ProductionFitter() {
@@ -114,26 +105,6 @@ base::Result<std::unique_ptr<store::Store>> OpenCheckedStore(const std::string& 
   }
   if (!checked.ok()) return checked;
   return opened;
-}
-
-// Parses SPEC.json; on problems prints them (naming the fields) and returns nullopt.
-std::optional<SweepSpec> LoadSpec(const std::string& cmd, const std::string& path,
-                                  std::string* text_out = nullptr) {
-  std::string text;
-  if (!ReadFile(path, text)) {
-    std::cerr << "grainsweep " << cmd << ": cannot read " << path << "\n";
-    return std::nullopt;
-  }
-  auto spec = ParseSweepSpecText(text);
-  if (!spec.ok()) {
-    std::cerr << "grainsweep " << cmd << ": invalid sweep spec " << path << ":\n";
-    for (const Problem& p : spec.problems) {
-      std::cerr << "  " << (p.field.empty() ? "(document)" : p.field) << ": " << p.reason << "\n";
-    }
-    return std::nullopt;
-  }
-  if (text_out) *text_out = text;
-  return std::move(spec.value);
 }
 
 void PrintFits(const json& fits, bool as_json) {
@@ -434,15 +405,12 @@ void PrintSubmitted(const json& r, bool as_json) {
 }
 
 int Submit(const std::string& spec_file, bool as_json, const Target& t) {
-  std::string text;
   if (!t.server.empty()) {
-    if (!ReadFile(spec_file, text)) {
-      std::cerr << "grainsweep submit: cannot read " << spec_file << "\n";
-      return 2;
-    }
+    const std::optional<std::string> text = ReadSpecText("submit", spec_file);
+    if (!text) return 2;
     auto client = ClientOf(t);
     if (!client.ok()) return Fail("submit", client.status());
-    auto reply = (*client)->Post("/api/campaigns", text);
+    auto reply = (*client)->Post("/api/campaigns", *text);
     if (!reply.ok()) return Fail("submit", reply.status());
     if (reply->status != 200 && reply->status != 201) {
       std::cerr << "grainsweep submit: " << api::ReplyError(*reply) << "\n";

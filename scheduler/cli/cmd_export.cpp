@@ -79,15 +79,14 @@ int Export(const ExportOptions& o) {
 }  // namespace
 
 void AddExportCommand(CLI::App& app, int& exit_code) {
-  auto o = std::make_shared<ExportOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "export", "a campaign as one table: a row per job, its parameters and results");
+  auto [cmd, o] = AddCommand<ExportOptions>(
+      app, "export", "a campaign as one table: a row per job, its parameters and results",
+      exit_code, Export);
   cmd->add_option("ID", o->id, "the campaign id")->required();
   cmd->add_option("--format", o->format, "csv, json or hdf5 (default: from --out, else csv)")
       ->check(CLI::IsMember({"csv", "json", "hdf5"}));
   cmd->add_option("--out", o->out, "the file to write (default: standard output)");
   AddTargetOptionsTo(cmd, o->target);
-  cmd->callback([o, &exit_code] { exit_code = Export(*o); });
 }
 
 }  // namespace gs::cli

@@ -80,9 +80,9 @@ int RunExportPacking(const ExportPackingOptions& o) {
 }  // namespace
 
 void AddExportPackingCommand(CLI::App& app, int& exit_code) {
-  auto o = std::make_shared<ExportPackingOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "export-packing", "a prepared packing or a checkpoint's state as a LAMMPS data file");
+  auto [cmd, o] = AddCommand<ExportPackingOptions>(
+      app, "export-packing", "a prepared packing or a checkpoint's state as a LAMMPS data file",
+      exit_code, RunExportPacking);
   cmd->add_option("JOB_OR_FILE", o->source,
                   "a job spec or a preparation key (its packing in DATA/prepared), a prepared "
                   ".state file or a job's checkpoint")
@@ -94,7 +94,6 @@ void AddExportPackingCommand(CLI::App& app, int& exit_code) {
                   "output file (default: standard output); --lammps FILE is DESIGN.md's form");
   cmd->add_option("--data", o->data, "data directory of a job spec's packing")
       ->capture_default_str();
-  cmd->callback([o, &exit_code] { exit_code = RunExportPacking(*o); });
 }
 
 }  // namespace gs::cli

@@ -1,11 +1,10 @@
 // grainsweep extend ID SPEC.json [--db F | --server URL]: grows campaign ID in place to the
 // spec's grid (service::Extend), reusing every job that is stored; the fits of the groups
 // that gained jobs are computed again once those are complete.
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <sstream>
+#include <optional>
 #include <string>
 
 #include "cli/commands.h"
@@ -41,21 +40,12 @@ void PrintExtended(const json& r, bool as_json) {
 }
 
 int Extend(const ExtendOptions& o) {
-  std::string text;
-  {
-    std::ifstream in(o.spec_file, std::ios::binary);
-    if (!in) {
-      std::cerr << "grainsweep extend: cannot read " << o.spec_file << "\n";
-      return 2;
-    }
-    std::stringstream s;
-    s << in.rdbuf();
-    text = s.str();
-  }
   if (!o.target.server.empty()) {
+    const std::optional<std::string> text = ReadSpecText("extend", o.spec_file);
+    if (!text) return 2;
     auto client = ClientOf(o.target);
     if (!client.ok()) return Report("extend", client.status());
-    auto reply = (*client)->Post("/api/campaigns/" + std::to_string(o.id) + "/extend", text);
+    auto reply = (*client)->Post("/api/campaigns/" + std::to_string(o.id) + "/extend", *text);
     if (!reply.ok()) return Report("extend", reply.status());
     if (reply->status != 200) {
       std::cerr << "grainsweep extend: " << api::ReplyError(*reply) << "\n";
@@ -64,19 +54,13 @@ int Extend(const ExtendOptions& o) {
     PrintExtended(reply->json, o.as_json);
     return 0;
   }
-  auto spec = ParseSweepSpecText(text);
-  if (!spec.ok()) {
-    std::cerr << "grainsweep extend: invalid sweep spec " << o.spec_file << ":\n";
-    for (const Problem& p : spec.problems) {
-      std::cerr << "  " << (p.field.empty() ? "(document)" : p.field) << ": " << p.reason << "\n";
-    }
-    return 2;
-  }
+  const std::optional<SweepSpec> spec = LoadSpec("extend", o.spec_file);
+  if (!spec) return 2;
   auto opened = OpenExistingStore(o.target.db);
   if (!opened.ok()) return Report("extend", opened.status());
   if (base::Status w = store::CheckWritable(o.target.db); !w.ok()) return Report("extend", w);
   store::Store& store = **opened;
-  auto extended = service::Extend(store, o.id, spec.value);
+  auto extended = service::Extend(store, o.id, *spec);
   if (!extended.ok()) return Report("extend", extended.status());
   // Groups complete at once (every added job was done already) get their fit now.
   if (auto fitted = pool::FitCompleteGroups(store, CampaignFitter(), o.id); !fitted.ok()) {
@@ -89,16 +73,15 @@ int Extend(const ExtendOptions& o) {
 }  // namespace
 
 void AddExtendCommand(CLI::App& app, int& exit_code) {
-  auto o = std::make_shared<ExtendOptions>();
-  CLI::App* cmd =
-      app.add_subcommand("extend", "add a spec's grid points to campaign ID, reusing what is done");
+  auto [cmd, o] = AddCommand<ExtendOptions>(
+      app, "extend", "add a spec's grid points to campaign ID, reusing what is done", exit_code,
+      Extend);
   cmd->add_option("ID", o->id, "the campaign id")->required();
   cmd->add_option("SPEC.json", o->spec_file,
                   "the campaign's spec with more grid points (the same protocol)")
       ->required();
   cmd->add_flag("--json", o->as_json, "JSON output");
   AddTargetOptionsTo(cmd, o->target);
-  cmd->callback([o, &exit_code] { exit_code = Extend(*o); });
 }
 
 }  // namespace gs::cli

@@ -43,8 +43,8 @@ int RunFit(const FitCommandOptions& o) {
 }  // namespace
 
 void AddFitCommand(CLI::App& app, int& exit_code) {
-  auto o = std::make_shared<FitCommandOptions>();
-  CLI::App* cmd = app.add_subcommand("fit", "collapse fit of a table of moduli");
+  auto [cmd, o] = AddCommand<FitCommandOptions>(app, "fit", "collapse fit of a table of moduli",
+                                                exit_code, RunFit);
   cmd->add_option("TABLE.csv", o->table,
                   "columns pressure_hat,gamma0_eff,storage_modulus,loss_modulus; optionally "
                   "mu,omega_hat_over_2pi,N,storage_modulus_err,loss_modulus_err")
@@ -56,7 +56,6 @@ void AddFitCommand(CLI::App& app, int& exit_code) {
                   "relative error assumed for points without an error column")
       ->check(PositiveReal())
       ->capture_default_str();
-  cmd->callback([o, &exit_code] { exit_code = RunFit(*o); });
 }
 
 }  // namespace gs::cli

@@ -130,8 +130,8 @@ int RunSimulate(const SimulateOptions& o) {
 }  // namespace
 
 void AddSimulateCommand(CLI::App& app, int& exit_code) {
-  auto opts = std::make_shared<SimulateOptions>();
-  CLI::App* cmd = app.add_subcommand("simulate", "run one job in the foreground");
+  auto [cmd, opts] = AddCommand<SimulateOptions>(app, "simulate", "run one job in the foreground",
+                                                 exit_code, RunSimulate);
   cmd->add_option("JOB.json", opts->job_file, "flat job spec")->required();
   cmd->add_option("--out", opts->out_dir, "output directory (job.h5, result.json, checkpoint)")
       ->required();
@@ -141,7 +141,6 @@ void AddSimulateCommand(CLI::App& app, int& exit_code) {
   cmd->add_flag("--resume", opts->resume, "continue from the checkpoint in --out");
   cmd->add_option("--checkpoint-every", opts->checkpoint_every, "seconds between checkpoints")
       ->check(PositiveReal());
-  cmd->callback([opts, &exit_code] { exit_code = RunSimulate(*opts); });
 }
 
 }  // namespace gs::cli

@@ -209,16 +209,15 @@ int Verify(const VerifyOptions& o) {
 }  // namespace
 
 void AddVerifyCommand(CLI::App& app, int& exit_code) {
-  auto o = std::make_shared<VerifyOptions>();
-  CLI::App* cmd =
-      app.add_subcommand("verify", "check the files of done jobs against their recorded checksums");
+  auto [cmd, o] = AddCommand<VerifyOptions>(
+      app, "verify", "check the files of done jobs against their recorded checksums", exit_code,
+      Verify);
   cmd->add_option("ID", o->campaign, "a campaign id (default: every done job)");
   cmd->add_option("--db", o->db, "the SQLite database")->capture_default_str();
   cmd->add_option("--data", o->data, "the data directory")->capture_default_str();
   cmd->add_flag("--json", o->as_json, "JSON output");
   cmd->add_flag("--repair", o->repair,
                 "requeue the damaged jobs (results withdrawn, files set aside)");
-  cmd->callback([o, &exit_code] { exit_code = Verify(*o); });
 }
 
 }  // namespace gs::cli

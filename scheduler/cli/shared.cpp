@@ -3,7 +3,9 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 
 #include "api/server.h"
 #include "fit/fit.h"
@@ -51,7 +53,7 @@ nlohmann::json FitRows(const std::vector<store::ResultRow>& rows, const pool::Fi
     fit::ModulusPoint p;
     p.mu = r.point.mu;
     p.omega_hat_over_2pi = r.point.omega_hat_over_2pi;
-    p.N = r.point.n;
+    p.N = r.point.N;
     p.seed = static_cast<std::uint64_t>(r.point.seed);
     p.pressure_hat = r.point.pressure_hat;
     p.gamma0_eff = r.point.gamma0_eff;
@@ -146,6 +148,33 @@ int ExitStatusOfHttp(int status) {
 int Report(const std::string& cmd, const base::Status& s) {
   std::cerr << "grainsweep " << cmd << ": " << s.message() << "\n";
   return ExitStatusOf(s);
+}
+
+std::optional<std::string> ReadSpecText(const std::string& cmd, const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    std::cerr << "grainsweep " << cmd << ": cannot read " << path << "\n";
+    return std::nullopt;
+  }
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::optional<SweepSpec> LoadSpec(const std::string& cmd, const std::string& path,
+                                  std::string* text_out) {
+  std::optional<std::string> text = ReadSpecText(cmd, path);
+  if (!text) return std::nullopt;
+  auto spec = ParseSweepSpecText(*text);
+  if (!spec.ok()) {
+    std::cerr << "grainsweep " << cmd << ": invalid sweep spec " << path << ":\n";
+    for (const Problem& p : spec.problems) {
+      std::cerr << "  " << (p.field.empty() ? "(document)" : p.field) << ": " << p.reason << "\n";
+    }
+    return std::nullopt;
+  }
+  if (text_out) *text_out = std::move(*text);
+  return std::move(spec.value);
 }
 
 }  // namespace gs::cli

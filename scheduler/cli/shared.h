@@ -4,14 +4,32 @@
 
 #include <CLI/CLI.hpp>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "api/client.h"
 #include "base/status.h"
 #include "pool/fits.h"
+#include "spec/spec.h"
 #include "store/store.h"
 
 namespace gs::cli {
+
+// A subcommand and the options it parses into: once they are parsed, exit_code = run(*options).
+// The caller adds the subcommand's options to `cmd`.
+template <class Options>
+struct Command {
+  CLI::App* cmd;
+  std::shared_ptr<Options> options;
+};
+template <class Options>
+Command<Options> AddCommand(CLI::App& app, const std::string& name, const std::string& description,
+                            int& exit_code, int (*run)(const Options&)) {
+  auto options = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(name, description);
+  cmd->callback([options, run, &exit_code] { exit_code = run(*options); });
+  return {cmd, options};
+}
 
 struct Target {
   std::string server;  // http://host:port, or "" for the database
@@ -39,6 +57,14 @@ CLI::Validator IntegerIn(long long lo, long long hi);
 CLI::Validator PositiveReal();
 // A finite number in [lo, hi], said as "'x' is not a number in lo..hi".
 CLI::Validator RealIn(double lo, double hi);
+
+// The text of a spec file; on failure prints "grainsweep CMD: cannot read PATH" and returns
+// nullopt (exit 2).
+std::optional<std::string> ReadSpecText(const std::string& cmd, const std::string& path);
+// Reads and parses SPEC.json; on problems prints them (naming the fields) and returns nullopt
+// (exit 2). text_out, if given, receives the file's text.
+std::optional<SweepSpec> LoadSpec(const std::string& cmd, const std::string& path,
+                                  std::string* text_out = nullptr);
 
 // Exit status of a Status: invalid input and unknown ids 2, everything else 1.
 int ExitStatusOf(const base::Status& s);

@@ -31,11 +31,7 @@ SlurmExecutor::~SlurmExecutor() {
 }
 
 void SlurmExecutor::Log(const std::string& line) const {
-  if (options_.log) {
-    options_.log(line);
-  } else {
-    std::fprintf(stderr, "grainsweep: slurm: %s\n", line.c_str());
-  }
+  pool::WriteLogLine(options_.log, "slurm: ", line);
 }
 
 base::Status SlurmExecutor::Start() {

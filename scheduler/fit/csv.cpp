@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string_view>
 
+#include "base/text.h"
 #include "fit/fit.h"
 
 namespace gs::fit {
@@ -83,16 +84,9 @@ std::string Printable(std::string_view s) {
   const std::size_t head = std::min(s.size(), 4 * kMaxShown + 4);
   const std::string quoted = nlohmann::json(std::string(s.substr(0, head)))
                                  .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-  std::string out = quoted.substr(1, quoted.size() - 2);
-  std::size_t chars = 0;
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    if ((static_cast<unsigned char>(out[i]) & 0xC0) == 0x80) continue;
-    if (++chars > kMaxShown) {
-      out.resize(i);
-      return out.append("…");
-    }
-  }
-  return head < s.size() ? out.append("…") : out;
+  // Only the head is escaped: it holds more than kMaxShown characters whenever s is longer, so
+  // the cut marks it.
+  return base::CutToChars(quoted.substr(1, quoted.size() - 2), kMaxShown);
 }
 
 // UTF-8 without control characters: what a job id may hold (it is written into the fit's JSON,

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "base/durable_file.h"
+#include "base/text.h"
 #include "dem/scenes.h"
 #include "dem/version.h"
 
@@ -15,15 +16,6 @@ namespace gs::plan {
 namespace {
 
 constexpr const char* kFile = "engine-speed.json";
-
-std::string UtcNow() {
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M UTC", &tm);
-  return buf;
-}
 
 }  // namespace
 
@@ -57,7 +49,8 @@ Speed Calibrate() {
   const double speed = static_cast<double>(kCalibrationN) * static_cast<double>(steps) / seconds;
   char buf[256];
   std::snprintf(buf, sizeof buf, "calibrated %s: N=%d periodic packing, %lld steps in %.2f s",
-                UtcNow().c_str(), kCalibrationN, static_cast<long long>(steps), seconds);
+                base::UtcNow("%Y-%m-%d %H:%M UTC").c_str(), kCalibrationN,
+                static_cast<long long>(steps), seconds);
   return {speed, buf};
 }
 

@@ -13,7 +13,7 @@ nlohmann::json PickGroup(const nlohmann::json& fit, const store::FitGroup& g) {
   if (fit.is_object()) return fit;
   if (!fit.is_array() || fit.empty()) return nullptr;
   for (const auto& entry : fit) {
-    if (entry.is_object() && entry.value("N", -1) == g.n && entry.value("mu", -1.0) == g.mu &&
+    if (entry.is_object() && entry.value("N", -1) == g.N && entry.value("mu", -1.0) == g.mu &&
         entry.value("omega_hat_over_2pi", -1.0) == g.omega_hat_over_2pi) {
       return entry;
     }
@@ -26,7 +26,7 @@ nlohmann::json PickGroup(const nlohmann::json& fit, const store::FitGroup& g) {
 nlohmann::json GroupStub(const store::FitGroup& g, const char* status, const std::string& reason) {
   return {{"mu", g.mu},
           {"omega_hat_over_2pi", g.omega_hat_over_2pi},
-          {"N", g.n},
+          {"N", g.N},
           {"status", status},
           {"reason", reason}};
 }
@@ -91,17 +91,17 @@ base::Status FitGroupIfComplete(store::Store& store, std::int64_t c, double mu, 
   if (g.counts.pending + g.counts.running > 0 || g.counts.done == 0) return base::Status::Ok();
   auto campaign = store.GetCampaign(c);
   if (!campaign.ok()) return campaign.status();
-  auto rows = store.GroupResults(c, g.mu, g.omega_hat_over_2pi, g.n);
+  auto rows = store.GroupResults(c, g.mu, g.omega_hat_over_2pi, g.N);
   if (!rows.ok()) return rows.status();
   FitRequest request = FitRequestOf(*campaign);
   request.provisional = g.counts.done < g.counts.total();
   nlohmann::json entry = FitGroupEntry(fitter, *rows, g, request);
   store::FitRow row;
   row.campaign_id = c;
-  row.group_key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n);
+  row.group_key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.N);
   row.mu = g.mu;
   row.omega_hat_over_2pi = g.omega_hat_over_2pi;
-  row.n = g.n;
+  row.N = g.N;
   std::string status = entry.value("status", "cannot_fit");
   if (status != "final" && status != "provisional") status = "cannot_fit";
   row.status = status;
@@ -118,7 +118,7 @@ base::Status UpdateFitsAfterJob(store::Store& store, const store::Job& job, cons
   if (!campaigns.ok()) return campaigns.status();
   for (std::int64_t c : *campaigns) {
     GS_RETURN_IF_ERROR(FitGroupIfComplete(store, c, job.point.mu, job.point.omega_hat_over_2pi,
-                                          job.point.n, fitter, nullptr));
+                                          job.point.N, fitter, nullptr));
   }
   return base::Status::Ok();
 }
@@ -132,7 +132,7 @@ base::Result<int> FitCompleteGroups(store::Store& store, const Fitter& fitter,
   for (const store::StaleGroup& g : *stale) {
     bool stored = false;
     GS_RETURN_IF_ERROR(
-        FitGroupIfComplete(store, g.campaign_id, g.mu, g.omega_hat_over_2pi, g.n, fitter, &stored));
+        FitGroupIfComplete(store, g.campaign_id, g.mu, g.omega_hat_over_2pi, g.N, fitter, &stored));
     n += stored ? 1 : 0;
   }
   return n;

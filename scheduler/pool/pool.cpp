@@ -199,12 +199,16 @@ WorkerPool::~WorkerPool() {
   Shutdown();
 }
 
-void WorkerPool::Log(const std::string& message) const {
-  if (options_.log) {
-    options_.log(message);
+void WriteLogLine(const LogSink& log, const char* stderr_prefix, const std::string& line) {
+  if (log) {
+    log(line);
   } else {
-    std::fprintf(stderr, "grainsweep: %s\n", message.c_str());
+    std::fprintf(stderr, "grainsweep: %s%s\n", stderr_prefix, line.c_str());
   }
+}
+
+void WorkerPool::Log(const std::string& message) const {
+  WriteLogLine(options_.log, "", message);
 }
 
 base::Status WorkerPool::Start() {

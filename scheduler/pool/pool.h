@@ -38,6 +38,11 @@
 
 namespace gs::pool {
 
+// Where the pool's and the Slurm executor's lines go: to `log` when it is set, else to stderr as
+// "grainsweep: " + stderr_prefix + line.
+using LogSink = std::function<void(const std::string&)>;
+void WriteLogLine(const LogSink& log, const char* stderr_prefix, const std::string& line);
+
 struct PoolOptions {
   // Worker threads; negative: std::thread::hardware_concurrency(). 0: none — the heartbeat
   // thread still reclaims expired leases and fits complete groups (jobs run by worker
@@ -52,8 +57,8 @@ struct PoolOptions {
   // Nice value of the worker threads: the engine yields the CPU to the store, the heartbeats
   // and the HTTP threads, so that status stays fast while every core computes.
   int worker_nice = 10;
-  std::optional<std::int64_t> campaign;         // only this campaign's jobs (grainsweep run)
-  std::function<void(const std::string&)> log;  // one line per event worth telling; stderr if unset
+  std::optional<std::int64_t> campaign;  // only this campaign's jobs (grainsweep run)
+  LogSink log;                           // one line per event worth telling; stderr if unset
 };
 
 struct PoolMetrics {

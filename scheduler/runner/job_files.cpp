@@ -9,21 +9,13 @@
 #include <nlohmann/json.hpp>
 
 #include "base/durable_file.h"
+#include "base/text.h"
 #include "spec/sha256.h"
 
 namespace gs {
 namespace {
 
 constexpr char kManifestMagic[8] = {'G', 'S', 'M', 'A', 'N', 'I', '0', '1'};
-
-std::string UtcStamp() {
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &tm);
-  return buf;
-}
 
 }  // namespace
 
@@ -87,7 +79,7 @@ base::Result<Manifest> ReadManifest(const std::string& path) {
 
 base::Result<std::string> SetAside(const std::string& path) {
   if (!base::FileExists(path)) return std::string();
-  const std::string stem = path + ".rejected." + UtcStamp();
+  const std::string stem = path + ".rejected." + base::UtcNow("%Y%m%dT%H%M%SZ");
   std::string target = stem;
   for (int n = 1; base::FileExists(target); ++n) target = stem + "." + std::to_string(n);
   if (::rename(path.c_str(), target.c_str()) != 0) {

@@ -48,12 +48,7 @@ json ResultJson(const dem::JobParams& job, const std::string& job_key, const Pre
   j["prep_key"] = prep.prep_key;
   j["engine_version"] = dem::EngineVersion();
   j["job"] = JobToJson(job);
-  j["N"] = job.N;
-  j["seed"] = job.seed;
-  j["mu"] = job.mu;
-  j["pressure_hat"] = job.pressure_hat;
-  j["gamma0_eff"] = job.gamma0_eff;
-  j["omega_hat_over_2pi"] = job.omega_hat_over_2pi;
+  j.update(GridPointJson(job));
   const auto& c = r.cycles;
   PutMeasure(j, "storage_modulus", Column(c, [](auto& m) { return m.storage_modulus; }));
   PutMeasure(j, "loss_modulus", Column(c, [](auto& m) { return m.loss_modulus; }));
@@ -80,14 +75,15 @@ json ResultJson(const dem::JobParams& job, const std::string& job_key, const Pre
   PutMeasure(j, "zeta_t_c_strain_zero", r.c_strain_zero);
   PutMeasure(j, "zeta_n_b_strain_max", r.b_strain_max);
   PutMeasure(j, "zeta_t_c_strain_max", r.c_strain_max);
-  j["steps_per_cycle"] = r.steps_per_cycle;
-  j["dt"] = r.dt;
-  j["box_length"] = r.box_length;
-  j["amplitude"] = r.amplitude;
-  j["growth_steps"] = prep.growth_steps;
-  j["compression_steps"] = prep.compression_steps;
-  j["cycles_averaged"] = c.size();
-  j["cycles_discarded"] = job.shear.steady.on ? r.cycles_discarded : job.shear.cycles_discard;
+  j.update(
+      {{"steps_per_cycle", r.steps_per_cycle},
+       {"dt", r.dt},
+       {"box_length", r.box_length},
+       {"amplitude", r.amplitude},
+       {"growth_steps", prep.growth_steps},
+       {"compression_steps", prep.compression_steps},
+       {"cycles_averaged", c.size()},
+       {"cycles_discarded", job.shear.steady.on ? r.cycles_discarded : job.shear.cycles_discard}});
   if (job.shear.steady.on) {
     j["steady_state"] = {{"test", dem::kSteadyTestName},        {"window", dem::kSteadyWindow},
                          {"t_critical", dem::kSteadyTCritical}, {"t_storage", r.steady_t_storage},

@@ -134,7 +134,7 @@ base::Result<ExportTable> CampaignExport(store::Store& store, std::int64_t id) {
     row.reserve(t.columns.size());
     const store::JobPoint& p = j.point;
     row.insert(row.end(),
-               {j.id, j.key, store::StateName(j.state), p.n, p.seed, p.mu, p.pressure_hat,
+               {j.id, j.key, store::StateName(j.state), p.N, p.seed, p.mu, p.pressure_hat,
                 p.gamma0_eff, p.gamma0_eff / p.pressure_hat, p.omega_hat_over_2pi});
     const json params = json::parse(j.params_json, nullptr, false);
     const json* protocol =

@@ -63,10 +63,10 @@ base::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t 
 
   nlohmann::json out = nlohmann::json::array();
   for (const store::FitGroup& g : *groups) {
-    auto rows = store.GroupResults(campaign_id, g.mu, g.omega_hat_over_2pi, g.n);
+    auto rows = store.GroupResults(campaign_id, g.mu, g.omega_hat_over_2pi, g.N);
     if (!rows.ok()) return rows.status();
     const bool complete = g.counts.pending + g.counts.running == 0;
-    auto it = by_key.find(store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n));
+    auto it = by_key.find(store::GroupKey(g.mu, g.omega_hat_over_2pi, g.N));
     nlohmann::json entry;
     if (complete && it != by_key.end() && it->second->job_ids == pool::JobIdsOf(*rows)) {
       entry = nlohmann::json::parse(it->second->fit_json, nullptr, false);
@@ -77,7 +77,7 @@ base::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t 
       } else if (!fitter) {
         entry = pool::GroupStub(g, "provisional", "no fitter configured");
       } else {
-        const std::string key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.n);
+        const std::string key = store::GroupKey(g.mu, g.omega_hat_over_2pi, g.N);
         const std::vector<std::int64_t> ids = pool::JobIdsOf(*rows);
         const double now = store.Now();
         if (cache) entry = cache->Find(campaign_id, key, ids, now);

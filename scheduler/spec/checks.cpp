@@ -6,6 +6,8 @@
 #include <map>
 #include <set>
 
+#include "base/text.h"
+
 namespace gs::spec_internal {
 namespace {
 
@@ -120,18 +122,6 @@ bool IsUtf8(std::string_view s) {
   return true;
 }
 
-std::string Cut(std::string s, std::size_t max_chars) {
-  std::size_t chars = 0;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    if ((static_cast<unsigned char>(s[i]) & 0xC0) == 0x80) continue;
-    if (++chars > max_chars) {
-      s.resize(i);
-      return s.append("…");
-    }
-  }
-  return s;
-}
-
 std::string Quote(std::string_view s, std::size_t max_chars) {
   // Only the head is escaped: it holds more than max_chars characters whenever s is longer.
   const std::size_t head = std::min(s.size(), 4 * max_chars + 4);
@@ -139,7 +129,7 @@ std::string Quote(std::string_view s, std::size_t max_chars) {
       json(std::string(s.substr(0, head))).dump(-1, ' ', false, json::error_handler_t::replace);
   std::string body = quoted.substr(1, quoted.size() - 2);
   const std::size_t full = body.size();
-  body = Cut(std::move(body), max_chars);
+  body = base::CutToChars(std::move(body), max_chars);
   const bool cut = body.size() != full || head < s.size();
   if (cut && body.ends_with("…")) body.resize(body.size() - std::string_view("…").size());
   return "\"" + body + (cut ? "\"…" : "\"");
@@ -194,7 +184,7 @@ std::string Shown(const json& v, std::size_t max_chars) {
   if (v.is_string()) return Quote(v.get_ref<const std::string&>(), max_chars);
   std::string out;
   Render(v, 0, max_chars, out);
-  return Cut(std::move(out), max_chars);
+  return base::CutToChars(std::move(out), max_chars);
 }
 
 void Checker::Add(std::string field, std::string reason) {

@@ -28,8 +28,6 @@ inline constexpr std::size_t kMaxKeyShown = 40;    // characters of a key in a f
 inline constexpr std::size_t kMaxFieldShown = 120;
 
 bool IsUtf8(std::string_view s);
-// s cut to at most max_chars characters (code points of valid UTF-8), with "…" when cut.
-std::string Cut(std::string s, std::size_t max_chars);
 // s as a JSON string literal: quoted, control characters escaped, invalid UTF-8 replaced by
 // U+FFFD, and cut after max_chars characters ("…" after the closing quote).
 std::string Quote(std::string_view s, std::size_t max_chars = kMaxValueShown);

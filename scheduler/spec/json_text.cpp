@@ -5,6 +5,7 @@
 #include <string>
 #include <utility>
 
+#include "base/text.h"
 #include "spec/checks.h"
 
 namespace gs::spec_internal {
@@ -25,7 +26,8 @@ std::string SafeLibraryMessage(const json::exception& e) {
   std::string message = WithoutPrefix(e.what());
   constexpr std::string_view kLastRead = "; last read: '";
   const std::size_t at = message.find(kLastRead);
-  if (at == std::string::npos) return IsUtf8(message) ? Cut(message, 400) : "syntax error";
+  if (at == std::string::npos)
+    return IsUtf8(message) ? base::CutToChars(message, 400) : "syntax error";
   // The token ends at the last "'; expected ..." (the library's), or at the closing quote.
   const std::size_t from = at + kLastRead.size();
   std::size_t end = message.rfind("'; expected");
@@ -44,7 +46,7 @@ std::string SafeLibraryMessage(const json::exception& e) {
   shown += Quote(token, kMaxTokenShown + 4);
   std::string head = message.substr(0, at);
   if (!IsUtf8(head)) head = "syntax error";  // never expected: the library writes ASCII
-  return head + "; last read: " + shown + (IsUtf8(tail) ? Cut(tail, 200) : "");
+  return head + "; last read: " + shown + (IsUtf8(tail) ? base::CutToChars(tail, 200) : "");
 }
 
 // Builds the document like nlohmann's own DOM parser, but records errors instead of throwing
@@ -74,7 +76,7 @@ class Builder {
     top.awaiting_value = true;
     if (top.node->contains(k)) {
       problems_.push_back(
-          {Cut(top.key_path, kMaxFieldShown), "repeated key; give each field once"});
+          {base::CutToChars(top.key_path, kMaxFieldShown), "repeated key; give each field once"});
     }
     top.slot = &(*top.node)[k];
     return true;
@@ -84,14 +86,14 @@ class Builder {
     std::string reason;
     if (e.id == 406) {
       reason = "invalid JSON at byte " + std::to_string(position) + ": the number " +
-               Cut(token, kMaxTokenShown) + " does not fit in a double";
+               base::CutToChars(token, kMaxTokenShown) + " does not fit in a double";
     } else if (std::string_view(e.what()).find("ill-formed UTF-8") != std::string_view::npos) {
       reason = "invalid UTF-8 at byte " + std::to_string(position) +
                ": a string holds bytes that are not UTF-8 (the document must be UTF-8 text)";
     } else {
       reason = "invalid JSON at byte " + std::to_string(position) + ": " + SafeLibraryMessage(e);
     }
-    problems_.push_back({Cut(CurrentPath(), kMaxFieldShown), std::move(reason)});
+    problems_.push_back({base::CutToChars(CurrentPath(), kMaxFieldShown), std::move(reason)});
     return false;
   }
 
@@ -136,7 +138,7 @@ class Builder {
 
   bool Open(json&& container) {
     if (stack_.size() >= kMaxJsonDepth) {
-      problems_.push_back({Cut(CurrentPath(), kMaxFieldShown),
+      problems_.push_back({base::CutToChars(CurrentPath(), kMaxFieldShown),
                            "nesting deeper than " + std::to_string(kMaxJsonDepth) +
                                " levels of arrays and objects (a spec has at most 4)"});
       return false;

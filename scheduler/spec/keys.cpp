@@ -85,15 +85,11 @@ json ContactJson(const dem::JobParams& job) {
 
 json CanonicalJobWithoutContact(const dem::JobParams& job) {
   const Protocol p = ProtocolOf(job);
-  return {{"engine", dem::kEngineVersion},
-          {"N", job.N},
-          {"seed", job.seed},
-          {"mu", job.mu},
-          {"pressure_hat", job.pressure_hat},
-          {"gamma0_eff", job.gamma0_eff},
-          {"omega_hat_over_2pi", job.omega_hat_over_2pi},
-          {"preparation", FieldsToJson(spec_internal::kPreparationFields, p)},
-          {"shear", spec_internal::ShearToJson(p, true)}};
+  json out = GridPointJson(job);
+  out["engine"] = dem::kEngineVersion;
+  out["preparation"] = FieldsToJson(spec_internal::kPreparationFields, p);
+  out["shear"] = spec_internal::ShearToJson(p, true);
+  return out;
 }
 
 }  // namespace
@@ -177,15 +173,19 @@ json JobToJson(const dem::JobParams& job) {
   const Protocol p = ProtocolOf(job);
   json protocol = spec_internal::ShearToJson(p, false);
   protocol["preparation"] = FieldsToJson(spec_internal::kPreparationFields, p);
-  json out = {{"N", job.N},
-              {"seed", job.seed},
-              {"mu", job.mu},
-              {"pressure_hat", job.pressure_hat},
-              {"gamma0_eff", job.gamma0_eff},
-              {"omega_hat_over_2pi", job.omega_hat_over_2pi},
-              {"protocol", std::move(protocol)}};
+  json out = GridPointJson(job);
+  out["protocol"] = std::move(protocol);
   if (!HasDefaultContact(job)) out["contact"] = ContactJson(job);
   return out;
+}
+
+json GridPointJson(const dem::JobParams& job) {
+  return {{"N", job.N},
+          {"seed", job.seed},
+          {"mu", job.mu},
+          {"pressure_hat", job.pressure_hat},
+          {"gamma0_eff", job.gamma0_eff},
+          {"omega_hat_over_2pi", job.omega_hat_over_2pi}};
 }
 
 std::string FormatProblems(const std::vector<Problem>& problems) {

@@ -153,6 +153,9 @@ std::string JobKey(const dem::JobParams& job, const CanonicalProtocolText& proto
 // The job as the flat JSON job spec, every protocol field written out (round-trips through
 // ParseJobSpec).
 nlohmann::json JobToJson(const dem::JobParams& job);
+// The job's point of the grid: N, seed, mu, pressure_hat, gamma0_eff and omega_hat_over_2pi, as
+// the top level of the job spec, of CanonicalJob and of a job's result.json hold them.
+nlohmann::json GridPointJson(const dem::JobParams& job);
 
 // Any JSON text (a worker's report, say) read with the spec reader's guarantees: syntax
 // errors, invalid UTF-8, overflowing numbers, repeated keys and nesting deeper than 64 levels

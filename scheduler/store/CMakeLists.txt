@@ -5,14 +5,13 @@
 file(GLOB GS_SCHEMA_SQL CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/[0-9][0-9][0-9][0-9]_*.sql)
 list(SORT GS_SCHEMA_SQL)
 set(GS_SCHEMA_CPP ${CMAKE_CURRENT_BINARY_DIR}/schema_sql.cpp)
-add_custom_command(
-  OUTPUT ${GS_SCHEMA_CPP}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${GS_SCHEMA_CPP} -DNAMESPACE=gs::store -DSYMBOL=kMigrationFiles
-          -DHEADER=store/migrations.h "-DFILES=${GS_SCHEMA_SQL}"
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_files.cmake
-  DEPENDS ${GS_SCHEMA_SQL} ${CMAKE_CURRENT_SOURCE_DIR}/embed_files.cmake
+gs_embed_files(
+  OUT ${GS_SCHEMA_CPP}
+  NAMESPACE gs::store
+  SYMBOL kMigrationFiles
+  HEADER store/migrations.h
   COMMENT "Embedding schema migrations"
-  VERBATIM)
+  FILES ${GS_SCHEMA_SQL})
 
 add_library(
   gs_store STATIC

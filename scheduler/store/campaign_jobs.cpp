@@ -100,7 +100,7 @@ class Linker {
              "mu, pressure_hat, gamma0_eff, omega_hat_over_2pi, max_attempts, created_at) "
              "VALUES (?, ?, '', ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (key) DO NOTHING");
     ins.Bind(KindName(job.kind)).Bind(job.key).Bind(*protocol_id).Bind(*prep_id);
-    ins.Bind(job.point.n).Bind(job.point.seed).Bind(job.point.mu).Bind(job.point.pressure_hat);
+    ins.Bind(job.point.N).Bind(job.point.seed).Bind(job.point.mu).Bind(job.point.pressure_hat);
     ins.Bind(job.point.gamma0_eff).Bind(job.point.omega_hat_over_2pi).Bind(max_attempts_);
     GS_RETURN_IF_ERROR(ins.Bind(now_).Run());
     if (sqlite3_changes(c_.db()) == 1) {
@@ -295,7 +295,7 @@ base::Result<ExtendResult> Store::ExtendCampaign(std::int64_t id, const std::str
           if (job.kind != JobKind::kShear) return;
           ++out.shear_jobs_added;
           if (state_before == "done") ++out.shear_jobs_done_already;
-          groups.insert(GroupKey(job.point.mu, job.point.omega_hat_over_2pi, job.point.n));
+          groups.insert(GroupKey(job.point.mu, job.point.omega_hat_over_2pi, job.point.N));
         });
     GS_RETURN_IF_ERROR(linker.LinkAll(next_batch));
     out.jobs_new = linked.jobs_new;

@@ -61,7 +61,7 @@ base::Status Store::StoreFit(const FitRow& fit) {
              "ON CONFLICT (campaign_id, group_key) DO UPDATE SET status = ?6, fit_json = ?7, "
              "job_ids_json = ?8, created_at = ?9");
     ins.Bind(fit.campaign_id).Bind(fit.group_key).Bind(fit.mu).Bind(fit.omega_hat_over_2pi);
-    ins.Bind(fit.n).Bind(fit.status).Bind(fit.fit_json).Bind(IdsToJson(fit.job_ids)).Bind(now);
+    ins.Bind(fit.N).Bind(fit.status).Bind(fit.fit_json).Bind(IdsToJson(fit.job_ids)).Bind(now);
     GS_RETURN_IF_ERROR(ins.Run());
     return AddEvent(c, now, std::nullopt, fit.campaign_id, nullptr, "fit",
                     fit.group_key + ": " + fit.status + " from " +
@@ -95,7 +95,7 @@ base::Result<std::vector<StaleGroup>> Store::GroupsNeedingFit(
     while (q.Step()) {
       if (q.Real(4) > 0 || q.Real(5) == 0) continue;  // not complete, or nothing done
       const StaleGroup g{q.Int(0), q.Real(1), q.Real(2), q.Int32(3)};
-      auto it = fitted_at->find({g.campaign_id, GroupKey(g.mu, g.omega_hat_over_2pi, g.n)});
+      auto it = fitted_at->find({g.campaign_id, GroupKey(g.mu, g.omega_hat_over_2pi, g.N)});
       if (it != fitted_at->end() && !(it->second < q.Real(6))) continue;
       out.push_back(g);
     }

@@ -18,11 +18,11 @@ base::Status Exec(sqlite3* db, const std::string& sql, const std::string& what) 
 
 std::vector<Migration> LoadMigrations() {
   std::vector<Migration> out;
-  for (int i = 0; i < kMigrationFiles_count; ++i) {
+  for (const base::EmbeddedFile& file : kMigrationFiles) {
     Migration m;
-    m.name = kMigrationFiles[i].name;
+    m.name = file.name;
     m.version = std::atoi(m.name.c_str());
-    m.sql = kMigrationFiles[i].text;
+    m.sql = file.text;
     out.push_back(std::move(m));
   }
   std::sort(out.begin(), out.end(),

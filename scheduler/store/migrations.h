@@ -11,16 +11,12 @@
 #include <string>
 #include <vector>
 
+#include "base/embedded_file.h"
 #include "base/status.h"
 
 namespace gs::store {
 
-struct EmbeddedFile {
-  const char* name;
-  const char* text;
-};
-extern const EmbeddedFile kMigrationFiles[];
-extern const int kMigrationFiles_count;
+extern const base::EmbeddedFiles kMigrationFiles;
 
 struct Migration {
   int version;       // NNNN from the file name

@@ -123,7 +123,7 @@ base::Result<std::vector<FitGroup>> Store::CampaignGroups(std::int64_t campaign_
   std::vector<FitGroup> out;
   for (const GroupState& r : *rows) {
     if (out.empty() || out.back().mu != r.mu || out.back().omega_hat_over_2pi != r.omega ||
-        out.back().n != r.n) {
+        out.back().N != r.n) {
       out.push_back(FitGroup{r.mu, r.omega, r.n, {}});
     }
     AddToCounts(out.back().counts, r.state, r.jobs);

@@ -84,7 +84,7 @@ std::string GroupKey(double mu, double omega_hat_over_2pi, int n) {
 std::string AssembleJobSpec(const JobPoint& point, const std::string& protocol_json) {
   nlohmann::json spec = nlohmann::json::parse(protocol_json, nullptr, false);
   if (!spec.is_object()) spec = nlohmann::json::object();
-  spec["N"] = point.n;
+  spec["N"] = point.N;
   spec["seed"] = static_cast<std::uint64_t>(point.seed);
   spec["mu"] = point.mu;
   spec["pressure_hat"] = point.pressure_hat;

@@ -55,7 +55,7 @@ std::optional<JobKind> ParseKind(std::string_view name);
 // The physical point of a job, copied into indexed columns (a prep job has the point of the
 // shear job that first asked for it; only N, seed, P matter for it).
 struct JobPoint {
-  int n = 0;
+  int N = 0;
   std::int64_t seed = 0;
   double mu = 0;
   double pressure_hat = 0;
@@ -207,7 +207,7 @@ struct FitRow {
   std::int64_t campaign_id = 0;
   std::string group_key;  // GroupKey(mu, omega, N)
   double mu = 0, omega_hat_over_2pi = 0;
-  int n = 0;
+  int N = 0;
   std::string status;  // "final", "provisional", "cannot_fit"
   std::string fit_json;
   std::vector<std::int64_t> job_ids;
@@ -217,7 +217,7 @@ struct FitRow {
 // A fit group of a campaign: its shear jobs with the same (mu, omega, N).
 struct FitGroup {
   double mu = 0, omega_hat_over_2pi = 0;
-  int n = 0;
+  int N = 0;
   JobCounts counts;
 };
 std::string GroupKey(double mu, double omega_hat_over_2pi, int n);
@@ -227,7 +227,7 @@ std::string GroupKey(double mu, double omega_hat_over_2pi, int n);
 struct StaleGroup {
   std::int64_t campaign_id = 0;
   double mu = 0, omega_hat_over_2pi = 0;
-  int n = 0;
+  int N = 0;
 };
 
 struct Event {

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "spec/sha256.h"
+#include "spec/spec.h"
 
 namespace gs::pool {
 namespace {
@@ -100,13 +101,7 @@ nlohmann::json FakeResult(const dem::JobParams& job) {
   const double wiggle = 1.0 + 0.01 * Jitter(job);
   const double storage = wiggle * g_res / (1.0 + x / 1.5);
   const double loss = wiggle * g_res * 0.3 * x / (1.0 + x * x);
-  nlohmann::json r;
-  r["N"] = job.N;
-  r["seed"] = job.seed;
-  r["mu"] = job.mu;
-  r["pressure_hat"] = job.pressure_hat;
-  r["gamma0_eff"] = job.gamma0_eff;
-  r["omega_hat_over_2pi"] = job.omega_hat_over_2pi;
+  nlohmann::json r = GridPointJson(job);
   r["storage_modulus"] = storage;
   r["loss_modulus"] = loss;
   r["storage_modulus_h1"] = storage * 0.99;

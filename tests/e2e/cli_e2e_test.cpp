@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "common/hand_plan_spec.h"
 #include "dem/version.h"
 #include "e2e/e2e_common.h"
 
@@ -524,12 +525,8 @@ TEST(CommandLineE2E, AfterAKillOfServeStatusSaysNoLiveProcessHoldsItsRunningJobs
 namespace gs::e2e {
 namespace {
 
-// plan_test's hand-computed spec: 24 shear jobs at N = 64, 4 packings, 2000 steps a period.
-constexpr const char* kPlanSpec = R"({"name": "hand",
-  "grid": {"pressure_hat": [1e-3, 2e-3], "gamma0_eff": [1e-3, 2e-3, 3e-3],
-           "omega_hat_over_2pi": [0.01], "mu": [1.0, 0.5]},
-  "system": {"N": 64, "seeds": [1, 2]},
-  "protocol": {"cycles_discard": 1, "cycles_average": 2, "samples_per_cycle": 16, "dt": 0.05}})";
+// The hand-computed spec of plan_test: 24 shear jobs at N = 64, 4 packings, 2000 steps a period.
+constexpr const char* kPlanSpec = gs::testing::kHandPlanSpec;
 
 TEST(PlanE2E, PrintsJobsStepsCpuHoursAndWallTimeAndKeepsTheSpeed) {
   TempDir dir;

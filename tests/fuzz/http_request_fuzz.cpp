@@ -101,7 +101,7 @@ void Open(World& w) {
                       const gs::pool::FitRequest& request) {
     return json::array({{{"mu", rows.front().point.mu},
                          {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
-                         {"N", rows.front().point.n},
+                         {"N", rows.front().point.N},
                          {"status", request.provisional ? "provisional" : "final"},
                          {"points", rows.size()}}});
   };

@@ -2,7 +2,7 @@
 // stage (16 grains, walls, friction), into the directory given as the argument.
 //
 //   g++ -std=c++20 -O2 -ffp-contract=off -DGS_GIT_COMMIT='"corpus"' -Iengine/include \
-//     -Ibase/include tests/fuzz/make_state_corpus.cpp engine/src/{world,state_image,\
+//     -Ibase/include -Itests tests/fuzz/make_state_corpus.cpp engine/src/{world,state_image,\
 //     neighbor_list,protocol,moduli,angular,version,scenes}.cpp \
 //     base/src/{status,crc32,rng}.cpp -o make_state_corpus
 //   ./make_state_corpus tests/fuzz/corpus/state
@@ -12,8 +12,7 @@
 #include <fstream>
 #include <string>
 
-#include "dem/protocol.h"
-#include "dem/scenes.h"
+#include "common/tiny_stages.h"
 
 namespace {
 
@@ -31,14 +30,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string dir = argv[1];
-  dem::JobParams job;
-  job.N = 16;
-  job.seed = 2;
-  job.mu = 0.5;
-  job.gamma0_eff = 0.02;
-  job.omega_hat_over_2pi = 2e-2;
-  job.shear.cycles_discard = 1;
-  job.shear.cycles_average = 1;
+  dem::JobParams job = dem::testing::TinyJob();
   job.shear.samples_per_cycle = 8;
   job.shear.angular_bins = 4;
   job.shear.snapshots = 2;
@@ -46,10 +38,7 @@ int main(int argc, char** argv) {
   auto prep = dem::Preparation::Start(job);
   bool done = false;
   if (!prep.ok() || !prep->Advance(700, &done).ok()) return 1;
-  double l0 = 0;
-  auto prepared = dem::MakePreparedPacking(job.N, job.pressure_hat, job.seed, &l0);
-  if (!prepared.ok()) return 1;
-  auto shear = dem::Shear::Start(job, *prepared, l0);
+  auto shear = dem::testing::StartShear(job);
   if (!shear.ok() || !shear->Advance(shear->steps_total() - 3, &done).ok()) return 1;
 
   bool ok = Write(dir + "/world", shear->world().Save());

@@ -65,7 +65,7 @@ class ApiTest : public ::testing::Test {
                                    const pool::FitRequest& r) {
       return json::array({{{"mu", rows.front().point.mu},
                            {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
-                           {"N", rows.front().point.n},
+                           {"N", rows.front().point.N},
                            {"status", r.provisional ? "provisional" : "final"},
                            {"points", rows.size()}}});
     };

@@ -12,6 +12,7 @@
 #include "base/bytes.h"
 #include "base/crc32.h"
 #include "base/rng.h"
+#include "common/tiny_stages.h"
 #include "dem/protocol.h"
 #include "dem/scenes.h"
 #include "dem/state_format.h"
@@ -294,18 +295,7 @@ TEST(Snapshot, RejectsTrailingBytesAndAnotherKind) {
 
 // --- protocol stages -------------------------------------------------------------------------
 
-JobParams TinyJob() {
-  JobParams j;
-  j.N = 16;
-  j.seed = 2;
-  j.mu = 0.5;
-  j.gamma0_eff = 0.02;
-  j.omega_hat_over_2pi = 2e-2;
-  j.shear.cycles_discard = 1;
-  j.shear.cycles_average = 1;
-  j.shear.samples_per_cycle = 16;
-  return j;
-}
+using testing::TinyJob;
 
 TEST(StageState, PreparationRoundTripContinuesBitIdentically) {
   auto a = Preparation::Start(TinyJob());
@@ -329,11 +319,7 @@ TEST(StageState, PreparationRoundTripContinuesBitIdentically) {
 }
 
 TEST(StageState, ShearRoundTripContinuesBitIdentically) {
-  double l0 = 0;
-  const JobParams job = TinyJob();
-  auto prepared = MakePreparedPacking(job.N, job.pressure_hat, job.seed, &l0);
-  ASSERT_TRUE(prepared.ok()) << prepared.status().ToString();
-  auto a = Shear::Start(job, std::move(*prepared), l0);
+  auto a = testing::StartShear(TinyJob());
   ASSERT_TRUE(a.ok()) << a.status().ToString();
   bool done = false;
   // Into the last cycle, so that samples, angular sums and snapshots are all non-empty.

@@ -1,6 +1,7 @@
 // plan/cost.h against a hand computation, and the estimate cache of the server's views.
 #include <gtest/gtest.h>
 
+#include "common/hand_plan_spec.h"
 #include "plan/cost.h"
 #include "plan/estimates.h"
 #include "spec/spec.h"
@@ -8,14 +9,8 @@
 namespace gs::plan {
 namespace {
 
-// 2 seeds x 2 pressures x 2 mu x 3 amplitudes = 24 shear jobs at N = 64; the preparation is
-// frictionless, so mu does not enter it: 2 seeds x 2 pressures = 4 packings. Omega/2pi = 0.01,
-// dt = 0.05, 16 samples: a period of 100 time units = 125 blocks of 16 steps = 2000 steps.
-constexpr const char* kSpec = R"({"name": "hand",
-  "grid": {"pressure_hat": [1e-3, 2e-3], "gamma0_eff": [1e-3, 2e-3, 3e-3],
-           "omega_hat_over_2pi": [0.01], "mu": [1.0, 0.5]},
-  "system": {"N": 64, "seeds": [1, 2]},
-  "protocol": {"cycles_discard": 1, "cycles_average": 2, "samples_per_cycle": 16, "dt": 0.05}})";
+// 24 shear jobs at N = 64, 4 packings, 2000 steps a period (tests/common/hand_plan_spec.h).
+constexpr const char* kSpec = gs::testing::kHandPlanSpec;
 
 SweepSpec Parse(const std::string& text) {
   auto spec = ParseSweepSpecText(text);

@@ -426,7 +426,7 @@ TEST(PoolWithFakeRunner, StoresTheFitWhenAGroupCompletesAndShowsProvisionalFitsB
     return nlohmann::json::array(
         {{{"mu", rows.front().point.mu},
           {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
-          {"N", rows.front().point.n},
+          {"N", rows.front().point.N},
           {"status", r.provisional ? "provisional" : "final"},
           {"beta_prime", {{"value", 1.0}, {"error", 0.1}, {"quality", 1.0}}},
           {"beta_range", {r.beta_min, r.beta_max}},
@@ -544,7 +544,7 @@ TEST(PoolWithFakeRunner, RefitsFitsStoredByAnotherFitVersion) {
     ++calls;
     return nlohmann::json::array({{{"mu", rows.front().point.mu},
                                    {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
-                                   {"N", rows.front().point.n},
+                                   {"N", rows.front().point.N},
                                    {"status", "final"},
                                    {"fit_version", version}}});
   };
@@ -584,7 +584,7 @@ struct RecordingFitter {
       quick.push_back(r.quick);
       return nlohmann::json::array({{{"mu", rows.front().point.mu},
                                      {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
-                                     {"N", rows.front().point.n},
+                                     {"N", rows.front().point.N},
                                      {"status", r.provisional ? "provisional" : "final"},
                                      {"quick", r.quick}}});
     };

@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "base/rng.h"
+#include "common/tiny_stages.h"
 #include "dem/moduli.h"
 #include "dem/protocol.h"
-#include "dem/scenes.h"
 
 namespace dem {
 namespace {
@@ -114,14 +114,9 @@ TEST(SteadyState, WaveformModuliAreAnalyzeCyclesBitForBit) {
 // --- the shear stage ------------------------------------------------------------------------
 
 JobParams AutoJob() {
-  JobParams j;
-  j.N = 16;
-  j.seed = 2;
-  j.mu = 0.5;
+  JobParams j = testing::TinyJob();
   j.gamma0_eff = 0.05;
-  j.omega_hat_over_2pi = 2e-2;
   j.shear.cycles_average = 2;
-  j.shear.samples_per_cycle = 16;
   j.shear.snapshots = 2;
   j.shear.steady = {true, 4, 8};
   return j;
@@ -134,10 +129,7 @@ struct ShearRun {
 
 // Runs the job to the end, saving and restoring at `cut` shear steps when cut > 0.
 ShearRun RunShear(const JobParams& job, std::int64_t cut) {
-  double l0 = 0;
-  auto prepared = MakePreparedPacking(job.N, job.pressure_hat, job.seed, &l0);
-  EXPECT_TRUE(prepared.ok());
-  auto s = Shear::Start(job, std::move(*prepared), l0);
+  auto s = testing::StartShear(job);
   EXPECT_TRUE(s.ok()) << s.status().ToString();
   bool done = false;
   if (cut > 0) {

@@ -757,7 +757,7 @@ TEST(Files, CompleteGroupsWithoutACurrentFitNeedOne) {
   fit.campaign_id = c;
   fit.mu = 1.0;
   fit.omega_hat_over_2pi = 1e-3;
-  fit.n = 64;
+  fit.N = 64;
   fit.group_key = GroupKey(1.0, 1e-3, 64);
   fit.status = "final";
   fit.fit_json = "{}";
@@ -772,7 +772,7 @@ TEST(Files, CompleteGroupsWithoutACurrentFitNeedOne) {
   auto stale = s->GroupsNeedingFit(c);
   ASSERT_EQ(stale->size(), 1u);
   EXPECT_EQ((*stale)[0].campaign_id, c);
-  EXPECT_EQ((*stale)[0].n, 64);
+  EXPECT_EQ((*stale)[0].N, 64);
 }
 
 TEST(Files, QuickCheckFindsADamagedDatabase) {
@@ -818,7 +818,7 @@ TEST(Extend, LinksTheNewJobsKeepsTheCountsAndDropsTheFitsOfGroupsThatGrew) {
     f.campaign_id = a->campaign_id;
     f.mu = mu;
     f.omega_hat_over_2pi = 1e-3;
-    f.n = 64;
+    f.N = 64;
     f.group_key = GroupKey(mu, 1e-3, 64);
     f.status = "final";
     f.fit_json = "{}";

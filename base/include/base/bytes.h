@@ -8,7 +8,8 @@
 //   bool                 one byte, 0 or 1 (the reader refuses any other value)
 //   string               u64 length, then that many bytes
 //   vector<T>            u64 count, then the elements; T an arithmetic type above (int8 as u8)
-// A struct is never copied as memory: its serialiser writes it member by member.
+// A struct is never copied as memory: its serialiser writes it member by member, or field by
+// field through FieldWriter and FieldReader below.
 //
 // The reader is bounded and its error sticky: a read past the end, a count above its maximum or
 // above what the remaining bytes could hold, or a bool byte other than 0 and 1 fails it; every
@@ -209,6 +210,105 @@ class ByteReader {
   std::size_t pos_ = 0;
   bool ok_ = true;
   std::string error_;
+};
+
+// One list of a struct's fields serves both directions: a field visitor
+//   template <class S, class F> void VisitFields(S& s, F&& f)  // S the struct, const or not
+// calls f(field, field, ...) over the fields in their order in the format, and FieldWriter and
+// FieldReader are its two `f`. A field is a double (f64), std::int32_t (i32), std::int64_t (i64),
+// std::uint64_t (u64), bool, or Enum8(e, max, "name"): an enum of std::uint8_t as a u8, which the
+// reader refuses above max ("name 3 is not 0, 1, 2").
+template <class E>
+struct EnumField {
+  E& value;  // const E when written
+  std::uint8_t max;
+  const char* name;
+};
+template <class E>
+EnumField<E> Enum8(E& value, std::uint8_t max, const char* name) {
+  using Plain = std::remove_const_t<E>;
+  static_assert(
+      std::is_enum_v<Plain> && std::is_same_v<std::underlying_type_t<Plain>, std::uint8_t>,
+      "Enum8 takes an enum of std::uint8_t");
+  return {value, max, name};
+}
+template <class T>
+inline constexpr bool kIsEnumField = false;
+template <class E>
+inline constexpr bool kIsEnumField<EnumField<E>> = true;
+
+// How each field type is written and read.
+template <auto put, auto get>
+struct Code {
+  static constexpr auto kPut = put;
+  static constexpr auto kGet = get;
+};
+template <class T>
+struct FieldCode;  // a type without a specialisation is not a field
+template <>
+struct FieldCode<double> : Code<&ByteWriter::PutF64, &ByteReader::GetF64> {};
+template <>
+struct FieldCode<bool> : Code<&ByteWriter::PutBool, &ByteReader::GetBool> {};
+template <>
+struct FieldCode<std::int32_t> : Code<&ByteWriter::PutI32, &ByteReader::GetI32> {};
+template <>
+struct FieldCode<std::int64_t> : Code<&ByteWriter::PutI64, &ByteReader::GetI64> {};
+template <>
+struct FieldCode<std::uint64_t> : Code<&ByteWriter::PutU64, &ByteReader::GetU64> {};
+
+class FieldWriter {
+ public:
+  explicit FieldWriter(ByteWriter& w) : w_(w) {}
+  template <class... T>
+  void operator()(const T&... fields) {
+    (Put(fields), ...);
+  }
+
+ private:
+  template <class T>
+  void Put(const T& v) {
+    if constexpr (kIsEnumField<T>) {
+      w_.PutU8(static_cast<std::uint8_t>(v.value));
+    } else {
+      (w_.*FieldCode<T>::kPut)(v);
+    }
+  }
+
+  ByteWriter& w_;
+};
+
+class FieldReader {
+ public:
+  explicit FieldReader(ByteReader& r) : r_(r) {}
+  template <class... T>
+  void operator()(T&&... fields) {
+    (Get(fields), ...);
+  }
+
+ private:
+  template <class T>
+  void Get(T& v) {
+    if constexpr (kIsEnumField<T>) {
+      GetEnum(v);
+    } else {
+      (r_.*FieldCode<T>::kGet)(&v);
+    }
+  }
+  template <class E>
+  void GetEnum(const EnumField<E>& e) {
+    std::uint8_t x = 0;
+    if (!r_.GetU8(&x)) return;
+    if (x > e.max) {
+      std::string allowed = "0";
+      for (int k = 1; k <= e.max; ++k) allowed.append(", ").append(std::to_string(k));
+      r_.Fail(std::string(e.name).append(" ").append(std::to_string(x)).append(" is not ") +
+              allowed);
+      return;
+    }
+    e.value = static_cast<E>(x);
+  }
+
+  ByteReader& r_;
 };
 
 }  // namespace base
