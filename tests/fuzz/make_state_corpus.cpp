@@ -3,7 +3,7 @@
 //
 //   g++ -std=c++20 -O2 -ffp-contract=off -DGS_GIT_COMMIT='"corpus"' -Iengine/include \
 //     -Ibase/include -Itests tests/fuzz/make_state_corpus.cpp engine/src/{world,state_image,\
-//     neighbor_list,protocol,moduli,angular,version,scenes}.cpp \
+//     neighbor_list,protocol,moduli,angular,version,scenes,steady_state}.cpp \
 //     base/src/{status,crc32,rng}.cpp -o make_state_corpus
 //   ./make_state_corpus tests/fuzz/corpus/state
 //
