@@ -7,6 +7,7 @@
 
 #include "base/durable_file.h"
 #include "cli/commands.h"
+#include "cli/shared.h"
 #include "dem/lammps_data.h"
 #include "runner/runner.h"
 #include "spec/spec.h"

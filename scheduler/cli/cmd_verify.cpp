@@ -13,6 +13,7 @@
 
 #include "base/durable_file.h"
 #include "cli/commands.h"
+#include "cli/shared.h"
 #include "pool/pool.h"
 #include "runner/job_files.h"
 #include "store/store.h"
