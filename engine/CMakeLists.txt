@@ -3,6 +3,7 @@
 set(DEM_CORE_SOURCES
   src/version.cpp
   src/world.cpp
+  src/pair_kernel.cpp
   src/state_image.cpp
   src/neighbor_list.cpp
   src/scenes.cpp

@@ -10,6 +10,7 @@
 #include "base/bytes.h"
 #include "contact_law.h"
 #include "neighbor_list.h"
+#include "pair_kernel.h"
 #include "state_image.h"
 
 namespace dem {
@@ -80,15 +81,10 @@ class SpringsById {
 struct World::Impl {
   WorldParams p;
   // Particle state, slot order (re-sorted by cell at every neighbour rebuild).
-  // What a contact reads of each grain, packed so that the indirect access to the partner j
-  // touches one or two cache lines instead of one per field (the list is in cell order, but j
-  // is up to a row of cells away); and what it accumulates. Everything else stays SoA.
-  struct Body {
-    double x, y, vx, vy, om, rad;
-  };
-  struct Load {
-    double fx, fy, tq, pad;
-  };
+  // What a contact reads of each grain and what it accumulates (pair_kernel.h); everything
+  // else stays SoA.
+  using Body = kernel::Body;
+  using Load = kernel::Load;
   std::vector<Body> body;
   std::vector<Load> load;
   std::vector<double> inv_mass, inv_inertia, mass, inertia;
@@ -281,13 +277,13 @@ void World::Impl::Forces(Accum* acc) {
   // Two passes per block of pairs. About 40% of listed pairs do not touch, in no pattern a
   // branch predictor can hold beyond a few thousand grains (and the pattern changes under
   // shear and at every rebuild), so the touch test is done without branches first, listing the
-  // touching pairs; the second pass computes their forces in the same order as a plain loop
-  // would, so the bits are those of the plain loop.
-  constexpr std::size_t kBlock = 256;
-  std::uint32_t touching[kBlock];
-  double tdx[kBlock], tdy[kBlock], tr2[kBlock];
-  for (std::size_t k0 = 0; k0 < np; k0 += kBlock) {
-    const std::size_t k1 = std::min(np, k0 + kBlock);
+  // touching pairs; the contact law (pair_kernel.h) then computes their forces, and they are
+  // added into the loads in list order, so the bits are those of a plain loop.
+  const kernel::PairView view{pi, pj, hist, bd};
+  const bool avx2 = kernel::ActiveKernel() == ForceKernel::kAvx2;
+  kernel::TouchBlock tb;
+  for (std::size_t k0 = 0; k0 < np; k0 += kernel::kBlock) {
+    const std::size_t k1 = std::min(np, k0 + kernel::kBlock);
     std::size_t nt = 0;
     for (std::size_t k = k0; k < k1; ++k) {
       const Body& bi = bd[pi[k]];
@@ -297,41 +293,34 @@ void World::Impl::Forces(Accum* acc) {
       const double r2 = dx * dx + dy * dy;
       const double sr = bi.rad + bj.rad;
       const bool t = r2 < sr * sr;
-      touching[nt] = static_cast<std::uint32_t>(k);
-      tdx[nt] = dx;
-      tdy[nt] = dy;
-      tr2[nt] = r2;
+      tb.k[nt] = static_cast<std::uint32_t>(k);
+      tb.dx[nt] = dx;
+      tb.dy[nt] = dy;
+      tb.r2[nt] = r2;
       nt += t;
       if constexpr (kFriction) hist[k] = KeepIf(t, hist[k]);
     }
+    tb.n = nt;
+    if (avx2) {
+      kernel::LawAvx2<kFriction>(law, view, &tb);
+    } else {
+      kernel::LawScalar<kFriction>(law, view, &tb, 0);
+    }
     for (std::size_t c = 0; c < nt; ++c) {
-      const std::size_t k = touching[c];
-      const Body& bi = bd[pi[k]];
-      const Body& bj = bd[pj[k]];
-      const double dx = tdx[c], dy = tdy[c];
-      const double r = std::sqrt(tr2[c]);
-      const double inv_r = 1.0 / r;
-      const double nx = dx * inv_r, ny = dy * inv_r;
-      const double delta = (bi.rad + bj.rad) - r;
-      const double dvx = bi.vx - bj.vx, dvy = bi.vy - bj.vy;
-      const double fn = law.Normal(delta, dvx * nx + dvy * ny);
-      double ft = 0;
+      const std::size_t k = tb.k[c];
       Load& li = ld[pi[k]];
       Load& lj = ld[pj[k]];
       if constexpr (kFriction) {
-        const double ct = dvy * nx - dvx * ny - (bi.rad * bi.om + bj.rad * bj.om);
-        ft = law.Tangential(fn, ct, &hist[k]);
-        li.tq -= law.Arm(bi.rad, delta) * ft;
-        lj.tq -= law.Arm(bj.rad, delta) * ft;
+        li.tq -= tb.tq_i[c];
+        lj.tq -= tb.tq_j[c];
       }
-      const double fxk = fn * nx - ft * ny;
-      const double fyk = fn * ny + ft * nx;
+      const double fxk = tb.fx[c], fyk = tb.fy[c];
       li.fx += fxk;
       li.fy += fyk;
       lj.fx -= fxk;
       lj.fy -= fyk;
       if constexpr (kObserve) {
-        acc->AddContact(dx, dy, fxk, fyk, delta);
+        acc->AddContact(tb.dx[c], tb.dy[c], fxk, fyk, tb.delta[c]);
         if constexpr (kFriction) acc->vt += hist[k] * hist[k];
         ++acc->grain_contacts;
       }

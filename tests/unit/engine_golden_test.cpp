@@ -18,7 +18,9 @@
 #include <vector>
 
 #include "base/rng.h"
+#include "dem/force_kernel.h"
 #include "dem/protocol.h"
+#include "dem/scenes.h"
 #include "dem/world.h"
 
 namespace dem {
@@ -146,6 +148,86 @@ TEST(Golden, CheckpointAndRestoreIntoAFreshWorldGiveThePinnedHash) {
   ASSERT_TRUE(fresh.Restore(image).ok());
   fresh.Step(kStepsAfter);
   EXPECT_EQ(StateHash(fresh), kGoldenHash) << std::hex << "0x" << StateHash(fresh);
+}
+
+// The kernels this CPU runs: scalar always, AVX2 where it has it.
+std::vector<ForceKernel> Kernels() {
+  std::vector<ForceKernel> out = {ForceKernel::kScalar};
+  const ForceKernel before = CurrentForceKernel();
+  if (SetForceKernel(ForceKernel::kAvx2)) out.push_back(ForceKernel::kAvx2);
+  SetForceKernel(before);
+  return out;
+}
+
+// Selects a kernel for one scope.
+class KernelScope {
+ public:
+  explicit KernelScope(ForceKernel k) : before_(CurrentForceKernel()) {
+    EXPECT_TRUE(SetForceKernel(k));
+  }
+  ~KernelScope() { SetForceKernel(before_); }
+  KernelScope(const KernelScope&) = delete;
+  KernelScope& operator=(const KernelScope&) = delete;
+
+ private:
+  ForceKernel before_;
+};
+
+TEST(Golden, EveryForceKernelGivesThePinnedHash) {
+  for (ForceKernel k : Kernels()) {
+    const KernelScope scope(k);
+    World w = GoldenScene();
+    w.Step(kStepsBefore + kStepsAfter);
+    EXPECT_EQ(StateHash(w), kGoldenHash)
+        << "kernel " << static_cast<int>(k) << std::hex << " 0x" << StateHash(w);
+  }
+}
+
+// Every step observed: the state's hash after each step and every observable's bits.
+std::vector<std::uint64_t> ObservedTrajectory(World w, std::int64_t steps) {
+  std::vector<std::uint64_t> out;
+  for (std::int64_t s = 0; s < steps; ++s) {
+    const Observables o = w.StepObserved();
+    Fnv1a64 h;
+    for (double v : {o.sigma_xx, o.sigma_xy, o.sigma_yy, o.coupled_stress, o.vn, o.vt, o.kinetic}) {
+      h.F64(v);
+    }
+    h.U64(static_cast<std::uint64_t>(o.grain_contacts));
+    h.U64(StateHash(w));
+    out.push_back(h.value());
+  }
+  return out;
+}
+
+// Trajectories with friction and without, with walls and fully periodic, the lever arm at the
+// contact point, observed at every step and not: bit for bit the same under every kernel.
+TEST(Golden, ForceKernelsGiveTheSameTrajectoryBitForBit) {
+  const std::vector<ForceKernel> kernels = Kernels();
+  if (kernels.size() < 2) GTEST_SKIP() << "this CPU has no AVX2";
+  auto packing = MakePeriodicPacking(400, 0.9, 7, ContactParams{});
+  ASSERT_TRUE(packing.ok()) << packing.status().ToString();
+  packing->SetFriction(0.5);
+  World frictionless = GoldenScene();
+  frictionless.SetFriction(0);
+  World contact_arm = GoldenScene();
+  contact_arm.SetLeverArm(LeverArm::kContactPoint);
+  const World scenes[] = {GoldenScene(), frictionless, contact_arm, *packing};
+  for (std::size_t s = 0; s < std::size(scenes); ++s) {
+    std::vector<std::uint64_t> observed[2];
+    std::uint64_t unobserved[2] = {0, 0};
+    std::size_t contacts = 0;
+    for (std::size_t k = 0; k < 2; ++k) {
+      const KernelScope scope(kernels[k]);
+      observed[k] = ObservedTrajectory(scenes[s], 400);
+      World w = scenes[s];
+      w.Step(1000);
+      unobserved[k] = StateHash(w);
+      contacts = w.Contacts().size();
+    }
+    EXPECT_GT(contacts, 20u) << "scene " << s;
+    EXPECT_EQ(observed[0], observed[1]) << "scene " << s;
+    EXPECT_EQ(unobserved[0], unobserved[1]) << "scene " << s;
+  }
 }
 
 }  // namespace
