@@ -79,6 +79,90 @@ __attribute__((target("avx2"))) inline Quad LoadQuad(const Body* body, const std
           _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};
 }
 
+// For each 4-bit touch mask, the lanes that touch in order: as 32-bit lane numbers and as the
+// pairs of 32-bit halves that move those doubles to the front.
+struct Compress {
+  std::int32_t lane[16][4];
+  std::int32_t half[16][8];
+};
+
+constexpr Compress MakeCompress() {
+  Compress t{};
+  for (int m = 0; m < 16; ++m) {
+    int q = 0;
+    for (int l = 0; l < 4; ++l) {
+      if ((m >> l) & 1) {
+        t.lane[m][q] = l;
+        t.half[m][2 * q] = 2 * l;
+        t.half[m][2 * q + 1] = 2 * l + 1;
+        ++q;
+      }
+    }
+  }
+  return t;
+}
+
+constexpr Compress kCompress = MakeCompress();
+
+__attribute__((target("avx2"))) inline __m256d Packed(__m256d v, __m256i half) {
+  return _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(v), half));
+}
+
+// Line by line the scalar touch test of world.cpp, four pairs per register.
+template <bool kFriction>
+__attribute__((target("avx2"))) std::size_t TouchQuads(const PairView& v,
+                                                       const std::int8_t* image_x,
+                                                       const std::int8_t* image_y, double lx,
+                                                       double ly, std::size_t k0, std::size_t k1,
+                                                       TouchBlock* b) {
+  const Body* bd = v.body;
+  const __m256d vlx = _mm256_set1_pd(lx), vly = _mm256_set1_pd(ly);
+  std::size_t nt = b->n;
+  std::size_t k = k0;
+  for (; k + 4 <= k1; k += 4) {
+    const Body* i[4] = {&bd[v.i[k]], &bd[v.i[k + 1]], &bd[v.i[k + 2]], &bd[v.i[k + 3]]};
+    const Body* j[4] = {&bd[v.j[k]], &bd[v.j[k + 1]], &bd[v.j[k + 2]], &bd[v.j[k + 3]]};
+    // x0 y0 x2 y2 and x1 y1 x3 y3: unpacking gives x0..x3 and y0..y3.
+    const __m256d i02 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&i[0]->x)),
+                                             _mm_loadu_pd(&i[2]->x), 1);
+    const __m256d i13 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&i[1]->x)),
+                                             _mm_loadu_pd(&i[3]->x), 1);
+    const __m256d j02 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&j[0]->x)),
+                                             _mm_loadu_pd(&j[2]->x), 1);
+    const __m256d j13 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&j[1]->x)),
+                                             _mm_loadu_pd(&j[3]->x), 1);
+    std::int32_t ix, iy;
+    std::memcpy(&ix, &image_x[k], 4);
+    std::memcpy(&iy, &image_y[k], 4);
+    const __m256d mx = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(ix)));
+    const __m256d my = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(iy)));
+    const __m256d dx =
+        _mm256_add_pd(_mm256_sub_pd(_mm256_unpacklo_pd(i02, i13), _mm256_unpacklo_pd(j02, j13)),
+                      _mm256_mul_pd(mx, vlx));
+    const __m256d dy =
+        _mm256_add_pd(_mm256_sub_pd(_mm256_unpackhi_pd(i02, i13), _mm256_unpackhi_pd(j02, j13)),
+                      _mm256_mul_pd(my, vly));
+    const __m256d r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+    const __m256d sr = _mm256_add_pd(_mm256_set_pd(i[3]->rad, i[2]->rad, i[1]->rad, i[0]->rad),
+                                     _mm256_set_pd(j[3]->rad, j[2]->rad, j[1]->rad, j[0]->rad));
+    const __m256d t = _mm256_cmp_pd(r2, _mm256_mul_pd(sr, sr), _CMP_LT_OQ);
+    const int m = _mm256_movemask_pd(t);
+    const __m256i half = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kCompress.half[m]));
+    _mm256_storeu_pd(&b->dx[nt], Packed(dx, half));
+    _mm256_storeu_pd(&b->dy[nt], Packed(dy, half));
+    _mm256_storeu_pd(&b->r2[nt], Packed(r2, half));
+    const __m128i lane = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kCompress.lane[m]));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(&b->k[nt]),
+                     _mm_add_epi32(_mm_set1_epi32(static_cast<std::int32_t>(k)), lane));
+    nt += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(m)));
+    if constexpr (kFriction) {
+      _mm256_storeu_pd(&v.spring[k], _mm256_and_pd(_mm256_loadu_pd(&v.spring[k]), t));
+    }
+  }
+  b->n = nt;
+  return k;
+}
+
 // Line by line the scalar law above, four pairs per register; returns the pairs done.
 template <bool kFriction>
 __attribute__((target("avx2"))) std::size_t Avx2Quads(const ContactLaw& law, const PairView& v,
@@ -137,12 +221,22 @@ __attribute__((target("avx2"))) std::size_t Avx2Quads(const ContactLaw& law, con
 }  // namespace
 
 template <bool kFriction>
+std::size_t TouchAvx2(const PairView& v, const std::int8_t* image_x, const std::int8_t* image_y,
+                      double lx, double ly, std::size_t k0, std::size_t k1, TouchBlock* b) {
+  return TouchQuads<kFriction>(v, image_x, image_y, lx, ly, k0, k1, b);
+}
+
+template <bool kFriction>
 void LawAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b) {
   LawScalar<kFriction>(law, v, b, Avx2Quads<kFriction>(law, v, b));
 }
 
 template void LawScalar<false>(const ContactLaw&, const PairView&, TouchBlock*, std::size_t);
 template void LawScalar<true>(const ContactLaw&, const PairView&, TouchBlock*, std::size_t);
+template std::size_t TouchAvx2<false>(const PairView&, const std::int8_t*, const std::int8_t*,
+                                      double, double, std::size_t, std::size_t, TouchBlock*);
+template std::size_t TouchAvx2<true>(const PairView&, const std::int8_t*, const std::int8_t*,
+                                     double, double, std::size_t, std::size_t, TouchBlock*);
 template void LawAvx2<false>(const ContactLaw&, const PairView&, TouchBlock*);
 template void LawAvx2<true>(const ContactLaw&, const PairView&, TouchBlock*);
 

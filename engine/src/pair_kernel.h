@@ -34,8 +34,9 @@ constexpr std::size_t kBlock = 256;
 // from i's and j's torques (friction only), the overlap.
 struct TouchBlock {
   std::size_t n = 0;
-  std::uint32_t k[kBlock];
-  double dx[kBlock], dy[kBlock], r2[kBlock];
+  // The touch test of AVX2 writes four entries past the last touching pair.
+  std::uint32_t k[kBlock + 4];
+  double dx[kBlock + 4], dy[kBlock + 4], r2[kBlock + 4];
   double fx[kBlock], fy[kBlock], tq_i[kBlock], tq_j[kBlock], delta[kBlock];
 };
 
@@ -46,6 +47,13 @@ struct PairView {
   double* spring;
   const Body* body;
 };
+
+// The AVX2 touch test of pairs [k0, k1) four at a time (the scalar test in world.cpp does the
+// rest): appends the touching pairs to b and, with friction, zeroes the springs of the others.
+// Returns the first pair not tested.
+template <bool kFriction>
+std::size_t TouchAvx2(const PairView& v, const std::int8_t* image_x, const std::int8_t* image_y,
+                      double lx, double ly, std::size_t k0, std::size_t k1, TouchBlock* b);
 
 // Applies the law to the touching pairs [from, b->n) of b.
 template <bool kFriction>

@@ -284,8 +284,11 @@ void World::Impl::Forces(Accum* acc) {
   kernel::TouchBlock tb;
   for (std::size_t k0 = 0; k0 < np; k0 += kernel::kBlock) {
     const std::size_t k1 = std::min(np, k0 + kernel::kBlock);
-    std::size_t nt = 0;
-    for (std::size_t k = k0; k < k1; ++k) {
+    tb.n = 0;
+    std::size_t k = k0;
+    if (avx2) k = kernel::TouchAvx2<kFriction>(view, imx, imy, lx, ly, k0, k1, &tb);
+    std::size_t nt = tb.n;
+    for (; k < k1; ++k) {
       const Body& bi = bd[pi[k]];
       const Body& bj = bd[pj[k]];
       const double dx = bi.x - bj.x + imx[k] * lx;
@@ -307,7 +310,7 @@ void World::Impl::Forces(Accum* acc) {
       kernel::LawScalar<kFriction>(law, view, &tb, 0);
     }
     for (std::size_t c = 0; c < nt; ++c) {
-      const std::size_t k = tb.k[c];
+      k = tb.k[c];
       Load& li = ld[pi[k]];
       Load& lj = ld[pj[k]];
       if constexpr (kFriction) {
