@@ -33,13 +33,13 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-// 5 pressures x 25 amplitudes of 128 grains, three short cycles each: 130 jobs of well under a
-// second, long enough to be killed mid-shear with a checkpoint every 0.15 s.
+// 5 pressures x 25 amplitudes of 128 grains, seven short cycles each: 130 jobs of about half a
+// second, long enough to be killed mid-shear with a checkpoint every 0.03 s.
 const char* kKillSpec = R"({"name": "faults-kill",
   "grid": {"pressure_hat": [1e-3, 2e-3, 3e-3, 5e-3, 8e-3],
            "gamma0_over_pressure": {"logspace": {"from": 0.01, "to": 100, "num": 25}},
            "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
-  "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 2}})";
+  "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 6}})";
 constexpr int kKillJobs = 130;
 
 // A small campaign for the damage tests: one packing, three amplitudes.
@@ -87,10 +87,17 @@ class Faults : public ::testing::Test {
     }();
     return ref;
   }
-  // Kill intervals scale with this machine's speed (the reference took 55 s here), so that
-  // about as many kills land before the campaign ends.
-  static double Pace() { return std::clamp(reference_seconds_ / 55.0, 0.3, 3.0); }
-  static inline double reference_seconds_ = 55;
+  // The wait before the next kill: the work left (the share of jobs not done, timed by the
+  // uninterrupted reference) spread over the kills left, drawn between 0.3 and 0.9 of that
+  // share. A kill can then never wait for the rest of the campaign, so all of them land before it
+  // ends whatever this machine's speed, and they spread over it rather than bunching at the start.
+  static double KillDelaySeconds(std::mt19937& rng, const std::string& db, int kills_left) {
+    const double done =
+        std::atof(Sql(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'").c_str()) / kKillJobs;
+    std::uniform_real_distribution<double> share(0.3, 0.9);
+    return share(rng) * std::max(0.0, 1 - done) * reference_seconds_ / kills_left;
+  }
+  static inline double reference_seconds_ = 0;
 };
 
 TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterruptedRun) {
@@ -99,10 +106,8 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
   TempDir dir;
   const std::string db = dir.File("db");
   std::mt19937 rng(20240917);
-  std::uniform_int_distribution<int> delay_ms(static_cast<int>(100 * Pace()),
-                                              static_cast<int>(900 * Pace()));
   auto server =
-      std::make_unique<Server>(dir, ServeConfig{2, 0, {}, true, {"--checkpoint-seconds", "0.15"}});
+      std::make_unique<Server>(dir, ServeConfig{2, 0, {}, true, {"--checkpoint-seconds", "0.03"}});
   auto client = std::make_unique<api::ApiClient>(server->Url());
   const auto id = SubmitOk(*client, kKillSpec);
   ASSERT_GT(id, 0);
@@ -110,13 +115,8 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
   int kills = 0, integrity_failures = 0;
   bool finished = false;
   while (kills < 100) {
-    // Sooner when the campaign runs ahead of the kills, as for run below, so that all of them
-    // land before it ends.
-    const double jobs_left =
-        1 -
-        std::atof(Sql(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'").c_str()) / kKillJobs;
-    const double hurry = std::clamp(jobs_left / ((100 - kills) / 100.0), 0.2, 1.0);
-    std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(hurry * delay_ms(rng))));
+    std::this_thread::sleep_for(
+        std::chrono::duration<double>(KillDelaySeconds(rng, db, 100 - kills)));
     auto r = client->Get("/api/campaigns/" + std::to_string(id));
     if (r.ok() && r->status == 200 && Finished(r->json)) {
       finished = true;
@@ -141,19 +141,18 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
   std::printf(
       "faults: serve killed %d times%s in %.1f s; %d jobs reclaimed, %d resumed from a "
       "checkpoint, %d finished results found on disk before their commit, %d partial "
-      "ones set aside; 0 lost, 0 done twice\n",
+      "ones set aside; at most %s interruptions of one job; 0 lost, 0 done twice\n",
       kills, finished ? " (the campaign finished first)" : "", wall, reclaimed, resumed, reused,
-      rejected);
+      rejected, Sql(db, "SELECT MAX(interruptions) FROM jobs").c_str());
   RecordProperty("kills", kills);
   RecordProperty("resumed", resumed);
   EXPECT_EQ(kills, 100) << "the campaign should outlast the kills";
   EXPECT_GT(resumed, 0);
 }
 
-// A hundred kills cost little more than the campaign itself: the delays are short (a kill
-// lands on average 0.45 s after a start, scaled by Pace), and each restart resumes what the
-// checkpoints kept, so the kills land during the first part of the campaign and the last run
-// finishes it.
+// A hundred kills cost little more than the campaign itself: the delays share out the work left
+// (KillDelaySeconds), and each restart resumes what the checkpoints kept, so the kills land while
+// the campaign runs and the last run finishes it.
 TEST_F(Faults, RunKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterruptedRun) {
   const Outcome& ref = KillReference();
   TempDir dir;
@@ -161,10 +160,8 @@ TEST_F(Faults, RunKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterrupt
   const std::string db = dir.File("db");
   const std::vector<std::string> args = {
       "run", dir.File("spec.json"),  "--db", db, "--data", dir.File("data"), "--workers",
-      "2",   "--checkpoint-seconds", "0.15"};
+      "2",   "--checkpoint-seconds", "0.03"};
   std::mt19937 rng(7);
-  std::uniform_int_distribution<int> delay_ms(static_cast<int>(100 * Pace()),
-                                              static_cast<int>(800 * Pace()));
   const auto t0 = Clock::now();
   int kills = 0, integrity_failures = 0, status = -1;
   for (int round = 0;; ++round) {
@@ -173,13 +170,7 @@ TEST_F(Faults, RunKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterrupt
       ASSERT_TRUE(run.WaitFor(900, status));
       break;
     }
-    // Sooner when the campaign runs ahead of the kills (the machine got faster than during the
-    // reference run), so that all of them land before it ends.
-    const double jobs_left =
-        1 -
-        std::atof(Sql(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'").c_str()) / kKillJobs;
-    const double hurry = std::clamp(jobs_left / ((100 - kills) / 100.0), 0.2, 1.0);
-    if (run.WaitFor(hurry * delay_ms(rng) / 1000.0, status)) break;  // finished before the kill
+    if (run.WaitFor(KillDelaySeconds(rng, db, 100 - kills), status)) break;  // finished first
     run.Signal(SIGKILL);
     run.Wait();
     ++kills;
@@ -191,9 +182,9 @@ TEST_F(Faults, RunKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterrupt
   ExpectSameAsReference(db, dir.File("data"), ref);
   const int resumed = Count(db, "to_state = 'notice' AND reason LIKE 'resumed from checkpoint%'");
   std::printf(
-      "faults: run killed %d times in %.1f s; %d resumes from a checkpoint; 0 lost, "
-      "0 done twice\n",
-      kills, wall, resumed);
+      "faults: run killed %d times in %.1f s; %d resumes from a checkpoint; at most %s "
+      "interruptions of one job; 0 lost, 0 done twice\n",
+      kills, wall, resumed, Sql(db, "SELECT MAX(interruptions) FROM jobs").c_str());
   RecordProperty("kills", kills);
   RecordProperty("resumed", resumed);
   EXPECT_EQ(kills, 100) << "the campaign should outlast the kills";
