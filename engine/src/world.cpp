@@ -5,11 +5,13 @@
 #include <cstring>
 #include <initializer_list>
 #include <numbers>
+#include <type_traits>
 #include <utility>
 
 #include "base/bytes.h"
 #include "contact_law.h"
 #include "neighbor_list.h"
+#include "pair_kernel.h"
 #include "state_image.h"
 
 namespace dem {
@@ -80,15 +82,10 @@ class SpringsById {
 struct World::Impl {
   WorldParams p;
   // Particle state, slot order (re-sorted by cell at every neighbour rebuild).
-  // What a contact reads of each grain, packed so that the indirect access to the partner j
-  // touches one or two cache lines instead of one per field (the list is in cell order, but j
-  // is up to a row of cells away); and what it accumulates. Everything else stays SoA.
-  struct Body {
-    double x, y, vx, vy, om, rad;
-  };
-  struct Load {
-    double fx, fy, tq, pad;
-  };
+  // What a contact reads of each grain and what it accumulates (pair_kernel.h); everything
+  // else stays SoA.
+  using Body = kernel::Body;
+  using Load = kernel::Load;
   std::vector<Body> body;
   std::vector<Load> load;
   std::vector<double> inv_mass, inv_inertia, mass, inertia;
@@ -281,15 +278,18 @@ void World::Impl::Forces(Accum* acc) {
   // Two passes per block of pairs. About 40% of listed pairs do not touch, in no pattern a
   // branch predictor can hold beyond a few thousand grains (and the pattern changes under
   // shear and at every rebuild), so the touch test is done without branches first, listing the
-  // touching pairs; the second pass computes their forces in the same order as a plain loop
-  // would, so the bits are those of the plain loop.
-  constexpr std::size_t kBlock = 256;
-  std::uint32_t touching[kBlock];
-  double tdx[kBlock], tdy[kBlock], tr2[kBlock];
-  for (std::size_t k0 = 0; k0 < np; k0 += kBlock) {
-    const std::size_t k1 = std::min(np, k0 + kBlock);
-    std::size_t nt = 0;
-    for (std::size_t k = k0; k < k1; ++k) {
+  // touching pairs; the contact law (pair_kernel.h) then computes their forces, and they are
+  // added into the loads in list order, so the bits are those of a plain loop.
+  const kernel::PairView view{pi, pj, hist, bd};
+  const bool avx2 = kernel::ActiveKernel() == ForceKernel::kAvx2;
+  kernel::TouchBlock tb;
+  for (std::size_t k0 = 0; k0 < np; k0 += kernel::kBlock) {
+    const std::size_t k1 = std::min(np, k0 + kernel::kBlock);
+    tb.n = 0;
+    std::size_t k = k0;
+    if (avx2) k = kernel::TouchAvx2<kFriction>(view, imx, imy, lx, ly, k0, k1, &tb);
+    std::size_t nt = tb.n;
+    for (; k < k1; ++k) {
       const Body& bi = bd[pi[k]];
       const Body& bj = bd[pj[k]];
       const double dx = bi.x - bj.x + imx[k] * lx;
@@ -297,41 +297,34 @@ void World::Impl::Forces(Accum* acc) {
       const double r2 = dx * dx + dy * dy;
       const double sr = bi.rad + bj.rad;
       const bool t = r2 < sr * sr;
-      touching[nt] = static_cast<std::uint32_t>(k);
-      tdx[nt] = dx;
-      tdy[nt] = dy;
-      tr2[nt] = r2;
+      tb.k[nt] = static_cast<std::uint32_t>(k);
+      tb.dx[nt] = dx;
+      tb.dy[nt] = dy;
+      tb.r2[nt] = r2;
       nt += t;
       if constexpr (kFriction) hist[k] = KeepIf(t, hist[k]);
     }
+    tb.n = nt;
+    if (avx2) {
+      kernel::LawAvx2<kFriction>(law, view, &tb);
+    } else {
+      kernel::LawScalar<kFriction>(law, view, &tb, 0);
+    }
     for (std::size_t c = 0; c < nt; ++c) {
-      const std::size_t k = touching[c];
-      const Body& bi = bd[pi[k]];
-      const Body& bj = bd[pj[k]];
-      const double dx = tdx[c], dy = tdy[c];
-      const double r = std::sqrt(tr2[c]);
-      const double inv_r = 1.0 / r;
-      const double nx = dx * inv_r, ny = dy * inv_r;
-      const double delta = (bi.rad + bj.rad) - r;
-      const double dvx = bi.vx - bj.vx, dvy = bi.vy - bj.vy;
-      const double fn = law.Normal(delta, dvx * nx + dvy * ny);
-      double ft = 0;
+      k = tb.k[c];
       Load& li = ld[pi[k]];
       Load& lj = ld[pj[k]];
       if constexpr (kFriction) {
-        const double ct = dvy * nx - dvx * ny - (bi.rad * bi.om + bj.rad * bj.om);
-        ft = law.Tangential(fn, ct, &hist[k]);
-        li.tq -= law.Arm(bi.rad, delta) * ft;
-        lj.tq -= law.Arm(bj.rad, delta) * ft;
+        li.tq -= tb.tq_i[c];
+        lj.tq -= tb.tq_j[c];
       }
-      const double fxk = fn * nx - ft * ny;
-      const double fyk = fn * ny + ft * nx;
+      const double fxk = tb.fx[c], fyk = tb.fy[c];
       li.fx += fxk;
       li.fy += fyk;
       lj.fx -= fxk;
       lj.fy -= fyk;
       if constexpr (kObserve) {
-        acc->AddContact(dx, dy, fxk, fyk, delta);
+        acc->AddContact(tb.dx[c], tb.dy[c], fxk, fyk, tb.delta[c]);
         if constexpr (kFriction) acc->vt += hist[k] * hist[k];
         ++acc->grain_contacts;
       }
@@ -959,8 +952,8 @@ void World::Momentum(double* px, double* py, double* lz) const {
 
 namespace {
 
-// A new field in one of these structs: write it below, read it in World::Load, describe it in
-// dem/state_format.h and bump kStateFormatVersion.
+// A new field in one of these structs: add it to VisitFields below (or to Save and Load), describe
+// it in dem/state_format.h and bump kStateFormatVersion.
 static_assert(sizeof(ContactParams) == 6 * 8);
 static_assert(sizeof(WorldParams) == 120);
 static_assert(sizeof(WallState) == 4 * 8);
@@ -973,51 +966,22 @@ constexpr std::size_t kReferenceBytes = 2 * 8;
 constexpr std::size_t kPairBytes = 4 + 4 + 1 + 1 + 8;
 constexpr std::size_t kCandidateBytes = 4 + kWallSlots * (4 + 8);
 
+// The fields of PARM in their order; P is WorldParams or const WorldParams.
+template <class P, class F>
+void VisitFields(P& p, F&& f) {
+  static_assert(std::is_same_v<std::remove_const_t<P>, WorldParams>);
+  f(p.contact.kn, p.contact.eta_n, p.contact.kt, p.contact.eta_t, p.contact.mu, p.dt, p.skin, p.lx,
+    p.ly, p.periodic_x, p.periodic_y, base::Enum8(p.walls, 2, "wall mode"), p.wall_disks,
+    p.wall_diameter, p.wall_mass, p.wall_damping, p.pressure,
+    base::Enum8(p.contact.lever_arm, 1, "lever arm"));
+}
+
 void PutParams(base::ByteWriter& w, const WorldParams& p) {
-  w.PutF64(p.contact.kn);
-  w.PutF64(p.contact.eta_n);
-  w.PutF64(p.contact.kt);
-  w.PutF64(p.contact.eta_t);
-  w.PutF64(p.contact.mu);
-  w.PutF64(p.dt);
-  w.PutF64(p.skin);
-  w.PutF64(p.lx);
-  w.PutF64(p.ly);
-  w.PutBool(p.periodic_x);
-  w.PutBool(p.periodic_y);
-  w.PutU8(static_cast<std::uint8_t>(p.walls));
-  w.PutI32(p.wall_disks);
-  w.PutF64(p.wall_diameter);
-  w.PutF64(p.wall_mass);
-  w.PutF64(p.wall_damping);
-  w.PutF64(p.pressure);
-  w.PutU8(static_cast<std::uint8_t>(p.contact.lever_arm));
+  VisitFields(p, base::FieldWriter(w));
 }
 
 void GetParams(base::ByteReader& r, WorldParams* p) {
-  r.GetF64(&p->contact.kn);
-  r.GetF64(&p->contact.eta_n);
-  r.GetF64(&p->contact.kt);
-  r.GetF64(&p->contact.eta_t);
-  r.GetF64(&p->contact.mu);
-  r.GetF64(&p->dt);
-  r.GetF64(&p->skin);
-  r.GetF64(&p->lx);
-  r.GetF64(&p->ly);
-  r.GetBool(&p->periodic_x);
-  r.GetBool(&p->periodic_y);
-  std::uint8_t walls = 0;
-  if (r.GetU8(&walls) && walls > 2)
-    r.Fail("wall mode " + std::to_string(walls) + " is not 0, 1, 2");
-  p->walls = static_cast<WallMode>(walls);
-  r.GetI32(&p->wall_disks);
-  r.GetF64(&p->wall_diameter);
-  r.GetF64(&p->wall_mass);
-  r.GetF64(&p->wall_damping);
-  r.GetF64(&p->pressure);
-  std::uint8_t arm = 0;
-  if (r.GetU8(&arm) && arm > 1) r.Fail("lever arm " + std::to_string(arm) + " is not 0, 1");
-  p->contact.lever_arm = static_cast<LeverArm>(arm);
+  VisitFields(*p, base::FieldReader(r));
   if (r.ok()) {
     if (base::Status s = CheckParams(*p); !s.ok()) r.Fail(s.message());
   }

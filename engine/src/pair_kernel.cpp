@@ -1,0 +1,255 @@
+#include "pair_kernel.h"
+
+#include <immintrin.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+namespace dem {
+namespace kernel {
+namespace {
+
+bool CpuHasAvx2() {
+  return __builtin_cpu_supports("avx2");
+}
+
+ForceKernel DefaultKernel() {
+  const char* env = std::getenv("GRAINSWEEP_FORCE_KERNEL");
+  if (env != nullptr && std::strcmp(env, "scalar") == 0) return ForceKernel::kScalar;
+  return CpuHasAvx2() ? ForceKernel::kAvx2 : ForceKernel::kScalar;
+}
+
+std::atomic<ForceKernel>& Selected() {
+  static std::atomic<ForceKernel> selected{DefaultKernel()};
+  return selected;
+}
+
+}  // namespace
+
+ForceKernel ActiveKernel() {
+  return Selected().load(std::memory_order_relaxed);
+}
+
+template <bool kFriction>
+void LawScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::size_t from) {
+  for (std::size_t c = from; c < b->n; ++c) {
+    const std::size_t k = b->k[c];
+    const Body& bi = v.body[v.i[k]];
+    const Body& bj = v.body[v.j[k]];
+    const double dx = b->dx[c], dy = b->dy[c];
+    const double r = std::sqrt(b->r2[c]);
+    const double inv_r = 1.0 / r;
+    const double nx = dx * inv_r, ny = dy * inv_r;
+    const double delta = (bi.rad + bj.rad) - r;
+    const double dvx = bi.vx - bj.vx, dvy = bi.vy - bj.vy;
+    const double fn = law.Normal(delta, dvx * nx + dvy * ny);
+    double ft = 0;
+    if constexpr (kFriction) {
+      const double ct = dvy * nx - dvx * ny - (bi.rad * bi.om + bj.rad * bj.om);
+      ft = law.Tangential(fn, ct, &v.spring[k]);
+      b->tq_i[c] = law.Arm(bi.rad, delta) * ft;
+      b->tq_j[c] = law.Arm(bj.rad, delta) * ft;
+    }
+    b->fx[c] = fn * nx - ft * ny;
+    b->fy[c] = fn * ny + ft * nx;
+    b->delta[c] = delta;
+  }
+}
+
+namespace {
+
+// vx, vy, om, rad of four grains, one field per register.
+struct Quad {
+  __m256d vx, vy, om, rad;
+};
+
+__attribute__((target("avx2"))) inline Quad LoadQuad(const Body* body, const std::uint32_t* idx,
+                                                     const std::uint32_t* k) {
+  const __m256d r0 = _mm256_loadu_pd(&body[idx[k[0]]].vx);
+  const __m256d r1 = _mm256_loadu_pd(&body[idx[k[1]]].vx);
+  const __m256d r2 = _mm256_loadu_pd(&body[idx[k[2]]].vx);
+  const __m256d r3 = _mm256_loadu_pd(&body[idx[k[3]]].vx);
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // vx0 vx1 om0 om1
+  const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // vy0 vy1 rad0 rad1
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3);
+  const __m256d t3 = _mm256_unpackhi_pd(r2, r3);
+  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+          _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};
+}
+
+// For each 4-bit touch mask, the lanes that touch in order: as 32-bit lane numbers and as the
+// pairs of 32-bit halves that move those doubles to the front.
+struct Compress {
+  std::int32_t lane[16][4];
+  std::int32_t half[16][8];
+};
+
+constexpr Compress MakeCompress() {
+  Compress t{};
+  for (int m = 0; m < 16; ++m) {
+    int q = 0;
+    for (int l = 0; l < 4; ++l) {
+      if ((m >> l) & 1) {
+        t.lane[m][q] = l;
+        t.half[m][2 * q] = 2 * l;
+        t.half[m][2 * q + 1] = 2 * l + 1;
+        ++q;
+      }
+    }
+  }
+  return t;
+}
+
+constexpr Compress kCompress = MakeCompress();
+
+__attribute__((target("avx2"))) inline __m256d Packed(__m256d v, __m256i half) {
+  return _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(v), half));
+}
+
+// Line by line the scalar touch test of world.cpp, four pairs per register.
+template <bool kFriction>
+__attribute__((target("avx2"))) std::size_t TouchQuads(const PairView& v,
+                                                       const std::int8_t* image_x,
+                                                       const std::int8_t* image_y, double lx,
+                                                       double ly, std::size_t k0, std::size_t k1,
+                                                       TouchBlock* b) {
+  const Body* bd = v.body;
+  const __m256d vlx = _mm256_set1_pd(lx), vly = _mm256_set1_pd(ly);
+  std::size_t nt = b->n;
+  std::size_t k = k0;
+  for (; k + 4 <= k1; k += 4) {
+    const Body* i[4] = {&bd[v.i[k]], &bd[v.i[k + 1]], &bd[v.i[k + 2]], &bd[v.i[k + 3]]};
+    const Body* j[4] = {&bd[v.j[k]], &bd[v.j[k + 1]], &bd[v.j[k + 2]], &bd[v.j[k + 3]]};
+    // x0 y0 x2 y2 and x1 y1 x3 y3: unpacking gives x0..x3 and y0..y3.
+    const __m256d i02 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&i[0]->x)),
+                                             _mm_loadu_pd(&i[2]->x), 1);
+    const __m256d i13 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&i[1]->x)),
+                                             _mm_loadu_pd(&i[3]->x), 1);
+    const __m256d j02 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&j[0]->x)),
+                                             _mm_loadu_pd(&j[2]->x), 1);
+    const __m256d j13 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&j[1]->x)),
+                                             _mm_loadu_pd(&j[3]->x), 1);
+    std::int32_t ix, iy;
+    std::memcpy(&ix, &image_x[k], 4);
+    std::memcpy(&iy, &image_y[k], 4);
+    const __m256d mx = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(ix)));
+    const __m256d my = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(iy)));
+    const __m256d dx =
+        _mm256_add_pd(_mm256_sub_pd(_mm256_unpacklo_pd(i02, i13), _mm256_unpacklo_pd(j02, j13)),
+                      _mm256_mul_pd(mx, vlx));
+    const __m256d dy =
+        _mm256_add_pd(_mm256_sub_pd(_mm256_unpackhi_pd(i02, i13), _mm256_unpackhi_pd(j02, j13)),
+                      _mm256_mul_pd(my, vly));
+    const __m256d r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+    const __m256d sr = _mm256_add_pd(_mm256_set_pd(i[3]->rad, i[2]->rad, i[1]->rad, i[0]->rad),
+                                     _mm256_set_pd(j[3]->rad, j[2]->rad, j[1]->rad, j[0]->rad));
+    const __m256d t = _mm256_cmp_pd(r2, _mm256_mul_pd(sr, sr), _CMP_LT_OQ);
+    const int m = _mm256_movemask_pd(t);
+    const __m256i half = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kCompress.half[m]));
+    _mm256_storeu_pd(&b->dx[nt], Packed(dx, half));
+    _mm256_storeu_pd(&b->dy[nt], Packed(dy, half));
+    _mm256_storeu_pd(&b->r2[nt], Packed(r2, half));
+    const __m128i lane = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kCompress.lane[m]));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(&b->k[nt]),
+                     _mm_add_epi32(_mm_set1_epi32(static_cast<std::int32_t>(k)), lane));
+    nt += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(m)));
+    if constexpr (kFriction) {
+      _mm256_storeu_pd(&v.spring[k], _mm256_and_pd(_mm256_loadu_pd(&v.spring[k]), t));
+    }
+  }
+  b->n = nt;
+  return k;
+}
+
+// Line by line the scalar law above, four pairs per register; returns the pairs done.
+template <bool kFriction>
+__attribute__((target("avx2"))) std::size_t Avx2Quads(const ContactLaw& law, const PairView& v,
+                                                      TouchBlock* b) {
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  const __m256d one = _mm256_set1_pd(1.0);
+  const __m256d kn = _mm256_set1_pd(law.kn), eta_n = _mm256_set1_pd(law.eta_n);
+  const __m256d neg_kt = _mm256_set1_pd(-law.kt), kt = _mm256_set1_pd(law.kt);
+  const __m256d eta_t = _mm256_set1_pd(law.eta_t), mu = _mm256_set1_pd(law.mu);
+  const __m256d dt = _mm256_set1_pd(law.dt), shrink = _mm256_set1_pd(law.arm_shrink);
+  std::size_t c = 0;
+  for (; c + 4 <= b->n; c += 4) {
+    const std::uint32_t* k = &b->k[c];
+    const Quad qi = LoadQuad(v.body, v.i, k);
+    const Quad qj = LoadQuad(v.body, v.j, k);
+    const __m256d dx = _mm256_loadu_pd(&b->dx[c]), dy = _mm256_loadu_pd(&b->dy[c]);
+    const __m256d r = _mm256_sqrt_pd(_mm256_loadu_pd(&b->r2[c]));
+    const __m256d inv_r = _mm256_div_pd(one, r);
+    const __m256d nx = _mm256_mul_pd(dx, inv_r), ny = _mm256_mul_pd(dy, inv_r);
+    const __m256d delta = _mm256_sub_pd(_mm256_add_pd(qi.rad, qj.rad), r);
+    const __m256d dvx = _mm256_sub_pd(qi.vx, qj.vx), dvy = _mm256_sub_pd(qi.vy, qj.vy);
+    const __m256d vn = _mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvy, ny));
+    const __m256d fn = _mm256_sub_pd(_mm256_mul_pd(kn, delta), _mm256_mul_pd(eta_n, vn));
+    __m256d ft = _mm256_setzero_pd();
+    if constexpr (kFriction) {
+      const __m256d ct =
+          _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(dvy, nx), _mm256_mul_pd(dvx, ny)),
+                        _mm256_add_pd(_mm256_mul_pd(qi.rad, qi.om), _mm256_mul_pd(qj.rad, qj.om)));
+      double* s = v.spring;
+      const __m256d spring = _mm256_set_pd(s[k[3]], s[k[2]], s[k[1]], s[k[0]]);
+      __m256d ht = _mm256_add_pd(spring, _mm256_mul_pd(ct, dt));
+      ft = _mm256_sub_pd(_mm256_mul_pd(neg_kt, ht), _mm256_mul_pd(eta_t, ct));
+      const __m256d cap = _mm256_mul_pd(mu, _mm256_andnot_pd(sign, fn));
+      const __m256d slip = _mm256_cmp_pd(_mm256_andnot_pd(sign, ft), cap, _CMP_GT_OQ);
+      const __m256d ft_cap =
+          _mm256_or_pd(_mm256_andnot_pd(sign, cap), _mm256_and_pd(sign, ft));  // copysign
+      const __m256d ht_cap =
+          _mm256_div_pd(_mm256_xor_pd(sign, _mm256_add_pd(ft_cap, _mm256_mul_pd(eta_t, ct))), kt);
+      ft = _mm256_blendv_pd(ft, ft_cap, slip);
+      ht = _mm256_blendv_pd(ht, ht_cap, slip);
+      alignas(32) double hs[4];
+      _mm256_store_pd(hs, ht);
+      for (int q = 0; q < 4; ++q) s[k[q]] = hs[q];
+      _mm256_storeu_pd(&b->tq_i[c],
+                       _mm256_mul_pd(_mm256_sub_pd(qi.rad, _mm256_mul_pd(shrink, delta)), ft));
+      _mm256_storeu_pd(&b->tq_j[c],
+                       _mm256_mul_pd(_mm256_sub_pd(qj.rad, _mm256_mul_pd(shrink, delta)), ft));
+    }
+    _mm256_storeu_pd(&b->fx[c], _mm256_sub_pd(_mm256_mul_pd(fn, nx), _mm256_mul_pd(ft, ny)));
+    _mm256_storeu_pd(&b->fy[c], _mm256_add_pd(_mm256_mul_pd(fn, ny), _mm256_mul_pd(ft, nx)));
+    _mm256_storeu_pd(&b->delta[c], delta);
+  }
+  return c;
+}
+
+}  // namespace
+
+template <bool kFriction>
+std::size_t TouchAvx2(const PairView& v, const std::int8_t* image_x, const std::int8_t* image_y,
+                      double lx, double ly, std::size_t k0, std::size_t k1, TouchBlock* b) {
+  return TouchQuads<kFriction>(v, image_x, image_y, lx, ly, k0, k1, b);
+}
+
+template <bool kFriction>
+void LawAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b) {
+  LawScalar<kFriction>(law, v, b, Avx2Quads<kFriction>(law, v, b));
+}
+
+template void LawScalar<false>(const ContactLaw&, const PairView&, TouchBlock*, std::size_t);
+template void LawScalar<true>(const ContactLaw&, const PairView&, TouchBlock*, std::size_t);
+template std::size_t TouchAvx2<false>(const PairView&, const std::int8_t*, const std::int8_t*,
+                                      double, double, std::size_t, std::size_t, TouchBlock*);
+template std::size_t TouchAvx2<true>(const PairView&, const std::int8_t*, const std::int8_t*,
+                                     double, double, std::size_t, std::size_t, TouchBlock*);
+template void LawAvx2<false>(const ContactLaw&, const PairView&, TouchBlock*);
+template void LawAvx2<true>(const ContactLaw&, const PairView&, TouchBlock*);
+
+}  // namespace kernel
+
+ForceKernel CurrentForceKernel() {
+  return kernel::ActiveKernel();
+}
+
+bool SetForceKernel(ForceKernel k) {
+  if (k == ForceKernel::kAvx2 && !kernel::CpuHasAvx2()) return false;
+  kernel::Selected().store(k, std::memory_order_relaxed);
+  return true;
+}
+
+}  // namespace dem
