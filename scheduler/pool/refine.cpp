@@ -69,9 +69,9 @@ base::Result<std::optional<RefineStep>> PlanRefineStep(store::Store& store,
   if (!rounds.ok()) return rounds.status();
   RefineStep step;
   step.round.campaign_id = campaign.id;
-  step.round.group_key = store::GroupKey(group.mu, group.omega_hat_over_2pi, group.n);
+  step.round.group_key = store::GroupKey(group.mu, group.omega_hat_over_2pi, group.N);
   step.round.fit_jobs = fit_jobs;
-  step.share = GroupShare(spec.value, group.mu, group.omega_hat_over_2pi, group.n);
+  step.share = GroupShare(spec.value, group.mu, group.omega_hat_over_2pi, group.N);
   for (const store::RefineRound& r : *rounds) {
     if (r.group_key != step.round.group_key) continue;
     step.added_before += r.jobs_added;
@@ -121,7 +121,7 @@ base::Status StoreFitWithRound(store::Store& store, const RefineStep& step, json
     }
     const std::string reason = RoundReason(round.round, a.value("reason", std::string()));
     for (std::uint64_t seed : step.spec.seeds) {
-      points.push_back(JobOf(step.spec, row.n, seed, a["pressure_hat"].get<double>(), row.mu,
+      points.push_back(JobOf(step.spec, row.N, seed, a["pressure_hat"].get<double>(), row.mu,
                              row.omega_hat_over_2pi, a["gamma0_eff"].get<double>()));
       reasons.push_back(reason);
     }

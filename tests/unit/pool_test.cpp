@@ -651,7 +651,7 @@ Fitter FakeRefiningFitter() {
     const double error = 1.0 / static_cast<double>(rows.size());
     nlohmann::json group = {{"mu", rows.front().point.mu},
                             {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
-                            {"N", rows.front().point.n},
+                            {"N", rows.front().point.N},
                             {"status", r.provisional ? "provisional" : "final"},
                             {"beta_prime", {{"value", 1.0}, {"error", error}}},
                             {"beta_double_prime", {{"value", 1.0}, {"error", error}}}};
@@ -699,7 +699,10 @@ bool RefineEnded(store::Store& s, std::int64_t id) {
 std::vector<std::tuple<double, double, std::string>> RefinePoints(store::Store& s,
                                                                   std::int64_t id) {
   std::vector<std::tuple<double, double, std::string>> out;
-  for (const store::RefineLink& l : *s.CampaignRefineLinks(id)) {
+  const auto links = s.CampaignRefineLinks(id);
+  EXPECT_TRUE(links.ok()) << links.status().ToString();
+  if (!links.ok()) return out;
+  for (const store::RefineLink& l : *links) {
     const store::Job job = *s.GetJob(l.job_id);
     out.emplace_back(job.point.pressure_hat, job.point.gamma0_eff, l.reason);
   }
