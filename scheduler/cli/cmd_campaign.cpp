@@ -512,7 +512,8 @@ void PrintRefine(const json& r) {
   if (!r.is_object()) return;
   std::cout << "  refine: " << r.value("jobs_added", 0LL) << " jobs added in "
             << r.value("rounds", 0LL) << " round(s), at most " << r.value("max_jobs", 0LL)
-            << ", target error " << r.value("target_error", json()).dump() << "\n";
+            << ", target error " << fit::FormatRefineTarget(r.value("target_error", json()))
+            << "\n";
   for (const json& g : r.value("groups", json::array())) {
     std::cout << "    " << g.value("group", std::string()) << ": "
               << (g.value("done", false) ? "done, " + g.value("why_done", std::string())

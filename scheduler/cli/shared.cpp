@@ -76,7 +76,8 @@ nlohmann::json FitRows(const std::vector<store::ResultRow>& rows, const pool::Fi
   nlohmann::json groups = fit::FitGroups(points, options);
   if (request.refine && groups.is_array()) {
     fit::RefineOptions refine;
-    refine.target_error = request.refine->target_error;
+    refine.target_beta_prime = request.refine->target_beta_prime;
+    refine.target_beta_double_prime = request.refine->target_beta_double_prime;
     refine.batch = request.refine->batch;
     for (nlohmann::json& group : groups) {
       const fit::RefinePlan plan =

@@ -172,6 +172,9 @@ base::Result<std::vector<ModulusPoint>> ReadModuliCsvText(std::string_view text,
 // Human-readable, with the paper's values beside: beta' = 1.00 ± 0.03, beta'' = 1.05 ± 0.01,
 // G'_mu = 0.26 ± 0.01, a = 1.49 ± 0.12.
 std::string FormatFitTable(const nlohmann::json& groups);
+// A refine summary's "target_error" ({"beta_prime", "beta_double_prime"}) as one line:
+// "beta' 0.015, beta'' 0.27".
+std::string FormatRefineTarget(const nlohmann::json& target);
 // What each quantity of that table means and how it is obtained (`fits --explain`).
 std::string ExplainFitTable();
 

@@ -104,7 +104,7 @@ void Refine(std::ostringstream& out, const json& r) {
       << " jobs); ";
   if (At(r, "done").is_boolean() && At(r, "done").get<bool>()) {
     out << "done, " << r.value("why_done", std::string()) << " (target error "
-        << At(r, "target_error").dump() << ")\n";
+        << FormatRefineTarget(At(r, "target_error")) << ")\n";
   } else {
     out << "round " << Get(r, "round") << " adds " << At(r, "adding").size() << " amplitude(s)\n";
   }
@@ -161,6 +161,12 @@ void Group(std::ostringstream& out, const json& g) {
 }
 
 }  // namespace
+
+std::string FormatRefineTarget(const json& target) {
+  if (!target.is_object()) return target.dump();
+  return "beta' " + target.value("beta_prime", json()).dump() + ", beta'' " +
+         target.value("beta_double_prime", json()).dump();
+}
 
 std::string FormatFitTable(const nlohmann::json& groups) {
   std::ostringstream out;

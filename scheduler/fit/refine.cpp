@@ -123,9 +123,10 @@ struct Need {
   std::string state;  // "error 0.12 > target 0.02" or "cannot be fitted"
 };
 
-std::vector<Need> Needs(const json& group, double target) {
+std::vector<Need> Needs(const json& group, const RefineOptions& options) {
   std::vector<Need> needs;
   for (const auto& [key, loss] : {std::pair{"beta_prime", false}, {"beta_double_prime", true}}) {
+    const double target = loss ? options.target_beta_double_prime : options.target_beta_prime;
     const json e = group.value(key, json::object());
     const json value = e.value("value", json()), error = e.value("error", json());
     char line[96];
@@ -154,7 +155,7 @@ std::string Reason(const Need& need, const Curve& c, std::size_t k, double width
 RefinePlan ProposeAmplitudes(std::span<const ModulusPoint> points, const json& group,
                              const RefineOptions& options, int budget) {
   RefinePlan plan;
-  const std::vector<Need> needs = Needs(group, options.target_error);
+  const std::vector<Need> needs = Needs(group, options);
   if (needs.empty()) {
     plan.done = true;
     plan.why_done = "target reached";

@@ -3,7 +3,7 @@
 // scheduler runs the jobs it proposes, refits, and asks again until it answers done.
 //
 // The rule, each part a choice made here:
-// * An exponent needs more points while it cannot be fitted or its error exceeds target_error.
+// * An exponent needs more points while it cannot be fitted or its error exceeds its target.
 //   Both at or below the target: done ("target reached").
 // * Candidates are the gaps between neighbouring amplitudes of one pressure, inside the exponent's
 //   window: for beta' the gaps whose larger amplitude has G'/G'_res <= 0.95 (the bending region
@@ -34,9 +34,10 @@
 namespace gs::fit {
 
 struct RefineOptions {
-  double target_error = 0.02;  // of beta' and beta'' each
-  int batch = 0;               // proposals per round; 0: the number of pressures
-  double min_gap_ln = 0.1;     // narrowest gap in ln gamma0 that is split
+  double target_beta_prime = 0.02;  // the errors beta' and beta'' must reach
+  double target_beta_double_prime = 0.02;
+  int batch = 0;            // proposals per round; 0: the number of pressures
+  double min_gap_ln = 0.1;  // narrowest gap in ln gamma0 that is split
 };
 
 struct ProposedAmplitude {

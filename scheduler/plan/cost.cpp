@@ -7,6 +7,7 @@
 #include <map>
 #include <queue>
 #include <set>
+#include <tuple>
 #include <vector>
 
 #include "dem/protocol.h"
@@ -70,10 +71,12 @@ Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers) {
   e.speed = speed;
   const double per_s = speed.particle_steps_per_s > 0 ? speed.particle_steps_per_s : NAN;
   const bool steady = spec.shear.steady.on;
+  e.discard_auto = steady;
   const int discard_lo = steady ? spec.shear.steady.min : spec.shear.cycles_discard;
   const int discard_hi = steady ? spec.shear.steady.max : spec.shear.cycles_discard;
-  std::vector<double> lo, hi, prep;
+  std::vector<double> lo, hi, prep, refine_hi;
   std::set<std::string> packings;
+  std::set<std::tuple<double, double, int>> groups;
   for (const dem::JobParams& job : Expand(spec)) {
     const double spc = static_cast<double>(dem::ShearStepsPerCycle(job));
     const double n = job.N;
@@ -81,8 +84,15 @@ Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers) {
     lo.push_back(n * spc * (discard_lo + avg));
     hi.push_back(n * spc * (discard_hi + avg));
     if (packings.insert(PrepKey(job)).second) prep.push_back(n * kPreparationStepsEstimate);
+    if (groups.insert({job.mu, job.omega_hat_over_2pi, job.N}).second) {
+      const int share = RefineShare(spec, job.mu, job.omega_hat_over_2pi, job.N);
+      refine_hi.insert(refine_hi.end(), static_cast<std::size_t>(share), hi.back());
+    }
   }
   e.jobs = static_cast<std::int64_t>(lo.size());
+  e.refine_jobs_max = static_cast<std::int64_t>(refine_hi.size());
+  for (double v : refine_hi) e.refine_particle_steps_max += v;
+  hi.insert(hi.end(), refine_hi.begin(), refine_hi.end());
   e.preparations = static_cast<std::int64_t>(packings.size());
   for (double v : lo) e.shear_particle_steps.lo += v;
   for (double v : hi) e.shear_particle_steps.hi += v;
@@ -102,6 +112,7 @@ Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers) {
 
 json EstimateJson(const Estimate& e) {
   return {{"jobs", e.jobs},
+          {"refine_jobs_max", e.refine_jobs_max},
           {"preparations", e.preparations},
           {"shear_particle_steps", RangeJson(e.shear_particle_steps)},
           {"preparation_particle_steps", e.preparation_particle_steps},
@@ -116,13 +127,17 @@ json EstimateJson(const Estimate& e) {
 std::string FormatEstimate(const Estimate& e) {
   const json j = EstimateJson(e);
   std::string out;
-  out += "jobs            " + std::to_string(e.jobs) + " shear jobs\n";
+  out += "jobs            " + std::to_string(e.jobs) + " shear jobs";
+  if (e.refine_jobs_max > 0) {
+    out += ", and refine may add up to " + std::to_string(e.refine_jobs_max) + " (" +
+           Number(e.refine_particle_steps_max) + " particle-steps; the ranges below include them)";
+  }
+  out += "\n";
   out += "preparations    " + std::to_string(e.preparations) + " packings, shared by those jobs\n";
   out += "particle-steps  " + RangeText(j["particle_steps"], Number) + " (shear " +
          RangeText(j["shear_particle_steps"], Number) + " exact" +
-         (e.shear_particle_steps.lo != e.shear_particle_steps.hi ? ", cycles_discard auto: min..max"
-                                                                 : "") +
-         "; preparations ~" + Number(e.preparation_particle_steps) + ", estimated)\n";
+         (e.discard_auto ? ", cycles_discard auto: min..max" : "") + "; preparations ~" +
+         Number(e.preparation_particle_steps) + ", estimated)\n";
   out += "CPU-hours       " + RangeText(j["cpu_hours"], Number) + "\n";
   out += "wall time       " + RangeText(j["wall_seconds"], Seconds) + " on " +
          std::to_string(e.workers) + " worker" + (e.workers == 1 ? "" : "s") + "\n";
@@ -133,8 +148,10 @@ std::string FormatEstimate(const Estimate& e) {
 
 std::string FormatEstimateLine(const json& e) {
   if (!e.is_object() || !e.contains("cpu_hours")) return "";
-  return "estimate: " + std::to_string(e.value("jobs", 0LL)) + " jobs, " +
-         RangeText(e["particle_steps"], Number) + " particle-steps, " +
+  const long long refine = e.value("refine_jobs_max", 0LL);
+  return "estimate: " + std::to_string(e.value("jobs", 0LL)) + " jobs" +
+         (refine > 0 ? " (+ up to " + std::to_string(refine) + " by refine)" : std::string()) +
+         ", " + RangeText(e["particle_steps"], Number) + " particle-steps, " +
          RangeText(e["cpu_hours"], Number) + " CPU-h, " + RangeText(e["wall_seconds"], Seconds) +
          " on " + std::to_string(e.value("workers", 1)) + " workers";
 }

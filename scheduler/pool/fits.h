@@ -20,7 +20,7 @@ namespace gs::pool {
 
 // What a refine round asks of the fitter besides the fit (pool/refine.h).
 struct RefineAsk {
-  double target_error = 0;
+  double target_beta_prime = 0, target_beta_double_prime = 0;
   int batch = 0;   // amplitudes a round; 0: one per pressure
   int budget = 0;  // amplitudes that may still be added
 };

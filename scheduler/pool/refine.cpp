@@ -39,26 +39,6 @@ std::string Exponents(const json& entry) {
 
 }  // namespace
 
-int GroupShare(const SweepSpec& spec, double mu, double omega_hat_over_2pi, int n) {
-  if (!spec.refine) return 0;
-  const long groups =
-      static_cast<long>(spec.N.size() * spec.mu.size() * spec.omega_hat_over_2pi.size());
-  if (groups == 0) return 0;
-  long index = 0;
-  for (int gn : spec.N) {
-    for (double gmu : spec.mu) {
-      for (double gomega : spec.omega_hat_over_2pi) {
-        if (gn == n && gmu == mu && gomega == omega_hat_over_2pi) {
-          const long max_jobs = spec.refine->max_jobs;
-          return static_cast<int>(max_jobs / groups + (index < max_jobs % groups ? 1 : 0));
-        }
-        ++index;
-      }
-    }
-  }
-  return 0;
-}
-
 base::Result<std::optional<RefineStep>> PlanRefineStep(store::Store& store,
                                                        const store::Campaign& campaign,
                                                        const store::FitGroup& group,
@@ -71,7 +51,7 @@ base::Result<std::optional<RefineStep>> PlanRefineStep(store::Store& store,
   step.round.campaign_id = campaign.id;
   step.round.group_key = store::GroupKey(group.mu, group.omega_hat_over_2pi, group.N);
   step.round.fit_jobs = fit_jobs;
-  step.share = GroupShare(spec.value, group.mu, group.omega_hat_over_2pi, group.N);
+  step.share = RefineShare(spec.value, group.mu, group.omega_hat_over_2pi, group.N);
   for (const store::RefineRound& r : *rounds) {
     if (r.group_key != step.round.group_key) continue;
     step.added_before += r.jobs_added;
@@ -83,8 +63,9 @@ base::Result<std::optional<RefineStep>> PlanRefineStep(store::Store& store,
   if (!step.decided) {
     const int seeds = std::max<int>(1, static_cast<int>(spec.value.seeds.size()));
     const std::int64_t left = std::max<std::int64_t>(0, step.share - step.added_before);
-    step.ask = RefineAsk{spec.value.refine->target_error, spec.value.refine->batch,
-                         static_cast<int>(left / seeds)};
+    step.ask =
+        RefineAsk{spec.value.refine->target_beta_prime, spec.value.refine->target_beta_double_prime,
+                  spec.value.refine->batch, static_cast<int>(left / seeds)};
   }
   step.spec = std::move(spec.value);
   return std::optional<RefineStep>(std::move(step));
@@ -93,7 +74,9 @@ base::Result<std::optional<RefineStep>> PlanRefineStep(store::Store& store,
 base::Status StoreFitWithRound(store::Store& store, const RefineStep& step, json entry,
                                store::FitRow row) {
   const RefineSpec& refine = *step.spec.refine;
-  json summary = {{"target_error", refine.target_error},
+  json summary = {{"target_error",
+                   {{"beta_prime", refine.target_beta_prime},
+                    {"beta_double_prime", refine.target_beta_double_prime}}},
                   {"max_jobs", step.share},
                   {"jobs", step.round.fit_jobs},
                   {"adding", json::array()}};

@@ -46,10 +46,6 @@ struct RefineStep {
   std::optional<RefineAsk> ask;  // what to ask the fitter, unless decided
 };
 
-// The shear jobs of `spec` that refinement of group (mu, omega, n) may add: max_jobs shared out
-// as above (0 when the group is not the spec's).
-int GroupShare(const SweepSpec& spec, double mu, double omega_hat_over_2pi, int n);
-
 // nullopt unless the campaign's spec has "refine"; `fit_jobs`: the shear jobs of the fit.
 base::Result<std::optional<RefineStep>> PlanRefineStep(store::Store& store,
                                                        const store::Campaign& campaign,

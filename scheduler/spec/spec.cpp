@@ -29,6 +29,7 @@ constexpr std::array<std::string_view, 1> kContactKeys = {"lever_arm"};
 constexpr std::array<std::string_view, 2> kSystemKeys = {"N", "seeds"};
 constexpr std::array<std::string_view, 1> kFitKeys = {"beta_range"};
 constexpr std::array<std::string_view, 3> kRefineKeys = {"target_error", "max_jobs", "batch"};
+constexpr std::array<std::string_view, 2> kRefineTargetKeys = {"beta_prime", "beta_double_prime"};
 constexpr std::array<std::string_view, 2> kSpaceKinds = {"logspace", "linspace"};
 constexpr std::array<std::string_view, 3> kSpaceKeys = {"from", "to", "num"};
 
@@ -462,6 +463,28 @@ void ReadFit(Checker& c, const json& doc, SweepSpec& spec) {
   spec.beta_max = *hi;
 }
 
+// "target_error": one number for both exponents, or one each.
+bool ReadRefineTarget(Checker& c, const json& v, RefineSpec& out) {
+  if (!v.is_object()) {
+    const auto x = c.ReadNumber(v, "refine.target_error", spec_internal::kRefineTarget);
+    out.target_beta_prime = out.target_beta_double_prime = x.value_or(0);
+    return x.has_value();
+  }
+  const json* target = c.ReadObject(v, "refine.target_error", kRefineTargetKeys);
+  if (target == nullptr) return false;
+  bool ok = true;
+  for (const auto& [key, into] : {std::pair{"beta_prime", &out.target_beta_prime},
+                                  {"beta_double_prime", &out.target_beta_double_prime}}) {
+    const json* e = c.Require(*target, "refine.target_error", key);
+    const auto x = e ? c.ReadNumber(*e, std::string("refine.target_error.") + key,
+                                    spec_internal::kRefineTarget)
+                     : std::nullopt;
+    *into = x.value_or(0);
+    ok = ok && x.has_value();
+  }
+  return ok;
+}
+
 std::optional<RefineSpec> ReadRefine(Checker& c, const json& doc) {
   const auto it = doc.find("refine");
   if (it == doc.end()) return std::nullopt;
@@ -470,9 +493,7 @@ std::optional<RefineSpec> ReadRefine(Checker& c, const json& doc) {
   RefineSpec out;
   bool ok = true;
   if (const json* v = c.Require(*refine, "refine", "target_error")) {
-    const auto x = c.ReadNumber(*v, "refine.target_error", spec_internal::kRefineTarget);
-    ok = ok && x.has_value();
-    out.target_error = x.value_or(0);
+    ok = ReadRefineTarget(c, *v, out) && ok;
   } else {
     ok = false;
   }
@@ -655,6 +676,26 @@ Validated<dem::JobParams> ParseJobSpec(const char* text) {
 
 // ---- expansion ---------------------------------------------------------------------------
 
+int RefineShare(const SweepSpec& spec, double mu, double omega_hat_over_2pi, int n) {
+  if (!spec.refine) return 0;
+  const long groups =
+      static_cast<long>(spec.N.size() * spec.mu.size() * spec.omega_hat_over_2pi.size());
+  if (groups == 0) return 0;
+  long index = 0;
+  for (int gn : spec.N) {
+    for (double gmu : spec.mu) {
+      for (double gomega : spec.omega_hat_over_2pi) {
+        if (gn == n && gmu == mu && gomega == omega_hat_over_2pi) {
+          const long max_jobs = spec.refine->max_jobs;
+          return static_cast<int>(max_jobs / groups + (index < max_jobs % groups ? 1 : 0));
+        }
+        ++index;
+      }
+    }
+  }
+  return 0;
+}
+
 std::int64_t JobCount(const SweepSpec& spec) {
   const auto& gammas = spec.gamma0_eff.empty() ? spec.gamma0_over_pressure : spec.gamma0_eff;
   const std::vector<std::int64_t> factors = {
@@ -755,6 +796,8 @@ std::vector<FieldRule> SweepSpecFields() {
   rules.push_back({"contact.lever_arm", std::nullopt});
   rules.push_back({"refine", std::nullopt});
   rules.push_back({"refine.target_error", spec_internal::kRefineTarget});
+  rules.push_back({"refine.target_error.beta_prime", spec_internal::kRefineTarget});
+  rules.push_back({"refine.target_error.beta_double_prime", spec_internal::kRefineTarget});
   rules.push_back({"refine.max_jobs", spec_internal::kRefineMaxJobs});
   rules.push_back({"refine.batch", spec_internal::kRefineBatch});
   return rules;

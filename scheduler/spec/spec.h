@@ -15,7 +15,8 @@
 //    "system": {"N": 512, "seeds": [1]},         N: multiple of 4 in 16..1e6; seeds >= 0
 //    "protocol": {"cycles_discard": 2, "cycles_average": 3, "dt": 0.05},
 //    "fit": {"beta_range": [0.5, 2.0]},          0 < lo < hi <= 5
-//    "refine": {"target_error": 0.02,            optional; > 0
+//    "refine": {"target_error": 0.02,            optional; 0 < e <= 1, both exponents, or
+//                                                {"beta_prime": 0.02, "beta_double_prime": 0.2}
 //               "max_jobs": 40, "batch": 5}}     integers >= 1; batch optional (default: one
 //                                                per pressure)
 // An axis is a number, a non-empty list of numbers, or {"logspace": {"from", "to", "num"}} /
@@ -34,9 +35,9 @@
 //
 // "refine" makes the amplitudes adaptive (fit/refine.h): once a fit group is complete and fitted,
 // the scheduler adds the amplitudes that fit/refine.h proposes, at most `batch` a round, and
-// fits again, until beta' and beta'' both have an error <= target_error, max_jobs shear jobs were
-// added, or no gap is left to split. max_jobs is the campaign's: each of its fit groups gets an
-// equal share (pool/refine.h). Without "refine" a spec's jobs and keys are what they were.
+// fits again, until beta' and beta'' both have an error <= their target_error, max_jobs shear jobs
+// were added, or no gap is left to split. max_jobs is the campaign's: each of its fit groups gets
+// an equal share (pool/refine.h). Without "refine" a spec's jobs and keys are what they were.
 //
 // Job spec of `grainsweep simulate`: {"N", "seed" (default 1), "mu", "pressure_hat",
 // "gamma0_eff", "omega_hat_over_2pi", "protocol": {...as above...}}, one value each.
@@ -79,7 +80,8 @@ inline constexpr std::size_t kMaxProblems = 100;
 
 // The sweep spec's "refine" (see above).
 struct RefineSpec {
-  double target_error = 0;
+  double target_beta_prime = 0;  // target_error of beta'
+  double target_beta_double_prime = 0;
   int max_jobs = 0;
   int batch = 0;  // 0: one per pressure
 };
@@ -142,6 +144,10 @@ std::vector<dem::JobParams> Expand(const SweepSpec& spec);
 // on the grid: a refine round's amplitudes are not).
 dem::JobParams JobOf(const SweepSpec& spec, int n, std::uint64_t seed, double pressure_hat,
                      double mu, double omega_hat_over_2pi, double gamma0_eff);
+// The shear jobs that refinement of fit group (mu, omega, n) may add: the spec's max_jobs shared
+// out equally among its groups (N x mu x omega, in the spec's order), the first ones one more when
+// it does not divide (pool/refine.h); 0 without "refine" or when the group is not the spec's.
+int RefineShare(const SweepSpec& spec, double mu, double omega_hat_over_2pi, int n);
 std::int64_t JobCount(const SweepSpec& spec);  // Expand(spec).size(), without expanding
 
 // Canonical JSON of everything that changes a result, keys sorted, plus "engine":

@@ -46,6 +46,31 @@ TEST(Plan, CyclesDiscardAutoGivesTheRangeMinToMax) {
   EXPECT_NE(FormatEstimate(e).find(".."), std::string::npos) << FormatEstimate(e);
 }
 
+// Refine's max_jobs raise the hi of every figure by what that many of the groups' jobs cost; 7
+// among the two fit groups (mu 1 and 0.5) is 4 + 3, all of one price here.
+TEST(Plan, RefineRaisesTheUpperEndByItsBudget) {
+  std::string text = kSpec;
+  text.insert(text.rfind('}'), R"(, "refine": {"target_error": 0.02, "max_jobs": 7})");
+  const SweepSpec spec = Parse(text);
+  EXPECT_EQ(RefineShare(spec, 1.0, 0.01, 64), 4);
+  EXPECT_EQ(RefineShare(spec, 0.5, 0.01, 64), 3);
+  EXPECT_EQ(RefineShare(spec, 0.5, 0.02, 64), 0) << "not a group of the spec";
+  const Estimate e = EstimateCost(spec, {1e6, "test"}, 1);
+  const Estimate plain = EstimateCost(Parse(kSpec), {1e6, "test"}, 1);
+  EXPECT_EQ(e.jobs, 24);
+  EXPECT_EQ(e.refine_jobs_max, 7);
+  const double job = 64 * 2000.0 * 3;
+  EXPECT_EQ(e.shear_particle_steps.lo, plain.shear_particle_steps.lo);
+  EXPECT_EQ(e.shear_particle_steps.hi, plain.shear_particle_steps.hi + 7 * job);
+  EXPECT_DOUBLE_EQ(e.cpu_hours.hi, plain.cpu_hours.hi + 7 * job / 1e6 / 3600);
+  EXPECT_DOUBLE_EQ(e.wall_seconds.hi, plain.wall_seconds.hi + 7 * job / 1e6);
+  EXPECT_EQ(e.wall_seconds.lo, plain.wall_seconds.lo);
+  const std::string text_out = FormatEstimate(e);
+  EXPECT_NE(text_out.find("refine may add up to 7"), std::string::npos) << text_out;
+  EXPECT_EQ(text_out.find("cycles_discard auto"), std::string::npos) << text_out;
+  EXPECT_NE(FormatEstimateLine(EstimateJson(e)).find("+ up to 7 by refine"), std::string::npos);
+}
+
 TEST(Plan, OneWorkerTakesTheSumAndManyTheLongestJob) {
   const SweepSpec spec = Parse(kSpec);
   const Estimate one = EstimateCost(spec, {1e6, "test"}, 1);

@@ -660,7 +660,7 @@ Fitter FakeRefiningFitter() {
     for (const auto& row : rows) gammas[row.point.pressure_hat].push_back(row.point.gamma0_eff);
     nlohmann::json plan = {{"done", false}, {"why_done", ""}, {"add", nlohmann::json::array()}};
     const int batch = r.refine->batch > 0 ? r.refine->batch : static_cast<int>(gammas.size());
-    if (error <= r.refine->target_error) {
+    if (error <= r.refine->target_beta_prime && error <= r.refine->target_beta_double_prime) {
       plan = {{"done", true}, {"why_done", "target reached"}, {"add", nlohmann::json::array()}};
     } else if (r.refine->budget <= 0) {
       plan = {{"done", true}, {"why_done", "budget spent"}, {"add", nlohmann::json::array()}};

@@ -51,15 +51,42 @@ TEST(Refine, DoneWhenBothExponentsReachTheTarget) {
   const nlohmann::json group = {{"beta_prime", {{"value", 1.0}, {"error", 0.01}}},
                                 {"beta_double_prime", {{"value", 1.05}, {"error", 0.015}}}};
   RefineOptions o;
-  o.target_error = 0.02;
+  o.target_beta_prime = o.target_beta_double_prime = 0.02;
   const RefinePlan plan = ProposeAmplitudes({}, group, o, 10);
   EXPECT_TRUE(plan.done);
   EXPECT_EQ(plan.why_done, "target reached");
   EXPECT_TRUE(plan.add.empty());
-  o.target_error = 0.012;
+  o.target_beta_prime = o.target_beta_double_prime = 0.012;
   const RefinePlan more = ProposeAmplitudes({}, group, o, 0);
   EXPECT_TRUE(more.done);
   EXPECT_EQ(more.why_done, "budget spent");
+  // Each exponent against its own target: beta'' at 0.015 misses 0.012, beta' at 0.01 does not.
+  o.target_beta_prime = 0.05;
+  o.target_beta_double_prime = 0.015;
+  EXPECT_EQ(ProposeAmplitudes({}, group, o, 10).why_done, "target reached");
+  o.target_beta_double_prime = 0.012;
+  EXPECT_FALSE(ProposeAmplitudes({}, group, o, 0).why_done == "target reached");
+}
+
+// With beta' at its target only beta'' asks for amplitudes, and only inside its window.
+TEST(Refine, AnExponentAtItsTargetAsksForNothing) {
+  Synthetic s;
+  s.amplitudes = 7;
+  const std::vector<ModulusPoint> coarse = testing::Generate(s, 11);
+  const nlohmann::json group = FitOne(coarse);
+  RefineOptions o;
+  o.target_beta_prime = 1.0;
+  o.target_beta_double_prime = 1e-4;
+  const RefinePlan plan = ProposeAmplitudes(coarse, group, o, 100);
+  ASSERT_FALSE(plan.done) << plan.why_done;
+  ASSERT_FALSE(plan.add.empty());
+  for (const ProposedAmplitude& a : plan.add)
+    EXPECT_EQ(a.exponent, "beta_double_prime") << a.reason;
+  o.target_beta_prime = 1e-4;
+  o.target_beta_double_prime = 1.0;
+  const RefinePlan other = ProposeAmplitudes(coarse, group, o, 100);
+  ASSERT_FALSE(other.add.empty());
+  for (const ProposedAmplitude& a : other.add) EXPECT_EQ(a.exponent, "beta_prime") << a.reason;
 }
 
 TEST(Refine, ProposalsLieInsideTheWindowsBetweenAmplitudesAndRepeat) {
@@ -68,7 +95,7 @@ TEST(Refine, ProposalsLieInsideTheWindowsBetweenAmplitudesAndRepeat) {
   const std::vector<ModulusPoint> coarse = testing::Generate(s, 11);
   const nlohmann::json group = FitOne(coarse);
   RefineOptions o;
-  o.target_error = 1e-4;  // unreachable: both exponents want points
+  o.target_beta_prime = o.target_beta_double_prime = 1e-4;  // unreachable: both want points
   const RefinePlan plan = ProposeAmplitudes(coarse, group, o, 100);
   ASSERT_FALSE(plan.done) << plan.why_done;
   ASSERT_EQ(plan.add.size(), s.pressures.size());  // batch 0: one per pressure
@@ -123,7 +150,7 @@ TEST(Refine, RefinedGridIsAsGoodAsAUniformGridOfTheSameCost) {
   std::vector<ModulusPoint> points = testing::Generate(c, 6);
   base::Normal gauss(7);
   RefineOptions o;
-  o.target_error = 0.5 * uniform_error;  // out of reach: the budget ends the loop
+  o.target_beta_prime = o.target_beta_double_prime = 0.5 * uniform_error;  // out of reach
   nlohmann::json fit = FitOne(points);
   int rounds = 0;
   for (;;) {

@@ -180,6 +180,18 @@ std::vector<BadSpec> BadSpecs() {
        "refine.target_error"},
       {"refine_target_text", With("/refine", {{"target_error", "small"}, {"max_jobs", 10}}),
        "refine.target_error"},
+      {"refine_target_one_exponent",
+       With("/refine", {{"target_error", {{"beta_prime", 0.02}}}, {"max_jobs", 10}}),
+       "refine.target_error.beta_double_prime"},
+      {"refine_target_exponent_zero",
+       With("/refine",
+            {{"target_error", {{"beta_prime", 0.02}, {"beta_double_prime", 0}}}, {"max_jobs", 10}}),
+       "refine.target_error.beta_double_prime"},
+      {"refine_target_unknown_exponent",
+       With("/refine",
+            {{"target_error", {{"beta_prime", 0.02}, {"beta_double_prime", 0.2}, {"beta", 0.1}}},
+             {"max_jobs", 10}}),
+       "refine.target_error.beta"},
       {"refine_max_jobs_zero", With("/refine", {{"target_error", 0.02}, {"max_jobs", 0}}),
        "refine.max_jobs"},
       {"refine_max_jobs_fraction", With("/refine", {{"target_error", 0.02}, {"max_jobs", 2.5}}),
@@ -291,9 +303,16 @@ TEST(SweepSpec, RefineIsReadAndLeavesTheJobKeysAlone) {
       ParseSweepSpec(With("/refine", {{"target_error", 0.015}, {"max_jobs", 47}, {"batch", 3}}));
   ASSERT_TRUE(refined.ok()) << FormatProblems(refined.problems);
   ASSERT_TRUE(refined.value.refine.has_value());
-  EXPECT_EQ(refined.value.refine->target_error, 0.015);
+  EXPECT_EQ(refined.value.refine->target_beta_prime, 0.015);
+  EXPECT_EQ(refined.value.refine->target_beta_double_prime, 0.015);
   EXPECT_EQ(refined.value.refine->max_jobs, 47);
   EXPECT_EQ(refined.value.refine->batch, 3);
+  const auto each = ParseSweepSpec(With(
+      "/refine",
+      {{"target_error", {{"beta_prime", 0.015}, {"beta_double_prime", 0.27}}}, {"max_jobs", 47}}));
+  ASSERT_TRUE(each.ok()) << FormatProblems(each.problems);
+  EXPECT_EQ(each.value.refine->target_beta_prime, 0.015);
+  EXPECT_EQ(each.value.refine->target_beta_double_prime, 0.27);
   const auto no_batch = ParseSweepSpec(With("/refine", {{"target_error", 0.1}, {"max_jobs", 1}}));
   ASSERT_TRUE(no_batch.ok()) << FormatProblems(no_batch.problems);
   EXPECT_EQ(no_batch.value.refine->batch, 0) << "default: one per pressure";
