@@ -2,6 +2,7 @@
 
 #include <immintrin.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -36,8 +37,8 @@ template <bool kFriction>
 void LawScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::size_t from) {
   for (std::size_t c = from; c < b->n; ++c) {
     const std::size_t k = b->k[c];
-    const Body& bi = v.body[v.i[k]];
-    const Body& bj = v.body[v.j[k]];
+    const Body& bi = v.body[b->i[c]];
+    const Body& bj = v.body[b->j[c]];
     const double dx = b->dx[c], dy = b->dy[c];
     const double r = std::sqrt(b->r2[c]);
     const double inv_r = 1.0 / r;
@@ -45,17 +46,55 @@ void LawScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::siz
     const double delta = (bi.rad + bj.rad) - r;
     const double dvx = bi.vx - bj.vx, dvy = bi.vy - bj.vy;
     const double fn = law.Normal(delta, dvx * nx + dvy * ny);
-    double ft = 0;
+    double ft = 0, tq_i = 0, tq_j = 0;
     if constexpr (kFriction) {
       const double ct = dvy * nx - dvx * ny - (bi.rad * bi.om + bj.rad * bj.om);
       ft = law.Tangential(fn, ct, &v.spring[k]);
-      b->tq_i[c] = law.Arm(bi.rad, delta) * ft;
-      b->tq_j[c] = law.Arm(bj.rad, delta) * ft;
+      tq_i = law.Arm(bi.rad, delta) * ft;
+      tq_j = law.Arm(bj.rad, delta) * ft;
     }
-    b->fx[c] = fn * nx - ft * ny;
-    b->fy[c] = fn * ny + ft * nx;
+    b->load[c] = {tq_i, fn * nx - ft * ny, tq_j, fn * ny + ft * nx};
     b->delta[c] = delta;
   }
+}
+
+template <bool kFriction>
+void AddScalar(const TouchBlock& b, std::size_t from, Load* load) {
+  for (std::size_t c = from; c < b.n; ++c) {
+    Load& li = load[b.i[c]];
+    Load& lj = load[b.j[c]];
+    const PairLoad& pl = b.load[c];
+    if constexpr (kFriction) {
+      li.tq -= pl.tq_i;
+      lj.tq -= pl.tq_j;
+    }
+    li.fx += pl.fx;
+    li.fy += pl.fy;
+    lj.fx -= pl.fx;
+    lj.fy -= pl.fy;
+  }
+}
+
+double IntegrateScalar(double dt, const double* inv_mass, const double* inv_inertia,
+                       const double* x_ref, const double* y_ref, const Load* load, Body* body,
+                       std::size_t n) {
+  double max_d2 = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    Body& b = body[k];
+    const Load& l = load[k];
+    const double vx = b.vx + l.fx * inv_mass[k] * dt;
+    const double vy = b.vy + l.fy * inv_mass[k] * dt;
+    b.om += l.tq * inv_inertia[k] * dt;
+    const double x = b.x + vx * dt;
+    const double y = b.y + vy * dt;
+    b.vx = vx;
+    b.vy = vy;
+    b.x = x;
+    b.y = y;
+    const double ddx = x - x_ref[k], ddy = y - y_ref[k];
+    max_d2 = std::max(max_d2, ddx * ddx + ddy * ddy);
+  }
+  return max_d2;
 }
 
 namespace {
@@ -65,12 +104,11 @@ struct Quad {
   __m256d vx, vy, om, rad;
 };
 
-__attribute__((target("avx2"))) inline Quad LoadQuad(const Body* body, const std::uint32_t* idx,
-                                                     const std::uint32_t* k) {
-  const __m256d r0 = _mm256_loadu_pd(&body[idx[k[0]]].vx);
-  const __m256d r1 = _mm256_loadu_pd(&body[idx[k[1]]].vx);
-  const __m256d r2 = _mm256_loadu_pd(&body[idx[k[2]]].vx);
-  const __m256d r3 = _mm256_loadu_pd(&body[idx[k[3]]].vx);
+__attribute__((target("avx2"))) inline Quad LoadQuad(const Body* body, const std::uint32_t* idx) {
+  const __m256d r0 = _mm256_loadu_pd(&body[idx[0]].vx);
+  const __m256d r1 = _mm256_loadu_pd(&body[idx[1]].vx);
+  const __m256d r2 = _mm256_loadu_pd(&body[idx[2]].vx);
+  const __m256d r3 = _mm256_loadu_pd(&body[idx[3]].vx);
   const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // vx0 vx1 om0 om1
   const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // vy0 vy1 rad0 rad1
   const __m256d t2 = _mm256_unpacklo_pd(r2, r3);
@@ -154,6 +192,10 @@ __attribute__((target("avx2"))) std::size_t TouchQuads(const PairView& v,
     const __m128i lane = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kCompress.lane[m]));
     _mm_storeu_si128(reinterpret_cast<__m128i*>(&b->k[nt]),
                      _mm_add_epi32(_mm_set1_epi32(static_cast<std::int32_t>(k)), lane));
+    _mm_storeu_ps(reinterpret_cast<float*>(&b->i[nt]),
+                  _mm_permutevar_ps(_mm_loadu_ps(reinterpret_cast<const float*>(&v.i[k])), lane));
+    _mm_storeu_ps(reinterpret_cast<float*>(&b->j[nt]),
+                  _mm_permutevar_ps(_mm_loadu_ps(reinterpret_cast<const float*>(&v.j[k])), lane));
     nt += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(m)));
     if constexpr (kFriction) {
       _mm256_storeu_pd(&v.spring[k], _mm256_and_pd(_mm256_loadu_pd(&v.spring[k]), t));
@@ -163,10 +205,33 @@ __attribute__((target("avx2"))) std::size_t TouchQuads(const PairView& v,
   return k;
 }
 
-// Line by line the scalar law above, four pairs per register; returns the pairs done.
-template <bool kFriction>
-__attribute__((target("avx2"))) std::size_t Avx2Quads(const ContactLaw& law, const PairView& v,
-                                                      TouchBlock* b) {
+// Adds the loads of four pairs into load, in order: a Load is tq fx pad fy and a PairLoad
+// tq_i fx tq_j fy, so i's load is an addsub (tq - tq_i, fx + fx, pad - tq_j, fy + fy) and j's
+// a sub of the PairLoad with tq_i and tq_j swapped, each lane the scalar AddScalar's operation.
+__attribute__((target("avx2"))) inline void AddQuad(__m256d tq_i, __m256d fx, __m256d tq_j,
+                                                    __m256d fy, const std::uint32_t* i,
+                                                    const std::uint32_t* j, Load* load,
+                                                    PairLoad* keep) {
+  const __m256d a = _mm256_unpacklo_pd(tq_i, fx);  // tq_i0 fx0 tq_i2 fx2
+  const __m256d b = _mm256_unpackhi_pd(tq_i, fx);  // tq_i1 fx1 tq_i3 fx3
+  const __m256d c = _mm256_unpacklo_pd(tq_j, fy);  // tq_j0 fy0 tq_j2 fy2
+  const __m256d d = _mm256_unpackhi_pd(tq_j, fy);  // tq_j1 fy1 tq_j3 fy3
+  const __m256d pl[4] = {_mm256_permute2f128_pd(a, c, 0x20), _mm256_permute2f128_pd(b, d, 0x20),
+                         _mm256_permute2f128_pd(a, c, 0x31), _mm256_permute2f128_pd(b, d, 0x31)};
+  for (int q = 0; q < 4; ++q) {
+    double* li = &load[i[q]].tq;
+    _mm256_storeu_pd(li, _mm256_addsub_pd(_mm256_loadu_pd(li), pl[q]));
+    double* lj = &load[j[q]].tq;
+    _mm256_storeu_pd(lj, _mm256_sub_pd(_mm256_loadu_pd(lj), _mm256_permute4x64_pd(pl[q], 0xC6)));
+    if (keep != nullptr) _mm256_storeu_pd(&keep[q].tq_i, pl[q]);
+  }
+}
+
+// Line by line the scalar law above, four pairs per register, each four's loads added right
+// after; returns the pairs done.
+template <bool kFriction, bool kKeep>
+__attribute__((target("avx2"))) std::size_t LawAddQuads(const ContactLaw& law, const PairView& v,
+                                                        TouchBlock* b, Load* load) {
   const __m256d sign = _mm256_set1_pd(-0.0);
   const __m256d one = _mm256_set1_pd(1.0);
   const __m256d kn = _mm256_set1_pd(law.kn), eta_n = _mm256_set1_pd(law.eta_n);
@@ -176,8 +241,8 @@ __attribute__((target("avx2"))) std::size_t Avx2Quads(const ContactLaw& law, con
   std::size_t c = 0;
   for (; c + 4 <= b->n; c += 4) {
     const std::uint32_t* k = &b->k[c];
-    const Quad qi = LoadQuad(v.body, v.i, k);
-    const Quad qj = LoadQuad(v.body, v.j, k);
+    const Quad qi = LoadQuad(v.body, &b->i[c]);
+    const Quad qj = LoadQuad(v.body, &b->j[c]);
     const __m256d dx = _mm256_loadu_pd(&b->dx[c]), dy = _mm256_loadu_pd(&b->dy[c]);
     const __m256d r = _mm256_sqrt_pd(_mm256_loadu_pd(&b->r2[c]));
     const __m256d inv_r = _mm256_div_pd(one, r);
@@ -186,7 +251,7 @@ __attribute__((target("avx2"))) std::size_t Avx2Quads(const ContactLaw& law, con
     const __m256d dvx = _mm256_sub_pd(qi.vx, qj.vx), dvy = _mm256_sub_pd(qi.vy, qj.vy);
     const __m256d vn = _mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvy, ny));
     const __m256d fn = _mm256_sub_pd(_mm256_mul_pd(kn, delta), _mm256_mul_pd(eta_n, vn));
-    __m256d ft = _mm256_setzero_pd();
+    __m256d ft = _mm256_setzero_pd(), tq_i = _mm256_setzero_pd(), tq_j = _mm256_setzero_pd();
     if constexpr (kFriction) {
       const __m256d ct =
           _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(dvy, nx), _mm256_mul_pd(dvx, ny)),
@@ -206,16 +271,45 @@ __attribute__((target("avx2"))) std::size_t Avx2Quads(const ContactLaw& law, con
       alignas(32) double hs[4];
       _mm256_store_pd(hs, ht);
       for (int q = 0; q < 4; ++q) s[k[q]] = hs[q];
-      _mm256_storeu_pd(&b->tq_i[c],
-                       _mm256_mul_pd(_mm256_sub_pd(qi.rad, _mm256_mul_pd(shrink, delta)), ft));
-      _mm256_storeu_pd(&b->tq_j[c],
-                       _mm256_mul_pd(_mm256_sub_pd(qj.rad, _mm256_mul_pd(shrink, delta)), ft));
+      tq_i = _mm256_mul_pd(_mm256_sub_pd(qi.rad, _mm256_mul_pd(shrink, delta)), ft);
+      tq_j = _mm256_mul_pd(_mm256_sub_pd(qj.rad, _mm256_mul_pd(shrink, delta)), ft);
     }
-    _mm256_storeu_pd(&b->fx[c], _mm256_sub_pd(_mm256_mul_pd(fn, nx), _mm256_mul_pd(ft, ny)));
-    _mm256_storeu_pd(&b->fy[c], _mm256_add_pd(_mm256_mul_pd(fn, ny), _mm256_mul_pd(ft, nx)));
-    _mm256_storeu_pd(&b->delta[c], delta);
+    const __m256d fx = _mm256_sub_pd(_mm256_mul_pd(fn, nx), _mm256_mul_pd(ft, ny));
+    const __m256d fy = _mm256_add_pd(_mm256_mul_pd(fn, ny), _mm256_mul_pd(ft, nx));
+    AddQuad(tq_i, fx, tq_j, fy, &b->i[c], &b->j[c], load, kKeep ? &b->load[c] : nullptr);
+    if constexpr (kKeep) _mm256_storeu_pd(&b->delta[c], delta);
   }
   return c;
+}
+
+// IntegrateScalar, one grain per register: vx vy om (rad kept), then x y.
+__attribute__((target("avx2"))) double IntegrateGrains(double dt, const double* inv_mass,
+                                                       const double* inv_inertia,
+                                                       const double* x_ref, const double* y_ref,
+                                                       const Load* load, Body* body,
+                                                       std::size_t n) {
+  const __m256d vdt = _mm256_set1_pd(dt);
+  const __m128d dt2 = _mm_set1_pd(dt);
+  __m128d max_d2 = _mm_setzero_pd();
+  for (std::size_t k = 0; k < n; ++k) {
+    double* b = &body[k].x;
+    const __m256d v = _mm256_loadu_pd(b + 2);  // vx vy om rad
+    // tq fx pad fy to fx fy tq pad.
+    const __m256d f = _mm256_permute4x64_pd(_mm256_loadu_pd(&load[k].tq), 0x8D);
+    const __m256d inv = _mm256_blend_pd(_mm256_broadcast_sd(&inv_mass[k]),
+                                        _mm256_broadcast_sd(&inv_inertia[k]), 0xC);
+    const __m256d nv =
+        _mm256_blend_pd(_mm256_add_pd(v, _mm256_mul_pd(_mm256_mul_pd(f, inv), vdt)), v, 0x8);
+    _mm256_storeu_pd(b + 2, nv);
+    const __m128d xy = _mm_add_pd(_mm_loadu_pd(b), _mm_mul_pd(_mm256_castpd256_pd128(nv), dt2));
+    _mm_storeu_pd(b, xy);
+    const __m128d d = _mm_sub_pd(xy, _mm_loadh_pd(_mm_load_sd(&x_ref[k]), &y_ref[k]));
+    const __m128d d2 = _mm_mul_pd(d, d);
+    // max_d2 = std::max(max_d2, d2): maxsd keeps its second operand unless the first is
+    // greater, NaN included.
+    max_d2 = _mm_max_sd(_mm_add_sd(d2, _mm_unpackhi_pd(d2, d2)), max_d2);
+  }
+  return _mm_cvtsd_f64(max_d2);
 }
 
 }  // namespace
@@ -226,19 +320,32 @@ std::size_t TouchAvx2(const PairView& v, const std::int8_t* image_x, const std::
   return TouchQuads<kFriction>(v, image_x, image_y, lx, ly, k0, k1, b);
 }
 
-template <bool kFriction>
-void LawAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b) {
-  LawScalar<kFriction>(law, v, b, Avx2Quads<kFriction>(law, v, b));
+template <bool kFriction, bool kKeep>
+std::size_t LawAddAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b, Load* load) {
+  return LawAddQuads<kFriction, kKeep>(law, v, b, load);
+}
+
+double IntegrateAvx2(double dt, const double* inv_mass, const double* inv_inertia,
+                     const double* x_ref, const double* y_ref, const Load* load, Body* body,
+                     std::size_t n) {
+  return IntegrateGrains(dt, inv_mass, inv_inertia, x_ref, y_ref, load, body, n);
 }
 
 template void LawScalar<false>(const ContactLaw&, const PairView&, TouchBlock*, std::size_t);
 template void LawScalar<true>(const ContactLaw&, const PairView&, TouchBlock*, std::size_t);
+template void AddScalar<false>(const TouchBlock&, std::size_t, Load*);
+template void AddScalar<true>(const TouchBlock&, std::size_t, Load*);
 template std::size_t TouchAvx2<false>(const PairView&, const std::int8_t*, const std::int8_t*,
                                       double, double, std::size_t, std::size_t, TouchBlock*);
 template std::size_t TouchAvx2<true>(const PairView&, const std::int8_t*, const std::int8_t*,
                                      double, double, std::size_t, std::size_t, TouchBlock*);
-template void LawAvx2<false>(const ContactLaw&, const PairView&, TouchBlock*);
-template void LawAvx2<true>(const ContactLaw&, const PairView&, TouchBlock*);
+template std::size_t LawAddAvx2<false, false>(const ContactLaw&, const PairView&, TouchBlock*,
+                                              Load*);
+template std::size_t LawAddAvx2<false, true>(const ContactLaw&, const PairView&, TouchBlock*,
+                                             Load*);
+template std::size_t LawAddAvx2<true, false>(const ContactLaw&, const PairView&, TouchBlock*,
+                                             Load*);
+template std::size_t LawAddAvx2<true, true>(const ContactLaw&, const PairView&, TouchBlock*, Load*);
 
 }  // namespace kernel
 

@@ -3,9 +3,9 @@
 //
 // Both give the same bits. The AVX2 build does each pair's IEEE operations in the scalar
 // build's order (sqrt and division are correctly rounded in both, no FMA: the engine builds
-// with -ffp-contract=off and the AVX2 code is compiled for "avx2" without "fma"), and neither
-// accumulates anything: the caller adds the per-pair results into the grains' loads in list
-// order, so every per-grain sum is the one of the plain loop.
+// with -ffp-contract=off and the AVX2 code is compiled for "avx2" without "fma"), and both add
+// the per-pair results into the grains' loads one pair after the other in list order, so every
+// per-grain sum is the one of the plain loop. The integrator has the same two builds.
 #pragma once
 
 #include <cstddef>
@@ -22,22 +22,28 @@ namespace dem::kernel {
 struct Body {
   double x, y, vx, vy, om, rad;
 };
-// What a grain accumulates.
+// What a grain accumulates, ordered so that one AVX2 addsub (subtract in lanes 0 and 2, add in
+// 1 and 3) adds a pair's PairLoad into i's load; pad is scratch of that addsub, read by no one.
 struct Load {
-  double fx, fy, tq, pad;
+  double tq, fx, pad, fy;
+};
+// What one touching pair adds: fx, fy to i (j gets the opposite), -tq_i to i's torque and -tq_j
+// to j's (friction only).
+struct PairLoad {
+  double tq_i, fx, tq_j, fy;
 };
 
 constexpr std::size_t kBlock = 256;
 
-// The touching pairs of one block of the list (filled by the touch test), and what the contact
-// law made of each: the force fx, fy on i (j gets its opposite), the torque terms subtracted
-// from i's and j's torques (friction only), the overlap.
+// The touching pairs of one block of the list (filled by the touch test: list index k, grains
+// i and j), and what the contact law made of each: its load and overlap.
 struct TouchBlock {
   std::size_t n = 0;
   // The touch test of AVX2 writes four entries past the last touching pair.
-  std::uint32_t k[kBlock + 4];
+  std::uint32_t k[kBlock + 4], i[kBlock + 4], j[kBlock + 4];
   double dx[kBlock + 4], dy[kBlock + 4], r2[kBlock + 4];
-  double fx[kBlock], fy[kBlock], tq_i[kBlock], tq_j[kBlock], delta[kBlock];
+  PairLoad load[kBlock];
+  double delta[kBlock];
 };
 
 // The pair list and grains the law reads; spring[k] is pair k's tangential spring, updated.
@@ -55,12 +61,27 @@ template <bool kFriction>
 std::size_t TouchAvx2(const PairView& v, const std::int8_t* image_x, const std::int8_t* image_y,
                       double lx, double ly, std::size_t k0, std::size_t k1, TouchBlock* b);
 
-// Applies the law to the touching pairs [from, b->n) of b.
+// Applies the law to the touching pairs [from, b->n) of b (b->load, b->delta).
 template <bool kFriction>
 void LawScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::size_t from);
-// The same for all of b's touching pairs; only where the CPU has AVX2.
+// Adds the loads of b's pairs [from, b->n) into load, in order.
 template <bool kFriction>
-void LawAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b);
+void AddScalar(const TouchBlock& b, std::size_t from, Load* load);
+// Applies the law to b's touching pairs four at a time and adds each four's loads into load
+// right away, in order (b->delta always, b->load only if kKeep); only where the CPU has AVX2.
+// Returns the pairs done: LawScalar and AddScalar do the rest.
+template <bool kFriction, bool kKeep>
+std::size_t LawAddAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b, Load* load);
+
+// Symplectic Euler for grains [0, n): v += load / m dt (om with the torque), then x += v dt;
+// returns the largest squared displacement from (x_ref, y_ref), NaNs left out (std::max).
+double IntegrateScalar(double dt, const double* inv_mass, const double* inv_inertia,
+                       const double* x_ref, const double* y_ref, const Load* load, Body* body,
+                       std::size_t n);
+// The same; only where the CPU has AVX2.
+double IntegrateAvx2(double dt, const double* inv_mass, const double* inv_inertia,
+                     const double* x_ref, const double* y_ref, const Load* load, Body* body,
+                     std::size_t n);
 
 // The build in use (dem/force_kernel.h); one relaxed load.
 ForceKernel ActiveKernel();

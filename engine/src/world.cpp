@@ -278,8 +278,8 @@ void World::Impl::Forces(Accum* acc) {
   // Two passes per block of pairs. About 40% of listed pairs do not touch, in no pattern a
   // branch predictor can hold beyond a few thousand grains (and the pattern changes under
   // shear and at every rebuild), so the touch test is done without branches first, listing the
-  // touching pairs; the contact law (pair_kernel.h) then computes their forces, and they are
-  // added into the loads in list order, so the bits are those of a plain loop.
+  // touching pairs; the contact law (pair_kernel.h) then computes their forces and adds them
+  // into the loads in list order, so the bits are those of a plain loop.
   const kernel::PairView view{pi, pj, hist, bd};
   const bool avx2 = kernel::ActiveKernel() == ForceKernel::kAvx2;
   kernel::TouchBlock tb;
@@ -298,6 +298,8 @@ void World::Impl::Forces(Accum* acc) {
       const double sr = bi.rad + bj.rad;
       const bool t = r2 < sr * sr;
       tb.k[nt] = static_cast<std::uint32_t>(k);
+      tb.i[nt] = pi[k];
+      tb.j[nt] = pj[k];
       tb.dx[nt] = dx;
       tb.dy[nt] = dy;
       tb.r2[nt] = r2;
@@ -305,27 +307,15 @@ void World::Impl::Forces(Accum* acc) {
       if constexpr (kFriction) hist[k] = KeepIf(t, hist[k]);
     }
     tb.n = nt;
-    if (avx2) {
-      kernel::LawAvx2<kFriction>(law, view, &tb);
-    } else {
-      kernel::LawScalar<kFriction>(law, view, &tb, 0);
-    }
-    for (std::size_t c = 0; c < nt; ++c) {
-      k = tb.k[c];
-      Load& li = ld[pi[k]];
-      Load& lj = ld[pj[k]];
-      if constexpr (kFriction) {
-        li.tq -= tb.tq_i[c];
-        lj.tq -= tb.tq_j[c];
-      }
-      const double fxk = tb.fx[c], fyk = tb.fy[c];
-      li.fx += fxk;
-      li.fy += fyk;
-      lj.fx -= fxk;
-      lj.fy -= fyk;
-      if constexpr (kObserve) {
-        acc->AddContact(tb.dx[c], tb.dy[c], fxk, fyk, tb.delta[c]);
-        if constexpr (kFriction) acc->vt += hist[k] * hist[k];
+    std::size_t done = 0;
+    if (avx2) done = kernel::LawAddAvx2<kFriction, kObserve>(law, view, &tb, ld);
+    kernel::LawScalar<kFriction>(law, view, &tb, done);
+    kernel::AddScalar<kFriction>(tb, done, ld);
+    if constexpr (kObserve) {
+      for (std::size_t c = 0; c < nt; ++c) {
+        const kernel::PairLoad& pl = tb.load[c];
+        acc->AddContact(tb.dx[c], tb.dy[c], pl.fx, pl.fy, tb.delta[c]);
+        if constexpr (kFriction) acc->vt += hist[tb.k[c]] * hist[tb.k[c]];
         ++acc->grain_contacts;
       }
     }
@@ -423,19 +413,13 @@ void World::Impl::ForcePass(Accum* acc, bool observe) {
 bool World::Impl::Integrate() {
   const double dt = p.dt;
   const double half_skin2 = 0.25 * p.skin * p.skin;
-  double max_d2 = 0;
-  const int nn = n();
-  for (int k = 0; k < nn; ++k) {
-    Body& b = body[k];
-    const Load& l = load[k];
-    b.vx += l.fx * inv_mass[k] * dt;
-    b.vy += l.fy * inv_mass[k] * dt;
-    b.om += l.tq * inv_inertia[k] * dt;
-    b.x += b.vx * dt;
-    b.y += b.vy * dt;
-    const double ddx = b.x - x_ref[k], ddy = b.y - y_ref[k];
-    max_d2 = std::max(max_d2, ddx * ddx + ddy * ddy);
-  }
+  const auto nn = static_cast<std::size_t>(n());
+  const double max_d2 =
+      kernel::ActiveKernel() == ForceKernel::kAvx2
+          ? kernel::IntegrateAvx2(dt, inv_mass.data(), inv_inertia.data(), x_ref.data(),
+                                  y_ref.data(), load.data(), body.data(), nn)
+          : kernel::IntegrateScalar(dt, inv_mass.data(), inv_inertia.data(), x_ref.data(),
+                                    y_ref.data(), load.data(), body.data(), nn);
   bool rebuild = max_d2 > half_skin2;
   if (p.walls == WallMode::kPressure) {
     for (int s = 0; s < 2; ++s) {
