@@ -227,57 +227,104 @@ __attribute__((target("avx2"))) inline void AddQuad(__m256d tq_i, __m256d fx, __
   }
 }
 
-// Line by line the scalar law above, four pairs per register, each four's loads added right
-// after; returns the pairs done.
+// The law's constants, one per lane.
+struct LawConsts {
+  __m256d sign, one, kn, eta_n, neg_kt, kt, eta_t, mu, dt, shrink;
+};
+
+// Line by line the scalar law above for w fours of pairs from c, four pairs per register, the w
+// fours' operations interleaved (each is a long chain through sqrt and two divisions), and the
+// fours' loads added after, in order.
+template <bool kFriction, bool kKeep, int w>
+__attribute__((target("avx2"))) inline void LawAdd(const LawConsts& m, const PairView& v,
+                                                   TouchBlock* b, Load* load, std::size_t c) {
+  Quad qi[w], qj[w];
+  __m256d dx[w], dy[w], r[w], spring[w];
+  for (int h = 0; h < w; ++h) {
+    const std::size_t ch = c + 4 * static_cast<std::size_t>(h);
+    qi[h] = LoadQuad(v.body, &b->i[ch]);
+    qj[h] = LoadQuad(v.body, &b->j[ch]);
+    dx[h] = _mm256_loadu_pd(&b->dx[ch]);
+    dy[h] = _mm256_loadu_pd(&b->dy[ch]);
+    r[h] = _mm256_sqrt_pd(_mm256_loadu_pd(&b->r2[ch]));
+    if constexpr (kFriction) {
+      const std::uint32_t* k = &b->k[ch];
+      const double* s = v.spring;
+      spring[h] = _mm256_set_pd(s[k[3]], s[k[2]], s[k[1]], s[k[0]]);
+    }
+  }
+  __m256d nx[w], ny[w], delta[w], dvx[w], dvy[w], fn[w];
+  for (int h = 0; h < w; ++h) {
+    const __m256d inv_r = _mm256_div_pd(m.one, r[h]);
+    nx[h] = _mm256_mul_pd(dx[h], inv_r);
+    ny[h] = _mm256_mul_pd(dy[h], inv_r);
+    delta[h] = _mm256_sub_pd(_mm256_add_pd(qi[h].rad, qj[h].rad), r[h]);
+    dvx[h] = _mm256_sub_pd(qi[h].vx, qj[h].vx);
+    dvy[h] = _mm256_sub_pd(qi[h].vy, qj[h].vy);
+  }
+  for (int h = 0; h < w; ++h) {
+    const __m256d vn = _mm256_add_pd(_mm256_mul_pd(dvx[h], nx[h]), _mm256_mul_pd(dvy[h], ny[h]));
+    fn[h] = _mm256_sub_pd(_mm256_mul_pd(m.kn, delta[h]), _mm256_mul_pd(m.eta_n, vn));
+  }
+  __m256d ft[w], tq_i[w], tq_j[w];
+  for (int h = 0; h < w; ++h) {
+    ft[h] = _mm256_setzero_pd();
+    tq_i[h] = _mm256_setzero_pd();
+    tq_j[h] = _mm256_setzero_pd();
+  }
+  if constexpr (kFriction) {
+    __m256d ct[w], ht[w], slip[w], ft_cap[w];
+    for (int h = 0; h < w; ++h) {
+      ct[h] = _mm256_sub_pd(
+          _mm256_sub_pd(_mm256_mul_pd(dvy[h], nx[h]), _mm256_mul_pd(dvx[h], ny[h])),
+          _mm256_add_pd(_mm256_mul_pd(qi[h].rad, qi[h].om), _mm256_mul_pd(qj[h].rad, qj[h].om)));
+      ht[h] = _mm256_add_pd(spring[h], _mm256_mul_pd(ct[h], m.dt));
+      ft[h] = _mm256_sub_pd(_mm256_mul_pd(m.neg_kt, ht[h]), _mm256_mul_pd(m.eta_t, ct[h]));
+    }
+    for (int h = 0; h < w; ++h) {
+      const __m256d cap = _mm256_mul_pd(m.mu, _mm256_andnot_pd(m.sign, fn[h]));
+      slip[h] = _mm256_cmp_pd(_mm256_andnot_pd(m.sign, ft[h]), cap, _CMP_GT_OQ);
+      ft_cap[h] =
+          _mm256_or_pd(_mm256_andnot_pd(m.sign, cap), _mm256_and_pd(m.sign, ft[h]));  // copysign
+    }
+    for (int h = 0; h < w; ++h) {
+      const __m256d ht_cap = _mm256_div_pd(
+          _mm256_xor_pd(m.sign, _mm256_add_pd(ft_cap[h], _mm256_mul_pd(m.eta_t, ct[h]))), m.kt);
+      ft[h] = _mm256_blendv_pd(ft[h], ft_cap[h], slip[h]);
+      ht[h] = _mm256_blendv_pd(ht[h], ht_cap, slip[h]);
+    }
+    for (int h = 0; h < w; ++h) {
+      const std::uint32_t* k = &b->k[c + 4 * static_cast<std::size_t>(h)];
+      alignas(32) double hs[4];
+      _mm256_store_pd(hs, ht[h]);
+      for (int q = 0; q < 4; ++q) v.spring[k[q]] = hs[q];
+      tq_i[h] = _mm256_mul_pd(_mm256_sub_pd(qi[h].rad, _mm256_mul_pd(m.shrink, delta[h])), ft[h]);
+      tq_j[h] = _mm256_mul_pd(_mm256_sub_pd(qj[h].rad, _mm256_mul_pd(m.shrink, delta[h])), ft[h]);
+    }
+  }
+  for (int h = 0; h < w; ++h) {
+    const std::size_t ch = c + 4 * static_cast<std::size_t>(h);
+    const __m256d fx = _mm256_sub_pd(_mm256_mul_pd(fn[h], nx[h]), _mm256_mul_pd(ft[h], ny[h]));
+    const __m256d fy = _mm256_add_pd(_mm256_mul_pd(fn[h], ny[h]), _mm256_mul_pd(ft[h], nx[h]));
+    AddQuad(tq_i[h], fx, tq_j[h], fy, &b->i[ch], &b->j[ch], load, kKeep ? &b->load[ch] : nullptr);
+    if constexpr (kKeep) _mm256_storeu_pd(&b->delta[ch], delta[h]);
+  }
+}
+
+// The law and the adding of loads over b's fours of pairs, two fours at a time; returns the
+// pairs done.
 template <bool kFriction, bool kKeep>
 __attribute__((target("avx2"))) std::size_t LawAddQuads(const ContactLaw& law, const PairView& v,
                                                         TouchBlock* b, Load* load) {
-  const __m256d sign = _mm256_set1_pd(-0.0);
-  const __m256d one = _mm256_set1_pd(1.0);
-  const __m256d kn = _mm256_set1_pd(law.kn), eta_n = _mm256_set1_pd(law.eta_n);
-  const __m256d neg_kt = _mm256_set1_pd(-law.kt), kt = _mm256_set1_pd(law.kt);
-  const __m256d eta_t = _mm256_set1_pd(law.eta_t), mu = _mm256_set1_pd(law.mu);
-  const __m256d dt = _mm256_set1_pd(law.dt), shrink = _mm256_set1_pd(law.arm_shrink);
+  const LawConsts m{_mm256_set1_pd(-0.0),          _mm256_set1_pd(1.0),     _mm256_set1_pd(law.kn),
+                    _mm256_set1_pd(law.eta_n),     _mm256_set1_pd(-law.kt), _mm256_set1_pd(law.kt),
+                    _mm256_set1_pd(law.eta_t),     _mm256_set1_pd(law.mu),  _mm256_set1_pd(law.dt),
+                    _mm256_set1_pd(law.arm_shrink)};
   std::size_t c = 0;
-  for (; c + 4 <= b->n; c += 4) {
-    const std::uint32_t* k = &b->k[c];
-    const Quad qi = LoadQuad(v.body, &b->i[c]);
-    const Quad qj = LoadQuad(v.body, &b->j[c]);
-    const __m256d dx = _mm256_loadu_pd(&b->dx[c]), dy = _mm256_loadu_pd(&b->dy[c]);
-    const __m256d r = _mm256_sqrt_pd(_mm256_loadu_pd(&b->r2[c]));
-    const __m256d inv_r = _mm256_div_pd(one, r);
-    const __m256d nx = _mm256_mul_pd(dx, inv_r), ny = _mm256_mul_pd(dy, inv_r);
-    const __m256d delta = _mm256_sub_pd(_mm256_add_pd(qi.rad, qj.rad), r);
-    const __m256d dvx = _mm256_sub_pd(qi.vx, qj.vx), dvy = _mm256_sub_pd(qi.vy, qj.vy);
-    const __m256d vn = _mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvy, ny));
-    const __m256d fn = _mm256_sub_pd(_mm256_mul_pd(kn, delta), _mm256_mul_pd(eta_n, vn));
-    __m256d ft = _mm256_setzero_pd(), tq_i = _mm256_setzero_pd(), tq_j = _mm256_setzero_pd();
-    if constexpr (kFriction) {
-      const __m256d ct =
-          _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(dvy, nx), _mm256_mul_pd(dvx, ny)),
-                        _mm256_add_pd(_mm256_mul_pd(qi.rad, qi.om), _mm256_mul_pd(qj.rad, qj.om)));
-      double* s = v.spring;
-      const __m256d spring = _mm256_set_pd(s[k[3]], s[k[2]], s[k[1]], s[k[0]]);
-      __m256d ht = _mm256_add_pd(spring, _mm256_mul_pd(ct, dt));
-      ft = _mm256_sub_pd(_mm256_mul_pd(neg_kt, ht), _mm256_mul_pd(eta_t, ct));
-      const __m256d cap = _mm256_mul_pd(mu, _mm256_andnot_pd(sign, fn));
-      const __m256d slip = _mm256_cmp_pd(_mm256_andnot_pd(sign, ft), cap, _CMP_GT_OQ);
-      const __m256d ft_cap =
-          _mm256_or_pd(_mm256_andnot_pd(sign, cap), _mm256_and_pd(sign, ft));  // copysign
-      const __m256d ht_cap =
-          _mm256_div_pd(_mm256_xor_pd(sign, _mm256_add_pd(ft_cap, _mm256_mul_pd(eta_t, ct))), kt);
-      ft = _mm256_blendv_pd(ft, ft_cap, slip);
-      ht = _mm256_blendv_pd(ht, ht_cap, slip);
-      alignas(32) double hs[4];
-      _mm256_store_pd(hs, ht);
-      for (int q = 0; q < 4; ++q) s[k[q]] = hs[q];
-      tq_i = _mm256_mul_pd(_mm256_sub_pd(qi.rad, _mm256_mul_pd(shrink, delta)), ft);
-      tq_j = _mm256_mul_pd(_mm256_sub_pd(qj.rad, _mm256_mul_pd(shrink, delta)), ft);
-    }
-    const __m256d fx = _mm256_sub_pd(_mm256_mul_pd(fn, nx), _mm256_mul_pd(ft, ny));
-    const __m256d fy = _mm256_add_pd(_mm256_mul_pd(fn, ny), _mm256_mul_pd(ft, nx));
-    AddQuad(tq_i, fx, tq_j, fy, &b->i[c], &b->j[c], load, kKeep ? &b->load[c] : nullptr);
-    if constexpr (kKeep) _mm256_storeu_pd(&b->delta[c], delta);
+  for (; c + 8 <= b->n; c += 8) LawAdd<kFriction, kKeep, 2>(m, v, b, load, c);
+  if (c + 4 <= b->n) {
+    LawAdd<kFriction, kKeep, 1>(m, v, b, load, c);
+    c += 4;
   }
   return c;
 }
