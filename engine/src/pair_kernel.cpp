@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstddef>
 #include <cstdlib>
 #include <cstring>
 
@@ -146,62 +147,85 @@ __attribute__((target("avx2"))) inline __m256d Packed(__m256d v, __m256i half) {
   return _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(v), half));
 }
 
-// Line by line the scalar touch test of world.cpp, four pairs per register.
+// x0 x1 x2 x3 and y0 y1 y2 y3 of four grains, or om and rad with at = om.
+struct Pairs {
+  __m256d lo, hi;
+};
+
+__attribute__((target("avx2"))) inline Pairs LoadPairs(const Body* const* g, std::size_t at) {
+  auto field = [&](int q) { return reinterpret_cast<const double*>(g[q]) + at; };
+  // lo hi of grains 0 2 and of grains 1 3: unpacking gives the four lo and the four hi.
+  const __m256d g02 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(field(0))),
+                                           _mm_loadu_pd(field(2)), 1);
+  const __m256d g13 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(field(1))),
+                                           _mm_loadu_pd(field(3)), 1);
+  return {_mm256_unpacklo_pd(g02, g13), _mm256_unpackhi_pd(g02, g13)};
+}
+
+// Line by line the scalar touch test of world.cpp for w fours of pairs from k, four pairs per
+// register, the fours' operations interleaved; appends the touching pairs to b in order.
+template <bool kFriction, int w>
+__attribute__((target("avx2"))) inline void Touch(const PairView& v, const std::int8_t* image_x,
+                                                  const std::int8_t* image_y, __m256d vlx,
+                                                  __m256d vly, std::size_t k, TouchBlock* b) {
+  constexpr std::size_t kOm = offsetof(Body, om) / sizeof(double);
+  static_assert(offsetof(Body, rad) == offsetof(Body, om) + sizeof(double));
+  const Body* bd = v.body;
+  __m256d dx[w], dy[w], r2[w], t[w];
+  for (int h = 0; h < w; ++h) {
+    const std::size_t kh = k + 4 * static_cast<std::size_t>(h);
+    const Body* i[4] = {&bd[v.i[kh]], &bd[v.i[kh + 1]], &bd[v.i[kh + 2]], &bd[v.i[kh + 3]]};
+    const Body* j[4] = {&bd[v.j[kh]], &bd[v.j[kh + 1]], &bd[v.j[kh + 2]], &bd[v.j[kh + 3]]};
+    const Pairs pi = LoadPairs(i, 0), pj = LoadPairs(j, 0);
+    const __m256d rad_i = LoadPairs(i, kOm).hi, rad_j = LoadPairs(j, kOm).hi;
+    std::int32_t ix, iy;
+    std::memcpy(&ix, &image_x[kh], 4);
+    std::memcpy(&iy, &image_y[kh], 4);
+    const __m256d mx = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(ix)));
+    const __m256d my = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(iy)));
+    dx[h] = _mm256_add_pd(_mm256_sub_pd(pi.lo, pj.lo), _mm256_mul_pd(mx, vlx));
+    dy[h] = _mm256_add_pd(_mm256_sub_pd(pi.hi, pj.hi), _mm256_mul_pd(my, vly));
+    r2[h] = _mm256_add_pd(_mm256_mul_pd(dx[h], dx[h]), _mm256_mul_pd(dy[h], dy[h]));
+    const __m256d sr = _mm256_add_pd(rad_i, rad_j);
+    t[h] = _mm256_cmp_pd(r2[h], _mm256_mul_pd(sr, sr), _CMP_LT_OQ);
+  }
+  std::size_t nt = b->n;
+  for (int h = 0; h < w; ++h) {
+    const std::size_t kh = k + 4 * static_cast<std::size_t>(h);
+    const int m = _mm256_movemask_pd(t[h]);
+    const __m256i half = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kCompress.half[m]));
+    _mm256_storeu_pd(&b->dx[nt], Packed(dx[h], half));
+    _mm256_storeu_pd(&b->dy[nt], Packed(dy[h], half));
+    _mm256_storeu_pd(&b->r2[nt], Packed(r2[h], half));
+    const __m128i lane = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kCompress.lane[m]));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(&b->k[nt]),
+                     _mm_add_epi32(_mm_set1_epi32(static_cast<std::int32_t>(kh)), lane));
+    _mm_storeu_ps(reinterpret_cast<float*>(&b->i[nt]),
+                  _mm_permutevar_ps(_mm_loadu_ps(reinterpret_cast<const float*>(&v.i[kh])), lane));
+    _mm_storeu_ps(reinterpret_cast<float*>(&b->j[nt]),
+                  _mm_permutevar_ps(_mm_loadu_ps(reinterpret_cast<const float*>(&v.j[kh])), lane));
+    nt += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(m)));
+    if constexpr (kFriction) {
+      _mm256_storeu_pd(&v.spring[kh], _mm256_and_pd(_mm256_loadu_pd(&v.spring[kh]), t[h]));
+    }
+  }
+  b->n = nt;
+}
+
+// The touch test over [k0, k1), two fours at a time; returns the first pair not tested.
 template <bool kFriction>
 __attribute__((target("avx2"))) std::size_t TouchQuads(const PairView& v,
                                                        const std::int8_t* image_x,
                                                        const std::int8_t* image_y, double lx,
                                                        double ly, std::size_t k0, std::size_t k1,
                                                        TouchBlock* b) {
-  const Body* bd = v.body;
   const __m256d vlx = _mm256_set1_pd(lx), vly = _mm256_set1_pd(ly);
-  std::size_t nt = b->n;
   std::size_t k = k0;
-  for (; k + 4 <= k1; k += 4) {
-    const Body* i[4] = {&bd[v.i[k]], &bd[v.i[k + 1]], &bd[v.i[k + 2]], &bd[v.i[k + 3]]};
-    const Body* j[4] = {&bd[v.j[k]], &bd[v.j[k + 1]], &bd[v.j[k + 2]], &bd[v.j[k + 3]]};
-    // x0 y0 x2 y2 and x1 y1 x3 y3: unpacking gives x0..x3 and y0..y3.
-    const __m256d i02 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&i[0]->x)),
-                                             _mm_loadu_pd(&i[2]->x), 1);
-    const __m256d i13 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&i[1]->x)),
-                                             _mm_loadu_pd(&i[3]->x), 1);
-    const __m256d j02 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&j[0]->x)),
-                                             _mm_loadu_pd(&j[2]->x), 1);
-    const __m256d j13 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&j[1]->x)),
-                                             _mm_loadu_pd(&j[3]->x), 1);
-    std::int32_t ix, iy;
-    std::memcpy(&ix, &image_x[k], 4);
-    std::memcpy(&iy, &image_y[k], 4);
-    const __m256d mx = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(ix)));
-    const __m256d my = _mm256_cvtepi32_pd(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(iy)));
-    const __m256d dx =
-        _mm256_add_pd(_mm256_sub_pd(_mm256_unpacklo_pd(i02, i13), _mm256_unpacklo_pd(j02, j13)),
-                      _mm256_mul_pd(mx, vlx));
-    const __m256d dy =
-        _mm256_add_pd(_mm256_sub_pd(_mm256_unpackhi_pd(i02, i13), _mm256_unpackhi_pd(j02, j13)),
-                      _mm256_mul_pd(my, vly));
-    const __m256d r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-    const __m256d sr = _mm256_add_pd(_mm256_set_pd(i[3]->rad, i[2]->rad, i[1]->rad, i[0]->rad),
-                                     _mm256_set_pd(j[3]->rad, j[2]->rad, j[1]->rad, j[0]->rad));
-    const __m256d t = _mm256_cmp_pd(r2, _mm256_mul_pd(sr, sr), _CMP_LT_OQ);
-    const int m = _mm256_movemask_pd(t);
-    const __m256i half = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kCompress.half[m]));
-    _mm256_storeu_pd(&b->dx[nt], Packed(dx, half));
-    _mm256_storeu_pd(&b->dy[nt], Packed(dy, half));
-    _mm256_storeu_pd(&b->r2[nt], Packed(r2, half));
-    const __m128i lane = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kCompress.lane[m]));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(&b->k[nt]),
-                     _mm_add_epi32(_mm_set1_epi32(static_cast<std::int32_t>(k)), lane));
-    _mm_storeu_ps(reinterpret_cast<float*>(&b->i[nt]),
-                  _mm_permutevar_ps(_mm_loadu_ps(reinterpret_cast<const float*>(&v.i[k])), lane));
-    _mm_storeu_ps(reinterpret_cast<float*>(&b->j[nt]),
-                  _mm_permutevar_ps(_mm_loadu_ps(reinterpret_cast<const float*>(&v.j[k])), lane));
-    nt += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(m)));
-    if constexpr (kFriction) {
-      _mm256_storeu_pd(&v.spring[k], _mm256_and_pd(_mm256_loadu_pd(&v.spring[k]), t));
-    }
+  for (; k + 8 <= k1; k += 8) Touch<kFriction, 2>(v, image_x, image_y, vlx, vly, k, b);
+  if (k + 4 <= k1) {
+    Touch<kFriction, 1>(v, image_x, image_y, vlx, vly, k, b);
+    k += 4;
   }
-  b->n = nt;
   return k;
 }
 
