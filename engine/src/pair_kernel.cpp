@@ -353,34 +353,64 @@ __attribute__((target("avx2"))) std::size_t LawAddQuads(const ContactLaw& law, c
   return c;
 }
 
-// IntegrateScalar, one grain per register: vx vy om (rad kept), then x y.
+// IntegrateScalar for grain k, one register for vx vy om (rad kept); returns x y.
+__attribute__((target("avx2"))) inline __m128d Kick(__m256d dt, const double* inv_mass,
+                                                    const double* inv_inertia, const Load* load,
+                                                    Body* body, std::size_t k) {
+  double* b = &body[k].x;
+  const __m256d v = _mm256_loadu_pd(b + 2);  // vx vy om rad
+  // tq fx pad fy to fx fy tq pad.
+  const __m256d f = _mm256_permute4x64_pd(_mm256_loadu_pd(&load[k].tq), 0x8D);
+  const __m256d inv =
+      _mm256_blend_pd(_mm256_broadcast_sd(&inv_mass[k]), _mm256_broadcast_sd(&inv_inertia[k]), 0xC);
+  const __m256d nv =
+      _mm256_blend_pd(_mm256_add_pd(v, _mm256_mul_pd(_mm256_mul_pd(f, inv), dt)), v, 0x8);
+  _mm256_storeu_pd(b + 2, nv);
+  return _mm256_castpd256_pd128(nv);
+}
+
+// IntegrateScalar two grains at a time: x y of both in one register.
 __attribute__((target("avx2"))) double IntegrateGrains(double dt, const double* inv_mass,
                                                        const double* inv_inertia,
                                                        const double* x_ref, const double* y_ref,
                                                        const Load* load, Body* body,
                                                        std::size_t n) {
   const __m256d vdt = _mm256_set1_pd(dt);
-  const __m128d dt2 = _mm_set1_pd(dt);
-  __m128d max_d2 = _mm_setzero_pd();
-  for (std::size_t k = 0; k < n; ++k) {
-    double* b = &body[k].x;
-    const __m256d v = _mm256_loadu_pd(b + 2);  // vx vy om rad
-    // tq fx pad fy to fx fy tq pad.
-    const __m256d f = _mm256_permute4x64_pd(_mm256_loadu_pd(&load[k].tq), 0x8D);
-    const __m256d inv = _mm256_blend_pd(_mm256_broadcast_sd(&inv_mass[k]),
-                                        _mm256_broadcast_sd(&inv_inertia[k]), 0xC);
-    const __m256d nv =
-        _mm256_blend_pd(_mm256_add_pd(v, _mm256_mul_pd(_mm256_mul_pd(f, inv), vdt)), v, 0x8);
-    _mm256_storeu_pd(b + 2, nv);
-    const __m128d xy = _mm_add_pd(_mm_loadu_pd(b), _mm_mul_pd(_mm256_castpd256_pd128(nv), dt2));
-    _mm_storeu_pd(b, xy);
-    const __m128d d = _mm_sub_pd(xy, _mm_loadh_pd(_mm_load_sd(&x_ref[k]), &y_ref[k]));
-    const __m128d d2 = _mm_mul_pd(d, d);
-    // max_d2 = std::max(max_d2, d2): maxsd keeps its second operand unless the first is
-    // greater, NaN included.
-    max_d2 = _mm_max_sd(_mm_add_sd(d2, _mm_unpackhi_pd(d2, d2)), max_d2);
+  // Lanes 0 and 2 hold the largest squared displacements of the even and the odd grains, the
+  // others copies: _mm256_max_pd(d2, max) is max < d2 ? d2 : max, std::max(max, d2) with its
+  // NaNs left out; the largest of non-NaN values does not depend on the order.
+  __m256d max_d2 = _mm256_setzero_pd();
+  std::size_t k = 0;
+  for (; k + 2 <= n; k += 2) {
+    const __m128d v0 = Kick(vdt, inv_mass, inv_inertia, load, body, k);
+    const __m128d v1 = Kick(vdt, inv_mass, inv_inertia, load, body, k + 1);
+    double* b0 = &body[k].x;
+    double* b1 = &body[k + 1].x;
+    const __m256d xy = _mm256_add_pd(
+        _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(b0)), _mm_loadu_pd(b1), 1),
+        _mm256_mul_pd(_mm256_insertf128_pd(_mm256_castpd128_pd256(v0), v1, 1), vdt));
+    _mm_storeu_pd(b0, _mm256_castpd256_pd128(xy));
+    _mm_storeu_pd(b1, _mm256_extractf128_pd(xy, 1));
+    const __m128d xr = _mm_loadu_pd(&x_ref[k]), yr = _mm_loadu_pd(&y_ref[k]);
+    const __m256d ref = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_unpacklo_pd(xr, yr)),
+                                             _mm_unpackhi_pd(xr, yr), 1);
+    const __m256d d = _mm256_sub_pd(xy, ref);
+    const __m256d d2 = _mm256_mul_pd(d, d);
+    // ddx * ddx + ddy * ddy of both grains.
+    max_d2 = _mm256_max_pd(_mm256_hadd_pd(d2, d2), max_d2);
   }
-  return _mm_cvtsd_f64(max_d2);
+  alignas(32) double lanes[4];
+  _mm256_store_pd(lanes, max_d2);
+  double out = std::max(lanes[0], lanes[2]);
+  if (k < n) {
+    const __m128d v = Kick(vdt, inv_mass, inv_inertia, load, body, k);
+    Body& b = body[k];
+    b.x = b.x + _mm_cvtsd_f64(v) * dt;
+    b.y = b.y + _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)) * dt;
+    const double ddx = b.x - x_ref[k], ddy = b.y - y_ref[k];
+    out = std::max(out, ddx * ddx + ddy * ddy);
+  }
+  return out;
 }
 
 }  // namespace
