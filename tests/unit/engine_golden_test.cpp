@@ -200,18 +200,22 @@ std::vector<std::uint64_t> ObservedTrajectory(World w, std::int64_t steps) {
 }
 
 // Trajectories with friction and without, with walls and fully periodic, the lever arm at the
-// contact point, observed at every step and not: bit for bit the same under every kernel.
+// contact point, an odd number of grains (the integrator's last grain alone), observed at every
+// step and not: bit for bit the same under every kernel.
 TEST(Golden, ForceKernelsGiveTheSameTrajectoryBitForBit) {
   const std::vector<ForceKernel> kernels = Kernels();
   if (kernels.size() < 2) GTEST_SKIP() << "this CPU has no AVX2";
   auto packing = MakePeriodicPacking(400, 0.9, 7, ContactParams{});
   ASSERT_TRUE(packing.ok()) << packing.status().ToString();
   packing->SetFriction(0.5);
+  auto odd = MakePeriodicPacking(401, 0.88, 11, ContactParams{});
+  ASSERT_TRUE(odd.ok()) << odd.status().ToString();
+  odd->SetFriction(1.0);
   World frictionless = GoldenScene();
   frictionless.SetFriction(0);
   World contact_arm = GoldenScene();
   contact_arm.SetLeverArm(LeverArm::kContactPoint);
-  const World scenes[] = {GoldenScene(), frictionless, contact_arm, *packing};
+  const World scenes[] = {GoldenScene(), frictionless, contact_arm, *packing, *odd};
   for (std::size_t s = 0; s < std::size(scenes); ++s) {
     std::vector<std::uint64_t> observed[2];
     std::uint64_t unobserved[2] = {0, 0};

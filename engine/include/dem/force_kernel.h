@@ -1,6 +1,6 @@
-// The build of the grain-grain force kernel, process-wide. Both builds give the same bits (see
-// engine/src/pair_kernel.h); kAvx2 is the default where the CPU has AVX2, unless the environment
-// sets GRAINSWEEP_FORCE_KERNEL=scalar.
+// The build of the grain-grain force kernel and of the integrator, process-wide. Both builds
+// give the same bits (see engine/src/pair_kernel.h); kAvx2 is the default where the CPU has AVX2,
+// unless the environment sets GRAINSWEEP_FORCE_KERNEL=scalar.
 #pragma once
 
 namespace dem {
