@@ -77,12 +77,13 @@ void AddScalar(const TouchBlock& b, std::size_t from, Load* load) {
 }
 
 double IntegrateScalar(double dt, const double* inv_mass, const double* inv_inertia,
-                       const double* x_ref, const double* y_ref, const Load* load, Body* body,
+                       const double* x_ref, const double* y_ref, Load* load, Body* body,
                        std::size_t n) {
   double max_d2 = 0;
   for (std::size_t k = 0; k < n; ++k) {
     Body& b = body[k];
-    const Load& l = load[k];
+    const Load l = load[k];
+    load[k] = Load{0, 0, 0, 0};
     const double vx = b.vx + l.fx * inv_mass[k] * dt;
     const double vy = b.vy + l.fy * inv_mass[k] * dt;
     b.om += l.tq * inv_inertia[k] * dt;
@@ -355,12 +356,13 @@ __attribute__((target("avx2"))) std::size_t LawAddQuads(const ContactLaw& law, c
 
 // IntegrateScalar for grain k, one register for vx vy om (rad kept); returns x y.
 __attribute__((target("avx2"))) inline __m128d Kick(__m256d dt, const double* inv_mass,
-                                                    const double* inv_inertia, const Load* load,
+                                                    const double* inv_inertia, Load* load,
                                                     Body* body, std::size_t k) {
   double* b = &body[k].x;
   const __m256d v = _mm256_loadu_pd(b + 2);  // vx vy om rad
   // tq fx pad fy to fx fy tq pad.
   const __m256d f = _mm256_permute4x64_pd(_mm256_loadu_pd(&load[k].tq), 0x8D);
+  _mm256_storeu_pd(&load[k].tq, _mm256_setzero_pd());
   const __m256d inv =
       _mm256_blend_pd(_mm256_broadcast_sd(&inv_mass[k]), _mm256_broadcast_sd(&inv_inertia[k]), 0xC);
   const __m256d nv =
@@ -373,8 +375,7 @@ __attribute__((target("avx2"))) inline __m128d Kick(__m256d dt, const double* in
 __attribute__((target("avx2"))) double IntegrateGrains(double dt, const double* inv_mass,
                                                        const double* inv_inertia,
                                                        const double* x_ref, const double* y_ref,
-                                                       const Load* load, Body* body,
-                                                       std::size_t n) {
+                                                       Load* load, Body* body, std::size_t n) {
   const __m256d vdt = _mm256_set1_pd(dt);
   // Lanes 0 and 2 hold the largest squared displacements of the even and the odd grains, the
   // others copies: _mm256_max_pd(d2, max) is max < d2 ? d2 : max, std::max(max, d2) with its
@@ -427,7 +428,7 @@ std::size_t LawAddAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b, 
 }
 
 double IntegrateAvx2(double dt, const double* inv_mass, const double* inv_inertia,
-                     const double* x_ref, const double* y_ref, const Load* load, Body* body,
+                     const double* x_ref, const double* y_ref, Load* load, Body* body,
                      std::size_t n) {
   return IntegrateGrains(dt, inv_mass, inv_inertia, x_ref, y_ref, load, body, n);
 }

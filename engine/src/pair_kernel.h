@@ -74,13 +74,14 @@ template <bool kFriction, bool kKeep>
 std::size_t LawAddAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b, Load* load);
 
 // Symplectic Euler for grains [0, n): v += load / m dt (om with the torque), then x += v dt;
-// returns the largest squared displacement from (x_ref, y_ref), NaNs left out (std::max).
+// leaves every load zero for the next force pass and returns the largest squared displacement
+// from (x_ref, y_ref), NaNs left out (std::max).
 double IntegrateScalar(double dt, const double* inv_mass, const double* inv_inertia,
-                       const double* x_ref, const double* y_ref, const Load* load, Body* body,
+                       const double* x_ref, const double* y_ref, Load* load, Body* body,
                        std::size_t n);
 // The same; only where the CPU has AVX2.
 double IntegrateAvx2(double dt, const double* inv_mass, const double* inv_inertia,
-                     const double* x_ref, const double* y_ref, const Load* load, Body* body,
+                     const double* x_ref, const double* y_ref, Load* load, Body* body,
                      std::size_t n);
 
 // The build in use (dem/force_kernel.h); one relaxed load.

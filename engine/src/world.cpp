@@ -97,6 +97,8 @@ struct World::Impl {
   std::vector<double> x_ref, y_ref;
   double wall_y_ref[2] = {0, 0};
   bool needs_rebuild = true;
+  // The integrator zeroes the loads as it reads them, for the next force pass.
+  bool loads_zero = false;
   std::int64_t rebuilds = 0;
   // Grains near each wall, and per candidate up to kWallSlots (disk, delta_t) histories.
   std::vector<std::uint32_t> wall_cand[2];
@@ -392,7 +394,8 @@ void World::Impl::WallForces(int side, Accum* acc) {
 void World::Impl::ForcePass(Accum* acc, bool observe) {
   if (needs_rebuild) Rebuild();
   UpdateDriveWalls();
-  std::fill(load.begin(), load.end(), Load{0, 0, 0, 0});
+  if (!loads_zero) std::fill(load.begin(), load.end(), Load{0, 0, 0, 0});
+  loads_zero = false;
   const bool friction = p.contact.mu > 0;
   if (friction) {
     observe ? Forces<true, true>(acc) : Forces<true, false>(acc);
@@ -420,6 +423,7 @@ bool World::Impl::Integrate() {
                                   y_ref.data(), load.data(), body.data(), nn)
           : kernel::IntegrateScalar(dt, inv_mass.data(), inv_inertia.data(), x_ref.data(),
                                     y_ref.data(), load.data(), body.data(), nn);
+  loads_zero = true;
   bool rebuild = max_d2 > half_skin2;
   if (p.walls == WallMode::kPressure) {
     for (int s = 0; s < 2; ++s) {
