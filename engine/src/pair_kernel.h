@@ -37,13 +37,19 @@ constexpr std::size_t kBlock = 256;
 
 // The touching pairs of one block of the list (filled by the touch test: list index k, grains
 // i and j), and what the contact law made of each: its load and overlap.
+// Every array starts a cache line, so that the law's loads of four never straddle two (as they
+// would, from run to run, wherever the stack put the block).
 struct TouchBlock {
   std::size_t n = 0;
   // The touch test of AVX2 writes four entries past the last touching pair.
-  std::uint32_t k[kBlock + 4], i[kBlock + 4], j[kBlock + 4];
-  double dx[kBlock + 4], dy[kBlock + 4], r2[kBlock + 4];
-  PairLoad load[kBlock];
-  double delta[kBlock];
+  alignas(64) std::uint32_t k[kBlock + 4];
+  alignas(64) std::uint32_t i[kBlock + 4];
+  alignas(64) std::uint32_t j[kBlock + 4];
+  alignas(64) double dx[kBlock + 4];
+  alignas(64) double dy[kBlock + 4];
+  alignas(64) double r2[kBlock + 4];
+  alignas(64) PairLoad load[kBlock];
+  alignas(64) double delta[kBlock];
 };
 
 // The pair list and grains the law reads; spring[k] is pair k's tangential spring, updated.
