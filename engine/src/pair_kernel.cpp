@@ -34,8 +34,9 @@ ForceKernel ActiveKernel() {
   return Selected().load(std::memory_order_relaxed);
 }
 
-template <bool kFriction>
-void LawScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::size_t from) {
+template <bool kFriction, bool kKeep>
+void LawAddScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::size_t from,
+                  Load* load) {
   for (std::size_t c = from; c < b->n; ++c) {
     const std::size_t k = b->k[c];
     const Body& bi = v.body[b->i[c]];
@@ -54,25 +55,22 @@ void LawScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::siz
       tq_i = law.Arm(bi.rad, delta) * ft;
       tq_j = law.Arm(bj.rad, delta) * ft;
     }
-    b->load[c] = {tq_i, fn * nx - ft * ny, tq_j, fn * ny + ft * nx};
-    b->delta[c] = delta;
-  }
-}
-
-template <bool kFriction>
-void AddScalar(const TouchBlock& b, std::size_t from, Load* load) {
-  for (std::size_t c = from; c < b.n; ++c) {
-    Load& li = load[b.i[c]];
-    Load& lj = load[b.j[c]];
-    const PairLoad& pl = b.load[c];
-    if constexpr (kFriction) {
-      li.tq -= pl.tq_i;
-      lj.tq -= pl.tq_j;
+    const double fx = fn * nx - ft * ny;
+    const double fy = fn * ny + ft * nx;
+    if constexpr (kKeep) {
+      b->load[c] = {tq_i, fx, tq_j, fy};
+      b->delta[c] = delta;
     }
-    li.fx += pl.fx;
-    li.fy += pl.fy;
-    lj.fx -= pl.fx;
-    lj.fy -= pl.fy;
+    Load& li = load[b->i[c]];
+    Load& lj = load[b->j[c]];
+    if constexpr (kFriction) {
+      li.tq -= tq_i;
+      lj.tq -= tq_j;
+    }
+    li.fx += fx;
+    li.fy += fy;
+    lj.fx -= fx;
+    lj.fy -= fy;
   }
 }
 
@@ -232,7 +230,7 @@ __attribute__((target("avx2"))) std::size_t TouchQuads(const PairView& v,
 
 // Adds the loads of four pairs into load, in order: a Load is tq fx pad fy and a PairLoad
 // tq_i fx tq_j fy, so i's load is an addsub (tq - tq_i, fx + fx, pad - tq_j, fy + fy) and j's
-// a sub of the PairLoad with tq_i and tq_j swapped, each lane the scalar AddScalar's operation.
+// a sub of the PairLoad with tq_i and tq_j swapped, each lane the scalar LawAddScalar's operation.
 __attribute__((target("avx2"))) inline void AddQuad(__m256d tq_i, __m256d fx, __m256d tq_j,
                                                     __m256d fy, const std::uint32_t* i,
                                                     const std::uint32_t* j, Load* load,
@@ -433,10 +431,14 @@ double IntegrateAvx2(double dt, const double* inv_mass, const double* inv_inerti
   return IntegrateGrains(dt, inv_mass, inv_inertia, x_ref, y_ref, load, body, n);
 }
 
-template void LawScalar<false>(const ContactLaw&, const PairView&, TouchBlock*, std::size_t);
-template void LawScalar<true>(const ContactLaw&, const PairView&, TouchBlock*, std::size_t);
-template void AddScalar<false>(const TouchBlock&, std::size_t, Load*);
-template void AddScalar<true>(const TouchBlock&, std::size_t, Load*);
+template void LawAddScalar<false, false>(const ContactLaw&, const PairView&, TouchBlock*,
+                                         std::size_t, Load*);
+template void LawAddScalar<false, true>(const ContactLaw&, const PairView&, TouchBlock*,
+                                        std::size_t, Load*);
+template void LawAddScalar<true, false>(const ContactLaw&, const PairView&, TouchBlock*,
+                                        std::size_t, Load*);
+template void LawAddScalar<true, true>(const ContactLaw&, const PairView&, TouchBlock*, std::size_t,
+                                       Load*);
 template std::size_t TouchAvx2<false>(const PairView&, const std::int8_t*, const std::int8_t*,
                                       double, double, std::size_t, std::size_t, TouchBlock*);
 template std::size_t TouchAvx2<true>(const PairView&, const std::int8_t*, const std::int8_t*,

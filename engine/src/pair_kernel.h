@@ -67,15 +67,13 @@ template <bool kFriction>
 std::size_t TouchAvx2(const PairView& v, const std::int8_t* image_x, const std::int8_t* image_y,
                       double lx, double ly, std::size_t k0, std::size_t k1, TouchBlock* b);
 
-// Applies the law to the touching pairs [from, b->n) of b (b->load, b->delta).
-template <bool kFriction>
-void LawScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::size_t from);
-// Adds the loads of b's pairs [from, b->n) into load, in order.
-template <bool kFriction>
-void AddScalar(const TouchBlock& b, std::size_t from, Load* load);
-// Applies the law to b's touching pairs four at a time and adds each four's loads into load
-// right away, in order (b->delta always, b->load only if kKeep); only where the CPU has AVX2.
-// Returns the pairs done: LawScalar and AddScalar do the rest.
+// Applies the law to the touching pairs [from, b->n) of b and adds each pair's load into load
+// right away, in order (and keeps them in b->load, b->delta if kKeep).
+template <bool kFriction, bool kKeep>
+void LawAddScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::size_t from,
+                  Load* load);
+// The same four pairs at a time, each four's loads added right after it; only where the CPU has
+// AVX2. Returns the pairs done: LawAddScalar does the rest.
 template <bool kFriction, bool kKeep>
 std::size_t LawAddAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b, Load* load);
 

@@ -311,8 +311,7 @@ void World::Impl::Forces(Accum* acc) {
     tb.n = nt;
     std::size_t done = 0;
     if (avx2) done = kernel::LawAddAvx2<kFriction, kObserve>(law, view, &tb, ld);
-    kernel::LawScalar<kFriction>(law, view, &tb, done);
-    kernel::AddScalar<kFriction>(tb, done, ld);
+    kernel::LawAddScalar<kFriction, kObserve>(law, view, &tb, done, ld);
     if constexpr (kObserve) {
       for (std::size_t c = 0; c < nt; ++c) {
         const kernel::PairLoad& pl = tb.load[c];
