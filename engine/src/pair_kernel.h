@@ -3,9 +3,9 @@
 //
 // Both give the same bits. The AVX2 build does each pair's IEEE operations in the scalar
 // build's order (sqrt and division are correctly rounded in both, no FMA: the engine builds
-// with -ffp-contract=off and the AVX2 code is compiled for "avx2" without "fma"), and neither
-// accumulates anything: the caller adds the per-pair results into the grains' loads in list
-// order, so every per-grain sum is the one of the plain loop.
+// with -ffp-contract=off and the AVX2 code is compiled for "avx2" without "fma"), and both add
+// the per-pair results into the grains' loads one pair after the other in list order, so every
+// per-grain sum is the one of the plain loop. The integrator has the same two builds.
 #pragma once
 
 #include <cstddef>
@@ -22,22 +22,34 @@ namespace dem::kernel {
 struct Body {
   double x, y, vx, vy, om, rad;
 };
-// What a grain accumulates.
+// What a grain accumulates, ordered so that one AVX2 addsub (subtract in lanes 0 and 2, add in
+// 1 and 3) adds a pair's PairLoad into i's load; pad is scratch of that addsub, read by no one.
 struct Load {
-  double fx, fy, tq, pad;
+  double tq, fx, pad, fy;
+};
+// What one touching pair adds: fx, fy to i (j gets the opposite), -tq_i to i's torque and -tq_j
+// to j's (friction only).
+struct PairLoad {
+  double tq_i, fx, tq_j, fy;
 };
 
 constexpr std::size_t kBlock = 256;
 
-// The touching pairs of one block of the list (filled by the touch test), and what the contact
-// law made of each: the force fx, fy on i (j gets its opposite), the torque terms subtracted
-// from i's and j's torques (friction only), the overlap.
+// The touching pairs of one block of the list (filled by the touch test: list index k, grains
+// i and j), and what the contact law made of each: its load and overlap.
+// Every array starts a cache line, so that the law's loads of four never straddle two (as they
+// would, from run to run, wherever the stack put the block).
 struct TouchBlock {
   std::size_t n = 0;
   // The touch test of AVX2 writes four entries past the last touching pair.
-  std::uint32_t k[kBlock + 4];
-  double dx[kBlock + 4], dy[kBlock + 4], r2[kBlock + 4];
-  double fx[kBlock], fy[kBlock], tq_i[kBlock], tq_j[kBlock], delta[kBlock];
+  alignas(64) std::uint32_t k[kBlock + 4];
+  alignas(64) std::uint32_t i[kBlock + 4];
+  alignas(64) std::uint32_t j[kBlock + 4];
+  alignas(64) double dx[kBlock + 4];
+  alignas(64) double dy[kBlock + 4];
+  alignas(64) double r2[kBlock + 4];
+  alignas(64) PairLoad load[kBlock];
+  alignas(64) double delta[kBlock];
 };
 
 // The pair list and grains the law reads; spring[k] is pair k's tangential spring, updated.
@@ -55,12 +67,26 @@ template <bool kFriction>
 std::size_t TouchAvx2(const PairView& v, const std::int8_t* image_x, const std::int8_t* image_y,
                       double lx, double ly, std::size_t k0, std::size_t k1, TouchBlock* b);
 
-// Applies the law to the touching pairs [from, b->n) of b.
-template <bool kFriction>
-void LawScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::size_t from);
-// The same for all of b's touching pairs; only where the CPU has AVX2.
-template <bool kFriction>
-void LawAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b);
+// Applies the law to the touching pairs [from, b->n) of b and adds each pair's load into load
+// right away, in order (and keeps them in b->load, b->delta if kKeep).
+template <bool kFriction, bool kKeep>
+void LawAddScalar(const ContactLaw& law, const PairView& v, TouchBlock* b, std::size_t from,
+                  Load* load);
+// The same four pairs at a time, each four's loads added right after it; only where the CPU has
+// AVX2. Returns the pairs done: LawAddScalar does the rest.
+template <bool kFriction, bool kKeep>
+std::size_t LawAddAvx2(const ContactLaw& law, const PairView& v, TouchBlock* b, Load* load);
+
+// Symplectic Euler for grains [0, n): v += load / m dt (om with the torque), then x += v dt;
+// leaves every load zero for the next force pass and returns the largest squared displacement
+// from (x_ref, y_ref), NaNs left out (std::max).
+double IntegrateScalar(double dt, const double* inv_mass, const double* inv_inertia,
+                       const double* x_ref, const double* y_ref, Load* load, Body* body,
+                       std::size_t n);
+// The same; only where the CPU has AVX2.
+double IntegrateAvx2(double dt, const double* inv_mass, const double* inv_inertia,
+                     const double* x_ref, const double* y_ref, Load* load, Body* body,
+                     std::size_t n);
 
 // The build in use (dem/force_kernel.h); one relaxed load.
 ForceKernel ActiveKernel();
