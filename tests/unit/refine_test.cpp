@@ -42,6 +42,13 @@ nlohmann::json FitOne(const std::vector<ModulusPoint>& points) {
   return groups.at(0);
 }
 
+// The coarse grid of the proposal tests: 7 amplitudes a pressure.
+Synthetic SevenAmplitudes() {
+  Synthetic s;
+  s.amplitudes = 7;
+  return s;
+}
+
 double ErrorOf(const nlohmann::json& g, const char* key) {
   const nlohmann::json& e = g[key]["error"];
   return e.is_number() ? e.get<double>() : INFINITY;
@@ -68,10 +75,9 @@ TEST(Refine, DoneWhenBothExponentsReachTheTarget) {
   EXPECT_FALSE(ProposeAmplitudes({}, group, o, 0).why_done == "target reached");
 }
 
-// With beta' at its target only beta'' asks for amplitudes, and only inside its window.
+// With one exponent at its target only the other asks for amplitudes.
 TEST(Refine, AnExponentAtItsTargetAsksForNothing) {
-  Synthetic s;
-  s.amplitudes = 7;
+  const Synthetic s = SevenAmplitudes();
   const std::vector<ModulusPoint> coarse = testing::Generate(s, 11);
   const nlohmann::json group = FitOne(coarse);
   RefineOptions o;
@@ -90,8 +96,7 @@ TEST(Refine, AnExponentAtItsTargetAsksForNothing) {
 }
 
 TEST(Refine, ProposalsLieInsideTheWindowsBetweenAmplitudesAndRepeat) {
-  Synthetic s;
-  s.amplitudes = 7;
+  const Synthetic s = SevenAmplitudes();
   const std::vector<ModulusPoint> coarse = testing::Generate(s, 11);
   const nlohmann::json group = FitOne(coarse);
   RefineOptions o;
