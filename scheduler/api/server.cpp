@@ -473,7 +473,8 @@ Response ApiServer::Impl::WorkerNotice(const Request& req) {
 }
 
 Response ApiServer::Impl::Health(const Request&) {
-  return JsonOrError(service::Health(store, pool));
+  return JsonOrError(
+      service::Health(store, pool, options.executor_state ? options.executor_state() : nullptr));
 }
 
 Response ApiServer::Impl::Metrics(const Request&) {

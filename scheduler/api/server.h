@@ -29,6 +29,7 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "api/http_server.h"
@@ -63,6 +64,9 @@ struct ApiOptions {
   // estimate_workers workers.
   std::function<plan::Speed()> engine_speed;
   int estimate_workers = 1;
+  // GET /api/health's "executor" (an executor that decides where jobs run, e.g.
+  // executor::SnapshotJson), called per request; null: {"kind": "threads"}.
+  std::function<nlohmann::json()> executor_state;
 };
 
 class ApiServer {

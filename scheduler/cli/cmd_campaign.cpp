@@ -527,6 +527,35 @@ void PrintRefine(const json& r) {
   }
 }
 
+// The daemon's executor as its health route reports it, when jobs run in Slurm pilots; null
+// otherwise or when the route does not answer (the listing stands without it).
+json SlurmExecutorState(const Target& t) {
+  if (t.server.empty()) return nullptr;
+  auto client = ClientOf(t);
+  if (!client.ok()) return nullptr;
+  auto reply = (*client)->Get("/api/health");
+  if (!reply.ok() || reply->status != 200 || !reply->json.is_object()) return nullptr;
+  json e = reply->json.value("executor", json());
+  return e.is_object() && e.value("kind", std::string()) == "slurm" ? e : json();
+}
+
+void PrintSlurmExecutor(const json& e) {
+  if (!e.is_object()) return;
+  const json pilots = e.value("pilots", json::object());
+  const std::string error = e["last_error"].is_string() ? e["last_error"].get<std::string>() : "";
+  if (!e.value("queue_known", false)) {
+    std::cout << "slurm: the pilots' state is unknown"
+              << (error.empty() ? " (no answer from squeue yet)" : ": " + error + "; retrying")
+              << "\n";
+    return;
+  }
+  std::cout << "slurm: " << pilots.value("running", 0) << " pilot(s) running, "
+            << pilots.value("pending", 0) << " pending; since the daemon started "
+            << e.value("submitted", 0LL) << " submitted, " << e.value("cancelled", 0LL)
+            << " cancelled, " << e.value("given_back", 0LL) << " job(s) given back\n";
+  if (!error.empty()) std::cout << "slurm: last cycle: " << error << "\n";
+}
+
 int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
   json out;
   int rc = 0;
@@ -589,10 +618,12 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
       out["discard"] = service::DiscardSummary(docs);
     }
   }
+  if (json e = SlurmExecutorState(t); !e.is_null()) out["executor"] = std::move(e);
   if (as_json) {
     std::cout << out.dump(2) << "\n";
     return 0;
   }
+  PrintSlurmExecutor(out.value("executor", json()));
   if (id) {
     PrintCampaignHeader();
     PrintCampaignLine(out);

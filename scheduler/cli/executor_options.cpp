@@ -207,6 +207,15 @@ base::Status DaemonApi::Start(api::ApiOptions options, const ExecutorFlags* slur
                               ExecutorContext ctx) {
   options.remote = &remote_;
   options.notify = [this] { Notify(); };
+  if (slurm != nullptr) {
+    options.executor_state = [this]() -> nlohmann::json {
+      if (executor::SlurmExecutor* e = live_executor_.load()) {
+        return executor::SnapshotJson(e->Snapshot());
+      }
+      // After the executor stopped.
+      return {{"kind", "slurm"}, {"queue_known", false}, {"last_error", nullptr}};
+    };
+  }
   server_ = std::make_unique<api::ApiServer>(store_, &pool_, std::move(options));
   GS_RETURN_IF_ERROR(server_->Start());
   if (slurm == nullptr) return base::Status::Ok();
@@ -214,8 +223,13 @@ base::Status DaemonApi::Start(api::ApiOptions options, const ExecutorFlags* slur
   auto made = MakeSlurmExecutor(store_, *slurm, ctx);
   if (!made.ok()) return made.status();
   executor_ = std::move(*made);
-  GS_RETURN_IF_ERROR(executor_->Start());
+  // Live before its first cycle, which may wait for a cluster that does not answer: the
+  // health route shows that wait, and a Notify() meanwhile only asks for an early cycle.
   live_executor_.store(executor_.get());
+  if (base::Status s = executor_->Start(); !s.ok()) {
+    live_executor_.store(nullptr);
+    return s;
+  }
   return base::Status::Ok();
 }
 

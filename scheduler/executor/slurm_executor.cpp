@@ -83,6 +83,25 @@ base::Status SlurmExecutor::CancelPilots() {
   return base::Status::Ok();
 }
 
+nlohmann::json SnapshotJson(const ExecutorSnapshot& s) {
+  nlohmann::json campaigns = nlohmann::json::array();
+  PilotCounts all;
+  for (const auto& [campaign, c] : s.pilots) {
+    campaigns.push_back(
+        {{"campaign_id", campaign}, {"pending", c.pending}, {"running", c.running}});
+    all.pending += c.pending;
+    all.running += c.running;
+  }
+  return {{"kind", "slurm"},
+          {"queue_known", s.queue_known},
+          {"pilots", {{"pending", all.pending}, {"running", all.running}}},
+          {"campaigns", campaigns},
+          {"submitted", s.submitted},
+          {"cancelled", s.cancelled},
+          {"given_back", s.given_back},
+          {"last_error", s.last_error.empty() ? nlohmann::json() : nlohmann::json(s.last_error)}};
+}
+
 ExecutorSnapshot SlurmExecutor::Snapshot() const {
   base::MutexLock lock(mu_);
   return snapshot_;
@@ -201,6 +220,7 @@ bool SlurmExecutor::Cycle() {
       }
     }
   }
+  std::string cycle_error;  // what failed in this cycle after squeue answered
   if (!to_cancel.empty()) {
     base::Status s = client_.Cancel(to_cancel);
     if (s.ok()) {
@@ -211,6 +231,7 @@ bool SlurmExecutor::Cycle() {
       acted = true;
     } else {
       Log("scancel: " + s.message());
+      cycle_error = s.message();
     }
   }
   std::set<std::string> cancelled_now(to_cancel.begin(), to_cancel.end());
@@ -234,8 +255,7 @@ bool SlurmExecutor::Cycle() {
     auto id = client_.Submit(slurm::PilotName(options_.daemon_tag, campaign), argv, count);
     if (!id.ok()) {
       Log("sbatch for campaign " + std::to_string(campaign) + ": " + id.status().message());
-      base::MutexLock lock(mu_);
-      snapshot_.last_error = id.status().message();
+      cycle_error = id.status().message();
       break;
     }
     Log("campaign " + std::to_string(campaign) + ": submitted " + std::to_string(count) +
@@ -258,7 +278,7 @@ bool SlurmExecutor::Cycle() {
   snapshot_.submitted += submitted;
   snapshot_.cancelled += static_cast<std::int64_t>(to_cancel.size());
   snapshot_.given_back += given_back;
-  if (submitted > 0 || given_back > 0) snapshot_.last_error.clear();
+  snapshot_.last_error = cycle_error;
   return acted;
 }
 

@@ -23,6 +23,7 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
@@ -52,8 +53,15 @@ struct ExecutorSnapshot {
   bool queue_known = false;                                   // the last squeue answered
   std::map<std::int64_t, PilotCounts> pilots;                 // by campaign
   std::int64_t submitted = 0, cancelled = 0, given_back = 0;  // since start
+  // What failed in the last cycle (squeue, sbatch or scancel, named in the message); "" when
+  // the last cycle went through.
   std::string last_error;
 };
+
+// The snapshot as GET /api/health's "executor": {"kind": "slurm", "queue_known", "pilots":
+// {"pending", "running"}, "campaigns": [{"campaign_id", "pending", "running"}], "submitted",
+// "cancelled", "given_back", "last_error": text or null}.
+nlohmann::json SnapshotJson(const ExecutorSnapshot& snapshot);
 
 // A tag for the pilots of the daemon whose database is `db_path`: the same after a restart,
 // different for two daemons on one cluster account.

@@ -246,10 +246,14 @@ base::Result<json> JobSnapshot(store::Store& store, const std::string& data_dir,
   return snapshot;
 }
 
-base::Result<json> Health(store::Store& store, const pool::WorkerPool* pool) {
+base::Result<json> Health(store::Store& store, const pool::WorkerPool* pool, json executor) {
   auto version = store.SchemaVersion();
   if (!version.ok()) return version.status();
-  json out = {{"status", "ok"}, {"schema_version", *version}, {"workers", nullptr}};
+  if (executor.is_null()) executor = {{"kind", "threads"}};
+  json out = {{"status", "ok"},
+              {"schema_version", *version},
+              {"workers", nullptr},
+              {"executor", std::move(executor)}};
   if (pool) {
     out["workers"] = pool->workers();
     out["owner"] = pool->owner();

@@ -98,8 +98,10 @@ base::Result<nlohmann::json> JobSnapshot(store::Store& store, const std::string&
 
 // ---- the process ----------------------------------------------------------------------------
 
-// {"status": "ok", "schema_version", "workers" (null without a pool), "owner" (with one)}.
-base::Result<nlohmann::json> Health(store::Store& store, const pool::WorkerPool* pool);
+// {"status": "ok", "schema_version", "workers" (null without a pool), "owner" (with one),
+// "executor": `executor` (where the jobs run and how that stands; null: {"kind": "threads"})}.
+base::Result<nlohmann::json> Health(store::Store& store, const pool::WorkerPool* pool,
+                                    nlohmann::json executor = nullptr);
 // The Prometheus text of /metrics (MetricsText): the store's counts, and the pool's when given.
 base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* pool);
 

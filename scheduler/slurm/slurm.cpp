@@ -43,8 +43,15 @@ bool SafeValue(const std::string& v) {
   return v.empty() || (v.front() != '-' && v.find_first_of(" \t\n\r") == std::string::npos);
 }
 
+// A command's own words on one line: its non-empty lines trimmed and joined by "; ".
 std::string Words(const CommandOutput& o) {
-  std::string words(Trim(o.err.empty() ? o.out : o.err));
+  std::string words;
+  for (std::string_view line : Split(o.err.empty() ? o.out : o.err, '\n')) {
+    line = Trim(line);
+    if (line.empty()) continue;
+    if (!words.empty()) words += "; ";
+    words += line;
+  }
   if (words.size() > 500) words.resize(500);
   return words.empty() ? "exit status " + std::to_string(o.exit_code) : words;
 }

@@ -11,10 +11,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -54,9 +56,16 @@ class Process {
   Process(std::vector<std::string> args, const std::vector<std::string>& env, std::string out,
           std::string err)
       : out_(std::move(out)), err_(std::move(err)) {
-    std::vector<std::string> envs;
-    for (char** e = environ; *e; ++e) envs.emplace_back(*e);
-    for (const auto& e : env) envs.push_back(e);
+    // `env`'s NAME=value entries replace the inherited ones of the same name.
+    std::vector<std::string> envs(env.begin(), env.end());
+    for (char** e = environ; *e; ++e) {
+      const std::string_view inherited(*e);
+      const bool replaced = std::any_of(env.begin(), env.end(), [&](const std::string& v) {
+        const auto eq = v.find('=');
+        return eq != std::string::npos && inherited.substr(0, eq + 1) == v.substr(0, eq + 1);
+      });
+      if (!replaced) envs.emplace_back(inherited);
+    }
     pid_ = fork();
     if (pid_ == 0) {
       setpgid(0, 0);

@@ -114,7 +114,7 @@ class SlurmExecutor : public ::testing::Test {
     }
     // With fake_ms_, grainsweep-fake: its pilots run the fake runner too (sbatch passes the
     // environment on).
-    std::vector<std::string> env;
+    std::vector<std::string> env = env_;
     if (fake_ms_ > 0) env.push_back("GRAINSWEEP_FAKE_RUNNER_MS=" + std::to_string(fake_ms_));
     serve_ = std::make_unique<Grainsweep>(args, env, dir_.File("serve.out"), dir_.File("serve.err"),
                                           fake_ms_ > 0);
@@ -194,7 +194,8 @@ class SlurmExecutor : public ::testing::Test {
   int port_ = 0;
   std::string tag_;
   std::map<std::string, std::string> common_;  // options of every StartServe of a test
-  int fake_ms_ = 0;  // > 0: grainsweep-fake with jobs of this many milliseconds
+  int fake_ms_ = 0;               // > 0: grainsweep-fake with jobs of this many milliseconds
+  std::vector<std::string> env_;  // NAME=value for every StartServe of a test
   std::unique_ptr<Grainsweep> serve_;
 };
 
@@ -234,6 +235,17 @@ TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
   EXPECT_NE(status.Stdout().find("in Slurm job " + pilot + " on " + job["node"].get<std::string>()),
             std::string::npos)
       << status.Stdout();
+  // The health route and the status line say how the pilots stand.
+  auto health = c.Get("/api/health");
+  ASSERT_TRUE(health.ok());
+  const json executor = health->json["executor"];
+  std::cout << "[ measured ] executor while the job runs: " << executor.dump() << "\n";
+  EXPECT_EQ(executor["kind"], "slurm");
+  EXPECT_EQ(executor["queue_known"], true);
+  EXPECT_GE(executor["pilots"]["running"].get<int>(), 1);
+  EXPECT_GE(executor["submitted"].get<int>(), 1);
+  EXPECT_TRUE(executor["last_error"].is_null());
+  EXPECT_NE(status.Stdout().find(" pilot(s) running, "), std::string::npos) << status.Stdout();
   slurm::SlurmClient client({});
   ASSERT_TRUE(client.Cancel({pilot}).ok());
   json s = WaitCampaign(c, id, Finished, 600);
@@ -277,6 +289,7 @@ TEST_F(SlurmExecutor, AJobOfAPilotThatDiedWithoutAWordIsGivenBackAtOnce) {
   std::cout << "[ measured ] given back " << Seconds(t0) << " s after the kill: " << back << "\n";
   EXPECT_NE(back.find("its Slurm job " + parts[1]), std::string::npos) << back;
   EXPECT_LT(Seconds(t0), 60) << "well before the lease would expire";
+  EXPECT_GE(c.Get("/api/health")->json["executor"]["given_back"].get<int>(), 1);
   ExpectLongCampaignLikeReference(c, id);
 }
 
@@ -447,6 +460,59 @@ TEST_F(SlurmExecutor, PilotsOutliveA30SecondDaemonOutageAndReportWhenItIsBack) {
             << jid << ": " << claims << "\n";
   EXPECT_EQ(claims, "1") << "the pilot kept the job through the outage";
   ExpectLikeReference(kLongSpec);
+}
+
+// 8. A controller that does not answer: the daemon keeps the campaign's jobs pending, says why
+//    in its health route and `status`, and once the cluster answers again the campaign runs
+//    as on threads. The controller is the real one, reached through a slurm.conf beside it
+//    whose controller port nothing listens on: squeue's own failure, not a stand-in.
+TEST_F(SlurmExecutor, AControllerThatDoesNotAnswerIsShownAndNothingIsLost) {
+  (void)ThreadsReference(kLongSpec);
+  const fs::path conf = std::getenv("SLURM_CONF");
+  const fs::path unreachable =
+      conf.parent_path() / ("gs-unreachable-" + std::to_string(port_) + ".conf");
+  {
+    std::ifstream in(conf);
+    std::ofstream out(unreachable);
+    for (std::string line; std::getline(in, line);) {
+      out << (line.rfind("SlurmctldPort=", 0) == 0 ? "SlurmctldPort=" + std::to_string(FreePort())
+                                                   : line)
+          << "\n";
+    }
+  }
+  env_ = {"SLURM_CONF=" + unreachable.string()};
+  ASSERT_NO_FATAL_FAILURE(StartServe());
+  api::ApiClient c(Url());
+  const std::int64_t id = SubmitOk(c, kLongSpec);
+  json executor;
+  for (auto until = Clock::now() + 90s; Clock::now() < until; std::this_thread::sleep_for(200ms)) {
+    auto r = c.Get("/api/health");
+    if (r.ok() && r->json["executor"]["last_error"].is_string()) {
+      executor = r->json["executor"];
+      break;
+    }
+  }
+  std::cout << "[ measured ] executor without a controller: " << executor.dump() << "\n";
+  ASSERT_TRUE(executor.is_object()) << "the health route never said what fails";
+  EXPECT_EQ(executor["queue_known"], false);
+  EXPECT_NE(executor["last_error"].get<std::string>().find("squeue failed"), std::string::npos);
+  Grainsweep status({"status", std::to_string(id), "--server", Url()}, {}, dir_.File("status.out"),
+                    dir_.File("status.err"));
+  EXPECT_EQ(status.WaitOrKill(30), 0) << status.Stderr();
+  EXPECT_NE(status.Stdout().find("slurm: the pilots' state is unknown: squeue failed"),
+            std::string::npos)
+      << status.Stdout();
+  json s = c.Get("/api/campaigns/" + std::to_string(id))->json;
+  EXPECT_EQ(s["jobs"].value("failed", 0), 0);
+  EXPECT_EQ(s["jobs"].value("running", 0), 0);
+  EXPECT_EQ(s["jobs"].value("done", 0), 0);
+  serve_->Signal(SIGTERM);
+  EXPECT_EQ(serve_->WaitOrKill(60), 0);
+  fs::remove(unreachable);
+  env_.clear();
+  ASSERT_NO_FATAL_FAILURE(StartServe());
+  ExpectLongCampaignLikeReference(c, id);
+  EXPECT_TRUE(c.Get("/api/health")->json["executor"]["last_error"].is_null());
 }
 
 }  // namespace

@@ -87,6 +87,7 @@ class ApiTest : public ::testing::Test {
     ao.fitter = fitter;
     ao.engine_speed = engine_speed_;
     ao.estimate_workers = 2;
+    ao.executor_state = executor_state_;
     server_ = std::make_unique<ApiServer>(*store_, pool_.get(), ao);
     ASSERT_TRUE(server_->Start().ok());
     client_ = std::make_unique<httplib::Client>("127.0.0.1", server_->port());
@@ -125,6 +126,7 @@ class ApiTest : public ::testing::Test {
   }
 
   std::function<plan::Speed()> engine_speed_;  // of the estimates; null: none
+  std::function<json()> executor_state_;       // the health route's "executor"; null: threads
   TempDir dir_;
   std::unique_ptr<store::Store> store_;
   std::unique_ptr<pool::WorkerPool> pool_;
@@ -139,6 +141,7 @@ TEST_F(ApiTest, HealthMetricsAndTheStatusPage) {
   EXPECT_EQ(health->status, 200);
   EXPECT_EQ(Body(health)["status"], "ok");
   EXPECT_EQ(Body(health)["workers"], 2);
+  EXPECT_EQ(Body(health)["executor"], (json{{"kind", "threads"}}));
   auto metrics = client_->Get("/metrics");
   ASSERT_TRUE(metrics);
   EXPECT_EQ(metrics->status, 200);
@@ -153,6 +156,22 @@ TEST_F(ApiTest, HealthMetricsAndTheStatusPage) {
   EXPECT_EQ(page->status, 200);
   EXPECT_NE(page->get_header_value("Content-Type").find("text/html"), std::string::npos);
   EXPECT_NE(page->body.find("/api/campaigns"), std::string::npos);
+}
+
+// The real executor's state: SlurmExecutor.TheHealthRouteAndStatusShow... (tests/e2e).
+TEST_F(ApiTest, HealthSaysWhereJobsRunAndHowThatStands_FakeExecutorState) {
+  int calls = 0;
+  executor_state_ = [&calls] {
+    ++calls;
+    return json{{"kind", "slurm"}, {"queue_known", false}, {"last_error", "squeue failed: x"}};
+  };
+  Start(true);
+  const json health = Body(client_->Get("/api/health"));
+  EXPECT_EQ(health["status"], "ok");
+  EXPECT_EQ(health["executor"]["last_error"], "squeue failed: x");
+  EXPECT_EQ(calls, 1) << "asked per request, not cached at start";
+  (void)client_->Get("/api/health");
+  EXPECT_EQ(calls, 2);
 }
 
 TEST_F(ApiTest, SubmitWatchAndReadResultsAndFits) {

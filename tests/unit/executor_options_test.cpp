@@ -1,6 +1,6 @@
 // The start-up checks of a daemon that a cluster's nodes reach (cli/executor_options.h): an
 // exposed address needs a token, the data directory must be writable, the database is warned
-// about on a network file system.
+// about on a network file system. And the Slurm executor's state as the health route shows it.
 #include "cli/executor_options.h"
 
 #include <gtest/gtest.h>
@@ -37,6 +37,30 @@ TEST(DataDir, IsCreatedAndProbedAndAFileInItsPlaceIsNamed) {
   base::Status s = CheckDataDir(file + "/sub");
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("--data " + file + "/sub"), std::string::npos) << s.message();
+}
+
+TEST(ExecutorState, PilotsAreSummedOverCampaignsAndNoErrorIsNull) {
+  executor::ExecutorSnapshot s;
+  s.queue_known = true;
+  s.pilots[3] = {1, 2};
+  s.pilots[7] = {0, 4};
+  s.submitted = 9;
+  s.given_back = 2;
+  nlohmann::json j = executor::SnapshotJson(s);
+  EXPECT_EQ(j["kind"], "slurm");
+  EXPECT_EQ(j["queue_known"], true);
+  EXPECT_EQ(j["pilots"], (nlohmann::json{{"pending", 1}, {"running", 6}}));
+  ASSERT_EQ(j["campaigns"].size(), 2u);
+  EXPECT_EQ(j["campaigns"][1],
+            (nlohmann::json{{"campaign_id", 7}, {"pending", 0}, {"running", 4}}));
+  EXPECT_EQ(j["submitted"], 9);
+  EXPECT_EQ(j["given_back"], 2);
+  EXPECT_TRUE(j["last_error"].is_null());
+  s.queue_known = false;
+  s.last_error = "squeue failed: Unable to contact slurm controller";
+  j = executor::SnapshotJson(s);
+  EXPECT_EQ(j["queue_known"], false);
+  EXPECT_EQ(j["last_error"], s.last_error);
 }
 
 TEST(NetworkFileSystem, ALocalDiskGetsNoWarning) {

@@ -126,6 +126,9 @@ TEST(SlurmQueue, AFailedOrGarbledAnswerIsAnErrorNotAnEmptyQueue) {
   EXPECT_FALSE(
       ParseSqueue({1, "", "slurm_load_jobs error: Unable to contact slurm controller"}).ok());
   EXPECT_FALSE(ParseSqueue({0, "garbage\n", ""}).ok());
+  // On one line, as the health route and the page show it.
+  EXPECT_EQ(ParseSqueue({1, "", "squeue: error: a\n  squeue: error: b \n\n"}).status().message(),
+            "squeue failed: squeue: error: a; squeue: error: b");
 }
 
 TEST(SlurmAccounting, ReadsTheTextOutputAndSaysWhenThereIsNone) {

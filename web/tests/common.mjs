@@ -40,12 +40,12 @@ export async function until(what, probe, timeoutMs = 60000, everyMs = 100) {
 
 // `bin serve` on a port of the kernel's choosing (--port 0), read from its start-up line.
 export class Server {
-  static async start(bin, dir, { workers = 2, extraEnv = {} } = {}) {
+  static async start(bin, dir, { workers = 2, extraEnv = {}, extraArgs = [] } = {}) {
     const s = new Server();
     s.dir = dir;
     s.stderr = "";
     s.proc = spawn(bin, ["serve", "--db", path.join(dir, "db"), "--data", path.join(dir, "data"),
-                         "--workers", String(workers), "--port", "0"],
+                         "--workers", String(workers), "--port", "0", ...extraArgs],
                    { env: { ...process.env, ...extraEnv }, stdio: ["ignore", "ignore", "pipe"] });
     s.exited = new Promise(resolve => s.proc.on("exit", (code, signal) => resolve({ code, signal })));
     s.proc.stderr.on("data", d => { s.stderr += d.toString(); });
