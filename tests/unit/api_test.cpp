@@ -9,6 +9,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -160,7 +161,7 @@ TEST_F(ApiTest, HealthMetricsAndTheStatusPage) {
 
 // The real executor's state: SlurmExecutor.TheHealthRouteAndStatusShow... (tests/e2e).
 TEST_F(ApiTest, HealthSaysWhereJobsRunAndHowThatStands_FakeExecutorState) {
-  int calls = 0;
+  std::atomic<int> calls = 0;  // called on a handler thread
   executor_state_ = [&calls] {
     ++calls;
     return json{{"kind", "slurm"}, {"queue_known", false}, {"last_error", "squeue failed: x"}};
@@ -169,9 +170,10 @@ TEST_F(ApiTest, HealthSaysWhereJobsRunAndHowThatStands_FakeExecutorState) {
   const json health = Body(client_->Get("/api/health"));
   EXPECT_EQ(health["status"], "ok");
   EXPECT_EQ(health["executor"]["last_error"], "squeue failed: x");
-  EXPECT_EQ(calls, 1) << "asked per request, not cached at start";
+  EXPECT_EQ(calls.load(), 1) << "asked per request, not cached at start";
   (void)client_->Get("/api/health");
-  EXPECT_EQ(calls, 2);
+  EXPECT_EQ(calls.load(), 2);
+  server_->Stop();  // before `calls` goes
 }
 
 TEST_F(ApiTest, SubmitWatchAndReadResultsAndFits) {
