@@ -478,7 +478,8 @@ Response ApiServer::Impl::Health(const Request&) {
 }
 
 Response ApiServer::Impl::Metrics(const Request&) {
-  auto text = service::Metrics(store, pool);
+  auto text =
+      service::Metrics(store, pool, options.executor_state ? options.executor_state() : nullptr);
   if (!text.ok()) return StatusReply(text.status());
   return {200, "text/plain; version=0.0.4", *text, {}};
 }

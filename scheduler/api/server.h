@@ -65,7 +65,8 @@ struct ApiOptions {
   std::function<plan::Speed()> engine_speed;
   int estimate_workers = 1;
   // GET /api/health's "executor" (an executor that decides where jobs run, e.g.
-  // executor::SnapshotJson), called per request; null: {"kind": "threads"}.
+  // executor::SnapshotJson) and its lines in /metrics, called per request; null: {"kind":
+  // "threads"}.
   std::function<nlohmann::json()> executor_state;
 };
 

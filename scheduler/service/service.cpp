@@ -261,7 +261,8 @@ base::Result<json> Health(store::Store& store, const pool::WorkerPool* pool, jso
   return out;
 }
 
-base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* pool) {
+base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* pool,
+                                  const json& executor) {
   auto counts = store.CountAllJobs();
   if (!counts.ok()) return counts.status();
   auto depth = store.QueueDepth();
@@ -270,7 +271,7 @@ base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* p
   if (!steps.ok()) return steps.status();
   std::optional<pool::PoolMetrics> metrics;
   if (pool) metrics = pool->Metrics();
-  return MetricsText(*counts, *depth, *steps, metrics);
+  return MetricsText(*counts, *depth, *steps, metrics, executor);
 }
 
 }  // namespace gs::service

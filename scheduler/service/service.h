@@ -102,7 +102,9 @@ base::Result<nlohmann::json> JobSnapshot(store::Store& store, const std::string&
 // "executor": `executor` (where the jobs run and how that stands; null: {"kind": "threads"})}.
 base::Result<nlohmann::json> Health(store::Store& store, const pool::WorkerPool* pool,
                                     nlohmann::json executor = nullptr);
-// The Prometheus text of /metrics (MetricsText): the store's counts, and the pool's when given.
-base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* pool);
+// The Prometheus text of /metrics (MetricsText): the store's counts, the pool's when given, and
+// the executor's (as in Health) when it is Slurm.
+base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* pool,
+                                  const nlohmann::json& executor = nullptr);
 
 }  // namespace gs::service

@@ -146,7 +146,8 @@ std::string FormatCampaignLine(const store::CampaignSummary& s) {
 }
 
 std::string MetricsText(const store::JobCounts& k, std::int64_t queue_depth,
-                        double stored_steps_per_s, const std::optional<pool::PoolMetrics>& pool) {
+                        double stored_steps_per_s, const std::optional<pool::PoolMetrics>& pool,
+                        const nlohmann::json& executor) {
   std::string out;
   auto line = [&out](const std::string& text) { out += text + "\n"; };
   auto num = [](double v) {
@@ -195,6 +196,29 @@ std::string MetricsText(const store::JobCounts& k, std::int64_t queue_depth,
     line("grainsweep_pool_jobs_total{outcome=\"cancelled\"} " +
          std::to_string(pool->jobs_cancelled));
     line("grainsweep_pool_jobs_total{outcome=\"released\"} " + std::to_string(pool->jobs_released));
+  }
+  if (executor.is_object() && executor.value("kind", std::string()) == "slurm") {
+    const nlohmann::json pilots = executor.value("pilots", nlohmann::json::object());
+    auto count = [](const nlohmann::json& o, const char* key) {
+      return std::to_string(o.value(key, std::int64_t{0}));
+    };
+    line("# HELP grainsweep_slurm_queue_known 1 when the last squeue answered, else 0.");
+    line("# TYPE grainsweep_slurm_queue_known gauge");
+    line(std::string("grainsweep_slurm_queue_known ") +
+         (executor.value("queue_known", false) ? "1" : "0"));
+    line("# HELP grainsweep_slurm_pilots This daemon's pilots in Slurm's queue, by state.");
+    line("# TYPE grainsweep_slurm_pilots gauge");
+    line("grainsweep_slurm_pilots{state=\"pending\"} " + count(pilots, "pending"));
+    line("grainsweep_slurm_pilots{state=\"running\"} " + count(pilots, "running"));
+    line("# HELP grainsweep_slurm_pilots_total Pilots submitted and cancelled since start.");
+    line("# TYPE grainsweep_slurm_pilots_total counter");
+    line("grainsweep_slurm_pilots_total{action=\"submitted\"} " + count(executor, "submitted"));
+    line("grainsweep_slurm_pilots_total{action=\"cancelled\"} " + count(executor, "cancelled"));
+    line(
+        "# HELP grainsweep_slurm_jobs_given_back_total Jobs given back because their pilot "
+        "stopped running, since start.");
+    line("# TYPE grainsweep_slurm_jobs_given_back_total counter");
+    line("grainsweep_slurm_jobs_given_back_total " + count(executor, "given_back"));
   }
   return out;
 }

@@ -36,8 +36,11 @@ nlohmann::json ExtendResultJson(const store::ExtendResult& result);
 std::string FormatCampaignLine(const store::CampaignSummary& summary);
 std::string FormatDuration(double seconds);
 
-// Prometheus text exposition: jobs by state, queue depth, steps/s, CPU seconds.
+// Prometheus text exposition: jobs by state, queue depth, steps/s, CPU seconds; with an
+// `executor` of kind "slurm" (executor::SnapshotJson), whether the queue answers, the pilots by
+// state and the counts since the daemon started.
 std::string MetricsText(const store::JobCounts& counts, std::int64_t queue_depth,
-                        double stored_steps_per_s, const std::optional<pool::PoolMetrics>& pool);
+                        double stored_steps_per_s, const std::optional<pool::PoolMetrics>& pool,
+                        const nlohmann::json& executor = nullptr);
 
 }  // namespace gs::service

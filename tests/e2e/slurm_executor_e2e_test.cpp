@@ -496,6 +496,7 @@ TEST_F(SlurmExecutor, AControllerThatDoesNotAnswerIsShownAndNothingIsLost) {
   ASSERT_TRUE(executor.is_object()) << "the health route never said what fails";
   EXPECT_EQ(executor["queue_known"], false);
   EXPECT_NE(executor["last_error"].get<std::string>().find("squeue failed"), std::string::npos);
+  EXPECT_NE(c.Get("/metrics")->body.find("\ngrainsweep_slurm_queue_known 0\n"), std::string::npos);
   Grainsweep status({"status", std::to_string(id), "--server", Url()}, {}, dir_.File("status.out"),
                     dir_.File("status.err"));
   EXPECT_EQ(status.WaitOrKill(30), 0) << status.Stderr();
@@ -513,6 +514,13 @@ TEST_F(SlurmExecutor, AControllerThatDoesNotAnswerIsShownAndNothingIsLost) {
   ASSERT_NO_FATAL_FAILURE(StartServe());
   ExpectLongCampaignLikeReference(c, id);
   EXPECT_TRUE(c.Get("/api/health")->json["executor"]["last_error"].is_null());
+  const std::string metrics = c.Get("/metrics")->body;
+  EXPECT_NE(metrics.find("\ngrainsweep_slurm_queue_known 1\n"), std::string::npos) << metrics;
+  const std::string submitted = "grainsweep_slurm_pilots_total{action=\"submitted\"} ";
+  const auto at = metrics.find(submitted);
+  ASSERT_NE(at, std::string::npos) << metrics;
+  EXPECT_GE(std::stoi(metrics.substr(at + submitted.size())), 1)
+      << "the restarted daemon submitted the pilots that ran the campaign";
 }
 
 }  // namespace

@@ -143,6 +143,7 @@ TEST_F(ApiTest, HealthMetricsAndTheStatusPage) {
   EXPECT_EQ(Body(health)["status"], "ok");
   EXPECT_EQ(Body(health)["workers"], 2);
   EXPECT_EQ(Body(health)["executor"], (json{{"kind", "threads"}}));
+  EXPECT_EQ(client_->Get("/metrics")->body.find("grainsweep_slurm"), std::string::npos);
   auto metrics = client_->Get("/metrics");
   ASSERT_TRUE(metrics);
   EXPECT_EQ(metrics->status, 200);
@@ -173,6 +174,9 @@ TEST_F(ApiTest, HealthSaysWhereJobsRunAndHowThatStands_FakeExecutorState) {
   EXPECT_EQ(calls.load(), 1) << "asked per request, not cached at start";
   (void)client_->Get("/api/health");
   EXPECT_EQ(calls.load(), 2);
+  const std::string metrics = client_->Get("/metrics")->body;
+  EXPECT_NE(metrics.find("\ngrainsweep_slurm_queue_known 0\n"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\ngrainsweep_slurm_pilots{state=\"running\"} 0\n"), std::string::npos);
   server_->Stop();  // before `calls` goes
 }
 
