@@ -45,6 +45,14 @@ const char* kLongSpec = R"({"name": "slurm-long",
            "omega_hat_over_2pi": [2e-4], "mu": [1.0]},
   "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 8}})";
 
+// kLongSpec with jobs long enough to hear of a cancel from a heartbeat (every 2 s) well before
+// they end: 24 averaged cycles, about 6-7 s a job (at 8 cycles, now 2-3 s, a job could finish
+// before its pilot's next heartbeat and the campaign end done).
+const char* kCancelSpec = R"({"name": "slurm-cancel",
+  "grid": {"pressure_hat": [2e-3], "gamma0_eff": [1e-3, 4e-3],
+           "omega_hat_over_2pi": [2e-4], "mu": [1.0]},
+  "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 24}})";
+
 // The outcome of `grainsweep run SPEC --workers 2`, once per spec for the whole suite.
 const Outcome& ThreadsReference(const std::string& spec) {
   static std::map<std::string, Outcome> cache;
@@ -298,7 +306,7 @@ TEST_F(SlurmExecutor, AJobOfAPilotThatDiedWithoutAWordIsGivenBackAtOnce) {
 TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
   ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-max-jobs", "4"}}));
   api::ApiClient c(Url());
-  const std::int64_t id = SubmitOk(c, kLongSpec);
+  const std::int64_t id = SubmitOk(c, kCancelSpec);
   ASSERT_TRUE(WaitRunningJob(c, id, 0.1).is_object());
   auto r = c.Post("/api/campaigns/" + std::to_string(id) + "/cancel", "");
   ASSERT_TRUE(r.ok() && r->status == 200);
