@@ -38,17 +38,12 @@ const char* kManySpec = R"({"name": "slurm-many",
            "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
   "system": {"N": 64, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
 
-// One preparation and two shear jobs long enough (5-10 s each on an idle 2-core machine) to be
-// interrupted in the middle, with a checkpoint every 0.2 s.
+// One preparation and two shear jobs long enough to be interrupted in the middle (a checkpoint
+// every 0.2 s) after the test has looked at them, and to hear of a cancel from a heartbeat
+// (every 2 s) well before they end: 24 averaged cycles, about 6-7 s a job on an idle 2-core
+// machine. (At 8 cycles a job took 2-3 s with the faster engine, and on an idle machine it could
+// finish before the test's scancel or its pilot's next heartbeat.)
 const char* kLongSpec = R"({"name": "slurm-long",
-  "grid": {"pressure_hat": [2e-3], "gamma0_eff": [1e-3, 4e-3],
-           "omega_hat_over_2pi": [2e-4], "mu": [1.0]},
-  "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 8}})";
-
-// kLongSpec with jobs long enough to hear of a cancel from a heartbeat (every 2 s) well before
-// they end: 24 averaged cycles, about 6-7 s a job (at 8 cycles, now 2-3 s, a job could finish
-// before its pilot's next heartbeat and the campaign end done).
-const char* kCancelSpec = R"({"name": "slurm-cancel",
   "grid": {"pressure_hat": [2e-3], "gamma0_eff": [1e-3, 4e-3],
            "omega_hat_over_2pi": [2e-4], "mu": [1.0]},
   "system": {"N": 128, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 24}})";
@@ -306,7 +301,7 @@ TEST_F(SlurmExecutor, AJobOfAPilotThatDiedWithoutAWordIsGivenBackAtOnce) {
 TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
   ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-max-jobs", "4"}}));
   api::ApiClient c(Url());
-  const std::int64_t id = SubmitOk(c, kCancelSpec);
+  const std::int64_t id = SubmitOk(c, kLongSpec);
   ASSERT_TRUE(WaitRunningJob(c, id, 0.1).is_object());
   auto r = c.Post("/api/campaigns/" + std::to_string(id) + "/cancel", "");
   ASSERT_TRUE(r.ok() && r->status == 200);
