@@ -262,7 +262,9 @@ TEST(HostileServeE2E, AGetAnswersWithin1sBeside500IdleAnd100TricklingConnections
 }
 
 // A real-engine job long enough to be mid-shear when the signal comes: N = 256, Omega/2pi =
-// 1e-4, 1 + 2 cycles (about 10 s of shear at full speed).
+// 1e-4, 1 + 10 cycles (1 + 2 cycles, about 10 s when written, ran in 2-3 s with the faster
+// engine and could end before the signal on an idle machine; the stop ends the test, so the
+// longer job costs nothing).
 void StopWhileAJobRunsAndHostileClientsHang(int signal_number) {
 #ifndef GS_E2E_HAVE_RUNNER
   GTEST_SKIP() << "grainsweep was built without gs_runner";
@@ -274,7 +276,7 @@ void StopWhileAJobRunsAndHostileClientsHang(int signal_number) {
       client.Post("/api/campaigns",
                   R"({"name": "stop", "grid": {"pressure_hat": [2e-3], "gamma0_eff": [2e-4],
           "omega_hat_over_2pi": [1e-4], "mu": [1.0]}, "system": {"N": 256, "seeds": [1]},
-          "protocol": {"cycles_discard": 1, "cycles_average": 2}})");
+          "protocol": {"cycles_discard": 1, "cycles_average": 10}})");
   ASSERT_TRUE(submitted.ok());
   ASSERT_EQ(submitted->status, 201) << submitted->body;
   const std::string db = dir.File("db");
