@@ -204,6 +204,10 @@ struct ApiServer::Impl {
   Response Resume(const Request& req);
   Response Extend(const Request& req);
   Response Health(const Request& req);
+  // options.executor_state's answer, null without one (service: threads).
+  nlohmann::json ExecutorState() const {
+    return options.executor_state ? options.executor_state() : nullptr;
+  }
   Response WorkerClaim(const Request& req);
   Response WorkerBeat(const Request& req);
   Response WorkerFinish(const Request& req);
@@ -473,13 +477,11 @@ Response ApiServer::Impl::WorkerNotice(const Request& req) {
 }
 
 Response ApiServer::Impl::Health(const Request&) {
-  return JsonOrError(
-      service::Health(store, pool, options.executor_state ? options.executor_state() : nullptr));
+  return JsonOrError(service::Health(store, pool, ExecutorState()));
 }
 
 Response ApiServer::Impl::Metrics(const Request&) {
-  auto text =
-      service::Metrics(store, pool, options.executor_state ? options.executor_state() : nullptr);
+  auto text = service::Metrics(store, pool, ExecutorState());
   if (!text.ok()) return StatusReply(text.status());
   return {200, "text/plain; version=0.0.4", *text, {}};
 }

@@ -209,11 +209,9 @@ base::Status DaemonApi::Start(api::ApiOptions options, const ExecutorFlags* slur
   options.notify = [this] { Notify(); };
   if (slurm != nullptr) {
     options.executor_state = [this]() -> nlohmann::json {
-      if (executor::SlurmExecutor* e = live_executor_.load()) {
-        return executor::SnapshotJson(e->Snapshot());
-      }
-      // After the executor stopped.
-      return {{"kind", "slurm"}, {"queue_known", false}, {"last_error", nullptr}};
+      executor::SlurmExecutor* e = live_executor_.load();
+      // After the executor stopped: the state of one that knows nothing.
+      return executor::SnapshotJson(e ? e->Snapshot() : executor::ExecutorSnapshot{});
     };
   }
   server_ = std::make_unique<api::ApiServer>(store_, &pool_, std::move(options));
