@@ -2,7 +2,7 @@
 # durable files, portable random numbers, small text helpers, embedded files. It depends on
 # nothing but the standard library.
 add_library(gs_base STATIC src/status.cpp src/crc32.cpp src/rng.cpp src/durable_file.cpp
-                            src/text.cpp)
+                            src/text.cpp src/contained_file.cpp)
 target_include_directories(gs_base PUBLIC include)
 target_link_libraries(gs_base PRIVATE gs_options)
 

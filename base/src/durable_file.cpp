@@ -127,17 +127,21 @@ Status WriteFramedFile(const std::string& path, std::string_view magic8, std::st
 Result<std::string> ReadFramedFile(const std::string& path, std::string_view magic8) {
   auto raw = ReadWholeFile(path);
   if (!raw.ok()) return raw.status();
-  const std::string& s = *raw;
-  if (s.size() < 8 + 8 + 4 || std::string_view(s).substr(0, 8) != magic8.substr(0, 8)) {
-    return Status::Corruption(path + ": not a " + std::string(magic8) + " file or truncated");
+  return UnframeBytes(*raw, magic8, path);
+}
+
+Result<std::string> UnframeBytes(std::string_view s, std::string_view magic8,
+                                 const std::string& what) {
+  if (s.size() < 8 + 8 + 4 || s.substr(0, 8) != magic8.substr(0, 8)) {
+    return Status::Corruption(what + ": not a " + std::string(magic8) + " file or truncated");
   }
   std::uint64_t len = 0;
   std::memcpy(&len, s.data() + 8, sizeof len);
-  if (len != s.size() - 20) return Status::Corruption(path + ": truncated (length mismatch)");
+  if (len != s.size() - 20) return Status::Corruption(what + ": truncated (length mismatch)");
   std::uint32_t crc = 0;
   std::memcpy(&crc, s.data() + s.size() - 4, sizeof crc);
-  std::string payload = s.substr(16, len);
-  if (Crc32(payload) != crc) return Status::Corruption(path + ": checksum mismatch");
+  std::string payload(s.substr(16, len));
+  if (Crc32(payload) != crc) return Status::Corruption(what + ": checksum mismatch");
   return payload;
 }
 

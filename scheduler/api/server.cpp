@@ -395,12 +395,13 @@ Response ApiServer::Impl::WorkerClaim(const Request& req) {
   if (!claimed.ok()) return StatusReply(claimed.status());
   json job = nullptr;
   if (claimed->has_value()) {
-    const store::Job& j = **claimed;
+    const store::Job& j = (*claimed)->job;
     job = {{"id", j.id},
            {"kind", store::KindName(j.kind)},
            {"key", j.key},
            {"params_json", j.params_json},
-           {"attempts", j.attempts}};
+           {"attempts", j.attempts},
+           {"lease", (*claimed)->secret}};
   }
   return JsonReply(200, {{"job", job}, {"lease_seconds", options.remote->lease_seconds()}});
 }
@@ -412,11 +413,16 @@ Response ApiServer::Impl::WorkerBeat(const Request& req) {
   if (jobs == b.doc.end() || !jobs->is_array() || jobs->size() > 256) {
     return ErrorReply(422, "jobs: an array of at most 256 heartbeats is required");
   }
-  std::vector<store::Heartbeat> beats;
+  std::vector<pool::LeasedBeat> beats;
   for (const json& j : *jobs) {
-    store::Heartbeat beat;
+    pool::LeasedBeat leased;
+    store::Heartbeat& beat = leased.beat;
     if (!j.is_object() || !JsonId(j, "id", beat.job_id)) {
       return ErrorReply(422, "jobs: each heartbeat needs a positive integer \"id\"");
+    }
+    leased.secret = StringOr(j, "lease");
+    if (!pool::IsLeaseSecret(leased.secret)) {
+      return ErrorReply(422, "jobs: each heartbeat needs its job's \"lease\" (from the claim)");
     }
     beat.progress = std::clamp(NumberOr(j, "progress", 0), 0.0, 1.0);
     beat.stage = StringOr(j, "stage").substr(0, 64);
@@ -424,7 +430,7 @@ Response ApiServer::Impl::WorkerBeat(const Request& req) {
     const double eta = NumberOr(j, "eta_s", -1);
     if (eta >= 0) beat.eta_s = eta;
     beat.checkpoint = StringOr(j, "checkpoint").substr(0, 4096);
-    beats.push_back(std::move(beat));
+    beats.push_back(std::move(leased));
   }
   auto renewal = options.remote->Beat(b.worker, beats);
   if (!renewal.ok()) return StatusReply(renewal.status());
@@ -457,7 +463,7 @@ Response ApiServer::Impl::WorkerFinish(const Request& req) {
                               f["bytes"].get<std::int64_t>()});
     }
   }
-  auto recorded = options.remote->Finish(b.worker, job, report);
+  auto recorded = options.remote->Finish(b.worker, StringOr(b.doc, "lease"), job, report);
   if (!recorded.ok()) return StatusReply(recorded.status(), Invalid::kContent);
   static constexpr const char* kNames[] = {"done",   "released", "cancelled",   "retried",
                                            "failed", "dropped",  "not_recorded"};
@@ -471,9 +477,11 @@ Response ApiServer::Impl::WorkerNotice(const Request& req) {
   if (!JsonId(b.doc, "job", job)) return ErrorReply(422, "job: a positive integer is required");
   const std::string text = StringOr(b.doc, "text");
   if (text.empty()) return ErrorReply(422, "text: a non-empty string is required");
-  base::Status s = options.remote->Notice(b.worker, job, text.substr(0, 4096));
-  if (!s.ok()) return StatusReply(s);
-  return JsonReply(200, {{"recorded", "notice"}});
+  bool dropped = false;
+  base::Status s =
+      options.remote->Notice(b.worker, StringOr(b.doc, "lease"), job, text, &dropped);
+  if (!s.ok()) return StatusReply(s, Invalid::kContent);
+  return JsonReply(200, {{"recorded", dropped ? "dropped" : "notice"}});
 }
 
 Response ApiServer::Impl::Health(const Request&) {

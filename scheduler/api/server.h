@@ -1,14 +1,19 @@
 // The HTTP API of `grainsweep serve` (DESIGN.md §2): JSON routes under /api/, Prometheus text
 // at /metrics and the status page at /. The routes of worker processes (`grainsweep worker`,
 // pool/remote.h), all POST with a JSON body and the token when one is set:
-//   /api/workers/claim     {"worker", "campaign"?} -> {"job": {...} | null, "lease_seconds"}
-//   /api/workers/heartbeat {"worker", "jobs": [{"id", "progress", "stage", "steps_per_s",
-//                          "eta_s", "checkpoint"}]} -> {"cancel": [ids], "lost": [ids]}
-//   /api/workers/finish    {"worker", "job", "outcome": done|failed|released|cancelled,
-//                          "result", "files": [{"name", "path", "sha256", "bytes"}], "code",
-//                          "reason"} -> {"recorded": ...}; 409 when the worker does not hold
-//                          the job, 422 when its files do not match the report
-//   /api/workers/notice    {"worker", "job", "text"}
+//   /api/workers/claim     {"worker", "campaign"?} -> {"job": {"id", "kind", "key",
+//                          "params_json", "attempts", "lease"} | null, "lease_seconds"}
+//   /api/workers/heartbeat {"worker", "jobs": [{"id", "lease", "progress", "stage",
+//                          "steps_per_s", "eta_s", "checkpoint"}]} -> {"cancel": [ids],
+//                          "lost": [ids]} (a job whose lease is not this one is "lost")
+//   /api/workers/finish    {"worker", "job", "lease", "outcome": done|failed|released|
+//                          cancelled, "result", "files": [{"name", "path", "sha256", "bytes"}],
+//                          "code", "reason"} -> {"recorded": ...}; 409 when the worker does not
+//                          hold the job with this lease, 422 when the report does not pass the
+//                          checks of pool/remote.h (files, manifest, result)
+//   /api/workers/notice    {"worker", "job", "lease", "text"} -> {"recorded": "notice" |
+//                          "dropped"} (dropped: the job has its maximum of notices)
+// "lease" is the secret a claim returned for that job (pool/remote.h); a call without it is 422.
 // This module only translates HTTP to calls on the service layer (service/service.h: one
 // handler per route) and the pool's remote workers, and back; the HTTP layer itself, with its
 // limits on clients, is api/http_server.h.

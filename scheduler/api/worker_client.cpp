@@ -4,6 +4,15 @@ namespace gs::api {
 
 using nlohmann::json;
 
+namespace {
+
+std::string StringAt(const json& doc, const char* key) {
+  auto it = doc.find(key);
+  return it != doc.end() && it->is_string() ? it->get<std::string>() : std::string();
+}
+
+}  // namespace
+
 WorkerClient::WorkerClient(const std::string& url, std::string token, std::string worker_id)
     : client_(url, std::move(token)), worker_(std::move(worker_id)) {}
 
@@ -37,17 +46,34 @@ base::Result<std::optional<ClaimedJob>> WorkerClient::Claim(std::optional<std::i
   }
   ClaimedJob out;
   out.id = job["id"].get<std::int64_t>();
-  out.kind = job.value("kind", std::string());
-  out.key = job.value("key", std::string());
+  out.kind = StringAt(job, "kind");
+  out.key = StringAt(job, "key");
   out.params_json = job["params_json"].get<std::string>();
-  out.attempts = job.value("attempts", 0);
+  out.attempts = job.contains("attempts") && job["attempts"].is_number_integer()
+                     ? job["attempts"].get<int>()
+                     : 0;
+  out.lease = StringAt(job, "lease");
+  if (out.id <= 0 || (out.kind != "prep" && out.kind != "shear")) {
+    return base::Status::Corruption("the daemon's claim names no job id and kind");
+  }
+  if (!pool::IsJobKey(out.key)) {
+    return base::Status::Corruption("the daemon's claim of job " + std::to_string(out.id) +
+                                         " has a key that is not 64 hex digits: " +
+                                         json(out.key.substr(0, 80)).dump() + "; not run");
+  }
+  if (!pool::IsLeaseSecret(out.lease)) {
+    return base::Status::Corruption("the daemon's claim of job " + std::to_string(out.id) +
+                                         " has no lease secret (an older daemon?); not run");
+  }
   return std::optional<ClaimedJob>(std::move(out));
 }
 
-base::Result<store::LeaseRenewal> WorkerClient::Beat(const std::vector<store::Heartbeat>& beats) {
+base::Result<store::LeaseRenewal> WorkerClient::Beat(const std::vector<pool::LeasedBeat>& beats) {
   json jobs = json::array();
-  for (const store::Heartbeat& b : beats) {
+  for (const pool::LeasedBeat& leased : beats) {
+    const store::Heartbeat& b = leased.beat;
     json j = {{"id", b.job_id},
+              {"lease", leased.secret},
               {"progress", b.progress},
               {"stage", b.stage},
               {"steps_per_s", b.steps_per_s},
@@ -69,14 +95,15 @@ base::Result<store::LeaseRenewal> WorkerClient::Beat(const std::vector<store::He
   return out;
 }
 
-base::Result<std::string> WorkerClient::Finish(std::int64_t job_id,
+base::Result<std::string> WorkerClient::Finish(const ClaimedJob& job,
                                                const pool::RemoteReport& report) {
   using Kind = pool::RemoteReport::Kind;
   const char* outcome = report.kind == Kind::kDone       ? "done"
                         : report.kind == Kind::kFailed   ? "failed"
                         : report.kind == Kind::kReleased ? "released"
                                                          : "cancelled";
-  json body = {{"job", job_id},
+  json body = {{"job", job.id},
+               {"lease", job.lease},
                {"outcome", outcome},
                {"code", base::StatusCodeName(report.code)},
                {"reason", report.reason}};
@@ -94,8 +121,8 @@ base::Result<std::string> WorkerClient::Finish(std::int64_t job_id,
   return reply->value("recorded", std::string());
 }
 
-base::Status WorkerClient::Notice(std::int64_t job_id, const std::string& text) {
-  auto reply = Call("/api/workers/notice", {{"job", job_id}, {"text", text}});
+base::Status WorkerClient::Notice(const ClaimedJob& job, const std::string& text) {
+  auto reply = Call("/api/workers/notice", {{"job", job.id}, {"lease", job.lease}, {"text", text}});
   return reply.status();
 }
 

@@ -129,7 +129,7 @@ class JobRun {
     };
     control.notice = [this, &calls](const std::string& text) {
       Say(calls.worker_id(), "job " + std::to_string(job_.id) + ": " + text);
-      base::Status s = calls.Notice(job_.id, text);
+      base::Status s = calls.Notice(job_, text);
       if (!s.ok()) Say(calls.worker_id(), "recording a notice: " + s.message());
     };
     CheckpointPolicy policy;
@@ -201,7 +201,7 @@ class JobRun {
       if (fs::exists(checkpoint_, ec)) b.checkpoint = checkpoint_;
       // One try per beat: the job computes on while the daemon is away, and the next beat
       // tries again.
-      auto renewal = beats_.Beat({b});
+      auto renewal = beats_.Beat({{b, job_.lease}});
       if (!renewal.ok()) {
         if (!beat_failing_) Say(beats_.worker_id(), "heartbeat: " + renewal.status().message());
         beat_failing_ = true;
@@ -264,6 +264,11 @@ int Worker(const WorkerOptions& o, const Hooks& hooks) {
     if (o.max_jobs > 0 && jobs >= o.max_jobs) break;
     auto claimed = WithRetry(
         o, id, "claiming a job", [&] { return calls.Claim(o.campaign); }, true);
+    if (!claimed.ok() && claimed.status().code() == base::StatusCode::kCorruption) {
+      // A claim the worker cannot trust (a key that is no key): nothing of it is run or written.
+      Say(id, "claiming a job: " + claimed.status().message());
+      return 2;
+    }
     if (!claimed.ok()) {
       if (g_signal.load() != 0) break;
       Say(id, "claiming a job: " + claimed.status().message() +
@@ -294,7 +299,7 @@ int Worker(const WorkerOptions& o, const Hooks& hooks) {
     }
     // The report is retried even after a signal: giving the job back is what the signal asks.
     auto recorded = WithRetry(
-        o, id, "reporting", [&] { return calls.Finish(job.id, *report); }, false);
+        o, id, "reporting", [&] { return calls.Finish(job, *report); }, false);
     if (!recorded.ok()) {
       Say(id, "job " + std::to_string(job.id) +
                   ": the report was not taken: " + recorded.status().message());

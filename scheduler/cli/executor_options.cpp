@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "base/durable_file.h"
+#include "store/submit.h"
 #include "cli/shared.h"
 
 namespace gs::cli {
@@ -182,12 +183,25 @@ base::Result<std::unique_ptr<executor::SlurmExecutor>> MakeSlurmExecutor(
   return std::make_unique<executor::SlurmExecutor>(store, std::move(o));
 }
 
+namespace {
+
+// The runner version that keys are made under (a test binary's fake runner) is the engine
+// version its workers' manifests name; "" for the engine's own.
+pool::RemoteOptions RemoteOptionsFor(std::string data) {
+  pool::RemoteOptions o;
+  o.data_dir = std::move(data);
+  o.engine_version = store::KeyNamespace();
+  return o;
+}
+
+}  // namespace
+
 DaemonApi::DaemonApi(store::Store& store, pool::WorkerPool& pool, pool::Fitter fitter,
                      std::string data)
     : store_(store),
       pool_(pool),
       remote_(
-          store, std::move(fitter), {std::move(data), pool::RemoteOptions{}.lease_seconds},
+          store, std::move(fitter), RemoteOptionsFor(std::move(data)),
           [this] {
             pool_.Notify();
             Notify();

@@ -71,7 +71,9 @@ std::string MakeWorkerId() {
   return "slurm:" + job + ":" + node + ":" + process;
 }
 
-std::optional<WorkerPlace> PlaceOfWorker(const std::string& owner) {
+std::optional<WorkerPlace> PlaceOfWorker(const std::string& lease_owner) {
+  // A worker process's lease owner is "<worker id>#<lease tag>" (pool/remote.h).
+  const std::string owner = lease_owner.substr(0, lease_owner.find('#'));
   std::vector<std::string> parts;
   std::size_t start = 0;
   for (;;) {

@@ -143,8 +143,8 @@ std::string MakeOwnerId();
 // "slurm:<job id>:<node>:<pid>:<start>" (an array task's id as JOBID_TASKID, as squeue -r
 // prints it), elsewhere "worker:<host>:<pid>:<start>".
 std::string MakeWorkerId();
-// Where a worker id says it runs: its Slurm job id ("" outside Slurm) and its node; nullopt
-// for any other owner.
+// Where a worker id (or the lease owner "<worker id>#<tag>" of a job it holds) says it runs: its
+// Slurm job id ("" outside Slurm) and its node; nullopt for any other owner.
 struct WorkerPlace {
   std::string slurm_job;
   std::string node;

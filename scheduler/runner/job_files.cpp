@@ -8,6 +8,7 @@
 #include <ctime>
 #include <nlohmann/json.hpp>
 
+#include "base/contained_file.h"
 #include "base/durable_file.h"
 #include "base/text.h"
 #include "spec/sha256.h"
@@ -45,6 +46,21 @@ base::Result<OutputFile> DigestFile(const std::string& name, const std::string& 
   return out;
 }
 
+base::Result<OutputFile> DigestContained(const std::string& name, const std::string& data_dir,
+                                         const std::string& relative, std::uint64_t max_bytes,
+                                         std::chrono::steady_clock::time_point deadline,
+                                         std::string* text) {
+  auto file = base::ContainedFile::Open(data_dir, relative, max_bytes);
+  if (!file.ok()) return file.status();
+  Sha256 hash;
+  if (text != nullptr) text->clear();
+  GS_RETURN_IF_ERROR(file->ReadAll(deadline, [&](const char* data, std::size_t n) {
+    hash.Update(data, n);
+    if (text != nullptr) text->append(data, n);
+  }));
+  return OutputFile{name, relative, hash.HexDigest(), file->size()};
+}
+
 base::Status WriteManifest(const std::string& path, const Manifest& m) {
   nlohmann::json files = nlohmann::json::array();
   for (const OutputFile& f : m.files) {
@@ -55,10 +71,10 @@ base::Status WriteManifest(const std::string& path, const Manifest& m) {
   return base::WriteFramedFile(path, std::string_view(kManifestMagic, 8), doc.dump());
 }
 
-base::Result<Manifest> ReadManifest(const std::string& path) {
-  auto raw = base::ReadFramedFile(path, std::string_view(kManifestMagic, 8));
-  if (!raw.ok()) return raw.status();
-  const nlohmann::json doc = nlohmann::json::parse(*raw, nullptr, false);
+namespace {
+
+base::Result<Manifest> ParseManifestPayload(const std::string& payload, const std::string& path) {
+  const nlohmann::json doc = nlohmann::json::parse(payload, nullptr, false);
   if (!doc.is_object() || !doc.contains("job_key") || !doc["job_key"].is_string() ||
       !doc.contains("files") || !doc["files"].is_array()) {
     return base::Status::Corruption(path + ": not a manifest");
@@ -75,6 +91,20 @@ base::Result<Manifest> ReadManifest(const std::string& path) {
                        f["bytes"].get<std::uint64_t>()});
   }
   return m;
+}
+
+}  // namespace
+
+base::Result<Manifest> ReadManifest(const std::string& path) {
+  auto raw = base::ReadFramedFile(path, std::string_view(kManifestMagic, 8));
+  if (!raw.ok()) return raw.status();
+  return ParseManifestPayload(*raw, path);
+}
+
+base::Result<Manifest> ParseManifest(std::string_view bytes, const std::string& path) {
+  auto raw = base::UnframeBytes(bytes, std::string_view(kManifestMagic, 8), path);
+  if (!raw.ok()) return raw.status();
+  return ParseManifestPayload(*raw, path);
 }
 
 base::Result<std::string> SetAside(const std::string& path) {

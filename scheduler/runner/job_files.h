@@ -9,8 +9,10 @@
 // Digests are lowercase hex SHA-256 of the file's bytes.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "base/status.h"
@@ -29,6 +31,14 @@ struct OutputFile {
 // SHA-256 and size of the file at `path`; kNotFound when it is absent.
 base::Result<OutputFile> DigestFile(const std::string& name, const std::string& path);
 
+// The same for data_dir/relative, opened as base::ContainedFile does (inside data_dir, no link
+// followed, a regular file of at most max_bytes, read by `deadline`); `text`, when given, gets
+// the bytes hashed, so that what is parsed is what was hashed. out.path is `relative`.
+base::Result<OutputFile> DigestContained(const std::string& name, const std::string& data_dir,
+                                         const std::string& relative, std::uint64_t max_bytes,
+                                         std::chrono::steady_clock::time_point deadline,
+                                         std::string* text = nullptr);
+
 struct Manifest {
   std::string job_key;
   std::string engine_version;
@@ -38,6 +48,8 @@ struct Manifest {
 base::Status WriteManifest(const std::string& path, const Manifest& manifest);
 // kNotFound when absent; kCorruption when damaged or not a manifest.
 base::Result<Manifest> ReadManifest(const std::string& path);
+// The same from the file's bytes, read by other means (DigestContained); `path` names it.
+base::Result<Manifest> ParseManifest(std::string_view bytes, const std::string& path);
 
 // Renames `path` to <path>.rejected.<UTC time>[.n] so that it is kept for inspection but never
 // read again. Returns the new path ("" when there was nothing to move).

@@ -365,10 +365,21 @@ base::Result<FailOutcome> Store::FailAttempt(std::int64_t id, const std::string&
   });
 }
 
-base::Status Store::AddNotice(std::int64_t id, const std::string& owner, const std::string& text) {
+base::Status Store::AddNotice(std::int64_t id, const std::string& owner, const std::string& text,
+                              int max_notices) {
   const double now = Now();
   return impl_->Write([&](Connection& c) -> base::Status {
     GS_RETURN_IF_ERROR(LoadOwned(c, id, owner).status());
+    if (max_notices > 0) {
+      Stmt q(c, "SELECT COUNT(*) FROM events WHERE job_id = ? AND to_state = 'notice'");
+      auto count = q.Bind(id).IntOr(0);
+      if (!count.ok()) return count.status();
+      if (*count >= max_notices) {
+        return base::Status::ResourceExhausted("job " + std::to_string(id) + " has " +
+                                               std::to_string(max_notices) +
+                                               " notices already");
+      }
+    }
     return AddEvent(c, now, id, std::nullopt, "running", "notice", text, owner);
   });
 }

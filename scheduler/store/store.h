@@ -363,8 +363,10 @@ class Store {
                            const std::string& result_json, const ResultColumns& columns,
                            const std::vector<Artifact>& files = {});
   // An event on a running job held by `owner` that leaves its state alone (to_state "notice"):
-  // what the runner wants known, e.g. it fell back to an older checkpoint.
-  base::Status AddNotice(std::int64_t id, const std::string& owner, const std::string& text);
+  // what the runner wants known, e.g. it fell back to an older checkpoint. With max_notices > 0,
+  // kResourceExhausted (nothing written) once the job has that many notices.
+  base::Status AddNotice(std::int64_t id, const std::string& owner, const std::string& text,
+                         int max_notices = 0);
   // done -> pending: the stored result and files are withdrawn and the attempts reset, so that
   // the job is computed again (its files were found damaged). kFailedPrecondition unless done.
   base::Status WithdrawResult(std::int64_t id, const std::string& reason);

@@ -90,8 +90,9 @@ int main(int argc, char** argv) {
       !store.CompleteJob((*prep)->id, "worker:bench:0:0", "", {}).ok()) {
     return 1;
   }
-  gs::pool::RemoteWorkers remote(
-      store, {}, {dir + "/data", 180}, [] {}, [](const std::string&) {});
+  gs::pool::RemoteOptions ro;
+  ro.data_dir = dir + "/data";
+  gs::pool::RemoteWorkers remote(store, {}, ro, [] {}, [](const std::string&) {});
   gs::api::ApiOptions ao;
   ao.port = 0;
   ao.remote = &remote;
@@ -102,6 +103,7 @@ int main(int argc, char** argv) {
   // Each client thread plays workers/threads workers on one keep-alive connection.
   const int threads = std::min(workers, 50);
   std::vector<std::int64_t> job_of(static_cast<std::size_t>(workers), 0);
+  std::vector<std::string> lease_of(static_cast<std::size_t>(workers));
   std::vector<double> last_sent(static_cast<std::size_t>(workers), -1);
   std::vector<Stats> beat_stats(static_cast<std::size_t>(threads));
   std::atomic<int> claim_errors{0};
@@ -121,6 +123,7 @@ int main(int argc, char** argv) {
             continue;
           }
           job_of[static_cast<std::size_t>(w)] = doc["job"]["id"].get<std::int64_t>();
+          lease_of[static_cast<std::size_t>(w)] = doc["job"]["lease"].get<std::string>();
         }
       });
     }
@@ -149,6 +152,7 @@ int main(int argc, char** argv) {
         const double progress = static_cast<double>(k % 1000) / 1000.0;
         json body = {{"worker", worker_id(w)},
                      {"jobs", json::array({{{"id", job},
+                                            {"lease", lease_of[static_cast<std::size_t>(w)]},
                                             {"progress", progress},
                                             {"stage", "shear"},
                                             {"steps_per_s", 1000.0 + w}}})}};
@@ -197,7 +201,8 @@ int main(int argc, char** argv) {
     if (job == 0 || last_sent[static_cast<std::size_t>(w)] < 0) continue;
     auto j = store.GetJob(job);
     if (!j.ok() || j->progress != last_sent[static_cast<std::size_t>(w)] ||
-        j->lease_owner != worker_id(w)) {
+        j->lease_owner !=
+            gs::pool::LeaseOwner(worker_id(w), lease_of[static_cast<std::size_t>(w)])) {
       ++lost;
     }
   }

@@ -10,6 +10,7 @@
 #include <system_error>
 #include <thread>
 
+#include "runner/job_files.h"
 #include "spec/sha256.h"
 #include "spec/spec.h"
 
@@ -111,37 +112,65 @@ nlohmann::json FakeResult(const dem::JobParams& job) {
   r["mu_macro"] = std::hypot(storage, loss) * job.gamma0_eff / p;
   r["coupled_stress_ratio_max"] = 0.01;
   r["engine_version"] = kFakeEngineVersion;
-  r["fake"] = true;
   return r;
 }
 
+namespace {
+
+// The file of `name` at `path` as the runner reports it, after writing `text` there.
+base::Result<OutputFile> WriteOutput(const std::string& name, const fs::path& path,
+                                     const std::string& text) {
+  GS_RETURN_IF_ERROR(WriteAtomically(path, text));
+  return OutputFile{name, path.string(), Sha256Hex(text), static_cast<std::uint64_t>(text.size())};
+}
+
+// result.json, job.h5 (bytes standing in for HDF5: nobody parses a fake's) and the manifest,
+// as the real runner leaves them (runner/job_files.h), so that a daemon checks a fake worker's
+// report as it checks a real one.
+base::Result<JobOutput> FakeShearFiles(const JobPaths& paths, const nlohmann::json& result) {
+  const fs::path dir(paths.job_dir);
+  const std::string key = dir.filename().string();
+  auto json_file = WriteOutput("result.json", dir / "result.json", result.dump(2) + "\n");
+  if (!json_file.ok()) return json_file.status();
+  auto h5 = WriteOutput("job.h5", dir / "job.h5", "fake job.h5 of " + key + "\n");
+  if (!h5.ok()) return h5.status();
+  Manifest m{key, kFakeEngineVersion, {*json_file, *h5}};
+  GS_RETURN_IF_ERROR(WriteManifest((dir / "manifest").string(), m));
+  auto manifest = DigestFile("manifest", (dir / "manifest").string());
+  if (!manifest.ok()) return manifest.status();
+  return JobOutput{result, {*json_file, *h5, *manifest}};
+}
+
+}  // namespace
+
 JobRunner FakeRunner(FakeRunnerOptions options) {
   JobRunner r;
-  r.prepare = [options](const dem::JobParams&, const JobPaths& paths, const CheckpointPolicy&,
+  r.prepare = [options](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
                         const RunControl& control) -> base::Result<JobOutput> {
     GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "compression"));
     GS_RETURN_IF_ERROR(WriteAtomically(fs::path(paths.job_dir) / "prepared.done", "ok\n"));
-    return JobOutput{};
+    // Where the real runner leaves a packing: prepared/<prep key>.state and .h5.
+    const fs::path stem = fs::path(paths.prepared_dir) / PrepKey(job);
+    auto state = WriteOutput("prepared.state", stem.string() + ".state", "fake packing\n");
+    if (!state.ok()) return state.status();
+    auto h5 = WriteOutput("prepared.h5", stem.string() + ".h5", "fake packing h5\n");
+    if (!h5.ok()) return h5.status();
+    return JobOutput{nlohmann::json(), {*state, *h5}};
   };
   r.shear = [options](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
                       const RunControl& control) -> base::Result<JobOutput> {
     const fs::path result_path = fs::path(paths.job_dir) / "result.json";
-    const nlohmann::json result = FakeResult(job);
+    nlohmann::json result = FakeResult(job);
+    result["job_key"] = fs::path(paths.job_dir).filename().string();
     const std::string text = result.dump(2) + "\n";
-    auto done = [&] {
-      return JobOutput{result,
-                       {{"result.json", result_path.string(), Sha256Hex(text),
-                         static_cast<std::uint64_t>(text.size())}}};
-    };
     if (control.resume && fs::exists(result_path)) {
       std::ifstream in(result_path);
       std::stringstream found;
       found << in.rdbuf();
-      if (found.str() == text) return done();
+      if (found.str() == text) return FakeShearFiles(paths, result);
     }
     GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear"));
-    GS_RETURN_IF_ERROR(WriteAtomically(result_path, text));
-    return done();
+    return FakeShearFiles(paths, result);
   };
   return r;
 }

@@ -2,9 +2,12 @@
 // shipped grainsweep binary. Each job takes `duration` split into `steps` steps, writes
 // job_dir/checkpoint (the step reached) after each step and resumes from it, honours cancel, and
 // returns a result computed from the job's parameters only, so that an interrupted and an
-// uninterrupted run give identical results. Preparations write job_dir/prepared.done.
+// uninterrupted run give identical results. It leaves the files the real runner does, where it
+// does (a shear job's result.json, job.h5 and manifest; a preparation's prepared/<prep key>.state
+// and .h5), so that a daemon checks its reports as it checks the engine's (job.h5 and the
+// packing are a few bytes of text, not HDF5). Preparations also write job_dir/prepared.done.
 //
-// Its results say "fake": true and "engine_version": kFakeEngineVersion, and a binary that runs
+// Its results say "engine_version": kFakeEngineVersion, and a binary that runs
 // it submits under store::SetKeyNamespace(kFakeEngineVersion) (tests/common/fake_main.cpp), so
 // that no fake result can ever be reused as the engine's.
 #pragma once

@@ -547,8 +547,10 @@ TEST_F(ApiTest, TheWorkerRoutesNeedTheTokenCheckTheirBodyAndSpeakOnlyForTheirWor
   auto none = client_->Post("/api/workers/claim", good, R"({"worker": "slurm:1:n:2:3"})",
                             "application/json");
   EXPECT_EQ(none->status, 404);
-  pool::RemoteWorkers remote(
-      *store_, {}, {dir_.File("data"), 60}, [] {}, [](const std::string&) {});
+  pool::RemoteOptions ro;
+  ro.data_dir = dir_.File("data");
+  ro.lease_seconds = 60;
+  pool::RemoteWorkers remote(*store_, {}, ro, [] {}, [](const std::string&) {});
   ApiOptions ao;
   ao.port = 0;
   ao.token = "s3cret";
@@ -578,22 +580,40 @@ TEST_F(ApiTest, TheWorkerRoutesNeedTheTokenCheckTheirBodyAndSpeakOnlyForTheirWor
   EXPECT_EQ(job["kind"], "prep");
   EXPECT_TRUE(ParseJobSpec(job["params_json"].get<std::string>()).ok());
   const std::string id = std::to_string(job["id"].get<std::int64_t>());
+  ASSERT_TRUE(job["lease"].is_string());
+  const std::string lease = job["lease"].get<std::string>();
+  EXPECT_TRUE(pool::IsLeaseSecret(lease));
+  EXPECT_EQ(client_->Get("/api/jobs/" + id)->body.find(lease), std::string::npos)
+      << "no route shows a lease's secret";
+  EXPECT_EQ(post("/api/workers/heartbeat",
+                 R"({"worker": "slurm:1:n:2:3", "jobs": [{"id": )" + id + R"(, "progress": 0.5}]})")
+                ->status,
+            422)
+      << "a heartbeat without its lease";
   auto beat = post("/api/workers/heartbeat",
-                   R"({"worker": "slurm:1:n:2:3", "jobs": [{"id": )" + id +
-                       R"(, "progress": 0.25, "stage": "growth"}, {"id": 999}]})");
+                   R"({"worker": "slurm:1:n:2:3", "jobs": [{"id": )" + id + R"(, "lease": ")" +
+                       lease + R"(", "progress": 0.25, "stage": "growth"}, {"id": 999, "lease": ")" +
+                       lease + R"("}]})");
   ASSERT_EQ(beat->status, 200) << beat->body;
   EXPECT_EQ(Body(beat)["lost"], json::array({999}));
   EXPECT_EQ(store_->GetJob(std::stoll(id))->progress, 0.25);
-  EXPECT_EQ(post("/api/workers/finish",
-                 R"({"worker": "slurm:1:n:2:3", "job": )" + id + R"(, "outcome": "maybe"})")
+  const std::string with_lease = R"(, "lease": ")" + lease + R"(")";
+  EXPECT_EQ(post("/api/workers/finish", R"({"worker": "slurm:1:n:2:3", "job": )" + id +
+                                            with_lease + R"(, "outcome": "maybe"})")
                 ->status,
             422);
   EXPECT_EQ(post("/api/workers/finish", R"({"worker": "slurm:9:n:2:3", "job": )" + id +
-                                            R"(, "outcome": "released", "reason": "x"})")
+                                            with_lease + R"(, "outcome": "released", "reason": "x"})")
                 ->status,
             409)
       << "another worker cannot speak for the job";
+  EXPECT_EQ(post("/api/workers/finish", R"({"worker": "slurm:1:n:2:3", "job": )" + id +
+                                            R"(, "outcome": "released", "reason": "x"})")
+                ->status,
+            422)
+      << "nor the worker without the lease";
   auto released = post("/api/workers/finish", R"({"worker": "slurm:1:n:2:3", "job": )" + id +
+                                                  with_lease +
                                                   R"(, "outcome": "released", "reason": "USR1"})");
   ASSERT_EQ(released->status, 200) << released->body;
   EXPECT_EQ(Body(released)["recorded"], "released");

@@ -525,9 +525,10 @@ TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameFakeResult) {
   cancel = false;
   auto second = fake.shear(job, paths, {}, control);
   ASSERT_TRUE(second.ok());
-  EXPECT_EQ(second->result.dump(), FakeResult(job).dump());
+  nlohmann::json expected = FakeResult(job);
+  expected["job_key"] = "job";  // the folder's name, as the real runner's key
+  EXPECT_EQ(second->result.dump(), expected.dump());
   EXPECT_EQ(second->result["engine_version"], kFakeEngineVersion);
-  EXPECT_TRUE(second->result["fake"].get<bool>());
 }
 
 }  // namespace

@@ -28,6 +28,9 @@ Result<std::string> ReadWholeFile(const std::string& path);
 Status WriteFramedFile(const std::string& path, std::string_view magic8, std::string_view payload);
 // kNotFound when absent, kCorruption when damaged or truncated.
 Result<std::string> ReadFramedFile(const std::string& path, std::string_view magic8);
+// The payload of a framed file's bytes read by other means; `what` names them in errors.
+Result<std::string> UnframeBytes(std::string_view bytes, std::string_view magic8,
+                                 const std::string& what);
 
 Status MakeDirectories(const std::string& path);
 bool FileExists(const std::string& path);
