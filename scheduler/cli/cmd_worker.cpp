@@ -307,6 +307,20 @@ int Worker(const WorkerOptions& o, const Hooks& hooks) {
           recorded.status().code() == base::StatusCode::kFailedPrecondition) {
         return 3;
       }
+      if (report->kind == pool::RemoteReport::Kind::kDone &&
+          recorded.status().code() == base::StatusCode::kInvalidArgument) {
+        // The daemon refused the files or the result: the attempt failed, with its reason,
+        // rather than the job staying "running" until its lease expires.
+        pool::RemoteReport failed;
+        failed.kind = pool::RemoteReport::Kind::kFailed;
+        failed.code = base::StatusCode::kCorruption;
+        failed.reason = "the daemon refused the finished job's report: " +
+                        recorded.status().message();
+        auto told = WithRetry(
+            o, id, "reporting", [&] { return calls.Finish(job, failed); }, false);
+        Say(id, "job " + std::to_string(job.id) + ": " +
+                    (told.ok() ? *told : "not recorded: " + told.status().message()));
+      }
       continue;
     }
     Say(id, "job " + std::to_string(job.id) + ": " + *recorded);
