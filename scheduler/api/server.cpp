@@ -478,8 +478,7 @@ Response ApiServer::Impl::WorkerNotice(const Request& req) {
   const std::string text = StringOr(b.doc, "text");
   if (text.empty()) return ErrorReply(422, "text: a non-empty string is required");
   bool dropped = false;
-  base::Status s =
-      options.remote->Notice(b.worker, StringOr(b.doc, "lease"), job, text, &dropped);
+  base::Status s = options.remote->Notice(b.worker, StringOr(b.doc, "lease"), job, text, &dropped);
   if (!s.ok()) return StatusReply(s, Invalid::kContent);
   return JsonReply(200, {{"recorded", dropped ? "dropped" : "notice"}});
 }

@@ -58,12 +58,12 @@ base::Result<std::optional<ClaimedJob>> WorkerClient::Claim(std::optional<std::i
   }
   if (!pool::IsJobKey(out.key)) {
     return base::Status::Corruption("the daemon's claim of job " + std::to_string(out.id) +
-                                         " has a key that is not 64 hex digits: " +
-                                         json(out.key.substr(0, 80)).dump() + "; not run");
+                                    " has a key that is not 64 hex digits: " +
+                                    json(out.key.substr(0, 80)).dump() + "; not run");
   }
   if (!pool::IsLeaseSecret(out.lease)) {
     return base::Status::Corruption("the daemon's claim of job " + std::to_string(out.id) +
-                                         " has no lease secret (an older daemon?); not run");
+                                    " has no lease secret (an older daemon?); not run");
   }
   return std::optional<ClaimedJob>(std::move(out));
 }
@@ -72,12 +72,8 @@ base::Result<store::LeaseRenewal> WorkerClient::Beat(const std::vector<pool::Lea
   json jobs = json::array();
   for (const pool::LeasedBeat& leased : beats) {
     const store::Heartbeat& b = leased.beat;
-    json j = {{"id", b.job_id},
-              {"lease", leased.secret},
-              {"progress", b.progress},
-              {"stage", b.stage},
-              {"steps_per_s", b.steps_per_s},
-              {"checkpoint", b.checkpoint}};
+    json j = {{"id", b.job_id},   {"lease", leased.secret},       {"progress", b.progress},
+              {"stage", b.stage}, {"steps_per_s", b.steps_per_s}, {"checkpoint", b.checkpoint}};
     if (b.eta_s) j["eta_s"] = *b.eta_s;
     jobs.push_back(std::move(j));
   }

@@ -1,8 +1,12 @@
 // grainsweep verify [ID] [--db F] [--data D] [--json] [--repair]: every file a done job left
 // (result.json, job.h5, manifest, the prepared state and packing) against the SHA-256 and size
-// recorded with its result, and the stored result against its file. One line per problem and a
+// recorded with its result, each manifest against the record, and the stored result against its
+// file and schema/result.schema.json. Files are looked for where the job's key puts them and
+// opened inside --data without following links (a recorded path that says otherwise is itself
+// a problem). One line per problem and a
 // summary; exit 0 when all is well, 1 when something is damaged or missing. --repair sets the
 // damaged jobs' files aside and puts the jobs back to pending, so that run/serve recompute them.
+#include <chrono>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -11,11 +15,15 @@
 #include <string>
 #include <vector>
 
+#include "base/contained_file.h"
 #include "base/durable_file.h"
+#include "base/text.h"
 #include "cli/commands.h"
 #include "cli/shared.h"
 #include "pool/pool.h"
+#include "pool/remote.h"
 #include "runner/job_files.h"
+#include "runner/result_schema.h"
 #include "store/store.h"
 
 namespace gs::cli {
@@ -44,20 +52,74 @@ std::string Short(const std::string& hex) {
   return hex.size() > 12 ? hex.substr(0, 12) + "…" : hex;
 }
 
-std::string FullPath(const VerifyOptions& o, const std::string& recorded) {
-  const fs::path p(recorded);
-  return p.is_absolute() ? recorded : (fs::path(o.data) / p).string();
+// Every file is opened inside the data directory, where the job's own place is (not where its
+// record says, which came from a worker's report), without following links (base/contained_file.h).
+constexpr double kReadDeadlineSeconds = 120;
+
+std::string FullPath(const VerifyOptions& o, const std::string& relative) {
+  return (fs::path(o.data) / relative).string();
+}
+
+// The manifest of a done shear job against its record: intact, naming the job, and listing the
+// digests recorded for result.json and job.h5.
+std::optional<Problem> CheckManifest(const VerifyOptions& o, const store::DoneJob& d,
+                                     const pool::ExpectedFile& where, const std::string& text) {
+  auto manifest = ParseManifest(text, where.relative);
+  if (!manifest.ok()) {
+    return Problem{&d, "manifest", FullPath(o, where.relative), "damaged",
+                   manifest.status().message()};
+  }
+  if (manifest->job_key != d.job.key) {
+    return Problem{&d, "manifest", FullPath(o, where.relative), "inconsistent",
+                   "names job " + Short(manifest->job_key) + ", not " + Short(d.job.key)};
+  }
+  for (const store::Artifact& a : d.files) {
+    if (a.name == "manifest") continue;
+    const OutputFile* listed = nullptr;
+    for (const OutputFile& m : manifest->files) {
+      if (m.name == a.name) listed = &m;
+    }
+    if (listed == nullptr || listed->sha256 != a.sha256 ||
+        static_cast<std::int64_t>(listed->bytes) != a.bytes) {
+      return Problem{&d, "manifest", FullPath(o, where.relative), "inconsistent",
+                     "its entry for " + a.name + " differs from the recorded checksum"};
+    }
+  }
+  return std::nullopt;
 }
 
 // The problems of one done job's files; `files_checked` counts the files looked at.
 std::vector<Problem> CheckJob(const VerifyOptions& o, const store::DoneJob& d, int* files_checked) {
   std::vector<Problem> out;
+  auto expected = pool::ExpectedFiles(d.job);
+  if (!expected.ok()) {
+    out.push_back({&d, "database", o.db, "inconsistent", expected.status().message()});
+    return out;
+  }
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::seconds(static_cast<int>(kReadDeadlineSeconds));
   bool result_file_ok = false;
-  std::string result_path;
+  std::string result_text;
   for (const store::Artifact& a : d.files) {
     ++*files_checked;
-    const std::string path = FullPath(o, a.path);
-    auto found = DigestFile(a.name, path);
+    const pool::ExpectedFile* where = nullptr;
+    for (const pool::ExpectedFile& e : *expected) {
+      if (e.name == a.name) where = &e;
+    }
+    if (where == nullptr) {
+      out.push_back({&d, a.name, o.db, "inconsistent",
+                     "a " + std::string(store::KindName(d.job.kind)) + " job leaves no " + a.name});
+      continue;
+    }
+    const std::string path = FullPath(o, where->relative);
+    if (a.path != where->relative && FullPath(o, a.path) != path) {
+      out.push_back({&d, a.name, path, "inconsistent",
+                     "recorded at another path than the job's own; checked here"});
+    }
+    std::string text;
+    const bool keep = a.name == "result.json" || a.name == "manifest";
+    auto found = DigestContained(a.name, o.data, where->relative, where->max_bytes, deadline,
+                                 keep ? &text : nullptr);
     if (!found.ok()) {
       const bool missing = found.status().code() == base::StatusCode::kNotFound;
       out.push_back({&d, a.name, path, missing ? "missing" : "unreadable",
@@ -73,18 +135,23 @@ std::vector<Problem> CheckJob(const VerifyOptions& o, const store::DoneJob& d, i
     }
     if (a.name == "result.json") {
       result_file_ok = true;
-      result_path = path;
+      result_text = std::move(text);
+    }
+    if (a.name == "manifest") {
+      if (auto p = CheckManifest(o, d, *where, text)) out.push_back(std::move(*p));
     }
   }
-  // The stored result is what is served: it must be the file's content, and its indexed
-  // moduli the JSON's numbers.
+  // The stored result is what is served: it must be the file's content, within the schema, and
+  // its indexed moduli the JSON's numbers.
   if (d.result_json && result_file_ok) {
-    auto text = base::ReadWholeFile(result_path);
-    const json file = text.ok() ? json::parse(*text, nullptr, false) : json();
+    const json file = json::parse(result_text, nullptr, false);
     const json stored = json::parse(*d.result_json, nullptr, false);
     if (stored.is_discarded() || file != stored) {
       out.push_back(
           {&d, "database", o.db, "inconsistent", "the stored result differs from result.json"});
+    } else if (base::Status valid = CheckResultSchema(stored); !valid.ok()) {
+      out.push_back({&d, "database", o.db, "inconsistent",
+                     "the stored result is outside its schema: " + valid.message()});
     } else if (auto columns = pool::CheckResult(stored); columns.ok()) {
       const store::ResultColumns& a = *columns;
       const store::ResultColumns& b = d.columns;
@@ -100,6 +167,16 @@ std::vector<Problem> CheckJob(const VerifyOptions& o, const store::DoneJob& d, i
     }
   }
   return out;
+}
+
+// Sets a damaged file aside inside the data directory (the entry itself, never a link's target).
+void SetAsideContained(const VerifyOptions& o, const pool::ExpectedFile& e) {
+  const std::string stem = e.relative + ".rejected." + base::UtcNow("%Y%m%dT%H%M%SZ");
+  std::string target = stem;
+  for (int n = 1; base::FileExists(FullPath(o, target)); ++n) {
+    target = stem + "." + std::to_string(n);
+  }
+  (void)base::RenameContained(o.data, e.relative, target);
 }
 
 std::string JobLabel(const store::DoneJob& d) {
@@ -149,7 +226,10 @@ int Verify(const VerifyOptions& o) {
       // Damaged files are set aside; a stored result that disagrees with intact files is only
       // withdrawn, and the next run records it again from those files.
       if (files_bad) {
-        for (const store::Artifact& a : d.files) (void)SetAside(FullPath(o, a.path));
+        auto expected = pool::ExpectedFiles(d.job);
+        if (expected.ok()) {
+          for (const pool::ExpectedFile& e : *expected) SetAsideContained(o, e);
+        }
       }
       base::Status w = s.WithdrawResult(d.job.id, "grainsweep verify --repair: " + reason);
       if (w.ok()) {

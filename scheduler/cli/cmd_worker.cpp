@@ -314,8 +314,8 @@ int Worker(const WorkerOptions& o, const Hooks& hooks) {
         pool::RemoteReport failed;
         failed.kind = pool::RemoteReport::Kind::kFailed;
         failed.code = base::StatusCode::kCorruption;
-        failed.reason = "the daemon refused the finished job's report: " +
-                        recorded.status().message();
+        failed.reason =
+            "the daemon refused the finished job's report: " + recorded.status().message();
         auto told = WithRetry(
             o, id, "reporting", [&] { return calls.Finish(job, failed); }, false);
         Say(id, "job " + std::to_string(job.id) + ": " +

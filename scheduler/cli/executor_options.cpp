@@ -13,8 +13,8 @@
 #include <thread>
 
 #include "base/durable_file.h"
-#include "store/submit.h"
 #include "cli/shared.h"
+#include "store/submit.h"
 
 namespace gs::cli {
 

@@ -133,8 +133,7 @@ base::Result<std::optional<Lease>> RemoteWorkers::Claim(const std::string& worke
   GS_RETURN_IF_ERROR(CheckWorkerId(worker));
   auto secret = NewLeaseSecret();
   if (!secret.ok()) return secret.status();
-  auto claimed =
-      store_.ClaimNext(LeaseOwner(worker, *secret), options_.lease_seconds, campaign);
+  auto claimed = store_.ClaimNext(LeaseOwner(worker, *secret), options_.lease_seconds, campaign);
   if (!claimed.ok()) return claimed.status();
   if (!claimed->has_value()) return std::optional<Lease>();
   return std::optional<Lease>(Lease{std::move(**claimed), std::move(*secret)});
@@ -163,7 +162,8 @@ base::Result<store::LeaseRenewal> RemoteWorkers::Beat(const std::string& worker,
     batch.swap(beat_queue_);
     lock.Unlock();
     std::vector<store::Store::OwnerBeats> owners;
-    for (const PendingBeat* p : batch) owners.insert(owners.end(), p->owners->begin(), p->owners->end());
+    for (const PendingBeat* p : batch)
+      owners.insert(owners.end(), p->owners->begin(), p->owners->end());
     auto renewed = store_.RenewLeasesOfMany(owners, options_.lease_seconds);
     lock.Lock();
     std::size_t at = 0;
@@ -195,9 +195,9 @@ base::Status RemoteWorkers::Notice(const std::string& worker, const std::string&
   GS_RETURN_IF_ERROR(CheckWorkerId(worker));
   if (!IsLeaseSecret(secret)) return NoLease();
   if (dropped != nullptr) *dropped = false;
-  base::Status s = store_.AddNotice(job_id, LeaseOwner(worker, secret),
-                                    text.substr(0, options_.max_notice_bytes),
-                                    options_.max_notices);
+  base::Status s =
+      store_.AddNotice(job_id, LeaseOwner(worker, secret),
+                       text.substr(0, options_.max_notice_bytes), options_.max_notices);
   if (s.code() == base::StatusCode::kResourceExhausted && dropped != nullptr &&
       s.message().find("notices already") != std::string::npos) {
     *dropped = true;
@@ -217,8 +217,8 @@ base::Status RemoteWorkers::CheckFiles(const store::Job& job, const RemoteReport
   for (const ExpectedFile& e : *expected) names += (names.empty() ? "" : ", ") + e.name;
   const std::string kind = store::KindName(job.kind);
   const auto wrong = [&](const std::string& why) {
-    return base::Status::InvalidArgument("files: " + why + " (a " + kind + " job reports " +
-                                         names + ", each once, where the daemon puts them)");
+    return base::Status::InvalidArgument("files: " + why + " (a " + kind + " job reports " + names +
+                                         ", each once, where the daemon puts them)");
   };
   if (report.files.size() != expected->size()) {
     return wrong(std::to_string(report.files.size()) + " files reported");
@@ -233,10 +233,9 @@ base::Status RemoteWorkers::CheckFiles(const store::Job& job, const RemoteReport
     if (!seen.insert(f.name).second) return wrong(f.name + " is reported twice");
     if (f.path != e->relative) return wrong(f.name + " is at " + e->relative + ", not elsewhere");
   }
-  const auto deadline =
-      std::chrono::steady_clock::now() +
-      std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-          std::chrono::duration<double>(options_.read_deadline_seconds));
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                            std::chrono::duration<double>(options_.read_deadline_seconds));
   std::vector<OutputFile> computed;
   std::string result_text, manifest_text;
   for (const ExpectedFile& e : *expected) {
@@ -265,14 +264,14 @@ base::Status RemoteWorkers::CheckFiles(const store::Job& job, const RemoteReport
   if (!manifest.ok()) return base::Status::InvalidArgument("files: " + manifest.status().message());
   if (manifest->job_key != job.key) {
     return base::Status::InvalidArgument("files: the manifest names job " +
-                                         json(manifest->job_key.substr(0, 80)).dump() +
-                                         ", not " + job.key);
+                                         json(manifest->job_key.substr(0, 80)).dump() + ", not " +
+                                         job.key);
   }
   if (manifest->engine_version != EngineVersion()) {
-    return base::Status::InvalidArgument(
-        "files: the manifest was written by engine " +
-        json(manifest->engine_version.substr(0, 80)).dump() + ", not this daemon's " +
-        EngineVersion() + " (a pilot running another build?)");
+    return base::Status::InvalidArgument("files: the manifest was written by engine " +
+                                         json(manifest->engine_version.substr(0, 80)).dump() +
+                                         ", not this daemon's " + EngineVersion() +
+                                         " (a pilot running another build?)");
   }
   for (const OutputFile& c : computed) {
     if (c.name == "manifest") continue;
@@ -332,8 +331,7 @@ base::Result<Recorded> RemoteWorkers::Finish(const std::string& worker, const st
   if (!job.ok()) return job.status();
   if (job->state != store::JobState::kRunning || job->lease_owner != owner) {
     return base::Status::FailedPrecondition("job " + std::to_string(job_id) +
-                                            " is not running under " + worker +
-                                            " with this lease");
+                                            " is not running under " + worker + " with this lease");
   }
   RunOutcome outcome;
   using Kind = RemoteReport::Kind;

@@ -376,8 +376,7 @@ base::Status Store::AddNotice(std::int64_t id, const std::string& owner, const s
       if (!count.ok()) return count.status();
       if (*count >= max_notices) {
         return base::Status::ResourceExhausted("job " + std::to_string(id) + " has " +
-                                               std::to_string(max_notices) +
-                                               " notices already");
+                                               std::to_string(max_notices) + " notices already");
       }
     }
     return AddEvent(c, now, id, std::nullopt, "running", "notice", text, owner);

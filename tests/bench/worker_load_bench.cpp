@@ -92,7 +92,8 @@ int main(int argc, char** argv) {
   }
   gs::pool::RemoteOptions ro;
   ro.data_dir = dir + "/data";
-  gs::pool::RemoteWorkers remote(store, {}, ro, [] {}, [](const std::string&) {});
+  gs::pool::RemoteWorkers remote(
+      store, {}, ro, [] {}, [](const std::string&) {});
   gs::api::ApiOptions ao;
   ao.port = 0;
   ao.remote = &remote;

@@ -550,7 +550,8 @@ TEST_F(ApiTest, TheWorkerRoutesNeedTheTokenCheckTheirBodyAndSpeakOnlyForTheirWor
   pool::RemoteOptions ro;
   ro.data_dir = dir_.File("data");
   ro.lease_seconds = 60;
-  pool::RemoteWorkers remote(*store_, {}, ro, [] {}, [](const std::string&) {});
+  pool::RemoteWorkers remote(
+      *store_, {}, ro, [] {}, [](const std::string&) {});
   ApiOptions ao;
   ao.port = 0;
   ao.token = "s3cret";
@@ -590,20 +591,20 @@ TEST_F(ApiTest, TheWorkerRoutesNeedTheTokenCheckTheirBodyAndSpeakOnlyForTheirWor
                 ->status,
             422)
       << "a heartbeat without its lease";
-  auto beat = post("/api/workers/heartbeat",
-                   R"({"worker": "slurm:1:n:2:3", "jobs": [{"id": )" + id + R"(, "lease": ")" +
-                       lease + R"(", "progress": 0.25, "stage": "growth"}, {"id": 999, "lease": ")" +
-                       lease + R"("}]})");
+  auto beat = post(
+      "/api/workers/heartbeat",
+      R"({"worker": "slurm:1:n:2:3", "jobs": [{"id": )" + id + R"(, "lease": ")" + lease +
+          R"(", "progress": 0.25, "stage": "growth"}, {"id": 999, "lease": ")" + lease + R"("}]})");
   ASSERT_EQ(beat->status, 200) << beat->body;
   EXPECT_EQ(Body(beat)["lost"], json::array({999}));
   EXPECT_EQ(store_->GetJob(std::stoll(id))->progress, 0.25);
   const std::string with_lease = R"(, "lease": ")" + lease + R"(")";
-  EXPECT_EQ(post("/api/workers/finish", R"({"worker": "slurm:1:n:2:3", "job": )" + id +
-                                            with_lease + R"(, "outcome": "maybe"})")
+  EXPECT_EQ(post("/api/workers/finish", R"({"worker": "slurm:1:n:2:3", "job": )" + id + with_lease +
+                                            R"(, "outcome": "maybe"})")
                 ->status,
             422);
-  EXPECT_EQ(post("/api/workers/finish", R"({"worker": "slurm:9:n:2:3", "job": )" + id +
-                                            with_lease + R"(, "outcome": "released", "reason": "x"})")
+  EXPECT_EQ(post("/api/workers/finish", R"({"worker": "slurm:9:n:2:3", "job": )" + id + with_lease +
+                                            R"(, "outcome": "released", "reason": "x"})")
                 ->status,
             409)
       << "another worker cannot speak for the job";
@@ -612,9 +613,9 @@ TEST_F(ApiTest, TheWorkerRoutesNeedTheTokenCheckTheirBodyAndSpeakOnlyForTheirWor
                 ->status,
             422)
       << "nor the worker without the lease";
-  auto released = post("/api/workers/finish", R"({"worker": "slurm:1:n:2:3", "job": )" + id +
-                                                  with_lease +
-                                                  R"(, "outcome": "released", "reason": "USR1"})");
+  auto released =
+      post("/api/workers/finish", R"({"worker": "slurm:1:n:2:3", "job": )" + id + with_lease +
+                                      R"(, "outcome": "released", "reason": "USR1"})");
   ASSERT_EQ(released->status, 200) << released->body;
   EXPECT_EQ(Body(released)["recorded"], "released");
   EXPECT_EQ(store_->GetJob(std::stoll(id))->state, store::JobState::kPending);

@@ -42,9 +42,9 @@ TEST_F(Contained, APlainFileInsideIsRead) {
 }
 
 TEST_F(Contained, PathsOfAnotherShapeAreRefusedBeforeAnythingIsOpened) {
-  for (const char* bad : {"", "/etc/passwd", "../outside.txt", "jobs/../../outside.txt",
-                          "jobs//k/result.json", "./jobs/k/result.json", "jobs/k/",
-                          "a/b/c/d/e/f/g/h/i"}) {
+  for (const char* bad :
+       {"", "/etc/passwd", "../outside.txt", "jobs/../../outside.txt", "jobs//k/result.json",
+        "./jobs/k/result.json", "jobs/k/", "a/b/c/d/e/f/g/h/i"}) {
     EXPECT_EQ(Read(bad).status().code(), StatusCode::kInvalidArgument) << bad;
   }
   EXPECT_EQ(Read(std::string("jobs/k/result.json\0x", 20)).status().code(),

@@ -270,13 +270,12 @@ TEST_F(Remote, AReleasedJobIsPendingWithoutLosingAnAttemptAndCancelledWhenThatWa
             base::StatusCode::kFailedPrecondition)
       << "the first lease's secret does not speak for the second";
   ASSERT_TRUE(store_->CancelCampaign(1, "test").ok());
-  auto beat = remote_->Beat(kWorker, {{{again.job.id, 0.5, "shear", 10, std::nullopt, ""},
-                                       again.secret}});
+  auto beat =
+      remote_->Beat(kWorker, {{{again.job.id, 0.5, "shear", 10, std::nullopt, ""}, again.secret}});
   ASSERT_TRUE(beat.ok());
   EXPECT_EQ(beat->cancel_requested, std::vector<std::int64_t>{again.job.id});
   // A worker stopped by a signal at that moment gives the job back: it is cancelled instead.
-  EXPECT_EQ(*remote_->Finish(kWorker, again.secret, again.job.id, released),
-            Recorded::kCancelled);
+  EXPECT_EQ(*remote_->Finish(kWorker, again.secret, again.job.id, released), Recorded::kCancelled);
   EXPECT_EQ(store_->GetJob(again.job.id)->state, JobState::kCancelled);
 }
 
@@ -290,8 +289,8 @@ TEST_F(Remote, AFailureCountsAnAttemptWithTheWorkersReason) {
   store::Job after = *store_->GetJob(lease.job.id);
   EXPECT_EQ(after.state, JobState::kPending);
   EXPECT_NE(after.error.find("relaxation cap hit"), std::string::npos);
-  auto beat = remote_->Beat(
-      kWorker, {{{lease.job.id, 0.5, "shear", 10, std::nullopt, ""}, lease.secret}});
+  auto beat =
+      remote_->Beat(kWorker, {{{lease.job.id, 0.5, "shear", 10, std::nullopt, ""}, lease.secret}});
   EXPECT_EQ(beat->lost, std::vector<std::int64_t>{lease.job.id}) << "no longer held";
 }
 
@@ -310,10 +309,9 @@ TEST_F(Remote, HostileWorkerWithoutTheLeaseCanNeitherBeatNorFinishNorPostNotices
       remote_->Beat(kWorker, {{{lease.job.id, 0.9, "forged", 1e9, std::nullopt, ""}, guess}});
   ASSERT_TRUE(beat.ok());
   EXPECT_EQ(beat->lost, std::vector<std::int64_t>{lease.job.id});
-  EXPECT_EQ(remote_->Beat(kWorker, {{{lease.job.id, 0.9, "x", 1, std::nullopt, ""}, ""}})
-                .status()
-                .code(),
-            base::StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      remote_->Beat(kWorker, {{{lease.job.id, 0.9, "x", 1, std::nullopt, ""}, ""}}).status().code(),
+      base::StatusCode::kInvalidArgument);
   EXPECT_EQ(remote_->Notice(kWorker, guess, lease.job.id, "forged").code(),
             base::StatusCode::kFailedPrecondition);
   const store::Job after = *store_->GetJob(lease.job.id);
@@ -388,9 +386,9 @@ TEST_F(Remote, HostileWorkerPathsOtherThanTheJobsOwnAreRefusedEvenWithMatchingDi
   // The same bytes (so the same digest) outside the data directory and elsewhere inside it.
   std::ofstream(dir_.File("copy.json")) << bytes;
   Put("result.json", "jobs/elsewhere/result.json", bytes);
-  for (const std::string& path :
-       {std::string("../copy.json"), dir_.File("copy.json"), std::string("jobs/elsewhere/result.json"),
-        "jobs/" + lease.job.key + "/../elsewhere/result.json"}) {
+  for (const std::string& path : {std::string("../copy.json"), dir_.File("copy.json"),
+                                  std::string("jobs/elsewhere/result.json"),
+                                  "jobs/" + lease.job.key + "/../elsewhere/result.json"}) {
     RemoteReport moved = good;
     moved.files[0].path = path;
     std::string message;
@@ -543,17 +541,16 @@ TEST_F(Remote, ConcurrentHeartbeatsOfManyWorkersAreEachRecorded) {
       const Lease& mine = leases[static_cast<std::size_t>(w)];
       for (int k = 1; k <= kBeats; ++k) {
         const double progress = static_cast<double>(k) / kBeats;
-        auto r = remote_->Beat(ids[static_cast<std::size_t>(w)],
-                               {{{mine.job.id, progress, "shear", 1.0 * w, std::nullopt, ""},
-                                 mine.secret}});
+        auto r = remote_->Beat(
+            ids[static_cast<std::size_t>(w)],
+            {{{mine.job.id, progress, "shear", 1.0 * w, std::nullopt, ""}, mine.secret}});
         if (!r.ok() || !r->lost.empty() || !r->cancel_requested.empty()) ++wrong;
       }
       // Another worker's job is not this worker's to renew, with its own secret or the other's.
       const Lease& theirs = leases[static_cast<std::size_t>((w + 1) % kWorkers)];
       for (const std::string& secret : {mine.secret, theirs.secret}) {
-        auto other = remote_->Beat(
-            ids[static_cast<std::size_t>(w)],
-            {{{theirs.job.id, 0.5, "x", 0, std::nullopt, ""}, secret}});
+        auto other = remote_->Beat(ids[static_cast<std::size_t>(w)],
+                                   {{{theirs.job.id, 0.5, "x", 0, std::nullopt, ""}, secret}});
         if (!other.ok() || other->lost.size() != 1) ++wrong;
       }
     });
