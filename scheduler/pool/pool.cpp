@@ -14,6 +14,7 @@
 #include <system_error>
 
 #include "pool/outcome.h"
+#include "spec/sha256.h"
 #include "spec/spec.h"
 
 namespace gs::pool {
@@ -153,6 +154,7 @@ bool Same(const store::ResultColumns& a, const store::ResultColumns& b) {
 }  // namespace
 
 bool ResultIsConsistent(const store::ResultRow& r) {
+  if (!r.result_sha256.empty() && Sha256Hex(r.result_json) != r.result_sha256) return false;
   const nlohmann::json doc = nlohmann::json::parse(r.result_json, nullptr, false);
   auto columns = CheckResult(doc);
   return columns.ok() && Same(*columns, r.columns);

@@ -157,8 +157,9 @@ bool OwnerIsDead(const std::string& owner);
 // Checks a shear result: storage_modulus and loss_modulus present and finite; fills the indexed
 // columns from the keys of DESIGN.md §2.
 base::Result<store::ResultColumns> CheckResult(const nlohmann::json& result);
-// The row's indexed moduli are the numbers of its stored result (CheckResult of result_json):
-// false for a row damaged in the database, which is then neither served nor fitted.
+// The row's stored result has the digest stored with it (schema 0007; a changed digit anywhere
+// fails) and its indexed moduli are the numbers of that result (CheckResult of result_json):
+// false for a row damaged in the database, which is then neither served, exported nor fitted.
 bool ResultIsConsistent(const store::ResultRow& row);
 
 }  // namespace gs::pool

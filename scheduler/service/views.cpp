@@ -88,8 +88,8 @@ nlohmann::json ResultRowJson(const store::ResultRow& r) {
             {"loss_modulus", nullptr},
             {"result", nullptr},
             {"integrity_error",
-             "the stored moduli disagree with the stored result (a damaged database?); "
-             "grainsweep verify --repair records it again"}};
+             "the stored result does not match its digest, or its moduli disagree with it (a "
+             "damaged database?); grainsweep verify --repair records it again"}};
   }
   const store::ResultColumns& c = r.columns;
   return {{"job_id", r.job_id},

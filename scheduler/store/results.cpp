@@ -1,5 +1,6 @@
 // Results and files: what a done job left (its result row and recorded artifacts), read per
 // campaign, per fit group, or for checking the files.
+#include "spec/sha256.h"
 #include "store/store.h"
 #include "store/store_internal.h"
 
@@ -11,11 +12,11 @@ base::Status WriteResult(Store::Connection& c, double now, std::int64_t id,
            "INSERT OR REPLACE INTO results (job_id, result_json, storage_modulus, "
            "loss_modulus, storage_modulus_err, loss_modulus_err, storage_modulus_h1, "
            "loss_modulus_h1, phi_mean, z_mean, mu_macro, coupled_stress_ratio_max, "
-           "created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+           "created_at, result_sha256) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   ins.Bind(id).Bind(result_json).Bind(r.storage_modulus).Bind(r.loss_modulus);
   ins.Bind(r.storage_modulus_err).Bind(r.loss_modulus_err).Bind(r.storage_modulus_h1);
   ins.Bind(r.loss_modulus_h1).Bind(r.phi_mean).Bind(r.z_mean).Bind(r.mu_macro);
-  return ins.Bind(r.coupled_stress_ratio_max).Bind(now).Run();
+  return ins.Bind(r.coupled_stress_ratio_max).Bind(now).Bind(Sha256Hex(result_json)).Run();
 }
 
 base::Status ReplaceArtifacts(Store::Connection& c, double now, std::int64_t id,
@@ -50,7 +51,7 @@ namespace {
   "j.omega_hat_over_2pi, r.result_json, r.storage_modulus, r.loss_modulus, "             \
   "r.storage_modulus_err, r.loss_modulus_err, r.storage_modulus_h1, r.loss_modulus_h1, " \
   "r.phi_mean, r.z_mean, r.mu_macro, r.coupled_stress_ratio_max, "                       \
-  "(SELECT json FROM protocols WHERE id = j.protocol_id) "
+  "(SELECT json FROM protocols WHERE id = j.protocol_id), r.result_sha256 "
 
 ResultRow ReadResult(const Stmt& s) {
   ResultRow r;
@@ -61,6 +62,7 @@ ResultRow ReadResult(const Stmt& s) {
   r.result_json = s.Text(9);
   r.columns = ReadResultColumns(s, 10);
   if (r.params_json.empty()) r.params_json = AssembleJobSpec(r.point, s.Text(20));
+  r.result_sha256 = s.Text(21);
   return r;
 }
 
@@ -70,6 +72,7 @@ DoneJob ReadDoneJob(const Stmt& q) {
   d.job = ReadJob(q);
   if (!q.IsNull(30)) d.result_json = q.Text(30);
   d.columns = ReadResultColumns(q, 31);
+  d.result_sha256 = q.Text(41);
   return d;
 }
 
@@ -166,7 +169,8 @@ base::Result<std::vector<DoneJob>> Store::DoneJobs(std::optional<std::int64_t> c
                             ", r.result_json, r.storage_modulus, r.loss_modulus, "
                             "r.storage_modulus_err, r.loss_modulus_err, r.storage_modulus_h1, "
                             "r.loss_modulus_h1, r.phi_mean, r.z_mean, r.mu_macro, "
-                            "r.coupled_stress_ratio_max FROM jobs j LEFT JOIN results r "
+                            "r.coupled_stress_ratio_max, r.result_sha256 FROM jobs j "
+                            "LEFT JOIN results r "
                             "ON r.job_id = j.id WHERE j.state = 'done' AND (?1 IS NULL OR EXISTS "
                             "(SELECT 1 FROM campaign_jobs cj WHERE cj.campaign_id = ?1 "
                             "AND cj.job_id = j.id)) ORDER BY j.id");

@@ -185,6 +185,7 @@ struct DoneJob {
   std::vector<Artifact> files;             // empty when it finished before schema 0005
   std::optional<std::string> result_json;  // shear jobs
   ResultColumns columns;
+  std::string result_sha256;  // of result_json as stored ("": stored before schema 0007)
 };
 
 struct CampaignQueue {
@@ -201,6 +202,8 @@ struct ResultRow {
   JobPoint point;
   std::string result_json;
   ResultColumns columns;
+  // SHA-256 of result_json, written with it (schema 0007); "" for results stored before.
+  std::string result_sha256;
 };
 
 struct FitRow {
