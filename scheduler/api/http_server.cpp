@@ -59,6 +59,8 @@ const char* Reason(int status) {
       return "Bad Request";
     case 413:
       return "Content Too Large";
+    case 501:
+      return "Not Implemented";
     case 500:
       return "Internal Server Error";
     case 503:
@@ -100,8 +102,9 @@ const std::string* Request::Query(std::string_view name) const {
   return nullptr;
 }
 
-void Router::Add(std::string method, std::string pattern, Handler handler, Guard guard) {
-  routes_.push_back({std::move(method), Segments(pattern), std::move(handler), std::move(guard)});
+void Router::Add(std::string method, std::string pattern, Handler handler, Guard guard, Body body) {
+  routes_.push_back(
+      {std::move(method), Segments(pattern), std::move(handler), std::move(guard), body});
 }
 
 Router::Match Router::Find(std::string_view method, std::string_view path) const {
@@ -143,10 +146,100 @@ Response ErrorReply(const ServerOptions& options, int status, const std::string&
   return options.error ? options.error(status, message) : PlainError(status, message);
 }
 
+// A refusal after which the rest of the stream cannot be read as requests.
+Response ClosingReply(const ServerOptions& options, int status, const std::string& message) {
+  Response r = ErrorReply(options, status, message);
+  r.headers.emplace_back("Connection", "close");
+  return r;
+}
+
+std::string_view TrimSpaces(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+bool IsDecimal(std::string_view s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+bool HasControlByte(std::string_view s) {
+  return std::any_of(s.begin(), s.end(), [](char c) {
+    const auto byte = static_cast<unsigned char>(c);
+    return byte < 0x20 || byte == 0x7f;
+  });
+}
+
+bool HasControlByteInTarget(const Request& req) {
+  if (HasControlByte(req.path)) return true;
+  return std::any_of(req.query.begin(), req.query.end(), [](const auto& pair) {
+    return HasControlByte(pair.first) || HasControlByte(pair.second);
+  });
+}
+
+// RFC 9112 §6: a message whose length cannot be known for sure is refused, and the connection
+// closed, rather than read one way here and another way by a proxy in front (request
+// smuggling). The library itself reads only the first Content-Length, and any
+// Transfer-Encoding as "until the connection closes" unless it is chunked.
+std::optional<Response> FramingRefusal(const Request& req, const ServerOptions& options) {
+  std::vector<std::string_view> lengths, codings;
+  for (const auto& [name, value] : req.headers) {
+    if (EqualsIgnoreCase(name, MHD_HTTP_HEADER_CONTENT_LENGTH)) {
+      lengths.push_back(TrimSpaces(value));
+    } else if (EqualsIgnoreCase(name, MHD_HTTP_HEADER_TRANSFER_ENCODING)) {
+      codings.push_back(TrimSpaces(value));
+    }
+  }
+  if (!lengths.empty() && !codings.empty()) {
+    return ClosingReply(options, 400,
+                        "a request with both Content-Length and Transfer-Encoding; send one");
+  }
+  if (!codings.empty() && (codings.size() > 1 || !EqualsIgnoreCase(codings[0], "chunked"))) {
+    std::string all;
+    for (std::string_view c : codings) all += (all.empty() ? "" : ", ") + std::string(c);
+    return ClosingReply(options, 501,
+                        "transfer coding not supported: \"" + all + "\"; only chunked is");
+  }
+  std::optional<unsigned long long> length;
+  for (std::string_view text : lengths) {
+    const unsigned long long bytes = std::strtoull(std::string(text).c_str(), nullptr, 10);
+    if (!IsDecimal(text) || (length && bytes != *length)) {
+      return ClosingReply(options, 400,
+                          "Content-Length must be one decimal number, the same in every "
+                          "Content-Length header");
+    }
+    length = bytes;
+  }
+  const bool has_body = !codings.empty() || length.value_or(0) > 0;
+  if (has_body && (req.method == "GET" || req.method == "HEAD")) {
+    return ClosingReply(options, 400, "a " + req.method + " request takes no body");
+  }
+  return std::nullopt;
+}
+
 }  // namespace
+
+std::size_t MaxBodyBytes(const Router::Route& route, const Limits& limits) {
+  switch (route.body) {
+    case Body::kNone:
+      return 0;
+    case Body::kSmall:
+      return std::min(kSmallBodyBytes, limits.max_body_bytes);
+    case Body::kFull:
+      break;
+  }
+  return limits.max_body_bytes;
+}
 
 Admission Admit(const Router& router, Request& req, const ServerOptions& options) {
   Admission out;
+  if ((out.refusal = FramingRefusal(req, options))) return out;
+  if (HasControlByteInTarget(req)) {
+    out.refusal = ErrorReply(options, 400,
+                             "a control byte (0x00-0x1f or 0x7f) in the path or the query, "
+                             "percent-encoded or not");
+    return out;
+  }
   const std::string* length = req.Header(MHD_HTTP_HEADER_CONTENT_LENGTH);
   if (req.method == "POST" && length == nullptr &&
       req.Header(MHD_HTTP_HEADER_TRANSFER_ENCODING) == nullptr) {
@@ -173,7 +266,7 @@ Admission Admit(const Router& router, Request& req, const ServerOptions& options
     }
   }
   if (length != nullptr) {
-    const std::size_t limit = options.limits.max_body_bytes;
+    const std::size_t limit = MaxBodyBytes(*match.route, options.limits);
     if (std::strtoull(length->c_str(), nullptr, 10) > limit) {
       out.refusal = ErrorReply(
           options, 413,
@@ -200,10 +293,10 @@ Response ServeInProcess(const Router& router, Request request, const ServerOptio
   request.body.clear();
   Admission admission = Admit(router, request, options);
   if (admission.refusal) return std::move(*admission.refusal);
-  if (body.size() > options.limits.max_body_bytes) {
+  const std::size_t limit = MaxBodyBytes(*admission.route, options.limits);
+  if (body.size() > limit) {
     return ErrorReply(options, 413,
-                      "request body too large: more than " +
-                          std::to_string(options.limits.max_body_bytes) + " bytes");
+                      "request body too large: more than " + std::to_string(limit) + " bytes");
   }
   request.body = std::move(body);
   return Handle(*admission.route, request, options);
@@ -233,6 +326,34 @@ MHD_Result CollectPair(void* cls, MHD_ValueKind, const char* key, const char* va
 
 void DeleteString(void* cls) {
   delete static_cast<std::string*>(cls);
+}
+
+int HexDigit(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+// The library's own decoding of the path and of each query key and value (every %XX, nothing
+// else; a '+' in the query is a space already), but a decoded NUL becomes 0x7f: the library
+// hands them over as C strings, where a NUL would cut "/api/campaigns/1%00/jobs" to
+// "/api/campaigns/1", and Admit refuses every control byte, 0x7f too.
+std::size_t UnescapeMarkingNul(void*, MHD_Connection*, char* text) {
+  char* out = text;
+  for (const char* in = text; *in != '\0';) {
+    const int high = in[0] == '%' ? HexDigit(in[1]) : -1;
+    const int low = high >= 0 ? HexDigit(in[2]) : -1;
+    if (low < 0) {
+      *out++ = *in++;
+      continue;
+    }
+    const char byte = static_cast<char>(high * 16 + low);
+    *out++ = byte == '\0' ? '\x7f' : byte;
+    in += 3;
+  }
+  *out = '\0';
+  return static_cast<std::size_t>(out - text);
 }
 
 }  // namespace
@@ -398,7 +519,7 @@ struct Server::Impl {
     if (admission.refusal) return Queue(ex, std::move(*admission.refusal));
     ex.route = admission.route;
     if (const std::string* length = req.Header(MHD_HTTP_HEADER_CONTENT_LENGTH)) {
-      // The library has checked that it is a number; Admit, that it is within the limit.
+      // Admit has checked that it is a number within what the route takes, after its guard.
       const unsigned long long bytes = std::strtoull(length->c_str(), nullptr, 10);
       if (!Reserve(ex, static_cast<std::size_t>(bytes))) {
         ++refused_busy;
@@ -413,14 +534,14 @@ struct Server::Impl {
     std::string& body = ex.request.body;
     const std::size_t n = *size;
     const std::size_t total = body.size() + n;
+    const std::size_t limit = MaxBodyBytes(*ex.route, limits());
     *size = 0;
-    if (total > limits().max_body_bytes) {
-      return AnswerOnSocket(ex, 413,
-                            "request body too large: more than " +
-                                std::to_string(limits().max_body_bytes) + " bytes");
+    if (total > limit) {
+      return AnswerOnSocket(
+          ex, 413, "request body too large: more than " + std::to_string(limit) + " bytes");
     }
-    if (total > ex.reserved && !Reserve(ex, std::min(std::max(total, ex.reserved + kReserveStep),
-                                                     limits().max_body_bytes))) {
+    if (total > ex.reserved &&
+        !Reserve(ex, std::min(std::max(total, ex.reserved + kReserveStep), limit))) {
       ++refused_busy;
       return AnswerOnSocket(ex, 503, "too many uploads at once; try again");
     }
@@ -612,9 +733,11 @@ base::Status Server::Start() {
       flags, 0, nullptr, nullptr, &Impl::OnAccess, &i, MHD_OPTION_LISTEN_SOCKET, i.listen_fd,
       MHD_OPTION_CONNECTION_LIMIT, static_cast<unsigned>(std::max(1, l.max_connections)),
       MHD_OPTION_CONNECTION_TIMEOUT, static_cast<unsigned>(std::max(1, l.idle_timeout_s)),
-      MHD_OPTION_CONNECTION_MEMORY_LIMIT, l.connection_memory_bytes, MHD_OPTION_NOTIFY_COMPLETED,
-      &Impl::OnCompleted, &i, MHD_OPTION_NOTIFY_CONNECTION, &Impl::OnConnection, &i,
-      MHD_OPTION_END);
+      MHD_OPTION_PER_IP_CONNECTION_LIMIT,
+      static_cast<unsigned>(std::max(0, l.max_connections_per_client)),
+      MHD_OPTION_CONNECTION_MEMORY_LIMIT, l.connection_memory_bytes, MHD_OPTION_UNESCAPE_CALLBACK,
+      &UnescapeMarkingNul, nullptr, MHD_OPTION_NOTIFY_COMPLETED, &Impl::OnCompleted, &i,
+      MHD_OPTION_NOTIFY_CONNECTION, &Impl::OnConnection, &i, MHD_OPTION_END);
   if (i.daemon == nullptr) {
     close(i.listen_fd);
     i.listen_fd = -1;

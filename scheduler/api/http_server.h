@@ -3,18 +3,28 @@
 //
 // One event-loop thread (epoll) owns every connection, so an idle or slow client costs a socket
 // and a few kilobytes, never a thread. A request is read in three steps:
-//   1. the request line and headers: the route is looked up (404, or 405 with Allow), a POST
-//      without Content-Length or chunked encoding gets 411, the route's guard runs (e.g. a 401),
-//      and a Content-Length over max_body_bytes gets 413, all at once and without reading a
-//      byte of the body;
-//   2. the body, accumulated up to max_body_bytes; a chunked body that passes it gets 413 as
-//      soon as it does, and the rest of it is never stored;
+//   1. the request line and headers (Admit below): the framing is checked (RFC 9112: both
+//      Content-Length and Transfer-Encoding, Content-Lengths that differ or are no number, a
+//      GET or HEAD with a body: 400; a transfer coding other than chunked: 501; each closes
+//      the connection, since where the next request would start is unknown), then the target
+//      (a control byte, 0x00-0x1f or 0x7f, in the percent-decoded path or in a query key or
+//      value: 400); the route is looked up (404, or 405 with Allow), a POST without
+//      Content-Length or chunked encoding gets 411, the route's guard runs (e.g. a 401), and a
+//      Content-Length over what the route takes gets 413, all at once and without reading a
+//      byte of the body. Only then is the body's share of max_body_bytes_total reserved (503
+//      past it), so that no client reserves any before its guard has passed;
+//   2. the body, accumulated up to what the route takes (Body: none, kSmallBodyBytes or
+//      max_body_bytes); a chunked body that passes it gets 413 as soon as it does, and the
+//      rest of it is never stored;
 //   3. the complete request goes to a bounded pool of handler threads (the connection is
 //      suspended meanwhile, so a slow handler never blocks the loop); a full queue is 503.
 // Every client's time is bounded: idle_timeout_s without a byte closes a connection (also a
 // keep-alive one between requests), and each phase has its own deadline (head, body, reply),
-// so a client trickling a byte at a time is closed too. Stop() returns promptly however many
-// connections are open.
+// so a client trickling a byte at a time is closed too. Connections are capped in all
+// (max_connections; past it the kernel's backlog holds new ones) and per client address
+// (max_connections_per_client; past it a new connection is closed at once), so that one host
+// cannot fill the server for the others. Stop() returns promptly however many connections are
+// open.
 //
 // The types are plain structs; Request::captures holds what the route's "*" segments matched.
 #pragma once
@@ -56,17 +66,28 @@ using Handler = std::function<Response(const Request&)>;
 // Runs on the request line and headers alone: a Response refuses the request before its body.
 using Guard = std::function<std::optional<Response>(const Request&)>;
 
+// What a route takes of a request's body. A GET or HEAD never carries one, whatever its route
+// says (400).
+enum class Body {
+  kNone,   // none: a Content-Length over 0, or a chunked body's first byte, is 413
+  kSmall,  // up to kSmallBodyBytes (a POST that acts on its path, e.g. a cancel)
+  kFull,   // up to Limits::max_body_bytes
+};
+inline constexpr std::size_t kSmallBodyBytes = 4096;
+
 class Router {
  public:
   // pattern: an absolute path whose "*" segments each match one non-empty segment
   // ("/api/campaigns/*/jobs"). The first route added that matches wins.
-  void Add(std::string method, std::string pattern, Handler handler, Guard guard = {});
+  void Add(std::string method, std::string pattern, Handler handler, Guard guard = {},
+           Body body = Body::kFull);
 
   struct Route {
     std::string method;
     std::vector<std::string> segments;
     Handler handler;
     Guard guard;
+    Body body = Body::kFull;
   };
   struct Match {
     const Route* route = nullptr;  // null: no route; then status is 404 or 405
@@ -85,6 +106,9 @@ struct Limits {
   // Bodies held in memory at once, over all requests: past it, 503 (a flood of uploads).
   std::size_t max_body_bytes_total = 64 << 20;
   int max_connections = 4096;  // then the kernel's backlog holds new ones
+  // Open connections from one client address; past it a new one is closed at once (0: no cap).
+  // A cluster node may run many workers, each with two keep-alive connections.
+  int max_connections_per_client = 256;
   int listen_backlog = 1024;
   int handler_threads = 8;
   int handler_queue = 256;  // requests waiting for a handler thread; past it, 503
@@ -102,26 +126,30 @@ struct ServerOptions {
   std::string bind = "127.0.0.1";  // a numeric address or a host name
   int port = 0;                    // 0: any free port (see Server::port())
   Limits limits;
-  // The body of the replies the server makes itself (404, 405, 411, 413, 503, 500); the
-  // default is text/plain.
+  // The body of the replies the server makes itself (400, 404, 405, 411, 413, 501, 503, 500);
+  // the default is text/plain.
   std::function<Response(int status, const std::string& message)> error;
 };
 
 // The steps of a request that need no socket, as the server runs them (tests and fuzzers drive
 // a Router with them in-process). `options.error` makes the refusals, as in the server.
-//   Admit: the request line and headers (request.body not read yet): 411 for a POST with neither
-//     Content-Length nor Transfer-Encoding, the route (404, or 405 with Allow), its guard, 413 for
-//     a Content-Length over max_body_bytes. Either a refusal, or the route with
-//     request.captures set. A Content-Length header must be a decimal number (the library
-//     answers 400 to any other before this step).
+//   Admit: the request line and headers (request.body not read yet), in this order: the
+//     framing (400 for Content-Length beside Transfer-Encoding, for Content-Length headers that
+//     are not one decimal number, the same in each; 501 for a Transfer-Encoding other than one
+//     "chunked"; 400 for a GET or HEAD with a Content-Length over 0 or a Transfer-Encoding; each
+//     with "Connection: close"), 400 for a control byte in request.path or in a query key or
+//     value, 411 for a POST with neither Content-Length nor Transfer-Encoding, the route (404,
+//     or 405 with Allow), its guard, 413 for a Content-Length over what the route takes
+//     (MaxBodyBytes). Either a refusal, or the route with request.captures set.
 //   Handle: the route's handler; an exception it throws becomes a 500.
-//   ServeInProcess: Admit, the 413 of a body (chunked) past max_body_bytes, then Handle: the
-//     reply to a client that sent `request` in full, but for the 503s of a busy server.
+//   ServeInProcess: Admit, the 413 of a body (chunked) past what the route takes, then Handle:
+//     the reply to a client that sent `request` in full, but for the 503s of a busy server.
 struct Admission {
   const Router::Route* route = nullptr;  // null: refused
   std::optional<Response> refusal;
 };
 Admission Admit(const Router& router, Request& request, const ServerOptions& options);
+std::size_t MaxBodyBytes(const Router::Route& route, const Limits& limits);
 Response Handle(const Router::Route& route, const Request& request, const ServerOptions& options);
 Response ServeInProcess(const Router& router, Request request, const ServerOptions& options);
 

@@ -1,10 +1,12 @@
 #include "api/server.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
+#include <string_view>
 
 #include "api/web_assets.h"
 #include "plan/estimates.h"
@@ -522,13 +524,15 @@ Response ApiServer::Impl::JobSnapshot(const Request& req) {
 
 namespace {
 
-// Every route: its method and pattern, its handler, and whether it needs the bearer token
-// (every mutating route does, when one is set).
+// Every route: its method and pattern, its handler, whether it needs the bearer token (every
+// mutating route does, when one is set) and what it takes of a body (a GET none, whatever this
+// says).
 struct Route {
   const char* method;
   const char* pattern;
   Response (ApiServer::Impl::*handler)(const Request&);
   bool needs_token;
+  http::Body body = http::Body::kFull;
 };
 
 using I = ApiServer::Impl;
@@ -543,8 +547,8 @@ constexpr Route kRoutes[] = {
     {"GET", "/api/jobs/*/files", &I::JobFiles, false},
     {"GET", "/api/jobs/*/loop", &I::JobLoop, false},
     {"GET", "/api/jobs/*/snapshot", &I::JobSnapshot, false},
-    {"POST", "/api/campaigns/*/cancel", &I::Cancel, true},
-    {"POST", "/api/campaigns/*/resume", &I::Resume, true},
+    {"POST", "/api/campaigns/*/cancel", &I::Cancel, true, http::Body::kSmall},
+    {"POST", "/api/campaigns/*/resume", &I::Resume, true, http::Body::kSmall},
     {"POST", "/api/campaigns/*/extend", &I::Extend, true},
     {"POST", "/api/workers/claim", &I::WorkerClaim, true},
     {"POST", "/api/workers/heartbeat", &I::WorkerBeat, true},
@@ -567,7 +571,7 @@ http::Router ApiServer::Impl::Routes() {
     r.Add(
         route.method, route.pattern,
         [this, handler](const Request& req) { return (this->*handler)(req); },
-        route.needs_token ? token : http::Guard{});
+        route.needs_token ? token : http::Guard{}, route.body);
   }
   return r;
 }
@@ -614,19 +618,60 @@ http::Response ApiServer::ServeInProcess(http::Request request) {
   return http::ServeInProcess(*i.in_process, std::move(request), i.HttpOptions());
 }
 
-base::Result<std::string> ReadTokenFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return base::Status::IOError("cannot read token file " + path);
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string token = text.str();
-  const char* space = " \t\r\n";
-  auto first = token.find_first_not_of(space);
-  if (first == std::string::npos) {
-    return base::Status::InvalidArgument("token file " + path + " is empty");
+namespace {
+
+std::string_view TrimSpaces(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+// Why `token` cannot be a bearer token (one run of printable ASCII), or "" when it can.
+std::string TokenProblem(std::string_view token) {
+  if (token.empty()) return "is empty";
+  if (token.size() > kMaxTokenBytes) {
+    return "holds " + std::to_string(token.size()) + " bytes; a token has at most " +
+           std::to_string(kMaxTokenBytes);
   }
-  token = token.substr(first, token.find_last_not_of(space) - first + 1);
-  return token;
+  for (std::size_t i = 0; i < token.size(); ++i) {
+    const auto byte = static_cast<unsigned char>(token[i]);
+    if (byte >= 0x21 && byte <= 0x7e) continue;
+    const std::string at = " at byte " + std::to_string(i) + " of the token";
+    if (byte == '\n' || byte == '\r') return "holds more than one line (a newline" + at + ")";
+    char hex[8];
+    std::snprintf(hex, sizeof hex, "0x%02x", byte);
+    const char* what = byte == ' ' || byte == '\t' ? "whitespace"
+                       : byte >= 0x80              ? "a byte that is not ASCII"
+                                                   : "a control byte";
+    return std::string("holds ") + what + " (" + hex + ")" + at +
+           "; a token is printable ASCII, 0x21-0x7e";
+  }
+  return {};
+}
+
+}  // namespace
+
+base::Result<std::string> ReadTokenFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return base::Status::IOError("cannot read token file " + path);
+  // Room for the token and whitespace around it; a longer file is refused unread.
+  constexpr std::size_t kMaxFileBytes = 4 * kMaxTokenBytes;
+  std::string text(kMaxFileBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxFileBytes) {
+    return base::Status::InvalidArgument(
+        "token file " + path + " is longer than " + std::to_string(kMaxFileBytes) +
+        " bytes; a token has at most " + std::to_string(kMaxTokenBytes));
+  }
+  std::string_view token = TrimSpaces(text);
+  if (!token.empty() && token.back() == '\n') token.remove_suffix(1);
+  if (!token.empty() && token.back() == '\r') token.remove_suffix(1);
+  token = TrimSpaces(token);
+  if (const std::string problem = TokenProblem(token); !problem.empty()) {
+    return base::Status::InvalidArgument("token file " + path + " " + problem);
+  }
+  return std::string(token);
 }
 
 }  // namespace gs::api

@@ -13,17 +13,20 @@
 // handler per route) and the pool's remote workers, and back; the HTTP layer itself, with its
 // limits on clients, is api/http_server.h.
 //
-// Status codes: 201 created, 400 bad JSON (invalid UTF-8 included) or bad query, 401
-// missing/wrong bearer token on a mutating route (when a token is set; nothing is changed,
-// and the body is not read), 404 unknown id or route, 405 a known route with another method,
-// 409 a campaign state that forbids cancel/resume (or, for extend, another campaign that is the
-// spec already), or a job file that does not match the SHA-256 and size recorded with its
-// result (it is never served), 411 a POST without Content-Length, 413 a body over
-// limits.max_body_bytes (chunked too, as soon as it passes it), 422 an invalid spec
-// ({"error", "problems": [{"field", "reason"}]}; for extend also a spec that differs from the
-// campaign's in more than its grid, the field named), 503 store busy or full, or the server busy
-// (every handler thread taken and the queue full) or stopping, 500 otherwise. Every error
-// body is JSON {"error": "..."}, with any bytes of the request that are not UTF-8 replaced.
+// Status codes: 201 created, 400 bad JSON (invalid UTF-8 included) or bad query, or a request
+// the HTTP layer refuses (http_server.h: Content-Length beside Transfer-Encoding, Content-Lengths
+// that differ, a GET with a body, a control byte in the path or query), 401 missing/wrong bearer
+// token on a mutating route (when a token is set; nothing is changed, and the body is not read),
+// 404 unknown id or route, 405 a known route with another method, 409 a campaign state that
+// forbids cancel/resume (or, for extend, another campaign that is the spec already), or a job
+// file that does not match the SHA-256 and size recorded with its result (it is never served),
+// 411 a POST without Content-Length, 413 a body over limits.max_body_bytes, or over 4 KiB for
+// cancel and resume (chunked too, as soon as it passes it), 422 an invalid spec ({"error",
+// "problems": [{"field", "reason"}]}; for extend also a spec that differs from the campaign's in
+// more than its grid, the field named), 501 a Transfer-Encoding other than chunked, 503 store
+// busy or full, or the server busy (every handler thread taken and the queue full, or too many
+// bodies at once) or stopping, 500 otherwise. Every error body is JSON {"error": "..."}, with
+// any bytes of the request that are not UTF-8 replaced.
 #pragma once
 
 #include <cstddef>
@@ -97,7 +100,11 @@ class ApiServer {
   std::unique_ptr<Impl> impl_;
 };
 
-// The bearer token in `path` (surrounding whitespace removed); an empty file is an error.
+// The bearer token in `path`: one line of printable ASCII (0x21-0x7e), at most kMaxTokenBytes,
+// with spaces and tabs around it and one final newline allowed. kInvalidArgument, saying why,
+// for an empty token, a second line, a space, control byte or non-ASCII byte inside, or one
+// too long (a token no request could carry); kIOError for a file that cannot be read.
+inline constexpr std::size_t kMaxTokenBytes = 4096;
 base::Result<std::string> ReadTokenFile(const std::string& path);
 
 }  // namespace gs::api

@@ -338,6 +338,7 @@ struct ServeOptions {
   int port = 8321;
   std::string token_file;
   int max_attempts = 3;
+  int max_connections_per_client = http::Limits{}.max_connections_per_client;
   double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
   ExecutorFlags executor;
 };
@@ -372,6 +373,7 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
 
   ao.bind = o.bind;
   ao.port = o.port;
+  ao.limits.max_connections_per_client = o.max_connections_per_client;
   ao.max_attempts = o.max_attempts;
   ao.fitter = ProductionFitter();
   ao.engine_speed = [data = o.data] { return plan::MeasuredSpeed(data); };
@@ -785,6 +787,11 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
         ->capture_default_str();
     cmd->add_option("--token-file", o->token_file,
                     "file with a bearer token required on every mutating route");
+    cmd->add_option("--max-connections-per-client", o->max_connections_per_client,
+                    "connections one client address may hold open; past it a new one is "
+                    "closed at once (0: no cap)")
+        ->check(IntegerIn(0, 1 << 20))
+        ->capture_default_str();
     cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
         ->check(IntegerIn(1, 1000))
         ->capture_default_str();

@@ -24,8 +24,15 @@ namespace gs::testing {
 class RawSocket {
  public:
   // Connects to 127.0.0.1:port; ok() says whether it did.
-  explicit RawSocket(int port) {
+  explicit RawSocket(int port) : RawSocket(port, nullptr) {}
+  // The same from the source address `from` (e.g. "127.0.0.2": another client, as far as a
+  // server's limits per client address go); null: the kernel's choice.
+  RawSocket(int port, const char* from) {
     fd_ = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (fd_ >= 0 && from != nullptr && !BindTo(from)) {
+      close(fd_);
+      fd_ = -1;
+    }
     sockaddr_in addr{};
     addr.sin_family = AF_INET;
     addr.sin_port = htons(static_cast<std::uint16_t>(port));
@@ -81,6 +88,25 @@ class RawSocket {
     return in;
   }
 
+  // What arrives until the server ends the connection (`closed` true) or `seconds` pass: every
+  // reply it sends, to see that a refused request is the last one answered.
+  std::string ReadToEnd(double seconds, bool& closed) {
+    const auto until = Clock::now() + std::chrono::duration<double>(seconds);
+    std::string in;
+    char buf[16384];
+    closed = false;
+    for (;;) {
+      const double left = std::chrono::duration<double>(until - Clock::now()).count();
+      if (left <= 0 || !Readable(left)) return in;
+      const ssize_t n = recv(fd_, buf, sizeof buf, 0);
+      if (n <= 0) {
+        closed = true;
+        return in;
+      }
+      in.append(buf, static_cast<std::size_t>(n));
+    }
+  }
+
   // True when the server ends the connection (end of stream or reset) within `seconds`;
   // whatever it sends before that is read and dropped.
   bool ClosedWithin(double seconds) {
@@ -95,6 +121,17 @@ class RawSocket {
 
  private:
   using Clock = std::chrono::steady_clock;
+
+  bool BindTo(const char* from) {
+    // The port is chosen at connect(), per destination: thousands of sockets from one address
+    // do not exhaust the ephemeral ports.
+    const int yes = 1;
+    setsockopt(fd_, IPPROTO_IP, IP_BIND_ADDRESS_NO_PORT, &yes, sizeof yes);
+    sockaddr_in source{};
+    source.sin_family = AF_INET;
+    return inet_pton(AF_INET, from, &source.sin_addr) == 1 &&
+           bind(fd_, reinterpret_cast<const sockaddr*>(&source), sizeof source) == 0;
+  }
 
   static bool Complete(const std::string& in) {
     const std::size_t end = in.find("\r\n\r\n");
