@@ -608,6 +608,10 @@ TEST(ApiClient, AnUnreachableServerIsAnIOError) {
   EXPECT_EQ(r.status().code(), base::StatusCode::kIOError);
 }
 
+void WriteTokenFile(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+}
+
 TEST(ApiToken, TokenFilesAreTrimmedAndMustNotBeEmpty) {
   TempDir dir;
   { std::ofstream(dir.File("t")) << "  abc\n"; }
@@ -615,6 +619,57 @@ TEST(ApiToken, TokenFilesAreTrimmedAndMustNotBeEmpty) {
   EXPECT_EQ(*ReadTokenFile(dir.File("t")), "abc");
   EXPECT_FALSE(ReadTokenFile(dir.File("e")).ok());
   EXPECT_FALSE(ReadTokenFile(dir.File("missing")).ok());
+}
+
+// A token that no request could carry (a second line, a control byte, 133 KB) is refused when the
+// file is read, saying why, rather than locking every client out.
+TEST(ApiToken, TokenFilesAreOneLineOfPrintableAsciiOfAtMost4KiB) {
+  TempDir dir;
+  const std::string longest(kMaxTokenBytes, 'x');
+  const std::vector<std::pair<std::string, std::string>> accepted = {
+      {"abc", "abc"},
+      {"abc\n", "abc"},
+      {"abc\r\n", "abc"},
+      {" \tabc \t\n", "abc"},
+      {"abc\n  ", "abc"},
+      {"A-z_0.9~!\"#$%&'()*+,/:;<=>?@[\\]^`{|}", "A-z_0.9~!\"#$%&'()*+,/:;<=>?@[\\]^`{|}"},
+      {longest + "\n", longest}};
+  for (const auto& [text, token] : accepted) {
+    WriteTokenFile(dir.File("t"), text);
+    auto read = ReadTokenFile(dir.File("t"));
+    ASSERT_TRUE(read.ok()) << text << ": " << read.status().ToString();
+    EXPECT_EQ(*read, token);
+  }
+  const std::vector<std::pair<std::string, std::string>> refused = {
+      {"", "is empty"},
+      {" \n", "is empty"},
+      {"\n\n", "more than one line"},
+      {"abc\n\n", "more than one line"},
+      {"ab\ncd\n", "more than one line (a newline at byte 2"},
+      {"ab\rcd", "more than one line"},
+      {"\nabc", "more than one line"},
+      {"ab cd", "whitespace (0x20) at byte 2"},
+      {"ab\tcd", "whitespace (0x09)"},
+      {std::string("ab\0cd", 5), "a control byte (0x00) at byte 2"},
+      {"ab\x1b"
+       "cd",
+       "a control byte (0x1b)"},
+      {"ab\x7f"
+       "cd",
+       "a control byte (0x7f)"},
+      {"ab\xc3\xa9", "not ASCII (0xc3)"},
+      {longest + "x", "holds 4097 bytes; a token has at most 4096"},
+      {std::string(133 * 1000, 'a'), "is longer than 16384 bytes"}};
+  for (const auto& [text, why] : refused) {
+    WriteTokenFile(dir.File("t"), text);
+    auto read = ReadTokenFile(dir.File("t"));
+    ASSERT_FALSE(read.ok()) << text;
+    EXPECT_EQ(read.status().code(), base::StatusCode::kInvalidArgument) << text;
+    EXPECT_NE(read.status().message().find("token file " + dir.File("t") + " "), std::string::npos)
+        << read.status().message();
+    EXPECT_NE(read.status().message().find(why), std::string::npos)
+        << text.substr(0, 40) << ": " << read.status().message();
+  }
 }
 
 // ServeInProcess (the seam of the request fuzzer) answers what the server answers on its socket:
@@ -664,6 +719,41 @@ TEST_F(ApiTest, ServeInProcessAnswersWhatTheSocketAnswers) {
        {"GET", "/api/campaigns/1/jobs", {{"limit", "0"}}, {{"Host", "t"}}, {}, {}}},
       {"GET /api/campaigns HTTP/1.1\r\nHost: t\r\n\r\n",
        {"GET", "/api/campaigns", {}, {{"Host", "t"}}, {}, {}}},
+      {"GET /api/campaigns/1%00/jobs HTTP/1.1\r\nHost: t\r\n\r\n",
+       {"GET", std::string("/api/campaigns/1\0/jobs", 23), {}, {{"Host", "t"}}, {}, {}}},
+      {"GET /api/campaigns/1/jobs?state=%01 HTTP/1.1\r\nHost: t\r\n\r\n",
+       {"GET", "/api/campaigns/1/jobs", {{"state", "\x01"}}, {{"Host", "t"}}, {}, {}}},
+      {"GET /api/campaigns HTTP/1.1\r\nHost: t\r\nContent-Length: 2\r\n\r\n{}",
+       {"GET", "/api/campaigns", {}, {{"Host", "t"}, {"Content-Length", "2"}}, {}, "{}"}},
+      {"POST /api/campaigns HTTP/1.1\r\nHost: t\r\nAuthorization: " + auth +
+           "\r\nContent-Length: 2\r\nTransfer-Encoding: chunked\r\n\r\n",
+       {"POST",
+        "/api/campaigns",
+        {},
+        {{"Host", "t"},
+         {"Authorization", auth},
+         {"Content-Length", "2"},
+         {"Transfer-Encoding", "chunked"}},
+        {},
+        {}}},
+      {"POST /api/campaigns HTTP/1.1\r\nHost: t\r\nAuthorization: " + auth +
+           "\r\nContent-Length: 2\r\nContent-Length: 3\r\n\r\n{}",
+       {"POST",
+        "/api/campaigns",
+        {},
+        {{"Host", "t"}, {"Authorization", auth}, {"Content-Length", "2"}, {"Content-Length", "3"}},
+        {},
+        "{}"}},
+      {"POST /api/campaigns HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: gzip\r\n\r\n",
+       {"POST", "/api/campaigns", {}, {{"Host", "t"}, {"Transfer-Encoding", "gzip"}}, {}, {}}},
+      {"POST /api/campaigns/1/cancel HTTP/1.1\r\nHost: t\r\nAuthorization: " + auth +
+           "\r\nContent-Length: 5000\r\n\r\n",
+       {"POST",
+        "/api/campaigns/1/cancel",
+        {},
+        {{"Host", "t"}, {"Authorization", auth}, {"Content-Length", "5000"}},
+        {},
+        {}}},
   };
   std::set<int> statuses;
   for (const Case& c : cases) {
@@ -676,7 +766,7 @@ TEST_F(ApiTest, ServeInProcessAnswersWhatTheSocketAnswers) {
     EXPECT_EQ(direct.content_type, "application/json") << c.wire;
     statuses.insert(direct.status);
   }
-  EXPECT_EQ(statuses, (std::set<int>{200, 400, 401, 404, 405, 411, 413, 422}));
+  EXPECT_EQ(statuses, (std::set<int>{200, 400, 401, 404, 405, 411, 413, 422, 501}));
   EXPECT_EQ(Count("campaigns"), "0");
 }
 
