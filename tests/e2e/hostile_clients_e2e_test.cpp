@@ -1,13 +1,15 @@
 // End to end against a real `grainsweep serve` whose clients misbehave: bodies that never end or
 // pass the limit, bodies sent without the token, bytes that are not UTF-8, JSON nested 75 000
 // deep, hundreds of idle and trickling connections, SIGTERM and SIGHUP while they are open and
-// a real job runs, and databases that cannot be written.
+// a real job runs, databases that cannot be written, token files no request could carry, GETs
+// that announce a body, and thousands of idle connections from one address.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -53,10 +55,11 @@ std::vector<std::string> WithProgram(std::vector<std::string> args) {
   return args;
 }
 
-// A `grainsweep serve` on a free port, with the real engine.
+// A `grainsweep serve` on a free port, with the real engine; `extra`: more of its options.
 class Serve {
  public:
-  explicit Serve(const TempDir& dir, const std::string& token_file = {})
+  explicit Serve(const TempDir& dir, const std::string& token_file = {},
+                 const std::vector<std::string>& extra = {})
       : dir_(dir), port_(FreePort()) {
     std::vector<std::string> args = {"serve",  "--db",           dir.File("db"),
                                      "--data", dir.File("data"), "--workers",
@@ -65,6 +68,7 @@ class Serve {
       args.push_back("--token-file");
       args.push_back(token_file);
     }
+    args.insert(args.end(), extra.begin(), extra.end());
     // No test here runs a job on this server except with the real engine: no fake runner.
     process_ = std::make_unique<gs::testing::Process>(WithProgram(args), std::vector<std::string>{},
                                                       dir.File("serve.out"), dir.File("serve.err"));
@@ -99,6 +103,10 @@ class Serve {
   int pid_ = 0;
   std::unique_ptr<gs::testing::Process> process_;
 };
+
+// The crowds below stand for many clients, but all connect from 127.0.0.1: past the default cap
+// per client address (256) the server would close most of them at once.
+const std::vector<std::string> kManyClientsOnOneAddress = {"--max-connections-per-client", "4096"};
 
 const std::string kChunkedPost =
     "POST /api/campaigns HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked\r\n\r\n";
@@ -241,7 +249,7 @@ class HostileCrowd {
 
 TEST(HostileServeE2E, AGetAnswersWithin1sBeside500IdleAnd100TricklingConnections) {
   TempDir dir;
-  Serve serve(dir);
+  Serve serve(dir, {}, kManyClientsOnOneAddress);
   HostileCrowd crowd(serve.port(), 500, 100);
   ASSERT_TRUE(crowd.AllConnected());
   std::this_thread::sleep_for(std::chrono::seconds(1));
@@ -270,7 +278,7 @@ void StopWhileAJobRunsAndHostileClientsHang(int signal_number) {
   GTEST_SKIP() << "grainsweep was built without gs_runner";
 #else
   TempDir dir;
-  Serve serve(dir);
+  Serve serve(dir, {}, kManyClientsOnOneAddress);
   api::ApiClient client(serve.Url());
   auto submitted =
       client.Post("/api/campaigns",
@@ -463,6 +471,119 @@ TEST(ReadOnlyDatabaseE2E, ServeOnAReadOnlyFileSystemSaysSo) {
   EXPECT_EQ(status, 1) << serve.Stderr();
   EXPECT_NE(serve.Stderr().find("cannot open database " + db + " for writing"), std::string::npos)
       << serve.Stderr();
+}
+
+// ---- token files, bodies announced on GETs, connections per client address ----------------
+
+TEST(HostileServeE2E, ServeAndWorkerRefuseATokenFileNoRequestCouldCarryWithExit2SayingWhy) {
+  TempDir dir;
+  const std::string token = dir.File("token");
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"tok\nen\n", "holds more than one line (a newline at byte 3 of the token)"},
+      {std::string(133 * 1000, 'a') + "\n", "is longer than 16384 bytes"},
+      {std::string(5000, 'a') + "\n", "holds 5000 bytes; a token has at most 4096"},
+      {"tok\x01"
+       "en\n",
+       "holds a control byte (0x01) at byte 3"},
+      {" \n", "is empty"}};
+  for (const auto& [text, why] : files) {
+    WriteFile(token, text);
+    const std::vector<std::vector<std::string>> commands = {
+        {"serve", "--db", dir.File("db"), "--data", dir.File("data"), "--port",
+         std::to_string(FreePort()), "--token-file", token},
+        {"worker", "--server", "http://127.0.0.1:1", "--data", dir.File("data"), "--token-file",
+         token}};
+    for (const auto& command : commands) {
+      gs::testing::Process p(WithProgram(command), {}, dir.File("bad.out"), dir.File("bad.err"));
+      EXPECT_EQ(p.WaitOrKill(20), 2) << command[0] << ": " << p.Stderr();
+      EXPECT_NE(p.Stderr().find("grainsweep " + command[0] + ": token file " + token + " " + why),
+                std::string::npos)
+          << command[0] << ": " << p.Stderr();
+      fs::remove(dir.File("bad.err"));
+    }
+  }
+  EXPECT_FALSE(fs::exists(dir.File("db"))) << "refused before the database is opened";
+}
+
+// A GET never carries a body, so one that announces a Content-Length is refused on its headers
+// and reserves nothing of the budget of bodies held at once (64 MiB, 64 of the 1 MiB most a
+// body may have); a POST without the token is 401, also before its body.
+TEST(HostileServeE2E, SlowGetsAndTokenlessPostsAnnouncingBodiesLeaveTokenBearingPostsAnswered) {
+  TempDir dir;
+  WriteFile(dir.File("token"), "tok\n");
+  Serve serve(dir, dir.File("token"));
+  ASSERT_GT(serve.pid(), 0);
+  const std::string announce = "Content-Length: 1048576\r\n\r\n";
+  std::vector<RawSocket> gets, posts;
+  for (int k = 0; k < 64; ++k) {
+    gets.emplace_back(serve.port());
+    ASSERT_TRUE(gets.back().Send("GET /api/campaigns HTTP/1.1\r\nHost: t\r\n" + announce));
+    posts.emplace_back(serve.port());
+    ASSERT_TRUE(posts.back().Send("POST /api/campaigns HTTP/1.1\r\nHost: t\r\n" + announce));
+  }
+  // Every one of them is still open (or answered) while the token-bearing client posts.
+  api::ApiClient client(serve.Url(), "tok");
+  auto submitted = client.Post("/api/campaigns", kSpec);
+  ASSERT_TRUE(submitted.ok()) << submitted.status().ToString();
+  EXPECT_EQ(submitted->status, 201) << submitted->body;
+  const std::string id = submitted->json.value("id", json(0)).dump();
+  auto cancelled = client.Post("/api/campaigns/" + id + "/cancel", "");
+  ASSERT_TRUE(cancelled.ok()) << cancelled.status().ToString();
+  EXPECT_EQ(cancelled->status, 200) << cancelled->body;
+  const auto until = Clock::now() + std::chrono::seconds(5);
+  auto left = [&] {
+    return std::max(0.0, std::chrono::duration<double>(until - Clock::now()).count());
+  };
+  for (int k = 0; k < 64; ++k) {
+    const std::string get = gets[k].ReadReply(left());
+    EXPECT_EQ(StatusOf(get), 400) << get;
+    EXPECT_NE(get.find("takes no body"), std::string::npos) << get;
+    const std::string post = posts[k].ReadReply(left());
+    EXPECT_EQ(StatusOf(post), 401) << post;
+  }
+}
+
+// The cap per client address (--max-connections-per-client, 256 by default): one host that
+// opens thousands of connections and sends nothing holds 256 of the server's slots, and the
+// server closes the rest at once, so that another client is accepted and answered at once.
+// Without it, 4096 of them fill the server and the rest wait in the kernel's backlog, ahead of
+// the other client (4300 delayed a GET 9.3 s).
+TEST(HostileServeE2E, FiveThousandIdleConnectionsFromOneAddressLeaveGetsFromAnotherUnder100ms) {
+  gs::testing::RaiseOpenFileLimit();
+  TempDir dir;
+  WriteFile(dir.File("token"), "tok\n");
+  Serve serve(dir, dir.File("token"));
+  ASSERT_GT(serve.pid(), 0);
+  std::vector<RawSocket> crowd;
+  crowd.reserve(5000);
+  const auto t0 = Clock::now();
+  for (int k = 0; k < 5000; ++k) {
+    crowd.emplace_back(serve.port(), "127.0.0.2");
+    ASSERT_TRUE(crowd.back().ok()) << "connection " << k << " from 127.0.0.2";
+  }
+  const double connect_s = SecondsSince(t0);
+  std::vector<double> ms;
+  for (int k = 0; k < 20; ++k) {
+    RawSocket s(serve.port());
+    const auto start = Clock::now();
+    ASSERT_TRUE(s.Send("GET /api/campaigns HTTP/1.1\r\nHost: t\r\n\r\n"));
+    const std::string reply = s.ReadReply(2);
+    ms.push_back(SecondsSince(start) * 1000);
+    EXPECT_EQ(StatusOf(reply), 200) << "GET " << k << ": " << reply;
+  }
+  int closed = 0;
+  for (RawSocket& c : crowd) closed += c.Readable(0) ? 1 : 0;
+  const std::vector<double> each = ms;
+  std::sort(ms.begin(), ms.end());
+  const double median = (ms[9] + ms[10]) / 2;
+  std::printf(
+      "5000 idle connections from 127.0.0.2 (in %.2f s; %d closed by the server): "
+      "20 GETs from 127.0.0.1, median %.2f ms, max %.2f ms\n",
+      connect_s, closed, median, ms.back());
+  for (std::size_t k = 0; k < each.size(); ++k) {
+    EXPECT_LT(each[k], 100.0) << "GET " << k;
+  }
+  EXPECT_GE(closed, 5000 - 256) << "the server holds at most 256 of them";
 }
 
 }  // namespace
