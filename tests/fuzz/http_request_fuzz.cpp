@@ -1,9 +1,11 @@
 // The API's request handling (ApiServer::ServeInProcess: routes, guards, limits, handlers) on
 // any request, against a real Store on a SQLite file in a temporary directory that holds a
 // campaign with finished jobs. The input reads like an HTTP request:
-//   METHOD TARGET            (TARGET: path[?query], percent-encoded, '+' a space in the query)
-//   Name: value              (headers, up to an empty line; Content-Length is set to the body's
-//   ...                       size, as the library guarantees)
+//   METHOD TARGET            (TARGET: path[?query], percent-encoded, '+' a space in the query;
+//                             a %00 becomes 0x7f, as the server's decoding makes it)
+//   Name: value              (headers, up to an empty line; the first Content-Length is set to
+//   ...                       the body's size, as the library guarantees; later ones, and any
+//                             Transfer-Encoding, are kept as they are, for Admit to judge)
 //
 //   body
 // Checks: the status is one of the documented ones (never a 500 or 503: nothing here is busy or
@@ -19,6 +21,7 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <string>
 #include <string_view>
@@ -131,12 +134,15 @@ int HexDigit(char c) {
   return -1;
 }
 
+// As the server decodes (http_server.cpp): a decoded NUL is 0x7f, so that it survives the
+// library's C strings and Admit refuses it with the other control bytes.
 std::string Unescape(std::string_view text, bool plus_is_space) {
   std::string out;
   for (std::size_t i = 0; i < text.size(); ++i) {
     if (text[i] == '%' && i + 2 < text.size() && HexDigit(text[i + 1]) >= 0 &&
         HexDigit(text[i + 2]) >= 0) {
-      out += static_cast<char>(HexDigit(text[i + 1]) * 16 + HexDigit(text[i + 2]));
+      const char byte = static_cast<char>(HexDigit(text[i + 1]) * 16 + HexDigit(text[i + 2]));
+      out += byte == '\0' ? '\x7f' : byte;
       i += 2;
     } else if (plus_is_space && text[i] == '+') {
       out += ' ';
@@ -191,7 +197,7 @@ gs::http::Request ParseRequest(std::string_view text) {
       query.remove_prefix(amp == std::string_view::npos ? query.size() : amp + 1);
     }
   }
-  bool has_length = false;
+  std::optional<std::size_t> length_at;
   while (!text.empty()) {
     line = NextLine(text);
     if (line.empty()) break;
@@ -199,24 +205,17 @@ gs::http::Request ParseRequest(std::string_view text) {
     if (colon == std::string_view::npos || colon == 0) continue;  // the library refuses these
     std::string name = CString(Trim(line.substr(0, colon)));
     std::string value = CString(Trim(line.substr(colon + 1)));
-    if (IsContentLength(name)) {
-      if (has_length) continue;  // the library refuses two
-      has_length = true;
-      value.clear();  // set below, once the body is known
-    }
+    if (IsContentLength(name) && !length_at) length_at = req.headers.size();
     req.headers.emplace_back(std::move(name), std::move(value));
   }
   req.body = std::string(text);
-  for (auto& [name, value] : req.headers) {
-    if (IsContentLength(name)) {
-      value = std::to_string(req.body.size());
-    }
-  }
+  // The library reads the body by the first Content-Length.
+  if (length_at) req.headers[*length_at].second = std::to_string(req.body.size());
   return req;
 }
 
 void CheckResponse(const gs::http::Request& req, const gs::http::Response& r) {
-  static const std::set<int> kDocumented = {200, 201, 400, 401, 404, 405, 409, 411, 413, 422};
+  static const std::set<int> kDocumented = {200, 201, 400, 401, 404, 405, 409, 411, 413, 422, 501};
   if (!kDocumented.count(r.status)) {
     std::fprintf(stderr, "%s %s -> %d: %s\n", req.method.c_str(), req.path.c_str(), r.status,
                  r.body.c_str());
