@@ -11,8 +11,9 @@
 //      value: 400); the route is looked up (404, or 405 with Allow), a POST without
 //      Content-Length or chunked encoding gets 411, the route's guard runs (e.g. a 401), and a
 //      Content-Length over what the route takes gets 413, all at once and without reading a
-//      byte of the body. Only then is the body's share of max_body_bytes_total reserved (503
-//      past it), so that no client reserves any before its guard has passed;
+//      byte of the body (a reply made on the headers closes the connection: what follows them
+//      is never read as a next request). Only then is the body's share of max_body_bytes_total
+//      reserved (503 past it), so that no client reserves any before its guard has passed;
 //   2. the body, accumulated up to what the route takes (Body: none, kSmallBodyBytes or
 //      max_body_bytes); a chunked body that passes it gets 413 as soon as it does, and the
 //      rest of it is never stored;
@@ -45,7 +46,7 @@ namespace gs::http {
 
 struct Request {
   std::string method;  // "GET", "POST", ...; HEAD is routed as GET (the reply has no body)
-  std::string path;    // percent-decoded, without the query
+  std::string path;    // percent-decoded (a %00 as 0x7f, see Admit), without the query
   std::vector<std::pair<std::string, std::string>> query;    // decoded, in order
   std::vector<std::pair<std::string, std::string>> headers;  // as received
   std::vector<std::string> captures;                         // the route's "*" segments
@@ -149,6 +150,8 @@ struct Admission {
   std::optional<Response> refusal;
 };
 Admission Admit(const Router& router, Request& request, const ServerOptions& options);
+// The most of a body `route` takes (Body): 0, kSmallBodyBytes, or limits.max_body_bytes (which
+// also caps kSmall).
 std::size_t MaxBodyBytes(const Router::Route& route, const Limits& limits);
 Response Handle(const Router::Route& route, const Request& request, const ServerOptions& options);
 Response ServeInProcess(const Router& router, Request request, const ServerOptions& options);
