@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "base/status.h"
@@ -23,7 +24,14 @@ struct CommandOutput {
 base::Result<CommandOutput> RunCommand(const std::vector<std::string>& argv,
                                        std::chrono::milliseconds deadline);
 
-// "sbatch --parsable ..." with shell-like quoting, for log lines and error messages.
+// `text` as one word that a POSIX shell reads back byte for byte, with no expansion of any kind:
+// as it is when it holds only letters, digits and `_-./:,+@` (and is not empty), otherwise
+// single-quoted with each `'` written as `'\''`. The one place where anything meant for a shell
+// is quoted.
+std::string ShellQuote(std::string_view text);
+
+// The words of `argv`, each ShellQuote()d, joined by spaces: a command line a shell runs as
+// `argv` itself (the pilot's batch script), and that log lines and error messages show.
 std::string CommandLine(const std::vector<std::string>& argv);
 
 }  // namespace gs::slurm

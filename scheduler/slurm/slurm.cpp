@@ -1,8 +1,16 @@
 #include "slurm/slurm.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <charconv>
+#include <cstring>
+
+#include "base/durable_file.h"
 
 namespace gs::slurm {
 namespace {
@@ -200,8 +208,49 @@ std::optional<std::int64_t> CampaignOfPilot(std::string_view daemon_tag, std::st
   return Integer(name.substr(prefix.size()));
 }
 
+std::string PilotScript(const std::vector<std::string>& worker_argv, std::string_view setup) {
+  std::string script =
+      "#!/bin/bash\n"
+      "# A grainsweep pilot, written again by the daemon at each submission; the sbatch options\n"
+      "# are on sbatch's command line, not here.\n";
+  script += setup;
+  if (!setup.empty() && setup.back() != '\n') script += '\n';
+  script += "exec " + CommandLine(worker_argv) + "\n";
+  return script;
+}
+
+std::string PilotScriptPath(const SlurmOptions& o, const std::string& job_name) {
+  return o.log_dir + "/" + job_name + ".sh";
+}
+
+base::Status WritePilotScript(const std::string& path, std::string_view text) {
+  const std::string tmp = base::UniqueTempPath(path);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0700);
+  if (fd < 0) {
+    return base::Status::IOError("cannot create the pilot script " + tmp + ": " +
+                                 std::strerror(errno));
+  }
+  bool ok = ::fchmod(fd, 0700) == 0;  // exactly 0700, whatever the umask
+  for (std::size_t off = 0; ok && off < text.size();) {
+    const ssize_t n = ::write(fd, text.data() + off, text.size() - off);
+    if (n < 0 && errno == EINTR) continue;
+    ok = n > 0;
+    if (ok) off += static_cast<std::size_t>(n);
+  }
+  const int saved = errno;
+  ::close(fd);
+  if (!ok) {
+    ::unlink(tmp.c_str());
+    return base::Status::IOError("cannot write the pilot script " + tmp + ": " +
+                                 std::strerror(saved));
+  }
+  base::Status renamed = base::RenameDurably(tmp, path);
+  if (!renamed.ok()) ::unlink(tmp.c_str());
+  return renamed;
+}
+
 std::vector<std::string> SbatchArgv(const SlurmOptions& o, const std::string& job_name,
-                                    const std::vector<std::string>& worker_argv, int count) {
+                                    const std::string& script_path, int count) {
   std::vector<std::string> argv = {
       "sbatch",
       "--parsable",
@@ -217,7 +266,7 @@ std::vector<std::string> SbatchArgv(const SlurmOptions& o, const std::string& jo
     argv.push_back("--array=0-" + std::to_string(count - 1) + "%" + std::to_string(count));
   }
   argv.insert(argv.end(), o.extra.begin(), o.extra.end());
-  argv.push_back("--wrap=exec " + CommandLine(worker_argv));
+  argv.push_back(script_path);
   return argv;
 }
 
@@ -330,8 +379,9 @@ std::string EndReason(std::string_view state, std::string_view exit_code) {
 base::Result<std::string> SlurmClient::Submit(const std::string& job_name,
                                               const std::vector<std::string>& worker_argv,
                                               int count) {
-  auto out =
-      RunCommand(SbatchArgv(options_, job_name, worker_argv, count), options_.command_deadline);
+  const std::string script = PilotScriptPath(options_, job_name);
+  GS_RETURN_IF_ERROR(WritePilotScript(script, PilotScript(worker_argv, options_.setup)));
+  auto out = RunCommand(SbatchArgv(options_, job_name, script, count), options_.command_deadline);
   if (!out.ok()) return out.status();
   return ParseSbatch(*out);
 }

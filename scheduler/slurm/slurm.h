@@ -1,4 +1,5 @@
-// What grainsweep says to Slurm and reads back: the sbatch line of a pilot, one squeue call for
+// What grainsweep says to Slurm and reads back: the batch script and the sbatch line of a pilot,
+// one squeue call for
 // every pilot of a daemon, sacct where accounting exists, and what their states mean. No
 // database and no HTTP: the executor (which decides when to submit, give back and cancel) sits
 // above this; the commands themselves run through slurm/command.h with a deadline.
@@ -11,6 +12,11 @@
 // * PREEMPTED, REQUEUED, REQUEUE_HOLD, REQUEUE_FED and RESIZING mean the pilot will run again:
 //   pending, not ended. Array tasks are named `JOBID_TASKID`, and acted on by that name.
 // * sacct's text output (-P) is read, not --json, whose exit codes are wrong in Slurm 22.05.
+// * A pilot is a batch script file, `<log_dir>/<job name>.sh`, written (atomically, mode 0700) at
+//   each submission: `#!/bin/bash`, the --slurm-setup lines, then `exec` of the worker's argv,
+//   every word through ShellQuote(). No `--wrap`, no `#SBATCH` lines: sbatch's options are all on
+//   its command line. What an operator passes (--data, paths with `[ ] { } * $ '`) reaches the
+//   worker byte for byte.
 // * The time limit's warning goes to the batch shell (`--signal=B:USR1@T`); the pilot's batch
 //   script `exec`s the worker, so the worker itself gets it.
 #pragma once
@@ -34,7 +40,8 @@ struct SlurmOptions {
   int max_jobs = 16;       // pilots queued or running at once for one daemon
   std::vector<std::string> extra;             // more sbatch arguments, as given (--slurm-extra)
   std::chrono::seconds warn_before_end{120};  // USR1 this long before the time limit
-  std::string log_dir;  // where each pilot's output goes (<log_dir>/<name>-<id>.out)
+  std::string log_dir;  // each pilot's script (<log_dir>/<name>.sh) and output (<name>-<id>.out)
+  std::string setup;    // shell lines the pilot runs before the worker, verbatim (--slurm-setup)
   std::chrono::milliseconds command_deadline{30000};  // per sbatch/squeue/scancel/sacct call
 };
 
@@ -55,10 +62,19 @@ std::string PilotPrefix(std::string_view daemon_tag);
 // The campaign of a pilot's job name; nullopt when the name is not one of this daemon's.
 std::optional<std::int64_t> CampaignOfPilot(std::string_view daemon_tag, std::string_view name);
 
+// The batch script of a pilot: `#!/bin/bash`, `setup` (a newline added if it lacks one), then
+// `exec` of `worker_argv` (whose first word is the program, not an option of exec).
+std::string PilotScript(const std::vector<std::string>& worker_argv, std::string_view setup);
+// Where the pilots of `job_name` find their script: beside their output files.
+std::string PilotScriptPath(const SlurmOptions& options, const std::string& job_name);
+// `text` at `path`, mode 0700, through a temporary file and a rename: sbatch (which copies the
+// script when it submits) reads the old script or the whole new one, never a part.
+base::Status WritePilotScript(const std::string& path, std::string_view text);
+
 // sbatch --parsable for `count` pilots of one name (an array with a throttle of `count` when
-// count > 1), each running `worker_argv` through `exec`.
+// count > 1), each running the batch script at `script_path`.
 std::vector<std::string> SbatchArgv(const SlurmOptions& options, const std::string& job_name,
-                                    const std::vector<std::string>& worker_argv, int count = 1);
+                                    const std::string& script_path, int count = 1);
 // The job id that `sbatch --parsable` printed ("123" or "123;cluster" → "123"); an error
 // with sbatch's own words otherwise.
 base::Result<std::string> ParseSbatch(const CommandOutput& output);
@@ -93,6 +109,7 @@ class SlurmClient {
   explicit SlurmClient(SlurmOptions options) : options_(std::move(options)) {}
   const SlurmOptions& options() const { return options_; }
 
+  // Writes the pilot script of `job_name` (PilotScriptPath) for `worker_argv`, then sbatch.
   base::Result<std::string> Submit(const std::string& job_name,
                                    const std::vector<std::string>& worker_argv, int count = 1);
   base::Result<std::vector<QueueEntry>> Queue();

@@ -1,18 +1,149 @@
-// The Slurm vocabulary without a cluster: the sbatch line, what squeue and sacct print and what
+// The Slurm vocabulary without a cluster: the pilot's batch script and sbatch line, the shell
+// quoting of both (checked by a real /bin/sh and bash), what squeue and sacct print and what
 // their states mean, time limits and --slurm-extra, and the command runner's deadline. The same
 // calls against a real cluster are in tests/e2e/slurm_e2e_test.cpp.
 #include "slurm/slurm.h"
 
 #include <gtest/gtest.h>
+#include <stdlib.h>
+#include <sys/stat.h>
 
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 
+#include "base/durable_file.h"
+#include "common/temp_dir.h"
 #include "slurm/command.h"
 
 namespace gs::slurm {
 namespace {
 
 using std::chrono::milliseconds;
+
+// Words a shell would expand, split or read as something else, each on its own and together.
+const std::vector<std::string> kHostileWords = {"[",
+                                                "]",
+                                                "{",
+                                                "}",
+                                                "{a,b}",
+                                                "{x}",
+                                                "d[0-9A]",
+                                                "*",
+                                                "?",
+                                                "$",
+                                                "$HOME",
+                                                "${HOME}",
+                                                "$(id)",
+                                                "\\",
+                                                "\\n",
+                                                "`",
+                                                "`id`",
+                                                "'",
+                                                "''",
+                                                "it's",
+                                                "\"",
+                                                "\"dq\"",
+                                                "a b",
+                                                " lead",
+                                                "trail ",
+                                                "a\tb",
+                                                "\t",
+                                                "a\nb",
+                                                "\n",
+                                                "x\n",
+                                                "",
+                                                "-",
+                                                "-n",
+                                                "-e",
+                                                "--data=x",
+                                                "~",
+                                                "~root",
+                                                "#x",
+                                                "a#b",
+                                                "!",
+                                                "!!",
+                                                ";",
+                                                "&",
+                                                "|",
+                                                "<",
+                                                ">",
+                                                "(",
+                                                ")",
+                                                "A=1",
+                                                "%1",
+                                                "\xc3\xbc\xe6\x97\xa5",
+                                                "d[0-9A] {x} $HOME 'q' \"dq\" *",
+                                                "plain-word_1.2/x:y,z+w@h"};
+
+// A directory where the globs above would match something: "dA", "x", "q".
+class ShellDir {
+ public:
+  ShellDir() {
+    for (const char* name : {"dA", "x", "q", "lead"}) std::ofstream(dir_.File(name)) << name;
+  }
+  std::string File(const std::string& name) const { return dir_.File(name); }
+  // `line` run by `shell -c` in this directory.
+  std::string Run(const std::string& shell, const std::string& line) const {
+    auto r = RunCommand({shell, "-c", "cd \"$1\" && " + line, shell, dir_.File("")},
+                        milliseconds(10000));
+    EXPECT_TRUE(r.ok()) << r.status().message();
+    if (!r.ok()) return "";
+    EXPECT_EQ(r->exit_code, 0) << line << "\n" << r->err;
+    return r->out;
+  }
+
+ private:
+  gs::testing::TempDir dir_{"gs-shell"};
+};
+
+// A program that prints its arguments each followed by a NUL (so that newlines show too).
+std::string WriteArgvDumper(const std::string& path) {
+  std::ofstream(path) << "#!/bin/sh\nfor a in \"$@\"; do printf '%s\\0' \"$a\"; done\n";
+  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+  return path;
+}
+
+std::vector<std::string> SplitNul(const std::string& out) {
+  std::vector<std::string> words;
+  for (std::size_t start = 0; start < out.size();) {
+    const std::size_t end = out.find('\0', start);
+    words.push_back(out.substr(start, end - start));
+    start = end + 1;
+  }
+  return words;
+}
+
+TEST(ShellQuote, EveryWordComesBackFromARealShellByteForByte) {
+  ShellDir dir;
+  for (const char* shell : {"/bin/sh", "/bin/bash"}) {
+    for (const std::string& w : kHostileWords) {
+      EXPECT_EQ(dir.Run(shell, "printf '%s\\n' " + ShellQuote(w)), w + "\n")
+          << shell << " word [" << w << "] quoted as " << ShellQuote(w);
+    }
+  }
+}
+
+TEST(ShellQuote, PlainWordsStayReadableAndTheRestAreSingleQuoted) {
+  EXPECT_EQ(ShellQuote("/opt/gs/grainsweep"), "/opt/gs/grainsweep");
+  EXPECT_EQ(ShellQuote("--server=http://h:8321"), "'--server=http://h:8321'");  // '=' is quoted
+  EXPECT_EQ(ShellQuote(""), "''");
+  EXPECT_EQ(ShellQuote("it's"), "'it'\\''s'");
+  EXPECT_EQ(ShellQuote("d[0-9A]"), "'d[0-9A]'");
+  EXPECT_EQ(ShellQuote("\xc3\xbc"), "'\xc3\xbc'");  // bytes past ASCII are quoted, not judged
+}
+
+TEST(ShellQuote, ACommandLineRunsAsItsArgv) {
+  ShellDir dir;
+  std::filesystem::create_directory(dir.File("bin [x] $y"));
+  std::vector<std::string> argv = {WriteArgvDumper(dir.File("bin [x] $y/dump args"))};
+  argv.insert(argv.end(), kHostileWords.begin(), kHostileWords.end());
+  for (const char* shell : {"/bin/sh", "/bin/bash"}) {
+    EXPECT_EQ(SplitNul(dir.Run(shell, CommandLine(argv))),
+              std::vector<std::string>(argv.begin() + 1, argv.end()))
+        << shell << ": " << CommandLine(argv);
+  }
+}
 
 TEST(SlurmTimeLimit, ReadsEverySyntaxSlurmAccepts) {
   EXPECT_EQ(ParseTimeLimit("90"), 90 * 60);
@@ -64,32 +195,125 @@ TEST(SlurmPilots, NamesCarryTheDaemonAndTheCampaign) {
   EXPECT_FALSE(CampaignOfPilot("a1b2", "my-job").has_value());
 }
 
-TEST(SlurmPilots, TheSbatchLineExecsTheWorkerAndWarnsBeforeTheLimit) {
+TEST(SlurmPilots, TheSbatchLineRunsThePilotScriptAndWarnsBeforeTheLimit) {
   SlurmOptions o;
   o.partition = "short";
   o.account = "phys";
   o.time_limit = "02:00:00";
   o.extra = {"--mem=2G"};
   o.log_dir = "/data/slurm";
-  const auto argv =
-      SbatchArgv(o, "gs-t-c3", {"/opt/gs/grainsweep", "worker", "--server", "http://h:1"});
-  const std::vector<std::string> expected = {
-      "sbatch",
-      "--parsable",
-      "--job-name=gs-t-c3",
-      "--requeue",
-      "--signal=B:USR1@120",
-      "--output=/data/slurm/%x-%j.out",
-      "--partition=short",
-      "--account=phys",
-      "--time=02:00:00",
-      "--mem=2G",
-      "--wrap=exec /opt/gs/grainsweep worker --server http://h:1"};
+  EXPECT_EQ(PilotScriptPath(o, "gs-t-c3"), "/data/slurm/gs-t-c3.sh");
+  const auto argv = SbatchArgv(o, "gs-t-c3", "/data/slurm/gs-t-c3.sh");
+  const std::vector<std::string> expected = {"sbatch",
+                                             "--parsable",
+                                             "--job-name=gs-t-c3",
+                                             "--requeue",
+                                             "--signal=B:USR1@120",
+                                             "--output=/data/slurm/%x-%j.out",
+                                             "--partition=short",
+                                             "--account=phys",
+                                             "--time=02:00:00",
+                                             "--mem=2G",
+                                             "/data/slurm/gs-t-c3.sh"};
   EXPECT_EQ(argv, expected);
-  const auto array = SbatchArgv(o, "gs-t-c3", {"w"}, 4);
+  const auto array = SbatchArgv(o, "gs-t-c3", "/data/slurm/gs-t-c3.sh", 4);
   EXPECT_NE(std::find(array.begin(), array.end(), "--array=0-3%4"), array.end());
   EXPECT_NE(std::find(array.begin(), array.end(), "--output=/data/slurm/%x-%A_%a.out"),
             array.end());
+}
+
+// A stand-in worker that prints its arguments one per line, as the review's reproduction did.
+std::string WriteFakeWorker(const std::string& path) {
+  std::ofstream(path) << "#!/bin/sh\nfor a in \"$@\"; do printf '%s\\n' \"$a\"; done\n";
+  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+  return path;
+}
+
+TEST(SlurmPilotScript, BashPassesEveryArgumentToTheWorkerByteForByte) {
+  ShellDir dir;
+  const std::vector<std::string> argv = {WriteFakeWorker(dir.File("fake worker")),
+                                         "worker",
+                                         "--server",
+                                         "http://127.0.0.1:8321",
+                                         "--data",
+                                         "d[0-9A] {x} $HOME 'q' \"dq\" *",
+                                         "--data",
+                                         "d[0-9A]",
+                                         "--token-file",
+                                         "/t/{a,b}/$(id)/tok",
+                                         "--campaign",
+                                         "3"};
+  const std::string script = dir.File("gs-t-c3.sh");
+  ASSERT_TRUE(WritePilotScript(script, PilotScript(argv, "echo setup ran")).ok());
+  std::string expected = "setup ran\n";
+  for (std::size_t k = 1; k < argv.size(); ++k) expected += argv[k] + "\n";
+  EXPECT_EQ(dir.Run("/bin/bash", "bash gs-t-c3.sh"), expected)
+      << base::ReadWholeFile(script).value();
+}
+
+TEST(SlurmPilotScript, IsABashScriptThatExecsTheWorkerAfterTheSetupLines) {
+  const std::string text = PilotScript({"/opt/gs/grainsweep", "worker", "--data", "/d [1]"},
+                                       "module load gcc/12\n# a comment\n");
+  EXPECT_EQ(text.rfind("#!/bin/bash\n", 0), 0u) << text;
+  EXPECT_EQ(text.find("#SBATCH"), std::string::npos) << "sbatch's options are on its command line";
+  const std::string tail =
+      "module load gcc/12\n# a comment\nexec /opt/gs/grainsweep worker "
+      "--data '/d [1]'\n";
+  ASSERT_GE(text.size(), tail.size());
+  EXPECT_EQ(text.substr(text.size() - tail.size()), tail) << text;
+  EXPECT_NE(PilotScript({"w"}, "no newline at the end").find("no newline at the end\nexec w\n"),
+            std::string::npos);
+}
+
+TEST(SlurmPilotScript, IsWrittenWholeWithMode0700AndNothingBesideIt) {
+  gs::testing::TempDir dir("gs-pilot");
+  const std::string path = dir.File("gs-t-c3.sh");
+  ::umask(022);
+  ASSERT_TRUE(WritePilotScript(path, "#!/bin/bash\nexec old\n").ok());
+  ASSERT_TRUE(WritePilotScript(path, "#!/bin/bash\nexec new\n").ok());
+  EXPECT_EQ(base::ReadWholeFile(path).value(), "#!/bin/bash\nexec new\n");
+  struct stat st {};
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 07777, 0700u);
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.File(""))) {
+    EXPECT_EQ(e.path().filename().string(), "gs-t-c3.sh") << "no temporary file left";
+    ++files;
+  }
+  EXPECT_EQ(files, 1);
+  const base::Status missing = WritePilotScript(dir.File("no/such/dir/p.sh"), "x");
+  EXPECT_EQ(missing.code(), base::StatusCode::kIOError);
+  EXPECT_NE(missing.message().find("no/such/dir/p.sh"), std::string::npos) << missing.message();
+}
+
+// Submit against a stand-in sbatch on PATH, which records its arguments and the script it got.
+TEST(SlurmPilotScript, SubmitWritesTheScriptAndHandsSbatchItsPath) {
+  ShellDir dir;
+  std::filesystem::create_directory(dir.File("bin"));
+  const std::string sbatch = dir.File("bin/sbatch");
+  std::ofstream(sbatch) << "#!/bin/sh\nfor a in \"$@\"; do printf '%s\\0' \"$a\"; done > \""
+                        << dir.File("sbatch.args") << "\"\n"
+                        << "for a in \"$@\"; do last=$a; done\ncp \"$last\" \""
+                        << dir.File("submitted.sh") << "\"\necho 42\n";
+  std::filesystem::permissions(sbatch, std::filesystem::perms::owner_all);
+  const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "/usr/bin:/bin";
+  ::setenv("PATH", (dir.File("bin") + ":" + path).c_str(), 1);
+  SlurmOptions o;
+  o.log_dir = dir.File("");
+  o.setup = "echo setup ran";
+  SlurmClient client(o);
+  const std::vector<std::string> argv = {WriteFakeWorker(dir.File("fake worker")), "--data",
+                                         "d[0-9A]"};
+  auto id = client.Submit("gs-t-c5", argv);
+  ::setenv("PATH", path.c_str(), 1);
+  ASSERT_TRUE(id.ok()) << id.status().message();
+  EXPECT_EQ(*id, "42");
+  const auto args = SplitNul(base::ReadWholeFile(dir.File("sbatch.args")).value());
+  ASSERT_FALSE(args.empty());
+  EXPECT_EQ(args.back(), PilotScriptPath(o, "gs-t-c5"));
+  for (const std::string& a : args) EXPECT_EQ(a.rfind("--wrap", 0), std::string::npos) << a;
+  EXPECT_EQ(base::ReadWholeFile(dir.File("submitted.sh")).value(), PilotScript(argv, o.setup));
+  EXPECT_EQ(dir.Run("/bin/bash", "bash submitted.sh"), "setup ran\n--data\nd[0-9A]\n");
 }
 
 TEST(SlurmPilots, SbatchAnswersAreAnIdOrSbatchsOwnWords) {
