@@ -33,7 +33,12 @@ void AddExecutorOptions(CLI::App* cmd, ExecutorFlags& f) {
       ->group(g);
   cmd->add_option("--slurm-extra", f.extra, "more sbatch arguments, quoted as for a shell")
       ->group(g);
-  cmd->add_option("--slurm-log-dir", f.log_dir, "pilots' output files (default DATA/slurm-logs)")
+  cmd->add_option("--slurm-log-dir", f.log_dir,
+                  "pilots' batch scripts and output files (default DATA/slurm-logs)")
+      ->group(g);
+  cmd->add_option("--slurm-setup", f.setup,
+                  "a file of shell lines (module load ...) each pilot's batch script runs before "
+                  "the worker, copied verbatim when the daemon starts")
       ->group(g);
   cmd->add_option("--slurm-warn-before", f.warn_before_end_seconds,
                   "seconds before the time limit a pilot checkpoints and gives its job back")
@@ -150,6 +155,12 @@ base::Result<std::unique_ptr<executor::SlurmExecutor>> MakeSlurmExecutor(
       return base::Status::InvalidArgument("--slurm-extra: " + extra.status().message());
     }
     o.slurm.extra = *extra;
+  }
+  if (!f.setup.empty()) {
+    auto setup = base::ReadWholeFile(f.setup);
+    if (!setup.ok())
+      return base::Status::InvalidArgument("--slurm-setup: " + setup.status().message());
+    o.slurm.setup = *setup;
   }
   o.slurm.warn_before_end = std::chrono::seconds(static_cast<long>(f.warn_before_end_seconds));
   const fs::path data = fs::absolute(ctx.data);

@@ -20,6 +20,7 @@ namespace gs::cli {
 struct ExecutorFlags {
   std::string executor = "threads";  // or "slurm"
   std::string partition, account, time_limit, extra, log_dir;
+  std::string setup;  // a file of shell lines each pilot runs before the worker ("" = none)
   int max_jobs = 16;
   std::string advertise;  // the URL workers use; "" = from --bind and --port
   double warn_before_end_seconds = 120;

@@ -92,14 +92,16 @@ nlohmann::json SnapshotJson(const ExecutorSnapshot& s) {
     all.pending += c.pending;
     all.running += c.running;
   }
-  return {{"kind", "slurm"},
-          {"queue_known", s.queue_known},
-          {"pilots", {{"pending", all.pending}, {"running", all.running}}},
-          {"campaigns", campaigns},
-          {"submitted", s.submitted},
-          {"cancelled", s.cancelled},
-          {"given_back", s.given_back},
-          {"last_error", s.last_error.empty() ? nlohmann::json() : nlohmann::json(s.last_error)}};
+  return {
+      {"kind", "slurm"},
+      {"queue_known", s.queue_known},
+      {"pilots", {{"pending", all.pending}, {"running", all.running}}},
+      {"campaigns", campaigns},
+      {"submitted", s.submitted},
+      {"cancelled", s.cancelled},
+      {"given_back", s.given_back},
+      {"last_error", s.last_error.empty() ? nlohmann::json() : nlohmann::json(s.last_error)},
+      {"pilot_script", s.pilot_script.empty() ? nlohmann::json() : nlohmann::json(s.pilot_script)}};
 }
 
 ExecutorSnapshot SlurmExecutor::Snapshot() const {
@@ -238,6 +240,7 @@ bool SlurmExecutor::Cycle() {
 
   // 4. Pilots where the work outgrows them.
   std::int64_t submitted = 0;
+  std::string script;  // of this cycle's last submission
   for (const auto& [campaign, q] : work) {
     if (q.cancelled) continue;
     const int room = options_.slurm.max_jobs - alive;
@@ -252,14 +255,16 @@ bool SlurmExecutor::Cycle() {
     std::vector<std::string> argv = options_.worker_argv;
     argv.push_back("--campaign");
     argv.push_back(std::to_string(campaign));
-    auto id = client_.Submit(slurm::PilotName(options_.daemon_tag, campaign), argv, count);
+    const std::string name = slurm::PilotName(options_.daemon_tag, campaign);
+    auto id = client_.Submit(name, argv, count);
     if (!id.ok()) {
       Log("sbatch for campaign " + std::to_string(campaign) + ": " + id.status().message());
       cycle_error = id.status().message();
       break;
     }
+    script = slurm::PilotScriptPath(options_.slurm, name);
     Log("campaign " + std::to_string(campaign) + ": submitted " + std::to_string(count) +
-        " pilot(s) as Slurm job " + *id);
+        " pilot(s) as Slurm job " + *id + " running " + script);
     alive += count;
     submitted += count;
     acted = true;
@@ -279,6 +284,7 @@ bool SlurmExecutor::Cycle() {
   snapshot_.cancelled += static_cast<std::int64_t>(to_cancel.size());
   snapshot_.given_back += given_back;
   snapshot_.last_error = cycle_error;
+  if (!script.empty()) snapshot_.pilot_script = script;
   return acted;
 }
 

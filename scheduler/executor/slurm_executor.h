@@ -15,7 +15,8 @@
 //    left, and the queued ones of a cancelled campaign (its running pilots stop their jobs at a
 //    checkpoint first, told by their heartbeat).
 // 4. Submit pilots where a campaign has more runnable and running jobs than pilots, within
-//    max_jobs pilots in all, as one array (with a %k throttle) per campaign and cycle.
+//    max_jobs pilots in all, as one array (with a %k throttle) per campaign and cycle, running
+//    the campaign's batch script (<log_dir>/gs-<tag>-c<campaign>.sh, written at each submission).
 #pragma once
 
 #include <chrono>
@@ -56,11 +57,12 @@ struct ExecutorSnapshot {
   // What failed in the last cycle (squeue, sbatch or scancel, named in the message); "" when
   // the last cycle went through.
   std::string last_error;
+  std::string pilot_script;  // the batch script of the last submission; "" before the first
 };
 
 // The snapshot as GET /api/health's "executor": {"kind": "slurm", "queue_known", "pilots":
 // {"pending", "running"}, "campaigns": [{"campaign_id", "pending", "running"}], "submitted",
-// "cancelled", "given_back", "last_error": text or null}.
+// "cancelled", "given_back", "last_error": text or null, "pilot_script": path or null}.
 nlohmann::json SnapshotJson(const ExecutorSnapshot& snapshot);
 
 // A tag for the pilots of the daemon whose database is `db_path`: the same after a restart,

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <fstream>
 #include <thread>
 
 #include "common/process.h"
@@ -75,6 +76,30 @@ TEST_F(SlurmCluster, APilotIsSubmittedFoundByItsNameRunningAndCancelled) {
   });
   for (const QueueEntry& e : after) EXPECT_EQ(PhaseOf(e.state), Phase::kEnded) << e.state;
   EXPECT_TRUE(client.Cancel({*id}).ok());  // once more: the job is gone, which is no error
+}
+
+// The pilot's batch script hands its program every argument as given, whatever a shell would
+// make of it, run by Slurm from a directory where the globs match.
+TEST_F(SlurmCluster, ArgumentsAShellWouldExpandReachThePilotByteForByte) {
+  std::ofstream(dir_.File("dA")) << "a file a glob would find";
+  options_.extra = {"--chdir=" + dir_.File("")};
+  const std::vector<std::string> words = {
+      "d[0-9A] {x} $HOME 'q' \"dq\" *", "d[0-9A]",    "{a,b}", "$(id) `id`", "a\tb  c", "", "-n",
+      "\xc3\xbc\xe6\x97\xa5",           "back\\slash"};
+  std::vector<std::string> argv = {"/usr/bin/printf", "[%s]\n"};
+  argv.insert(argv.end(), words.begin(), words.end());
+  SlurmClient client(options_);
+  auto id = client.Submit(PilotName(tag_, 10), argv);
+  ASSERT_TRUE(id.ok()) << id.status().message();
+  std::string expected;
+  for (const std::string& w : words) expected += "[" + w + "]\n";
+  const std::string out = dir_.File(PilotName(tag_, 10) + "-" + *id + ".out");
+  for (auto until = std::chrono::steady_clock::now() + 30s;
+       std::chrono::steady_clock::now() < until && gs::testing::ReadFile(out) != expected;
+       std::this_thread::sleep_for(200ms)) {
+  }
+  EXPECT_EQ(gs::testing::ReadFile(out), expected)
+      << gs::testing::ReadFile(PilotScriptPath(options_, PilotName(tag_, 10)));
 }
 
 TEST_F(SlurmCluster, AnArraysTasksAreListedByTaskAndCancelledTogether) {

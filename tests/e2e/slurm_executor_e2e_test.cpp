@@ -102,7 +102,7 @@ class SlurmExecutor : public ::testing::Test {
     std::map<std::string, std::string> flags = {{"--executor", "slurm"},
                                                 {"--workers", "0"},
                                                 {"--db", dir_.File("db")},
-                                                {"--data", dir_.File("data")},
+                                                {"--data", data_},
                                                 {"--port", std::to_string(port_)},
                                                 {"--checkpoint-seconds", "0.2"},
                                                 {"--slurm-time", "10"},
@@ -171,10 +171,10 @@ class SlurmExecutor : public ::testing::Test {
   void ExpectLikeReference(const std::string& spec) {
     const Outcome& ref = ThreadsReference(spec);
     // The final fit is stored just after the group's last job is recorded done.
-    Outcome got = OutcomeOf(Db(), dir_.File("data"));
+    Outcome got = OutcomeOf(Db(), data_);
     for (auto until = Clock::now() + 60s; got.fits != ref.fits && Clock::now() < until;
          std::this_thread::sleep_for(100ms)) {
-      got = OutcomeOf(Db(), dir_.File("data"));
+      got = OutcomeOf(Db(), data_);
     }
     EXPECT_EQ(Sql(Db(), "PRAGMA integrity_check"), "ok");
     EXPECT_EQ(got.results, ref.results) << "results byte-identical to the thread executor's";
@@ -194,6 +194,7 @@ class SlurmExecutor : public ::testing::Test {
   }
 
   TempDir dir_;
+  std::string data_ = dir_.File("data");  // serve's --data
   int port_ = 0;
   std::string tag_;
   std::map<std::string, std::string> common_;  // options of every StartServe of a test
@@ -203,10 +204,15 @@ class SlurmExecutor : public ::testing::Test {
 };
 
 // 1. A campaign of 30 small real-engine jobs through Slurm: the same bits as on threads, in a
-//    handful of pilots rather than one Slurm job per grainsweep job.
+//    handful of pilots rather than one Slurm job per grainsweep job. The data directory is named
+//    as a shell glob that matches a sibling (`d[0-9A]` beside `dA`): the pilots, run from their
+//    batch script with the --slurm-setup lines before the worker, use it as named.
 TEST_F(SlurmExecutor, ACampaignThroughPilotsGivesTheThreadExecutorsBits) {
   (void)ThreadsReference(kManySpec);
-  ASSERT_NO_FATAL_FAILURE(StartServe());
+  data_ = dir_.File("d[0-9A]");
+  fs::create_directories(dir_.File("dA/jobs"));
+  WriteFile(dir_.File("setup.sh"), "echo \"setup ran in $SLURM_JOB_ID\"\n");
+  ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-setup", dir_.File("setup.sh")}}));
   api::ApiClient c(Url());
   const auto t0 = Clock::now();
   const std::int64_t id = SubmitOk(c, kManySpec);
@@ -220,6 +226,26 @@ TEST_F(SlurmExecutor, ACampaignThroughPilotsGivesTheThreadExecutorsBits) {
   std::cout << "[ measured ] distinct pilots that finished jobs: " << pilots << "\n";
   EXPECT_LE(std::stoi(pilots), 10) << "pilots claim job after job";
   EXPECT_NE(ReadFile(dir_.File("serve.err")).find("submitted"), std::string::npos);
+  EXPECT_TRUE(fs::is_empty(dir_.File("dA/jobs"))) << "nothing went to the glob's match";
+  // The batch script: where the health route says, beside the pilots' output, mode 0700.
+  const json executor = c.Get("/api/health")->json["executor"];
+  ASSERT_TRUE(executor["pilot_script"].is_string()) << executor.dump();
+  const std::string script = executor["pilot_script"];
+  EXPECT_EQ(script, data_ + "/slurm-logs/" + slurm::PilotName(tag_, id) + ".sh");
+  EXPECT_EQ(fs::status(script).permissions(), fs::perms::owner_all);
+  const std::string text = ReadFile(script);
+  std::cout << "[ measured ] pilot script:\n" << text;
+  EXPECT_EQ(text.rfind("#!/bin/bash\n", 0), 0u) << text;
+  EXPECT_NE(text.find("echo \"setup ran in $SLURM_JOB_ID\"\nexec "), std::string::npos) << text;
+  EXPECT_NE(text.find(" --data " + slurm::ShellQuote(data_) + " "), std::string::npos) << text;
+  int outputs = 0;
+  for (const auto& e : fs::directory_iterator(data_ + "/slurm-logs")) {
+    if (e.path().extension() != ".out") continue;
+    ++outputs;
+    EXPECT_NE(ReadFile(e.path().string()).find("setup ran in "), std::string::npos)
+        << e.path().string();
+  }
+  EXPECT_GE(outputs, 1);
 }
 
 // 2. scancel of a pilot in the middle of a job: the job goes back to pending at once and
@@ -425,8 +451,8 @@ TEST_F(SlurmExecutor, AWorkerWithoutTheTokenIsRefusedAndChangesNothing) {
   so.log_dir = dir_.File("");
   slurm::SlurmClient client(so);
   auto pilot = client.Submit(slurm::PilotName(tag_, 999),
-                             {GRAINSWEEP_BIN, "worker", "--server", Url(), "--data",
-                              dir_.File("data"), "--retry-for", "2", "--idle-exit", "0"});
+                             {GRAINSWEEP_BIN, "worker", "--server", Url(), "--data", data_,
+                              "--retry-for", "2", "--idle-exit", "0"});
   ASSERT_TRUE(pilot.ok()) << pilot.status().message();
   std::string out;
   for (auto until = Clock::now() + 120s; Clock::now() < until; std::this_thread::sleep_for(200ms)) {
