@@ -181,8 +181,13 @@ base::Status ValidateOptions(const SlurmOptions& o) {
     return base::Status::InvalidArgument("the time-limit warning must lie in 10..65535 s");
   }
   for (const std::string& a : o.extra) {
-    for (const char* owned : {"--parsable", "--wrap", "--job-name", "-J", "--output", "-o",
-                              "--signal", "--array", "-a"}) {
+    if (a == "--wrap" || a.rfind("--wrap=", 0) == 0) {
+      return base::Status::InvalidArgument(
+          "--slurm-extra: --wrap cannot be given: a pilot runs grainsweep's batch script (lines "
+          "to run before the worker go in --slurm-setup FILE)");
+    }
+    for (const char* owned :
+         {"--parsable", "--job-name", "-J", "--output", "-o", "--signal", "--array", "-a"}) {
       const std::string flag = owned;
       if (a == flag || a.rfind(flag + "=", 0) == 0) {
         return base::Status::InvalidArgument("--slurm-extra: " + flag +

@@ -176,6 +176,8 @@ TEST(SlurmOptions, EveryProblemNamesItsFlag) {
   SlurmOptions e = o;
   e.extra = {"--mem=2G", "--job-name=x"};
   EXPECT_NE(message(e).find("--job-name is set by grainsweep"), std::string::npos);
+  e.extra = {"--wrap=hostname"};
+  EXPECT_NE(message(e).find("--slurm-setup"), std::string::npos) << message(e);
 }
 
 TEST(SlurmExtra, SplitsLikeAShell) {
