@@ -4,10 +4,12 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -158,6 +160,12 @@ bool ResultIsConsistent(const store::ResultRow& r) {
   const nlohmann::json doc = nlohmann::json::parse(r.result_json, nullptr, false);
   auto columns = CheckResult(doc);
   return columns.ok() && Same(*columns, r.columns);
+}
+
+bool IsNoSpace(const base::Status& status) {
+  const std::string& m = status.message();
+  return !status.ok() && (m.find(std::strerror(ENOSPC)) != std::string::npos ||
+                          m.find(std::strerror(EDQUOT)) != std::string::npos);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -379,6 +387,10 @@ void WorkerPool::Finish(const store::Job& job, Active& active, base::Status stat
   switch (report.what) {
     case Recorded::kDone:
       ++jobs_done_;
+      {
+        base::MutexLock lock(mu_);
+        no_space_.episode = 0;  // it wrote all its files: there is room again
+      }
       Wake();  // dependants may be runnable now
       break;
     case Recorded::kReleased:
@@ -390,12 +402,29 @@ void WorkerPool::Finish(const store::Job& job, Active& active, base::Status stat
     case Recorded::kRetried:
     case Recorded::kFailed:
       ++attempts_failed_;
+      CountFailure(outcome.status);
       Wake();
       break;
     case Recorded::kDropped:
     case Recorded::kNotRecorded:
       break;
   }
+}
+
+void WorkerPool::CountFailure(const base::Status& status) {
+  if (status.code() == base::StatusCode::kResourceExhausted) ++attempts_resource_exhausted_;
+  if (!IsNoSpace(status)) return;
+  const double now = store_.Now();
+  base::MutexLock lock(mu_);
+  NoSpaceFailures& f = no_space_;
+  if (!f.Live(now)) {
+    f.episode = 0;
+    f.episode_since = now;
+  }
+  ++f.episode;
+  ++f.total;
+  f.last_at = now;
+  f.last_reason = status.ToString();
 }
 
 std::vector<store::Artifact> WorkerPool::Artifacts(const JobOutput& output) const {
@@ -500,6 +529,7 @@ PoolMetrics WorkerPool::Metrics() const {
     m.busy = static_cast<int>(active_.size());
     m.worker_cpu_s = WorkerCpuSeconds();
     for (auto& [id, a] : active_) actives.push_back(a);
+    m.no_space = no_space_;
   }
   for (auto& a : actives) {
     base::MutexLock lock(a->mu);
@@ -515,7 +545,13 @@ PoolMetrics WorkerPool::Metrics() const {
   m.attempts_failed = attempts_failed_.load();
   m.jobs_cancelled = jobs_cancelled_.load();
   m.jobs_released = jobs_released_.load();
+  m.attempts_resource_exhausted = attempts_resource_exhausted_.load();
   return m;
+}
+
+NoSpaceFailures WorkerPool::NoSpace() const {
+  base::MutexLock lock(mu_);
+  return no_space_;
 }
 
 }  // namespace gs::pool

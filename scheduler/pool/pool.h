@@ -61,6 +61,27 @@ struct PoolOptions {
   LogSink log;                           // one line per event worth telling; stderr if unset
 };
 
+// True when `status` says a write found no space: the runner's ENOSPC or EDQUOT ("No space
+// left on device", "Disk quota exceeded"), whatever its code.
+bool IsNoSpace(const base::Status& status);
+
+// A disk-full episode lasts while its attempts fail less than this apart: an attempt failing
+// with IsNoSpace within this time of the last one (and no job done since) belongs to it.
+inline constexpr double kNoSpaceEpisodeSeconds = 300;
+
+// The pool's attempts that failed because a write of their files found no space (IsNoSpace),
+// for GET /api/health's data_disk. Times are the store's clock (Store::Now).
+struct NoSpaceFailures {
+  std::int64_t total = 0;    // since the pool started
+  std::int64_t episode = 0;  // in the current episode (0: none is going on)
+  double episode_since = 0;  // its first failure
+  double last_at = 0;        // the last failure (0: none yet)
+  std::string last_reason;   // the last failure's status, as text
+  // An episode is live until kNoSpaceEpisodeSeconds after its last failure, or until a job is
+  // done (it wrote all its files: there is room again).
+  bool Live(double now) const { return episode > 0 && now - last_at < kNoSpaceEpisodeSeconds; }
+};
+
 struct PoolMetrics {
   int workers = 0;
   int busy = 0;                // workers running a job now
@@ -72,6 +93,10 @@ struct PoolMetrics {
   std::int64_t jobs_cancelled = 0;
   std::int64_t jobs_released = 0;  // handed back at shutdown
   double steps_per_s = 0;          // sum over running jobs, as last reported
+  // Failed attempts whose runner answered kResourceExhausted: a full disk (no_space) or an
+  // engine limit (no room for a grain, a step cap).
+  std::int64_t attempts_resource_exhausted = 0;
+  NoSpaceFailures no_space;
 };
 
 class WorkerPool {
@@ -92,6 +117,7 @@ class WorkerPool {
   void Shutdown();
 
   PoolMetrics Metrics() const;
+  NoSpaceFailures NoSpace() const;  // Metrics().no_space, without the rest
   const std::string& owner() const { return options_.owner; }
   const std::string& data_dir() const { return options_.data_dir; }
   int workers() const { return options_.workers; }
@@ -102,6 +128,7 @@ class WorkerPool {
   void HeartbeatMain();
   void RunOne(const store::Job& job);
   void Finish(const store::Job& job, Active& active, base::Status status, const JobOutput* output);
+  void CountFailure(const base::Status& status);
   std::vector<store::Artifact> Artifacts(const JobOutput& output) const;
   void Wake();               // workers look for work now
   void FitCompleteGroups();  // by a worker, when fits_due_
@@ -134,7 +161,8 @@ class WorkerPool {
 
   std::atomic<bool> fits_due_{false};
   std::atomic<std::int64_t> jobs_done_{0}, attempts_failed_{0}, jobs_cancelled_{0},
-      jobs_released_{0};
+      jobs_released_{0}, attempts_resource_exhausted_{0};
+  NoSpaceFailures no_space_ GS_GUARDED_BY(mu_);
 };
 
 // hostname:pid:start-time of this process.

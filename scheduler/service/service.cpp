@@ -1,10 +1,17 @@
 #include "service/service.h"
 
+#include <sys/statvfs.h>
+
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
+#include <map>
+#include <system_error>
 #include <utility>
 #include <vector>
 
 #include "base/durable_file.h"
+#include "base/thread_annotations.h"
 #include "runner/job_files.h"
 #include "runner/job_plots.h"
 #include "service/discard.h"
@@ -246,11 +253,207 @@ base::Result<json> JobSnapshot(store::Store& store, const std::string& data_dir,
   return snapshot;
 }
 
-base::Result<json> Health(store::Store& store, const pool::WorkerPool* pool, json executor) {
+namespace {
+
+constexpr const char* kProblemKinds[] = {"data_disk", "database", "executor"};
+
+struct Problem {
+  std::string what, reason;
+  double since = 0;
+};
+
+// What Health and Metrics both report.
+struct Assessment {
+  std::vector<Problem> problems;
+  std::optional<std::uint64_t> data_free, database_free;
+};
+
+std::optional<std::uint64_t> FreeBytes(const std::string& path) {
+  struct statvfs st {};
+  if (path.empty() || ::statvfs(path.c_str(), &st) != 0) return std::nullopt;
+  return static_cast<std::uint64_t>(st.f_bavail) * static_cast<std::uint64_t>(st.f_frsize);
+}
+
+std::string Mib(std::uint64_t bytes) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.1f MiB", static_cast<double>(bytes) / (1 << 20));
+  return buf;
+}
+
+std::string Joined(const std::vector<std::string>& parts) {
+  std::string out;
+  for (const std::string& p : parts) out += (out.empty() ? "" : "; ") + p;
+  return out;
+}
+
+// When this process first saw each condition that keeps no history of its own (a file system
+// below the floor, the executor failing), by key; forgotten once it is seen gone. Process-wide
+// because Health is called per request and holds nothing between requests.
+class FirstSeen {
+ public:
+  // The time `key` was first seen live, `now` for a first sighting; 0 when it is not live.
+  double Since(const std::string& key, bool live, double now) {
+    base::MutexLock lock(mu_);
+    if (!live) {
+      at_.erase(key);
+      return 0;
+    }
+    return at_.emplace(key, now).first->second;
+  }
+
+ private:
+  base::Mutex mu_;
+  std::map<std::string, double> at_ GS_GUARDED_BY(mu_);
+};
+
+FirstSeen& Seen() {
+  static FirstSeen seen;
+  return seen;
+}
+
+double Earliest(double a, double b) {
+  if (a == 0) return b;
+  if (b == 0) return a;
+  return std::min(a, b);
+}
+
+void AddDataDisk(Assessment& a, const pool::WorkerPool& pool, double now,
+                 const HealthOptions& options) {
+  std::error_code ec;
+  const std::string dir = std::filesystem::absolute(pool.data_dir(), ec).string();
+  a.data_free = FreeBytes(dir);
+  const bool low = a.data_free && *a.data_free < options.min_free_bytes;
+  const double low_since = Seen().Since("disk:" + dir, low, now);
+  const pool::NoSpaceFailures failures = pool.NoSpace();
+  const bool failing = failures.Live(now);
+  if (!low && !failing) return;
+  std::vector<std::string> parts;
+  if (failing) {
+    const std::int64_t n = failures.episode;
+    parts.push_back(std::to_string(n) + (n == 1 ? " job attempt" : " job attempts") +
+                    " failed writing there in the last " +
+                    FormatDuration(now - failures.episode_since) + " (" + failures.last_reason +
+                    ")");
+  }
+  if (low) {
+    parts.push_back("its file system has " + Mib(*a.data_free) + " free, below the floor of " +
+                    Mib(options.min_free_bytes));
+  }
+  a.problems.push_back({"data_disk",
+                        "the data directory " + dir +
+                            (failing ? " is full: " : " is nearly full: ") + Joined(parts) +
+                            "; jobs fail until there is room",
+                        Earliest(failing ? failures.episode_since : 0, low_since)});
+}
+
+void AddDatabase(Assessment& a, store::Store& store, double now, const HealthOptions& options) {
+  const store::WriteHealth writes = store.LastWrite();
+  // Held for a while: when nothing writes after a full write, nothing can clear it.
+  const bool full = writes.full && now - writes.last_full_at < pool::kNoSpaceEpisodeSeconds;
+  a.database_free = FreeBytes(store.path());
+  const bool low = a.database_free && *a.database_free < options.min_free_bytes;
+  const double low_since = Seen().Since("disk:" + store.path(), low, now);
+  if (!full && !low) return;
+  std::vector<std::string> parts;
+  if (full) {
+    parts.push_back("a write " + FormatDuration(now - writes.last_full_at) +
+                    " ago found no room (" + writes.last_error + ")");
+  }
+  if (low) {
+    parts.push_back("its file system has " + Mib(*a.database_free) + " free, below the floor of " +
+                    Mib(options.min_free_bytes));
+  }
+  a.problems.push_back({"database",
+                        "the database " + store.path() +
+                            (full ? " is full: " : " is nearly full: ") + Joined(parts) +
+                            "; submissions and job updates fail until there is room",
+                        Earliest(full ? writes.full_since : 0, low_since)});
+}
+
+void AddExecutor(Assessment& a, const std::string& key, const json& executor, double now) {
+  if (!executor.is_object() || executor.value("kind", std::string()) != "slurm") return;
+  const bool known = executor.value("queue_known", false);
+  const auto error_it = executor.find("last_error");
+  const std::string error =
+      error_it != executor.end() && error_it->is_string() ? error_it->get<std::string>() : "";
+  const double since = Seen().Since(key, !known || !error.empty(), now);
+  if (since == 0) return;
+  a.problems.push_back({"executor",
+                        !known
+                            ? "the Slurm executor does not know its pilots' state: " +
+                                  (error.empty() ? std::string("no answer from squeue yet") : error)
+                            : "the Slurm executor's last cycle failed: " + error,
+                        since});
+}
+
+Assessment Assess(store::Store& store, const pool::WorkerPool* pool, const json& executor,
+                  const HealthOptions& options) {
+  Assessment a;
+  const double now = store.Now();
+  if (pool) AddDataDisk(a, *pool, now, options);
+  AddDatabase(a, store, now, options);
+  AddExecutor(a, "executor:" + store.path(), executor, now);
+  return a;
+}
+
+std::string HealthMetricsText(const Assessment& a, const store::WriteHealth& writes,
+                              const std::optional<pool::PoolMetrics>& pool) {
+  std::string out;
+  auto line = [&out](const std::string& text) { out += text + "\n"; };
+  line("# HELP grainsweep_health_degraded 1 when GET /api/health says \"degraded\", else 0.");
+  line("# TYPE grainsweep_health_degraded gauge");
+  line(std::string("grainsweep_health_degraded ") + (a.problems.empty() ? "0" : "1"));
+  line("# HELP grainsweep_problem 1 for each kind of problem GET /api/health names now.");
+  line("# TYPE grainsweep_problem gauge");
+  for (const char* what : kProblemKinds) {
+    bool live = false;
+    for (const Problem& p : a.problems) live = live || p.what == what;
+    line(std::string("grainsweep_problem{what=\"") + what + "\"} " + (live ? "1" : "0"));
+  }
+  if (a.data_free) {
+    line("# HELP grainsweep_data_disk_free_bytes Free bytes of the data directory's file system.");
+    line("# TYPE grainsweep_data_disk_free_bytes gauge");
+    line("grainsweep_data_disk_free_bytes " + std::to_string(*a.data_free));
+  }
+  if (a.database_free) {
+    line("# HELP grainsweep_database_disk_free_bytes Free bytes of the database's file system.");
+    line("# TYPE grainsweep_database_disk_free_bytes gauge");
+    line("grainsweep_database_disk_free_bytes " + std::to_string(*a.database_free));
+  }
+  line("# HELP grainsweep_store_write_failures_total Store writes that failed, by reason.");
+  line("# TYPE grainsweep_store_write_failures_total counter");
+  line("grainsweep_store_write_failures_total{reason=\"full\"} " +
+       std::to_string(writes.full_failures));
+  if (pool) {
+    line(
+        "# HELP grainsweep_jobs_failed_resource_exhausted_total Job attempts of this process "
+        "that failed with resource_exhausted (a full disk, or an engine limit).");
+    line("# TYPE grainsweep_jobs_failed_resource_exhausted_total counter");
+    line("grainsweep_jobs_failed_resource_exhausted_total " +
+         std::to_string(pool->attempts_resource_exhausted));
+    line(
+        "# HELP grainsweep_jobs_failed_no_space_total Job attempts of this process that failed "
+        "because a write found no space left.");
+    line("# TYPE grainsweep_jobs_failed_no_space_total counter");
+    line("grainsweep_jobs_failed_no_space_total " + std::to_string(pool->no_space.total));
+  }
+  return out;
+}
+
+}  // namespace
+
+base::Result<json> Health(store::Store& store, const pool::WorkerPool* pool, json executor,
+                          const HealthOptions& options) {
   auto version = store.SchemaVersion();
   if (!version.ok()) return version.status();
+  const Assessment a = Assess(store, pool, executor, options);
+  json problems = json::array();
+  for (const Problem& p : a.problems) {
+    problems.push_back({{"what", p.what}, {"reason", p.reason}, {"since", p.since}});
+  }
   if (executor.is_null()) executor = {{"kind", "threads"}};
-  json out = {{"status", "ok"},
+  json out = {{"status", a.problems.empty() ? "ok" : "degraded"},
+              {"problems", std::move(problems)},
               {"schema_version", *version},
               {"workers", nullptr},
               {"executor", std::move(executor)}};
@@ -262,7 +465,7 @@ base::Result<json> Health(store::Store& store, const pool::WorkerPool* pool, jso
 }
 
 base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* pool,
-                                  const json& executor) {
+                                  const json& executor, const HealthOptions& options) {
   auto counts = store.CountAllJobs();
   if (!counts.ok()) return counts.status();
   auto depth = store.QueueDepth();
@@ -271,7 +474,8 @@ base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* p
   if (!steps.ok()) return steps.status();
   std::optional<pool::PoolMetrics> metrics;
   if (pool) metrics = pool->Metrics();
-  return MetricsText(*counts, *depth, *steps, metrics, executor);
+  return MetricsText(*counts, *depth, *steps, metrics, executor) +
+         HealthMetricsText(Assess(store, pool, executor, options), store.LastWrite(), metrics);
 }
 
 }  // namespace gs::service

@@ -98,13 +98,36 @@ base::Result<nlohmann::json> JobSnapshot(store::Store& store, const std::string&
 
 // ---- the process ----------------------------------------------------------------------------
 
-// {"status": "ok", "schema_version", "workers" (null without a pool), "owner" (with one),
-// "executor": `executor` (where the jobs run and how that stands; null: {"kind": "threads"})}.
+struct HealthOptions {
+  // A file system with fewer free bytes than this (statvfs f_bavail: what a process without
+  // root may still write) counts as full: 64 MiB, a few jobs' files.
+  std::uint64_t min_free_bytes = std::uint64_t{64} << 20;
+};
+
+// {"status": "ok" | "degraded", "problems": [{"what", "reason", "since"}] (empty when ok),
+// "schema_version", "workers" (null without a pool), "owner" (with one), "executor": `executor`
+// (where the jobs run and how that stands; null: {"kind": "threads"})}. A problem is live now:
+//   "data_disk": the pool's data directory's file system has less than min_free_bytes free, or
+//     an episode of attempts that failed finding it full is going on (pool::NoSpaceFailures);
+//   "database": a write found the database full (store::WriteHealth) in the last 5 minutes
+//     and none has grown it since, or its file system has less than min_free_bytes free;
+//   "executor": a Slurm executor that does not know its queue or whose last cycle failed.
+// "reason" says it in words a user acts on; "since" (Unix seconds) is when it began: the first
+// failure of the episode, or when this process first saw the file system low or the executor
+// failing (statvfs and the executor's snapshot have no history). Cheap: two statvfs calls and a
+// few counters, no scan of the database.
 base::Result<nlohmann::json> Health(store::Store& store, const pool::WorkerPool* pool,
-                                    nlohmann::json executor = nullptr);
+                                    nlohmann::json executor = nullptr,
+                                    const HealthOptions& options = {});
 // The Prometheus text of /metrics (MetricsText): the store's counts, the pool's when given, and
-// the executor's (as in Health) when it is Slurm.
+// the executor's (as in Health) when it is Slurm; then the health of Health():
+// grainsweep_health_degraded 0|1, grainsweep_problem{what} 0|1 for each kind,
+// grainsweep_data_disk_free_bytes and grainsweep_database_disk_free_bytes (when statvfs
+// answers), grainsweep_store_write_failures_total{reason="full"}, and with a pool
+// grainsweep_jobs_failed_resource_exhausted_total and
+// grainsweep_jobs_failed_no_space_total.
 base::Result<std::string> Metrics(store::Store& store, const pool::WorkerPool* pool,
-                                  const nlohmann::json& executor = nullptr);
+                                  const nlohmann::json& executor = nullptr,
+                                  const HealthOptions& options = {});
 
 }  // namespace gs::service

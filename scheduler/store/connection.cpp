@@ -1,6 +1,7 @@
 // Connection and statements: opening connections, the statement cache, the reader pool and
 // the transactions around every read and write (Store::Impl); the store's own lifetime and
 // whole-file checks.
+#include <algorithm>
 #include <chrono>
 #include <mutex>
 
@@ -10,11 +11,20 @@
 
 namespace gs::store {
 
+namespace {
+constexpr const char* kFullMessage = "database or disk is full";
+}  // namespace
+
+bool IsFull(const base::Status& status) {
+  return status.code() == base::StatusCode::kResourceExhausted &&
+         status.message().find(kFullMessage) != std::string::npos;
+}
+
 base::Status SqlStatus(int rc, const std::string& what, sqlite3* db) {
   std::string message = what + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
   switch (rc & 0xff) {
     case SQLITE_FULL:
-      return base::Status::ResourceExhausted("database or disk is full (" + message + ")");
+      return base::Status::ResourceExhausted(kFullMessage + (" (" + message + ")"));
     case SQLITE_BUSY:
     case SQLITE_LOCKED:
       return base::Status::ResourceExhausted("database is busy (" + message + ")");
@@ -120,6 +130,31 @@ void Store::Impl::GiveBackReader(std::unique_ptr<Connection> c) {
   }
 }
 
+void Store::Impl::NoteWrite(Connection& c, const base::Status& s) {
+  const bool full = IsFull(s);
+  if (!full && !(s.ok() && pages_when_full >= 0)) return;  // the common case: nothing to note
+  std::int64_t pages = -1;
+  {
+    Stmt q(c, "PRAGMA page_count");
+    if (q.Step()) pages = q.Int(0);
+  }
+  if (s.ok() && pages <= pages_when_full) return;  // no page added: no sign of room yet
+  base::MutexLock lock(write_health_mu);
+  WriteHealth& h = write_health;
+  if (s.ok()) {
+    h.full = false;
+    pages_when_full = -1;
+    return;
+  }
+  const double now = options.clock();
+  if (!h.full) h.full_since = now;
+  h.full = true;
+  h.last_full_at = now;
+  h.last_error = s.message();
+  ++h.full_failures;
+  pages_when_full = std::max<std::int64_t>(pages, 0);
+}
+
 base::Status Store::Impl::EndRead(Connection& c) {
   if (sqlite3_get_autocommit(c.db())) return base::Status::Ok();
   return c.Exec("COMMIT");
@@ -163,6 +198,11 @@ base::Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreO
 
 base::Result<int> Store::SchemaVersion() {
   return impl_->OnWriter([](Connection& c) { return gs::store::SchemaVersion(c.db()); });
+}
+
+WriteHealth Store::LastWrite() const {
+  base::MutexLock lock(impl_->write_health_mu);
+  return impl_->write_health;
 }
 
 base::Status Store::QuickCheck() {

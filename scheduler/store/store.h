@@ -13,8 +13,9 @@
 // interruption, lease expiry), failed | cancelled -> pending (resume).
 //
 // Errors: SQLITE_FULL (disk or database full) is kResourceExhausted and rolls the transaction
-// back, so nothing committed is lost; SQLITE_BUSY past the timeout is kResourceExhausted too;
-// unknown ids are kNotFound; a state that forbids the operation is kFailedPrecondition.
+// back, so nothing committed is lost (and LastWrite() says so); SQLITE_BUSY past the timeout is
+// kResourceExhausted too; unknown ids are kNotFound; a state that forbids the operation is
+// kFailedPrecondition.
 //
 // Threads: a Store is shared by all threads; every method may be called from any of them.
 // Writers wait for each other (one mutex), readers for nobody; a read method sees one snapshot
@@ -271,6 +272,19 @@ struct FailOutcome {
   std::int64_t dependants_failed = 0;   // shear jobs failed with their preparation
 };
 
+// How the store's writes stand, for GET /api/health. `full` is set by a write that found the
+// database full (SQLITE_FULL: its disk, its quota, or PRAGMA max_page_count) and cleared by a
+// later commit that grew the database (PRAGMA page_count): there was room for more pages. A
+// commit that only rewrote pages it had (a heartbeat) proves no room, and a write refused for
+// another reason (a lost race, a busy database) says nothing about it: neither changes `full`.
+struct WriteHealth {
+  bool full = false;
+  double full_since = 0;           // Now() at the first full write since `full` was last cleared
+  double last_full_at = 0;         // Now() at the last full write
+  std::string last_error;          // its message
+  std::int64_t full_failures = 0;  // writes that found the database full since Open
+};
+
 struct StoreOptions {
   int busy_timeout_ms = 10'000;
   int read_connections = 32;  // kept open for readers; more are opened on demand
@@ -446,6 +460,9 @@ class Store {
   base::Result<std::vector<CampaignQueue>> QueueByCampaign();
   // Running jobs and their owners, by id.
   base::Result<std::vector<std::pair<std::int64_t, std::string>>> RunningOwners();
+
+  // How the writes stand (WriteHealth). Never waits for a write in progress.
+  WriteHealth LastWrite() const;
 
   // PRAGMA quick_check: ok, or kCorruption with SQLite's first findings. Costs a read of the
   // whole file (about a second per few hundred MB).

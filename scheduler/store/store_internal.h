@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "base/status.h"
+#include "base/thread_annotations.h"
 #include "store/store.h"
 
 namespace gs::store {
@@ -24,6 +25,8 @@ namespace gs::store {
 // A SQLite result code as a Status: full or busy is kResourceExhausted, a constraint
 // kFailedPrecondition, a damaged file kCorruption, anything else kIOError.
 base::Status SqlStatus(int rc, const std::string& what, sqlite3* db);
+// True for SqlStatus's answer to SQLITE_FULL (busy is kResourceExhausted too, but not full).
+bool IsFull(const base::Status& status);
 
 // One SQLite connection and its prepared statements. Used by one thread at a time: the writer
 // under Impl::writer_mu, a reader while taken out of the pool.
@@ -159,6 +162,12 @@ struct Store::Impl {
   std::vector<std::unique_ptr<Connection>> idle_readers;  // guarded by readers_mu
   std::string path;  // path and options: set before the store is shared, read-only after
   StoreOptions options;
+  // Apart from writer_mu, so that LastWrite() never waits for a long transaction.
+  mutable base::Mutex write_health_mu;
+  WriteHealth write_health GS_GUARDED_BY(write_health_mu);
+  // PRAGMA page_count after the last full write while write_health.full, else -1 (guarded by
+  // writer_mu).
+  std::int64_t pages_when_full = -1;
 
   static base::Result<std::unique_ptr<Connection>> OpenConnection(const std::string& path,
                                                                   const StoreOptions& options,
@@ -174,10 +183,13 @@ struct Store::Impl {
     auto out = body(c);
     base::Status s = StatusOf(out);
     if (s.ok()) s = c.Exec("COMMIT");
+    if (!s.ok() && !sqlite3_get_autocommit(c.db())) (void)c.Exec("ROLLBACK");
+    NoteWrite(c, s);
     if (s.ok()) return out;
-    if (!sqlite3_get_autocommit(c.db())) (void)c.Exec("ROLLBACK");
     return s;
   }
+  // Write's outcome into write_health (WriteHealth), on the writer after the transaction.
+  void NoteWrite(Connection& c, const base::Status& s);
 
   // `body` on the writer outside any transaction (the schema version; the test hooks).
   template <class Body>

@@ -66,7 +66,8 @@ std::int64_t Submit(store::Store& s, const std::string& text, int max_attempts =
 struct Script {
   std::mutex mu;
   std::set<std::string> always_fail, hang, nan_result, throws;
-  std::map<std::string, int> fail_first;  // fail this many attempts, then succeed
+  std::map<std::string, int> fail_first;          // fail this many attempts, then succeed
+  std::map<std::string, base::Status> fail_with;  // fail every attempt with this status
   std::map<std::string, int> attempts;
   std::map<std::string, int> completions;
   std::vector<std::pair<std::string, bool>> started;  // (key, is_prep) in start order
@@ -79,8 +80,10 @@ struct Script {
                     const RunControl& control) {
     const fs::path checkpoint = fs::path(paths.job_dir) / "checkpoint";
     bool hang_this = false, fail_this = false, throw_this = false;
+    base::Status scripted;
     {
       std::lock_guard<std::mutex> l(mu);
+      if (auto it = fail_with.find(key); it != fail_with.end()) scripted = it->second;
       started.emplace_back(key, prep);
       int n = ++attempts[key];
       fail_this = always_fail.count(key) || (fail_first.count(key) && n <= fail_first[key]);
@@ -106,6 +109,7 @@ struct Script {
       if (control.cancel->load()) return base::Status::Aborted("cancelled");
     }
     if (throw_this) throw std::runtime_error("runner threw");
+    if (!scripted.ok()) return scripted;
     if (fail_this) return base::Status::Internal("scripted failure of " + key);
     return base::Status::Ok();
   }
@@ -253,6 +257,55 @@ TEST(PoolWithFakeRunner, RetriesUpToMaxAttemptsThenFailsWithTheReason) {
   EXPECT_EQ(sum->counts.failed, 1);
   EXPECT_EQ(sum->state, "failed");
   EXPECT_EQ(pool.Metrics().attempts_failed, 5);
+}
+
+TEST(PoolWithFakeRunner, CountsAttemptsThatFoundNoSpaceApartFromOtherResourceLimits) {
+  TempDir dir;
+  auto s = Open(dir);
+  auto id = Submit(*s, SpecText("nospace", "[1e-3]", "[1e-5, 1e-4]"));
+  Script script;
+  const std::string disk = KeyOfState(*s, id, "shear", 0);
+  const std::string engine = KeyOfState(*s, id, "shear", 1);
+  script.fail_with[disk] = base::Status::ResourceExhausted(
+      "cannot write " + dir.File("data") + "/jobs/x/checkpoint: No space left on device");
+  script.fail_with[engine] = base::Status::ResourceExhausted("random placement: no room for grain");
+  WorkerPool pool(*s, script.Runner(), FastOptions(dir, 1));
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFinished(*s, id));
+  // The pool counts an attempt just after the store records it.
+  ASSERT_TRUE(WaitFor([&] { return pool.Metrics().attempts_failed == 6; }));
+  PoolMetrics m = pool.Metrics();
+  EXPECT_EQ(m.attempts_resource_exhausted, 6);
+  EXPECT_EQ(m.no_space.total, 3);
+  EXPECT_EQ(m.no_space.episode, 3);
+  EXPECT_TRUE(m.no_space.Live(s->Now()));
+  EXPECT_FALSE(m.no_space.Live(m.no_space.last_at + kNoSpaceEpisodeSeconds));
+  EXPECT_LE(m.no_space.episode_since, m.no_space.last_at);
+  EXPECT_NE(m.no_space.last_reason.find("No space left on device"), std::string::npos)
+      << m.no_space.last_reason;
+  // Room again: a job done ends the episode; the total stays.
+  {
+    std::lock_guard<std::mutex> l(script.mu);
+    script.fail_with.erase(disk);
+  }
+  ASSERT_TRUE(s->ResumeCampaign(id, "test").ok());
+  pool.Notify();
+  ASSERT_TRUE(WaitFinished(*s, id));
+  ASSERT_TRUE(WaitFor([&] { return pool.Metrics().attempts_failed == 9; }));
+  pool.Shutdown();
+  EXPECT_EQ(s->FindJobByKey(disk)->value().state, JobState::kDone);
+  m = pool.Metrics();
+  EXPECT_EQ(m.no_space.total, 3);
+  EXPECT_EQ(m.no_space.episode, 0);
+  EXPECT_FALSE(m.no_space.Live(s->Now()));
+  EXPECT_EQ(pool.NoSpace().total, 3);
+}
+
+TEST(Pool, IsNoSpaceReadsTheErrnoTextWhateverTheCode) {
+  EXPECT_TRUE(IsNoSpace(base::Status::ResourceExhausted("write x: No space left on device")));
+  EXPECT_TRUE(IsNoSpace(base::Status::IOError("H5Dwrite x: Disk quota exceeded")));
+  EXPECT_FALSE(IsNoSpace(base::Status::ResourceExhausted("step cap reached")));
+  EXPECT_FALSE(IsNoSpace(base::Status::Ok()));
 }
 
 TEST(PoolWithFakeRunner, ExceptionsAndNonFiniteModuliAreFailedAttempts) {

@@ -578,6 +578,51 @@ TEST(Store, FullDiskIsAStatusAndLosesNothingCommitted) {
   EXPECT_TRUE(SubmitSpec(*s, Spec(SpecText("big2", "[1e-4, 2e-4]", "[1e-5, 1e-4]"))).ok());
 }
 
+TEST(Store, LastWriteSaysFullFromAFullWriteUntilACommitGrowsTheDatabase) {
+  TempDir dir;
+  FakeClock clock;
+  StoreOptions o;
+  o.clock = clock.Fn();
+  auto s = OpenOrDie(dir.File("db"), o);
+  ASSERT_TRUE(s);
+  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("small", "[1e-3]", "[1e-5, 1e-4]"))).ok());
+  EXPECT_FALSE(s->LastWrite().full);
+  EXPECT_EQ(s->LastWrite().full_failures, 0);
+  auto pages = s->QueryTextForTest("PRAGMA page_count");
+  ASSERT_TRUE(pages.ok());
+  ASSERT_TRUE(s->ExecForTest("PRAGMA max_page_count = " + *pages).ok());
+  const SweepSpec big =
+      Spec(SpecText("big", "[1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 6e-4]",
+                    R"({"logspace": {"from": 1e-6, "to": 1, "num": 60}})", "[1, 2, 3, 4]"));
+  const double first_failure = clock.now->load();
+  ASSERT_EQ(SubmitSpec(*s, big).status().code(), base::StatusCode::kResourceExhausted);
+  WriteHealth h = s->LastWrite();
+  EXPECT_TRUE(h.full);
+  EXPECT_EQ(h.full_since, first_failure);
+  EXPECT_EQ(h.last_full_at, first_failure);
+  EXPECT_EQ(h.full_failures, 1);
+  EXPECT_NE(h.last_error.find("database or disk is full"), std::string::npos) << h.last_error;
+  // A commit that rewrites the pages it has (a claim, a heartbeat) is no sign of room; nor is a
+  // write refused for another reason.
+  clock.Advance(10);
+  auto claimed = s->ClaimNext("w", 30);
+  ASSERT_TRUE(claimed.ok() && claimed->has_value()) << claimed.status().ToString();
+  EXPECT_EQ(s->CompleteJob((*claimed)->id, "not-w", "", {}).code(),
+            base::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(s->LastWrite().full);
+  ASSERT_FALSE(SubmitSpec(*s, big).ok());
+  h = s->LastWrite();
+  EXPECT_EQ(h.full_since, first_failure);
+  EXPECT_EQ(h.last_full_at, first_failure + 10);
+  EXPECT_EQ(h.full_failures, 2);
+  // Room again: the next write that adds pages clears it, and the count stays.
+  ASSERT_TRUE(s->ExecForTest("PRAGMA max_page_count = 1073741823").ok());
+  ASSERT_TRUE(SubmitSpec(*s, big).ok());
+  h = s->LastWrite();
+  EXPECT_FALSE(h.full);
+  EXPECT_EQ(h.full_failures, 2);
+}
+
 TEST(Store, KillNineAtAnyMomentLeavesAConsistentDatabase) {
   TempDir dir;
   const std::string path = dir.File("db");
