@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -28,6 +29,7 @@
 #include "pool/job_runner.h"
 #include "pool/pool.h"
 #include "pool/remote.h"
+#include "service/service.h"
 #include "spec/spec.h"
 #include "store/store.h"
 
@@ -168,8 +170,16 @@ TEST_F(ApiTest, HealthSaysWhereJobsRunAndHowThatStands_FakeExecutorState) {
     return json{{"kind", "slurm"}, {"queue_known", false}, {"last_error", "squeue failed: x"}};
   };
   Start(true);
-  const json health = Body(client_->Get("/api/health"));
-  EXPECT_EQ(health["status"], "ok");
+  auto reply = client_->Get("/api/health");
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->status, 200) << "it answered; a load balancer reads \"status\"";
+  const json health = Body(reply);
+  EXPECT_EQ(health["status"], "degraded");
+  ASSERT_EQ(health["problems"].size(), 1u) << health.dump();
+  EXPECT_EQ(health["problems"][0]["what"], "executor");
+  EXPECT_EQ(health["problems"][0]["reason"],
+            "the Slurm executor does not know its pilots' state: squeue failed: x");
+  EXPECT_GT(health["problems"][0]["since"].get<double>(), 0);
   EXPECT_EQ(health["executor"]["last_error"], "squeue failed: x");
   EXPECT_EQ(calls.load(), 1) << "asked per request, not cached at start";
   (void)client_->Get("/api/health");
@@ -177,7 +187,161 @@ TEST_F(ApiTest, HealthSaysWhereJobsRunAndHowThatStands_FakeExecutorState) {
   const std::string metrics = client_->Get("/metrics")->body;
   EXPECT_NE(metrics.find("\ngrainsweep_slurm_queue_known 0\n"), std::string::npos) << metrics;
   EXPECT_NE(metrics.find("\ngrainsweep_slurm_pilots{state=\"running\"} 0\n"), std::string::npos);
+  EXPECT_NE(metrics.find("\ngrainsweep_health_degraded 1\n"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\ngrainsweep_problem{what=\"executor\"} 1\n"), std::string::npos);
+  EXPECT_NE(metrics.find("\ngrainsweep_problem{what=\"data_disk\"} 0\n"), std::string::npos);
   server_->Stop();  // before `calls` goes
+}
+
+// A Slurm executor that answers, then one whose last cycle failed (queue known): only the second
+// is a problem.
+TEST(ServiceHealth, ASlurmExecutorIsAProblemWhileItsLastCycleFailed) {
+  TempDir dir;
+  auto s = store::Store::Open(dir.File("db"));
+  ASSERT_TRUE(s.ok());
+  json e = {{"kind", "slurm"}, {"queue_known", true}, {"last_error", nullptr}};
+  EXPECT_EQ((*service::Health(**s, nullptr, e))["status"], "ok");
+  e["last_error"] = "sbatch failed: exit 1: Invalid account";
+  const json h = *service::Health(**s, nullptr, e);
+  EXPECT_EQ(h["status"], "degraded");
+  ASSERT_EQ(h["problems"].size(), 1u);
+  EXPECT_EQ(h["problems"][0]["reason"],
+            "the Slurm executor's last cycle failed: sbatch failed: exit 1: Invalid account");
+}
+
+// The database full (SQLITE_FULL through PRAGMA max_page_count): submissions answer 503 and
+// the health route says why, until a write that needs more room succeeds.
+TEST_F(ApiTest, HealthIsDegradedWhileTheDatabaseIsFullAndOkOnceAWriteGrowsItAgain) {
+  Start(true);
+  EXPECT_EQ(Body(client_->Get("/api/health"))["problems"], json::array());
+  auto pages = store_->QueryTextForTest("PRAGMA page_count");
+  ASSERT_TRUE(pages.ok());
+  ASSERT_TRUE(store_->ExecForTest("PRAGMA max_page_count = " + *pages).ok());
+  const std::string big = SpecText("big", R"({"logspace": {"from": 1e-6, "to": 1, "num": 300}})");
+  auto refused = PostSpec(big);
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 503) << refused->body;
+  auto reply = client_->Get("/api/health");
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->status, 200);
+  const json health = Body(reply);
+  EXPECT_EQ(health["status"], "degraded") << health.dump();
+  ASSERT_EQ(health["problems"].size(), 1u) << health.dump();
+  const json& p = health["problems"][0];
+  EXPECT_EQ(p["what"], "database");
+  const std::string reason = p["reason"];
+  EXPECT_EQ(reason.rfind("the database " + dir_.File("db") + " is full: a write ", 0), 0u)
+      << reason;
+  EXPECT_NE(reason.find("database or disk is full"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("submissions and job updates fail until there is room"), std::string::npos);
+  EXPECT_NEAR(p["since"].get<double>(), store_->Now(), 60);
+  std::string metrics = client_->Get("/metrics")->body;
+  EXPECT_NE(metrics.find("\ngrainsweep_health_degraded 1\n"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\ngrainsweep_problem{what=\"database\"} 1\n"), std::string::npos);
+  EXPECT_NE(metrics.find("\ngrainsweep_store_write_failures_total{reason=\"full\"} 1\n"),
+            std::string::npos);
+  // The pool's heartbeats go on committing meanwhile; only room clears it.
+  EXPECT_EQ(Body(client_->Get("/api/health"))["status"], "degraded");
+  ASSERT_TRUE(store_->ExecForTest("PRAGMA max_page_count = 1073741823").ok());
+  EXPECT_EQ(PostSpec(big)->status, 201);
+  const json after = Body(client_->Get("/api/health"));
+  EXPECT_EQ(after["status"], "ok") << after.dump();
+  EXPECT_EQ(after["problems"], json::array());
+  metrics = client_->Get("/metrics")->body;
+  EXPECT_NE(metrics.find("\ngrainsweep_health_degraded 0\n"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\ngrainsweep_problem{what=\"database\"} 0\n"), std::string::npos);
+  EXPECT_NE(metrics.find("\ngrainsweep_store_write_failures_total{reason=\"full\"} 1\n"),
+            std::string::npos);
+}
+
+// The floor of free space, set above what the temp dir's file system has: both the data
+// directory and the database are "nearly full", since the first time it was seen.
+TEST_F(ApiTest, HealthNamesAFileSystemBelowTheFloorOfFreeSpace) {
+  Start(true);
+  service::HealthOptions options;
+  options.min_free_bytes = std::numeric_limits<std::uint64_t>::max();
+  auto first = service::Health(*store_, pool_.get(), nullptr, options);
+  ASSERT_TRUE(first.ok());
+  EXPECT_EQ((*first)["status"], "degraded");
+  ASSERT_EQ((*first)["problems"].size(), 2u) << first->dump();
+  const json& data = (*first)["problems"][0];
+  EXPECT_EQ(data["what"], "data_disk");
+  const std::string data_dir = fs::absolute(dir_.File("data")).string();
+  EXPECT_EQ(data["reason"].get<std::string>().rfind(
+                "the data directory " + data_dir + " is nearly full: its file system has ", 0),
+            0u)
+      << data["reason"];
+  EXPECT_NE(data["reason"].get<std::string>().find(" MiB free, below the floor of "),
+            std::string::npos);
+  EXPECT_EQ((*first)["problems"][1]["what"], "database");
+  EXPECT_NE((*first)["problems"][1]["reason"].get<std::string>().find("is nearly full"),
+            std::string::npos);
+  auto again = service::Health(*store_, pool_.get(), nullptr, options);
+  EXPECT_EQ((*again)["problems"][0]["since"], data["since"]) << "since it was first seen";
+  auto metrics = service::Metrics(*store_, pool_.get(), nullptr, options);
+  ASSERT_TRUE(metrics.ok());
+  EXPECT_NE(metrics->find("\ngrainsweep_problem{what=\"data_disk\"} 1\n"), std::string::npos)
+      << *metrics;
+  EXPECT_NE(metrics->find("\ngrainsweep_data_disk_free_bytes "), std::string::npos);
+  EXPECT_NE(metrics->find("\ngrainsweep_database_disk_free_bytes "), std::string::npos);
+  // The default floor (64 MiB) is below what the temp dir has.
+  EXPECT_EQ((*service::Health(*store_, pool_.get()))["status"], "ok");
+}
+
+// A runner whose shear jobs all fail finding the disk full (ENOSPC, as base/durable_file.h
+// reports it): data_disk with how many attempts failed (two jobs, three attempts each), over HTTP
+// and in /metrics.
+TEST_F(ApiTest, HealthIsDegradedWhileJobsFailFindingTheDataDiskFull) {
+  store_ = std::move(store::Store::Open(dir_.File("db"))).value();
+  pool::JobRunner runner = pool::FakeRunner({std::chrono::milliseconds(5), 1});
+  runner.shear = [](const dem::JobParams&, const JobPaths& paths, const CheckpointPolicy&,
+                    const RunControl&) -> base::Result<JobOutput> {
+    return base::Status::ResourceExhausted("cannot write " + paths.job_dir +
+                                           "/checkpoint: No space left on device");
+  };
+  pool::PoolOptions o;
+  o.workers = 1;
+  o.data_dir = dir_.File("data");
+  o.heartbeat_seconds = 0.05;
+  o.idle_poll_seconds = 0.05;
+  o.log = [](const std::string&) {};
+  pool_ = std::make_unique<pool::WorkerPool>(*store_, runner, o);
+  ASSERT_TRUE(pool_->Start().ok());
+  ApiOptions ao;
+  ao.port = 0;
+  server_ = std::make_unique<ApiServer>(*store_, pool_.get(), ao);
+  ASSERT_TRUE(server_->Start().ok());
+  client_ = std::make_unique<httplib::Client>("127.0.0.1", server_->port());
+  const std::int64_t id = SubmitOk(SpecText("nospace", "[1e-5]"));
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  json health;
+  while (std::chrono::steady_clock::now() < until) {
+    health = Body(client_->Get("/api/health"));
+    if (health["problems"].size() == 1 && health["problems"][0]["reason"].get<std::string>().find(
+                                              "6 job attempts") != std::string::npos) {
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(health["status"], "degraded") << health.dump();
+  ASSERT_EQ(health["problems"].size(), 1u) << health.dump();
+  EXPECT_EQ(health["problems"][0]["what"], "data_disk");
+  const std::string reason = health["problems"][0]["reason"];
+  const std::string data_dir = fs::absolute(dir_.File("data")).string();
+  EXPECT_EQ(reason.rfind("the data directory " + data_dir +
+                             " is full: 6 job attempts failed writing there in the last ",
+                         0),
+            0u)
+      << reason;
+  EXPECT_NE(reason.find("(resource_exhausted: cannot write "), std::string::npos) << reason;
+  EXPECT_NE(reason.find("No space left on device)"), std::string::npos) << reason;
+  const std::string metrics = client_->Get("/metrics")->body;
+  EXPECT_NE(metrics.find("\ngrainsweep_jobs_failed_resource_exhausted_total 6\n"),
+            std::string::npos)
+      << metrics;
+  EXPECT_NE(metrics.find("\ngrainsweep_jobs_failed_no_space_total 6\n"), std::string::npos);
+  EXPECT_NE(metrics.find("\ngrainsweep_problem{what=\"data_disk\"} 1\n"), std::string::npos);
+  EXPECT_EQ(Body(client_->Get("/api/campaigns/" + std::to_string(id)))["jobs"]["failed"], 2);
 }
 
 TEST_F(ApiTest, SubmitWatchAndReadResultsAndFits) {
