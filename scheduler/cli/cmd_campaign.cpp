@@ -529,16 +529,32 @@ void PrintRefine(const json& r) {
   }
 }
 
-// The daemon's executor as its health route reports it, when jobs run in Slurm pilots; null
-// otherwise or when the route does not answer (the listing stands without it).
-json SlurmExecutorState(const Target& t) {
+// The daemon's health route's answer (with --server); null without a server or when the route
+// does not answer (the listing stands without it).
+json ServerHealth(const Target& t) {
   if (t.server.empty()) return nullptr;
   auto client = ClientOf(t);
   if (!client.ok()) return nullptr;
   auto reply = (*client)->Get("/api/health");
   if (!reply.ok() || reply->status != 200 || !reply->json.is_object()) return nullptr;
-  json e = reply->json.value("executor", json());
+  return reply->json;
+}
+
+// The executor of a health answer when jobs run in Slurm pilots; null otherwise.
+json SlurmExecutorState(const json& health) {
+  json e = health.is_object() ? health.value("executor", json()) : json();
   return e.is_object() && e.value("kind", std::string()) == "slurm" ? e : json();
+}
+
+// "degraded: <reason>; <reason>" when the daemon says it is degraded.
+void PrintDegraded(const json& health) {
+  if (!health.is_object() || health.value("status", std::string()) != "degraded") return;
+  std::string reasons;
+  for (const json& p : health.value("problems", json::array())) {
+    if (!p.is_object() || !p["reason"].is_string()) continue;
+    reasons += (reasons.empty() ? "" : "; ") + p["reason"].get<std::string>();
+  }
+  std::cout << "degraded: " << reasons << "\n";
 }
 
 void PrintSlurmExecutor(const json& e) {
@@ -620,11 +636,17 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
       out["discard"] = service::DiscardSummary(docs);
     }
   }
-  if (json e = SlurmExecutorState(t); !e.is_null()) out["executor"] = std::move(e);
+  const json health = ServerHealth(t);
+  if (health.is_object()) {
+    out["health"] = {{"status", health.value("status", std::string())},
+                     {"problems", health.value("problems", json::array())}};
+  }
+  if (json e = SlurmExecutorState(health); !e.is_null()) out["executor"] = std::move(e);
   if (as_json) {
     std::cout << out.dump(2) << "\n";
     return 0;
   }
+  PrintDegraded(health);
   PrintSlurmExecutor(out.value("executor", json()));
   if (id) {
     PrintCampaignHeader();
