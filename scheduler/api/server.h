@@ -1,5 +1,9 @@
 // The HTTP API of `grainsweep serve` (DESIGN.md §2): JSON routes under /api/, Prometheus text
-// at /metrics and the status page at /. The routes of worker processes (`grainsweep worker`,
+// at /metrics and the status page at /. GET /api/health is always 200 when it answers (a load
+// balancer reads "status"): {"status": "ok" | "degraded", "problems": [{"what": "data_disk" |
+// "database" | "executor", "reason", "since"}] (empty when ok), "schema_version", "workers",
+// "owner", "executor"} (service::Health says when each problem is live). The routes of worker
+// processes (`grainsweep worker`,
 // pool/remote.h), all POST with a JSON body and the token when one is set:
 //   /api/workers/claim     {"worker", "campaign"?} -> {"job": {"id", "kind", "key",
 //                          "params_json", "attempts", "lease"} | null, "lease_seconds"}
