@@ -13,6 +13,7 @@
 #include <sstream>
 #include <system_error>
 
+#include "pool/disk_check.h"
 #include "pool/outcome.h"
 #include "spec/sha256.h"
 #include "spec/spec.h"
@@ -228,6 +229,13 @@ base::Status WorkerPool::Start() {
   auto expired = store_.ReclaimExpired();
   if (!expired.ok()) return expired.status();
   if (*expired > 0) Log("reclaimed " + std::to_string(*expired) + " jobs with expired leases");
+  auto on_disk = NoteResultsOnDisk(store_, options_.data_dir, options_.owner);
+  if (!on_disk.ok()) return on_disk.status();
+  if (*on_disk > 0) {
+    Log("found " + std::to_string(*on_disk) +
+        " finished jobs on disk that the database does not record as done (each has an event); "
+        "they are recorded when they run, without being computed again");
+  }
 
   std::error_code ec;
   fs::create_directories(fs::path(options_.data_dir) / "jobs", ec);
@@ -321,6 +329,7 @@ void WorkerPool::WorkerMain() {
 }
 
 void WorkerPool::RunOne(const store::Job& job) {
+  NoteLostCheckpoint(store_, job, options_.owner, options_.data_dir);
   auto active = std::make_shared<Active>();
   active->job_id = job.id;
   const JobPaths paths = PathsOf(options_.data_dir, job.key);

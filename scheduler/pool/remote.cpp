@@ -8,6 +8,7 @@
 #include <set>
 
 #include "dem/version.h"
+#include "pool/disk_check.h"
 #include "runner/job_files.h"
 #include "runner/result_schema.h"
 #include "spec/sha256.h"
@@ -136,6 +137,7 @@ base::Result<std::optional<Lease>> RemoteWorkers::Claim(const std::string& worke
   auto claimed = store_.ClaimNext(LeaseOwner(worker, *secret), options_.lease_seconds, campaign);
   if (!claimed.ok()) return claimed.status();
   if (!claimed->has_value()) return std::optional<Lease>();
+  NoteLostCheckpoint(store_, **claimed, LeaseOwner(worker, *secret), options_.data_dir);
   return std::optional<Lease>(Lease{std::move(**claimed), std::move(*secret)});
 }
 

@@ -200,6 +200,23 @@ base::Result<Job> Store::GetJob(std::int64_t id) {
   return impl_->Read([&](Connection& c) { return LoadJob(c, id); });
 }
 
+base::Result<std::vector<Job>> Store::JobsNotDone() {
+  return impl_->Read([&](Connection& c) -> base::Result<std::vector<Job>> {
+    static const JobSql sql("SELECT ", " FROM jobs j WHERE j.state != 'done' ORDER BY j.id");
+    Stmt q(c, sql.c_str());
+    return q.Rows(ReadJob);
+  });
+}
+
+base::Status Store::NoteJob(std::int64_t id, const std::string& text, const std::string& by) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> base::Status {
+    auto job = LoadJob(c, id);
+    if (!job.ok()) return job.status();
+    return AddEvent(c, now, id, std::nullopt, StateName(job->state), "notice", text, by);
+  });
+}
+
 base::Result<std::optional<Job>> Store::FindJobByKey(const std::string& key) {
   return impl_->Read([&](Connection& c) -> base::Result<std::optional<Job>> {
     static const JobSql sql("SELECT ", " FROM jobs j WHERE j.key = ?");

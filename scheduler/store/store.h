@@ -339,6 +339,11 @@ class Store {
 
   base::Result<Job> GetJob(std::int64_t id);
   base::Result<std::optional<Job>> FindJobByKey(const std::string& key);
+  // Every job not done, by id (the start-up comparison of the database with the files on disk).
+  base::Result<std::vector<Job>> JobsNotDone();
+  // A notice on job `id` in any state, by `by` (the daemon itself: no lease is needed), leaving
+  // its state alone.
+  base::Status NoteJob(std::int64_t id, const std::string& text, const std::string& by);
   base::Result<JobPage> ListCampaignJobs(std::int64_t campaign_id, std::optional<JobState> state,
                                          std::int64_t offset, std::int64_t limit);
   base::Result<std::vector<std::int64_t>> CampaignsOfJob(std::int64_t job_id);

@@ -8,10 +8,18 @@
 //                             Transfer-Encoding, are kept as they are, for Admit to judge)
 //
 //   body
+// The worker routes are served too (pool::RemoteWorkers over the world's data directory), with a
+// job claimed by kWorker; in the input, @LEASE@, @JOB@ and @KEY@ stand for that claim's lease
+// secret, job id and key (the job is claimed again whenever an input has ended its lease), so
+// that reports reach the checks of the files. The data directory is hostile: the claimed job's
+// result.json is a link to /etc/passwd, its job.h5 a FIFO, its manifest a link to /dev/zero, and
+// the prepared packing a link out of the directory; a report that made the daemon open any of
+// them blocking would hang the input (the fuzzer's timeout).
 // Checks: the status is one of the documented ones (never a 500 or 503: nothing here is busy or
 // broken, so either would be the input's fault made the server's); every error reply is a JSON
 // object with a non-empty "error" string; every other JSON reply parses; a 405 has an Allow
 // header; no crash, sanitizer report or escaped exception.
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstddef>
@@ -31,6 +39,7 @@
 #include "api/server.h"
 #include "fuzz/fuzz_check.h"
 #include "pool/pool.h"
+#include "pool/remote.h"
 #include "store/store.h"
 #include "store/submit.h"
 
@@ -40,6 +49,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr const char* kToken = "fuzz-token";
+constexpr const char* kWorker = "slurm:9:fuzz:1:1";
 // A fresh database every so many inputs: campaigns submitted by the inputs pile up otherwise,
 // and every listing gets slower.
 constexpr int kInputsPerDatabase = 2000;
@@ -47,7 +57,9 @@ constexpr int kInputsPerDatabase = 2000;
 struct World {
   fs::path dir;
   std::unique_ptr<gs::store::Store> store;
+  std::unique_ptr<gs::pool::RemoteWorkers> remote;
   std::unique_ptr<gs::api::ApiServer> api;
+  std::optional<gs::pool::Lease> lease;  // kWorker's claim
   int inputs = 0;
 };
 
@@ -82,8 +94,54 @@ void Populate(gs::store::Store& store) {
   (void)store.CancelCampaign(submitted->campaign_id, "seeded");
 }
 
+// Links, a FIFO and device links where the claimed job's files belong.
+void MakeHostile(const fs::path& data, const gs::store::Job& job) {
+  std::error_code ec;
+  const fs::path dir = data / "jobs" / job.key;
+  fs::create_directories(dir, ec);
+  fs::create_directories(data / "prepared", ec);
+  fs::create_symlink("/etc/passwd", dir / "result.json", ec);
+  mkfifo((dir / "job.h5").c_str(), 0600);
+  fs::create_symlink("/dev/zero", dir / "manifest", ec);
+  fs::create_directory_symlink("/etc", data / "prepared" / "outside", ec);
+  fs::create_symlink("/dev/zero", data / "prepared" / (job.key + ".state"), ec);
+}
+
+// kWorker's claim of the next job, unless the one it holds still runs under its lease.
+void Claim(World& w) {
+  if (w.lease) {
+    auto job = w.store->GetJob(w.lease->job.id);
+    if (job.ok() && job->state == gs::store::JobState::kRunning &&
+        job->lease_owner == gs::pool::LeaseOwner(kWorker, w.lease->secret)) {
+      return;
+    }
+  }
+  w.lease.reset();
+  auto claimed = w.remote->Claim(kWorker, std::nullopt);
+  if (claimed.ok() && claimed->has_value()) {
+    w.lease = std::move(**claimed);
+    MakeHostile(w.dir / "data", w.lease->job);
+  }
+}
+
+std::string Substituted(std::string text, const World& w) {
+  if (!w.lease) return text;
+  const std::pair<std::string, std::string> marks[] = {{"@LEASE@", w.lease->secret},
+                                                       {"@JOB@", std::to_string(w.lease->job.id)},
+                                                       {"@KEY@", w.lease->job.key}};
+  for (const auto& [mark, value] : marks) {
+    for (std::size_t at = text.find(mark); at != std::string::npos; at = text.find(mark, at)) {
+      text.replace(at, mark.size(), value);
+      at += value.size();
+    }
+  }
+  return text;
+}
+
 void Open(World& w) {
   w.api.reset();
+  w.remote.reset();
+  w.lease.reset();
   w.store.reset();
   if (!w.dir.empty()) fs::remove_all(w.dir);
   const fs::path base = fs::exists("/dev/shm") ? fs::path("/dev/shm") : fs::temp_directory_path();
@@ -108,6 +166,13 @@ void Open(World& w) {
                          {"status", request.provisional ? "provisional" : "final"},
                          {"points", rows.size()}}});
   };
+  gs::pool::RemoteOptions remote;
+  remote.data_dir = (w.dir / "data").string();
+  remote.read_deadline_seconds = 1;
+  fs::create_directories(remote.data_dir);
+  w.remote = std::make_unique<gs::pool::RemoteWorkers>(
+      *w.store, gs::pool::Fitter{}, remote, [] {}, [](const std::string&) {});
+  options.remote = w.remote.get();
   w.api = std::make_unique<gs::api::ApiServer>(*w.store, nullptr, options);
   w.inputs = 0;
 }
@@ -247,8 +312,9 @@ void CheckResponse(const gs::http::Request& req, const gs::http::Response& r) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   World& w = TheWorld();
   if (++w.inputs > kInputsPerDatabase) Open(w);
-  const gs::http::Request req =
-      ParseRequest(std::string_view(reinterpret_cast<const char*>(data), size));
+  Claim(w);
+  const std::string text = Substituted(std::string(reinterpret_cast<const char*>(data), size), w);
+  const gs::http::Request req = ParseRequest(text);
   const gs::http::Response r = w.api->ServeInProcess(req);
   CheckResponse(req, r);
   return 0;

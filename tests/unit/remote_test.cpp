@@ -21,6 +21,7 @@
 
 #include "common/temp_dir.h"
 #include "dem/version.h"
+#include "pool/disk_check.h"
 #include "pool/pool.h"
 #include "runner/job_files.h"
 #include "spec/sha256.h"
@@ -508,6 +509,62 @@ TEST_F(Remote, HostileWorkerAResultOfAnotherPointKeyOrEngineIsRefused) {
   EXPECT_EQ(Refused(lease, ShearDone(lease.job, ResultOf(lease.job), "old-build"), &message),
             base::StatusCode::kInvalidArgument);
   EXPECT_NE(message.find("old-build"), std::string::npos) << message;
+}
+
+// ---- what the disk says about jobs the database records otherwise (pool/disk_check.h) --------
+
+TEST_F(Remote, AtStartupACompletionTheDatabaseLostIsFoundOnDiskAndSaidInAnEvent) {
+  Lease lease = ClaimShear();
+  // The job's files finished and intact, but the completion never reached the database.
+  ShearDone(lease.job, ResultOf(lease.job));
+  RemoteReport released;
+  released.kind = RemoteReport::Kind::kReleased;
+  released.reason = "lost";
+  ASSERT_TRUE(remote_->Finish(kWorker, lease.secret, lease.job.id, released).ok());
+  auto noted = NoteResultsOnDisk(*store_, Data(), "daemon:start");
+  ASSERT_TRUE(noted.ok()) << noted.status().ToString();
+  EXPECT_EQ(*noted, 1);
+  const auto events = store_->JobEvents(lease.job.id);
+  ASSERT_FALSE(events->empty());
+  EXPECT_EQ(events->back().to_state, "notice");
+  EXPECT_NE(events->back().reason.find("finished files are on disk"), std::string::npos);
+  EXPECT_EQ(events->back().owner, "daemon:start");
+  // A manifest that does not vouch for the files is no completion.
+  const fs::path h5 = fs::path(Data()) / "jobs" / lease.job.key / "job.h5";
+  std::ofstream(h5, std::ios::app) << "changed";
+  EXPECT_EQ(*NoteResultsOnDisk(*store_, Data(), "daemon:start"), 0);
+}
+
+TEST_F(Remote, AClaimOfAJobWhoseRecordedCheckpointIsGoneSaysItStartsAgain) {
+  Lease lease = ClaimShear();
+  const fs::path dir = fs::path(Data()) / "jobs" / lease.job.key;
+  fs::create_directories(dir);
+  std::ofstream(dir / "checkpoint") << "state";
+  ASSERT_TRUE(remote_
+                  ->Beat(kWorker, {{{lease.job.id, 0.5, "shear", 1, std::nullopt,
+                                     (dir / "checkpoint").string()},
+                                    lease.secret}})
+                  .ok());
+  RemoteReport released;
+  released.kind = RemoteReport::Kind::kReleased;
+  released.reason = "stopped";
+  ASSERT_TRUE(remote_->Finish(kWorker, lease.secret, lease.job.id, released).ok());
+  const auto notices = [&] {
+    int n = 0;
+    const auto events = store_->JobEvents(lease.job.id);
+    for (const store::Event& e : *events) {
+      n += e.reason.find("checkpoint is gone") != std::string::npos ? 1 : 0;
+    }
+    return n;
+  };
+  Lease kept = Claim();  // its checkpoint is there: nothing to say
+  ASSERT_EQ(kept.job.id, lease.job.id);
+  EXPECT_EQ(notices(), 0);
+  ASSERT_TRUE(remote_->Finish(kWorker, kept.secret, kept.job.id, released).ok());
+  fs::remove(dir / "checkpoint");
+  Lease again = Claim();
+  ASSERT_EQ(again.job.id, lease.job.id);
+  EXPECT_EQ(notices(), 1);
 }
 
 // Heartbeats of many workers at once are written in shared transactions: each caller still gets
