@@ -352,7 +352,9 @@ TEST(CliE2E, ARealCampaignAfterTheFakeRunnerInTheSameDatabaseRecomputesEverythin
     ASSERT_EQ(fake.Wait(), 0) << fake.Stderr();
   }
   const std::string db = dir.File("db");
-  ASSERT_EQ(Sql(db, "SELECT COUNT(*) FROM results WHERE result_json LIKE '%\"fake\":true%'"), "4");
+  ASSERT_EQ(Sql(db, "SELECT COUNT(*) FROM results WHERE result_json LIKE "
+                    "'%\"engine_version\":\"fake-test-runner\"%'"),
+            "4");
   // The shipped binary ignores the variable the fake runner once came with.
   Grainsweep real(args, {"GRAINSWEEP_FAKE_RUNNER=1"}, dir.File("real.out"), dir.File("real.err"));
   int status = -1;
@@ -361,7 +363,7 @@ TEST(CliE2E, ARealCampaignAfterTheFakeRunnerInTheSameDatabaseRecomputesEverythin
   EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM campaigns"), "2") << "not the fake campaign again";
   EXPECT_EQ(Sql(db,
                 "SELECT COUNT(*) FROM results r JOIN campaign_jobs cj ON cj.job_id = r.job_id "
-                "WHERE cj.campaign_id = 2 AND r.result_json NOT LIKE '%\"fake\":true%' AND "
+                "WHERE cj.campaign_id = 2 AND r.result_json NOT LIKE '%fake-test-runner%' AND "
                 "r.result_json LIKE '%\"engine_version\":\"grainsweep-dem-1\"%'"),
             "4");
   EXPECT_EQ(Sql(db,
