@@ -735,11 +735,13 @@ int Fits(std::int64_t id, bool as_json, const Target& t) {
   return 0;
 }
 
-// A hidden option of run and serve: seconds between a job's checkpoints (tests use short ones).
+// Seconds between a job's checkpoints, for run and serve (and worker, cmd_worker.cpp).
 void AddCheckpointOption(CLI::App* cmd, double& seconds) {
-  cmd->add_option("--checkpoint-seconds", seconds, "seconds between a job's checkpoints")
+  cmd->add_option("--checkpoint-seconds", seconds,
+                  "seconds of wall clock between a job's checkpoints: a crash, kill -9 or a "
+                  "node failure loses at most this much of each running job")
       ->check(PositiveReal())
-      ->group("");
+      ->capture_default_str();
 }
 
 }  // namespace

@@ -355,9 +355,10 @@ void AddWorkerCommand(CLI::App& app, int& exit_code, const Hooks& hooks) {
   cmd->add_option("--max-jobs", o->max_jobs, "exit after this many jobs (0: no limit)")
       ->check(IntegerIn(0, 1000000000));
   cmd->add_option("--checkpoint-seconds", o->checkpoint_seconds,
-                  "seconds between a job's checkpoints")
+                  "seconds of wall clock between a job's checkpoints: a node failure loses at "
+                  "most this much of the running job")
       ->check(PositiveReal())
-      ->group("");
+      ->capture_default_str();
   cmd->callback([o, &exit_code, hooks] { exit_code = Worker(*o, hooks); });
 }
 

@@ -33,7 +33,9 @@ struct JobPaths {
 };
 
 struct CheckpointPolicy {
-  double every_seconds = 120;  // wall-clock cadence of checkpoints (and at cancel)
+  // Wall-clock cadence of checkpoints (and one at a cancel or stop): a job that lasts longer than
+  // this has a checkpoint, so a node failure costs at most this much of it.
+  double every_seconds = 60;
 };
 
 struct JobProgress {
