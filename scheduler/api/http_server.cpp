@@ -4,6 +4,7 @@
 #include <netdb.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -133,6 +134,28 @@ Router::Match Router::Find(std::string_view method, std::string_view path) const
   }
   out.status = out.allow.empty() ? 404 : 405;
   return out;
+}
+
+// ---- file bodies -----------------------------------------------------------------------------
+
+BodyFile::~BodyFile() {
+  if (fd_ >= 0) close(fd_);
+}
+
+base::Result<std::string> BodyText(const Response& response) {
+  if (!response.file) return response.body;
+  std::string out;
+  char buf[64 << 10];
+  for (off_t at = 0;;) {
+    const ssize_t n = pread(response.file->fd(), buf, sizeof buf, at);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0)
+      return base::Status::IOError("cannot read a reply's body: " +
+                                   std::string(std::strerror(errno)));
+    if (n == 0) return out;
+    out.append(buf, static_cast<std::size_t>(n));
+    at += n;
+  }
 }
 
 // ---- the steps without a socket --------------------------------------------------------------
@@ -338,15 +361,30 @@ struct Server::Impl {
 
   // ---- replies
 
-  MHD_Result Queue(Exchange& ex, Response r) {
-    Release(ex);
+  // The library's response of `r`'s body: its string, or its file from a descriptor of its
+  // own (a duplicate, which the library closes; r's own closes with r).
+  static MHD_Response* BodyOf(Response& r) {
+    if (r.file) {
+      struct stat st {};
+      if (fstat(r.file->fd(), &st) != 0) return nullptr;
+      const int fd = dup(r.file->fd());
+      if (fd < 0) return nullptr;
+      MHD_Response* response =
+          MHD_create_response_from_fd_at_offset64(static_cast<std::uint64_t>(st.st_size), fd, 0);
+      if (response == nullptr) close(fd);
+      return response;
+    }
     auto* body = new std::string(std::move(r.body));
     MHD_Response* response = MHD_create_response_from_buffer_with_free_callback_cls(
         body->size(), body->data(), &DeleteString, body);
-    if (response == nullptr) {
-      delete body;
-      return MHD_NO;
-    }
+    if (response == nullptr) delete body;
+    return response;
+  }
+
+  MHD_Result Queue(Exchange& ex, Response r) {
+    Release(ex);
+    MHD_Response* response = BodyOf(r);
+    if (response == nullptr) return MHD_NO;
     MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE, r.content_type.c_str());
     for (const auto& [name, value] : r.headers) {
       MHD_add_response_header(response, name.c_str(), value.c_str());

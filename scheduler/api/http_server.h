@@ -45,12 +45,33 @@ struct Request {
   const std::string* Query(std::string_view name) const;   // first one
 };
 
+// An open file that a reply's body is read from (e.g. an export written to an unlinked
+// temporary file), owned: closed when the last Response holding it goes, on every path.
+class BodyFile {
+ public:
+  explicit BodyFile(int fd) : fd_(fd) {}
+  ~BodyFile();
+  BodyFile(const BodyFile&) = delete;
+  BodyFile& operator=(const BodyFile&) = delete;
+  int fd() const { return fd_; }
+
+ private:
+  int fd_;
+};
+
 struct Response {
   int status = 200;
   std::string content_type = "application/json";
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;  // extra ones
+  // When set, the body is this file from offset 0 to its size when the reply is queued, sent
+  // from the descriptor (never read into memory), and `body` is ignored.
+  std::shared_ptr<const BodyFile> file = nullptr;
 };
+
+// The body of `response`: its `body`, or the whole of its file (for tests and in-process
+// callers; the server never reads a file body into memory).
+base::Result<std::string> BodyText(const Response& response);
 
 using Handler = std::function<Response(const Request&)>;
 // Runs on the request line and headers alone: a Response refuses the request before its body.

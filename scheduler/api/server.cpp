@@ -1,6 +1,13 @@
 #include "api/server.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -101,6 +108,54 @@ bool TokensEqual(const std::string& a, const std::string& b) {
   return diff == 0;
 }
 
+// An unlinked temporary file in `dir` (else $TMPDIR, else /tmp), open for reading and writing:
+// it goes with its last descriptor, whatever happens to the process.
+base::Result<int> OpenExportFile(const std::string& dir) {
+  std::string where = dir;
+  if (where.empty()) {
+    const char* tmp = std::getenv("TMPDIR");
+    where = tmp != nullptr && *tmp != '\0' ? tmp : "/tmp";
+  }
+  int fd = open(where.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+  if (fd >= 0) return fd;
+  // A file system without O_TMPFILE: a named file, unlinked at once.
+  std::string path = where + "/.grainsweep-export-XXXXXX";
+  fd = mkostemp(path.data(), O_CLOEXEC);
+  if (fd < 0) {
+    const int error = errno;
+    return error == ENOSPC || error == EDQUOT
+               ? base::Status::ResourceExhausted("disk full: cannot create an export in " + where)
+               : base::Status::IOError("cannot create an export file in " + where + ": " +
+                                       std::strerror(error));
+  }
+  unlink(path.c_str());
+  return fd;
+}
+
+// A place among `limit` exports written at once, held while it lives; none when all are taken.
+class ExportSlot {
+ public:
+  ExportSlot(std::atomic<int>& running, int limit) : running_(running) {
+    int now = running_.load();
+    while (now < limit) {
+      if (running_.compare_exchange_weak(now, now + 1)) {
+        taken_ = true;
+        return;
+      }
+    }
+  }
+  ~ExportSlot() {
+    if (taken_) running_.fetch_sub(1);
+  }
+  ExportSlot(const ExportSlot&) = delete;
+  ExportSlot& operator=(const ExportSlot&) = delete;
+  bool taken() const { return taken_; }
+
+ private:
+  std::atomic<int>& running_;
+  bool taken_ = false;
+};
+
 std::string WebFile(const std::string& name) {
   for (const base::EmbeddedFile& file : kWebFiles) {
     if (name == file.name) return file.text;
@@ -133,6 +188,7 @@ struct ApiServer::Impl {
   int port = 0;
   std::optional<http::Router> in_process;  // the routes of ServeInProcess, made once
   plan::EstimateCache estimates;
+  std::atomic<int> exports_running{0};
 
   Impl(store::Store& s, pool::WorkerPool* p, ApiOptions o)
       : store(s),
@@ -283,13 +339,26 @@ Response ApiServer::Impl::Results(const Request& req) {
   return JsonOrError(service::CampaignResults(store, id));
 }
 
-// ?format=csv|json: the campaign as one table, a row per shear job (service/export.h).
+// ?format=csv|json: the campaign as one table, a row per shear job (service/export.h), written
+// to a file a page of rows at a time and sent from it.
 Response ApiServer::Impl::ExportReply(std::int64_t id, const std::string& format) {
   if (format != "csv" && format != "json") return ErrorReply(400, "format must be csv or json");
-  auto table = service::CampaignExport(store, id);
-  if (!table.ok()) return StatusReply(table.status());
-  if (format == "json") return JsonReply(200, service::ExportJson(*table));
-  return {200, "text/csv; charset=utf-8", service::ExportCsv(*table), {}};
+  ExportSlot slot(exports_running, options.max_exports);
+  if (!slot.taken()) {
+    Response r =
+        ErrorReply(503, std::to_string(options.max_exports) + " exports are running; try again");
+    r.headers.emplace_back("Retry-After", "1");
+    return r;
+  }
+  auto fd = options.export_file ? options.export_file() : OpenExportFile(DataDir());
+  if (!fd.ok()) return StatusReply(fd.status());
+  auto file = std::make_shared<const http::BodyFile>(*fd);
+  auto written = service::WriteCampaignExport(
+      store, id, format == "json" ? service::ExportFormat::kJson : service::ExportFormat::kCsv,
+      file->fd());
+  if (!written.ok()) return StatusReply(written.status());
+  Response r{200, format == "json" ? kJson : "text/csv; charset=utf-8", {}, {}, file};
+  return r;
 }
 
 Response ApiServer::Impl::Fits(const Request& req) {
@@ -523,7 +592,8 @@ Response ApiServer::Impl::JobSnapshot(const Request& req) {
 namespace {
 
 // Every route: its method and pattern, its handler, and whether it needs the bearer token
-// (every mutating route does, when one is set).
+// (every mutating route does, when one is set; the others too with reads_need_token, see
+// NeedsToken).
 struct Route {
   const char* method;
   const char* pattern;
@@ -557,6 +627,19 @@ constexpr Route kRoutes[] = {
     {"GET", "/web/*", &I::WebAsset, false},
 };
 
+// Open to anyone even when reads need the token: the health check, and the status page and its
+// files (they hold no data; the page asks for the token).
+bool AlwaysOpen(const Route& route) {
+  static constexpr const char* kOpen[] = {"/api/health", "/", "/index.html", "/web/*"};
+  return std::string_view(route.method) == "GET" &&
+         std::any_of(std::begin(kOpen), std::end(kOpen),
+                     [&](const char* p) { return std::string_view(route.pattern) == p; });
+}
+
+bool NeedsToken(const Route& route, const ApiOptions& options) {
+  return route.needs_token || (options.reads_need_token && !AlwaysOpen(route));
+}
+
 }  // namespace
 
 http::Router ApiServer::Impl::Routes() {
@@ -567,7 +650,7 @@ http::Router ApiServer::Impl::Routes() {
     r.Add(
         route.method, route.pattern,
         [this, handler](const Request& req) { return (this->*handler)(req); },
-        route.needs_token ? token : http::Guard{});
+        NeedsToken(route, options) ? token : http::Guard{});
   }
   return r;
 }

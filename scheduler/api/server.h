@@ -13,16 +13,27 @@
 // handler per route) and the pool's remote workers, and back; the HTTP layer itself, with its
 // limits on clients, is api/http_server.h.
 //
+// Exports (GET /api/campaigns/ID/results?format=csv|json, service/export.h) are written a page
+// of rows at a time to an unlinked temporary file, then sent from it: a handler holds a page in
+// memory, whatever the campaign's size, and reads the store in short transactions (never its
+// writer). At most options.max_exports are written at once.
+//
+// Who may call what, when a token is set: every mutating route needs it; with
+// options.reads_need_token (serve beyond loopback) every route does, but GET /api/health and the
+// status page's files (/, /index.html, /web/*).
+//
 // Status codes: 201 created, 400 bad JSON (invalid UTF-8 included) or bad query, 401
-// missing/wrong bearer token on a mutating route (when a token is set; nothing is changed,
-// and the body is not read), 404 unknown id or route, 405 a known route with another method,
+// missing/wrong bearer token on a route that needs it (nothing is changed, and the body is not
+// read), 404 unknown id or route, 405 a known route with another method,
 // 409 a campaign state that forbids cancel/resume (or, for extend, another campaign that is the
 // spec already), or a job file that does not match the SHA-256 and size recorded with its
 // result (it is never served), 411 a POST without Content-Length, 413 a body over
 // limits.max_body_bytes (chunked too, as soon as it passes it), 422 an invalid spec
 // ({"error", "problems": [{"field", "reason"}]}; for extend also a spec that differs from the
 // campaign's in more than its grid, the field named), 503 store busy or full, or the server busy
-// (every handler thread taken and the queue full) or stopping, 500 otherwise. Every error
+// (every handler thread taken and the queue full) or stopping, or max_exports exports being
+// written already ("N exports are running; try again"), or the disk full while an export is
+// written ("disk full: ..."), 500 otherwise. Every error
 // body is JSON {"error": "..."}, with any bytes of the request that are not UTF-8 replaced.
 #pragma once
 
@@ -45,8 +56,13 @@ namespace gs::api {
 
 struct ApiOptions {
   std::string bind = "127.0.0.1";
-  int port = 8321;       // 0: any free port (see ApiServer::port())
-  std::string token;     // "": no token; else required on every mutating route
+  int port = 8321;    // 0: any free port (see ApiServer::port())
+  std::string token;  // "": no token; else required on every mutating route
+  // With a token: the read routes (GETs) need it too, all but GET /api/health and the status
+  // page's own files (/, /index.html, /web/*: they hold no data, and the page asks for the
+  // token). `grainsweep serve` sets it when --bind is not a loopback address, unless
+  // --public-read.
+  bool reads_need_token = false;
   http::Limits limits;   // body size, connections, handler threads, timeouts
   int max_attempts = 3;  // for jobs of campaigns submitted through the API
   pool::Fitter fitter;   // provisional fits in GET .../fits
@@ -57,6 +73,13 @@ struct ApiOptions {
   std::function<void()> notify;
   // Where the jobs' recorded files are (GET /api/jobs/ID/loop, .../snapshot); "": the pool's.
   std::string data_dir;
+  // Exports (GET /api/campaigns/ID/results?format=csv|json) being written at once; one past it
+  // is refused at once with 503, never queued.
+  int max_exports = 2;
+  // Opens the file an export is written to before it is sent: by default an unlinked
+  // temporary file in the data directory (else $TMPDIR, else /tmp). Tests replace it (a full
+  // disk: /dev/full).
+  std::function<base::Result<int>()> export_file;
   // Of a submitted spec (the fuzzer lowers max_jobs).
   SpecLimits spec_limits;
   // The engine speed of the cost estimates in submit's reply and the campaign view

@@ -296,6 +296,7 @@ int Run(const RunOptions& o, const Hooks& hooks) {
     daemon = std::make_unique<DaemonApi>(store, workers, ProductionFitter(), o.data);
     ao.bind = o.bind;
     ao.port = o.port;
+    ao.reads_need_token = !IsLoopback(o.bind);
     ao.max_attempts = o.max_attempts;
     ao.fitter = ProductionFitter();
     started = daemon->Start(ao, &o.executor,
@@ -337,6 +338,7 @@ struct ServeOptions {
   std::string bind = "127.0.0.1";
   int port = 8321;
   std::string token_file;
+  bool public_read = false;  // beyond loopback, GETs without the token
   int max_attempts = 3;
   double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
   ExecutorFlags executor;
@@ -372,6 +374,7 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
 
   ao.bind = o.bind;
   ao.port = o.port;
+  ao.reads_need_token = !IsLoopback(o.bind) && !o.public_read;
   ao.max_attempts = o.max_attempts;
   ao.fitter = ProductionFitter();
   ao.engine_speed = [data = o.data] { return plan::MeasuredSpeed(data); };
@@ -390,7 +393,10 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
   std::cerr << "grainsweep serve: http://" << o.bind << ":" << daemon.port() << "/ (db " << o.db
             << ", data " << o.data << " writable, " << workers.workers() << " worker threads"
             << (slurm ? ", executor slurm: pilots run grainsweep worker" : "")
-            << (ao.token.empty() ? "" : ", token required") << ")" << std::endl;
+            << (ao.token.empty()      ? ""
+                : ao.reads_need_token ? ", token required"
+                                      : ", token required on mutating routes")
+            << ")" << std::endl;
   while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   std::cerr << "grainsweep serve: stopping; running jobs write a checkpoint..." << std::endl;
   // Pilots keep computing while the daemon is away, and report once it is back.
@@ -784,7 +790,11 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
         ->check(IntegerIn(0, 65535))
         ->capture_default_str();
     cmd->add_option("--token-file", o->token_file,
-                    "file with a bearer token required on every mutating route");
+                    "file with a bearer token required on every mutating route, and beyond "
+                    "loopback on every route but /api/health and the status page's files");
+    cmd->add_flag("--public-read", o->public_read,
+                  "beyond loopback, let GET routes (campaigns, jobs, results, exports, metrics) "
+                  "answer without the token");
     cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
         ->check(IntegerIn(1, 1000))
         ->capture_default_str();

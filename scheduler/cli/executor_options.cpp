@@ -50,15 +50,16 @@ void AddExecutorOptions(CLI::App* cmd, ExecutorFlags& f) {
       ->group(g);
 }
 
-base::Status CheckExposure(const std::string& bind, bool has_token) {
-  if (has_token) return base::Status::Ok();
+bool IsLoopback(const std::string& bind) {
   in_addr v4{};
   in6_addr v6{};
-  const bool loopback =
-      bind == "localhost" ||
-      (inet_pton(AF_INET, bind.c_str(), &v4) == 1 && (ntohl(v4.s_addr) >> 24) == 127) ||
-      (inet_pton(AF_INET6, bind.c_str(), &v6) == 1 && IN6_IS_ADDR_LOOPBACK(&v6));
-  if (loopback) return base::Status::Ok();
+  return bind == "localhost" ||
+         (inet_pton(AF_INET, bind.c_str(), &v4) == 1 && (ntohl(v4.s_addr) >> 24) == 127) ||
+         (inet_pton(AF_INET6, bind.c_str(), &v6) == 1 && IN6_IS_ADDR_LOOPBACK(&v6));
+}
+
+base::Status CheckExposure(const std::string& bind, bool has_token) {
+  if (has_token || IsLoopback(bind)) return base::Status::Ok();
   return base::Status::InvalidArgument(
       "--bind " + bind +
       ": an address other than loopback needs --token-file; without a "

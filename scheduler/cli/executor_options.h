@@ -28,6 +28,10 @@ struct ExecutorFlags {
 
 void AddExecutorOptions(CLI::App* cmd, ExecutorFlags& flags);
 
+// Whether --bind `bind` listens on loopback only: "localhost", 127.0.0.0/8, ::1. Any other
+// address (0.0.0.0, ::, a host name) is reachable from elsewhere.
+bool IsLoopback(const std::string& bind);
+
 // A non-loopback --bind without a token: the API would take jobs and results from anyone who
 // can reach the port. kInvalidArgument naming --bind and --token-file.
 base::Status CheckExposure(const std::string& bind, bool has_token);

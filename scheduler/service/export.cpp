@@ -1,10 +1,12 @@
 #include "service/export.h"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <map>
-#include <set>
-#include <unordered_map>
+#include <cstring>
 
 #include "hdf5_file.h"
 #include "pool/pool.h"
@@ -64,8 +66,6 @@ std::string FormatNumber(const json& v) {
   return std::string(buf, end);
 }
 
-constexpr std::int64_t kPage = 1000;
-
 bool HasNull(const ExportTable& t, std::size_t column) {
   for (const auto& row : t.rows) {
     if (row[column].is_null()) return true;
@@ -73,116 +73,269 @@ bool HasNull(const ExportTable& t, std::size_t column) {
   return false;
 }
 
+std::vector<ExportTable::Column> MakeColumns() {
+  std::vector<ExportTable::Column> columns = {{"job_id", Type::kInteger},
+                                              {"key", Type::kText},
+                                              {"state", Type::kText},
+                                              {"N", Type::kInteger},
+                                              {"seed", Type::kInteger},
+                                              {"mu", Type::kReal},
+                                              {"pressure_hat", Type::kReal},
+                                              {"gamma0_eff", Type::kReal},
+                                              {"gamma0_over_pressure", Type::kReal},
+                                              {"omega_hat_over_2pi", Type::kReal}};
+  for (const char* name : kProtocolColumns) {
+    columns.push_back({name, std::string(name) == "dt" ? Type::kReal : Type::kInteger});
+  }
+  columns.push_back({kDiscardColumns[0], Type::kInteger});
+  columns.push_back({kDiscardColumns[1], Type::kReal});
+  columns.push_back({kDiscardColumns[2], Type::kReal});
+  for (const char* q : kQuantities) {
+    columns.push_back({q, Type::kReal});
+    columns.push_back({std::string(q) + "_err", Type::kReal});
+  }
+  return columns;
+}
+
+// The cell of `doc[name]`: a finite number, else null.
+json CellOf(const json* doc, const char* name) {
+  if (doc == nullptr) return nullptr;
+  auto it = doc->find(name);
+  return it == doc->end() ? json() : Finite(*it);
+}
+
+// The result document of a row, null when it has none that a view would serve (not done, or
+// failing its integrity check).
+json ResultDoc(const store::ExportRow& r) {
+  if (r.job.state != store::JobState::kDone || !r.result) return nullptr;
+  if (!pool::ResultIsConsistent(*r.result)) return nullptr;
+  json doc = json::parse(r.result->result_json, nullptr, false);
+  return doc.is_object() ? doc : json();
+}
+
+// One row of the table, cells in ExportColumns' order: only the known keys of the result are
+// read, so that nothing else it holds reaches a cell.
+std::vector<json> MakeRow(const store::ExportRow& r) {
+  const store::Job& j = r.job;
+  const store::JobPoint& p = j.point;
+  std::vector<json> row = {j.id,
+                           j.key,
+                           store::StateName(j.state),
+                           p.N,
+                           p.seed,
+                           p.mu,
+                           p.pressure_hat,
+                           p.gamma0_eff,
+                           p.gamma0_eff / p.pressure_hat,
+                           p.omega_hat_over_2pi};
+  row.reserve(ExportColumns().size());
+  const json params = json::parse(j.params_json, nullptr, false);
+  const json* protocol =
+      params.is_object() && params.contains("protocol") && params["protocol"].is_object()
+          ? &params["protocol"]
+          : nullptr;
+  for (const char* name : kProtocolColumns) row.push_back(CellOf(protocol, name));
+  const json doc = ResultDoc(r);
+  const json* result = doc.is_object() ? &doc : nullptr;
+  row.push_back(CellOf(result, "cycles_discarded"));
+  const json* steady =
+      result && result->contains("steady_state") && (*result)["steady_state"].is_object()
+          ? &(*result)["steady_state"]
+          : nullptr;
+  for (const char* name : {"t_storage", "t_loss"}) row.push_back(CellOf(steady, name));
+  for (const char* q : kQuantities) {
+    row.push_back(CellOf(result, q));
+    row.push_back(CellOf(result, (std::string(q) + "_err").c_str()));
+  }
+  return row;
+}
+
+// The rows of campaign `id` in job-id order, a page of kExportPage at a time: `row` is called
+// with each; the first error stops the walk.
+base::Status ForEachRow(store::Store& store, std::int64_t id,
+                        const std::function<base::Status(const std::vector<json>&)>& row) {
+  for (std::int64_t after = 0;;) {
+    auto page = store.CampaignExportPage(id, after, kExportPage);
+    if (!page.ok()) return page.status();
+    for (const store::ExportRow& r : *page) GS_RETURN_IF_ERROR(row(MakeRow(r)));
+    if (static_cast<std::int64_t>(page->size()) < kExportPage) return base::Status::Ok();
+    after = page->back().job.id;
+  }
+}
+
+// Bytes to a file descriptor through a buffer; a full file system is kResourceExhausted.
+class FdOutput {
+ public:
+  explicit FdOutput(int fd) : fd_(fd) { buffer_.reserve(kBuffer); }
+
+  base::Status Write(std::string_view bytes) {
+    buffer_.append(bytes);
+    return buffer_.size() >= kBuffer ? Flush() : base::Status::Ok();
+  }
+
+  base::Status Flush() {
+    std::size_t done = 0;
+    while (done < buffer_.size()) {
+      const ssize_t n = ::write(fd_, buffer_.data() + done, buffer_.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) return WriteError(errno);
+      done += static_cast<std::size_t>(n);
+    }
+    buffer_.clear();
+    return base::Status::Ok();
+  }
+
+ private:
+  static constexpr std::size_t kBuffer = 64 << 10;
+
+  static base::Status WriteError(int error) {
+    if (error == ENOSPC || error == EDQUOT) {
+      return base::Status::ResourceExhausted("disk full: cannot write the export (" +
+                                             std::string(std::strerror(error)) + ")");
+    }
+    return base::Status::IOError("cannot write the export: " + std::string(std::strerror(error)));
+  }
+
+  int fd_;
+  std::string buffer_;
+};
+
+std::string Quoted(const std::string& text) {
+  return json(text).dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
 }  // namespace
+
+const std::vector<ExportTable::Column>& ExportColumns() {
+  static const std::vector<ExportTable::Column> columns = MakeColumns();
+  return columns;
+}
+
+ExportWriter::ExportWriter(ExportFormat format, Sink sink)
+    : format_(format), sink_(std::move(sink)) {}
+
+base::Status ExportWriter::Begin(std::int64_t campaign_id, const std::string& campaign_name,
+                                 const std::vector<ExportTable::Column>& columns) {
+  std::string out;
+  if (format_ == ExportFormat::kCsv) {
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      if (c) out += ',';
+      out += columns[c].name;
+    }
+    out += '\n';
+    return sink_(out);
+  }
+  // The keys of a document in nlohmann's order (sorted), so that the bytes are ExportJson's.
+  names_.clear();
+  for (const auto& c : columns) names_.push_back(Quoted(c.name));
+  sorted_.resize(columns.size());
+  for (std::size_t c = 0; c < sorted_.size(); ++c) sorted_[c] = c;
+  std::stable_sort(sorted_.begin(), sorted_.end(),
+                   [&](std::size_t a, std::size_t b) { return columns[a].name < columns[b].name; });
+  const bool indent = format_ == ExportFormat::kJsonIndented;
+  const char* sep = indent ? ": " : ":";
+  out += indent ? "{\n \"campaign_id\": " : "{\"campaign_id\":";
+  out += std::to_string(campaign_id);
+  out += indent ? ",\n \"columns\": [" : ",\"columns\":[";
+  for (std::size_t c = 0; c < names_.size(); ++c) {
+    if (c) out += ',';
+    if (indent) out += "\n  ";
+    out += names_[c];
+  }
+  if (indent && !names_.empty()) out += "\n ";
+  out += indent ? "],\n \"name\"" : "],\"name\"";
+  out += sep + Quoted(campaign_name);
+  out += indent ? ",\n \"rows\": [" : ",\"rows\":[";
+  rows_ = 0;
+  return sink_(out);
+}
+
+void ExportWriter::Cell(std::string& out, const json& v) const {
+  if (v.is_string()) {
+    out += v.get<std::string>();
+  } else if (v.is_number()) {
+    out += FormatNumber(v);
+  }
+}
+
+base::Status ExportWriter::Row(const std::vector<json>& row) {
+  std::string out;
+  if (format_ == ExportFormat::kCsv) {
+    for (std::size_t c = 0; c < row.size(); ++c) {
+      if (c) out += ',';
+      Cell(out, row[c]);
+    }
+    out += '\n';
+    return sink_(out);
+  }
+  const bool indent = format_ == ExportFormat::kJsonIndented;
+  if (rows_++ > 0) out += ',';
+  out += indent ? "\n  {" : "{";
+  for (std::size_t i = 0; i < sorted_.size(); ++i) {
+    const std::size_t c = sorted_[i];
+    if (i) out += ',';
+    if (indent) out += "\n   ";
+    out += names_[c];
+    out += indent ? ": " : ":";
+    out += c < row.size() ? row[c].dump(-1, ' ', false, json::error_handler_t::replace) : "null";
+  }
+  if (indent) out += "\n  ";
+  out += '}';
+  return sink_(out);
+}
+
+base::Status ExportWriter::End() {
+  if (format_ == ExportFormat::kCsv) return base::Status::Ok();
+  if (format_ == ExportFormat::kJson) return sink_("]}");
+  return sink_(rows_ > 0 ? "\n ]\n}" : "]\n}");
+}
+
+base::Result<ExportWritten> WriteCampaignExport(store::Store& store, std::int64_t id,
+                                                ExportFormat format, int fd) {
+  auto campaign = store.GetCampaign(id);
+  if (!campaign.ok()) return campaign.status();
+  FdOutput output(fd);
+  ExportWriter writer(format, [&](std::string_view bytes) { return output.Write(bytes); });
+  ExportWritten written;
+  written.columns = static_cast<std::int64_t>(ExportColumns().size());
+  GS_RETURN_IF_ERROR(writer.Begin(id, campaign->name, ExportColumns()));
+  GS_RETURN_IF_ERROR(ForEachRow(store, id, [&](const std::vector<json>& row) {
+    ++written.rows;
+    return writer.Row(row);
+  }));
+  GS_RETURN_IF_ERROR(writer.End());
+  GS_RETURN_IF_ERROR(output.Flush());
+  return written;
+}
 
 base::Result<ExportTable> CampaignExport(store::Store& store, std::int64_t id) {
   auto campaign = store.GetCampaign(id);
   if (!campaign.ok()) return campaign.status();
-  std::vector<store::Job> jobs;
-  for (std::int64_t offset = 0;; offset += kPage) {
-    auto page = store.ListCampaignJobs(id, std::nullopt, offset, kPage);
-    if (!page.ok()) return page.status();
-    for (store::Job& j : page->jobs) {
-      if (j.kind == store::JobKind::kShear) jobs.push_back(std::move(j));
-    }
-    if (static_cast<std::int64_t>(page->jobs.size()) < kPage) break;
-  }
-  auto results = store.CampaignResults(id);
-  if (!results.ok()) return results.status();
-  std::unordered_map<std::int64_t, json> result_of;
-  std::set<std::string> extra;
-  const std::set<std::string> known(std::begin(kQuantities), std::end(kQuantities));
-  for (const store::ResultRow& r : *results) {
-    if (!pool::ResultIsConsistent(r)) continue;  // served by no view: its cells stay empty
-    json doc = json::parse(r.result_json, nullptr, false);
-    if (!doc.is_object()) continue;
-    for (const auto& [key, value] : doc.items()) {
-      if (value.is_number() && doc.contains(key + "_err") && !known.count(key)) extra.insert(key);
-    }
-    result_of.emplace(r.job_id, std::move(doc));
-  }
-
   ExportTable t;
   t.campaign_id = id;
   t.campaign_name = campaign->name;
-  t.columns = {{"job_id", Type::kInteger},
-               {"key", Type::kText},
-               {"state", Type::kText},
-               {"N", Type::kInteger},
-               {"seed", Type::kInteger},
-               {"mu", Type::kReal},
-               {"pressure_hat", Type::kReal},
-               {"gamma0_eff", Type::kReal},
-               {"gamma0_over_pressure", Type::kReal},
-               {"omega_hat_over_2pi", Type::kReal}};
-  for (const char* name : kProtocolColumns) {
-    t.columns.push_back({name, std::string(name) == "dt" ? Type::kReal : Type::kInteger});
-  }
-  t.columns.push_back({kDiscardColumns[0], Type::kInteger});
-  t.columns.push_back({kDiscardColumns[1], Type::kReal});
-  t.columns.push_back({kDiscardColumns[2], Type::kReal});
-  std::vector<std::string> quantities(std::begin(kQuantities), std::end(kQuantities));
-  quantities.insert(quantities.end(), extra.begin(), extra.end());
-  for (const std::string& q : quantities) {
-    t.columns.push_back({q, Type::kReal});
-    t.columns.push_back({q + "_err", Type::kReal});
-  }
-
-  t.rows.reserve(jobs.size());
-  for (const store::Job& j : jobs) {
-    std::vector<json> row;
-    row.reserve(t.columns.size());
-    const store::JobPoint& p = j.point;
-    row.insert(row.end(),
-               {j.id, j.key, store::StateName(j.state), p.N, p.seed, p.mu, p.pressure_hat,
-                p.gamma0_eff, p.gamma0_eff / p.pressure_hat, p.omega_hat_over_2pi});
-    const json params = json::parse(j.params_json, nullptr, false);
-    const json* protocol =
-        params.is_object() && params.contains("protocol") ? &params["protocol"] : nullptr;
-    for (const char* name : kProtocolColumns) {
-      row.push_back(protocol && protocol->contains(name) ? Finite((*protocol)[name]) : nullptr);
-    }
-    auto it = result_of.find(j.id);
-    const bool done = j.state == store::JobState::kDone && it != result_of.end();
-    const json* steady =
-        done && it->second.contains("steady_state") && it->second["steady_state"].is_object()
-            ? &it->second["steady_state"]
-            : nullptr;
-    row.push_back(done && it->second.contains("cycles_discarded")
-                      ? Finite(it->second["cycles_discarded"])
-                      : nullptr);
-    for (const char* name : {"t_storage", "t_loss"}) {
-      row.push_back(steady && steady->contains(name) ? Finite((*steady)[name]) : nullptr);
-    }
-    for (const std::string& q : quantities) {
-      for (const std::string& name : {q, q + "_err"}) {
-        row.push_back(done && it->second.contains(name) ? Finite(it->second[name]) : nullptr);
-      }
-    }
-    t.rows.push_back(std::move(row));
-  }
+  t.columns = ExportColumns();
+  GS_RETURN_IF_ERROR(ForEachRow(store, id, [&](const std::vector<json>& row) {
+    t.rows.push_back(row);
+    return base::Status::Ok();
+  }));
   return t;
+}
+
+base::Status WriteExportTable(const ExportTable& t, ExportFormat format,
+                              const ExportWriter::Sink& sink) {
+  ExportWriter writer(format, sink);
+  GS_RETURN_IF_ERROR(writer.Begin(t.campaign_id, t.campaign_name, t.columns));
+  for (const auto& row : t.rows) GS_RETURN_IF_ERROR(writer.Row(row));
+  return writer.End();
 }
 
 std::string ExportCsv(const ExportTable& t) {
   std::string out;
-  for (std::size_t c = 0; c < t.columns.size(); ++c) {
-    if (c) out += ',';
-    out += t.columns[c].name;
-  }
-  out += '\n';
-  for (const auto& row : t.rows) {
-    for (std::size_t c = 0; c < row.size(); ++c) {
-      if (c) out += ',';
-      const json& v = row[c];
-      if (v.is_string()) {
-        out += v.get<std::string>();
-      } else if (v.is_number()) {
-        out += FormatNumber(v);
-      }
-    }
-    out += '\n';
-  }
+  (void)WriteExportTable(t, ExportFormat::kCsv, [&](std::string_view bytes) {
+    out.append(bytes);
+    return base::Status::Ok();
+  });
   return out;
 }
 

@@ -203,6 +203,12 @@ struct ResultRow {
   ResultColumns columns;
 };
 
+// A shear job of a campaign and its stored result (done jobs only): a row of an export.
+struct ExportRow {
+  Job job;
+  std::optional<ResultRow> result;
+};
+
 struct FitRow {
   std::int64_t campaign_id = 0;
   std::string group_key;  // GroupKey(mu, omega, N)
@@ -389,6 +395,12 @@ class Store {
   // ---- results and fits ----
 
   base::Result<std::vector<ResultRow>> CampaignResults(std::int64_t campaign_id);
+  // The campaign's shear jobs with ids above `after_job_id`, by id, at most `limit`, each with
+  // its result when done: one page of an export walked by id (keyset), in one short read
+  // transaction. kNotFound when there is no campaign `campaign_id`.
+  base::Result<std::vector<ExportRow>> CampaignExportPage(std::int64_t campaign_id,
+                                                          std::int64_t after_job_id,
+                                                          std::int64_t limit);
   base::Result<std::vector<FitGroup>> CampaignGroups(std::int64_t campaign_id);
   // Shear jobs of one group of the campaign, by state.
   base::Result<JobCounts> GroupCounts(std::int64_t campaign_id, double mu,
