@@ -2,6 +2,7 @@
 // client misbehaves): every route and the status codes 200/201/400/401/404/405/409/411/413/422,
 // pagination and the bearer token.
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
 #include <netinet/in.h>
@@ -9,11 +10,15 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -28,6 +33,7 @@
 #include "pool/job_runner.h"
 #include "pool/pool.h"
 #include "pool/remote.h"
+#include "service/export.h"
 #include "spec/spec.h"
 #include "store/store.h"
 
@@ -678,6 +684,301 @@ TEST_F(ApiTest, ServeInProcessAnswersWhatTheSocketAnswers) {
   }
   EXPECT_EQ(statuses, (std::set<int>{200, 400, 401, 404, 405, 411, 413, 422}));
   EXPECT_EQ(Count("campaigns"), "0");
+}
+
+// ---- exports: fixed columns, bounded memory, a cap; the token beyond loopback ----------------
+
+// A result the engine could have written, plus keys it never writes (a spreadsheet formula, CSV
+// punctuation), each with an `_err` so that the former rule ("any other key a result holds")
+// would have exported it.
+const char* kHostileResult = R"json({"storage_modulus": 0.5, "storage_modulus_err": 0.01,
+    "loss_modulus": 0.125, "loss_modulus_err": 0.02, "phi_mean": 0.75,
+    "=HYPERLINK(\"x\")": 1, "=HYPERLINK(\"x\")_err": 2, "a,b\nc": 3, "a,b\nc_err": 4})json";
+
+// Every job of the store done: preparations with nothing, shear jobs with `result`.
+void CompleteAll(store::Store& s, const std::string& result) {
+  const auto columns = pool::CheckResult(json::parse(result));
+  ASSERT_TRUE(columns.ok()) << columns.status().ToString();
+  for (;;) {
+    auto job = s.ClaimNext("t", 60);
+    ASSERT_TRUE(job.ok()) << job.status().ToString();
+    if (!job->has_value()) return;
+    const bool shear = (*job)->kind == store::JobKind::kShear;
+    ASSERT_TRUE(s.CompleteJob((*job)->id, "t", shear ? result : "",
+                              shear ? *columns : store::ResultColumns{})
+                    .ok());
+  }
+}
+
+std::string ColumnNames(const char* separator) {
+  std::string out;
+  for (const auto& c : service::ExportColumns()) out += (out.empty() ? "" : separator) + c.name;
+  return out;
+}
+
+http::Request Get(std::string path, std::vector<std::pair<std::string, std::string>> query = {},
+                  std::vector<std::pair<std::string, std::string>> headers = {}) {
+  return {"GET", std::move(path), std::move(query), std::move(headers), {}, {}};
+}
+
+std::string BodyOf(const http::Response& r) {
+  auto text = http::BodyText(r);
+  EXPECT_TRUE(text.ok()) << text.status().ToString();
+  return text.ok() ? *text : "";
+}
+
+TEST_F(ApiTest, ExportsHaveTheFixedColumnsAndNoKeyAResultHoldsBeyondThem) {
+  Start(false);
+  const std::int64_t id = SubmitOk(SpecText("hostile-keys"));
+  CompleteAll(*store_, kHostileResult);
+  const std::string path = "/api/campaigns/" + std::to_string(id) + "/results";
+  auto csv = client_->Get(path + "?format=csv");
+  ASSERT_TRUE(csv);
+  ASSERT_EQ(csv->status, 200) << csv->body;
+  EXPECT_EQ(csv->get_header_value("Content-Type"), "text/csv; charset=utf-8");
+  const std::string header = csv->body.substr(0, csv->body.find('\n'));
+  EXPECT_EQ(header, ColumnNames(","));
+  EXPECT_EQ(std::count(csv->body.begin(), csv->body.end(), '\n'), 1 + 6) << csv->body;
+  for (const char* leak : {"HYPERLINK", "a,b", "=", "\"", ",3,", ",4,"}) {
+    EXPECT_EQ(csv->body.find(leak), std::string::npos) << leak << " in\n" << csv->body;
+  }
+  // The known quantities do reach their cells.
+  EXPECT_NE(csv->body.find(",0.5,0.01,0.125,0.02,"), std::string::npos) << csv->body;
+
+  auto js = client_->Get(path + "?format=json");
+  ASSERT_TRUE(js);
+  ASSERT_EQ(js->status, 200) << js->body;
+  const json doc = json::parse(js->body);
+  EXPECT_EQ(doc["columns"].size(), service::ExportColumns().size());
+  ASSERT_EQ(doc["rows"].size(), 6u);
+  for (const json& row : doc["rows"]) {
+    EXPECT_EQ(row.size(), service::ExportColumns().size());
+    EXPECT_FALSE(row.contains("=HYPERLINK(\"x\")"));
+    EXPECT_FALSE(row.contains("a,b\nc"));
+    EXPECT_EQ(row["phi_mean"], 0.75);
+  }
+  EXPECT_EQ(js->body.find("HYPERLINK"), std::string::npos);
+  // In process, the reply's body is the file it was written to.
+  const http::Response direct = server_->ServeInProcess(Get(path, {{"format", "json"}}));
+  ASSERT_TRUE(direct.file);
+  EXPECT_EQ(BodyOf(direct), js->body);
+}
+
+// The streamed bytes are those of the whole document (ExportJson, as the API and the CLI wrote
+// it before) and of ExportCsv; with no row too.
+TEST_F(ApiTest, TheExportWriterWritesTheBytesOfTheWholeDocument) {
+  Start(false);
+  const std::int64_t id = SubmitOk(SpecText("writer-bytes"));
+  CompleteAll(*store_, R"({"storage_modulus": 0.1, "loss_modulus": 1e-300, "z_mean": 4})");
+  auto table = service::CampaignExport(*store_, id);
+  ASSERT_TRUE(table.ok());
+  ASSERT_EQ(table->rows.size(), 6u);
+  service::ExportTable empty = *table;
+  empty.rows.clear();
+  for (const service::ExportTable* t : {&*table, &empty}) {
+    for (auto [format, expected] :
+         {std::pair{service::ExportFormat::kJson, service::ExportJson(*t).dump()},
+          std::pair{service::ExportFormat::kJsonIndented, service::ExportJson(*t).dump(1)},
+          std::pair{service::ExportFormat::kCsv, service::ExportCsv(*t)}}) {
+      std::string out;
+      ASSERT_TRUE(service::WriteExportTable(*t, format, [&](std::string_view bytes) {
+                    out.append(bytes);
+                    return base::Status::Ok();
+                  }).ok());
+      EXPECT_EQ(out, expected) << static_cast<int>(format) << " rows " << t->rows.size();
+    }
+  }
+  // Through a file, a page of rows at a time.
+  const int fd = open(dir_.File("export.json").c_str(), O_RDWR | O_CREAT | O_TRUNC, 0600);
+  ASSERT_GE(fd, 0);
+  auto written = service::WriteCampaignExport(*store_, id, service::ExportFormat::kJson, fd);
+  close(fd);
+  ASSERT_TRUE(written.ok()) << written.status().ToString();
+  EXPECT_EQ(written->rows, 6);
+  std::ifstream in(dir_.File("export.json"));
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}),
+            service::ExportJson(*table).dump());
+}
+
+// Past max_exports an export is refused at once (no handler thread waits), while the others and
+// every other route go on; a full disk is a 503 that says so.
+TEST_F(ApiTest, ExportsPastTheCapAre503AtOnceAndAFullDiskIs503DiskFull) {
+  Start(false);
+  const std::int64_t id = SubmitOk(SpecText("capped"));
+  CompleteAll(*store_, kHostileResult);
+  std::mutex mu;
+  std::condition_variable cv;
+  int entered = 0;
+  bool release = false;
+  bool full_disk = false;
+  ApiOptions ao;
+  ao.port = 0;
+  ao.max_exports = 2;
+  ao.export_file = [&]() -> base::Result<int> {
+    std::unique_lock<std::mutex> lock(mu);
+    if (full_disk) return open("/dev/full", O_WRONLY | O_CLOEXEC);
+    ++entered;
+    cv.notify_all();
+    cv.wait_for(lock, std::chrono::seconds(20), [&] { return release; });
+    return open(dir_.File(".").c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+  };
+  ApiServer server(*store_, nullptr, ao);
+  ASSERT_TRUE(server.Start().ok());
+  const std::string path = "/api/campaigns/" + std::to_string(id) + "/results?format=";
+  std::vector<std::thread> exports;
+  std::vector<int> statuses(2, 0);
+  auto release_all = [&] {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      release = true;
+    }
+    cv.notify_all();
+    for (auto& t : exports) {
+      if (t.joinable()) t.join();
+    }
+  };
+  // Also when an assertion ends the test early.
+  struct Finally {
+    std::function<void()> f;
+    ~Finally() { f(); }
+  } finally{release_all};
+  for (int i = 0; i < 2; ++i) {
+    exports.emplace_back([&, i] {
+      httplib::Client c("127.0.0.1", server.port());
+      c.set_read_timeout(30);
+      auto r = c.Get((path + (i ? "csv" : "json")).c_str());
+      statuses[i] = r ? r->status : -1;
+    });
+  }
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(10), [&] { return entered == 2; }));
+  }
+  httplib::Client c("127.0.0.1", server.port());
+  c.set_read_timeout(10);
+  const auto before = std::chrono::steady_clock::now();
+  auto third = c.Get((path + "csv").c_str());
+  ASSERT_TRUE(third);
+  EXPECT_EQ(third->status, 503);
+  EXPECT_EQ(Body(third).value("error", ""), "2 exports are running; try again");
+  EXPECT_EQ(third->get_header_value("Retry-After"), "1");
+  EXPECT_LT(std::chrono::steady_clock::now() - before, std::chrono::seconds(2));
+  auto health = c.Get("/api/health");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+  release_all();
+  EXPECT_EQ(statuses, (std::vector<int>{200, 200}));
+  // The places are given back: the next one is written.
+  auto again = c.Get((path + "json").c_str());
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 200);
+  EXPECT_EQ(json::parse(again->body)["rows"].size(), 6u);
+
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    full_disk = true;
+  }
+  auto full = c.Get((path + "csv").c_str());
+  ASSERT_TRUE(full);
+  EXPECT_EQ(full->status, 503);
+  EXPECT_NE(Body(full).value("error", "").find("disk full"), std::string::npos) << full->body;
+  server.Stop();
+}
+
+int OpenDescriptors() {
+  int n = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator("/proc/self/fd")) ++n;
+  return n;
+}
+
+// The file an export is sent from is closed once sent, when the client goes away mid-reply, and
+// when a reply is dropped unsent; it never has a name in the data directory.
+TEST_F(ApiTest, TheFileOfAnExportIsClosedOnEveryPath) {
+  Start(false);
+  const std::int64_t id = SubmitOk(SpecText("closed-files"));
+  CompleteAll(*store_, kHostileResult);
+  const std::string path = "/api/campaigns/" + std::to_string(id) + "/results";
+  fs::create_directories(dir_.File("data"));
+  ApiOptions ao;
+  ao.data_dir = dir_.File("data");
+  ApiServer local(*store_, nullptr, ao);
+  int fd = -1;
+  {
+    const http::Response r = local.ServeInProcess(Get(path, {{"format", "csv"}}));
+    ASSERT_TRUE(r.file);
+    fd = r.file->fd();
+    EXPECT_NE(fcntl(fd, F_GETFD), -1);
+    // In the data directory, without a name.
+    const std::string target = fs::read_symlink("/proc/self/fd/" + std::to_string(fd)).string();
+    EXPECT_EQ(target.rfind(dir_.File("data") + "/", 0), 0u) << target;
+    EXPECT_NE(target.find("(deleted)"), std::string::npos) << target;
+    EXPECT_TRUE(fs::is_empty(dir_.File("data")));
+  }
+  EXPECT_EQ(fcntl(fd, F_GETFD), -1);  // dropped unsent: closed with the response
+  const int baseline = OpenDescriptors();
+  for (int i = 0; i < 4; ++i) {
+    auto r = client_->Get((path + (i % 2 ? "?format=csv" : "?format=json")).c_str());
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200);
+    auto head = client_->Head((path + "?format=csv").c_str());
+    ASSERT_TRUE(head);
+    EXPECT_EQ(head->status, 200);
+  }
+  for (int i = 0; i < 4; ++i) {  // a client that reads the headers and leaves
+    gs::testing::RawSocket s(server_->port());
+    ASSERT_TRUE(s.Send("GET " + path + "?format=json HTTP/1.1\r\nHost: t\r\n\r\n"));
+    char buf[64];
+    ASSERT_GT(recv(s.fd(), buf, sizeof buf, 0), 0);
+  }
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (OpenDescriptors() > baseline && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_LE(OpenDescriptors(), baseline);
+}
+
+// Beyond loopback (reads_need_token) every route but the health check and the status page's
+// files needs the token; without the flag, reads stay open.
+TEST_F(ApiTest, WhenReadsNeedTheTokenEveryRouteButHealthAndThePageDoes) {
+  Start(false, "s3cret");
+  const std::int64_t id = SubmitOk(SpecText("reads"), {{"Authorization", "Bearer s3cret"}});
+  ASSERT_GT(id, 0);
+  ApiOptions ao;
+  ao.port = 0;
+  ao.token = "s3cret";
+  ao.reads_need_token = true;
+  ApiServer guarded(*store_, nullptr, ao);
+  const std::string c = "/api/campaigns/" + std::to_string(id);
+  const std::vector<http::Request> reads = {Get("/api/campaigns"),
+                                            Get(c),
+                                            Get(c + "/jobs"),
+                                            Get(c + "/results"),
+                                            Get(c + "/results", {{"format", "csv"}}),
+                                            Get(c + "/fits"),
+                                            Get("/api/jobs/1"),
+                                            Get("/api/jobs/1/files"),
+                                            Get("/api/jobs/1/loop"),
+                                            Get("/api/jobs/1/snapshot"),
+                                            Get("/metrics")};
+  for (const http::Request& req : reads) {
+    const http::Response refused = guarded.ServeInProcess(req);
+    EXPECT_EQ(refused.status, 401) << req.path << ": " << refused.body;
+    EXPECT_FALSE(refused.file) << req.path;
+    http::Request with = req;
+    with.headers.emplace_back("Authorization", "Bearer s3cret");
+    EXPECT_NE(guarded.ServeInProcess(with).status, 401) << req.path;
+    http::Request wrong = req;
+    wrong.headers.emplace_back("Authorization", "Bearer nope");
+    EXPECT_EQ(guarded.ServeInProcess(wrong).status, 401) << req.path;
+    // Without the flag (loopback, or --public-read) the same read needs nothing.
+    EXPECT_NE(server_->ServeInProcess(req).status, 401) << req.path;
+  }
+  for (const char* open : {"/api/health", "/", "/index.html", "/web/chart.umd.min.js"}) {
+    EXPECT_EQ(guarded.ServeInProcess(Get(open)).status, 200) << open;
+  }
+  EXPECT_EQ(guarded.ServeInProcess(Get("/web/missing.js")).status, 404);
+  http::Request post{"POST", c + "/cancel", {}, {{"Content-Length", "0"}}, {}, {}};
+  EXPECT_EQ(guarded.ServeInProcess(post).status, 401);
 }
 
 }  // namespace

@@ -69,5 +69,16 @@ TEST(NetworkFileSystem, ALocalDiskGetsNoWarning) {
   EXPECT_EQ(NetworkFileSystemWarning(dir.File("not/yet/there/gs.db")), "");
 }
 
+// What serve derives ApiOptions::reads_need_token from: beyond loopback, reads need the token.
+TEST(Exposure, LoopbackIsLocalhost127Slash8AndColonColon1AndNothingElse) {
+  for (const char* local : {"127.0.0.1", "127.0.0.2", "127.255.255.254", "::1", "localhost"}) {
+    EXPECT_TRUE(IsLoopback(local)) << local;
+  }
+  for (const char* exposed :
+       {"0.0.0.0", "::", "10.1.2.3", "128.0.0.1", "::ffff:127.0.0.1", "login1", "", "127.0.0"}) {
+    EXPECT_FALSE(IsLoopback(exposed)) << exposed;
+  }
+}
+
 }  // namespace
 }  // namespace gs::cli
