@@ -38,11 +38,13 @@ export async function until(what, probe, timeoutMs = 60000, everyMs = 100) {
   }
 }
 
-// `bin serve` on a port of the kernel's choosing (--port 0), read from its start-up line.
+// `bin serve` on a port of the kernel's choosing (--port 0), read from its start-up line, and
+// reached on 127.0.0.1 whatever its --bind; `token` (its --token-file's) is sent on every request.
 export class Server {
-  static async start(bin, dir, { workers = 2, extraEnv = {}, extraArgs = [] } = {}) {
+  static async start(bin, dir, { workers = 2, extraEnv = {}, extraArgs = [], token = "" } = {}) {
     const s = new Server();
     s.dir = dir;
+    s.token = token;
     s.stderr = "";
     s.proc = spawn(bin, ["serve", "--db", path.join(dir, "db"), "--data", path.join(dir, "data"),
                          "--workers", String(workers), "--port", "0", ...extraArgs],
@@ -50,7 +52,7 @@ export class Server {
     s.exited = new Promise(resolve => s.proc.on("exit", (code, signal) => resolve({ code, signal })));
     s.proc.stderr.on("data", d => { s.stderr += d.toString(); });
     const port = await until("serve's start-up line", () => {
-      const m = /serve: http:\/\/127\.0\.0\.1:(\d+)\//.exec(s.stderr);
+      const m = /serve: http:\/\/[^\s/]+:(\d+)\//.exec(s.stderr);
       if (s.proc.exitCode !== null) throw new Error("serve exited: " + s.stderr);
       return m && Number(m[1]);
     }, 20000, 20);
@@ -58,18 +60,19 @@ export class Server {
     return s;
   }
   url(p) { return this.base + p; }
+  headers() { return this.token ? { Authorization: "Bearer " + this.token } : {}; }
   async get(p) {
-    const r = await fetch(this.url(p));
+    const r = await fetch(this.url(p), { headers: this.headers() });
     const body = await r.json();
     if (!r.ok) throw new Error("GET " + p + ": " + r.status + " " + JSON.stringify(body));
     return body;
   }
   async raw(p) {
-    const r = await fetch(this.url(p));
+    const r = await fetch(this.url(p), { headers: this.headers() });
     return { status: r.status, body: await r.json().catch(() => null) };
   }
   async post(p, body) {
-    const r = await fetch(this.url(p), { method: "POST", body: body || "" });
+    const r = await fetch(this.url(p), { method: "POST", body: body || "", headers: this.headers() });
     return { status: r.status, body: await r.json() };
   }
   async stop() {
