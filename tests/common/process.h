@@ -95,6 +95,7 @@ class Process {
   }
 
   void Signal(int sig) { kill(pid_, sig); }
+  pid_t pid() const { return pid_; }
   // Exit status, or 128 + signal.
   int Wait() {
     if (exited_) return status_;
