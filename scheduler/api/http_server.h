@@ -16,6 +16,9 @@
 // so a client trickling a byte at a time is closed too. Stop() returns promptly however many
 // connections are open.
 //
+// A reply's body is a string, or an open file (Response::file: an export written to an unlinked
+// temporary file) that the library sends from its descriptor, never reading it into memory.
+//
 // The types are plain structs; Request::captures holds what the route's "*" segments matched.
 #pragma once
 

@@ -1,6 +1,10 @@
 // The HTTP API of `grainsweep serve` (DESIGN.md §2): JSON routes under /api/, Prometheus text
-// at /metrics and the status page at /. The routes of worker processes (`grainsweep worker`,
-// pool/remote.h), all POST with a JSON body and the token when one is set:
+// at /metrics and the status page at /. The read routes (GET): /api/campaigns, /api/campaigns/ID,
+// .../jobs?state=&offset=&limit=, .../results[?format=csv|json], .../fits, /api/jobs/ID,
+// .../files, .../loop, .../snapshot?index=, /metrics, /api/health, and the page's files /,
+// /index.html, /web/NAME. The mutating routes (POST, the token when one is set): /api/campaigns
+// (submit), /api/campaigns/ID/cancel, .../resume, .../extend. The routes of worker processes
+// (`grainsweep worker`, pool/remote.h), all POST with a JSON body and the token when one is set:
 //   /api/workers/claim     {"worker", "campaign"?} -> {"job": {...} | null, "lease_seconds"}
 //   /api/workers/heartbeat {"worker", "jobs": [{"id", "progress", "stage", "steps_per_s",
 //                          "eta_s", "checkpoint"}]} -> {"cancel": [ids], "lost": [ids]}
