@@ -228,7 +228,10 @@ void CheckResponse(const gs::http::Request& req, const gs::http::Response& r) {
     GS_FUZZ_CHECK(r.status == 200);
     return;
   }
-  const json body = json::parse(r.body, nullptr, false);
+  // An export's body is the file it was written to.
+  const auto text = gs::http::BodyText(r);
+  GS_FUZZ_CHECK(text.ok());
+  const json body = json::parse(*text, nullptr, false);
   GS_FUZZ_CHECK(!body.is_discarded());
   GS_FUZZ_CHECK(body.is_object() || body.is_array());  // the fits are a list
   if (r.status >= 400) {
