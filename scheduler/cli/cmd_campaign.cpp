@@ -340,6 +340,7 @@ struct ServeOptions {
   std::string token_file;
   bool public_read = false;  // beyond loopback, GETs without the token
   int max_attempts = 3;
+  int max_connections_per_client = http::Limits{}.max_connections_per_client;
   double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
   ExecutorFlags executor;
 };
@@ -375,6 +376,7 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
   ao.bind = o.bind;
   ao.port = o.port;
   ao.reads_need_token = !IsLoopback(o.bind) && !o.public_read;
+  ao.limits.max_connections_per_client = o.max_connections_per_client;
   ao.max_attempts = o.max_attempts;
   ao.fitter = ProductionFitter();
   ao.engine_speed = [data = o.data] { return plan::MeasuredSpeed(data); };
@@ -795,6 +797,11 @@ void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
     cmd->add_flag("--public-read", o->public_read,
                   "beyond loopback, let GET routes (campaigns, jobs, results, exports, metrics) "
                   "answer without the token");
+    cmd->add_option("--max-connections-per-client", o->max_connections_per_client,
+                    "connections one client address may hold open; past it a new one is "
+                    "closed at once (0: no cap)")
+        ->check(IntegerIn(0, 1 << 20))
+        ->capture_default_str();
     cmd->add_option("--max-attempts", o->max_attempts, "attempts per job before it fails")
         ->check(IntegerIn(1, 1000))
         ->capture_default_str();

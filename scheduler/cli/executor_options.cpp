@@ -14,6 +14,7 @@
 
 #include "base/durable_file.h"
 #include "cli/shared.h"
+#include "store/submit.h"
 
 namespace gs::cli {
 
@@ -33,7 +34,12 @@ void AddExecutorOptions(CLI::App* cmd, ExecutorFlags& f) {
       ->group(g);
   cmd->add_option("--slurm-extra", f.extra, "more sbatch arguments, quoted as for a shell")
       ->group(g);
-  cmd->add_option("--slurm-log-dir", f.log_dir, "pilots' output files (default DATA/slurm-logs)")
+  cmd->add_option("--slurm-log-dir", f.log_dir,
+                  "pilots' batch scripts and output files (default DATA/slurm-logs)")
+      ->group(g);
+  cmd->add_option("--slurm-setup", f.setup,
+                  "a file of shell lines (module load ...) each pilot's batch script runs before "
+                  "the worker, copied verbatim when the daemon starts")
       ->group(g);
   cmd->add_option("--slurm-warn-before", f.warn_before_end_seconds,
                   "seconds before the time limit a pilot checkpoints and gives its job back")
@@ -152,6 +158,12 @@ base::Result<std::unique_ptr<executor::SlurmExecutor>> MakeSlurmExecutor(
     }
     o.slurm.extra = *extra;
   }
+  if (!f.setup.empty()) {
+    auto setup = base::ReadWholeFile(f.setup);
+    if (!setup.ok())
+      return base::Status::InvalidArgument("--slurm-setup: " + setup.status().message());
+    o.slurm.setup = *setup;
+  }
   o.slurm.warn_before_end = std::chrono::seconds(static_cast<long>(f.warn_before_end_seconds));
   const fs::path data = fs::absolute(ctx.data);
   o.slurm.log_dir = f.log_dir.empty() ? (data / "slurm-logs").string() : f.log_dir;
@@ -183,12 +195,25 @@ base::Result<std::unique_ptr<executor::SlurmExecutor>> MakeSlurmExecutor(
   return std::make_unique<executor::SlurmExecutor>(store, std::move(o));
 }
 
+namespace {
+
+// The runner version that keys are made under (a test binary's fake runner) is the engine
+// version its workers' manifests name; "" for the engine's own.
+pool::RemoteOptions RemoteOptionsFor(std::string data) {
+  pool::RemoteOptions o;
+  o.data_dir = std::move(data);
+  o.engine_version = store::KeyNamespace();
+  return o;
+}
+
+}  // namespace
+
 DaemonApi::DaemonApi(store::Store& store, pool::WorkerPool& pool, pool::Fitter fitter,
                      std::string data)
     : store_(store),
       pool_(pool),
       remote_(
-          store, std::move(fitter), {std::move(data), pool::RemoteOptions{}.lease_seconds},
+          store, std::move(fitter), RemoteOptionsFor(std::move(data)),
           [this] {
             pool_.Notify();
             Notify();

@@ -14,6 +14,7 @@
 #include <system_error>
 
 #include "pool/outcome.h"
+#include "spec/sha256.h"
 #include "spec/spec.h"
 
 namespace gs::pool {
@@ -71,7 +72,9 @@ std::string MakeWorkerId() {
   return "slurm:" + job + ":" + node + ":" + process;
 }
 
-std::optional<WorkerPlace> PlaceOfWorker(const std::string& owner) {
+std::optional<WorkerPlace> PlaceOfWorker(const std::string& lease_owner) {
+  // A worker process's lease owner is "<worker id>#<lease tag>" (pool/remote.h).
+  const std::string owner = lease_owner.substr(0, lease_owner.find('#'));
   std::vector<std::string> parts;
   std::size_t start = 0;
   for (;;) {
@@ -151,6 +154,7 @@ bool Same(const store::ResultColumns& a, const store::ResultColumns& b) {
 }  // namespace
 
 bool ResultIsConsistent(const store::ResultRow& r) {
+  if (!r.result_sha256.empty() && Sha256Hex(r.result_json) != r.result_sha256) return false;
   const nlohmann::json doc = nlohmann::json::parse(r.result_json, nullptr, false);
   auto columns = CheckResult(doc);
   return columns.ok() && Same(*columns, r.columns);

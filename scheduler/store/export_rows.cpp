@@ -13,7 +13,7 @@ base::Result<std::vector<ExportRow>> Store::CampaignExportPage(std::int64_t camp
                           ", r.result_json, r.storage_modulus, r.loss_modulus, "
                           "r.storage_modulus_err, r.loss_modulus_err, r.storage_modulus_h1, "
                           "r.loss_modulus_h1, r.phi_mean, r.z_mean, r.mu_macro, "
-                          "r.coupled_stress_ratio_max FROM campaign_jobs cj "
+                          "r.coupled_stress_ratio_max, r.result_sha256 FROM campaign_jobs cj "
                           "JOIN jobs j ON j.id = cj.job_id "
                           "LEFT JOIN results r ON r.job_id = j.id AND j.state = 'done' "
                           "WHERE cj.campaign_id = ?1 AND cj.job_id > ?2 AND j.kind = 'shear' "
@@ -32,6 +32,7 @@ base::Result<std::vector<ExportRow>> Store::CampaignExportPage(std::int64_t camp
         r.point = row.job.point;
         r.result_json = s.Text(30);
         r.columns = ReadResultColumns(s, 31);
+        r.result_sha256 = s.Text(41);
         row.result = std::move(r);
       }
       return row;

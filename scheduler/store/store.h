@@ -185,6 +185,7 @@ struct DoneJob {
   std::vector<Artifact> files;             // empty when it finished before schema 0005
   std::optional<std::string> result_json;  // shear jobs
   ResultColumns columns;
+  std::string result_sha256;  // of result_json as stored ("": stored before schema 0007)
 };
 
 struct CampaignQueue {
@@ -201,6 +202,8 @@ struct ResultRow {
   JobPoint point;
   std::string result_json;
   ResultColumns columns;
+  // SHA-256 of result_json, written with it (schema 0007); "" for results stored before.
+  std::string result_sha256;
 };
 
 // A shear job of a campaign and its stored result (done jobs only): a row of an export.
@@ -369,8 +372,10 @@ class Store {
                            const std::string& result_json, const ResultColumns& columns,
                            const std::vector<Artifact>& files = {});
   // An event on a running job held by `owner` that leaves its state alone (to_state "notice"):
-  // what the runner wants known, e.g. it fell back to an older checkpoint.
-  base::Status AddNotice(std::int64_t id, const std::string& owner, const std::string& text);
+  // what the runner wants known, e.g. it fell back to an older checkpoint. With max_notices > 0,
+  // kResourceExhausted (nothing written) once the job has that many notices.
+  base::Status AddNotice(std::int64_t id, const std::string& owner, const std::string& text,
+                         int max_notices = 0);
   // done -> pending: the stored result and files are withdrawn and the attempts reset, so that
   // the job is computed again (its files were found damaged). kFailedPrecondition unless done.
   base::Status WithdrawResult(std::int64_t id, const std::string& reason);
