@@ -1092,5 +1092,30 @@ TEST_F(ApiTest, WhenReadsNeedTheTokenEveryRouteButHealthAndThePageDoes) {
   EXPECT_EQ(guarded.ServeInProcess(post).status, 401);
 }
 
+// A stored result whose text no longer matches its SHA-256 (schema 0007) exports empty cells,
+// as every view treats it, even when only a key outside the indexed columns changed.
+TEST_F(ApiTest, AnExportedResultWhoseTextChangedHasEmptyCells) {
+  Start(false);
+  const std::int64_t id = SubmitOk(SpecText("changed-text"));
+  CompleteAll(*store_, kHostileResult);
+  ASSERT_TRUE(store_
+                  ->ExecForTest("UPDATE results SET result_json = replace(result_json, "
+                                "'\"a,b\\nc\": 3', '\"a,b\\nc\": 7') WHERE job_id = "
+                                "(SELECT MIN(job_id) FROM results)")
+                  .ok());
+  ASSERT_EQ(
+      *store_->QueryTextForTest("SELECT COUNT(*) FROM results WHERE result_json LIKE '%: 7%'"),
+      "1");
+  auto table = service::CampaignExport(*store_, id);
+  ASSERT_TRUE(table.ok());
+  std::size_t storage = 0;
+  while (table->columns[storage].name != "storage_modulus") ++storage;
+  ASSERT_EQ(table->rows.size(), 6u);
+  EXPECT_TRUE(table->rows[0][storage].is_null());
+  for (std::size_t r = 1; r < table->rows.size(); ++r) {
+    EXPECT_EQ(table->rows[r][storage], 0.5) << r;
+  }
+}
+
 }  // namespace
 }  // namespace gs::api
