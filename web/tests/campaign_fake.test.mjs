@@ -147,8 +147,13 @@ test("BrowserPages.CampaignViewPlotsCancelResumeWithFakeRunner", { skip, timeout
     assert.equal(await page.locator("#job-events tbody tr").count(), job.events.length);
     const lastEvent = job.events[job.events.length - 1];
     assert.ok((await page.locator("#job-events tbody tr").last().innerText()).includes(lastEvent.reason));
-    // The fake runner leaves no job.h5: the view says so and asks for no plot data.
-    assert.equal(await page.locator("#job-plots-note").innerText(), "no job.h5 is recorded for this job");
+    // The fake runner's job.h5 is a few bytes of text, not HDF5: the view says it cannot be drawn,
+    // and why, and draws nothing.
+    await until("the note on job.h5", async () =>
+      (await page.locator("#job-plots-note").innerText()).startsWith("job.h5 cannot be drawn: "));
+    const loopError = (await server.raw("/api/jobs/" + shear.id + "/loop")).body.error;
+    assert.ok(loopError.length > 0);
+    assert.equal(await page.locator("#job-plots-note").innerText(), "job.h5 cannot be drawn: " + loopError);
     assert.equal(await visible(page, "#job-plots"), false);
     await browser.screenshot("job-fake");
     await page.click("#back");
@@ -156,7 +161,10 @@ test("BrowserPages.CampaignViewPlotsCancelResumeWithFakeRunner", { skip, timeout
       (await visible(page, "#detail")) && !(await visible(page, "#job-view")));
     assert.doesNotMatch(page.url(), /job=/);
 
-    assert.deepEqual(browser.errors, []);
+    // The one failed load of the loop is the page asking for what cannot be drawn, once.
+    const failedLoads = browser.errors.filter(e => e.startsWith("console: Failed to load resource"));
+    assert.ok(failedLoads.length <= 1, failedLoads.join("\n"));
+    assert.deepEqual(browser.errors.filter(e => !failedLoads.includes(e)), []);
   } finally {
     await browser.close();
     const exit = await server.stop();
