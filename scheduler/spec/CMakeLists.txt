@@ -8,4 +8,5 @@ add_library(gs_spec STATIC
   sha256.cpp
 )
 target_include_directories(gs_spec PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(gs_spec PUBLIC dem_core nlohmann_json::nlohmann_json PRIVATE gs_options)
+target_link_libraries(gs_spec PUBLIC dem_core nlohmann_json::nlohmann_json
+                      PRIVATE OpenSSL::Crypto gs_options)

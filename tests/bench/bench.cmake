@@ -7,3 +7,6 @@ target_include_directories(scheduler_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_executable(worker_load_bench ${CMAKE_CURRENT_LIST_DIR}/worker_load_bench.cpp)
 target_link_libraries(worker_load_bench PRIVATE gs_api gs_pool PkgConfig::HTTPLIB gs_options)
 target_include_directories(worker_load_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+#   build/<preset>/tests/hash_bench [--repeat R]
+add_executable(hash_bench ${CMAKE_CURRENT_LIST_DIR}/hash_bench.cpp)
+target_link_libraries(hash_bench PRIVATE gs_spec gs_base gs_options)

@@ -21,6 +21,26 @@ TEST(Crc32, MatchesTheStandardCheckValueAndChains) {
   EXPECT_EQ(base::Crc32(""), 0u);
 }
 
+TEST(Crc32, AnEmptyPieceLeavesTheRunningChecksumAsItIs) {
+  const std::uint32_t crc = base::Crc32("12345");
+  EXPECT_EQ(base::Crc32(std::string_view(), crc), crc);  // a null data() as well
+  EXPECT_EQ(base::Crc32(std::string(), crc), crc);
+  EXPECT_EQ(base::Crc32(std::string_view()), 0u);
+}
+
+TEST(Crc32, MatchesKnownValuesOfBinaryDataAndChainsAtEverySplit) {
+  std::string bytes;
+  for (int i = 0; i < 256; ++i) bytes.push_back(static_cast<char>(i));
+  EXPECT_EQ(base::Crc32(bytes), 0x29058C73u);  // zlib's crc32 of the bytes 0..255
+  EXPECT_EQ(base::Crc32(std::string(32, '\0')), 0x190A55ADu);
+  EXPECT_EQ(base::Crc32(std::string(32, '\xff')), 0xFF6CAB0Bu);
+  const std::string_view all(bytes);
+  for (std::size_t split = 0; split <= all.size(); ++split) {
+    ASSERT_EQ(base::Crc32(all.substr(split), base::Crc32(all.substr(0, split))), 0x29058C73u)
+        << "split at " << split;
+  }
+}
+
 TEST(Rng, SplitMix64MatchesItsReferenceSequence) {
   base::SplitMix64 g(1234567);  // the first outputs of the reference C implementation
   EXPECT_EQ(g.Next(), 6457827717110365317ull);

@@ -56,6 +56,16 @@ TEST(Sha256, PiecewiseUpdatesEqualOneShot) {
   }
 }
 
+TEST(Sha256, EmptyPiecesChangeNothing) {
+  Sha256 h;
+  h.Update(std::string_view());  // a null data()
+  h.Update("ab");
+  h.Update(nullptr, 0);
+  h.Update("c");
+  EXPECT_EQ(h.HexDigest(), Sha256Hex("abc"));
+  EXPECT_EQ(Sha256Hex(std::string_view()), Sha256Hex(""));
+}
+
 TEST(Sha256, FinishResetsForTheNextMessage) {
   Sha256 h;
   h.Update("something else");

@@ -1,5 +1,6 @@
 // CRC-32 (IEEE 802.3, the polynomial of zlib and gzip): the one checksum of every framed file,
-// snapshot and checkpoint. Chainable: Crc32(b, Crc32(a)) == Crc32(a + b).
+// snapshot and checkpoint, computed by zlib's crc32_z. Chainable: Crc32(b, Crc32(a)) ==
+// Crc32(a + b); crc 0 starts a checksum, and an empty piece leaves crc as it is.
 #pragma once
 
 #include <cstdint>
