@@ -13,3 +13,6 @@ target_link_libraries(export_bench PRIVATE gs_pool gs_store gs_spec PkgConfig::H
 target_include_directories(export_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(export_bench PRIVATE GRAINSWEEP_BIN="$<TARGET_FILE:grainsweep>")
 add_dependencies(export_bench grainsweep)
+#   build/<preset>/tests/hash_bench [--repeat R]
+add_executable(hash_bench ${CMAKE_CURRENT_LIST_DIR}/hash_bench.cpp)
+target_link_libraries(hash_bench PRIVATE gs_spec gs_base gs_options)
