@@ -7,7 +7,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libsqlite3-dev sqlite3 libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev
   libcpp-httplib-dev libmicrohttpd-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
-  python3-h5py python3-jsonschema python3-numpy python3-matplotlib python3-pandas curl chromium clang-14 clang-tidy-14 clang-format-14 libfuzzer-14-dev
+  python3-h5py python3-jsonschema python3-numpy python3-matplotlib python3-pandas python3-pip curl chromium clang-14 clang-tidy-14 clang-format-14 libfuzzer-14-dev
   slurmctld slurmd slurm-client munge
 )
 if [[ "${GS_WITH_LAMMPS:-0}" == 1 ]]; then packages+=(lammps); fi

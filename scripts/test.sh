@@ -24,4 +24,17 @@ if [[ "$preset" == release && -z "${SLURM_CONF:-}" ]]; then
 fi
 cmake --preset "$preset"
 cmake --build --preset "$preset" -j "$jobs"
+# The Python client (python/) for Debian's python3, beside its python3-pandas and python3-h5py
+# (the first python3/pip3 on PATH may be another interpreter's). Built from a copy, offline
+# with the installed setuptools; --break-system-packages: Debian's pip refuses a system install
+# without it, and --no-deps leaves the system's packages as they are. The tests do not use
+# this copy: they import python/ of this tree.
+if [[ "$preset" == release ]]; then
+  py_src=$(mktemp -d)
+  cp -r python/. "$py_src"
+  rm -rf "$py_src/build" "$py_src"/*.egg-info
+  /usr/bin/python3 -m pip install --quiet --no-deps --no-build-isolation --no-index \
+    --break-system-packages --root-user-action=ignore --disable-pip-version-check "$py_src"
+  rm -rf "$py_src"
+fi
 ctest --preset "$preset" -j "$jobs"
