@@ -86,7 +86,10 @@ class Client:
             path = self._source.job_h5_path(job_id, self._campaign_ids(campaign_id))
         return files.open_h5(job_id, path)
 
+    # A generator: a job_h5 of a file verified already lists no campaign.
     def _campaign_ids(self, campaign_id):
         if campaign_id is not None:
-            return [int(campaign_id)]
-        return [c["id"] for c in self._source.campaigns().get("campaigns", [])]
+            yield int(campaign_id)
+            return
+        for c in self._source.campaigns().get("campaigns", []):
+            yield c["id"]

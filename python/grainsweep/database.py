@@ -8,8 +8,9 @@ a GrainsweepError with its message and exit status.
 job.h5: the job's row of its campaign's export gives its state and key, hence its file
 (DATA/jobs/<key>/job.h5); `verify` of that campaign checks the file against the digest
 recorded in the database before it is opened. One verify covers every done job of the
-campaign: a later job_h5 of the same campaign trusts a file whose size, modification time and
-inode are still those seen when it was verified, and verifies again otherwise.
+campaign: a later job_h5 of any of them trusts, without a command, a file whose size,
+modification time and inode are still those seen when it was verified (a job whose result is
+withdrawn has its files set aside, so that its file is not that one), and looks again otherwise.
 """
 
 import json
@@ -51,7 +52,7 @@ class Database:
         # most often made there, so beside the database is where its data directory is looked for.
         self.data_dir = (os.path.join(os.path.dirname(os.path.abspath(self.db)), "grainsweep-data")
                          if data_dir is None else os.fspath(data_dir))
-        self._verified = {}  # job_id -> os.stat identity of its job.h5 when verify passed it
+        self._verified = {}  # job_id -> (its job.h5, the file's identity when verify passed it)
 
     def run(self, *args, ok=(0,)):
         command = [self.binary, *args]
@@ -83,6 +84,9 @@ class Database:
     def job_h5_path(self, job_id, campaign_ids):
         """The verified path of done shear job `job_id`'s job.h5, the job looked for in the
         exports of `campaign_ids` (an iterable of ids, in order)."""
+        seen = self._verified.get(job_id)
+        if seen is not None and _identity(seen[0]) == seen[1]:
+            return seen[0]
         campaign_id, row, rows = self._find_row(job_id, campaign_ids)
         files.require_done_shear(job_id, "shear", row.get("state"))
         if not os.path.isdir(self.data_dir):
@@ -90,11 +94,8 @@ class Database:
                 f"no data directory at {self.data_dir} (the --data of the run or serve that "
                 "made the jobs; the command line's default is grainsweep-data in the directory "
                 "it ran in): pass Client(db, data_dir=...)")
-        path = files.job_h5_of_key(self.data_dir, row.get("key"))
-        seen = self._verified.get(job_id)
-        if seen is None or seen != _identity(path):
-            self._verify(campaign_id, job_id, rows)
-        return path
+        self._verify(campaign_id, job_id, rows)
+        return files.job_h5_of_key(self.data_dir, row.get("key"))
 
     def _find_row(self, job_id, campaign_ids):
         for campaign_id in campaign_ids:
@@ -121,7 +122,9 @@ class Database:
         for row in rows:
             if row.get("state") == "done" and row.get("job_id") not in damaged:
                 path = files.job_h5_of_key(self.data_dir, row.get("key"))
-                self._verified[row["job_id"]] = _identity(path)
+                identity = _identity(path)
+                if identity is not None:
+                    self._verified[row["job_id"]] = (path, identity)
 
 
 def _identity(path):

@@ -84,7 +84,7 @@ def results_frame(doc):
     campaign_id and name."""
     if not (isinstance(doc, dict) and isinstance(doc.get("columns"), list)
             and isinstance(doc.get("rows"), list)):
-        raise GrainsweepError("not a campaign export: expected {\"columns\": [...], \"rows\": [...]}")
+        raise GrainsweepError('not a campaign export: expected {"columns": [...], "rows": [...]}')
     columns, rows = doc["columns"], doc["rows"]
     data = {}
     for name in columns:

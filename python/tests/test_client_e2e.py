@@ -8,13 +8,13 @@ import json
 import math
 import os
 import shutil
+import subprocess
 import tempfile
 import unittest
 from unittest import mock
 
 import pandas as pd
 
-import grainsweep
 from grainsweep import Client, GrainsweepError, UnknownColumn
 from processes import Serve, binaries, run
 
@@ -291,12 +291,17 @@ class EngineJob(unittest.TestCase):
         with self.assertRaisesRegex(GrainsweepError, "not the file recorded with its result"):
             Client(self.serve.url, data_dir=copy).job_h5(self.job)
 
-    def test_a_file_changed_after_it_was_verified_is_verified_again(self):
+    def test_a_verified_file_is_trusted_until_it_changes(self):
         copy = os.path.join(self.tmp.name, "changed-later")
         shutil.copytree(self.data, copy)
         client = Client(self.db, binary=GS, data_dir=copy)
-        client.job_h5(self.job, campaign_id=1).close()
         key = client.results(1)["key"].iloc[0]
+        with mock.patch("grainsweep.database.subprocess.run", wraps=subprocess.run) as ran:
+            client.job_h5(self.job, campaign_id=1).close()
+            self.assertEqual([c.args[0][1] for c in ran.call_args_list], ["export", "verify"])
+            ran.reset_mock()
+            client.job_h5(self.job).close()
+            self.assertEqual(ran.call_count, 0)
         with open(os.path.join(copy, "jobs", key, "job.h5"), "ab") as f:
             f.write(b"\0")
         with self.assertRaisesRegex(GrainsweepError, "job.h5 damaged"):

@@ -70,7 +70,8 @@ class Select(unittest.TestCase):
     def setUp(self):
         self.t = tables.results_frame(export(
             ["job_id", "state", "pressure_hat", "cycles_discarded"],
-            [{"job_id": 1, "state": "done", "pressure_hat": sum([1e-4] * 10), "cycles_discarded": 3},
+            [{"job_id": 1, "state": "done", "pressure_hat": sum([1e-4] * 10),
+              "cycles_discarded": 3},
              {"job_id": 2, "state": "done", "pressure_hat": 2e-3, "cycles_discarded": None},
              {"job_id": 3, "state": "failed", "pressure_hat": None, "cycles_discarded": 4}]))
 
