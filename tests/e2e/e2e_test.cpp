@@ -352,8 +352,9 @@ TEST(CliE2E, ARealCampaignAfterTheFakeRunnerInTheSameDatabaseRecomputesEverythin
     ASSERT_EQ(fake.Wait(), 0) << fake.Stderr();
   }
   const std::string db = dir.File("db");
-  ASSERT_EQ(Sql(db, "SELECT COUNT(*) FROM results WHERE result_json LIKE "
-                    "'%\"engine_version\":\"fake-test-runner\"%'"),
+  ASSERT_EQ(Sql(db,
+                "SELECT COUNT(*) FROM results WHERE result_json LIKE "
+                "'%\"engine_version\":\"fake-test-runner\"%'"),
             "4");
   // The shipped binary ignores the variable the fake runner once came with.
   Grainsweep real(args, {"GRAINSWEEP_FAKE_RUNNER=1"}, dir.File("real.out"), dir.File("real.err"));
