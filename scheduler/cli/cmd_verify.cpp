@@ -134,12 +134,11 @@ std::vector<Problem> CheckJob(const VerifyOptions& o, const store::DoneJob& d, i
                          " bytes)"});
       continue;
     }
-    if (a.name == "result.json") {
-      result_file_ok = true;
-      result_text = std::move(text);
-    }
     if (a.name == "manifest") {
       if (auto p = CheckManifest(o, d, *where, text)) out.push_back(std::move(*p));
+    } else if (a.name == "result.json") {
+      result_file_ok = true;
+      result_text = std::move(text);
     }
   }
   // The stored result is what is served: it must be the file's content, within the schema, and
