@@ -65,16 +65,36 @@ TEST(SimulateE2E, KilledAndResumedIsBitIdentical) {
   const std::string bin = GRAINSWEEP_BIN;
   ASSERT_EQ(RunToExit({bin, "simulate", d / "job.json", "--out", d / "straight"}, d / "log"), 0)
       << ReadFile(d / "log");
-  // Kill -9 at staggered moments, resuming each time, until it finishes.
+  // Kill -9 right after each new checkpoint, resuming each time, until it finishes: paced by the
+  // job's own progress, not the clock, so every round kills a run that has moved on, however
+  // fast the machine is.
   int kills = 0;
-  for (int round = 0; round < 40; ++round) {
+  const fs::path checkpoint = fs::path(d / "killed") / "checkpoint";
+  const auto stamp = [&] {
+    std::error_code ec;
+    const auto t = fs::last_write_time(checkpoint, ec);
+    return ec ? fs::file_time_type::min() : t;
+  };
+  for (int round = 0; round < 200; ++round) {
+    const auto before = stamp();
     const pid_t pid = Spawn({bin, "simulate", d / "job.json", "--out", d / "killed", "--resume",
                              "--checkpoint-every", "0.1"},
                             d / "log2");
-    std::this_thread::sleep_for(std::chrono::milliseconds(300 + 150 * (round % 4)));
-    ::kill(pid, SIGKILL);
     int status = 0;
-    ::waitpid(pid, &status, 0);
+    bool exited = false;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    while (std::chrono::steady_clock::now() < until) {
+      if (::waitpid(pid, &status, WNOHANG) == pid) {
+        exited = true;
+        break;
+      }
+      if (stamp() != before) break;  // a checkpoint written in this round
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    if (!exited) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+    }
     if (WIFEXITED(status)) {
       ASSERT_EQ(WEXITSTATUS(status), 0) << ReadFile(d / "log2");
       break;
