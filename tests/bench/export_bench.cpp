@@ -13,6 +13,10 @@
 // until it has its export. Meanwhile GET /api/health is timed every 50 ms (p50/p99/max), and writes
 // (cancel and resume of another campaign) are timed. Targets: the rise of VmRSS < 256 MB, health <
 // 100 ms.
+// Then the clients without the token, against the same serve (which has one): 5000 idle
+// connections from 127.0.0.2 while 200 GETs come from 127.0.0.1 (p50/p99/max; target < 100 ms),
+// and 64 slow GETs announcing a 1 MiB body with 64 tokenless POSTs announcing one, held open while
+// 100 token-bearing cancels and resumes are sent (target: no 503).
 #include <httplib.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -32,6 +36,7 @@
 #include <vector>
 
 #include "common/process.h"
+#include "common/raw_http.h"
 #include "pool/pool.h"
 #include "spec/spec.h"
 #include "store/store.h"
@@ -161,6 +166,55 @@ struct ExportOutcome {
 
 }  // namespace
 
+struct HostileFigures {
+  int idle_closed = 0, idle_get_errors = 0;
+  std::vector<double> idle_get_ms;
+  int writes_503 = 0, writes_other_errors = 0;
+  std::vector<double> write_ms;
+};
+
+HostileFigures HostileClients(int port, httplib::Client& writer, std::int64_t campaign) {
+  using gs::testing::RawSocket;
+  HostileFigures f;
+  gs::testing::RaiseOpenFileLimit();
+  {
+    std::vector<RawSocket> crowd;
+    crowd.reserve(5000);
+    for (int k = 0; k < 5000; ++k) crowd.emplace_back(port, "127.0.0.2");
+    httplib::Client c("127.0.0.1", port);
+    c.set_read_timeout(10);
+    for (int k = 0; k < 200; ++k) {
+      const auto t0 = Clock::now();
+      auto r = c.Get("/api/health");
+      f.idle_get_ms.push_back(Ms(t0));
+      f.idle_get_errors += !r || r->status != 200;
+    }
+    for (RawSocket& s : crowd) f.idle_closed += s.Readable(0) ? 1 : 0;
+  }
+  std::vector<RawSocket> slow;
+  for (int k = 0; k < 64; ++k) {
+    slow.emplace_back(port);
+    (void)slow.back().Send(
+        "GET /api/campaigns HTTP/1.1\r\nHost: t\r\nContent-Length: 1048576\r\n\r\nx");
+    slow.emplace_back(port);
+    (void)slow.back().Send(
+        "POST /api/campaigns HTTP/1.1\r\nHost: t\r\nContent-Length: 1048576\r\n\r\n{");
+  }
+  for (int k = 0; k < 100; ++k) {
+    const auto t0 = Clock::now();
+    auto r =
+        writer.Post("/api/campaigns/" + std::to_string(campaign) + (k % 2 ? "/resume" : "/cancel"),
+                    "", "application/json");
+    f.write_ms.push_back(Ms(t0));
+    if (r && r->status == 503) {
+      ++f.writes_503;
+    } else if (!r || (r->status != 200 && r->status != 409)) {
+      ++f.writes_other_errors;
+    }
+  }
+  return f;
+}
+
 int main(int argc, char** argv) {
   int jobs = 100'000, exports = 8;
   std::string bin = GRAINSWEEP_BIN, dir = "/tmp/gs-export-bench";
@@ -190,8 +244,10 @@ int main(int argc, char** argv) {
   }
 
   const int port = gs::testing::FreePort();
+  const std::string token = "export-bench-token";
+  gs::testing::WriteFile(dir + "/token", token + "\n");
   gs::testing::Process serve({bin, "serve", "--db", db, "--data", dir + "/data", "--workers", "0",
-                              "--port", std::to_string(port)},
+                              "--port", std::to_string(port), "--token-file", dir + "/token"},
                              {}, dir + "/serve.out", dir + "/serve.err");
   httplib::Client health("127.0.0.1", port);
   health.set_read_timeout(60);
@@ -220,6 +276,7 @@ int main(int argc, char** argv) {
               Ms(fit0) / 1e3, StatusMiB(pid, "VmHWM"));
   httplib::Client writer("127.0.0.1", port);
   writer.set_read_timeout(60);
+  writer.set_bearer_token_auth(token);
   // Jobs of its own (another mu), pending: serve has no worker threads.
   std::string tiny_spec = Spec("export-bench-writes", 10);
   const std::string mu = "\"mu\": [1.0]";
@@ -301,6 +358,7 @@ int main(int argc, char** argv) {
   sampler.join();
   poller.join();
   const double hwm_after = StatusMiB(pid, "VmHWM");
+  const HostileFigures hostile = HostileClients(port, writer, small);
   serve.Signal(SIGTERM);
   const int serve_exit = serve.WaitOrKill(60);
 
@@ -332,6 +390,15 @@ int main(int argc, char** argv) {
       "writes during the exports (cancel, resume of another campaign): max %.1f ms, %d "
       "errors\n",
       Quantile(write_ms, 1.0), write_errors);
+  std::printf(
+      "5000 idle connections from 127.0.0.2 (%d closed by the server at once): 200 GETs from "
+      "127.0.0.1, p50 %.2f ms, p99 %.2f ms, max %.2f ms (target < 100), %d errors\n",
+      hostile.idle_closed, Quantile(hostile.idle_get_ms, 0.5), Quantile(hostile.idle_get_ms, 0.99),
+      Quantile(hostile.idle_get_ms, 1.0), hostile.idle_get_errors);
+  std::printf(
+      "64 slow GETs and 64 tokenless POSTs announcing 1 MiB bodies, held open: 100 token-bearing "
+      "cancels/resumes, %d answered 503 (target 0), %d other errors, max %.1f ms\n",
+      hostile.writes_503, hostile.writes_other_errors, Quantile(hostile.write_ms, 1.0));
   std::printf("serve exited %d\n", serve_exit);
   return ok == exports ? 0 : 1;
 }
