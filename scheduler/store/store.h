@@ -207,6 +207,12 @@ struct ResultRow {
   std::string result_sha256;
 };
 
+// A shear job of a campaign and its stored result (done jobs only): a row of an export.
+struct ExportRow {
+  Job job;
+  std::optional<ResultRow> result;
+};
+
 struct FitRow {
   std::int64_t campaign_id = 0;
   std::string group_key;  // GroupKey(mu, omega, N)
@@ -353,6 +359,11 @@ class Store {
 
   base::Result<Job> GetJob(std::int64_t id);
   base::Result<std::optional<Job>> FindJobByKey(const std::string& key);
+  // Every job not done, by id (the start-up comparison of the database with the files on disk).
+  base::Result<std::vector<Job>> JobsNotDone();
+  // A notice on job `id` in any state, by `by` (the daemon itself: no lease is needed), leaving
+  // its state alone.
+  base::Status NoteJob(std::int64_t id, const std::string& text, const std::string& by);
   base::Result<JobPage> ListCampaignJobs(std::int64_t campaign_id, std::optional<JobState> state,
                                          std::int64_t offset, std::int64_t limit);
   base::Result<std::vector<std::int64_t>> CampaignsOfJob(std::int64_t job_id);
@@ -408,6 +419,12 @@ class Store {
   // ---- results and fits ----
 
   base::Result<std::vector<ResultRow>> CampaignResults(std::int64_t campaign_id);
+  // The campaign's shear jobs with ids above `after_job_id`, by id, at most `limit`, each with
+  // its result when done: one page of an export walked by id (keyset), in one short read
+  // transaction. kNotFound when there is no campaign `campaign_id`.
+  base::Result<std::vector<ExportRow>> CampaignExportPage(std::int64_t campaign_id,
+                                                          std::int64_t after_job_id,
+                                                          std::int64_t limit);
   base::Result<std::vector<FitGroup>> CampaignGroups(std::int64_t campaign_id);
   // Shear jobs of one group of the campaign, by state.
   base::Result<JobCounts> GroupCounts(std::int64_t campaign_id, double mu,

@@ -7,3 +7,12 @@ target_include_directories(scheduler_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_executable(worker_load_bench ${CMAKE_CURRENT_LIST_DIR}/worker_load_bench.cpp)
 target_link_libraries(worker_load_bench PRIVATE gs_api gs_pool PkgConfig::HTTPLIB gs_options)
 target_include_directories(worker_load_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+#   build/<preset>/tests/export_bench [--jobs J] [--exports E] [--bin GRAINSWEEP] [--dir DIR] [--keep]
+add_executable(export_bench ${CMAKE_CURRENT_LIST_DIR}/export_bench.cpp)
+target_link_libraries(export_bench PRIVATE gs_pool gs_store gs_spec PkgConfig::HTTPLIB gs_options)
+target_include_directories(export_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(export_bench PRIVATE GRAINSWEEP_BIN="$<TARGET_FILE:grainsweep>")
+add_dependencies(export_bench grainsweep)
+#   build/<preset>/tests/hash_bench [--repeat R]
+add_executable(hash_bench ${CMAKE_CURRENT_LIST_DIR}/hash_bench.cpp)
+target_link_libraries(hash_bench PRIVATE gs_spec gs_base gs_options)
