@@ -3,6 +3,7 @@
 #include <sys/statvfs.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -12,10 +13,12 @@
 
 #include "base/durable_file.h"
 #include "base/thread_annotations.h"
+#include "pool/remote.h"
 #include "runner/job_files.h"
 #include "runner/job_plots.h"
 #include "service/discard.h"
 #include "service/views.h"
+#include "spec/sha256.h"
 #include "store/submit.h"
 
 namespace gs::service {
@@ -185,8 +188,9 @@ base::Result<json> JobStatus(store::Store& store, std::int64_t id) {
 }
 
 json JobDiscard(store::Store& store, const std::string& data_dir, std::int64_t id) {
-  auto path = VerifiedJobFile(store, data_dir, id, "result.json");
-  auto text = path.ok() ? base::ReadWholeFile(*path) : base::Result<std::string>(path.status());
+  auto verified = VerifiedJobFile(store, data_dir, id, "result.json");
+  auto text = verified.ok() ? base::ReadWholeFile(verified->path)
+                            : base::Result<std::string>(verified.status());
   return DiscardOfResult(text.ok() ? json::parse(*text, nullptr, false) : json(nullptr));
 }
 
@@ -200,8 +204,8 @@ base::Result<json> JobFiles(store::Store& store, std::int64_t id) {
   return json{{"job_id", id}, {"files", list}};
 }
 
-base::Result<std::string> VerifiedJobFile(store::Store& store, const std::string& data_dir,
-                                          std::int64_t id, const std::string& name) {
+base::Result<VerifiedFile> VerifiedJobFile(store::Store& store, const std::string& data_dir,
+                                           std::int64_t id, const std::string& name) {
   auto files = store.JobArtifacts(id);
   if (!files.ok()) return files.status();
   const store::Artifact* recorded = nullptr;
@@ -212,32 +216,46 @@ base::Result<std::string> VerifiedJobFile(store::Store& store, const std::string
   if (recorded == nullptr) {
     return base::Status::NotFound(job + " has no recorded " + name + " (not a finished shear job)");
   }
-  std::filesystem::path path(recorded->path);
-  if (path.is_relative()) {
-    if (data_dir.empty()) {
-      return base::Status::NotFound("this server does not know the data directory");
-    }
-    path = std::filesystem::path(data_dir) / path;
+  if (data_dir.empty())
+    return base::Status::NotFound("this server does not know the data directory");
+  auto stored = store.GetJob(id);
+  if (!stored.ok()) return stored.status();
+  auto expected = pool::ExpectedFiles(*stored);
+  if (!expected.ok()) return expected.status();
+  const pool::ExpectedFile* where = nullptr;
+  for (const pool::ExpectedFile& e : *expected) {
+    if (e.name == name) where = &e;
   }
-  auto found = DigestFile(name, path.string());
-  if (!found.ok()) {
-    return base::Status(found.status().code(), job + ": " + found.status().message());
+  if (where == nullptr) return base::Status::NotFound(job + " leaves no " + name);
+  auto file = base::ContainedFile::Open(data_dir, where->relative, where->max_bytes);
+  if (!file.ok()) {
+    // A link or a file of another kind in its place is a file that is not served, as a
+    // damaged one is.
+    const base::StatusCode code = file.status().code() == base::StatusCode::kInvalidArgument
+                                      ? base::StatusCode::kFailedPrecondition
+                                      : file.status().code();
+    return base::Status(code, job + ": " + file.status().message() + "; it is not served");
   }
-  if (found->sha256 != recorded->sha256 ||
-      static_cast<std::int64_t>(found->bytes) != recorded->bytes) {
+  Sha256 hash;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  GS_RETURN_IF_ERROR(
+      file->ReadAll(deadline, [&](const char* d, std::size_t n) { hash.Update(d, n); }));
+  const std::string sha256 = hash.HexDigest();
+  if (sha256 != recorded->sha256 || static_cast<std::int64_t>(file->size()) != recorded->bytes) {
     return base::Status::FailedPrecondition(
-        job + ": " + path.string() + " does not match the checksum recorded " +
-        "with its result (sha256 " + found->sha256 + ", " + std::to_string(found->bytes) +
+        job + ": " + where->relative + " does not match the checksum recorded " +
+        "with its result (sha256 " + sha256 + ", " + std::to_string(file->size()) +
         " bytes; recorded " + recorded->sha256 + ", " + std::to_string(recorded->bytes) +
         " bytes); it is not served (grainsweep verify --repair recomputes it)");
   }
-  return path.string();
+  const std::string path = "/proc/self/fd/" + std::to_string(file->fd());
+  return VerifiedFile{std::move(*file), path};
 }
 
 base::Result<json> JobLoop(store::Store& store, const std::string& data_dir, std::int64_t id) {
-  auto path = VerifiedJobFile(store, data_dir, id, "job.h5");
-  if (!path.ok()) return path.status();
-  auto loop = ReadJobLoop(*path);
+  auto verified = VerifiedJobFile(store, data_dir, id, "job.h5");
+  if (!verified.ok()) return verified.status();
+  auto loop = ReadJobLoop(verified->path);
   if (!loop.ok()) return loop.status();
   (*loop)["job_id"] = id;
   return loop;
@@ -245,9 +263,9 @@ base::Result<json> JobLoop(store::Store& store, const std::string& data_dir, std
 
 base::Result<json> JobSnapshot(store::Store& store, const std::string& data_dir, std::int64_t id,
                                int index) {
-  auto path = VerifiedJobFile(store, data_dir, id, "job.h5");
-  if (!path.ok()) return path.status();
-  auto snapshot = ReadJobSnapshot(*path, index);
+  auto verified = VerifiedJobFile(store, data_dir, id, "job.h5");
+  if (!verified.ok()) return verified.status();
+  auto snapshot = ReadJobSnapshot(verified->path, index);
   if (!snapshot.ok()) return snapshot.status();
   (*snapshot)["job_id"] = id;
   return snapshot;

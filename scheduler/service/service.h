@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 
+#include "base/contained_file.h"
 #include "base/status.h"
 #include "pool/pool.h"
 #include "spec/spec.h"
@@ -79,12 +80,20 @@ base::Result<nlohmann::json> JobStatus(store::Store& store, std::int64_t id);
 // The files recorded with job `id`: {"job_id", "files": [{"name", "path", "sha256", "bytes"}]}.
 base::Result<nlohmann::json> JobFiles(store::Store& store, std::int64_t id);
 
-// The path of job `id`'s recorded file `name` (under `data_dir` when recorded relative) once
-// its bytes match the SHA-256 and size recorded with its result. kNotFound when it is not
-// recorded or missing (or no data directory is known), kFailedPrecondition naming both digests
-// when it does not match: a damaged file is never read.
-base::Result<std::string> VerifiedJobFile(store::Store& store, const std::string& data_dir,
-                                          std::int64_t id, const std::string& name);
+// Job `id`'s recorded file `name`, opened where the job's key puts it (pool::ExpectedFiles: inside
+// data_dir, no link followed, a regular file of bounded size, read by a deadline, as
+// base::ContainedFile does) once its bytes match the SHA-256 and size recorded with its result.
+// `path` names the open file itself (/proc/self/fd/N), so that whoever reads it next reads what
+// was checked, whatever is renamed meanwhile; it is valid while `file` lives. kNotFound when it
+// is not recorded or missing (or no data directory is known), kFailedPrecondition naming both
+// digests when it does not match, kInvalidArgument for a link or a file of another kind in its
+// place: a damaged or foreign file is never read.
+struct VerifiedFile {
+  base::ContainedFile file;
+  std::string path;
+};
+base::Result<VerifiedFile> VerifiedJobFile(store::Store& store, const std::string& data_dir,
+                                           std::int64_t id, const std::string& name);
 // What cycles_discard "auto" chose for job `id` (service/discard.h, DiscardOfResult), from its
 // verified result.json: {"cycles_discarded": null, "steady_state": null} when the job is not a
 // finished shear job or its file cannot be trusted.

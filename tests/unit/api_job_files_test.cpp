@@ -4,6 +4,7 @@
 // job's result: a damaged file is 409, a missing or unrecorded one 404.
 #include <gtest/gtest.h>
 #include <httplib.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
@@ -60,7 +61,7 @@ class ApiJobFiles : public ::testing::Test {
     EXPECT_TRUE(store_->CompleteJob((*prep)->id, "t", "", {}).ok());
     auto shear = store_->ClaimNext("t", 30);
     EXPECT_TRUE(shear.ok() && shear->has_value());
-    const std::string rel = "jobs/k/job.h5";
+    const std::string rel = "jobs/" + (*shear)->key + "/job.h5";
     h5_ = (fs::path(dir_.File("data")) / rel).string();
     fs::create_directories(fs::path(h5_).parent_path());
     EXPECT_TRUE(gs::testing::WriteSyntheticJobH5(h5_).ok());
@@ -176,10 +177,27 @@ TEST_F(ApiJobFiles, AJobH5ThatNoLongerMatchesItsChecksumIsRefused) {
   EXPECT_EQ(Get(base + "/loop")->status, 409);
   std::ofstream(h5_, std::ios::binary | std::ios::trunc) << bytes;
   EXPECT_EQ(Get(base + "/loop")->status, 200) << "the recorded bytes again";
+  // A link in its place, even to a copy of the very bytes recorded, or a FIFO: refused at once,
+  // never opened, and the link's target never described.
+  const std::string outside = dir_.File("outside.h5");
+  std::ofstream(outside, std::ios::binary) << bytes;
+  fs::remove(h5_);
+  fs::create_symlink(outside, h5_);
+  auto linked = Get(base + "/loop");
+  EXPECT_EQ(linked->status, 409) << linked->body;
+  EXPECT_NE(Body(linked)["error"].get<std::string>().find("symbolic link"), std::string::npos)
+      << linked->body;
+  EXPECT_EQ(linked->body.find(outside), std::string::npos) << linked->body;
+  fs::remove(h5_);
+  ASSERT_EQ(mkfifo(h5_.c_str(), 0600), 0);
+  auto fifo = Get(base + "/loop");  // a handler held by the FIFO would time the client out
+  ASSERT_TRUE(fifo);
+  EXPECT_EQ(fifo->status, 409) << fifo->body;
   fs::remove(h5_);
   auto missing = Get(base + "/loop");
   EXPECT_EQ(missing->status, 404);
-  EXPECT_NE(Body(missing)["error"].get<std::string>().find(h5_), std::string::npos)
+  const std::string rel = "jobs/" + store_->GetJob(shear)->key + "/job.h5";
+  EXPECT_NE(Body(missing)["error"].get<std::string>().find(rel), std::string::npos)
       << missing->body;
 }
 
