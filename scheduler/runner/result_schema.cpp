@@ -1,7 +1,8 @@
 #include "runner/result_schema.h"
 
+#include <regex.h>
+
 #include <cmath>
-#include <regex>
 #include <sstream>
 #include <string_view>
 
@@ -31,6 +32,18 @@ bool HasType(const json& v, std::string_view type) {
   if (type == "integer") return v.is_number_integer();
   if (type == "number") return v.is_number() && std::isfinite(v.get<double>());
   return false;
+}
+
+// A schema's "pattern", read as a POSIX extended regular expression (the patterns used are of
+// the subset that ECMA-262, which JSON Schema names, and POSIX read alike: anchors, classes,
+// counts). A pattern that does not compile matches nothing.
+bool Matches(const std::string& pattern, const std::string& text) {
+  regex_t re;
+  if (regcomp(&re, pattern.c_str(), REG_EXTENDED | REG_NOSUB) != 0) return false;
+  const bool found =
+      text.find('\0') == std::string::npos && regexec(&re, text.c_str(), 0, nullptr, 0) == 0;
+  regfree(&re);
+  return found;
 }
 
 class Checker {
@@ -109,10 +122,8 @@ class Checker {
       return Fail(where, "is longer than " + it->dump() + " characters");
     }
     if (auto it = s.find("pattern"); it != s.end()) {
-      const std::regex pattern(it->get<std::string>());
-      if (!std::regex_search(text, pattern)) {
-        return Fail(where, Shown(text) + " does not match " + it->get<std::string>());
-      }
+      const std::string pattern = it->get<std::string>();
+      if (!Matches(pattern, text)) return Fail(where, Shown(text) + " does not match " + pattern);
     }
     return base::Status::Ok();
   }

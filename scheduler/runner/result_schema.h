@@ -6,9 +6,10 @@
 //
 // The checker reads the subset of JSON Schema (2020-12) that the file uses: type (one or a list),
 // properties, required, additionalProperties (false or a schema), items, minimum, maximum,
-// exclusiveMinimum, minLength, maxLength, maxItems, maxProperties, pattern, anyOf and local $ref
-// ("#/$defs/..."). Debian 12 packages no C++ JSON Schema validator; a test checks the file with
-// Python's jsonschema too, so that the two readings agree.
+// exclusiveMinimum, minLength, maxLength, maxItems, maxProperties, pattern (read as a POSIX
+// extended regular expression, regcomp(3)), anyOf and local $ref ("#/$defs/..."). Debian 12
+// packages no C++ JSON Schema validator; a test checks the file with Python's jsonschema too, so
+// that the two readings agree.
 #pragma once
 
 #include <nlohmann/json.hpp>
