@@ -76,12 +76,8 @@ std::optional<Problem> CheckManifest(const VerifyOptions& o, const store::DoneJo
   }
   for (const store::Artifact& a : d.files) {
     if (a.name == "manifest") continue;
-    const OutputFile* listed = nullptr;
-    for (const OutputFile& m : manifest->files) {
-      if (m.name == a.name) listed = &m;
-    }
-    if (listed == nullptr || listed->sha256 != a.sha256 ||
-        static_cast<std::int64_t>(listed->bytes) != a.bytes) {
+    if (a.bytes < 0 ||
+        !ManifestLists(*manifest, a.name, a.sha256, static_cast<std::uint64_t>(a.bytes))) {
       return Problem{&d, "manifest", FullPath(o, where.relative), "inconsistent",
                      "its entry for " + a.name + " differs from the recorded checksum"};
     }

@@ -38,12 +38,7 @@ bool FinishedOnDisk(const store::Job& job, const std::string& data_dir) {
   auto manifest = ParseManifest(manifest_text, "manifest");
   if (!manifest.ok() || manifest->job_key != job.key) return false;
   for (const OutputFile& f : found) {
-    if (f.name == "manifest") continue;
-    bool listed = false;
-    for (const OutputFile& m : manifest->files) {
-      listed = listed || (m.name == f.name && m.sha256 == f.sha256 && m.bytes == f.bytes);
-    }
-    if (!listed) return false;
+    if (f.name != "manifest" && !ManifestLists(*manifest, f.name, f.sha256, f.bytes)) return false;
   }
   return true;
 }

@@ -277,11 +277,7 @@ base::Status RemoteWorkers::CheckFiles(const store::Job& job, const RemoteReport
   }
   for (const OutputFile& c : computed) {
     if (c.name == "manifest") continue;
-    const OutputFile* listed = nullptr;
-    for (const OutputFile& m : manifest->files) {
-      if (m.name == c.name) listed = &m;
-    }
-    if (listed == nullptr || listed->sha256 != c.sha256 || listed->bytes != c.bytes) {
+    if (!ManifestLists(*manifest, c.name, c.sha256, c.bytes)) {
       return base::Status::InvalidArgument("files: " + c.name +
                                            " does not match what the manifest records for it");
     }

@@ -101,6 +101,19 @@ base::Result<Manifest> ReadManifest(const std::string& path) {
   return ParseManifestPayload(*raw, path);
 }
 
+const OutputFile* FindInManifest(const Manifest& manifest, std::string_view name) {
+  for (const OutputFile& f : manifest.files) {
+    if (f.name == name) return &f;
+  }
+  return nullptr;
+}
+
+bool ManifestLists(const Manifest& manifest, std::string_view name, const std::string& sha256,
+                   std::uint64_t bytes) {
+  const OutputFile* f = FindInManifest(manifest, name);
+  return f != nullptr && f->sha256 == sha256 && f->bytes == bytes;
+}
+
 base::Result<Manifest> ParseManifest(std::string_view bytes, const std::string& path) {
   auto raw = base::UnframeBytes(bytes, std::string_view(kManifestMagic, 8), path);
   if (!raw.ok()) return raw.status();

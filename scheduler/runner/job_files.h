@@ -48,6 +48,11 @@ struct Manifest {
 base::Status WriteManifest(const std::string& path, const Manifest& manifest);
 // kNotFound when absent; kCorruption when damaged or not a manifest.
 base::Result<Manifest> ReadManifest(const std::string& path);
+// The manifest's entry for `name`, or null when it lists none.
+const OutputFile* FindInManifest(const Manifest& manifest, std::string_view name);
+// Whether the manifest lists `name` with exactly this digest and size.
+bool ManifestLists(const Manifest& manifest, std::string_view name, const std::string& sha256,
+                   std::uint64_t bytes);
 // The same from the file's bytes, read by other means (DigestContained); `path` names it.
 base::Result<Manifest> ParseManifest(std::string_view bytes, const std::string& path);
 

@@ -394,10 +394,7 @@ base::Result<std::string> CheckFinished(const Paths& paths, const std::string& k
   }
   for (const auto& [name, path] :
        {std::pair<std::string, std::string>{"result.json", paths.result}, {"job.h5", paths.h5}}) {
-    const OutputFile* recorded = nullptr;
-    for (const OutputFile& f : manifest->files) {
-      if (f.name == name) recorded = &f;
-    }
+    const OutputFile* recorded = FindInManifest(*manifest, name);
     if (!recorded) return "the manifest lists no " + name;
     auto found = DigestFile(name, path);
     if (!found.ok()) return name + " unreadable (" + found.status().message() + ")";

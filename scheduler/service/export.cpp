@@ -17,33 +17,6 @@ namespace {
 using nlohmann::json;
 using Type = ExportTable::Type;
 
-// The quantities of result.json (runner/job_output.cpp), in the order README "Files" lists them.
-constexpr const char* kQuantities[] = {"storage_modulus",
-                                       "loss_modulus",
-                                       "storage_modulus_h1",
-                                       "loss_modulus_h1",
-                                       "storage_modulus_m",
-                                       "storage_modulus_l",
-                                       "viscosity_m",
-                                       "viscosity_l",
-                                       "stiffening_ratio",
-                                       "thickening_ratio",
-                                       "mean_shear_stress",
-                                       "mu_macro",
-                                       "coupled_stress_ratio_max",
-                                       "phi_mean",
-                                       "phi_amplitude",
-                                       "ly_mean",
-                                       "ly_amplitude",
-                                       "z_mean",
-                                       "z_amplitude",
-                                       "pressure_measured",
-                                       "wall_shear_deviation",
-                                       "zeta_n_b_strain_zero",
-                                       "zeta_t_c_strain_zero",
-                                       "zeta_n_b_strain_max",
-                                       "zeta_t_c_strain_max"};
-
 constexpr const char* kProtocolColumns[] = {"cycles_discard", "cycles_average", "samples_per_cycle",
                                             "dt"};
 
@@ -90,7 +63,7 @@ std::vector<ExportTable::Column> MakeColumns() {
   columns.push_back({kDiscardColumns[0], Type::kInteger});
   columns.push_back({kDiscardColumns[1], Type::kReal});
   columns.push_back({kDiscardColumns[2], Type::kReal});
-  for (const char* q : kQuantities) {
+  for (const char* q : kResultQuantities) {
     columns.push_back({q, Type::kReal});
     columns.push_back({std::string(q) + "_err", Type::kReal});
   }
@@ -143,7 +116,7 @@ std::vector<json> MakeRow(const store::ExportRow& r) {
           ? &(*result)["steady_state"]
           : nullptr;
   for (const char* name : {"t_storage", "t_loss"}) row.push_back(CellOf(steady, name));
-  for (const char* q : kQuantities) {
+  for (const char* q : kResultQuantities) {
     row.push_back(CellOf(result, q));
     row.push_back(CellOf(result, (std::string(q) + "_err").c_str()));
   }

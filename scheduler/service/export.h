@@ -45,6 +45,34 @@ struct ExportTable {
   std::vector<std::vector<nlohmann::json>> rows;
 };
 
+// The quantities of result.json (runner/job_output.cpp), each with its `_err`, in the order
+// README "Files" lists them: the export's measured columns.
+inline constexpr const char* kResultQuantities[] = {"storage_modulus",
+                                                    "loss_modulus",
+                                                    "storage_modulus_h1",
+                                                    "loss_modulus_h1",
+                                                    "storage_modulus_m",
+                                                    "storage_modulus_l",
+                                                    "viscosity_m",
+                                                    "viscosity_l",
+                                                    "stiffening_ratio",
+                                                    "thickening_ratio",
+                                                    "mean_shear_stress",
+                                                    "mu_macro",
+                                                    "coupled_stress_ratio_max",
+                                                    "phi_mean",
+                                                    "phi_amplitude",
+                                                    "ly_mean",
+                                                    "ly_amplitude",
+                                                    "z_mean",
+                                                    "z_amplitude",
+                                                    "pressure_measured",
+                                                    "wall_shear_deviation",
+                                                    "zeta_n_b_strain_zero",
+                                                    "zeta_t_c_strain_zero",
+                                                    "zeta_n_b_strain_max",
+                                                    "zeta_t_c_strain_max"};
+
 // Rows read from the store at once by WriteCampaignExport and CampaignExport.
 inline constexpr std::int64_t kExportPage = 256;
 

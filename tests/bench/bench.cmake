@@ -9,7 +9,7 @@ target_link_libraries(worker_load_bench PRIVATE gs_api gs_pool PkgConfig::HTTPLI
 target_include_directories(worker_load_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 #   build/<preset>/tests/export_bench [--jobs J] [--exports E] [--bin GRAINSWEEP] [--dir DIR] [--keep]
 add_executable(export_bench ${CMAKE_CURRENT_LIST_DIR}/export_bench.cpp)
-target_link_libraries(export_bench PRIVATE gs_pool gs_store gs_spec PkgConfig::HTTPLIB gs_options)
+target_link_libraries(export_bench PRIVATE gs_service gs_pool gs_store gs_spec PkgConfig::HTTPLIB gs_options)
 target_include_directories(export_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(export_bench PRIVATE GRAINSWEEP_BIN="$<TARGET_FILE:grainsweep>")
 add_dependencies(export_bench grainsweep)

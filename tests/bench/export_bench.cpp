@@ -38,6 +38,7 @@
 #include "common/process.h"
 #include "common/raw_http.h"
 #include "pool/pool.h"
+#include "service/export.h"
 #include "spec/spec.h"
 #include "store/store.h"
 #include "store/submit.h"
@@ -88,36 +89,11 @@ std::string Spec(const std::string& name, int jobs) {
 
 // A result with every quantity of README "Files" and its error, as the engine writes them.
 std::string ResultOf(std::int64_t id) {
-  static const char* kQuantities[] = {"storage_modulus",
-                                      "loss_modulus",
-                                      "storage_modulus_h1",
-                                      "loss_modulus_h1",
-                                      "storage_modulus_m",
-                                      "storage_modulus_l",
-                                      "viscosity_m",
-                                      "viscosity_l",
-                                      "stiffening_ratio",
-                                      "thickening_ratio",
-                                      "mean_shear_stress",
-                                      "mu_macro",
-                                      "coupled_stress_ratio_max",
-                                      "phi_mean",
-                                      "phi_amplitude",
-                                      "ly_mean",
-                                      "ly_amplitude",
-                                      "z_mean",
-                                      "z_amplitude",
-                                      "pressure_measured",
-                                      "wall_shear_deviation",
-                                      "zeta_n_b_strain_zero",
-                                      "zeta_t_c_strain_zero",
-                                      "zeta_n_b_strain_max",
-                                      "zeta_t_c_strain_max"};
   json r = {
       {"cycles_discarded", 1},
       {"steady_state", {{"t_storage", 0.5 + 1e-6 * static_cast<double>(id)}, {"t_loss", 0.25}}}};
   double v = 0.1 + 1e-7 * static_cast<double>(id);
-  for (const char* q : kQuantities) {
+  for (const char* q : gs::service::kResultQuantities) {
     r[q] = v;
     r[std::string(q) + "_err"] = v / 97;
     v *= 1.0123456789;
