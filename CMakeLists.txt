@@ -39,6 +39,15 @@ if(GS_SANITIZE)
                                               -fno-sanitize-recover=undefined)
   target_link_options(gs_options INTERFACE -fsanitize=address,undefined)
 endif()
+# base/assert.h: GS_ASSERT is on in debug builds and wherever a sanitizer or the fuzzer looks;
+# the engine's expensive GS_VALIDATE scans only where ASan looks too. For every translation unit,
+# tests included, so that an inline function is the same everywhere.
+if(GS_SANITIZE OR GS_TSAN OR GS_FUZZ)
+  add_compile_definitions(GS_ENABLE_ASSERTS)
+endif()
+if(GS_SANITIZE OR GS_FUZZ)
+  add_compile_definitions(GS_ENABLE_VALIDATE)
+endif()
 # libFuzzer targets (tests/fuzz), in a build of their own: `cmake --preset fuzz` (clang-14).
 # Every library is instrumented for coverage and ASan+UBSan; only the targets link libFuzzer.
 option(GS_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)

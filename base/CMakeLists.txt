@@ -1,8 +1,8 @@
 # gs_base: what the engine and the scheduler both use: Status/Result, CRC-32, byte coding,
-# durable files, portable random numbers, small text helpers, embedded files. It depends on
+# durable files, portable random numbers, small text helpers, embedded files, assertions. It depends on
 # the standard library and zlib (the CRC-32).
 add_library(gs_base STATIC src/status.cpp src/crc32.cpp src/rng.cpp src/durable_file.cpp
-                            src/text.cpp src/contained_file.cpp)
+                            src/text.cpp src/contained_file.cpp src/assert.cpp)
 target_include_directories(gs_base PUBLIC include)
 target_link_libraries(gs_base PRIVATE ZLIB::ZLIB gs_options)
 

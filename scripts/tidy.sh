@@ -26,7 +26,9 @@ if ! clang-format-14 --dry-run --Werror "${all_cpp[@]}" 2>/dev/null; then
 fi
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
-if run-clang-tidy-14 -p "$db" -j "$(nproc 2>/dev/null || echo 2)" -quiet "${files[@]/#/$PWD/}" >"$log" 2>&1; then
+# -Wthread-safety: clang checks the lock annotations (GS_GUARDED_BY, ...) of every file here,
+# which the GCC release build cannot.
+if run-clang-tidy-14 -p "$db" -extra-arg=-Wthread-safety -j "$(nproc 2>/dev/null || echo 2)" -quiet "${files[@]/#/$PWD/}" >"$log" 2>&1; then
   echo "tidy: ${#files[@]} files clean"
 else
   grep -E "(warning|error):" "$log" | sed 's/\x1b\[[0-9;]*m//g' | sort -u

@@ -17,8 +17,8 @@ namespace dem::h5 {
 
 static_assert(std::is_same_v<hid_t, std::int64_t>, "File keeps its hid_t as std::int64_t");
 
-std::mutex& Mutex() {
-  static std::mutex mutex;
+base::Mutex& Mutex() {
+  static base::Mutex mutex;
   return mutex;
 }
 
@@ -42,7 +42,7 @@ class Guard {
   }
 
  private:
-  std::lock_guard<std::mutex> lock_;
+  base::MutexLock lock_;
 };
 
 // Owns one HDF5 identifier. Only ever lives inside a Guard's scope.

@@ -23,7 +23,6 @@
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
-#include <mutex>
 #include <span>
 #include <string>
 #include <string_view>
@@ -32,11 +31,12 @@
 #include <vector>
 
 #include "base/status.h"
+#include "base/thread_annotations.h"
 
 namespace dem::h5 {
 
 // The process-wide lock around every HDF5 call.
-std::mutex& Mutex();
+base::Mutex& Mutex();
 
 // HDF5 identifiers of files, groups, datasets, ... open in this process (0 once every File is
 // closed).

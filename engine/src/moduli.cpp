@@ -6,10 +6,12 @@
 #include <numbers>
 #include <string>
 
+#include "base/numbers.h"
+
 namespace dem {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using base::kNaN;
 
 // The phase 2 pi m / S with m reduced mod S first, so that n k stays exact for high harmonics.
 double SamplePhase(std::size_t m, std::size_t samples) {

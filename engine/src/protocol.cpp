@@ -17,6 +17,15 @@ namespace {
 constexpr double kWallDiameter = 1.0;
 constexpr std::int64_t kGrowthCheckEvery = 50;
 constexpr int kPlacementTries = 100000;
+// Growth starts from diameters shrunk by m increments; the smallest species (0.7 d0) must keep a
+// positive diameter, at least 0.01 d0, whatever the increment.
+constexpr double kLargestShrink = 0.69;
+// progress(): growth's increments fill the first 70 % of a preparation's progress, compression
+// the rest. Compression's length is not known ahead: it is guessed as a twentieth of its step
+// cap, and progress stops short of 1 until the stage is done.
+constexpr double kGrowthShareOfProgress = 0.7;
+constexpr std::int64_t kCapPerTypicalCompression = 20;
+constexpr double kProgressBeforeDone = 0.99;
 
 double SpeciesArea(int n, double shrink) {
   double a = 0;
@@ -87,7 +96,7 @@ base::Result<std::vector<Particle>> PlaceRandomly(int n, double l0, double shrin
 int IncrementsFor(int n, double l0, double phi_ini, double increment) {
   int best = 0;
   double best_err = HUGE_VAL;
-  for (int m = 0; m * increment < 0.69; ++m) {
+  for (int m = 0; m * increment < kLargestShrink; ++m) {
     const double err = std::abs(SpeciesArea(n, m * increment) / (l0 * l0) - phi_ini);
     if (err < best_err) {
       best_err = err;
@@ -166,11 +175,13 @@ const char* Preparation::stage_name() const {
 double Preparation::progress() const {
   if (stage_ == Stage::kDone) return 1.0;
   if (stage_ == Stage::kGrowth) {
-    return 0.7 * increments_done_ / std::max(1, increments_total_);
+    return kGrowthShareOfProgress * increments_done_ / std::max(1, increments_total_);
   }
-  const std::int64_t typical_steps = job_.prep.compress_step_cap / 20 + 1;
-  return 0.7 + 0.3 * std::min(0.99, static_cast<double>(compression_steps_) /
-                                        static_cast<double>(typical_steps));
+  const std::int64_t typical_steps = job_.prep.compress_step_cap / kCapPerTypicalCompression + 1;
+  return kGrowthShareOfProgress +
+         (1 - kGrowthShareOfProgress) *
+             std::min(kProgressBeforeDone,
+                      static_cast<double>(compression_steps_) / static_cast<double>(typical_steps));
 }
 
 base::Status Preparation::AdvanceGrowth(std::int64_t max_steps, std::int64_t* used) {

@@ -8,12 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "base/numbers.h"
 #include "fit/collapse.h"
 #include "fit/least_squares.h"
 
 namespace gs::fit::detail {
 
-inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using base::kNaN;
 
 // One seed-averaged amplitude of one pressure.
 struct Amplitude {

@@ -5,12 +5,13 @@
 #include <cstddef>
 #include <limits>
 
+#include "base/numbers.h"
 #include "fit/least_squares.h"
 
 namespace gs::fit::detail {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using base::kNaN;
 
 struct Interpolant {
   bool covered = false;

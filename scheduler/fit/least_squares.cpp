@@ -6,10 +6,12 @@
 #include <cstddef>
 #include <limits>
 
+#include "base/numbers.h"
+
 namespace gs::fit::detail {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using base::kNaN;
 
 }  // namespace
 

@@ -10,7 +10,7 @@ EstimateCache::EstimateCache(std::function<Speed()> speed, int workers)
 nlohmann::json EstimateCache::Of(std::int64_t campaign_id, const std::string& spec_json) {
   if (!speed_fn_) return nullptr;
   const std::size_t hash = std::hash<std::string>{}(spec_json);
-  std::lock_guard<std::mutex> lock(mu_);
+  base::MutexLock lock(mu_);
   if (const auto it = by_campaign_.find(campaign_id);
       it != by_campaign_.end() && it->second.first == hash) {
     return it->second.second;

@@ -5,11 +5,11 @@
 #include <cstdint>
 #include <functional>
 #include <map>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
+#include "base/thread_annotations.h"
 #include "plan/cost.h"
 
 namespace gs::plan {
@@ -25,11 +25,11 @@ class EstimateCache {
   nlohmann::json Of(std::int64_t campaign_id, const std::string& spec_json);
 
  private:
-  std::mutex mu_;
-  std::function<Speed()> speed_fn_;
-  int workers_;
-  std::optional<Speed> speed_;
-  std::map<std::int64_t, std::pair<std::size_t, nlohmann::json>> by_campaign_;
+  base::Mutex mu_;
+  const std::function<Speed()> speed_fn_;
+  const int workers_;
+  std::optional<Speed> speed_ GS_GUARDED_BY(mu_);
+  std::map<std::int64_t, std::pair<std::size_t, nlohmann::json>> by_campaign_ GS_GUARDED_BY(mu_);
 };
 
 }  // namespace gs::plan

@@ -113,7 +113,7 @@ base::Result<std::unique_ptr<Store::Connection>> Store::Impl::OpenConnection(
 
 base::Result<std::unique_ptr<Store::Connection>> Store::Impl::TakeReader() {
   {
-    std::lock_guard<std::mutex> lock(readers_mu);
+    base::MutexLock lock(readers_mu);
     if (!idle_readers.empty()) {
       std::unique_ptr<Connection> c = std::move(idle_readers.back());
       idle_readers.pop_back();
@@ -124,7 +124,7 @@ base::Result<std::unique_ptr<Store::Connection>> Store::Impl::TakeReader() {
 }
 
 void Store::Impl::GiveBackReader(std::unique_ptr<Connection> c) {
-  std::lock_guard<std::mutex> lock(readers_mu);
+  base::MutexLock lock(readers_mu);
   if (static_cast<int>(idle_readers.size()) < options.read_connections) {
     idle_readers.push_back(std::move(c));
   }
@@ -191,8 +191,12 @@ base::Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreO
     }
     return base::Status(s.code(), message);
   }
-  store->impl_->writer = std::move(writer).value();
-  GS_RETURN_IF_ERROR(ApplyMigrations(store->impl_->writer->db()));
+  {
+    Store::Impl& impl = *store->impl_;
+    base::MutexLock lock(impl.writer_mu);
+    impl.writer = std::move(writer).value();
+    GS_RETURN_IF_ERROR(ApplyMigrations(impl.writer->db()));
+  }
   return store;
 }
 

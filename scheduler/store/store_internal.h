@@ -156,18 +156,17 @@ const base::Status& StatusOf(const base::Result<T>& r) {
 // A body is a function of Connection& returning base::Status or base::Result<T>; Read and
 // Write return what it returns, or the error of the transaction around it.
 struct Store::Impl {
-  std::mutex writer_mu;
-  std::unique_ptr<Connection> writer;  // guarded by writer_mu
-  std::mutex readers_mu;
-  std::vector<std::unique_ptr<Connection>> idle_readers;  // guarded by readers_mu
+  base::Mutex writer_mu;
+  std::unique_ptr<Connection> writer GS_GUARDED_BY(writer_mu);
+  base::Mutex readers_mu;
+  std::vector<std::unique_ptr<Connection>> idle_readers GS_GUARDED_BY(readers_mu);
   std::string path;  // path and options: set before the store is shared, read-only after
   StoreOptions options;
   // Apart from writer_mu, so that LastWrite() never waits for a long transaction.
   mutable base::Mutex write_health_mu;
   WriteHealth write_health GS_GUARDED_BY(write_health_mu);
-  // PRAGMA page_count after the last full write while write_health.full, else -1 (guarded by
-  // writer_mu).
-  std::int64_t pages_when_full = -1;
+  // PRAGMA page_count after the last full write while write_health.full, else -1.
+  std::int64_t pages_when_full GS_GUARDED_BY(writer_mu) = -1;
 
   static base::Result<std::unique_ptr<Connection>> OpenConnection(const std::string& path,
                                                                   const StoreOptions& options,
@@ -177,7 +176,7 @@ struct Store::Impl {
   // rolled back otherwise.
   template <class Body>
   auto Write(Body&& body) -> std::invoke_result_t<Body&, Connection&> {
-    std::lock_guard<std::mutex> lock(writer_mu);
+    base::MutexLock lock(writer_mu);
     Connection& c = *writer;
     GS_RETURN_IF_ERROR(c.Exec("BEGIN IMMEDIATE"));
     auto out = body(c);
@@ -189,12 +188,12 @@ struct Store::Impl {
     return s;
   }
   // Write's outcome into write_health (WriteHealth), on the writer after the transaction.
-  void NoteWrite(Connection& c, const base::Status& s);
+  void NoteWrite(Connection& c, const base::Status& s) GS_REQUIRES(writer_mu);
 
   // `body` on the writer outside any transaction (the schema version; the test hooks).
   template <class Body>
   auto OnWriter(Body&& body) -> std::invoke_result_t<Body&, Connection&> {
-    std::lock_guard<std::mutex> lock(writer_mu);
+    base::MutexLock lock(writer_mu);
     return body(*writer);
   }
 

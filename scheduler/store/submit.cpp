@@ -1,15 +1,14 @@
 #include "store/submit.h"
 
 #include <algorithm>
-#include <condition_variable>
 #include <cstring>
-#include <mutex>
 #include <optional>
 #include <set>
 #include <thread>
 #include <unordered_map>
 #include <unordered_set>
 
+#include "base/thread_annotations.h"
 #include "spec/sha256.h"
 
 namespace gs::store {
@@ -152,21 +151,21 @@ class JobChunks {
   }
   ~JobChunks() {
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      base::MutexLock lock(mu_);
       stop_ = true;
     }
-    cv_.notify_all();
+    cv_.NotifyAll();
     for (auto& t : threads_) t.join();
   }
   // The next chunk in order; empty after the last.
   std::vector<NewJob> Next() {
+    base::MutexLock lock(mu_);
     if (taken_ == count_) return {};
-    std::unique_lock<std::mutex> lock(mu_);
-    cv_.wait(lock, [&] { return ready_[taken_].has_value(); });
+    while (!ready_[taken_].has_value()) cv_.Wait(mu_);
     std::vector<NewJob> out = std::move(*ready_[taken_]);
     ready_[taken_].reset();
     ++taken_;
-    cv_.notify_all();
+    cv_.NotifyAll();
     return out;
   }
 
@@ -176,9 +175,9 @@ class JobChunks {
     for (;;) {
       std::size_t i = 0;
       {
-        std::unique_lock<std::mutex> lock(mu_);
+        base::MutexLock lock(mu_);
         // Stay at most a few chunks ahead of the consumer.
-        cv_.wait(lock, [&] { return stop_ || next_ >= count_ || next_ < taken_ + kAhead; });
+        while (!(stop_ || next_ >= count_ || next_ < taken_ + kAhead)) cv_.Wait(mu_);
         if (stop_ || next_ >= count_) return;
         i = next_++;
       }
@@ -186,22 +185,21 @@ class JobChunks {
       std::vector<NewJob> shear(end - begin);
       FillJobs(shear_, shear, begin, end, memo);
       std::vector<NewJob> out = WithPreparations(std::move(shear));
-      std::lock_guard<std::mutex> lock(mu_);
+      base::MutexLock lock(mu_);
       ready_[i] = std::move(out);
-      cv_.notify_all();
+      cv_.NotifyAll();
     }
   }
 
   static constexpr std::size_t kAhead = 8;
   const std::vector<dem::JobParams>& shear_;
   const std::size_t chunk_, count_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::vector<std::optional<std::vector<NewJob>>> ready_;  // guarded by mu_
-  std::size_t next_ = 0;  // guarded by mu_: the next chunk to compute
-  // guarded by mu_: chunks handed out. Written only by the consumer, which may read it unlocked.
-  std::size_t taken_ = 0;
-  bool stop_ = false;  // guarded by mu_
+  base::Mutex mu_;
+  base::CondVar cv_;
+  std::vector<std::optional<std::vector<NewJob>>> ready_ GS_GUARDED_BY(mu_);
+  std::size_t next_ GS_GUARDED_BY(mu_) = 0;   // the next chunk to compute
+  std::size_t taken_ GS_GUARDED_BY(mu_) = 0;  // chunks handed out
+  bool stop_ GS_GUARDED_BY(mu_) = false;
   std::vector<std::thread> threads_;
 };
 

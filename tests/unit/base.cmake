@@ -4,3 +4,6 @@ gs_add_gtest(NAME base_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/base_test.cpp
 # Files opened inside a directory by an untrusted relative path.
 gs_add_gtest(NAME contained_file_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/contained_file_test.cpp
              LIBS gs_base LABEL unit)
+# GS_ASSERT / GS_VALIDATE: the failure path and when a check is evaluated.
+gs_add_gtest(NAME assert_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/assert_test.cpp
+             LIBS gs_base LABEL unit)

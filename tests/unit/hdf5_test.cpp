@@ -310,14 +310,14 @@ TEST_F(Hdf5FileTest, FourThreadsWriteFourFilesAtOnce) {
 TEST_F(Hdf5FileTest, PublicCallsWaitForTheProcessWideMutex) {
   // Timing can only make this pass spuriously (a slow thread), never fail spuriously.
   std::atomic<bool> created{false};
-  std::unique_lock<std::mutex> hold(Mutex());
+  base::MutexLock hold(Mutex());
   std::thread writer([&] {
     base::Result<File> file = File::Create(PathOf("waits.h5"));
     created = file.ok();
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_FALSE(created.load());
-  hold.unlock();
+  hold.Unlock();
   writer.join();
   EXPECT_TRUE(created.load());
 }
