@@ -1,10 +1,10 @@
-# gs_base: what the engine and the scheduler both use: Status/Result, CRC-32, byte coding,
-# durable files, portable random numbers, small text helpers, embedded files, assertions. It depends on
-# the standard library and zlib (the CRC-32).
+# gs_base: what the engine and the scheduler both use: Status/Result, CRC-32, SHA-256, byte
+# coding, durable files, portable random numbers, small text helpers, embedded files, assertions.
+# It depends on the standard library, zlib (CRC-32) and OpenSSL's libcrypto (SHA-256).
 add_library(gs_base STATIC src/status.cpp src/crc32.cpp src/rng.cpp src/durable_file.cpp
-                            src/text.cpp src/contained_file.cpp src/assert.cpp)
+                            src/text.cpp src/contained_file.cpp src/assert.cpp src/sha256.cpp)
 target_include_directories(gs_base PUBLIC include)
-target_link_libraries(gs_base PRIVATE ZLIB::ZLIB gs_options)
+target_link_libraries(gs_base PRIVATE ZLIB::ZLIB OpenSSL::Crypto gs_options)
 
 # gs_embed_files(OUT file.cpp NAMESPACE ns SYMBOL kFiles HEADER dir/header.h COMMENT "..."
 #                FILES a b ...): a build step that writes OUT, the definition of the table

@@ -17,6 +17,7 @@
 
 #include "base/contained_file.h"
 #include "base/durable_file.h"
+#include "base/sha256.h"
 #include "base/text.h"
 #include "cli/commands.h"
 #include "cli/shared.h"
@@ -24,7 +25,6 @@
 #include "pool/remote.h"
 #include "runner/job_files.h"
 #include "runner/result_schema.h"
-#include "spec/sha256.h"
 #include "store/store.h"
 
 namespace gs::cli {
@@ -142,7 +142,7 @@ std::vector<Problem> CheckJob(const VerifyOptions& o, const store::DoneJob& d, i
   if (d.result_json && result_file_ok) {
     const json file = json::parse(result_text, nullptr, false);
     const json stored = json::parse(*d.result_json, nullptr, false);
-    if (!d.result_sha256.empty() && Sha256Hex(*d.result_json) != d.result_sha256) {
+    if (!d.result_sha256.empty() && base::Sha256Hex(*d.result_json) != d.result_sha256) {
       out.push_back({&d, "database", o.db, "damaged",
                      "the stored result does not match the digest stored with it"});
     } else if (stored.is_discarded() || file != stored) {

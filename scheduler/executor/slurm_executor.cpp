@@ -8,8 +8,8 @@
 #include <iostream>
 #include <set>
 
+#include "base/sha256.h"
 #include "pool/pool.h"
-#include "spec/sha256.h"
 
 namespace gs::executor {
 
@@ -20,7 +20,7 @@ std::string DaemonTag(const std::string& db_path) {
   fs::path p = fs::weakly_canonical(fs::absolute(db_path, ec), ec);
   char host[256] = {};
   if (gethostname(host, sizeof host - 1) != 0) host[0] = '\0';
-  return Sha256Hex(std::string(host) + "\n" + p.string()).substr(0, 8);
+  return base::Sha256Hex(std::string(host) + "\n" + p.string()).substr(0, 8);
 }
 
 SlurmExecutor::SlurmExecutor(store::Store& store, SlurmExecutorOptions options)

@@ -15,9 +15,9 @@
 #include <sstream>
 #include <system_error>
 
+#include "base/sha256.h"
 #include "pool/disk_check.h"
 #include "pool/outcome.h"
-#include "spec/sha256.h"
 #include "spec/spec.h"
 
 namespace gs::pool {
@@ -157,7 +157,7 @@ bool Same(const store::ResultColumns& a, const store::ResultColumns& b) {
 }  // namespace
 
 bool ResultIsConsistent(const store::ResultRow& r) {
-  if (!r.result_sha256.empty() && Sha256Hex(r.result_json) != r.result_sha256) return false;
+  if (!r.result_sha256.empty() && base::Sha256Hex(r.result_json) != r.result_sha256) return false;
   const nlohmann::json doc = nlohmann::json::parse(r.result_json, nullptr, false);
   auto columns = CheckResult(doc);
   return columns.ok() && Same(*columns, r.columns);

@@ -7,11 +7,11 @@
 #include <cstring>
 #include <set>
 
+#include "base/sha256.h"
 #include "dem/version.h"
 #include "pool/disk_check.h"
 #include "runner/job_files.h"
 #include "runner/result_schema.h"
-#include "spec/sha256.h"
 #include "spec/spec.h"
 
 namespace gs::pool {
@@ -92,7 +92,7 @@ bool IsLeaseSecret(const std::string& secret) {
 }
 
 std::string LeaseOwner(const std::string& worker, const std::string& secret) {
-  return worker + "#" + Sha256Hex(secret).substr(0, 32);
+  return worker + "#" + base::Sha256Hex(secret).substr(0, 32);
 }
 
 bool IsJobKey(const std::string& key) {

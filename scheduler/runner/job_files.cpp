@@ -10,8 +10,8 @@
 
 #include "base/contained_file.h"
 #include "base/durable_file.h"
+#include "base/sha256.h"
 #include "base/text.h"
-#include "spec/sha256.h"
 
 namespace gs {
 namespace {
@@ -26,7 +26,7 @@ base::Result<OutputFile> DigestFile(const std::string& name, const std::string& 
     if (errno == ENOENT) return base::Status::NotFound(path + " does not exist");
     return base::Status::IOError("cannot open " + path + ": " + std::strerror(errno));
   }
-  Sha256 hash;
+  base::Sha256 hash;
   OutputFile out{name, path, "", 0};
   std::string buf(1 << 20, '\0');
   for (;;) {
@@ -52,7 +52,7 @@ base::Result<OutputFile> DigestContained(const std::string& name, const std::str
                                          std::string* text) {
   auto file = base::ContainedFile::Open(data_dir, relative, max_bytes);
   if (!file.ok()) return file.status();
-  Sha256 hash;
+  base::Sha256 hash;
   if (text != nullptr) text->clear();
   GS_RETURN_IF_ERROR(file->ReadAll(deadline, [&](const char* data, std::size_t n) {
     hash.Update(data, n);

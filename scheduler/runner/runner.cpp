@@ -8,11 +8,11 @@
 
 #include "base/bytes.h"
 #include "base/durable_file.h"
+#include "base/sha256.h"
 #include "dem/protocol.h"
 #include "dem/version.h"
 #include "hdf5_file.h"
 #include "runner/job_output.h"
-#include "spec/sha256.h"
 #include "spec/spec.h"
 
 namespace gs {
@@ -350,7 +350,7 @@ base::Result<JobOutput> Finish(const dem::JobParams& job, const std::string& key
   auto h5 = DigestFile("job.h5", paths.h5);
   if (!h5.ok()) return h5.status();
   Manifest m{key, dem::EngineVersion(), {}};
-  m.files.push_back({"result.json", paths.result, Sha256Hex(text), text.size()});
+  m.files.push_back({"result.json", paths.result, base::Sha256Hex(text), text.size()});
   m.files.push_back(*h5);
   // Written last: a job stopped before this line left no trusted result.
   GS_RETURN_IF_ERROR(WriteManifest(paths.manifest, m));

@@ -12,13 +12,13 @@
 #include <vector>
 
 #include "base/durable_file.h"
+#include "base/sha256.h"
 #include "base/thread_annotations.h"
 #include "pool/remote.h"
 #include "runner/job_files.h"
 #include "runner/job_plots.h"
 #include "service/discard.h"
 #include "service/views.h"
-#include "spec/sha256.h"
 #include "store/submit.h"
 
 namespace gs::service {
@@ -236,7 +236,7 @@ base::Result<VerifiedFile> VerifiedJobFile(store::Store& store, const std::strin
                                       : file.status().code();
     return base::Status(code, job + ": " + file.status().message() + "; it is not served");
   }
-  Sha256 hash;
+  base::Sha256 hash;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   GS_RETURN_IF_ERROR(
       file->ReadAll(deadline, [&](const char* d, std::size_t n) { hash.Update(d, n); }));

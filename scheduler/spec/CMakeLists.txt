@@ -5,8 +5,7 @@ add_library(gs_spec STATIC
   fields.cpp
   checks.cpp
   json_text.cpp
-  sha256.cpp
 )
 target_include_directories(gs_spec PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(gs_spec PUBLIC dem_core nlohmann_json::nlohmann_json
-                      PRIVATE OpenSSL::Crypto gs_options)
+                      PRIVATE gs_options)

@@ -2,9 +2,9 @@
 #include <charconv>
 #include <cmath>
 
+#include "base/sha256.h"
 #include "dem/version.h"
 #include "spec/fields.h"
-#include "spec/sha256.h"
 #include "spec/spec.h"
 
 namespace gs {
@@ -158,7 +158,7 @@ std::string CanonicalJobText(const dem::JobParams& job, const CanonicalProtocolT
 }
 
 std::string JobKey(const dem::JobParams& job, const CanonicalProtocolText& protocol) {
-  return Sha256Hex(CanonicalJobText(job, protocol));
+  return base::Sha256Hex(CanonicalJobText(job, protocol));
 }
 
 std::string JobKey(const dem::JobParams& job) {
@@ -166,7 +166,7 @@ std::string JobKey(const dem::JobParams& job) {
 }
 
 std::string PrepKey(const dem::JobParams& job) {
-  return Sha256Hex(CanonicalDump(CanonicalPreparation(job)));
+  return base::Sha256Hex(CanonicalDump(CanonicalPreparation(job)));
 }
 
 json JobToJson(const dem::JobParams& job) {

@@ -1,6 +1,6 @@
 // Results and files: what a done job left (its result row and recorded artifacts), read per
 // campaign, per fit group, or for checking the files.
-#include "spec/sha256.h"
+#include "base/sha256.h"
 #include "store/store.h"
 #include "store/store_internal.h"
 
@@ -16,7 +16,7 @@ base::Status WriteResult(Store::Connection& c, double now, std::int64_t id,
   ins.Bind(id).Bind(result_json).Bind(r.storage_modulus).Bind(r.loss_modulus);
   ins.Bind(r.storage_modulus_err).Bind(r.loss_modulus_err).Bind(r.storage_modulus_h1);
   ins.Bind(r.loss_modulus_h1).Bind(r.phi_mean).Bind(r.z_mean).Bind(r.mu_macro);
-  return ins.Bind(r.coupled_stress_ratio_max).Bind(now).Bind(Sha256Hex(result_json)).Run();
+  return ins.Bind(r.coupled_stress_ratio_max).Bind(now).Bind(base::Sha256Hex(result_json)).Run();
 }
 
 base::Status ReplaceArtifacts(Store::Connection& c, double now, std::int64_t id,

@@ -8,8 +8,8 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "base/sha256.h"
 #include "base/thread_annotations.h"
-#include "spec/sha256.h"
 
 namespace gs::store {
 
@@ -32,7 +32,7 @@ const std::string& KeyNamespace() {
 
 std::string NamespacedKey(const std::string& key) {
   const std::string& ns = KeyNamespace();
-  return ns.empty() ? key : Sha256Hex(ns + ":" + key);
+  return ns.empty() ? key : base::Sha256Hex(ns + ":" + key);
 }
 
 namespace {

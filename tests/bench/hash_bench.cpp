@@ -4,8 +4,8 @@
 //
 //   hash_bench [--repeat R]
 //
-// 1. sha256_64MiB: Sha256 over a 64 MiB buffer, fed in 1 MiB pieces as DigestFile reads files.
-// 2. sha256_job_files: Sha256 over 20 MB, the size of a job's job.h5 and result.json together.
+// 1. sha256_64MiB: SHA-256 over a 64 MiB buffer, fed in 1 MiB pieces as DigestFile reads files.
+// 2. sha256_job_files: SHA-256 over 20 MB, the size of a job's job.h5 and result.json together.
 // 3. crc32_64MiB: base::Crc32 over a 64 MiB buffer, chained over 1 MiB pieces.
 #include <algorithm>
 #include <chrono>
@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "base/crc32.h"
-#include "spec/sha256.h"
+#include "base/sha256.h"
 
 namespace {
 
@@ -36,7 +36,7 @@ std::string NoiseBytes(std::size_t size) {
 }
 
 std::string Sha256InPieces(std::string_view data) {
-  gs::Sha256 hash;
+  base::Sha256 hash;
   for (std::size_t at = 0; at < data.size(); at += kPiece) hash.Update(data.substr(at, kPiece));
   return hash.HexDigest();
 }

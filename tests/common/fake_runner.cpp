@@ -10,8 +10,8 @@
 #include <system_error>
 #include <thread>
 
+#include "base/sha256.h"
 #include "runner/job_files.h"
-#include "spec/sha256.h"
 #include "spec/spec.h"
 
 namespace gs::pool {
@@ -121,7 +121,8 @@ namespace {
 base::Result<OutputFile> WriteOutput(const std::string& name, const fs::path& path,
                                      const std::string& text) {
   GS_RETURN_IF_ERROR(WriteAtomically(path, text));
-  return OutputFile{name, path.string(), Sha256Hex(text), static_cast<std::uint64_t>(text.size())};
+  return OutputFile{name, path.string(), base::Sha256Hex(text),
+                    static_cast<std::uint64_t>(text.size())};
 }
 
 // result.json, job.h5 (bytes standing in for HDF5: nobody parses a fake's) and the manifest,

@@ -16,9 +16,9 @@
 
 #include "api/client.h"
 #include "api/http_server.h"
+#include "base/sha256.h"
 #include "common/process.h"
 #include "common/temp_dir.h"
-#include "spec/sha256.h"
 
 #ifndef GRAINSWEEP_BIN
 #error "GRAINSWEEP_BIN must name the grainsweep binary"
@@ -88,11 +88,11 @@ class HostileWorker : public ::testing::Test {
     std::ofstream(Data() + "/" + stem + ".h5") << "h5";
     return json::array({{{"name", "prepared.state"},
                          {"path", stem + ".state"},
-                         {"sha256", Sha256Hex(state_text)},
+                         {"sha256", base::Sha256Hex(state_text)},
                          {"bytes", state_text.size()}},
                         {{"name", "prepared.h5"},
                          {"path", stem + ".h5"},
-                         {"sha256", Sha256Hex("h5")},
+                         {"sha256", base::Sha256Hex("h5")},
                          {"bytes", 2}}});
   }
 
@@ -126,7 +126,7 @@ TEST_F(HostileWorker, ALinkToAFileOutsideIsNeverOpenedNorDescribed) {
   EXPECT_EQ(status, 422) << reply.dump();
   const std::string error = reply.value("error", "");
   EXPECT_NE(error.find("symbolic link"), std::string::npos) << error;
-  EXPECT_EQ(error.find(Sha256Hex(secret)), std::string::npos) << error;
+  EXPECT_EQ(error.find(base::Sha256Hex(secret)), std::string::npos) << error;
   EXPECT_EQ(error.find(outside), std::string::npos) << error;
   EXPECT_EQ(JobState(job), "running");
 }

@@ -7,3 +7,6 @@ gs_add_gtest(NAME contained_file_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/containe
 # GS_ASSERT / GS_VALIDATE: the failure path and when a check is evaluated.
 gs_add_gtest(NAME assert_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/assert_test.cpp
              LIBS gs_base LABEL unit)
+# SHA-256 (libcrypto) against FIPS 180-4's examples.
+gs_add_gtest(NAME sha256_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/sha256_test.cpp
+             LIBS gs_base LABEL unit)

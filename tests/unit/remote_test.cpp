@@ -19,12 +19,12 @@
 #include <thread>
 #include <vector>
 
+#include "base/sha256.h"
 #include "common/temp_dir.h"
 #include "dem/version.h"
 #include "pool/disk_check.h"
 #include "pool/pool.h"
 #include "runner/job_files.h"
-#include "spec/sha256.h"
 #include "spec/spec.h"
 #include "store/store.h"
 #include "store/submit.h"
@@ -68,7 +68,7 @@ class Remote : public ::testing::Test {
     const fs::path path = fs::path(Data()) / rel;
     fs::create_directories(path.parent_path());
     std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
-    return {name, rel, Sha256Hex(text), static_cast<std::int64_t>(text.size())};
+    return {name, rel, base::Sha256Hex(text), static_cast<std::int64_t>(text.size())};
   }
 
   Lease Claim(const char* worker = kWorker) {
@@ -360,7 +360,7 @@ TEST_F(Remote, HostileWorkerALinkToAFileOutsideIsRefusedWithoutDescribingThatFil
   std::string message;
   EXPECT_EQ(Refused(lease, report, &message), base::StatusCode::kInvalidArgument);
   EXPECT_NE(message.find("symbolic link"), std::string::npos) << message;
-  EXPECT_EQ(message.find(Sha256Hex(secret_text)), std::string::npos) << message;
+  EXPECT_EQ(message.find(base::Sha256Hex(secret_text)), std::string::npos) << message;
   EXPECT_EQ(message.find(std::to_string(secret_text.size()) + " bytes"), std::string::npos)
       << message;
   EXPECT_EQ(message.find("secret.txt"), std::string::npos) << message;

@@ -1,10 +1,10 @@
-#include "spec/sha256.h"
+#include "base/sha256.h"
 
 #include <gtest/gtest.h>
 
 #include <string>
 
-namespace gs {
+namespace base {
 namespace {
 
 // FIPS 180-4 / NIST CSHA examples.
@@ -75,4 +75,4 @@ TEST(Sha256, FinishResetsForTheNextMessage) {
 }
 
 }  // namespace
-}  // namespace gs
+}  // namespace base

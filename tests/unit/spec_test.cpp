@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "base/sha256.h"
 #include "dem/steady_state.h"
 #include "dem/version.h"
-#include "spec/sha256.h"
 
 namespace gs {
 namespace {
@@ -1049,7 +1049,7 @@ TEST(Keys, CanonicalTextIsTheDumpOfTheCanonicalJob) {
   for (const dem::JobParams& j : jobs) {
     const std::string text = CanonicalJobText(j, CanonicalProtocolOf(j));
     EXPECT_EQ(text, CanonicalDump(CanonicalJob(j)));
-    EXPECT_EQ(JobKey(j), Sha256Hex(text));
+    EXPECT_EQ(JobKey(j), base::Sha256Hex(text));
   }
 }
 

@@ -18,7 +18,7 @@
 
 struct evp_md_ctx_st;  // EVP_MD_CTX, from <openssl/evp.h>
 
-namespace gs {
+namespace base {
 
 class Sha256 {
  public:
@@ -46,4 +46,4 @@ class Sha256 {
 std::string Sha256Hex(std::string_view data);
 std::string ToHex(const Sha256::Digest& digest);
 
-}  // namespace gs
+}  // namespace base

@@ -1,4 +1,4 @@
-#include "spec/sha256.h"
+#include "base/sha256.h"
 
 #include <openssl/err.h>
 #include <openssl/evp.h>
@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 
-namespace gs {
+namespace base {
 namespace {
 
 [[noreturn]] void Fail(const char* call) {
@@ -75,4 +75,4 @@ std::string Sha256Hex(std::string_view data) {
   return ToHex(out);
 }
 
-}  // namespace gs
+}  // namespace base
