@@ -10,7 +10,7 @@
 
 #include "cli/commands.h"
 #include "dem/version.h"
-#include "store/submit.h"
+#include "graph/graph.h"
 
 #ifndef GS_VERSION
 #define GS_VERSION "unknown"
@@ -171,7 +171,7 @@ int Main(int argc, char** argv, const Hooks& hooks) {
   // Past a file size limit a write then fails with EFBIG, reported like a full disk, instead of
   // killing the process.
   std::signal(SIGXFSZ, SIG_IGN);
-  store::SetKeyNamespace(hooks.runner_version);
+  graph::SetKeyNamespace(hooks.runner_version);
   CLI::App app{"grainsweep: oscillatory-shear sweeps of 2D granular packings", "grainsweep"};
   int exit_code = 0;
   AddCommands(app, exit_code, hooks);

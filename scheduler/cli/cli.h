@@ -13,7 +13,7 @@ struct Hooks {
   // The runner of the workers of `run` and `serve`.
   std::function<pool::JobRunner()> runner = pool::EngineRunner;
   // "" for the engine. Anything else names another runner: job keys and campaign identities are
-  // then namespaced by it (store::SetKeyNamespace), so that its results never pass for the
+  // then namespaced by it (graph::SetKeyNamespace), so that its results never pass for the
   // engine's.
   std::string runner_version;
 };

@@ -14,7 +14,7 @@
 
 #include "base/durable_file.h"
 #include "cli/shared.h"
-#include "store/submit.h"
+#include "graph/graph.h"
 
 namespace gs::cli {
 
@@ -202,7 +202,7 @@ namespace {
 pool::RemoteOptions RemoteOptionsFor(std::string data) {
   pool::RemoteOptions o;
   o.data_dir = std::move(data);
-  o.engine_version = store::KeyNamespace();
+  o.engine_version = graph::KeyNamespace();
   return o;
 }
 

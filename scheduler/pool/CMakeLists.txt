@@ -4,4 +4,4 @@
 add_library(gs_pool STATIC pool.cpp outcome.cpp remote.cpp fits.cpp refine.cpp engine_runner.cpp
                            disk_check.cpp)
 target_include_directories(gs_pool PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(gs_pool PUBLIC gs_store gs_spec gs_runner Threads::Threads PRIVATE gs_options)
+target_link_libraries(gs_pool PUBLIC gs_store gs_graph gs_spec gs_runner Threads::Threads PRIVATE gs_options)

@@ -4,7 +4,7 @@
 #include <map>
 #include <string>
 
-#include "store/submit.h"
+#include "graph/graph.h"
 
 namespace gs::pool {
 namespace {
@@ -119,7 +119,7 @@ base::Status StoreFitWithRound(store::Store& store, const RefineStep& step, json
                                                                  : "the fit proposed nothing";
     }
   }
-  std::vector<store::NewJob> jobs = store::JobsOfPoints(points);
+  std::vector<store::NewJob> jobs = graph::JobsOfPoints(points);
   std::map<std::string, std::string> reasons_by_key;
   std::size_t shear = 0;
   for (const store::NewJob& j : jobs) {

@@ -14,12 +14,12 @@
 #include "base/durable_file.h"
 #include "base/sha256.h"
 #include "base/thread_annotations.h"
+#include "graph/graph.h"
 #include "pool/remote.h"
 #include "runner/job_files.h"
 #include "runner/job_plots.h"
 #include "service/discard.h"
 #include "service/views.h"
-#include "store/submit.h"
 
 namespace gs::service {
 namespace {
@@ -38,7 +38,7 @@ json EventJson(const store::Event& e) {
 
 base::Result<store::SubmitResult> Submit(store::Store& store, const SweepSpec& spec,
                                          int max_attempts) {
-  return store::SubmitSpec(store, spec, max_attempts);
+  return graph::SubmitSpec(store, spec, max_attempts);
 }
 
 json SubmittedJson(const store::SubmitResult& s) {
@@ -50,7 +50,7 @@ json SubmittedJson(const store::SubmitResult& s) {
 
 base::Result<store::ExtendResult> Extend(store::Store& store, std::int64_t id,
                                          const SweepSpec& spec, int max_attempts) {
-  return store::ExtendSpec(store, id, spec, max_attempts);
+  return graph::ExtendSpec(store, id, spec, max_attempts);
 }
 
 base::Status Cancel(store::Store& store, std::int64_t id, const std::string& reason) {

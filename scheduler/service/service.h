@@ -26,14 +26,14 @@ namespace gs::service {
 
 // ---- campaigns ------------------------------------------------------------------------------
 
-// Stores the campaign of a validated spec (store::SubmitSpec): the same name and spec give the
+// Stores the campaign of a validated spec (graph::SubmitSpec): the same name and spec give the
 // same campaign, not a second one (`created` false).
 base::Result<store::SubmitResult> Submit(store::Store& store, const SweepSpec& spec,
                                          int max_attempts = 3);
 // {"id", "created", "jobs", "jobs_new"}
 nlohmann::json SubmittedJson(const store::SubmitResult& submitted);
 
-// Grows campaign `id` to the grid of `spec` (store::ExtendSpec); kInvalidArgument naming the
+// Grows campaign `id` to the grid of `spec` (graph::ExtendSpec); kInvalidArgument naming the
 // field when the spec differs from the campaign's in more than its grid.
 base::Result<store::ExtendResult> Extend(store::Store& store, std::int64_t id,
                                          const SweepSpec& spec, int max_attempts = 3);

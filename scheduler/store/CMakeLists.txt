@@ -16,7 +16,7 @@ gs_embed_files(
 add_library(
   gs_store STATIC
   connection.cpp rows.cpp campaigns.cpp campaign_jobs.cpp jobs.cpp results.cpp fits.cpp events.cpp
-  migrations.cpp submit.cpp writable.cpp export_rows.cpp ${GS_SCHEMA_CPP})
+  migrations.cpp writable.cpp export_rows.cpp ${GS_SCHEMA_CPP})
 target_include_directories(gs_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(gs_store PUBLIC SQLite::SQLite3 dem_core gs_spec nlohmann_json::nlohmann_json
+target_link_libraries(gs_store PUBLIC SQLite::SQLite3 gs_base nlohmann_json::nlohmann_json
                                PRIVATE gs_options)

@@ -336,7 +336,7 @@ class Store {
   // its cancelled flag, and drops the stored fits of the groups that gained jobs, so that each
   // is fitted again once complete (GroupsNeedingFit). One transaction and one event
   // ("extended"). kFailedPrecondition when another campaign is that spec already. Whether the
-  // spec may extend the campaign is the caller's to check (store::ExtendSpec).
+  // spec may extend the campaign is the caller's to check (graph::ExtendSpec).
   base::Result<ExtendResult> ExtendCampaign(std::int64_t id, const std::string& spec_canonical,
                                             const std::string& spec_json,
                                             const JobBatchSource& next_batch, int max_attempts);

@@ -37,11 +37,11 @@
 
 #include "common/process.h"
 #include "common/raw_http.h"
+#include "graph/graph.h"
 #include "pool/pool.h"
 #include "service/export.h"
 #include "spec/spec.h"
 #include "store/store.h"
-#include "store/submit.h"
 
 #ifndef GRAINSWEEP_BIN
 #error "GRAINSWEEP_BIN must name the grainsweep binary"
@@ -112,7 +112,7 @@ std::int64_t MakeCampaign(const std::string& db, int jobs) {
   limits.max_jobs = 2 * jobs + 100;
   auto spec = gs::ParseSweepSpec(Spec("export-bench", jobs), limits);
   if (!spec.ok()) return 0;
-  auto submitted = gs::store::SubmitSpec(store, spec.value, 3);
+  auto submitted = gs::graph::SubmitSpec(store, spec.value, 3);
   if (!submitted.ok()) return 0;
   const auto t0 = Clock::now();
   for (std::int64_t n = 0;; ++n) {

@@ -25,11 +25,11 @@
 
 #include "api/server.h"
 #include "common/fake_runner.h"
+#include "graph/graph.h"
 #include "pool/job_runner.h"
 #include "pool/pool.h"
 #include "spec/spec.h"
 #include "store/store.h"
-#include "store/submit.h"
 
 namespace {
 
@@ -146,7 +146,7 @@ int main(int argc, char** argv) {
   gs::store::Store& store = **opened;
 
   // 1. Expand and store 100 000 jobs: the parts one after the other on a scratch database,
-  // then gs::store::SubmitSpec (keys computed while earlier jobs are written), as `submit` does.
+  // then gs::graph::SubmitSpec (keys computed while earlier jobs are written), as `submit` does.
   const std::string text = BigSpec("bench-100k", 100, 10, 10);
   {
     auto scratch = gs::store::Store::Open((fs::path(dir) / "split.db").string());
@@ -155,10 +155,10 @@ int main(int argc, char** argv) {
     auto spec = gs::ParseSweepSpec(text);
     const double t_parse = Since(t0);
     auto t1 = Clock::now();
-    std::vector<gs::store::NewJob> jobs = gs::store::JobsOfSpec(spec.value);
+    std::vector<gs::store::NewJob> jobs = gs::graph::JobsOfSpec(spec.value);
     const double t_expand = Since(t1);
     auto t2 = Clock::now();
-    auto r = (*scratch)->SubmitCampaign(spec.value.name, gs::store::CanonicalSpec(spec.value),
+    auto r = (*scratch)->SubmitCampaign(spec.value.name, gs::graph::CanonicalSpec(spec.value),
                                         spec.value.source.dump(2), jobs, 3);
     const double t_store = Since(t2);
     if (!r.ok()) return 1;
@@ -171,7 +171,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "spec: %s\n", gs::FormatProblems(spec.problems).c_str());
     return 1;
   }
-  auto submitted = gs::store::SubmitSpec(store, spec.value);
+  auto submitted = gs::graph::SubmitSpec(store, spec.value);
   const double t_total = Since(t0);
   if (!submitted.ok()) {
     std::fprintf(stderr, "submit: %s\n", submitted.status().ToString().c_str());
@@ -183,7 +183,7 @@ int main(int argc, char** argv) {
 
   // A second, 1 000-job campaign for the latency of an everyday status poll.
   auto small_spec = gs::ParseSweepSpec(BigSpec("bench-1k", 10, 10, 1));
-  auto small = gs::store::SubmitSpec(store, small_spec.value);
+  auto small = gs::graph::SubmitSpec(store, small_spec.value);
   if (!small.ok()) return 1;
 
   // 2. Scheduler CPU against the workers' CPU.

@@ -24,10 +24,10 @@
 #include <vector>
 
 #include "api/server.h"
+#include "graph/graph.h"
 #include "pool/remote.h"
 #include "spec/spec.h"
 #include "store/store.h"
-#include "store/submit.h"
 
 namespace {
 
@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
   if (!opened.ok()) return 1;
   gs::store::Store& store = **opened;
   auto spec = gs::ParseSweepSpec(Spec(workers));
-  if (!spec.ok() || !gs::store::SubmitSpec(store, spec.value, 3).ok()) return 1;
+  if (!spec.ok() || !gs::graph::SubmitSpec(store, spec.value, 3).ok()) return 1;
   // The preparation done, so that every shear job is claimable.
   auto prep = store.ClaimNext("worker:bench:0:0", 60);
   if (!prep.ok() || !prep->has_value() ||

@@ -8,7 +8,7 @@
 // packing are a few bytes of text, not HDF5). Preparations also write job_dir/prepared.done.
 //
 // Its results say "engine_version": kFakeEngineVersion, and a binary that runs
-// it submits under store::SetKeyNamespace(kFakeEngineVersion) (tests/common/fake_main.cpp), so
+// it submits under graph::SetKeyNamespace(kFakeEngineVersion) (tests/common/fake_main.cpp), so
 // that no fake result can ever be reused as the engine's.
 #pragma once
 

@@ -38,10 +38,10 @@
 
 #include "api/server.h"
 #include "fuzz/fuzz_check.h"
+#include "graph/graph.h"
 #include "pool/pool.h"
 #include "pool/remote.h"
 #include "store/store.h"
-#include "store/submit.h"
 
 namespace {
 
@@ -76,7 +76,7 @@ void Populate(gs::store::Store& store) {
       R"( "omega_hat_over_2pi": [1e-3], "mu": 0.5}, "system": {"N": 64}})";
   auto spec = gs::ParseSweepSpecText(text);
   if (!spec.ok()) Die("seed spec: " + gs::FormatProblems(spec.problems));
-  auto submitted = gs::store::SubmitSpec(store, spec.value, 3);
+  auto submitted = gs::graph::SubmitSpec(store, spec.value, 3);
   if (!submitted.ok()) Die("seed submit: " + submitted.status().message());
   for (int n = 0; n < 6; ++n) {
     auto job = store.ClaimNext("fuzz", 60);

@@ -24,13 +24,13 @@
 
 #include "common/fake_runner.h"
 #include "common/temp_dir.h"
+#include "graph/graph.h"
 #include "pool/fits.h"
 #include "service/fits.h"
 #include "service/service.h"
 #include "service/views.h"
 #include "spec/spec.h"
 #include "store/store.h"
-#include "store/submit.h"
 
 // The views and fits of campaigns moved to the service layer; the tests name them as before.
 using namespace gs::service;
@@ -57,7 +57,7 @@ std::string SpecText(const std::string& name, const std::string& pressures,
 std::int64_t Submit(store::Store& s, const std::string& text, int max_attempts = 3) {
   auto spec = ParseSweepSpec(text);
   EXPECT_TRUE(spec.ok()) << FormatProblems(spec.problems);
-  auto r = store::SubmitSpec(s, spec.value, max_attempts);
+  auto r = graph::SubmitSpec(s, spec.value, max_attempts);
   EXPECT_TRUE(r.ok()) << r.status().ToString();
   return r.ok() ? r->campaign_id : 0;
 }

@@ -22,12 +22,12 @@
 #include "base/sha256.h"
 #include "common/temp_dir.h"
 #include "dem/version.h"
+#include "graph/graph.h"
 #include "pool/disk_check.h"
 #include "pool/pool.h"
 #include "runner/job_files.h"
 #include "spec/spec.h"
 #include "store/store.h"
-#include "store/submit.h"
 
 namespace gs::pool {
 namespace {
@@ -49,7 +49,7 @@ class Remote : public ::testing::Test {
         "gamma0_eff": [1e-3, 2e-3], "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
         "system": {"N": 64, "seeds": [1]}, "protocol": {"cycles_discard": 1, "cycles_average": 1}})");
     ASSERT_TRUE(spec.ok());
-    ASSERT_TRUE(store::SubmitSpec(*store_, spec.value, 3).ok());
+    ASSERT_TRUE(graph::SubmitSpec(*store_, spec.value, 3).ok());
     fs::create_directories(Data());
     RemoteOptions o;
     o.data_dir = Data();
@@ -575,7 +575,7 @@ TEST_F(Remote, ConcurrentHeartbeatsOfManyWorkersAreEachRecorded) {
       "omega_hat_over_2pi": [1e-3], "mu": [1.0]},
       "system": {"N": 64, "seeds": [2]}, "protocol": {"cycles_discard": 1, "cycles_average": 1}})");
   ASSERT_TRUE(spec.ok());
-  auto submitted = store::SubmitSpec(*store_, spec.value, 3);
+  auto submitted = graph::SubmitSpec(*store_, spec.value, 3);
   ASSERT_TRUE(submitted.ok());
   const std::int64_t campaign = submitted->campaign_id;
   auto prep = remote_->Claim(kWorker, campaign);

@@ -18,9 +18,9 @@
 #include <thread>
 
 #include "common/temp_dir.h"
+#include "graph/graph.h"
 #include "spec/spec.h"
 #include "store/migrations.h"
-#include "store/submit.h"
 
 namespace gs::store {
 namespace {
@@ -180,7 +180,7 @@ TEST(Submit, ExpansionMakesOnePreparationPerPackingAndItsShearJobs) {
   ASSERT_TRUE(s);
   // 2 pressures x 3 amplitudes x 2 seeds: 4 packings, 12 shear jobs.
   SweepSpec spec = Spec(SpecText("expand", "[1e-3, 2e-3]", "[1e-5, 1e-4, 1e-3]", "[1, 2]"));
-  auto r = SubmitSpec(*s, spec);
+  auto r = graph::SubmitSpec(*s, spec);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_TRUE(r->created);
   EXPECT_EQ(r->jobs_total, 16);
@@ -221,8 +221,8 @@ TEST(Submit, SameNameAndSpecIsTheSameCampaign) {
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
   SweepSpec spec = Spec(SpecText("same", "[1e-3]", "[1e-5, 1e-4]"));
-  auto a = SubmitSpec(*s, spec);
-  auto b = SubmitSpec(*s, spec);
+  auto a = graph::SubmitSpec(*s, spec);
+  auto b = graph::SubmitSpec(*s, spec);
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(a->campaign_id, b->campaign_id);
   EXPECT_FALSE(b->created);
@@ -230,7 +230,7 @@ TEST(Submit, SameNameAndSpecIsTheSameCampaign) {
   EXPECT_EQ(Count(*s, "campaigns"), 1);
   EXPECT_EQ(Count(*s, "jobs"), 3);
   // Another name is another campaign, over the same jobs.
-  auto c = SubmitSpec(*s, Spec(SpecText("other", "[1e-3]", "[1e-5, 1e-4]")));
+  auto c = graph::SubmitSpec(*s, Spec(SpecText("other", "[1e-3]", "[1e-5, 1e-4]")));
   ASSERT_TRUE(c.ok());
   EXPECT_NE(c->campaign_id, a->campaign_id);
   EXPECT_EQ(c->jobs_new, 0);
@@ -241,9 +241,9 @@ TEST(Submit, IdenticalJobsAreSharedAcrossCampaigns) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  auto a = SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5, 1e-4]")));
+  auto a = graph::SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5, 1e-4]")));
   // Overlaps in (1e-3, 1e-4); 1.0e-3 written differently is the same job.
-  auto b = SubmitSpec(*s, Spec(SpecText("b", "[0.001, 2e-3]", "[1e-4, 1e-3]")));
+  auto b = graph::SubmitSpec(*s, Spec(SpecText("b", "[0.001, 2e-3]", "[1e-4, 1e-3]")));
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(a->jobs_new, 3);
   EXPECT_EQ(b->jobs_total, 6);
@@ -269,10 +269,10 @@ TEST(Submit, AFailedBatchWritesNothing) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5]"))).ok());
+  ASSERT_TRUE(graph::SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5]"))).ok());
   const auto campaigns = Count(*s, "campaigns"), jobs = Count(*s, "jobs"),
              links = Count(*s, "campaign_jobs"), events = Count(*s, "events");
-  std::vector<NewJob> bad = JobsOfSpec(Spec(SpecText("b", "[5e-3]", "[1e-5, 1e-4]")));
+  std::vector<NewJob> bad = graph::JobsOfSpec(Spec(SpecText("b", "[5e-3]", "[1e-5, 1e-4]")));
   bad.back().prep_key = "no-such-preparation";
   auto r = s->SubmitCampaign("b", "{}", "{}", bad, 3);
   ASSERT_FALSE(r.ok());
@@ -289,7 +289,7 @@ TEST(Submit, RejectedSpecLeavesTheDatabaseByteIdentical) {
   {
     auto s = OpenOrDie(path);
     ASSERT_TRUE(s);
-    ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5]"))).ok());
+    ASSERT_TRUE(graph::SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5]"))).ok());
     ASSERT_TRUE(s->ExecForTest("PRAGMA wal_checkpoint(TRUNCATE)").ok());
   }
   auto bytes = [&] {
@@ -312,7 +312,7 @@ TEST(Submit, ANewCampaignCountsItsSharedJobsInTheirCurrentStates) {
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
   // Campaign a: its preparation done (so started), its one shear job failed for good.
-  auto a = SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5]")), 1);
+  auto a = graph::SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5]")), 1);
   ASSERT_TRUE(a.ok());
   auto prep = s->ClaimNext("w", 30);
   ASSERT_TRUE(prep.ok() && prep->has_value());
@@ -324,7 +324,7 @@ TEST(Submit, ANewCampaignCountsItsSharedJobsInTheirCurrentStates) {
   ASSERT_TRUE(started.has_value());
   // Campaign b shares both: the failed one is requeued, the done one stays done, and b's clock
   // starts at the shared preparation's start.
-  auto b = SubmitSpec(*s, Spec(SpecText("b", "[1e-3, 2e-3]", "[1e-5, 1e-4]")));
+  auto b = graph::SubmitSpec(*s, Spec(SpecText("b", "[1e-3, 2e-3]", "[1e-5, 1e-4]")));
   ASSERT_TRUE(b.ok());
   EXPECT_EQ(b->jobs_requeued, 1);
   auto sb = s->Summarize(b->campaign_id);
@@ -349,7 +349,7 @@ TEST(Jobs, PreparationsFirstThenShearOnlyAfterItsPreparation) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  auto c = SubmitSpec(*s, Spec(SpecText("order", "[1e-3, 2e-3]", "[1e-5, 1e-4]")));
+  auto c = graph::SubmitSpec(*s, Spec(SpecText("order", "[1e-3, 2e-3]", "[1e-5, 1e-4]")));
   ASSERT_TRUE(c.ok());
   auto p1 = s->ClaimNext("w", 30);
   auto p2 = s->ClaimNext("w", 30);
@@ -377,7 +377,7 @@ TEST(Jobs, CompletionIsGuardedByOwnerAndState) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("guard", "[1e-3]", "[1e-5]"))).ok());
+  ASSERT_TRUE(graph::SubmitSpec(*s, Spec(SpecText("guard", "[1e-3]", "[1e-5]"))).ok());
   auto prep = s->ClaimNext("w1", 30);
   ASSERT_TRUE(prep.ok() && prep->has_value());
   auto wrong = s->CompleteJob((*prep)->id, "w2", "", {});
@@ -410,7 +410,7 @@ TEST(Jobs, FailedAttemptsRetryUpToMaxThenFailWithReason) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("retry", "[1e-3]", "[1e-5]")), 2).ok());
+  ASSERT_TRUE(graph::SubmitSpec(*s, Spec(SpecText("retry", "[1e-3]", "[1e-5]")), 2).ok());
   auto a1 = s->ClaimNext("w", 30);
   ASSERT_TRUE(a1.ok() && a1->has_value());
   auto f1 = s->FailAttempt((*a1)->id, "w", "relaxation cap hit");
@@ -442,7 +442,7 @@ TEST(Jobs, ExpiredLeasesAreReclaimedWithoutCountingAnAttempt) {
   o.clock = clock.Fn();
   auto s = OpenOrDie(dir.File("db"), o);
   ASSERT_TRUE(s);
-  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("lease", "[1e-3]", "[1e-5]"))).ok());
+  ASSERT_TRUE(graph::SubmitSpec(*s, Spec(SpecText("lease", "[1e-3]", "[1e-5]"))).ok());
   auto job = s->ClaimNext("w", 30);
   ASSERT_TRUE(job.ok() && job->has_value());
   clock.Advance(20);
@@ -474,7 +474,7 @@ TEST(Jobs, RunningJobsOfDeadOwnersAreReclaimed) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("dead", "[1e-3, 2e-3]", "[1e-5]"))).ok());
+  ASSERT_TRUE(graph::SubmitSpec(*s, Spec(SpecText("dead", "[1e-3, 2e-3]", "[1e-5]"))).ok());
   auto a = s->ClaimNext("alive", 30);
   auto b = s->ClaimNext("dead", 30);
   ASSERT_TRUE(a.ok() && b.ok() && a->has_value() && b->has_value());
@@ -489,7 +489,7 @@ TEST(Campaigns, EachCancelOrResumeIsOneEventWhateverTheNumberOfJobs) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  auto c = SubmitSpec(*s, Spec(SpecText("events", "[1e-3, 2e-3]", "[1e-5, 1e-4, 1e-3]")));
+  auto c = graph::SubmitSpec(*s, Spec(SpecText("events", "[1e-3, 2e-3]", "[1e-5, 1e-4, 1e-3]")));
   ASSERT_TRUE(c.ok());
   auto count = [&] {
     auto e = s->CampaignEvents(c->campaign_id, 1000000);
@@ -510,7 +510,7 @@ TEST(Campaigns, CancelStopsPendingAndFlagsRunningThenResumeRequeues) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  auto c = SubmitSpec(*s, Spec(SpecText("cancel", "[1e-3]", "[1e-5, 1e-4]")));
+  auto c = graph::SubmitSpec(*s, Spec(SpecText("cancel", "[1e-3]", "[1e-5, 1e-4]")));
   ASSERT_TRUE(c.ok());
   auto prep = s->ClaimNext("w", 30);
   ASSERT_TRUE(prep.ok() && prep->has_value());
@@ -541,8 +541,8 @@ TEST(Campaigns, CancelSparesJobsAnotherActiveCampaignHolds) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  auto a = SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5, 1e-4]")));
-  auto b = SubmitSpec(*s, Spec(SpecText("b", "[1e-3]", "[1e-4, 1e-3]")));
+  auto a = graph::SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5, 1e-4]")));
+  auto b = graph::SubmitSpec(*s, Spec(SpecText("b", "[1e-3]", "[1e-4, 1e-3]")));
   ASSERT_TRUE(a.ok() && b.ok());
   ASSERT_TRUE(s->CancelCampaign(a->campaign_id, "test").ok());
   // prep and (1e-3, 1e-4) belong to b too and stay pending; (1e-3, 1e-5) is cancelled.
@@ -555,14 +555,14 @@ TEST(Store, FullDiskIsAStatusAndLosesNothingCommitted) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  auto first = SubmitSpec(*s, Spec(SpecText("small", "[1e-3]", "[1e-5, 1e-4]")));
+  auto first = graph::SubmitSpec(*s, Spec(SpecText("small", "[1e-3]", "[1e-5, 1e-4]")));
   ASSERT_TRUE(first.ok());
   const auto jobs = Count(*s, "jobs");
   // Cap the database at its current size: the next large write cannot fit.
   auto pages = s->QueryTextForTest("PRAGMA page_count");
   ASSERT_TRUE(pages.ok());
   ASSERT_TRUE(s->ExecForTest("PRAGMA max_page_count = " + *pages).ok());
-  auto big = SubmitSpec(
+  auto big = graph::SubmitSpec(
       *s, Spec(SpecText("big", "[1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 6e-4]",
                         R"({"logspace": {"from": 1e-6, "to": 1, "num": 60}})", "[1, 2, 3, 4]")));
   ASSERT_FALSE(big.ok());
@@ -575,7 +575,7 @@ TEST(Store, FullDiskIsAStatusAndLosesNothingCommitted) {
   auto claimed = s->ClaimNext("w", 30);
   EXPECT_TRUE(claimed.ok()) << claimed.status().ToString();
   ASSERT_TRUE(s->ExecForTest("PRAGMA max_page_count = 1073741823").ok());
-  EXPECT_TRUE(SubmitSpec(*s, Spec(SpecText("big2", "[1e-4, 2e-4]", "[1e-5, 1e-4]"))).ok());
+  EXPECT_TRUE(graph::SubmitSpec(*s, Spec(SpecText("big2", "[1e-4, 2e-4]", "[1e-5, 1e-4]"))).ok());
 }
 
 TEST(Store, LastWriteSaysFullFromAFullWriteUntilACommitGrowsTheDatabase) {
@@ -585,7 +585,7 @@ TEST(Store, LastWriteSaysFullFromAFullWriteUntilACommitGrowsTheDatabase) {
   o.clock = clock.Fn();
   auto s = OpenOrDie(dir.File("db"), o);
   ASSERT_TRUE(s);
-  ASSERT_TRUE(SubmitSpec(*s, Spec(SpecText("small", "[1e-3]", "[1e-5, 1e-4]"))).ok());
+  ASSERT_TRUE(graph::SubmitSpec(*s, Spec(SpecText("small", "[1e-3]", "[1e-5, 1e-4]"))).ok());
   EXPECT_FALSE(s->LastWrite().full);
   EXPECT_EQ(s->LastWrite().full_failures, 0);
   auto pages = s->QueryTextForTest("PRAGMA page_count");
@@ -595,7 +595,7 @@ TEST(Store, LastWriteSaysFullFromAFullWriteUntilACommitGrowsTheDatabase) {
       Spec(SpecText("big", "[1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 6e-4]",
                     R"({"logspace": {"from": 1e-6, "to": 1, "num": 60}})", "[1, 2, 3, 4]"));
   const double first_failure = clock.now->load();
-  ASSERT_EQ(SubmitSpec(*s, big).status().code(), base::StatusCode::kResourceExhausted);
+  ASSERT_EQ(graph::SubmitSpec(*s, big).status().code(), base::StatusCode::kResourceExhausted);
   WriteHealth h = s->LastWrite();
   EXPECT_TRUE(h.full);
   EXPECT_EQ(h.full_since, first_failure);
@@ -610,14 +610,14 @@ TEST(Store, LastWriteSaysFullFromAFullWriteUntilACommitGrowsTheDatabase) {
   EXPECT_EQ(s->CompleteJob((*claimed)->id, "not-w", "", {}).code(),
             base::StatusCode::kFailedPrecondition);
   EXPECT_TRUE(s->LastWrite().full);
-  ASSERT_FALSE(SubmitSpec(*s, big).ok());
+  ASSERT_FALSE(graph::SubmitSpec(*s, big).ok());
   h = s->LastWrite();
   EXPECT_EQ(h.full_since, first_failure);
   EXPECT_EQ(h.last_full_at, first_failure + 10);
   EXPECT_EQ(h.full_failures, 2);
   // Room again: the next write that adds pages clears it, and the count stays.
   ASSERT_TRUE(s->ExecForTest("PRAGMA max_page_count = 1073741823").ok());
-  ASSERT_TRUE(SubmitSpec(*s, big).ok());
+  ASSERT_TRUE(graph::SubmitSpec(*s, big).ok());
   h = s->LastWrite();
   EXPECT_FALSE(h.full);
   EXPECT_EQ(h.full_failures, 2);
@@ -645,7 +645,7 @@ TEST(Store, KillNineAtAnyMomentLeavesAConsistentDatabase) {
         name += '-';
         name += std::to_string(i);
         auto spec = ParseSweepSpec(SpecText(name, "[1e-3, 2e-3]", "[1e-5, 1e-4, 1e-3]"));
-        auto c = SubmitSpec(st, spec.value);
+        auto c = graph::SubmitSpec(st, spec.value);
         if (!c.ok()) _exit(4);
         for (int k = 0; k < 4; ++k) {
           auto job = st.ClaimNext("child", 30);
@@ -716,7 +716,7 @@ TEST(Files, ResultsKeepTheirFilesDigestsAndAWithdrawalRequeuesTheJob) {
   o.clock = clock.Fn();
   auto s = OpenOrDie(dir.File("db"), o);
   ASSERT_TRUE(s);
-  auto sub = SubmitSpec(*s, Spec(SpecText("files", "[1e-3]", "[1e-5]")));
+  auto sub = graph::SubmitSpec(*s, Spec(SpecText("files", "[1e-3]", "[1e-5]")));
   ASSERT_TRUE(sub.ok());
   auto prep = s->ClaimNext("w", 30);
   ASSERT_TRUE(
@@ -764,7 +764,7 @@ TEST(Files, NoticesNeedTheOwnerAndLeaveTheStateAlone) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  auto sub = SubmitSpec(*s, Spec(SpecText("notice", "[1e-3]", "[1e-5]")));
+  auto sub = graph::SubmitSpec(*s, Spec(SpecText("notice", "[1e-3]", "[1e-5]")));
   auto prep = s->ClaimNext("w", 30);
   EXPECT_EQ(s->AddNotice((*prep)->id, "other", "x").code(), base::StatusCode::kFailedPrecondition);
   ASSERT_TRUE(s->AddNotice((*prep)->id, "w", "resumed from checkpoint.prev at growth (3%)").ok());
@@ -784,7 +784,7 @@ TEST(Files, CompleteGroupsWithoutACurrentFitNeedOne) {
   o.clock = clock.Fn();
   auto s = OpenOrDie(dir.File("db"), o);
   ASSERT_TRUE(s);
-  auto sub = SubmitSpec(*s, Spec(SpecText("stale", "[1e-3]", "[1e-5, 1e-4]")));
+  auto sub = graph::SubmitSpec(*s, Spec(SpecText("stale", "[1e-3]", "[1e-5, 1e-4]")));
   const std::int64_t c = sub->campaign_id;
   EXPECT_TRUE(s->GroupsNeedingFit(c)->empty()) << "nothing done yet";
   std::vector<std::int64_t> ids;
@@ -826,10 +826,10 @@ TEST(Files, QuickCheckFindsADamagedDatabase) {
   {
     auto s = OpenOrDie(db);
     ASSERT_TRUE(s);
-    ASSERT_TRUE(
-        SubmitSpec(*s, Spec(SpecText("big", "[1e-3, 2e-3, 3e-3]",
-                                     R"({"logspace": {"from": 1e-5, "to": 1e-1, "num": 60}})")))
-            .ok());
+    ASSERT_TRUE(graph::SubmitSpec(
+                    *s, Spec(SpecText("big", "[1e-3, 2e-3, 3e-3]",
+                                      R"({"logspace": {"from": 1e-5, "to": 1e-1, "num": 60}})")))
+                    .ok());
     EXPECT_TRUE(s->QuickCheck().ok());
     ASSERT_TRUE(s->ExecForTest("PRAGMA wal_checkpoint(TRUNCATE)").ok());
   }
@@ -856,7 +856,8 @@ TEST(Extend, LinksTheNewJobsKeepsTheCountsAndDropsTheFitsOfGroupsThatGrew) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  auto a = SubmitSpec(*s, Spec(SpecText("grow", "[1e-3]", "[1e-5, 1e-4]", "[1]", "[1.0, 2.0]")));
+  auto a =
+      graph::SubmitSpec(*s, Spec(SpecText("grow", "[1e-3]", "[1e-5, 1e-4]", "[1]", "[1.0, 2.0]")));
   ASSERT_TRUE(a.ok());
   for (double mu : {1.0, 2.0}) {
     FitRow f;
@@ -869,14 +870,15 @@ TEST(Extend, LinksTheNewJobsKeepsTheCountsAndDropsTheFitsOfGroupsThatGrew) {
     f.fit_json = "{}";
     ASSERT_TRUE(s->StoreFit(f).ok());
   }
-  auto wrong = ExtendSpec(*s, a->campaign_id, Spec(SpecText("grow", "[2e-3]", "[1e-5]")));
+  auto wrong = graph::ExtendSpec(*s, a->campaign_id, Spec(SpecText("grow", "[2e-3]", "[1e-5]")));
   EXPECT_EQ(wrong.status().code(), base::StatusCode::kInvalidArgument);
   EXPECT_NE(wrong.status().message().find("grid.pressure_hat: 0.001 of campaign 1"),
             std::string::npos)
       << wrong.status().message();
   // A new mu is a new group: the fits of mu = 1 and 2 stay.
-  auto e = ExtendSpec(*s, a->campaign_id,
-                      Spec(SpecText("grow", "[1e-3]", "[1e-5, 1e-4]", "[1]", "[1.0, 2.0, 3.0]")));
+  auto e =
+      graph::ExtendSpec(*s, a->campaign_id,
+                        Spec(SpecText("grow", "[1e-3]", "[1e-5, 1e-4]", "[1]", "[1.0, 2.0, 3.0]")));
   ASSERT_TRUE(e.ok()) << e.status().ToString();
   EXPECT_EQ(e->jobs_added, 2);  // mu = 3 at both amplitudes (the preparation is shared)
   EXPECT_EQ(e->jobs_new, 2);
@@ -888,7 +890,7 @@ TEST(Extend, LinksTheNewJobsKeepsTheCountsAndDropsTheFitsOfGroupsThatGrew) {
   // A new amplitude grows every group: no stored fit is current any more.
   const SweepSpec grown =
       Spec(SpecText("grow", "[1e-3]", "[1e-5, 1e-4, 1e-3]", "[1]", "[1.0, 2.0, 3.0]"));
-  e = ExtendSpec(*s, a->campaign_id, grown);
+  e = graph::ExtendSpec(*s, a->campaign_id, grown);
   ASSERT_TRUE(e.ok()) << e.status().ToString();
   EXPECT_EQ(e->jobs_added, 3);
   EXPECT_EQ(e->groups_changed, 3);
@@ -902,14 +904,15 @@ TEST(Extend, LinksTheNewJobsKeepsTheCountsAndDropsTheFitsOfGroupsThatGrew) {
   EXPECT_EQ(Count(*s, "events WHERE to_state = 'extended'"), 2);
   EXPECT_EQ(Count(*s, "campaigns"), 1);
   // The grown campaign is the spec's: submitting it finds campaign 1.
-  auto again = SubmitSpec(*s, grown);
+  auto again = graph::SubmitSpec(*s, grown);
   ASSERT_TRUE(again.ok());
   EXPECT_FALSE(again->created);
   EXPECT_EQ(again->campaign_id, a->campaign_id);
   // Another campaign that is a spec already cannot be grown into.
-  auto b = SubmitSpec(*s, Spec(SpecText("grow", "[1e-3]", "[1e-5]", "[1]", "[1.0, 2.0, 3.0]")));
+  auto b =
+      graph::SubmitSpec(*s, Spec(SpecText("grow", "[1e-3]", "[1e-5]", "[1]", "[1.0, 2.0, 3.0]")));
   ASSERT_TRUE(b.ok() && b->created);
-  auto clash = ExtendSpec(*s, b->campaign_id, grown);
+  auto clash = graph::ExtendSpec(*s, b->campaign_id, grown);
   EXPECT_EQ(clash.status().code(), base::StatusCode::kFailedPrecondition);
   EXPECT_EQ(Integrity(*s), "ok");
 }

@@ -1,4 +1,4 @@
-#include "store/submit.h"
+#include "graph/graph.h"
 
 #include <algorithm>
 #include <cstring>
@@ -11,7 +11,14 @@
 #include "base/sha256.h"
 #include "base/thread_annotations.h"
 
-namespace gs::store {
+namespace gs::graph {
+
+using store::ExtendResult;
+using store::JobKind;
+using store::JobPoint;
+using store::NewJob;
+using store::Store;
+using store::SubmitResult;
 
 namespace {
 
@@ -255,9 +262,6 @@ base::Result<SubmitResult> SubmitSpec(Store& store, const SweepSpec& spec, int m
       max_attempts);
 }
 
-}  // namespace gs::store
-
-namespace gs::store {
 namespace {
 
 // The protocol of a spec with every field written out ("job" where mu_growth or mu_compression
@@ -406,4 +410,4 @@ base::Result<ExtendResult> ExtendSpec(Store& store, std::int64_t id, const Sweep
       max_attempts);
 }
 
-}  // namespace gs::store
+}  // namespace gs::graph
