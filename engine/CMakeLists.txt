@@ -11,6 +11,7 @@ set(DEM_CORE_SOURCES
   src/moduli.cpp
   src/angular.cpp
   src/lammps_data.cpp
+  src/lammps_start.cpp
   src/steady_state.cpp
 )
 add_library(dem_core STATIC ${DEM_CORE_SOURCES})

@@ -43,6 +43,14 @@ struct ContactLaw {
     return ft;
   }
 
+  // LAMMPS's set-up pass (pair granular, linear_history: update->setupflag) on a contact
+  // without history: the spring is not advanced, and where the dashpot alone exceeds the cap
+  // the force is zeroed, not capped (its rescale needs a spring to rescale).
+  double SetupTangential(double fn, double ct) const {
+    const double ft = -eta_t * ct;
+    return std::abs(ft) > mu * std::abs(fn) ? 0.0 : ft;
+  }
+
   // The tangential force that a force pass produced, from the spring it left behind.
   double ReportedTangential(double fn, double ct, double spring) const {
     const double ft = -kt * spring - eta_t * ct;

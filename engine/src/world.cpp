@@ -840,6 +840,11 @@ const WorldParams& World::params() const {
 WallState World::wall(int side) const {
   return impl_->wall[side];
 }
+void World::CountStartStep() {
+  ++impl_->step;
+  impl_->time += impl_->p.dt;
+}
+
 std::int64_t World::step_count() const {
   return impl_->step;
 }

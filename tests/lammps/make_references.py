@@ -4,8 +4,10 @@ LAMMPS data file) and data/<scene>.ref (the LAMMPS trajectory of in.scene), from
 
   tests/lammps/make_references.py [--data-only] [--lmp lmp]
 
-Scenes are drawn from a fixed seed, so the data files are the same on every run; the references
-are what `lmp` makes of them. lammps_reference_test runs in.scene again when lmp is installed and
+Scenes are drawn from a fixed seed, so the data files are the same on every run; a scene of
+kind "file" is a committed data file instead (a packing written by `grainsweep export-packing`).
+The references are what `lmp` makes of them, each stamped on its first line with the LAMMPS
+version that made it. lammps_reference_test runs in.scene again when lmp is installed and
 checks that its output still equals the committed .ref files.
 """
 import math
@@ -16,6 +18,7 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 DIAMETERS = (1.0, 0.9, 0.8, 0.7)
+VARIABLES = ("bx", "by", "dt", "mu", "steps", "every", "amp", "omega", "vwall")
 
 
 def read_scenes():
@@ -25,8 +28,10 @@ def read_scenes():
             line = line.split("#")[0].split()
             if not line:
                 continue
-            keys = ("name", "kind", "bx", "by", "dt", "mu", "steps", "every", "amp", "omega")
-            scenes.append(dict(zip(keys, line)))
+            keys = ("name", "kind") + VARIABLES
+            scene = dict(zip(keys, line))
+            scene.setdefault("vwall", "0")
+            scenes.append(scene)
     return scenes
 
 
@@ -81,6 +86,41 @@ def random_grains(rng, n, x0, x1, y0, y1, periodic_y, vmax, wmax, margin=0.02):
     return atoms
 
 
+def packed_cluster(rng):
+    """32 grains on a jittered triangular lattice (6 x 6 sites, 4 left empty) of spacing 0.82
+    in a periodic box: about half the neighbours overlap by up to ~0.2 at t = 0, and with these
+    speeds and spins many contacts' tangential dashpot exceeds mu |F_n| there."""
+    a = 0.82
+    sites = [(a * (i + 0.5 * (j % 2)), a * math.sqrt(3) / 2 * j) for j in range(6) for i in range(6)]
+    empty = set(rng.sample(range(len(sites)), 4))
+    atoms = []
+    for s, (x, y) in enumerate(sites):
+        if s in empty:
+            continue
+        d = DIAMETERS[len(atoms) % 4]
+        atoms.append((1, d, x + rng.uniform(-0.05, 0.05), y + rng.uniform(-0.05, 0.05),
+                      rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2)))
+    return atoms, (0.0, 6 * a, 0.0, 6 * a * math.sqrt(3) / 2)
+
+
+def packed_between_walls(rng):
+    """The wall rows of "walls" with grains pressed into them at t = 0: three on each row, over
+    a disk (overlap 0.04) or between two, and six more between (free to overlap those), moving and spinning."""
+    atoms = []
+    for k, (x, side) in enumerate(((0.5, -1), (2.0, -1), (4.5, -1), (1.5, 1), (3.0, 1), (5.5, 1))):
+        d = DIAMETERS[k % 4]
+        over_disk = abs(x - math.floor(x) - 0.5) < 1e-12
+        reach = 0.5 * (d + 1.0) - 0.04
+        # between two disks a grain touches both: centre height for a 0.04 overlap with each
+        h = reach if over_disk else math.sqrt(reach * reach - 0.25)
+        atoms.append((1, d, x, side * (2.0 - h), rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1),
+                      rng.uniform(-0.2, 0.2)))
+    atoms += random_grains(rng, 6, 0.0, 6.0, -1.0, 1.0, False, 0.1, 0.2)
+    for t, y in ((2, -2.0), (3, 2.0)):
+        atoms += [(t, 1.0, k + 0.5, y, 0.0, 0.0, 0.0) for k in range(6)]
+    return atoms, (0.0, 6.0, -3.0, 3.0)
+
+
 def make_scene(scene):
     rng = random.Random(20261216)
     kind = scene["kind"]
@@ -89,6 +129,10 @@ def make_scene(scene):
     elif kind == "cluster":
         atoms = random_grains(rng, 32, 0.0, 6.0, 0.0, 6.0, True, 0.1, 0.2)
         box = (0.0, 6.0, 0.0, 6.0)
+    elif kind == "packed":
+        atoms, box = packed_cluster(rng)
+    elif kind == "wallpacked":
+        atoms, box = packed_between_walls(rng)
     elif kind == "walls":
         # 6 unit wall disks per row at y = -2 (type 2) and +2 (type 3), x = k + 1/2; grains
         # start clear of the walls and of each other.
@@ -121,12 +165,48 @@ def write_masses(path, atoms):
                 f.write("set atom %d mass %.17g\n" % (k + 1, d * d))
 
 
+def read_data_atoms(path):
+    """(type, diameter, density) of each atom of a data file, in id order."""
+    with open(path) as f:
+        text = f.read()
+    rows = text.split("Atoms # sphere")[1].split("Velocities")[0].strip().splitlines()
+    atoms = sorted((int(w[0]), int(w[1]), float(w[2]), float(w[3])) for w in map(str.split, rows))
+    return [(t, d, rho) for (_id, t, d, rho) in atoms]
+
+
+def masses_of_file(path):
+    """A committed data file (kind "file", written by export-packing) as write_masses wants
+    it: its grains' masses are d^2, written there as a read_data density."""
+    atoms = []
+    for t, d, rho in read_data_atoms(path):
+        m = 4.0 * math.pi / 3.0 * (0.5 * d) ** 3 * rho
+        if t == 1 and abs(m - d * d) > 1e-12 * d * d:
+            raise ValueError("%s: a grain of mass %r, not d^2" % (path, m))
+        atoms.append((t, d))
+    return atoms
+
+
+def lmp_version(lmp):
+    """The banner line of `lmp -h`, e.g. "29 Sep 2021 - Update 2"."""
+    out = subprocess.run([lmp, "-h"], check=True, capture_output=True, text=True).stdout
+    for line in out.splitlines():
+        if line.startswith("Large-scale Atomic/Molecular"):
+            return line.split(" - ", 1)[1].strip()
+    raise RuntimeError("no version in `%s -h`" % lmp)
+
+
 def run_lmp(lmp, scene, workdir, out):
     args = [lmp, "-nocite", "-log", "none", "-screen", "none", "-in", os.path.join(HERE, "in.scene")]
-    for key in ("bx", "by", "dt", "mu", "steps", "every", "amp", "omega"):
+    for key in VARIABLES:
         args += ["-var", key, scene[key]]
     args += ["-var", "scene", scene["name"], "-var", "out", out]
     subprocess.run(args, cwd=workdir, check=True)
+    with open(out) as f:
+        dump = f.read()
+    with open(out, "w") as f:
+        f.write("# LAMMPS (%s) in.scene %s\n" % (lmp_version(lmp), " ".join(
+            "%s=%s" % (key, scene[key]) for key in ("name",) + VARIABLES)))
+        f.write(dump)
 
 
 def main():
@@ -134,10 +214,13 @@ def main():
     if "--lmp" in sys.argv:
         lmp = sys.argv[sys.argv.index("--lmp") + 1]
     for scene in read_scenes():
-        atoms, box = make_scene(scene)
-        write_data(os.path.join(HERE, "data", scene["name"] + ".data"),
-                   "grainsweep reference scene " + scene["name"], atoms, box)
-        write_masses(os.path.join(HERE, "data", scene["name"] + ".mass"), atoms)
+        data = os.path.join(HERE, "data", scene["name"] + ".data")
+        if scene["kind"] == "file":
+            write_masses(data[:-len(".data")] + ".mass", masses_of_file(data))
+        else:
+            atoms, box = make_scene(scene)
+            write_data(data, "grainsweep reference scene " + scene["name"], atoms, box)
+            write_masses(data[:-len(".data")] + ".mass", atoms)
         if "--data-only" not in sys.argv:
             run_lmp(lmp, scene, HERE, os.path.join(HERE, "data", scene["name"] + ".ref"))
             print("wrote data/%s.ref" % scene["name"])

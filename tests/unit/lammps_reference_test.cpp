@@ -2,12 +2,12 @@
 // make_references.py with Debian's lmp, committed as data/<scene>.ref), and an independent
 // integrator of the seed's model written out below.
 //
-// Start-up: LAMMPS's velocity Verlet computes the forces F0 of the initial state (x0, v0) in its
-// set-up (without advancing the springs) and opens with a half kick, u1 = v0 + F0 dt / 2m,
-// x1 = x0 + u1 dt; from then on it is symplectic Euler in the half-step velocities u_n = v_{n-1/2}
-// (forces from x_n and u_n), and its dump holds the full-step v_n = u_n + F_n dt / 2m. So the
-// engine starts from (x1, u1), built here from Loads() of (x0, v0), and its state after n - 1
-// steps is compared with frame n as (x_n, v_n - F_n dt / 2m, omega_n - T_n dt / 2I).
+// Start-up: World::StartLikeLammps() takes the world from LAMMPS's (x0, v0) to (x1, u1) at step 1,
+// and Step() continues in the half-step velocities u_n; LAMMPS's dump holds the full-step
+// v_n = u_n + F_n dt / 2m, so the engine at step n is compared with frame n as
+// (x_n, v_n - F_n dt / 2m, omega_n - T_n dt / 2I). Wall rows follow in.scene: a sinusoidal drive
+// (amp, omega) or a fixed velocity (vwall), which the engine has no drive for: the test sets the
+// rows' x and vx before each step, as fix move linear does.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -38,7 +38,7 @@ std::string ReadText(const std::string& path) {
 
 struct Scene {
   std::string name, kind, bx, by;
-  double dt = 0, mu = 0, amp = 0, omega = 0;
+  double dt = 0, mu = 0, amp = 0, omega = 0, vwall = 0;
   int steps = 0, every = 0;
 };
 
@@ -52,6 +52,7 @@ std::vector<Scene> Scenes() {
     Scene s;
     if (w >> s.name >> s.kind >> s.bx >> s.by >> s.dt >> s.mu >> s.steps >> s.every >> s.amp >>
         s.omega) {
+      if (!(w >> s.vwall)) s.vwall = 0;
       out.push_back(s);
     }
   }
@@ -91,7 +92,26 @@ std::map<int, Frame> ReadDump(const std::string& text) {
   return frames;
 }
 
-// The scene's world, at the LAMMPS set-up state (x0, v0), drive off.
+// data/<scene>.mass: "set atom ID mass M" lines, in.scene's masses of the grains.
+std::map<int, double> ReadMasses(const std::string& text) {
+  std::map<int, double> out;
+  std::istringstream in(text);
+  std::string set, atom, mass;
+  int id = 0;
+  double m = 0;
+  while (in >> set >> atom >> id >> mass >> m) out[id] = m;
+  return out;
+}
+
+// The first line of a reference: "# LAMMPS (29 Sep 2021 - Update 2) in.scene ...".
+std::string StampedVersion(const std::string& ref_text) {
+  const std::string head = "# LAMMPS (";
+  if (ref_text.rfind(head, 0) != 0) return "";
+  const std::size_t end = ref_text.find(')', head.size());
+  return end == std::string::npos ? "" : ref_text.substr(head.size(), end - head.size());
+}
+
+// The scene's world at the LAMMPS set-up state (x0, v0), with in.scene's sinusoidal drive.
 World MakeWorld(const Scene& s, const LammpsData& data, LeverArm arm) {
   WorldParams p;
   p.dt = s.dt;
@@ -99,54 +119,62 @@ World MakeWorld(const Scene& s, const LammpsData& data, LeverArm arm) {
   p.contact.mu = s.mu;
   p.contact.lever_arm = arm;
   p.periodic_x = s.bx == "p";
-  p.periodic_y = s.by == "p" && s.kind != "walls";
+  p.periodic_y = s.by == "p";
   p.lx = data.xhi - data.xlo;
   p.ly = data.yhi - data.ylo;
   double yb = 0, yt = 0;
-  if (s.kind == "walls") {
-    p.walls = WallMode::kFixed;
-    p.wall_disks = 0;
-    for (const LammpsAtom& a : data.atoms) {
-      if (a.type == 2) {
-        ++p.wall_disks;
-        yb = a.y;
-      }
-      if (a.type == 3) yt = a.y;
+  for (const LammpsAtom& a : data.atoms) {
+    if (a.type == 2) {
+      p.walls = WallMode::kFixed;
+      ++p.wall_disks;
+      p.wall_diameter = a.diameter;
+      yb = a.y;
     }
-    p.wall_diameter = 1.0;
-    p.wall_mass = p.wall_disks;
+    if (a.type == 3) yt = a.y;
   }
+  p.wall_mass = p.wall_disks;
   std::vector<Particle> grains = GrainsOfLammpsData(data);
-  for (Particle& g : grains) {  // in.scene sets m = d^2 exactly
-    g.mass = 4 * g.radius * g.radius;
-    g.inertia = 0;
+  const std::map<int, double> mass = ReadMasses(ReadText(kDir + "/data/" + s.name + ".mass"));
+  EXPECT_EQ(mass.size(), grains.size()) << s.name;
+  for (std::size_t k = 0; k < grains.size(); ++k) {  // in.scene sets the masses exactly
+    grains[k].mass = mass.count(static_cast<int>(k + 1)) ? mass.at(static_cast<int>(k + 1)) : 1;
+    grains[k].inertia = 0;  // the disk's m d^2 / 8, LAMMPS's disc
   }
   auto w = World::Create(p, grains, yb, yt);
   EXPECT_TRUE(w.ok()) << w.status().ToString();
-  return std::move(*w);
-}
-
-// LAMMPS's first half kick and drift, applied to a world at (x0, v0).
-void StartLikeLammps(World* w, const Scene& s) {
-  const std::vector<GrainLoad> f0 = w->Loads();
-  for (int k = 0; k < w->size(); ++k) {
-    Particle q = w->ParticleById(static_cast<std::uint32_t>(k));
-    const double inertia = q.inertia;
-    q.vx += f0[k].fx * (0.5 * s.dt) / q.mass;
-    q.vy += f0[k].fy * (0.5 * s.dt) / q.mass;
-    q.omega += f0[k].torque * (0.5 * s.dt) / inertia;
-    q.x += q.vx * s.dt;
-    q.y += q.vy * s.dt;
-    ASSERT_TRUE(w->PlaceGrain(static_cast<std::uint32_t>(k), q).ok());
-  }
   if (s.amp != 0) {
     Drive d;
     d.on = true;
     d.amplitude = s.amp;
     d.omega = s.omega;
-    d.start_step = -1;  // engine step 0 is LAMMPS step 1
+    d.start_step = 0;  // fix move counts from the run's step 0
     w->SetDrive(d);
   }
+  return std::move(*w);
+}
+
+// Advances n steps; with vwall the rows are put where fix move linear has them at each step.
+void Advance(World* w, const Scene& s, std::int64_t n) {
+  if (s.vwall == 0) {
+    w->Step(n);
+    return;
+  }
+  for (std::int64_t k = 0; k < n; ++k) {
+    const double x = s.vwall * (static_cast<double>(w->step_count()) * s.dt);
+    for (int side = 0; side < 2; ++side) {
+      const double sign = side == 1 ? 1.0 : -1.0;
+      w->SetWall(side, {w->wall(side).y, 0.0, sign * x, sign * s.vwall});
+    }
+    w->Step(1);
+  }
+}
+
+World StartedWorld(const Scene& s, const LammpsData& data, LeverArm arm) {
+  World w = MakeWorld(s, data, arm);
+  const base::Status started = w.StartLikeLammps();
+  EXPECT_TRUE(started.ok()) << started.ToString();
+  EXPECT_EQ(w.step_count(), 1);
+  return w;
 }
 
 struct Deviation {
@@ -177,7 +205,7 @@ Deviation Compare(World* w, const Scene& s, const std::map<int, Frame>& ref) {
   std::int64_t done = 0;
   for (const auto& [n, f] : ref) {
     if (n == 0) continue;
-    w->Step(n - 1 - done);
+    Advance(w, s, n - w->step_count());
     done = n - 1;
     for (std::size_t k = 0; k < f.size(); ++k) {
       const Particle q = w->ParticleById(static_cast<std::uint32_t>(k));
@@ -261,6 +289,9 @@ struct Independent {
         };
         off = at(step + 1);
         vel = (at(step + 1) - at(step)) / s.dt;
+      } else if (s.vwall != 0) {
+        off = s.vwall * (static_cast<double>(step + 1) * s.dt);
+        vel = s.vwall;
       }
       for (int i = 0; i < n; ++i) {
         for (int side = 0; side < 2; ++side) {
@@ -311,8 +342,7 @@ TEST_P(LammpsScenes, ContactPointModeEqualsLammps) {
   ASSERT_TRUE(data.ok()) << data.status().ToString();
   const auto ref = ReadDump(ReadText(kDir + "/data/" + s.name + ".ref"));
   ASSERT_EQ(static_cast<int>(ref.size()), s.steps / s.every + 1);
-  World w = MakeWorld(s, *data, LeverArm::kContactPoint);
-  StartLikeLammps(&w, s);
+  World w = StartedWorld(s, *data, LeverArm::kContactPoint);
   const Deviation d = Compare(&w, s, ref);
   std::printf("%s contact_point vs LAMMPS: position %.2e velocity %.2e spin %.2e\n", s.name.c_str(),
               d.position, d.velocity, d.spin);
@@ -325,8 +355,7 @@ TEST_P(LammpsScenes, RadiusModeDiffersFromLammpsByTheLeverArmOnly) {
   auto data = ParseLammpsData(ReadText(kDir + "/data/" + s.name + ".data"));
   ASSERT_TRUE(data.ok());
   const auto ref = ReadDump(ReadText(kDir + "/data/" + s.name + ".ref"));
-  World w = MakeWorld(s, *data, LeverArm::kRadius);
-  StartLikeLammps(&w, s);
+  World w = StartedWorld(s, *data, LeverArm::kRadius);
   const Deviation d = Compare(&w, s, ref);
   std::printf("%s radius vs LAMMPS: position %.2e velocity %.2e spin %.2e\n", s.name.c_str(),
               d.position, d.velocity, d.spin);
@@ -343,13 +372,12 @@ TEST_P(LammpsScenes, BothModesEqualTheIndependentIntegrator) {
   auto data = ParseLammpsData(ReadText(kDir + "/data/" + s.name + ".data"));
   ASSERT_TRUE(data.ok());
   for (LeverArm arm : {LeverArm::kRadius, LeverArm::kContactPoint}) {
-    World w = MakeWorld(s, *data, arm);
-    StartLikeLammps(&w, s);
+    World w = StartedWorld(s, *data, arm);
     Independent m = IndependentOf(w, s, arm == LeverArm::kContactPoint ? 0.5 : 0.0);
     double scale_x = 0, scale_v = 0, dev_x = 0, dev_v = 0;
     const int stride = s.every;
     for (int n = 0; n + stride < s.steps; n += stride) {
-      w.Step(stride);
+      Advance(&w, s, stride);
       for (int k = 0; k < stride; ++k) m.Step();
       for (int k = 0; k < w.size(); ++k) {
         const Particle q = w.ParticleById(static_cast<std::uint32_t>(k));
@@ -375,6 +403,138 @@ INSTANTIATE_TEST_SUITE_P(Reference, LammpsScenes, ::testing::ValuesIn(Scenes()),
                            return n;
                          });
 
+// What a scene holds at t = 0: its contacts, those with a wall, and those whose tangential
+// dashpot alone exceeds mu |F_n| (LAMMPS's set-up pass gives them no tangential force).
+struct StartContacts {
+  int contacts = 0, wall_contacts = 0, above_cap = 0;
+};
+
+StartContacts CountStartContacts(const World& w) {
+  const auto n = static_cast<std::uint32_t>(w.size());
+  const WorldParams& p = w.params();
+  StartContacts out;
+  for (const ContactRecord& c : w.Contacts()) {
+    const Particle a = w.ParticleById(c.i);
+    const bool wall = c.j >= n;
+    const Particle b = wall ? w.WallDisk(static_cast<int>((c.j - n) / p.wall_disks),
+                                         static_cast<int>((c.j - n) % p.wall_disks))
+                            : w.ParticleById(c.j);
+    const double spin_j = wall ? 0.0 : b.radius * b.omega;
+    const double ct = (a.vy - b.vy) * c.nx - (a.vx - b.vx) * c.ny - (a.radius * a.omega + spin_j);
+    ++out.contacts;
+    out.wall_contacts += wall;
+    out.above_cap += std::abs(p.contact.eta_t * ct) > p.contact.mu * std::abs(c.f_n);
+  }
+  return out;
+}
+
+// The scenes that start packed have what they are for: frictional overlaps at t = 0, some above
+// the cap; grains pressed into the walls; a packing of 512 with all its contacts.
+TEST(LammpsScenesAtStart, PackedScenesStartWithTheirContacts) {
+  int packed = 0;
+  for (const Scene& s : Scenes()) {
+    if (s.kind != "packed" && s.kind != "wallpacked" && s.kind != "file") continue;
+    ++packed;
+    auto data = ParseLammpsData(ReadText(kDir + "/data/" + s.name + ".data"));
+    ASSERT_TRUE(data.ok()) << data.status().ToString();
+    const World w = MakeWorld(s, *data, LeverArm::kContactPoint);
+    const StartContacts c = CountStartContacts(w);
+    std::printf("%s at t = 0: %d contacts, %d with a wall, %d above the cap\n", s.name.c_str(),
+                c.contacts, c.wall_contacts, c.above_cap);
+    if (s.kind == "packed") {
+      EXPECT_GE(c.contacts, 40) << s.name;
+      EXPECT_GT(c.above_cap, 0) << s.name;
+      EXPECT_LT(c.above_cap, c.contacts) << s.name;
+    } else if (s.kind == "wallpacked") {
+      EXPECT_GE(c.wall_contacts, 6) << s.name;
+      EXPECT_GT(c.above_cap, 0) << s.name;
+    } else {
+      EXPECT_EQ(w.size(), 512) << s.name;
+      EXPECT_GE(c.contacts, 512) << s.name;
+      EXPECT_GT(c.wall_contacts, 0) << s.name;
+    }
+  }
+  EXPECT_EQ(packed, 6);
+}
+
+TEST(LammpsScenesAtStart, EveryReferenceIsStampedWithItsLammpsVersion) {
+  for (const Scene& s : Scenes()) {
+    EXPECT_NE(StampedVersion(ReadText(kDir + "/data/" + s.name + ".ref")), "") << s.name;
+  }
+}
+
+// Two grains overlapping by 0.1 (F_n = 0.1), sliding past each other at c_t = -ct_speed.
+World SlidingPair(double mu, double ct_speed) {
+  WorldParams p;
+  p.periodic_x = false;
+  p.contact.mu = mu;
+  p.contact.lever_arm = LeverArm::kContactPoint;
+  Particle a, b;
+  a.x = -0.45;
+  b.x = 0.45;
+  a.vy = 0.5 * ct_speed;
+  b.vy = -0.5 * ct_speed;
+  auto w = World::Create(p, std::vector<Particle>{a, b});
+  EXPECT_TRUE(w.ok()) << w.status().ToString();
+  return std::move(*w);
+}
+
+TEST(StartLikeLammps, ADashpotAboveTheCapGivesNoTangentialForceAtTheStart) {
+  // c_t = (v_a - v_b) . t with t = (-n_y, n_x), n = (-1, 0): t = (0, -1), so c_t = -ct_speed.
+  World w = SlidingPair(0.5, 0.2);  // |eta_t c_t| = 0.2 > mu F_n = 0.05
+  ASSERT_TRUE(w.StartLikeLammps().ok());
+  EXPECT_EQ(w.ParticleById(0).omega, 0.0) << "zeroed, not capped: no torque";
+  EXPECT_EQ(w.ParticleById(0).vy, 0.1) << "no tangential force";
+  EXPECT_TRUE(w.Springs().empty()) << "the set-up pass does not advance the springs";
+  EXPECT_EQ(w.step_count(), 1);
+  EXPECT_EQ(w.time(), w.params().dt);
+}
+
+TEST(StartLikeLammps, ADashpotBelowTheCapActsAtTheStart) {
+  World w = SlidingPair(1.0, 0.05);  // |eta_t c_t| = 0.05 < mu F_n = 0.1
+  const Particle a0 = w.ParticleById(0);
+  ASSERT_TRUE(w.StartLikeLammps().ok());
+  const double dt = w.params().dt;
+  const double ft = 0.05;  // -eta_t c_t, along t = (0, -1): a force -0.05 in y on a
+  EXPECT_NEAR(w.ParticleById(0).vy, a0.vy - ft * 0.5 * dt / a0.mass, 1e-15);
+  // torque on a: -(r - delta/2) f_t
+  EXPECT_NEAR(w.ParticleById(0).omega, -(0.5 - 0.05) * ft * 0.5 * dt / a0.inertia, 1e-15);
+  EXPECT_NEAR(w.ParticleById(0).y, w.ParticleById(0).vy * dt, 1e-15);
+}
+
+TEST(StartLikeLammps, RefusesAWorldItCannotStartAndLeavesItAsItWas) {
+  World stepped = SlidingPair(1.0, 0.05);
+  stepped.Step(1);
+  const std::string before = stepped.Save();
+  EXPECT_EQ(stepped.StartLikeLammps().code(), base::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(stepped.Save(), before);
+
+  World sprung = SlidingPair(1.0, 0.05);
+  ASSERT_TRUE(sprung.SetSpring(0, 1, 0.01).ok());
+  EXPECT_EQ(sprung.StartLikeLammps().code(), base::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(sprung.step_count(), 0);
+
+  auto data = ParseLammpsData(ReadText(kDir + "/data/walls_mu1.data"));
+  ASSERT_TRUE(data.ok());
+  Scene walls;
+  walls.name = "walls_mu1";
+  walls.bx = "p";
+  walls.by = "f";
+  walls.dt = 0.05;
+  walls.mu = 1;
+  World pressed = MakeWorld(walls, *data, LeverArm::kContactPoint);
+  pressed.SetWallMode(WallMode::kPressure);
+  EXPECT_EQ(pressed.StartLikeLammps().code(), base::StatusCode::kFailedPrecondition);
+  pressed.SetWallMode(WallMode::kFixed);
+  Drive late;
+  late.on = true;
+  late.amplitude = 0.5;
+  late.omega = 0.1;
+  late.start_step = 3;
+  pressed.SetDrive(late);
+  EXPECT_EQ(pressed.StartLikeLammps().code(), base::StatusCode::kFailedPrecondition);
+}
+
 bool HaveLmp() {
   return std::system("command -v lmp > /dev/null 2>&1") == 0;
 }
@@ -382,18 +542,28 @@ bool HaveLmp() {
 TEST(LammpsDeck, RegeneratedReferencesEqualTheCommittedOnes) {
   if (!HaveLmp()) GTEST_SKIP() << "lmp is not installed (GS_WITH_LAMMPS=1 scripts/setup.sh)";
   gs::testing::TempDir tmp("gs-lammps");
+  ASSERT_EQ(std::system(("lmp -h > '" + tmp.File("help.txt") + "'").c_str()), 0);
+  const std::string help = ReadText(tmp.File("help.txt"));
+  const std::size_t banner = help.find("Simulator - ");
+  ASSERT_NE(banner, std::string::npos) << help;
+  const std::size_t from = banner + std::string("Simulator - ").size();
+  std::string version = help.substr(from, help.find('\n', from) - from);
+  while (!version.empty() && version.back() == ' ') version.pop_back();
   for (const Scene& s : Scenes()) {
     const std::string out = tmp.File(s.name + ".ref");
     char cmd[2048];
     std::snprintf(cmd, sizeof cmd,
                   "cd '%s' && lmp -nocite -log none -screen none -in in.scene -var scene %s "
                   "-var bx %s -var by %s -var dt %.17g -var mu %.17g -var steps %d -var every %d "
-                  "-var amp %.17g -var omega %.17g -var out '%s'",
+                  "-var amp %.17g -var omega %.17g -var vwall %.17g -var out '%s'",
                   kDir.c_str(), s.name.c_str(), s.bx.c_str(), s.by.c_str(), s.dt, s.mu, s.steps,
-                  s.every, s.amp, s.omega, out.c_str());
+                  s.every, s.amp, s.omega, s.vwall, out.c_str());
     ASSERT_EQ(std::system(cmd), 0) << cmd;
     const auto fresh = ReadDump(ReadText(out));
-    const auto committed = ReadDump(ReadText(kDir + "/data/" + s.name + ".ref"));
+    const std::string committed_text = ReadText(kDir + "/data/" + s.name + ".ref");
+    EXPECT_EQ(StampedVersion(committed_text), version)
+        << s.name << " was made by another LAMMPS than the installed one";
+    const auto committed = ReadDump(committed_text);
     ASSERT_EQ(fresh.size(), committed.size()) << s.name;
     double worst = 0;
     for (const auto& [n, f] : committed) {

@@ -186,6 +186,21 @@ class World {
   // lx / wall_disks.
   Particle WallDisk(int side, int k) const;
 
+  // --- LAMMPS's start of a run (engine/src/lammps_start.cpp) ---
+  // From positions x0 and velocities v0 at step 0 and no contact history, does what LAMMPS's
+  // `run` does (pair_style granular hooke + linear_history, fix nve/sphere disc, as
+  // tests/lammps/in.scene): its set-up force pass F0 (springs not advanced; a contact whose
+  // tangential dashpot exceeds mu |F_n| gets no tangential force, not the cap), then step 1's
+  // half kick and drift. Leaves the world as Step() holds it after one step: step_count() 1,
+  // time() dt, positions x1, and velocities (and spins) the half-step u1 = v0 + F0 dt / 2m that
+  // step 1's force pass reads. From then on Step() continues LAMMPS's trajectory: after k
+  // Steps the world holds LAMMPS's step n = k + 1 as (x_n, u_n), where LAMMPS's full-step
+  // v_n = u_n + F_n dt / 2m with F_n = Loads() (and omega likewise with the torque / I).
+  // Walls are LAMMPS's wall rows moved by fix move: fixed in y (kFixed), x by the drive, which
+  // must count from step 0 (start_step 0). Fails with FailedPrecondition, the world untouched,
+  // after a step, with springs, with pressure-controlled walls or another drive start.
+  base::Status StartLikeLammps();
+
   // --- persistence: the whole state, bit for bit, as the world image of dem/state_format.h ---
   std::string Save() const;
   // A damaged image, or one of another format version, gives a non-ok Status naming the reason.
@@ -200,6 +215,10 @@ class World {
   std::size_t neighbor_pairs() const;  // pairs in the Verlet list
 
  private:
+  // Counts one step (step_count() + 1, time() + dt) without moving anything: the drift of
+  // StartLikeLammps is step 1's.
+  void CountStartStep();
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
