@@ -43,18 +43,9 @@ base::Status CheckStartable(const World& w) {
   return base::Status::Ok();
 }
 
-// A wall disk as LAMMPS's set-up pass sees it: where the data file put it, at rest under a
-// drive (fix move moves the rows from step 1 on).
-Particle SetupWallDisk(const World& w, std::uint32_t wall_id) {
-  const WorldParams& p = w.params();
-  const int side = static_cast<int>(wall_id) / p.wall_disks;
-  const int k = static_cast<int>(wall_id) % p.wall_disks;
-  Particle disk = w.WallDisk(side, k);
-  if (w.drive().on) {
-    disk.x = (k + 0.5) * (p.lx / p.wall_disks);
-    disk.vx = 0;
-  }
-  return disk;
+Particle WallDisk(const World& w, std::uint32_t wall_id) {
+  const int per_row = w.params().wall_disks;
+  return w.WallDisk(static_cast<int>(wall_id) / per_row, static_cast<int>(wall_id) % per_row);
 }
 
 // F0: the loads of LAMMPS's set-up pass, by grain id.
@@ -67,7 +58,8 @@ std::vector<GrainLoad> SetupLoads(const World& w) {
   for (const ContactRecord& c : w.Contacts()) {
     const Particle& a = grains[c.i];
     const bool wall = c.j >= n;
-    const Particle b = wall ? SetupWallDisk(w, c.j - n) : grains[c.j];
+    // The wall rows as they stand: LAMMPS's set-up sees the wall atoms as read_data left them.
+    const Particle b = wall ? WallDisk(w, c.j - n) : grains[c.j];
     const double dx = Wrap(a.x - b.x, p.lx, p.periodic_x || wall);
     const double dy = Wrap(a.y - b.y, p.ly, p.periodic_y && !wall);
     const double r = std::sqrt(dx * dx + dy * dy);
@@ -107,6 +99,13 @@ base::Status World::StartLikeLammps() {
     q.x += q.vx * dt;
     q.y += q.vy * dt;
     GS_RETURN_IF_ERROR(PlaceGrain(k, q));
+  }
+  if (drive().on) {  // fix move sets the rows' velocities from step 1 on: vy = 0
+    for (int side = 0; side < 2; ++side) {
+      WallState row = wall(side);
+      row.vy = 0;
+      SetWall(side, row);
+    }
   }
   CountStartStep();
   return base::Status::Ok();

@@ -42,6 +42,10 @@ struct Scene {
   int steps = 0, every = 0;
 };
 
+void PrintTo(const Scene& s, std::ostream* os) {
+  *os << s.name;
+}
+
 std::vector<Scene> Scenes() {
   std::vector<Scene> out;
   std::istringstream in(ReadText(kDir + "/scenes.txt"));
@@ -142,6 +146,14 @@ World MakeWorld(const Scene& s, const LammpsData& data, LeverArm arm) {
   }
   auto w = World::Create(p, grains, yb, yt);
   EXPECT_TRUE(w.ok()) << w.status().ToString();
+  for (const LammpsAtom& a : data.atoms) {  // the rows as the data file has them, moving or not
+    if (a.type != 2 && a.type != 3) continue;
+    const int side = a.type - 2;
+    const double offset = a.x - 0.5 * p.lx / p.wall_disks;
+    if (a.id == 1 + static_cast<int>(grains.size()) + side * p.wall_disks) {
+      w->SetWall(side, {a.y, a.vy, offset - p.lx * std::round(offset / p.lx), a.vx});
+    }
+  }
   if (s.amp != 0) {
     Drive d;
     d.on = true;

@@ -196,9 +196,10 @@ class World {
   // step 1's force pass reads. From then on Step() continues LAMMPS's trajectory: after k
   // Steps the world holds LAMMPS's step n = k + 1 as (x_n, u_n), where LAMMPS's full-step
   // v_n = u_n + F_n dt / 2m with F_n = Loads() (and omega likewise with the torque / I).
-  // Walls are LAMMPS's wall rows moved by fix move: fixed in y (kFixed), x by the drive, which
-  // must count from step 0 (start_step 0). Fails with FailedPrecondition, the world untouched,
-  // after a step, with springs, with pressure-controlled walls or another drive start.
+  // Walls are LAMMPS's wall rows: the set-up pass sees them as they stand (x, vx and vy too, as
+  // read_data has the wall atoms); a drive is fix move, which must count from step 0
+  // (start_step 0) and holds the rows at vy = 0 from step 1 on. Fails with FailedPrecondition,
+  // the world untouched, after a step, with springs, or with pressure-controlled walls.
   base::Status StartLikeLammps();
 
   // --- persistence: the whole state, bit for bit, as the world image of dem/state_format.h ---
