@@ -253,6 +253,9 @@ struct Independent {
                std::vector<double>* f) {
     const G& a = g[i];
     const double rj = j < static_cast<int>(g.size()) ? g[j].r : 0.5;
+    // A pair this far apart touched in no earlier step either (a grain moves far less than 1 in
+    // a step), so it has no spring to drop: skipping it keeps the N = 512 scene quick.
+    if (std::abs(dx) > a.r + rj + 1 || std::abs(dy) > a.r + rj + 1) return;
     const double r = std::sqrt(dx * dx + dy * dy);
     auto key = std::make_pair(i, j);
     if (r >= a.r + rj) {
