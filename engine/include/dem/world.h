@@ -199,7 +199,8 @@ class World {
   // Walls are LAMMPS's wall rows: the set-up pass sees them as they stand (x, vx and vy too, as
   // read_data has the wall atoms); a drive is fix move, which must count from step 0
   // (start_step 0) and holds the rows at vy = 0 from step 1 on. Fails with FailedPrecondition,
-  // the world untouched, after a step, with springs, or with pressure-controlled walls.
+  // the world untouched, after a step, with springs, with pressure-controlled walls, or with a
+  // drive counted from another step.
   base::Status StartLikeLammps();
 
   // --- persistence: the whole state, bit for bit, as the world image of dem/state_format.h ---
