@@ -10,3 +10,8 @@ gs_add_gtest(NAME assert_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/assert_test.cpp
 # SHA-256 (libcrypto) against FIPS 180-4's examples.
 gs_add_gtest(NAME sha256_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/sha256_test.cpp
              LIBS gs_base LABEL unit)
+# The rooms' arrows (scheduler/arrows.txt): no #include crosses one, and the list of crossings
+# still to remove only shrinks.
+add_test(NAME Arrows.NoIncludeCrossesAForbiddenArrow
+         COMMAND python3 ${CMAKE_CURRENT_LIST_DIR}/arrows_check.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(Arrows.NoIncludeCrossesAForbiddenArrow PROPERTIES LABELS unit)
