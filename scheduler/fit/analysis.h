@@ -84,8 +84,15 @@ struct Variant {
   double beta = kNaN;
 };
 
+// One pressure's part of a collapse: the amplitudes that entered it (gamma0 from..to, inclusive).
+struct WindowSpan {
+  double pressure_hat = kNaN, gamma0_from = kNaN, gamma0_to = kNaN;
+  int points = 0;
+};
+
 struct Exponent {
   CollapseMinimum minimum;
+  std::vector<WindowSpan> window;  // per pressure that entered the collapse
   double bootstrap_error = kNaN, jackknife_error = kNaN, systematic_error = kNaN;
   double error = kNaN;  // the reported statistical error (fit.h, "Errors")
   std::vector<Variant> variants;

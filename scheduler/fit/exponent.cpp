@@ -28,6 +28,15 @@ std::vector<CollapseCurve> WindowData(const std::vector<PressureCurve>& curves,
   return CollapseData(curves, Plateaus(curves, w.plateau_x_max), loss, w);
 }
 
+std::vector<WindowSpan> Spans(const std::vector<CollapseCurve>& curves) {
+  std::vector<WindowSpan> spans;
+  for (const CollapseCurve& c : curves) {
+    spans.push_back({std::exp(c.log_p), std::exp(c.log_gamma0.front()),
+                     std::exp(c.log_gamma0.back()), static_cast<int>(c.log_gamma0.size())});
+  }
+  return spans;
+}
+
 double StdDev(const std::vector<double>& v) {
   if (v.size() < 2) return kNaN;
   double mean = 0;
@@ -221,6 +230,8 @@ Exponents FitExponents(const std::vector<PressureCurve>& curves, const ExponentO
   const std::vector<CollapseCurve> loss = WindowData(curves, o.window, true);
   e.storage.minimum = MinimiseQuality(storage, o.beta_min, o.beta_max, o.steps);
   e.loss.minimum = MinimiseQuality(loss, o.beta_min, o.beta_max, o.steps);
+  e.storage.window = Spans(storage);
+  e.loss.window = Spans(loss);
   // Without two pressures past the plateau there is nothing to collapse: not an overlap problem.
   if (storage.size() < 2) {
     e.storage.minimum.ok = false;

@@ -203,6 +203,13 @@ json ExponentJson(const detail::Exponent& x) {
   for (const detail::Variant& v : x.variants) {
     variants.push_back({{"window", v.window}, {"value", Num(v.beta)}});
   }
+  json window = json::array();
+  for (const detail::WindowSpan& w : x.window) {
+    window.push_back({{"pressure_hat", w.pressure_hat},
+                      {"gamma0_from", w.gamma0_from},
+                      {"gamma0_to", w.gamma0_to},
+                      {"points", w.points}});
+  }
   return {{"value", Num(m.beta)},
           {"error", Num(x.error)},
           {"quality", Num(m.quality)},
@@ -211,7 +218,8 @@ json ExponentJson(const detail::Exponent& x) {
           {"jackknife_error", Num(x.jackknife_error)},
           {"systematic_error", Num(x.systematic_error)},
           {"terms", m.terms},
-          {"variants", variants}};
+          {"variants", variants},
+          {"window", window}};
 }
 
 // Inverse-variance mean of per-pressure estimates, in ln when `log` (positive quantities).

@@ -101,8 +101,9 @@ namespace gs::fit {
 
 inline constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
 
-// Changes whenever a fitting rule changes; stored fits of another version are refitted.
-inline constexpr const char* kFitVersion = "fit-3";
+// Changes whenever a fitting rule or what a fit records changes; stored fits of another version
+// are refitted (fit-4: the exponents' "window").
+inline constexpr const char* kFitVersion = "fit-4";
 
 struct ModulusPoint {
   double mu = 1, omega_hat_over_2pi = 1e-4;  // NaN: unknown (a table without the column)
@@ -142,8 +143,10 @@ struct FitOptions {
 // Each of beta_prime, beta_double_prime and g_res is fitted on its own and carries its own
 // "status" (final, provisional, cannot_fit) and "reason"; the group's status is cannot_fit when
 // either exponent cannot be fitted (its reason lists which and why), and what could be fitted
-// is still given. Exponent objects also hold "curvature_error", "bootstrap_error", "terms" and
-// "variants" (the systematic windows); a value that cannot be determined is null. Also: "errors"
+// is still given. Exponent objects also hold "curvature_error", "bootstrap_error", "terms",
+// "variants" (the systematic windows) and "window" (what the collapse was fitted on: per pressure
+// that entered it, [{"pressure_hat","gamma0_from","gamma0_to","points"}], for the figures' shaded
+// window); a value that cannot be determined is null. Also: "errors"
 // (how point errors were obtained: assumed_relative_error, amplitudes_with_assumed_error,
 // seed_averaged_amplitudes, max_seeds, min_relative_error, amplitudes_at_floor),
 // "skipped_pressures" [{"pressure_hat","reason"}], "pressures" (used), per-pressure lists under

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -173,6 +174,57 @@ TEST(FitGroups, BendingPointAndPeakOnTheCollapseVariable) {
   EXPECT_NEAR(Num(g["loss_peak"]["collapsed_x"]["value"]), s.peak, 0.1 * s.peak);
   // In gamma0/P itself the bending point then drifts with P, which its error shows.
   EXPECT_GT(Num(g["bending_point"]["error"]), 0.1 * Num(g["bending_point"]["value"]));
+}
+
+// What each collapse was fitted on, per pressure: from the first amplitude that meets the
+// window's condition to the largest (fit.h, "Fitting windows").
+TEST(FitGroups, RecordsEachCollapsesWindowPerPressure) {
+  const Synthetic s = Sweep(1.0);
+  const std::vector<ModulusPoint> points = Generate(s, 606);
+  const json g = FitOne(points);
+  ASSERT_EQ(g["beta_prime"]["window"].size(), s.pressures.size()) << g["beta_prime"].dump();
+  ASSERT_EQ(g["beta_double_prime"]["window"].size(), s.pressures.size());
+  for (std::size_t k = 0; k < s.pressures.size(); ++k) {
+    const double p = s.pressures[k];
+    std::vector<const ModulusPoint*> curve;
+    for (const ModulusPoint& m : points) {
+      if (m.pressure_hat == p) curve.push_back(&m);
+    }
+    const double g_res = Num(g["g_res"]["plateaus"][k]["value"]);
+    std::vector<double> low_loss;
+    for (const ModulusPoint* m : curve) {
+      if (m->gamma0_eff / p <= 0.1) low_loss.push_back(m->loss_modulus);
+    }
+    std::sort(low_loss.begin(), low_loss.end());
+    const std::size_t n = low_loss.size();
+    const double loss_level =
+        3 * (n % 2 ? low_loss[n / 2] : 0.5 * (low_loss[n / 2 - 1] + low_loss[n / 2]));
+    std::size_t first_storage = curve.size(), first_loss = curve.size();
+    for (std::size_t i = 0; i < curve.size(); ++i) {
+      if (curve[i]->storage_modulus <= 0.9 * g_res) {
+        first_storage = i;
+        break;
+      }
+    }
+    for (std::size_t i = 0; i < curve.size(); ++i) {
+      if (curve[i]->loss_modulus >= loss_level) {
+        first_loss = i;
+        break;
+      }
+    }
+    const auto expect_span = [&](const json& w, std::size_t first, const char* what) {
+      SCOPED_TRACE(std::string(what) + " at P = " + std::to_string(p));
+      EXPECT_NEAR(Num(w["pressure_hat"]), p, 1e-12 * p);
+      EXPECT_NEAR(Num(w["gamma0_from"]), curve[first]->gamma0_eff, 1e-9 * curve[first]->gamma0_eff);
+      EXPECT_NEAR(Num(w["gamma0_to"]), curve.back()->gamma0_eff, 1e-9);
+      EXPECT_EQ(w["points"], static_cast<int>(curve.size() - first));
+    };
+    ASSERT_GT(first_storage, 0u);
+    ASSERT_LT(first_storage, curve.size() - 1);
+    ASSERT_GT(first_loss, 0u);
+    expect_span(g["beta_prime"]["window"][k], first_storage, "beta'");
+    expect_span(g["beta_double_prime"]["window"][k], first_loss, "beta''");
+  }
 }
 
 TEST(FitGroups, AcrossOmegaFindsLossPlateauAndCrossoverProportionalToOmega) {
