@@ -11,6 +11,7 @@ namespace gs::fit::detail {
 // One pressure's curve in ln-ln form; x = gamma0 / P^beta, so ln x = log_gamma0 - beta * log_p.
 struct CollapseCurve {
   double log_p = 0;
+  double pressure_hat = 0;         // exp(log_p) as given, for the record of the window
   std::vector<double> log_gamma0;  // strictly ascending
   std::vector<double> log_y;
   std::vector<double> var_log_y;  // (relative error)^2

@@ -31,8 +31,8 @@ std::vector<CollapseCurve> WindowData(const std::vector<PressureCurve>& curves,
 std::vector<WindowSpan> Spans(const std::vector<CollapseCurve>& curves) {
   std::vector<WindowSpan> spans;
   for (const CollapseCurve& c : curves) {
-    spans.push_back({std::exp(c.log_p), std::exp(c.log_gamma0.front()),
-                     std::exp(c.log_gamma0.back()), static_cast<int>(c.log_gamma0.size())});
+    spans.push_back({c.pressure_hat, std::exp(c.log_gamma0.front()), std::exp(c.log_gamma0.back()),
+                     static_cast<int>(c.log_gamma0.size())});
   }
   return spans;
 }
@@ -208,6 +208,7 @@ std::vector<CollapseCurve> CollapseData(const std::vector<PressureCurve>& curves
     const double loss_level = w.loss_factor * LossPlateauLevel(curve, w.plateau_x_max);
     CollapseCurve c;
     c.log_p = std::log(curve.pressure_hat);
+    c.pressure_hat = curve.pressure_hat;
     bool inside = false;  // once an amplitude enters the window, all larger ones follow
     for (const Amplitude& a : curve.amps) {
       const double g = loss ? a.loss : a.storage;
