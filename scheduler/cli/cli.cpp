@@ -115,6 +115,7 @@ void AddCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
   AddExportCommand(app, exit_code);
   AddExtendCommand(app, exit_code);
   AddExportPackingCommand(app, exit_code);
+  AddFiguresCommand(app, exit_code);
   AddWorkerCommand(app, exit_code, hooks);
 }
 

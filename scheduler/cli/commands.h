@@ -21,6 +21,7 @@ void AddVerifyCommand(CLI::App& app, int& exit_code);                         //
 void AddExportCommand(CLI::App& app, int& exit_code);                         // cmd_export.cpp
 void AddExtendCommand(CLI::App& app, int& exit_code);                         // cmd_extend.cpp
 void AddExportPackingCommand(CLI::App& app, int& exit_code);  // cmd_export_packing.cpp
+void AddFiguresCommand(CLI::App& app, int& exit_code);        // cmd_figures.cpp
 // worker: a daemon's jobs over HTTP, run with hooks.runner
 void AddWorkerCommand(CLI::App& app, int& exit_code, const Hooks& hooks);  // cmd_worker.cpp
 
