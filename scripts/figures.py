@@ -59,6 +59,7 @@ plotting_modules_or_exit()
 import argparse  # noqa: E402
 import csv  # noqa: E402
 import json  # noqa: E402
+import logging  # noqa: E402
 import math  # noqa: E402
 from collections import defaultdict  # noqa: E402
 
@@ -69,6 +70,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm, to_hex  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
 
 PLATEAU_X_MAX = 0.1  # gamma0/P below which G' is the plateau G'_res (scheduler/fit/fit.h)
 MIN_RELATIVE_ERROR = 0.01  # the fit's error floor, also the master curve's weights'
@@ -246,11 +248,10 @@ def group_title(key, fit):
     if n is not None:
         parts.append(rf"$N = {int(n)}$")
     status = (fit or {}).get("status")
+    title = ", ".join(parts)
     if fit is None:
-        parts.append("(no fit)")
-    elif status != "final":
-        parts.append(f"({status})")
-    return ", ".join(parts)
+        return f"{title} (no fit)"
+    return title if status == "final" else f"{title} ({status})"
 
 
 # ---- drawing -----------------------------------------------------------------------------------
@@ -529,6 +530,10 @@ def residual_figure(name, title, g_res, fit):
     finish_axes(d, r"$\hat P$", r"$G'_{\mathrm{res}}/k_n$", xlim, ylim)
     d.ax.set_yscale("linear")
     d.ax.set_ylim(*ylim)
+    if math.log10(xlim[1] / xlim[0]) < 2.5:  # too few decades to read P off their ticks alone
+        d.ax.xaxis.set_major_locator(LogLocator(subs=(1, 2, 5)))
+        d.ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"${tex_number(v)}$"))
+        d.ax.xaxis.set_minor_formatter(NullFormatter())
     legend(d, r"G'_{\mathrm{res}}")
     return d
 
@@ -634,8 +639,11 @@ def main():
     if not points:
         sys.exit(f"figures.py: {args.table}: no finished job with all four moduli columns")
     fits = read_fits(args.fits)
+    # TrueType (Type 42) fonts in the PDF: journals refuse matplotlib's default Type 3. Subsetting
+    # them, fontTools warns of the DejaVu fonts' old timestamps, which say nothing of the figure.
+    logging.getLogger("fontTools").setLevel(logging.ERROR)
     plt.rcParams.update({"font.size": 8, "mathtext.fontset": "dejavusans",
-                         "savefig.pad_inches": 0.03})
+                         "savefig.pad_inches": 0.03, "pdf.fonttype": 42})
     os.makedirs(args.out, exist_ok=True)
     groups = defaultdict(list)
     for p in points:
