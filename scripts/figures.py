@@ -633,11 +633,13 @@ def main():
     ap.add_argument("--out", default="figures", help="output directory (default: figures)")
     ap.add_argument("--format", default=",".join(FORMATS),
                     help="comma-separated: pdf, svg, png (default: all three)")
+    ap.add_argument("--source", help="what the table is, for messages (default: its path)")
     args = ap.parse_args()
     formats = formats_of(args.format)
     points = read_table(args.table)
     if not points:
-        sys.exit(f"figures.py: {args.table}: no finished job with all four moduli columns")
+        sys.exit(f"figures.py: {args.source or args.table}: no finished job with all four moduli "
+                 "columns yet")
     fits = read_fits(args.fits)
     # TrueType (Type 42) fonts in the PDF: journals refuse matplotlib's default Type 3. Subsetting
     # them, fontTools warns of the DejaVu fonts' old timestamps, which say nothing of the figure.

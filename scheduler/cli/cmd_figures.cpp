@@ -235,8 +235,8 @@ int Figures(const FiguresOptions& o) {
   if (base::Status s = base::WriteFileAtomically(fits_file, fits->dump(1) + "\n"); !s.ok()) {
     return Report("figures", s);
   }
-  auto ran = RunAndWait(
-      {python, *script, table, "--fits", fits_file, "--out", o.out, "--format", o.formats});
+  auto ran = RunAndWait({python, *script, table, "--fits", fits_file, "--out", o.out, "--format",
+                         o.formats, "--source", "campaign " + std::to_string(o.id)});
   if (!ran.ok()) return Report("figures", ran.status());
   if (*ran == 127) {
     std::cerr << "grainsweep figures: cannot run " << python << " " << *script << "; " << kMissing

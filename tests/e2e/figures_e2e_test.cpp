@@ -1,8 +1,8 @@
 // `grainsweep figures ID` as a user runs it (grainsweep-fake, whose fake jobs finish at once):
 // from a database and from a real `serve` on loopback it writes every figure in the formats
 // asked, names without '=', the JSON of what each drew with the campaign's fitted window; and it
-// refuses plainly a format it does not know, an unknown campaign, a Python that is not there
-// and one without matplotlib.
+// refuses plainly a format it does not know, an unknown campaign, one without results, a Python
+// that is not there and one without matplotlib.
 #include <sys/stat.h>
 
 #include <set>
@@ -119,6 +119,12 @@ TEST(FiguresCommand, RefusesWhatItCannotDoPlainly) {
   const Ran unknown = Cli(dir, {"figures", "7", "--db", dir.File("db"), "--out", dir.File("x")});
   EXPECT_EQ(unknown.code, 2) << unknown.err;
   EXPECT_NE(unknown.err.find("grainsweep figures: "), std::string::npos) << unknown.err;
+
+  ASSERT_EQ(Cli(dir, {"submit", dir.File("s.json"), "--db", dir.File("pending.db")}).code, 0);
+  const Ran pending = Cli(dir, {"figures", "1", "--db", dir.File("pending.db"), "--out",
+                                dir.File("none"), "--format", "png"});
+  EXPECT_EQ(pending.code, 1);
+  EXPECT_NE(pending.err.find("campaign 1: no finished job"), std::string::npos) << pending.err;
 
   const std::string missing =
       "figures needs python3-matplotlib: apt-get install python3-matplotlib";
