@@ -65,8 +65,15 @@ if(GS_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
 
+# The tests need GoogleTest, which the first build (scripts/setup.sh, then the grainsweep target)
+# does not install: without it the tests are left out, saying so; scripts/test.sh installs it.
 if(GS_BUILD_TESTS)
-  enable_testing()
-  find_package(GTest REQUIRED)
-  add_subdirectory(tests)
+  find_package(GTest QUIET)
+  if(GTest_FOUND)
+    enable_testing()
+    add_subdirectory(tests)
+  else()
+    message(WARNING "GoogleTest not found: the tests are not configured (scripts/setup.sh --test "
+                    "installs everything they need; -DGS_BUILD_TESTS=OFF leaves them out quietly)")
+  endif()
 endif()

@@ -5,8 +5,11 @@
 #   scripts/test.sh --sanitize   ASan+UBSan build, the unit tests
 #   scripts/test.sh --tsan       ThreadSanitizer build, the unit tests that exercise threads
 #                                (the HTTP server, the store, the pool, the API: GS_TSAN_TESTS)
+# It first installs what the tests need beyond the build's packages (scripts/setup.sh --test), so
+# that `scripts/setup.sh && scripts/test.sh` works on a bare machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+./scripts/setup.sh --test
 preset=release
 if [[ "${1:-}" == "--sanitize" ]]; then preset=asan; fi
 if [[ "${1:-}" == "--tsan" ]]; then preset=tsan; fi
@@ -37,4 +40,5 @@ if [[ "$preset" == release ]]; then
     --break-system-packages --root-user-action=ignore --disable-pip-version-check "$py_src"
   rm -rf "$py_src"
 fi
-ctest --preset "$preset" -j "$jobs"
+# --no-tests=error: a build configured without GoogleTest has no tests, which is a failure here.
+ctest --preset "$preset" -j "$jobs" --no-tests=error
