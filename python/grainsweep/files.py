@@ -1,6 +1,6 @@
 """A job's files on this machine: where they are, whether they may be read, and job.h5 opened.
 
-A job's files live in the data directory at jobs/<job-key>/ (README "Files"); only a done
+A job's files live in the data directory at jobs/<job-key>/ (docs/files.md); only a done
 shear job has a job.h5, and it is read only once its bytes are those recorded with the job's
 result (the rule of the C++ side: a damaged file is never read).
 """

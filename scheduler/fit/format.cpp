@@ -179,7 +179,7 @@ std::string FormatFitTable(const nlohmann::json& groups) {
 }
 
 std::string ExplainFitTable() {
-  return R"(How to read a fit (every rule in full: the README, "The fits")
+  return R"(How to read a fit (every rule in full: docs/fits.md)
   A fit group is the shear jobs of one (mu, Omega, N). Seeds are averaged first; every point's
   error is at least 1% of its value.
   G'_res   the small-amplitude plateau of G' per pressure (gamma0/P <= 0.1), fitted as

@@ -87,7 +87,7 @@ std::string Spec(const std::string& name, int jobs) {
             "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
 }
 
-// A result with every quantity of README "Files" and its error, as the engine writes them.
+// A result with every quantity of docs/files.md and its error, as the engine writes them.
 std::string ResultOf(std::int64_t id) {
   json r = {
       {"cycles_discarded", 1},

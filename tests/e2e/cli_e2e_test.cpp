@@ -129,8 +129,8 @@ TEST(ExportE2E, CsvHasARowPerJobAndFeedsFitToTheSameExponentsWithFakeRunner) {
   EXPECT_EQ(pandas.code, 0) << pandas.out;
   EXPECT_EQ(pandas.out, "24 float64 done 8\n");
 
-  // The README's lines that plot G'(gamma0) from an export run as they are.
-  const std::string readme = ReadFile(GS_SOURCE_DIR "/README.md");
+  // The lines of docs/files.md that plot G'(gamma0) from an export run as they are.
+  const std::string readme = ReadFile(GS_SOURCE_DIR "/docs/files.md");
   const std::size_t from = readme.find("```python\nimport pandas");
   ASSERT_NE(from, std::string::npos);
   const std::size_t begin = readme.find('\n', from) + 1;

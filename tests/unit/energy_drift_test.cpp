@@ -1,4 +1,4 @@
-// The slow energy gain of the tangential spring under symplectic Euler (README "The model"):
+// The slow energy gain of the tangential spring under symplectic Euler (docs/model.md):
 // a stuck, dashpot-free crystal gains energy at a rate that scales as dt^2.
 #include <gtest/gtest.h>
 
