@@ -4,15 +4,19 @@
 #   scripts/setup.sh          what building and running the grainsweep binary need
 #   scripts/setup.sh --test   that, and what the test suite, the fuzz targets and clang-tidy need
 #                             (scripts/test.sh runs this first)
+#   scripts/setup.sh --list [--test]   prints those Debian packages, one a line, and installs nothing
 # Idempotent: a second run installs nothing and says so.
 set -euo pipefail
 
 with_tests=0
-case "${1:-}" in
-  "") ;;
-  --test) with_tests=1 ;;
-  *) echo "usage: scripts/setup.sh [--test]" >&2; exit 2 ;;
-esac
+list_only=0
+for arg in "$@"; do
+  case "$arg" in
+    --test) with_tests=1 ;;
+    --list) list_only=1 ;;
+    *) echo "usage: scripts/setup.sh [--list] [--test]" >&2; exit 2 ;;
+  esac
+done
 
 # What the grainsweep target compiles and links (CMakeLists.txt, scheduler/api/CMakeLists.txt),
 # without recommends: none of them needs one to build.
@@ -30,6 +34,11 @@ test_packages=(
   slurmctld slurmd slurm-client munge
 )
 if [[ "${GS_WITH_LAMMPS:-0}" == 1 ]]; then test_packages+=(lammps); fi
+if ((list_only)); then
+  printf '%s\n' "${build_packages[@]}"
+  if ((with_tests)); then printf '%s\n' "${test_packages[@]}"; fi
+  exit 0
+fi
 
 as_root=()
 if [[ $(id -u) -ne 0 ]]; then as_root=(sudo); fi

@@ -103,6 +103,15 @@ def main():
     ap.add_argument("--links-only", action="store_true")
     args = ap.parse_args()
     root = args.root.resolve()
+    # The demo runs first and the docs are read after it, so that an edit made meanwhile counts.
+    stdout = None
+    if not args.links_only:
+        if args.output:
+            stdout = args.output.read_text(encoding="utf-8")
+        elif args.grainsweep:
+            stdout = run_demo(root, args.grainsweep)
+        else:
+            sys.exit("need --grainsweep BIN, --output FILE or --links-only")
     docs = [root / "README.md"] + sorted((root / "docs").glob("*.md"))
     problems, demo_blocks, spec_blocks = [], [], []
     for doc in docs:
@@ -123,13 +132,7 @@ def main():
         problems.append("README.md shows no spec marked <!-- spec: examples/quick.json -->")
     if not any(doc == root / "README.md" for doc, _, _ in demo_blocks):
         problems.append("README.md shows no demo output marked <!-- demo-output -->")
-    if not args.links_only:
-        if args.output:
-            stdout = args.output.read_text(encoding="utf-8")
-        elif args.grainsweep:
-            stdout = run_demo(root, args.grainsweep)
-        else:
-            sys.exit("need --grainsweep BIN, --output FILE or --links-only")
+    if stdout is not None:
         table = fit_table(stdout)
         if table is None:
             problems.append(f"the demo printed no fit table:\n{stdout}")
