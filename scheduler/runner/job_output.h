@@ -1,6 +1,6 @@
 // What a finished job leaves behind: result.json (the summary, with units) and job.h5 (every
 // parameter as attributes; time series, moduli, angular distributions and snapshots as
-// datasets). The layout is documented in docs/files.md.
+// datasets). The layout is documented in README.md ("Files").
 #pragma once
 
 #include <nlohmann/json.hpp>

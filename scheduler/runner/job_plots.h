@@ -1,5 +1,5 @@
-// What the status page draws of one finished shear job, read from its job.h5 (layout:
-// docs/files.md). Read-only; the caller checks the file against its recorded digest first.
+// What the status page draws of one finished shear job, read from its job.h5 (layout: README
+// "Files"). Read-only; the caller checks the file against its recorded digest first.
 #pragma once
 
 #include <nlohmann/json.hpp>

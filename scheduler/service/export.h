@@ -7,7 +7,7 @@
 // mu, pressure_hat, gamma0_eff, gamma0_over_pressure, omega_hat_over_2pi, cycles_discard,
 // cycles_average, samples_per_cycle, dt; cycles_discarded, steady_t_storage, steady_t_loss (what
 // cycles_discard "auto" chose, from result.json); then q, q_err for each quantity the engine
-// writes to result.json, in the order of docs/files.md (storage_modulus, loss_modulus, ...,
+// writes to result.json, in the order of README "Files" (storage_modulus, loss_modulus, ...,
 // zeta_t_c_strain_max). A key of a stored result that is none of these is never exported (no
 // column, no cell), whatever it holds. The CSV has one header line, no quoted cells (keys and
 // states are plain words), numbers in their shortest round-trip form and an empty cell for a
@@ -46,7 +46,7 @@ struct ExportTable {
 };
 
 // The quantities of result.json (runner/job_output.cpp), each with its `_err`, in the order
-// docs/files.md lists them: the export's measured columns.
+// README "Files" lists them: the export's measured columns.
 inline constexpr const char* kResultQuantities[] = {"storage_modulus",
                                                     "loss_modulus",
                                                     "storage_modulus_h1",

@@ -23,7 +23,7 @@ struct PreparationParams {
   double compress_wall_speed_tol = 1e-6;      // ... and both walls slower than this
   std::int64_t compress_step_cap = 4'000'000;
   double mu_growth = 0.0;       // friction during growth (the seed does not say; 0 works)
-  double mu_compression = 0.0;  // friction during compression (0: see docs/model.md)
+  double mu_compression = 0.0;  // friction during compression (0: see DESIGN §1 / README)
   double dt = 0.05;
 };
 
