@@ -23,8 +23,12 @@ std::string DaemonTag(const std::string& db_path) {
   return Sha256Hex(std::string(host) + "\n" + p.string()).substr(0, 8);
 }
 
-SlurmExecutor::SlurmExecutor(store::Store& store, SlurmExecutorOptions options)
-    : store_(store), options_(std::move(options)), client_(options_.slurm) {}
+SlurmExecutor::SlurmExecutor(store::Store& store, SlurmExecutorOptions options,
+                             std::unique_ptr<slurm::SlurmClient> client)
+    : store_(store),
+      options_(std::move(options)),
+      client_(client ? std::move(client)
+                     : std::make_unique<slurm::CommandSlurmClient>(options_.slurm)) {}
 
 SlurmExecutor::~SlurmExecutor() {
   Stop();
@@ -44,6 +48,20 @@ base::Status SlurmExecutor::Start() {
   if (ec) {
     return base::Status::IOError("--slurm-log-dir " + options_.slurm.log_dir + ": " + ec.message());
   }
+  const std::string probe = slurm::PilotName(options_.daemon_tag, 0) + "-test-only";
+  base::Status test = client_->TestSubmit(probe, options_.worker_argv);
+  if (test.code() == base::StatusCode::kInvalidArgument) {
+    const std::string flag = slurm::FlagOfRefusal(test.message());
+    return base::Status::InvalidArgument(
+        (flag.empty() ? std::string("the pilots' sbatch options") : flag) +
+        ": Slurm refuses them (sbatch --test-only): " + test.message());
+  }
+  if (test.code() == base::StatusCode::kNotFound) {
+    return base::Status::FailedPrecondition("--executor slurm: " + test.message() +
+                                            " (is Slurm's sbatch on PATH?)");
+  }
+  if (!test.ok()) Log("sbatch --test-only: " + test.message() + "; going on");
+  watching_since_s_ = Now();
   Cycle();
   base::MutexLock lock(mu_);
   if (thread_.joinable()) return base::Status::FailedPrecondition("started already");
@@ -67,8 +85,25 @@ void SlurmExecutor::Stop() {
   if (thread_.joinable()) thread_.join();
 }
 
+double SlurmExecutor::Now() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - epoch_).count();
+}
+
+void SlurmExecutor::CalledIn(const std::string& worker) {
+  auto place = pool::PlaceOfWorker(worker);
+  if (!place || place->slurm_job.empty()) return;
+  const double now = Now();
+  base::MutexLock lock(mu_);
+  last_call_in_[place->slurm_job] = now;
+}
+
+void SlurmExecutor::CallFailed(const std::string& command) {
+  base::MutexLock lock(mu_);
+  ++snapshot_.failed_calls[command];
+}
+
 base::Status SlurmExecutor::CancelPilots() {
-  auto queue = client_.Queue();
+  auto queue = client_->Queue();
   if (!queue.ok()) return queue.status();
   std::vector<std::string> mine;
   for (const slurm::QueueEntry& e : *queue) {
@@ -78,7 +113,7 @@ base::Status SlurmExecutor::CancelPilots() {
     }
   }
   if (mine.empty()) return base::Status::Ok();
-  GS_RETURN_IF_ERROR(client_.Cancel(mine));
+  GS_RETURN_IF_ERROR(client_->Cancel(mine));
   Log("scancel of " + std::to_string(mine.size()) + " pilot(s): this daemon stops");
   return base::Status::Ok();
 }
@@ -96,10 +131,13 @@ nlohmann::json SnapshotJson(const ExecutorSnapshot& s) {
       {"kind", "slurm"},
       {"queue_known", s.queue_known},
       {"pilots", {{"pending", all.pending}, {"running", all.running}}},
+      {"pilot_states", s.states},
       {"campaigns", campaigns},
       {"submitted", s.submitted},
       {"cancelled", s.cancelled},
       {"given_back", s.given_back},
+      {"launch_failures", s.launch_failures},
+      {"failed_calls", s.failed_calls},
       {"last_error", s.last_error.empty() ? nlohmann::json() : nlohmann::json(s.last_error)},
       {"pilot_script", s.pilot_script.empty() ? nlohmann::json() : nlohmann::json(s.pilot_script)}};
 }
@@ -131,9 +169,11 @@ std::string SlurmExecutor::VanishedReason(const std::string& slurm_job, bool pen
   const std::string head = "its Slurm job " + slurm_job;
   if (pending_again) return head + " is pending again (requeued or preempted); given back";
   if (!accounting_off_) {
-    auto acct = client_.Accounting({slurm_job});
+    auto acct = client_->Accounting({slurm_job});
     if (!acct.ok() && acct.status().code() == base::StatusCode::kFailedPrecondition) {
       accounting_off_ = true;  // no slurmdbd: sacct will not know, do not ask again
+    } else if (!acct.ok()) {
+      CallFailed("sacct");
     } else if (acct.ok()) {
       for (const slurm::AccountingEntry& e : *acct) {
         if (e.job_id != slurm_job) continue;
@@ -146,10 +186,97 @@ std::string SlurmExecutor::VanishedReason(const std::string& slurm_job, bool pen
   return head + " is no longer in Slurm's queue; given back";
 }
 
+base::Result<Observed> SlurmExecutor::Observe(const std::vector<slurm::QueueEntry>& queue) {
+  Observed o;
+  for (const slurm::QueueEntry& e : queue) {
+    auto campaign = slurm::CampaignOfPilot(options_.daemon_tag, e.name);
+    if (!campaign) continue;
+    o.pilots.push_back({e.job_id, *campaign, e.state, e.reason, e.elapsed_s});
+  }
+  auto running = store_.RunningOwners();
+  if (!running.ok()) return running.status();
+  for (const auto& [job_id, owner] : *running) {
+    auto place = pool::PlaceOfWorker(owner);
+    if (place && !place->slurm_job.empty()) o.held.push_back({job_id, owner, place->slurm_job});
+  }
+  auto active = store_.QueueByCampaign();
+  if (!active.ok()) return active.status();
+  for (const store::CampaignQueue& q : *active) {
+    o.campaigns.push_back({q.campaign_id, q.runnable, q.running, q.cancelled});
+  }
+  // Forget what Slurm has forgotten: its ids do not come back soon.
+  std::set<std::string> listed;
+  for (const ObservedPilot& p : o.pilots) listed.insert(p.job_id);
+  for (auto it = cancelled_pilots_.begin(); it != cancelled_pilots_.end();) {
+    it = listed.count(*it) != 0 ? std::next(it) : cancelled_pilots_.erase(it);
+  }
+  o.already_cancelled = cancelled_pilots_;
+  o.now_s = Now();
+  o.watching_since_s = watching_since_s_;
+  o.config.max_pilots = options_.slurm.max_jobs;
+  o.config.loops_per_pilot = options_.loops_per_pilot;
+  o.config.call_in_bound_s = options_.call_in_bound_s;
+  base::MutexLock lock(mu_);
+  for (auto it = last_call_in_.begin(); it != last_call_in_.end();) {
+    it = listed.count(it->first) != 0 ? std::next(it) : last_call_in_.erase(it);
+  }
+  o.last_call_in = last_call_in_;
+  return o;
+}
+
+std::int64_t SlurmExecutor::GiveBack(const Action& a) {
+  const std::string reason = VanishedReason(a.slurm_job, a.pending_again);
+  const std::string& held = a.owner;
+  auto n = store_.ReclaimOwners([&held](const std::string& o) { return o == held; }, reason);
+  if (!n.ok()) {
+    Log("giving back job " + std::to_string(a.job_id) + ": " + n.status().message());
+    return 0;
+  }
+  if (*n > 0) Log("job " + std::to_string(a.job_id) + ": " + reason);
+  return *n;
+}
+
+int SlurmExecutor::CancelAll(const std::vector<Action>& cancels, std::string& cycle_error) {
+  if (cancels.empty()) return 0;
+  std::vector<std::string> ids;
+  for (const Action& a : cancels) ids.push_back(a.slurm_job);
+  base::Status s = client_->Cancel(ids);
+  if (!s.ok()) {
+    Log("scancel: " + s.message());
+    CallFailed("scancel");
+    cycle_error = s.message();
+    return 0;
+  }
+  for (const Action& a : cancels) {
+    cancelled_pilots_.insert(a.slurm_job);
+    Log("scancel " + a.slurm_job + " (campaign " + std::to_string(a.campaign) +
+        "): " + CancelWhyName(a.why));
+  }
+  return static_cast<int>(cancels.size());
+}
+
+int SlurmExecutor::SubmitPilots(const Action& a, std::string& cycle_error, std::string& script) {
+  std::vector<std::string> argv = options_.worker_argv;
+  argv.push_back("--campaign");
+  argv.push_back(std::to_string(a.campaign));
+  const std::string name = slurm::PilotName(options_.daemon_tag, a.campaign);
+  auto id = client_->Submit(name, argv, a.count);
+  if (!id.ok()) {
+    Log("sbatch for campaign " + std::to_string(a.campaign) + ": " + id.status().message());
+    CallFailed("sbatch");
+    cycle_error = id.status().message();
+    return -1;
+  }
+  script = slurm::PilotScriptPath(options_.slurm, name);
+  Log("campaign " + std::to_string(a.campaign) + ": submitted " + std::to_string(a.count) +
+      " pilot(s) as Slurm job " + *id + " running " + script);
+  return a.count;
+}
+
 bool SlurmExecutor::Cycle() {
-  bool acted = false;
-  auto queue = client_.Queue();
+  auto queue = client_->Queue();
   if (!queue.ok()) {
+    CallFailed("squeue");
     base::MutexLock lock(mu_);
     if (snapshot_.queue_known || snapshot_.last_error != queue.status().message()) {
       Log("squeue: " + queue.status().message() + "; the pilots' state is unknown, retrying");
@@ -158,130 +285,56 @@ bool SlurmExecutor::Cycle() {
     snapshot_.last_error = queue.status().message();
     return false;
   }
-  // This daemon's pilots, by Slurm job id, and their campaigns.
-  std::map<std::string, slurm::Phase> phase_of;
-  std::map<std::int64_t, std::vector<const slurm::QueueEntry*>> by_campaign;
-  int alive = 0;
-  for (const slurm::QueueEntry& e : *queue) {
-    auto campaign = slurm::CampaignOfPilot(options_.daemon_tag, e.name);
-    if (!campaign) continue;
-    const slurm::Phase phase = slurm::PhaseOf(e.state);
-    phase_of[e.job_id] = phase;
-    if (phase == slurm::Phase::kEnded) continue;
-    by_campaign[*campaign].push_back(&e);
-    ++alive;
+  auto observed = Observe(*queue);
+  if (!observed.ok()) {
+    Log("reading the store: " + observed.status().message());
+    return false;
   }
+  const Decision decision = Decide(*observed);
 
-  // 2. Jobs held by pilots that are not running.
-  std::int64_t given_back = 0;
-  if (auto running = store_.RunningOwners(); running.ok()) {
-    std::set<std::string> seen;
-    for (const auto& [job_id, owner] : *running) {
-      auto place = pool::PlaceOfWorker(owner);
-      if (!place || place->slurm_job.empty() || seen.count(owner) != 0) continue;
-      auto it = phase_of.find(place->slurm_job);
-      if (it != phase_of.end() &&
-          (it->second == slurm::Phase::kRunning || it->second == slurm::Phase::kUnknown)) {
-        continue;
-      }
-      seen.insert(owner);
-      const bool pending_again = it != phase_of.end() && it->second == slurm::Phase::kPending;
-      const std::string reason = VanishedReason(place->slurm_job, pending_again);
-      // A named reference: clang 14 captures no structured binding in a lambda.
-      const std::string& held = owner;
-      auto n = store_.ReclaimOwners([&held](const std::string& o) { return o == held; }, reason);
-      if (n.ok() && *n > 0) {
-        Log("job " + std::to_string(job_id) + ": " + reason);
-        given_back += *n;
-        acted = true;
-      } else if (!n.ok()) {
-        Log("giving back job " + std::to_string(job_id) + ": " + n.status().message());
-      }
-    }
-  } else {
-    Log("reading the running jobs: " + running.status().message());
-  }
-
-  auto active = store_.QueueByCampaign();
-  if (!active.ok()) {
-    Log("reading the queue: " + active.status().message());
-    return acted;
-  }
-  std::map<std::int64_t, store::CampaignQueue> work;
-  for (const store::CampaignQueue& q : *active) work[q.campaign_id] = q;
-
-  // 3. Pilots that serve nothing.
-  std::vector<std::string> to_cancel;
-  for (auto& [campaign, pilots] : by_campaign) {
-    auto w = work.find(campaign);
-    const bool idle = w == work.end() || (w->second.runnable == 0 && w->second.running == 0);
-    const bool cancelled = w != work.end() && w->second.cancelled;
-    for (const slurm::QueueEntry* e : pilots) {
-      if (idle || (cancelled && slurm::PhaseOf(e->state) == slurm::Phase::kPending)) {
-        to_cancel.push_back(e->job_id);
-      }
+  bool acted = false;
+  std::int64_t given_back = 0, launch_failures = 0, submitted = 0;
+  std::vector<Action> cancels;
+  for (const Action& a : decision.actions) {
+    if (a.kind == Action::Kind::kGiveBack) {
+      const std::int64_t n = GiveBack(a);
+      given_back += n;
+      acted = acted || n > 0;
+    } else if (a.kind == Action::Kind::kCancel) {
+      cancels.push_back(a);
     }
   }
   std::string cycle_error;  // what failed in this cycle after squeue answered
-  if (!to_cancel.empty()) {
-    base::Status s = client_.Cancel(to_cancel);
-    if (s.ok()) {
-      std::string ids;
-      for (const auto& id : to_cancel) ids += (ids.empty() ? "" : " ") + id;
-      Log("scancel " + ids + ": their campaigns have nothing left for them");
-      alive -= static_cast<int>(to_cancel.size());
-      acted = true;
-    } else {
-      Log("scancel: " + s.message());
-      cycle_error = s.message();
-    }
+  const int cancelled = CancelAll(cancels, cycle_error);
+  if (cancelled > 0) {
+    acted = true;
+    for (const Action& a : cancels) launch_failures += a.why == CancelWhy::kLaunchFailure;
   }
-  std::set<std::string> cancelled_now(to_cancel.begin(), to_cancel.end());
-
-  // 4. Pilots where the work outgrows them.
-  std::int64_t submitted = 0;
   std::string script;  // of this cycle's last submission
-  for (const auto& [campaign, q] : work) {
-    if (q.cancelled) continue;
-    const int room = options_.slurm.max_jobs - alive;
-    if (room <= 0) break;
-    int have = 0;
-    for (const slurm::QueueEntry* e : by_campaign[campaign]) {
-      if (cancelled_now.count(e->job_id) == 0) ++have;
-    }
-    const std::int64_t need = q.runnable + q.running - have;
-    if (need <= 0 || q.runnable == 0) continue;
-    const int count = static_cast<int>(std::min<std::int64_t>(need, room));
-    std::vector<std::string> argv = options_.worker_argv;
-    argv.push_back("--campaign");
-    argv.push_back(std::to_string(campaign));
-    const std::string name = slurm::PilotName(options_.daemon_tag, campaign);
-    auto id = client_.Submit(name, argv, count);
-    if (!id.ok()) {
-      Log("sbatch for campaign " + std::to_string(campaign) + ": " + id.status().message());
-      cycle_error = id.status().message();
-      break;
-    }
-    script = slurm::PilotScriptPath(options_.slurm, name);
-    Log("campaign " + std::to_string(campaign) + ": submitted " + std::to_string(count) +
-        " pilot(s) as Slurm job " + *id + " running " + script);
-    alive += count;
-    submitted += count;
+  for (const Action& a : decision.actions) {
+    if (a.kind != Action::Kind::kSubmit) continue;
+    const int n = SubmitPilots(a, cycle_error, script);
+    if (n < 0) break;
+    submitted += n;
     acted = true;
   }
 
   base::MutexLock lock(mu_);
   snapshot_.queue_known = true;
   snapshot_.pilots.clear();
-  for (auto& [campaign, pilots] : by_campaign) {
-    for (const slurm::QueueEntry* e : pilots) {
-      if (cancelled_now.count(e->job_id) != 0) continue;
-      PilotCounts& c = snapshot_.pilots[campaign];
-      (slurm::PhaseOf(e->state) == slurm::Phase::kRunning ? c.running : c.pending)++;
-    }
+  snapshot_.states.clear();
+  for (const PilotView& p : decision.pilots) {
+    const bool cancelled_now =
+        cancelled > 0 && std::any_of(cancels.begin(), cancels.end(),
+                                     [&](const Action& a) { return a.slurm_job == p.job_id; });
+    if (cancelled_now) continue;
+    ++snapshot_.states[std::string(SlurmSideName(p.slurm)) + "/" + DaemonSideName(p.daemon)];
+    PilotCounts& c = snapshot_.pilots[p.campaign];
+    (p.slurm == SlurmSide::kRunning || p.slurm == SlurmSide::kCompleting ? c.running : c.pending)++;
   }
   snapshot_.submitted += submitted;
-  snapshot_.cancelled += static_cast<std::int64_t>(to_cancel.size());
+  snapshot_.cancelled += cancelled;
+  snapshot_.launch_failures += launch_failures;
   snapshot_.given_back += given_back;
   snapshot_.last_error = cycle_error;
   if (!script.empty()) snapshot_.pilot_script = script;

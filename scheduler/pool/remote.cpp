@@ -131,7 +131,7 @@ RemoteWorkers::RemoteWorkers(store::Store& store, Fitter fitter, RemoteOptions o
 
 base::Result<std::optional<Lease>> RemoteWorkers::Claim(const std::string& worker,
                                                         std::optional<std::int64_t> campaign) {
-  GS_RETURN_IF_ERROR(CheckWorkerId(worker));
+  GS_RETURN_IF_ERROR(CallIn(worker));
   auto secret = NewLeaseSecret();
   if (!secret.ok()) return secret.status();
   auto claimed = store_.ClaimNext(LeaseOwner(worker, *secret), options_.lease_seconds, campaign);
@@ -143,7 +143,7 @@ base::Result<std::optional<Lease>> RemoteWorkers::Claim(const std::string& worke
 
 base::Result<store::LeaseRenewal> RemoteWorkers::Beat(const std::string& worker,
                                                       const std::vector<LeasedBeat>& beats) {
-  GS_RETURN_IF_ERROR(CheckWorkerId(worker));
+  GS_RETURN_IF_ERROR(CallIn(worker));
   // One owner per job: each lease has its own secret.
   std::vector<store::Store::OwnerBeats> mine;
   mine.reserve(beats.size());
@@ -194,7 +194,7 @@ base::Result<store::LeaseRenewal> RemoteWorkers::Beat(const std::string& worker,
 
 base::Status RemoteWorkers::Notice(const std::string& worker, const std::string& secret,
                                    std::int64_t job_id, const std::string& text, bool* dropped) {
-  GS_RETURN_IF_ERROR(CheckWorkerId(worker));
+  GS_RETURN_IF_ERROR(CallIn(worker));
   if (!IsLeaseSecret(secret)) return NoLease();
   if (dropped != nullptr) *dropped = false;
   base::Status s =
@@ -206,6 +206,12 @@ base::Status RemoteWorkers::Notice(const std::string& worker, const std::string&
     return base::Status::Ok();
   }
   return s;
+}
+
+base::Status RemoteWorkers::CallIn(const std::string& worker) const {
+  GS_RETURN_IF_ERROR(CheckWorkerId(worker));
+  if (options_.on_call_in) options_.on_call_in(worker);
+  return base::Status::Ok();
 }
 
 std::string RemoteWorkers::EngineVersion() const {
@@ -322,7 +328,7 @@ base::Status RemoteWorkers::CheckResult(const store::Job& job, const std::string
 
 base::Result<Recorded> RemoteWorkers::Finish(const std::string& worker, const std::string& secret,
                                              std::int64_t job_id, const RemoteReport& report) {
-  GS_RETURN_IF_ERROR(CheckWorkerId(worker));
+  GS_RETURN_IF_ERROR(CallIn(worker));
   if (!IsLeaseSecret(secret)) return NoLease();
   const std::string owner = LeaseOwner(worker, secret);
   auto job = store_.GetJob(job_id);

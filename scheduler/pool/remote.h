@@ -58,6 +58,9 @@ struct RemoteOptions {
   double read_deadline_seconds = 30;
   int max_notices = 64;  // per job
   std::size_t max_notice_bytes = 1000;
+  // Called with the worker id of each claim, heartbeat, finish and notice whose id is well
+  // formed: the Slurm executor learns from it which pilots have called in.
+  std::function<void(const std::string& worker)> on_call_in;
 };
 
 // What a claim hands a worker: the job and the secret of its lease.
@@ -126,6 +129,7 @@ class RemoteWorkers {
   base::Status CheckResult(const store::Job& job, const std::string& text,
                            const RemoteReport& report) const;
   std::string EngineVersion() const;
+  base::Status CallIn(const std::string& worker) const;
 
   // Heartbeats arriving together are written in one transaction (a group commit): the first
   // caller writes the batch while the others wait for it, so a thousand workers cost a few

@@ -219,6 +219,32 @@ std::string MetricsText(const store::JobCounts& k, std::int64_t queue_depth,
         "stopped running, since start.");
     line("# TYPE grainsweep_slurm_jobs_given_back_total counter");
     line("grainsweep_slurm_jobs_given_back_total " + count(executor, "given_back"));
+    line(
+        "# HELP grainsweep_slurm_launch_failures_total Pilots Slurm ran that never called in "
+        "within the bound (cancelled and replaced), since start.");
+    line("# TYPE grainsweep_slurm_launch_failures_total counter");
+    line("grainsweep_slurm_launch_failures_total " + count(executor, "launch_failures"));
+    line("# HELP grainsweep_slurm_failed_calls_total Slurm commands that failed, since start.");
+    line("# TYPE grainsweep_slurm_failed_calls_total counter");
+    const nlohmann::json failed = executor.value("failed_calls", nlohmann::json::object());
+    for (const char* command : {"sbatch", "squeue", "scancel", "sacct"}) {
+      line(std::string("grainsweep_slurm_failed_calls_total{command=\"") + command + "\"} " +
+           count(failed, command));
+    }
+    line(
+        "# HELP grainsweep_slurm_pilot_states This daemon's pilots by Slurm's state and the "
+        "daemon's (never_called_in, working, idle, gone).");
+    line("# TYPE grainsweep_slurm_pilot_states gauge");
+    const auto states = executor.find("pilot_states");
+    if (states != executor.end() && states->is_object()) {
+      for (auto it = states->begin(); it != states->end(); ++it) {
+        const std::string& pair = it.key();
+        const std::size_t slash = pair.find('/');
+        if (slash == std::string::npos || !it->is_number_integer()) continue;
+        line("grainsweep_slurm_pilot_states{slurm=\"" + pair.substr(0, slash) + "\",daemon=\"" +
+             pair.substr(slash + 1) + "\"} " + std::to_string(it->get<std::int64_t>()));
+      }
+    }
   }
   return out;
 }

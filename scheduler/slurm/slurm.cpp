@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cstring>
@@ -161,6 +162,19 @@ base::Status ValidateOptions(const SlurmOptions& o) {
     return base::Status::InvalidArgument(
         Quoted("--slurm-account", o.account, "is not an account name (no spaces, no leading '-')"));
   }
+  for (const auto& [flag, value] :
+       {std::pair<const char*, const std::string&>{"--slurm-mem", o.mem},
+        {"--slurm-qos", o.qos},
+        {"--slurm-constraint", o.constraint},
+        {"--slurm-gres", o.gres}}) {
+    if (!SafeValue(value)) {
+      return base::Status::InvalidArgument(
+          Quoted(flag, value, "is not one word for sbatch (no spaces, no leading '-')"));
+    }
+  }
+  if (o.cpus_per_pilot < 1 || o.cpus_per_pilot > 4096) {
+    return base::Status::InvalidArgument("--slurm-cpus-per-pilot: must be an integer in 1..4096");
+  }
   if (!o.time_limit.empty()) {
     const auto s = ParseTimeLimit(o.time_limit);
     if (!s || *s <= 0) {
@@ -267,6 +281,15 @@ std::vector<std::string> SbatchArgv(const SlurmOptions& o, const std::string& jo
   if (!o.partition.empty()) argv.push_back("--partition=" + o.partition);
   if (!o.account.empty()) argv.push_back("--account=" + o.account);
   if (!o.time_limit.empty()) argv.push_back("--time=" + o.time_limit);
+  if (!o.mem.empty()) argv.push_back("--mem=" + o.mem);
+  if (!o.qos.empty()) argv.push_back("--qos=" + o.qos);
+  if (!o.constraint.empty()) argv.push_back("--constraint=" + o.constraint);
+  if (!o.gres.empty()) argv.push_back("--gres=" + o.gres);
+  if (o.exclusive) {
+    argv.push_back("--exclusive");
+  } else if (o.cpus_per_pilot > 1) {
+    argv.push_back("--cpus-per-task=" + std::to_string(o.cpus_per_pilot));
+  }
   if (count > 1) {
     argv.push_back("--array=0-" + std::to_string(count - 1) + "%" + std::to_string(count));
   }
@@ -291,7 +314,7 @@ base::Result<std::string> ParseSbatch(const CommandOutput& output) {
 }
 
 std::vector<std::string> SqueueArgv() {
-  return {"squeue", "--me", "-h", "-r", "-o", "%i|%T|%r|%j|%N"};
+  return {"squeue", "--me", "-h", "-r", "-o", "%i|%T|%r|%M|%j|%N"};
 }
 
 base::Result<std::vector<QueueEntry>> ParseSqueue(const CommandOutput& output) {
@@ -303,16 +326,18 @@ base::Result<std::vector<QueueEntry>> ParseSqueue(const CommandOutput& output) {
     line = Trim(line);
     if (line.empty()) continue;
     const std::vector<std::string_view> f = Split(line, '|');
-    if (f.size() < 5) {
+    if (f.size() < 6) {
       return base::Status::IOError(
-          Quoted("squeue", std::string(line.substr(0, 200)), "is not a line of 5 fields"));
+          Quoted("squeue", std::string(line.substr(0, 200)), "is not a line of 6 fields"));
     }
     QueueEntry e;
     e.job_id = std::string(f[0]);
     e.state = std::string(f[1]);
     e.reason = std::string(f[2]);
-    std::string name(f[3]);  // a name holding '|' spans several fields
-    for (std::size_t k = 4; k + 1 < f.size(); ++k) name.append(1, '|').append(f[k]);
+    // %M: "0:00" pending, "M:SS", "H:MM:SS", "D-HH:MM:SS"; "INVALID" counts as not started.
+    e.elapsed_s = ParseTimeLimit(f[3]).value_or(0);
+    std::string name(f[4]);  // a name holding '|' spans several fields
+    for (std::size_t k = 5; k + 1 < f.size(); ++k) name.append(1, '|').append(f[k]);
     e.name = std::move(name);
     e.node = std::string(f.back());
     if (e.node == "(null)" || e.node == "n/a") e.node.clear();
@@ -381,9 +406,30 @@ std::string EndReason(std::string_view state, std::string_view exit_code) {
   return why;
 }
 
-base::Result<std::string> SlurmClient::Submit(const std::string& job_name,
-                                              const std::vector<std::string>& worker_argv,
-                                              int count) {
+std::string FlagOfRefusal(std::string_view words) {
+  std::string w(words);
+  std::transform(w.begin(), w.end(), w.begin(), [](unsigned char c) { return std::tolower(c); });
+  static constexpr std::pair<std::string_view, std::string_view> kFlags[] = {
+      {"account", "--slurm-account"},
+      {"partition", "--slurm-partition"},
+      {"qos", "--slurm-qos"},
+      {"time limit", "--slurm-time"},
+      {"gres", "--slurm-gres"},
+      {"generic resource", "--slurm-gres"},
+      {"feature", "--slurm-constraint"},
+      {"constraint", "--slurm-constraint"},
+      {"memory", "--slurm-mem"},
+      {"cpu", "--slurm-cpus-per-pilot"},
+      {"node configuration", "--slurm-cpus-per-pilot"}};
+  for (const auto& [word, flag] : kFlags) {
+    if (w.find(word) != std::string::npos) return std::string(flag);
+  }
+  return "";
+}
+
+base::Result<std::string> CommandSlurmClient::Submit(const std::string& job_name,
+                                                     const std::vector<std::string>& worker_argv,
+                                                     int count) {
   const std::string script = PilotScriptPath(options_, job_name);
   GS_RETURN_IF_ERROR(WritePilotScript(script, PilotScript(worker_argv, options_.setup)));
   auto out = RunCommand(SbatchArgv(options_, job_name, script, count), options_.command_deadline);
@@ -391,13 +437,27 @@ base::Result<std::string> SlurmClient::Submit(const std::string& job_name,
   return ParseSbatch(*out);
 }
 
-base::Result<std::vector<QueueEntry>> SlurmClient::Queue() {
+base::Status CommandSlurmClient::TestSubmit(const std::string& job_name,
+                                            const std::vector<std::string>& worker_argv) {
+  const std::string script = PilotScriptPath(options_, job_name);
+  GS_RETURN_IF_ERROR(WritePilotScript(script, PilotScript(worker_argv, options_.setup)));
+  std::vector<std::string> argv = SbatchArgv(options_, job_name, script);
+  argv.insert(argv.begin() + 1, "--test-only");
+  auto out = RunCommand(argv, options_.command_deadline);
+  ::unlink(script.c_str());
+  if (!out.ok()) return out.status();
+  // --test-only says where and when the job would start on stderr, exit status 0.
+  if (out->exit_code != 0) return base::Status::InvalidArgument(Words(*out));
+  return base::Status::Ok();
+}
+
+base::Result<std::vector<QueueEntry>> CommandSlurmClient::Queue() {
   auto out = RunCommand(SqueueArgv(), options_.command_deadline);
   if (!out.ok()) return out.status();
   return ParseSqueue(*out);
 }
 
-base::Status SlurmClient::Cancel(const std::vector<std::string>& job_ids) {
+base::Status CommandSlurmClient::Cancel(const std::vector<std::string>& job_ids) {
   if (job_ids.empty()) return base::Status::Ok();
   std::vector<std::string> argv = {"scancel"};
   argv.insert(argv.end(), job_ids.begin(), job_ids.end());
@@ -410,7 +470,7 @@ base::Status SlurmClient::Cancel(const std::vector<std::string>& job_ids) {
   return base::Status::Ok();
 }
 
-base::Result<std::vector<AccountingEntry>> SlurmClient::Accounting(
+base::Result<std::vector<AccountingEntry>> CommandSlurmClient::Accounting(
     const std::vector<std::string>& job_ids) {
   if (job_ids.empty()) return std::vector<AccountingEntry>{};
   auto out = RunCommand(SacctArgv(job_ids), options_.command_deadline);

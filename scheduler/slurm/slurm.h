@@ -37,6 +37,12 @@ struct SlurmOptions {
   std::string partition;   // --partition; "" = the cluster's default
   std::string account;     // --account; ""  = none
   std::string time_limit;  // --time in Slurm's syntax ("02:00:00", "1-0", "90"); "" = default
+  std::string mem;         // --mem of a pilot ("4G", "500M"); "" = the partition's default
+  std::string qos;         // --qos; "" = none
+  std::string constraint;  // --constraint (node features, "skylake&ib"); "" = none
+  std::string gres;        // --gres ("gpu:1"); "" = none
+  int cpus_per_pilot = 1;  // --cpus-per-task: the worker loops of one pilot
+  bool exclusive = false;  // --exclusive: whole nodes, a loop per CPU of the allocation
   int max_jobs = 16;       // pilots queued or running at once for one daemon
   std::vector<std::string> extra;             // more sbatch arguments, as given (--slurm-extra)
   std::chrono::seconds warn_before_end{120};  // USR1 this long before the time limit
@@ -80,13 +86,14 @@ std::vector<std::string> SbatchArgv(const SlurmOptions& options, const std::stri
 base::Result<std::string> ParseSbatch(const CommandOutput& output);
 
 struct QueueEntry {
-  std::string job_id;  // "123", or "123_4" for an array task
-  std::string state;   // PENDING, RUNNING, ... as squeue prints it
-  std::string reason;  // squeue's %r
+  std::string job_id;          // "123", or "123_4" for an array task
+  std::string state;           // PENDING, RUNNING, ... as squeue prints it
+  std::string reason;          // squeue's %r
+  std::int64_t elapsed_s = 0;  // squeue's %M: how long it has run (0 while pending)
   std::string name;
   std::string node;  // "" while pending
 };
-// squeue -h -r for this user, one line per job or array task: id|state|reason|name|node.
+// squeue -h -r for this user, one line per job or array task: id|state|reason|elapsed|name|node.
 std::vector<std::string> SqueueArgv();
 base::Result<std::vector<QueueEntry>> ParseSqueue(const CommandOutput& output);
 
@@ -103,18 +110,44 @@ Phase PhaseOf(std::string_view state);
 // Slurm job reached its time limit"); "" for COMPLETED.
 std::string EndReason(std::string_view state, std::string_view exit_code = "");
 
-// The commands, each with the options' deadline.
+// The flag of ours that Slurm's refusal of a pilot's options (sbatch's own words) points at
+// ("invalid partition" → "--slurm-partition"); "" when the words name none of them.
+std::string FlagOfRefusal(std::string_view words);
+
+// The Slurm commands, behind an interface: CommandSlurmClient runs the programs; tests hold a
+// fake that answers from tables.
 class SlurmClient {
  public:
-  explicit SlurmClient(SlurmOptions options) : options_(std::move(options)) {}
-  const SlurmOptions& options() const { return options_; }
-
+  virtual ~SlurmClient() = default;
+  virtual const SlurmOptions& options() const = 0;
   // Writes the pilot script of `job_name` (PilotScriptPath) for `worker_argv`, then sbatch.
+  virtual base::Result<std::string> Submit(const std::string& job_name,
+                                           const std::vector<std::string>& worker_argv,
+                                           int count = 1) = 0;
+  // `sbatch --test-only` with a pilot's options: what Slurm thinks of them, nothing submitted.
+  // kInvalidArgument with Slurm's words when it refuses them; kNotFound without sbatch.
+  virtual base::Status TestSubmit(const std::string& job_name,
+                                  const std::vector<std::string>& worker_argv) = 0;
+  virtual base::Result<std::vector<QueueEntry>> Queue() = 0;
+  virtual base::Status Cancel(const std::vector<std::string>& job_ids) = 0;
+  virtual base::Result<std::vector<AccountingEntry>> Accounting(
+      const std::vector<std::string>& job_ids) = 0;
+};
+
+// The commands themselves, each with the options' deadline.
+class CommandSlurmClient final : public SlurmClient {
+ public:
+  explicit CommandSlurmClient(SlurmOptions options) : options_(std::move(options)) {}
+  const SlurmOptions& options() const override { return options_; }
   base::Result<std::string> Submit(const std::string& job_name,
-                                   const std::vector<std::string>& worker_argv, int count = 1);
-  base::Result<std::vector<QueueEntry>> Queue();
-  base::Status Cancel(const std::vector<std::string>& job_ids);
-  base::Result<std::vector<AccountingEntry>> Accounting(const std::vector<std::string>& job_ids);
+                                   const std::vector<std::string>& worker_argv,
+                                   int count = 1) override;
+  base::Status TestSubmit(const std::string& job_name,
+                          const std::vector<std::string>& worker_argv) override;
+  base::Result<std::vector<QueueEntry>> Queue() override;
+  base::Status Cancel(const std::vector<std::string>& job_ids) override;
+  base::Result<std::vector<AccountingEntry>> Accounting(
+      const std::vector<std::string>& job_ids) override;
 
  private:
   SlurmOptions options_;

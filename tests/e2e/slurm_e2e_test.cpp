@@ -52,7 +52,7 @@ class SlurmCluster : public ::testing::Test {
 
 TEST_F(SlurmCluster, APilotIsSubmittedFoundByItsNameRunningAndCancelled) {
   ASSERT_TRUE(ValidateOptions(options_).ok());
-  SlurmClient client(options_);
+  CommandSlurmClient client(options_);
   const std::string marker = dir_.File("ran");
   auto id = client.Submit(PilotName(tag_, 7),
                           {"sh", "-c", "echo \"$SLURM_JOB_NAME\" > " + marker + "; sleep 60"});
@@ -88,7 +88,7 @@ TEST_F(SlurmCluster, ArgumentsAShellWouldExpandReachThePilotByteForByte) {
       "\xc3\xbc\xe6\x97\xa5",           "back\\slash"};
   std::vector<std::string> argv = {"/usr/bin/printf", "[%s]\n"};
   argv.insert(argv.end(), words.begin(), words.end());
-  SlurmClient client(options_);
+  CommandSlurmClient client(options_);
   auto id = client.Submit(PilotName(tag_, 10), argv);
   ASSERT_TRUE(id.ok()) << id.status().message();
   std::string expected;
@@ -103,7 +103,7 @@ TEST_F(SlurmCluster, ArgumentsAShellWouldExpandReachThePilotByteForByte) {
 }
 
 TEST_F(SlurmCluster, AnArraysTasksAreListedByTaskAndCancelledTogether) {
-  SlurmClient client(options_);
+  CommandSlurmClient client(options_);
   auto id = client.Submit(PilotName(tag_, 8), {"sleep", "60"}, 2);
   ASSERT_TRUE(id.ok()) << id.status().message();
   auto tasks = WaitFor(client, [](const std::vector<QueueEntry>& m) { return m.size() == 2; });
@@ -121,7 +121,7 @@ TEST_F(SlurmCluster, AnArraysTasksAreListedByTaskAndCancelledTogether) {
 
 TEST_F(SlurmCluster, ARefusedSubmissionSaysWhy) {
   options_.partition = "no-such-partition";
-  SlurmClient client(options_);
+  CommandSlurmClient client(options_);
   auto id = client.Submit(PilotName(tag_, 9), {"true"});
   ASSERT_FALSE(id.ok());
   EXPECT_NE(id.status().message().find("sbatch refused the pilot"), std::string::npos);
@@ -129,7 +129,7 @@ TEST_F(SlurmCluster, ARefusedSubmissionSaysWhy) {
 }
 
 TEST_F(SlurmCluster, AccountingIsUnknownRatherThanAFailureWithoutADatabase) {
-  SlurmClient client(options_);
+  CommandSlurmClient client(options_);
   auto a = client.Accounting({"1"});
   // This cluster runs without slurmdbd: sacct refuses, and that is reported as such.
   ASSERT_FALSE(a.ok());

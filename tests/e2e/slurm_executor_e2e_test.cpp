@@ -87,7 +87,7 @@ class SlurmExecutor : public ::testing::Test {
       }
     }
     // No pilot outlives its test.
-    slurm::SlurmClient client({});
+    slurm::CommandSlurmClient client({});
     if (auto q = client.Queue(); q.ok()) {
       std::vector<std::string> mine;
       for (const auto& e : *q) {
@@ -275,7 +275,7 @@ TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
   EXPECT_GE(executor["submitted"].get<int>(), 1);
   EXPECT_TRUE(executor["last_error"].is_null());
   EXPECT_NE(status.Stdout().find(" pilot(s) running, "), std::string::npos) << status.Stdout();
-  slurm::SlurmClient client({});
+  slurm::CommandSlurmClient client({});
   ASSERT_TRUE(client.Cancel({pilot}).ok());
   json s = WaitCampaign(c, id, Finished, 600);
   EXPECT_EQ(s["jobs"]["done"], 3);
@@ -334,7 +334,7 @@ TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
   const auto t0 = Clock::now();
   json s = WaitCampaign(c, id, Finished, 120);
   EXPECT_EQ(s["state"], "cancelled");
-  slurm::SlurmClient client({});
+  slurm::CommandSlurmClient client({});
   int left = -1;
   for (auto until = Clock::now() + 60s; Clock::now() < until && left != 0;
        std::this_thread::sleep_for(200ms)) {
@@ -449,7 +449,7 @@ TEST_F(SlurmExecutor, AWorkerWithoutTheTokenIsRefusedAndChangesNothing) {
   slurm::SlurmOptions so;
   so.time_limit = "5";
   so.log_dir = dir_.File("");
-  slurm::SlurmClient client(so);
+  slurm::CommandSlurmClient client(so);
   auto pilot = client.Submit(slurm::PilotName(tag_, 999),
                              {GRAINSWEEP_BIN, "worker", "--server", Url(), "--data", data_,
                               "--retry-for", "2", "--idle-exit", "0"});

@@ -224,6 +224,49 @@ TEST(SlurmPilots, TheSbatchLineRunsThePilotScriptAndWarnsBeforeTheLimit) {
             array.end());
 }
 
+TEST(SlurmPilots, ResourcesByNameAndCpusPerPilotReachSbatch) {
+  SlurmOptions o;
+  o.log_dir = "/data/slurm";
+  o.mem = "4G";
+  o.qos = "long";
+  o.constraint = "skylake&ib";
+  o.gres = "gpu:1";
+  o.cpus_per_pilot = 8;
+  const auto argv = SbatchArgv(o, "gs-t-c3", "/data/slurm/gs-t-c3.sh");
+  for (const char* want :
+       {"--mem=4G", "--qos=long", "--constraint=skylake&ib", "--gres=gpu:1", "--cpus-per-task=8"}) {
+    EXPECT_NE(std::find(argv.begin(), argv.end(), want), argv.end()) << want;
+  }
+  EXPECT_EQ(argv.back(), "/data/slurm/gs-t-c3.sh");
+  o.exclusive = true;
+  const auto whole = SbatchArgv(o, "gs-t-c3", "/data/slurm/gs-t-c3.sh");
+  EXPECT_NE(std::find(whole.begin(), whole.end(), "--exclusive"), whole.end());
+  EXPECT_EQ(std::find(whole.begin(), whole.end(), "--cpus-per-task=8"), whole.end());
+  o.cpus_per_pilot = 1;
+  o.exclusive = false;
+  const auto one = SbatchArgv(o, "gs-t-c3", "/data/slurm/gs-t-c3.sh");
+  for (const std::string& a : one) EXPECT_NE(a.rfind("--cpus-per-task", 0), 0u) << a;
+  o.qos = "-x";
+  EXPECT_EQ(ValidateOptions(o).message().rfind("--slurm-qos: ", 0), 0u)
+      << ValidateOptions(o).message();
+  o.qos = "";
+  o.cpus_per_pilot = 0;
+  EXPECT_FALSE(ValidateOptions(o).ok());
+}
+
+TEST(SlurmPilots, ARefusalIsPinnedOnTheFlagItsWordsName) {
+  EXPECT_EQ(FlagOfRefusal("sbatch: error: invalid partition specified: nope"), "--slurm-partition");
+  EXPECT_EQ(FlagOfRefusal("sbatch: error: Invalid account or account/partition combination"),
+            "--slurm-account");
+  EXPECT_EQ(FlagOfRefusal("sbatch: error: Invalid qos specification"), "--slurm-qos");
+  EXPECT_EQ(FlagOfRefusal("sbatch: error: Invalid feature specification"), "--slurm-constraint");
+  EXPECT_EQ(FlagOfRefusal("sbatch: error: Invalid generic resource (gres) specification"),
+            "--slurm-gres");
+  EXPECT_EQ(FlagOfRefusal("sbatch: error: Memory specification can not be satisfied"),
+            "--slurm-mem");
+  EXPECT_EQ(FlagOfRefusal("sbatch: error: Something else"), "");
+}
+
 // A stand-in worker that prints its arguments one per line, as the review's reproduction did.
 std::string WriteFakeWorker(const std::string& path) {
   std::ofstream(path) << "#!/bin/sh\nfor a in \"$@\"; do printf '%s\\n' \"$a\"; done\n";
@@ -303,7 +346,7 @@ TEST(SlurmPilotScript, SubmitWritesTheScriptAndHandsSbatchItsPath) {
   SlurmOptions o;
   o.log_dir = dir.File("");
   o.setup = "echo setup ran";
-  SlurmClient client(o);
+  CommandSlurmClient client(o);
   const std::vector<std::string> argv = {WriteFakeWorker(dir.File("fake worker")), "--data",
                                          "d[0-9A]"};
   auto id = client.Submit("gs-t-c5", argv);
@@ -330,14 +373,19 @@ TEST(SlurmPilots, SbatchAnswersAreAnIdOrSbatchsOwnWords) {
 
 TEST(SlurmQueue, ReadsOneLinePerJobOrArrayTask) {
   const CommandOutput out{0,
-                          "12|RUNNING|None|gs-t-c3|node07\n"
-                          "13_2|PENDING|Resources|gs-t-c3|\n"
-                          "14|PENDING|BeginTime|odd|name|n/a\n",
+                          "12|RUNNING|None|1:02:03|gs-t-c3|node07\n"
+                          "13_2|PENDING|Resources|0:00|gs-t-c3|\n"
+                          "14|PENDING|BeginTime|2-01:00:05|odd|name|n/a\n"
+                          "15|RUNNING|None|4:07|gs-t-c3|node07\n",
                           ""};
   const auto q = ParseSqueue(out);
   ASSERT_TRUE(q.ok()) << q.status().message();
-  ASSERT_EQ(q->size(), 3u);
+  ASSERT_EQ(q->size(), 4u);
   EXPECT_EQ((*q)[0].job_id, "12");
+  EXPECT_EQ((*q)[0].elapsed_s, 3723);
+  EXPECT_EQ((*q)[1].elapsed_s, 0);
+  EXPECT_EQ((*q)[2].elapsed_s, 2 * 86400 + 3600 + 5);
+  EXPECT_EQ((*q)[3].elapsed_s, 247);
   EXPECT_EQ((*q)[0].node, "node07");
   EXPECT_EQ((*q)[1].job_id, "13_2");
   EXPECT_EQ((*q)[1].reason, "Resources");
