@@ -4,6 +4,10 @@
 // heartbeats its progress, reports the outcome, and claims the next, until nothing is left to
 // claim for --idle-exit seconds.
 //
+// --loops K runs K such loops in one process (a pilot of K CPUs), each claiming its own jobs
+// under the pilot's worker id; --loops-from-slurm takes K from the allocation (SLURM_CPUS_ON_NODE,
+// else SLURM_JOB_CPUS_PER_NODE: a pilot of whole nodes). The process exits when every loop has.
+//
 // Signals: SIGUSR1 (Slurm's warning before the time limit, --signal=B:USR1@T), SIGTERM
 // (scancel, a requeue), SIGINT and SIGHUP: the running job writes a checkpoint, is given back
 // to the daemon, and the worker exits 0.
@@ -15,6 +19,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <csignal>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -22,6 +27,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "api/server.h"
 #include "api/worker_client.h"
@@ -76,7 +82,21 @@ struct WorkerOptions {
   double heartbeat_seconds = 2;
   double checkpoint_seconds = CheckpointPolicy{}.every_seconds;
   int max_jobs = 0;
+  int loops = 1;
+  bool loops_from_slurm = false;
 };
+
+// The CPUs of this Slurm allocation on this node, as Slurm's environment states them; 0 when it
+// states none. SLURM_JOB_CPUS_PER_NODE reads "8" or "8(x2)" or "8,4": the first count is ours.
+int AllocatedCpus() {
+  for (const char* name : {"SLURM_CPUS_ON_NODE", "SLURM_JOB_CPUS_PER_NODE"}) {
+    const char* v = std::getenv(name);
+    if (v == nullptr) continue;
+    const int n = std::atoi(v);
+    if (n > 0) return n;
+  }
+  return 0;
+}
 
 void Say(const std::string& worker, const std::string& text) {
   std::cerr << "grainsweep worker " << worker << ": " << text << std::endl;
@@ -236,32 +256,16 @@ class JobRun {
   JobProgress progress_;
 };
 
-int Worker(const WorkerOptions& o, const Hooks& hooks) {
-  std::string token;
-  if (!o.token_file.empty()) {
-    auto read = api::ReadTokenFile(o.token_file);
-    if (!read.ok()) {
-      std::cerr << "grainsweep worker: " << read.status().message() << "\n";
-      return 2;
-    }
-    token = *read;
-  }
-  if (o.server.rfind("http://", 0) != 0) {
-    std::cerr << "grainsweep worker: --server: \"" << o.server
-              << "\" is not a URL; write it as http://host:port\n";
-    return 2;
-  }
-  InstallWorkerSignals();
-  const std::string id = pool::MakeWorkerId();
+// One loop: claims, runs and reports jobs until nothing is left to claim for --idle-exit
+// seconds, a signal, or --max-jobs (counted over all loops in `jobs_done`). Its exit status.
+int WorkLoop(const WorkerOptions& o, const pool::JobRunner& runner, const std::string& id,
+             const std::string& token, std::atomic<int>& jobs_done) {
   api::WorkerClient calls(o.server, token, id);
   api::WorkerClient beats(o.server, token, id);
-  const pool::JobRunner runner = hooks.runner();
-  Say(id, "serving " + o.server + (o.campaign ? ", campaign " + std::to_string(*o.campaign) : "") +
-              ", data " + o.data);
   int jobs = 0;
   auto idle_since = Clock::now();
   while (g_signal.load() == 0) {
-    if (o.max_jobs > 0 && jobs >= o.max_jobs) break;
+    if (o.max_jobs > 0 && jobs_done.load() >= o.max_jobs) break;
     auto claimed = WithRetry(
         o, id, "claiming a job", [&] { return calls.Claim(o.campaign); }, true);
     if (!claimed.ok() && claimed.status().code() == base::StatusCode::kCorruption) {
@@ -292,6 +296,7 @@ int Worker(const WorkerOptions& o, const Hooks& hooks) {
     JobRun run(o, beats, job);
     auto report = run.Run(runner, calls);
     ++jobs;
+    ++jobs_done;
     idle_since = Clock::now();
     if (!report) {
       Say(id, "job " + std::to_string(job.id) + ": lease lost to another owner; outcome dropped");
@@ -325,10 +330,55 @@ int Worker(const WorkerOptions& o, const Hooks& hooks) {
     }
     Say(id, "job " + std::to_string(job.id) + ": " + *recorded);
   }
-  if (g_signal.load() != 0) Say(id, "stopping on signal " + std::to_string(g_signal.load()));
   return 0;
 }
 
+int Worker(const WorkerOptions& o, const Hooks& hooks) {
+  std::string token;
+  if (!o.token_file.empty()) {
+    auto read = api::ReadTokenFile(o.token_file);
+    if (!read.ok()) {
+      std::cerr << "grainsweep worker: " << read.status().message() << "\n";
+      return 2;
+    }
+    token = *read;
+  }
+  if (o.server.rfind("http://", 0) != 0) {
+    std::cerr << "grainsweep worker: --server: \"" << o.server
+              << "\" is not a URL; write it as http://host:port\n";
+    return 2;
+  }
+  InstallWorkerSignals();
+  const std::string id = pool::MakeWorkerId();
+  const pool::JobRunner runner = hooks.runner();
+  int loops = o.loops;
+  if (o.loops_from_slurm) {
+    loops = AllocatedCpus();
+    if (loops <= 0) {
+      Say(id, "--loops-from-slurm: Slurm's environment states no CPUs; running 1 loop");
+      loops = 1;
+    }
+  }
+  Say(id, "serving " + o.server + (o.campaign ? ", campaign " + std::to_string(*o.campaign) : "") +
+              ", data " + o.data + ", " + std::to_string(loops) + " loop(s)");
+  std::atomic<int> jobs_done{0};
+  std::vector<int> status(static_cast<std::size_t>(loops), 0);
+  std::vector<std::thread> threads;
+  for (int k = 1; k < loops; ++k) {
+    threads.emplace_back([&, k] {
+      status[static_cast<std::size_t>(k)] = WorkLoop(o, runner, id, token, jobs_done);
+    });
+  }
+  status[0] = WorkLoop(o, runner, id, token, jobs_done);
+  for (std::thread& t : threads) t.join();
+  if (g_signal.load() != 0) Say(id, "stopping on signal " + std::to_string(g_signal.load()));
+  // A refusal to trust the daemon (2) outranks losing it (3).
+  int worst = 0;
+  for (int s : status) {
+    if (s == 2 || (s == 3 && worst == 0)) worst = s;
+  }
+  return worst;
+}
 }  // namespace
 
 void AddWorkerCommand(CLI::App& app, int& exit_code, const Hooks& hooks) {
@@ -354,6 +404,11 @@ void AddWorkerCommand(CLI::App& app, int& exit_code, const Hooks& hooks) {
       ->capture_default_str();
   cmd->add_option("--max-jobs", o->max_jobs, "exit after this many jobs (0: no limit)")
       ->check(IntegerIn(0, 1000000000));
+  cmd->add_option("--loops", o->loops, "worker loops in this process, each claiming jobs")
+      ->check(IntegerIn(1, 4096))
+      ->capture_default_str();
+  cmd->add_flag("--loops-from-slurm", o->loops_from_slurm,
+                "as many loops as this Slurm allocation has CPUs on this node");
   cmd->add_option("--checkpoint-seconds", o->checkpoint_seconds,
                   "seconds of wall clock between a job's checkpoints: a node failure loses at "
                   "most this much of the running job")

@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <linux/magic.h>
+#include <netdb.h>
 #include <sys/vfs.h>
 #include <unistd.h>
 
@@ -28,6 +29,28 @@ void AddExecutorOptions(CLI::App* cmd, ExecutorFlags& f) {
   cmd->add_option("--slurm-partition", f.partition, "sbatch --partition of the pilots")->group(g);
   cmd->add_option("--slurm-account", f.account, "sbatch --account of the pilots")->group(g);
   cmd->add_option("--slurm-time", f.time_limit, "time limit of a pilot (e.g. 02:00:00)")->group(g);
+  cmd->add_option("--slurm-mem", f.mem, "sbatch --mem of a pilot (e.g. 4G; see `plan`)")->group(g);
+  cmd->add_option("--slurm-qos", f.qos, "sbatch --qos of the pilots")->group(g);
+  cmd->add_option("--slurm-constraint", f.constraint, "sbatch --constraint (node features)")
+      ->group(g);
+  cmd->add_option("--slurm-gres", f.gres, "sbatch --gres of the pilots")->group(g);
+  cmd->add_option("--slurm-cpus-per-pilot", f.cpus_per_pilot,
+                  "CPUs a pilot asks for (--cpus-per-task), each running a worker loop")
+      ->check(IntegerIn(1, 4096))
+      ->capture_default_str()
+      ->group(g);
+  cmd->add_flag("--slurm-exclusive", f.exclusive,
+                "pilots take whole nodes and run a worker loop per CPU of the allocation")
+      ->group(g);
+  cmd->add_option("--slurm-call-in-bound", f.call_in_bound_seconds,
+                  "seconds a running pilot has to call in before it counts as a launch failure "
+                  "(cancelled and replaced)")
+      ->check(RealIn(5, 86400))
+      ->capture_default_str()
+      ->group(g);
+  cmd->add_option("--worker-command", f.worker_command,
+                  "the program a pilot runs as `PROGRAM worker ...` (default: this binary)")
+      ->group(g);
   cmd->add_option("--slurm-max-jobs", f.max_jobs, "pilots queued or running at once")
       ->check(IntegerIn(1, 100000))
       ->capture_default_str()
@@ -144,13 +167,56 @@ std::string HostName() {
 
 }  // namespace
 
+std::string AdvertisedUrl(const ExecutorFlags& f, const ExecutorContext& ctx) {
+  if (!f.advertise.empty()) return f.advertise;
+  const bool any = ctx.bind == "0.0.0.0" || ctx.bind == "::";
+  std::string host = any ? HostName() : ctx.bind;
+  if (host.find(':') != std::string::npos) host = "[" + host + "]";
+  return "http://" + host + ":" + std::to_string(ctx.port);
+}
+
+base::Status CheckAdvertisedUrl(const std::string& url) {
+  const std::string scheme = "http://";
+  if (url.rfind(scheme, 0) != 0) {
+    return base::Status::InvalidArgument("--advertise " + url + ": write it as http://host:port");
+  }
+  std::string authority = url.substr(scheme.size());
+  authority = authority.substr(0, authority.find('/'));
+  std::string host = authority.substr(0, authority.rfind(':'));
+  if (!host.empty() && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+  }
+  if (host.empty() || authority.rfind(':') == std::string::npos) {
+    return base::Status::InvalidArgument("--advertise " + url + ": write it as http://host:port");
+  }
+  addrinfo hints{};
+  hints.ai_socktype = SOCK_STREAM;
+  addrinfo* found = nullptr;
+  const int rc = ::getaddrinfo(host.c_str(), nullptr, &hints, &found);
+  if (found != nullptr) ::freeaddrinfo(found);
+  if (rc != 0) {
+    return base::Status::InvalidArgument("--advertise " + url + ": the host " + host +
+                                         " does not resolve here (" + ::gai_strerror(rc) +
+                                         "); the pilots could not reach the daemon");
+  }
+  return base::Status::Ok();
+}
+
 base::Result<std::unique_ptr<executor::SlurmExecutor>> MakeSlurmExecutor(
     store::Store& store, const ExecutorFlags& f, const ExecutorContext& ctx) {
   executor::SlurmExecutorOptions o;
   o.slurm.partition = f.partition;
   o.slurm.account = f.account;
   o.slurm.time_limit = f.time_limit;
+  o.slurm.mem = f.mem;
+  o.slurm.qos = f.qos;
+  o.slurm.constraint = f.constraint;
+  o.slurm.gres = f.gres;
+  o.slurm.cpus_per_pilot = f.cpus_per_pilot;
+  o.slurm.exclusive = f.exclusive;
   o.slurm.max_jobs = f.max_jobs;
+  o.loops_per_pilot = f.cpus_per_pilot;
+  o.call_in_bound_s = f.call_in_bound_seconds;
   if (!f.extra.empty()) {
     auto extra = slurm::SplitArguments(f.extra);
     if (!extra.ok()) {
@@ -169,20 +235,25 @@ base::Result<std::unique_ptr<executor::SlurmExecutor>> MakeSlurmExecutor(
   o.slurm.log_dir = f.log_dir.empty() ? (data / "slurm-logs").string() : f.log_dir;
   o.daemon_tag = executor::DaemonTag(ctx.db);
 
-  std::string url = f.advertise;
-  if (url.empty()) {
-    const bool any = ctx.bind == "0.0.0.0" || ctx.bind == "::";
-    url = "http://" + (any ? HostName() : ctx.bind) + ":" + std::to_string(ctx.port);
+  const std::string url = AdvertisedUrl(f, ctx);
+  GS_RETURN_IF_ERROR(CheckAdvertisedUrl(url));
+  GS_RETURN_IF_ERROR(CheckDataDir(data.string()));
+  std::string program = f.worker_command;
+  if (program.empty()) {
+    std::error_code ec;
+    const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+    if (ec) return base::Status::IOError("cannot find this binary: " + ec.message());
+    program = self.string();
   }
-  if (url.rfind("http://", 0) != 0) {
-    return base::Status::InvalidArgument("--advertise " + url + ": write it as http://host:port");
-  }
-  std::error_code ec;
-  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) return base::Status::IOError("cannot find this binary: " + ec.message());
   o.worker_argv = {
-      self.string(), "worker",      "--server",    url,
-      "--data",      data.string(), "--idle-exit", std::to_string(f.worker_idle_exit_seconds)};
+      program,  "worker",      "--server",    url,
+      "--data", data.string(), "--idle-exit", std::to_string(f.worker_idle_exit_seconds)};
+  if (f.exclusive) {
+    o.worker_argv.push_back("--loops-from-slurm");
+  } else if (f.cpus_per_pilot > 1) {
+    o.worker_argv.push_back("--loops");
+    o.worker_argv.push_back(std::to_string(f.cpus_per_pilot));
+  }
   if (!ctx.token_file.empty()) {
     o.worker_argv.push_back("--token-file");
     o.worker_argv.push_back(fs::absolute(ctx.token_file).string());
@@ -199,10 +270,12 @@ namespace {
 
 // The runner version that keys are made under (a test binary's fake runner) is the engine
 // version its workers' manifests name; "" for the engine's own.
-pool::RemoteOptions RemoteOptionsFor(std::string data) {
+pool::RemoteOptions RemoteOptionsFor(std::string data,
+                                     std::function<void(const std::string&)> on_call_in) {
   pool::RemoteOptions o;
   o.data_dir = std::move(data);
   o.engine_version = store::KeyNamespace();
+  o.on_call_in = std::move(on_call_in);
   return o;
 }
 
@@ -213,7 +286,13 @@ DaemonApi::DaemonApi(store::Store& store, pool::WorkerPool& pool, pool::Fitter f
     : store_(store),
       pool_(pool),
       remote_(
-          store, std::move(fitter), RemoteOptionsFor(std::move(data)),
+          store, std::move(fitter),
+          RemoteOptionsFor(std::move(data),
+                           [this](const std::string& worker) {
+                             if (executor::SlurmExecutor* e = live_executor_.load()) {
+                               e->CalledIn(worker);
+                             }
+                           }),
           [this] {
             pool_.Notify();
             Notify();

@@ -20,8 +20,13 @@ namespace gs::cli {
 struct ExecutorFlags {
   std::string executor = "threads";  // or "slurm"
   std::string partition, account, time_limit, extra, log_dir;
+  std::string mem, qos, constraint, gres;  // sbatch --mem, --qos, --constraint, --gres
   std::string setup;  // a file of shell lines each pilot runs before the worker ("" = none)
+  std::string worker_command;  // the program a pilot runs as the worker; "" = this binary
   int max_jobs = 16;
+  int cpus_per_pilot = 1;  // --cpus-per-task, and the worker loops of a pilot
+  bool exclusive = false;  // whole nodes, a loop per CPU of the allocation
+  double call_in_bound_seconds = 60;
   std::string advertise;  // the URL workers use; "" = from --bind and --port
   double warn_before_end_seconds = 120;
   double worker_idle_exit_seconds = 30;
@@ -50,6 +55,15 @@ struct ExecutorContext {
   int port = 0;
   double checkpoint_seconds = 0;
 };
+
+// The URL the pilots are told to reach the daemon at: --advertise, else http://HOST:PORT with
+// this host's name for a wildcard --bind (0.0.0.0, ::) and the --bind address otherwise. What
+// `run` and `serve` print.
+std::string AdvertisedUrl(const ExecutorFlags& flags, const ExecutorContext& ctx);
+
+// The advertised URL is http://host:port and its host resolves here (getaddrinfo); names
+// --advertise and the resolver's words.
+base::Status CheckAdvertisedUrl(const std::string& url);
 
 // The Slurm executor of a daemon whose API listens on `ctx.port`; the worker it submits is
 // this binary (/proc/self/exe).
