@@ -46,7 +46,8 @@ int ReadCheckpoint(const fs::path& path) {
 
 // Runs `steps` steps of `duration / steps` each, checkpointing after each.
 base::Status FakeSteps(const JobPaths& paths, const RunControl& control,
-                       const FakeRunnerOptions& options, const char* stage) {
+                       const FakeRunnerOptions& options, const char* stage,
+                       const std::string& gate = "") {
   const fs::path checkpoint = fs::path(paths.job_dir) / "checkpoint";
   const int steps = std::max(1, options.steps);
   int step = control.resume ? ReadCheckpoint(checkpoint) : 0;
@@ -74,6 +75,15 @@ base::Status FakeSteps(const JobPaths& paths, const RunControl& control,
       p.steps_per_s = 1000.0;
       p.eta_s = std::chrono::duration<double>(per_step * (steps - step)).count();
       control.progress(p);
+    }
+    if (!gate.empty()) {
+      std::error_code ec;
+      while (!fs::exists(gate, ec)) {
+        if (control.cancel && control.cancel->load()) {
+          return base::Status::Aborted("cancelled at step " + std::to_string(step));
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
     }
   }
   return base::Status::Ok();
@@ -169,7 +179,7 @@ JobRunner FakeRunner(FakeRunnerOptions options) {
       found << in.rdbuf();
       if (found.str() == text) return FakeShearFiles(paths, result);
     }
-    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear"));
+    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear", options.gate));
     return FakeShearFiles(paths, result);
   };
   return r;

@@ -14,6 +14,7 @@
 
 #include <chrono>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "dem/protocol_params.h"
 #include "pool/job_runner.h"
@@ -25,6 +26,10 @@ inline constexpr const char* kFakeEngineVersion = "fake-test-runner";
 struct FakeRunnerOptions {
   std::chrono::milliseconds duration{200};
   int steps = 4;
+  // Non-empty: a shear job, its first step done (checkpointed, progress reported), waits there
+  // until a file exists at this path (or a cancel): a test holds jobs running until it releases
+  // them, whatever the machine's speed.
+  std::string gate;
 };
 JobRunner FakeRunner(FakeRunnerOptions options = {});
 

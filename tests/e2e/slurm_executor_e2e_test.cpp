@@ -248,6 +248,63 @@ TEST_F(SlurmExecutor, ACampaignThroughPilotsGivesTheThreadExecutorsBits) {
   EXPECT_GE(outputs, 1);
 }
 
+// 1b. Pilots of 2 worker loops (--slurm-cpus-per-pilot 2): the same bits as on threads, no more
+//     pilots than the jobs need (jobs / 2, within --slurm-max-jobs; those still pending when the
+//     work shrinks are cancelled), and every pilot that ran, its queue empty, exits 0 and ends
+//     COMPLETED (Slurm's job completion log says so: the cluster has no accounting).
+TEST_F(SlurmExecutor, PilotsOfTwoLoopsGiveTheSameBitsAndEndCompleted) {
+  (void)ThreadsReference(kManySpec);
+  ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-cpus-per-pilot", "2"}, {"--slurm-max-jobs", "8"}}));
+  api::ApiClient c(Url());
+  const auto t0 = Clock::now();
+  const std::int64_t id = SubmitOk(c, kManySpec);
+  json s = WaitCampaign(c, id, Finished, 600);
+  EXPECT_EQ(s["jobs"]["done"], 30);
+  std::cout << "[ measured ] 30 jobs through pilots of 2 loops: " << Seconds(t0) << " s\n";
+  ExpectLikeReference(kManySpec);
+  const json executor = c.Get("/api/health")->json["executor"];
+  std::cout << "[ measured ] executor: " << executor.dump() << "\n";
+  EXPECT_LE(executor["submitted"].get<int>(), 8);
+  const std::string script = ReadFile(executor["pilot_script"].get<std::string>());
+  EXPECT_NE(script.find(" --loops 2"), std::string::npos) << script;
+  // The pilots leave the queue by themselves, --worker-idle-exit after the last job.
+  slurm::CommandSlurmClient client({});
+  int left = -1;
+  for (auto until = Clock::now() + 60s; Clock::now() < until && left != 0;
+       std::this_thread::sleep_for(200ms)) {
+    auto q = client.Queue();
+    if (!q.ok()) continue;
+    left = 0;
+    for (const auto& e : *q) left += slurm::CampaignOfPilot(tag_, e.name).has_value();
+  }
+  EXPECT_EQ(left, 0);
+  const std::string completions =
+      ReadFile(std::string(std::getenv("SLURM_TEST_DIR") ? std::getenv("SLURM_TEST_DIR") : "") +
+               "/log/jobcomp.txt");
+  int completed = 0, other = 0;
+  std::istringstream lines(completions);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find("Name=" + slurm::PilotName(tag_, id) + " ") == std::string::npos) continue;
+    if (line.find("NodeList=(null)") != std::string::npos) continue;  // cancelled before it ran
+    (line.find("JobState=COMPLETED ") != std::string::npos ? completed : other)++;
+  }
+  std::cout << "[ measured ] pilots COMPLETED: " << completed << ", other: " << other << "\n";
+  EXPECT_GE(completed, 1);
+  EXPECT_EQ(other, 0) << "a pilot that ran, its queue empty, exits 0: not cancelled";
+}
+
+// 1c. Options Slurm refuses: serve refuses to start, exit 2, naming the flag and Slurm's words.
+TEST_F(SlurmExecutor, APartitionSlurmRefusesStopsServeAtStart) {
+  Grainsweep serve(
+      {"serve", "--executor", "slurm", "--workers", "0", "--db", dir_.File("db"), "--data", data_,
+       "--port", std::to_string(port_), "--slurm-partition", "nosuchpartition"},
+      env_, dir_.File("bad.out"), dir_.File("bad.err"));
+  EXPECT_EQ(serve.WaitOrKill(60), 2);
+  const std::string err = ReadFile(dir_.File("bad.err"));
+  EXPECT_NE(err.find("--slurm-partition"), std::string::npos) << err;
+  EXPECT_NE(err.find("invalid partition"), std::string::npos) << err;
+}
+
 // 2. scancel of a pilot in the middle of a job: the job goes back to pending at once and
 //    resumes from its checkpoint in another pilot, with the same bits.
 TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
@@ -323,8 +380,12 @@ TEST_F(SlurmExecutor, AJobOfAPilotThatDiedWithoutAWordIsGivenBackAtOnce) {
 }
 
 // cancel of a campaign: its running jobs stop at a checkpoint, told by their heartbeat, and its
-// pilots are scancelled (none is left in the queue).
-TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
+// pilots leave the queue (the pending ones scancelled, the running ones exiting by themselves). The
+// jobs are the fake runner's, held running after their first step by a gate file nobody creates:
+// the cancel always finds them running, however fast the machine.
+TEST_F(SlurmExecutor, ACancelledCampaignsPilotsLeaveTheQueue) {
+  fake_ms_ = 500;
+  env_.push_back("GRAINSWEEP_FAKE_GATE=" + dir_.File("gate-never-opened"));
   ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-max-jobs", "4"}}));
   api::ApiClient c(Url());
   const std::int64_t id = SubmitOk(c, kLongSpec);
@@ -351,7 +412,6 @@ TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
   std::cout << "[ measured ] campaign cancelled and its pilots gone after " << Seconds(t0)
             << " s\n";
   EXPECT_EQ(left, 0);
-  EXPECT_NE(ReadFile(dir_.File("serve.err")).find("scancel"), std::string::npos);
   EXPECT_NE(Sql(Db(),
                 "SELECT COUNT(*) FROM events WHERE to_state = 'cancelled' AND owner LIKE "
                 "'slurm:%' AND reason = 'cancelled at a checkpoint'"),

@@ -45,6 +45,10 @@ struct Row {
   int submit;  // pilots submitted
 };
 
+void PrintTo(const Row& r, std::ostream* os) {
+  *os << r.what;
+}
+
 constexpr double kNow = 1000;
 
 Observed ObservedOf(const Row& r) {
@@ -282,7 +286,7 @@ TEST_F(Executor, StartRefusesWithoutSbatch) {
     slurm_.fail["sbatch"] = "cannot run sbatch: No such file or directory";
   }
   base::Status s = Make()->Start();
-  EXPECT_EQ(s.code(), base::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(s.code(), base::StatusCode::kNotFound);  // serve exits 2
   EXPECT_NE(s.message().find("cannot run sbatch"), std::string::npos) << s.message();
 }
 
