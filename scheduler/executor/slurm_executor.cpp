@@ -57,8 +57,8 @@ base::Status SlurmExecutor::Start() {
         ": Slurm refuses them (sbatch --test-only): " + test.message());
   }
   if (test.code() == base::StatusCode::kNotFound) {
-    return base::Status::FailedPrecondition("--executor slurm: " + test.message() +
-                                            " (is Slurm's sbatch on PATH?)");
+    return base::Status::NotFound("--executor slurm: " + test.message() +
+                                  " (is Slurm's sbatch on PATH?)");
   }
   if (!test.ok()) Log("sbatch --test-only: " + test.message() + "; going on");
   watching_since_s_ = Now();

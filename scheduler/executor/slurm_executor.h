@@ -90,9 +90,9 @@ class SlurmExecutor {
   SlurmExecutor& operator=(const SlurmExecutor&) = delete;
 
   // Checks the options, asks Slurm whether it would take a pilot (sbatch --test-only: a refusal
-  // is kInvalidArgument naming our flag and Slurm's words; no sbatch is kNotFound), runs one
-  // cycle (reconciling with what an earlier daemon left), starts the thread. A cluster that does
-  // not answer is not an error here: it is retried.
+  // is kInvalidArgument naming our flag and Slurm's words; no sbatch is kNotFound: both exit 2),
+  // runs one cycle (reconciling with what an earlier daemon left), starts the thread. A cluster
+  // that does not answer is not an error here: it is retried.
   base::Status Start();
   // A worker called in (claim, heartbeat, finish, notice): `worker` is its id (pool/remote.h),
   // which names its Slurm job. Ids outside Slurm are ignored.
