@@ -63,6 +63,35 @@ TEST(ExecutorState, PilotsAreSummedOverCampaignsAndNoErrorIsNull) {
   EXPECT_EQ(j["last_error"], s.last_error);
 }
 
+// `run --bind 0.0.0.0` prints the URL the pilots are told, not http://0.0.0.0:P.
+TEST(Advertise, TheUrlOfAWildcardBindNamesThisHost) {
+  ExecutorFlags f;
+  ExecutorContext ctx;
+  ctx.port = 8321;
+  ctx.bind = "127.0.0.1";
+  EXPECT_EQ(AdvertisedUrl(f, ctx), "http://127.0.0.1:8321");
+  ctx.bind = "0.0.0.0";
+  const std::string url = AdvertisedUrl(f, ctx);
+  EXPECT_EQ(url.find("0.0.0.0"), std::string::npos) << url;
+  EXPECT_EQ(url.rfind("http://", 0), 0u);
+  EXPECT_TRUE(CheckAdvertisedUrl(url).ok()) << "this host's own name resolves here";
+  ctx.bind = "::1";
+  EXPECT_EQ(AdvertisedUrl(f, ctx), "http://[::1]:8321");
+  f.advertise = "http://login2:9000";
+  EXPECT_EQ(AdvertisedUrl(f, ctx), "http://login2:9000");
+}
+
+TEST(Advertise, AHostThatDoesNotResolveIsRefusedByName) {
+  EXPECT_TRUE(CheckAdvertisedUrl("http://127.0.0.1:8321").ok());
+  EXPECT_TRUE(CheckAdvertisedUrl("http://[::1]:8321").ok());
+  base::Status s = CheckAdvertisedUrl("http://no-such-host.invalid:8321");
+  EXPECT_EQ(s.code(), base::StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.message().rfind("--advertise http://no-such-host.invalid:8321: ", 0), 0u)
+      << s.message();
+  EXPECT_FALSE(CheckAdvertisedUrl("https://login2:8321").ok());
+  EXPECT_FALSE(CheckAdvertisedUrl("http://login2").ok());
+}
+
 TEST(NetworkFileSystem, ALocalDiskGetsNoWarning) {
   gs::testing::TempDir dir("gs-execopt");
   EXPECT_EQ(NetworkFileSystemWarning(dir.File("gs.db")), "");
