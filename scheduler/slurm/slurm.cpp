@@ -406,6 +406,19 @@ std::string EndReason(std::string_view state, std::string_view exit_code) {
   return why;
 }
 
+base::Status ParseTestOnly(const CommandOutput& output) {
+  // --test-only says where and when the job would start on stderr, exit status 0.
+  if (output.exit_code == 0) return base::Status::Ok();
+  const std::string words = Words(output);
+  for (const char* unreachable : {"Unable to contact slurm controller", "Socket timed out",
+                                  "connect failure", "temporarily unable", "Zero Bytes were"}) {
+    if (words.find(unreachable) != std::string::npos) {
+      return base::Status::IOError("sbatch --test-only: " + words);
+    }
+  }
+  return base::Status::InvalidArgument(words);
+}
+
 std::string FlagOfRefusal(std::string_view words) {
   std::string w(words);
   std::transform(w.begin(), w.end(), w.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -446,9 +459,7 @@ base::Status CommandSlurmClient::TestSubmit(const std::string& job_name,
   auto out = RunCommand(argv, options_.command_deadline);
   ::unlink(script.c_str());
   if (!out.ok()) return out.status();
-  // --test-only says where and when the job would start on stderr, exit status 0.
-  if (out->exit_code != 0) return base::Status::InvalidArgument(Words(*out));
-  return base::Status::Ok();
+  return ParseTestOnly(*out);
 }
 
 base::Result<std::vector<QueueEntry>> CommandSlurmClient::Queue() {

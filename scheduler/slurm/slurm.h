@@ -110,6 +110,11 @@ Phase PhaseOf(std::string_view state);
 // Slurm job reached its time limit"); "" for COMPLETED.
 std::string EndReason(std::string_view state, std::string_view exit_code = "");
 
+// What `sbatch --test-only` answered: Ok when it would take the job; kInvalidArgument with
+// sbatch's words when it refuses the options; kIOError when the controller could not be asked
+// (a refusal of nothing: the options are judged later, by the pilots' own submission).
+base::Status ParseTestOnly(const CommandOutput& output);
+
 // The flag of ours that Slurm's refusal of a pilot's options (sbatch's own words) points at
 // ("invalid partition" → "--slurm-partition"); "" when the words name none of them.
 std::string FlagOfRefusal(std::string_view words);

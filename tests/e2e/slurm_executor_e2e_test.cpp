@@ -293,6 +293,40 @@ TEST_F(SlurmExecutor, PilotsOfTwoLoopsGiveTheSameBitsAndEndCompleted) {
   EXPECT_EQ(other, 0) << "a pilot that ran, its queue empty, exits 0: not cancelled";
 }
 
+// 1d. A pilot that Slurm runs but that never calls in (here a worker command that only sleeps,
+//     as a node that cannot launch the worker would leave it) is a launch failure after
+//     --slurm-call-in-bound: scancelled, reported, and replaced by a fresh pilot.
+TEST_F(SlurmExecutor, APilotThatNeverCallsInIsCancelledAndReplaced) {
+  WriteFile(dir_.File("silent-worker.sh"), "#!/bin/sh\nexec sleep 600\n");
+  fs::permissions(dir_.File("silent-worker.sh"), fs::perms::owner_all);
+  ASSERT_NO_FATAL_FAILURE(StartServe({{"--worker-command", dir_.File("silent-worker.sh")},
+                                      {"--slurm-call-in-bound", "5"},
+                                      {"--slurm-max-jobs", "1"}}));
+  api::ApiClient c(Url());
+  (void)SubmitOk(c, kLongSpec);
+  const auto t0 = Clock::now();
+  bool seen_silent = false;
+  json executor;
+  for (auto until = Clock::now() + 90s; Clock::now() < until; std::this_thread::sleep_for(100ms)) {
+    auto r = c.Get("/api/health");
+    if (!r.ok() || r->status != 200) continue;
+    executor = r->json["executor"];
+    seen_silent = seen_silent || executor["pilot_states"].contains("running/never_called_in");
+    if (executor["launch_failures"].get<int>() >= 1 && executor["submitted"].get<int>() >= 2) break;
+  }
+  std::cout << "[ measured ] launch failure detected and replaced after " << Seconds(t0)
+            << " s: " << executor.dump() << "\n";
+  EXPECT_TRUE(seen_silent) << "the health route showed the pilot running, never called in";
+  EXPECT_GE(executor["launch_failures"].get<int>(), 1);
+  EXPECT_GE(executor["submitted"].get<int>(), 2);
+  EXPECT_EQ(executor["cancelled"].get<int>(), executor["launch_failures"].get<int>());
+  const std::string log = ReadFile(dir_.File("serve.err"));
+  EXPECT_NE(log.find("launch failure"), std::string::npos) << log;
+  auto metrics = c.Get("/metrics");
+  ASSERT_TRUE(metrics.ok());
+  EXPECT_NE(metrics->body.find("grainsweep_slurm_launch_failures_total "), std::string::npos);
+}
+
 // 1c. Options Slurm refuses: serve refuses to start, exit 2, naming the flag and Slurm's words.
 TEST_F(SlurmExecutor, APartitionSlurmRefusesStopsServeAtStart) {
   Grainsweep serve(

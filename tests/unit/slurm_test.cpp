@@ -254,6 +254,16 @@ TEST(SlurmPilots, ResourcesByNameAndCpusPerPilotReachSbatch) {
   EXPECT_FALSE(ValidateOptions(o).ok());
 }
 
+TEST(SlurmPilots, TestOnlyTellsARefusalFromAControllerThatDoesNotAnswer) {
+  EXPECT_TRUE(ParseTestOnly({0, "", "sbatch: Job 3 to start at 2026-12-22T11:00:00 on vm"}).ok());
+  base::Status refused = ParseTestOnly({1, "", "sbatch: error: invalid partition specified: x"});
+  EXPECT_EQ(refused.code(), base::StatusCode::kInvalidArgument);
+  EXPECT_EQ(refused.message(), "sbatch: error: invalid partition specified: x");
+  base::Status away = ParseTestOnly(
+      {1, "", "allocation failure: Unable to contact slurm controller (connect failure)"});
+  EXPECT_EQ(away.code(), base::StatusCode::kIOError) << away.message();
+}
+
 TEST(SlurmPilots, ARefusalIsPinnedOnTheFlagItsWordsName) {
   EXPECT_EQ(FlagOfRefusal("sbatch: error: invalid partition specified: nope"), "--slurm-partition");
   EXPECT_EQ(FlagOfRefusal("sbatch: error: Invalid account or account/partition combination"),
