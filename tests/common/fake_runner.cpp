@@ -153,7 +153,7 @@ base::Result<JobOutput> FakeShearFiles(const JobPaths& paths, const nlohmann::js
 
 }  // namespace
 
-JobRunner FakeRunner(FakeRunnerOptions options) {
+JobRunner FakeRunner(FakeRunnerOptions options, std::string gate) {
   JobRunner r;
   r.prepare = [options](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
                         const RunControl& control) -> base::Result<JobOutput> {
@@ -167,8 +167,9 @@ JobRunner FakeRunner(FakeRunnerOptions options) {
     if (!h5.ok()) return h5.status();
     return JobOutput{nlohmann::json(), {*state, *h5}};
   };
-  r.shear = [options](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
-                      const RunControl& control) -> base::Result<JobOutput> {
+  r.shear = [options, gate](const dem::JobParams& job, const JobPaths& paths,
+                            const CheckpointPolicy&,
+                            const RunControl& control) -> base::Result<JobOutput> {
     const fs::path result_path = fs::path(paths.job_dir) / "result.json";
     nlohmann::json result = FakeResult(job);
     result["job_key"] = fs::path(paths.job_dir).filename().string();
@@ -179,7 +180,7 @@ JobRunner FakeRunner(FakeRunnerOptions options) {
       found << in.rdbuf();
       if (found.str() == text) return FakeShearFiles(paths, result);
     }
-    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear", options.gate));
+    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear", gate));
     return FakeShearFiles(paths, result);
   };
   return r;

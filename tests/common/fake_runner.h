@@ -26,12 +26,11 @@ inline constexpr const char* kFakeEngineVersion = "fake-test-runner";
 struct FakeRunnerOptions {
   std::chrono::milliseconds duration{200};
   int steps = 4;
-  // Non-empty: a shear job, its first step done (checkpointed, progress reported), waits there
-  // until a file exists at this path (or a cancel): a test holds jobs running until it releases
-  // them, whatever the machine's speed.
-  std::string gate;
 };
-JobRunner FakeRunner(FakeRunnerOptions options = {});
+// `gate` non-empty: a shear job, its first step done (checkpointed, progress reported), waits
+// there until a file exists at that path (or a cancel): a test holds jobs running until it
+// releases them, whatever the machine's speed.
+JobRunner FakeRunner(FakeRunnerOptions options = {}, std::string gate = "");
 
 // The deterministic result the fake runner gives for `job` (a smooth G'(P, gamma0), G''(...)).
 nlohmann::json FakeResult(const dem::JobParams& job);
