@@ -1,7 +1,7 @@
 // Linking jobs to campaigns: SubmitCampaign creates a campaign and links its jobs,
 // ExtendCampaign links more to one, StoreFitAndRound those of a refine round with its fit. A job
 // whose key is stored already is linked, not added again (and put back to pending when it had
-// failed or was cancelled). Each is one transaction; the jobs themselves come from store/submit.h
+// failed or was cancelled). Each is one transaction; the jobs themselves come from graph/graph.h
 // (a spec's job graph).
 #include <functional>
 #include <map>

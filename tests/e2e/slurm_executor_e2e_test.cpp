@@ -87,7 +87,7 @@ class SlurmExecutor : public ::testing::Test {
       }
     }
     // No pilot outlives its test.
-    slurm::SlurmClient client({});
+    slurm::CommandSlurmClient client({});
     if (auto q = client.Queue(); q.ok()) {
       std::vector<std::string> mine;
       for (const auto& e : *q) {
@@ -248,6 +248,97 @@ TEST_F(SlurmExecutor, ACampaignThroughPilotsGivesTheThreadExecutorsBits) {
   EXPECT_GE(outputs, 1);
 }
 
+// 1b. Pilots of 2 worker loops (--slurm-cpus-per-pilot 2): the same bits as on threads, no more
+//     pilots than the jobs need (jobs / 2, within --slurm-max-jobs; those still pending when the
+//     work shrinks are cancelled), and every pilot that ran, its queue empty, exits 0 and ends
+//     COMPLETED (Slurm's job completion log says so: the cluster has no accounting).
+TEST_F(SlurmExecutor, PilotsOfTwoLoopsGiveTheSameBitsAndEndCompleted) {
+  (void)ThreadsReference(kManySpec);
+  ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-cpus-per-pilot", "2"}, {"--slurm-max-jobs", "8"}}));
+  api::ApiClient c(Url());
+  const auto t0 = Clock::now();
+  const std::int64_t id = SubmitOk(c, kManySpec);
+  json s = WaitCampaign(c, id, Finished, 600);
+  EXPECT_EQ(s["jobs"]["done"], 30);
+  std::cout << "[ measured ] 30 jobs through pilots of 2 loops: " << Seconds(t0) << " s\n";
+  ExpectLikeReference(kManySpec);
+  const json executor = c.Get("/api/health")->json["executor"];
+  std::cout << "[ measured ] executor: " << executor.dump() << "\n";
+  EXPECT_LE(executor["submitted"].get<int>(), 8);
+  const std::string script = ReadFile(executor["pilot_script"].get<std::string>());
+  EXPECT_NE(script.find(" --loops 2"), std::string::npos) << script;
+  // The pilots leave the queue by themselves, --worker-idle-exit after the last job.
+  slurm::CommandSlurmClient client({});
+  int left = -1;
+  for (auto until = Clock::now() + 60s; Clock::now() < until && left != 0;
+       std::this_thread::sleep_for(200ms)) {
+    auto q = client.Queue();
+    if (!q.ok()) continue;
+    left = 0;
+    for (const auto& e : *q) left += slurm::CampaignOfPilot(tag_, e.name).has_value();
+  }
+  EXPECT_EQ(left, 0);
+  const std::string completions =
+      ReadFile(std::string(std::getenv("SLURM_TEST_DIR") ? std::getenv("SLURM_TEST_DIR") : "") +
+               "/log/jobcomp.txt");
+  int completed = 0, other = 0;
+  std::istringstream lines(completions);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find("Name=" + slurm::PilotName(tag_, id) + " ") == std::string::npos) continue;
+    if (line.find("NodeList=(null)") != std::string::npos) continue;  // cancelled before it ran
+    (line.find("JobState=COMPLETED ") != std::string::npos ? completed : other)++;
+  }
+  std::cout << "[ measured ] pilots COMPLETED: " << completed << ", other: " << other << "\n";
+  EXPECT_GE(completed, 1);
+  EXPECT_EQ(other, 0) << "a pilot that ran, its queue empty, exits 0: not cancelled";
+}
+
+// 1d. A pilot that Slurm runs but that never calls in (here a worker command that only sleeps,
+//     as a node that cannot launch the worker would leave it) is a launch failure after
+//     --slurm-call-in-bound: scancelled, reported, and replaced by a fresh pilot.
+TEST_F(SlurmExecutor, APilotThatNeverCallsInIsCancelledAndReplaced) {
+  WriteFile(dir_.File("silent-worker.sh"), "#!/bin/sh\nexec sleep 600\n");
+  fs::permissions(dir_.File("silent-worker.sh"), fs::perms::owner_all);
+  ASSERT_NO_FATAL_FAILURE(StartServe({{"--worker-command", dir_.File("silent-worker.sh")},
+                                      {"--slurm-call-in-bound", "5"},
+                                      {"--slurm-max-jobs", "1"}}));
+  api::ApiClient c(Url());
+  (void)SubmitOk(c, kLongSpec);
+  const auto t0 = Clock::now();
+  bool seen_silent = false;
+  json executor;
+  for (auto until = Clock::now() + 90s; Clock::now() < until; std::this_thread::sleep_for(100ms)) {
+    auto r = c.Get("/api/health");
+    if (!r.ok() || r->status != 200) continue;
+    executor = r->json["executor"];
+    seen_silent = seen_silent || executor["pilot_states"].contains("running/never_called_in");
+    if (executor["launch_failures"].get<int>() >= 1 && executor["submitted"].get<int>() >= 2) break;
+  }
+  std::cout << "[ measured ] launch failure detected and replaced after " << Seconds(t0)
+            << " s: " << executor.dump() << "\n";
+  EXPECT_TRUE(seen_silent) << "the health route showed the pilot running, never called in";
+  EXPECT_GE(executor["launch_failures"].get<int>(), 1);
+  EXPECT_GE(executor["submitted"].get<int>(), 2);
+  EXPECT_EQ(executor["cancelled"].get<int>(), executor["launch_failures"].get<int>());
+  const std::string log = ReadFile(dir_.File("serve.err"));
+  EXPECT_NE(log.find("launch failure"), std::string::npos) << log;
+  auto metrics = c.Get("/metrics");
+  ASSERT_TRUE(metrics.ok());
+  EXPECT_NE(metrics->body.find("grainsweep_slurm_launch_failures_total "), std::string::npos);
+}
+
+// 1c. Options Slurm refuses: serve refuses to start, exit 2, naming the flag and Slurm's words.
+TEST_F(SlurmExecutor, APartitionSlurmRefusesStopsServeAtStart) {
+  Grainsweep serve(
+      {"serve", "--executor", "slurm", "--workers", "0", "--db", dir_.File("db"), "--data", data_,
+       "--port", std::to_string(port_), "--slurm-partition", "nosuchpartition"},
+      env_, dir_.File("bad.out"), dir_.File("bad.err"));
+  EXPECT_EQ(serve.WaitOrKill(60), 2);
+  const std::string err = ReadFile(dir_.File("bad.err"));
+  EXPECT_NE(err.find("--slurm-partition"), std::string::npos) << err;
+  EXPECT_NE(err.find("invalid partition"), std::string::npos) << err;
+}
+
 // 2. scancel of a pilot in the middle of a job: the job goes back to pending at once and
 //    resumes from its checkpoint in another pilot, with the same bits.
 TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
@@ -275,7 +366,7 @@ TEST_F(SlurmExecutor, AScancelledPilotsJobResumesFromItsCheckpointElsewhere) {
   EXPECT_GE(executor["submitted"].get<int>(), 1);
   EXPECT_TRUE(executor["last_error"].is_null());
   EXPECT_NE(status.Stdout().find(" pilot(s) running, "), std::string::npos) << status.Stdout();
-  slurm::SlurmClient client({});
+  slurm::CommandSlurmClient client({});
   ASSERT_TRUE(client.Cancel({pilot}).ok());
   json s = WaitCampaign(c, id, Finished, 600);
   EXPECT_EQ(s["jobs"]["done"], 3);
@@ -323,8 +414,12 @@ TEST_F(SlurmExecutor, AJobOfAPilotThatDiedWithoutAWordIsGivenBackAtOnce) {
 }
 
 // cancel of a campaign: its running jobs stop at a checkpoint, told by their heartbeat, and its
-// pilots are scancelled (none is left in the queue).
-TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
+// pilots leave the queue (the pending ones scancelled, the running ones exiting by themselves). The
+// jobs are the fake runner's, held running after their first step by a gate file nobody creates:
+// the cancel always finds them running, however fast the machine.
+TEST_F(SlurmExecutor, ACancelledCampaignsPilotsLeaveTheQueue) {
+  fake_ms_ = 500;
+  env_.push_back("GRAINSWEEP_FAKE_GATE=" + dir_.File("gate-never-opened"));
   ASSERT_NO_FATAL_FAILURE(StartServe({{"--slurm-max-jobs", "4"}}));
   api::ApiClient c(Url());
   const std::int64_t id = SubmitOk(c, kLongSpec);
@@ -334,7 +429,7 @@ TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
   const auto t0 = Clock::now();
   json s = WaitCampaign(c, id, Finished, 120);
   EXPECT_EQ(s["state"], "cancelled");
-  slurm::SlurmClient client({});
+  slurm::CommandSlurmClient client({});
   int left = -1;
   for (auto until = Clock::now() + 60s; Clock::now() < until && left != 0;
        std::this_thread::sleep_for(200ms)) {
@@ -351,7 +446,6 @@ TEST_F(SlurmExecutor, ACancelledCampaignsPilotsAreScancelled) {
   std::cout << "[ measured ] campaign cancelled and its pilots gone after " << Seconds(t0)
             << " s\n";
   EXPECT_EQ(left, 0);
-  EXPECT_NE(ReadFile(dir_.File("serve.err")).find("scancel"), std::string::npos);
   EXPECT_NE(Sql(Db(),
                 "SELECT COUNT(*) FROM events WHERE to_state = 'cancelled' AND owner LIKE "
                 "'slurm:%' AND reason = 'cancelled at a checkpoint'"),
@@ -449,7 +543,7 @@ TEST_F(SlurmExecutor, AWorkerWithoutTheTokenIsRefusedAndChangesNothing) {
   slurm::SlurmOptions so;
   so.time_limit = "5";
   so.log_dir = dir_.File("");
-  slurm::SlurmClient client(so);
+  slurm::CommandSlurmClient client(so);
   auto pilot = client.Submit(slurm::PilotName(tag_, 999),
                              {GRAINSWEEP_BIN, "worker", "--server", Url(), "--data", data_,
                               "--retry-for", "2", "--idle-exit", "0"});
