@@ -3,6 +3,8 @@
 set(DEM_CORE_SOURCES
   src/version.cpp
   src/world.cpp
+  src/world_access.cpp
+  src/world_state.cpp
   src/pair_kernel.cpp
   src/state_image.cpp
   src/neighbor_list.cpp
