@@ -6,6 +6,7 @@ set(DEM_CORE_SOURCES
   src/world_access.cpp
   src/world_state.cpp
   src/pair_kernel.cpp
+  src/pair_kernel_avx2.cpp
   src/state_image.cpp
   src/neighbor_list.cpp
   src/scenes.cpp

@@ -1,19 +1,22 @@
-// The contact law of one touching pair (seed paper Sec. II, DESIGN.md §1) as small inline
-// evaluators, shared by grain-grain and grain-wall contacts and by the contact reports, so that
-// the one law is written once.
+// The contact law of one touching pair (seed paper Sec. II, DESIGN.md §1), written once over
+// the value type W: plain double (one contact, for the contact reports) or one of the four-lane
+// builds of wide.h (four contacts, for the force kernel, grain-grain and grain-wall alike).
+//
+// Templates only, and nothing here but the law: pair_kernel_avx2.cpp compiles this text for the
+// "avx2" target (see there).
 #pragma once
 
-#include <cmath>
-
 #include "dem/world.h"
+#include "wide.h"
 
 namespace dem {
 
+template <class W>
 struct ContactLaw {
-  double kn, eta_n, kt, eta_t, mu, dt;
+  W kn, eta_n, kt, eta_t, mu, dt;
   // The lever arm is r - arm_shrink * delta: one constant per world instead of a branch, and
   // with the default 0 the arm is r exactly (r - 0 * delta == r), so its bits are the seed's.
-  double arm_shrink;
+  W arm_shrink;
   ContactLaw(const ContactParams& c, double step)
       : kn(c.kn),
         eta_n(c.eta_n),
@@ -24,30 +27,28 @@ struct ContactLaw {
         arm_shrink(c.lever_arm == LeverArm::kContactPoint ? 0.5 : 0.0) {}
 
   // The torque lever arm of a grain of radius r in a contact of overlap delta.
-  double Arm(double r, double delta) const { return r - arm_shrink * delta; }
+  W Arm(W r, W delta) const { return r - arm_shrink * delta; }
 
   // Normal force along n, dashpot included, not clipped at 0. vn = (v_i - v_j) . n.
-  double Normal(double delta, double vn) const { return kn * delta - eta_n * vn; }
+  W Normal(W delta, W vn) const { return kn * delta - eta_n * vn; }
 
   // Tangential force along t: the spring grows by ct dt, then the Coulomb cap mu |fn| applies
   // to spring plus dashpot together, and on slip the spring is reset to give exactly the cap.
-  double Tangential(double fn, double ct, double* spring) const {
-    double ht = *spring + ct * dt;
-    double ft = -kt * ht - eta_t * ct;
-    const double cap = mu * std::abs(fn);
-    if (std::abs(ft) > cap) {
-      ft = std::copysign(cap, ft);
-      ht = -(ft + eta_t * ct) / kt;
-    }
-    *spring = ht;
-    return ft;
+  W Tangential(W fn, W ct, W* spring) const {
+    const W ht = *spring + ct * dt;
+    const W ft = -kt * ht - eta_t * ct;
+    const W cap = mu * wide::Abs(fn);
+    const auto slip = wide::Abs(ft) > cap;
+    const W ft_cap = wide::CopySign(cap, ft);
+    *spring = wide::Select(slip, -(ft_cap + eta_t * ct) / kt, ht);
+    return wide::Select(slip, ft_cap, ft);
   }
 
   // The tangential force that a force pass produced, from the spring it left behind.
-  double ReportedTangential(double fn, double ct, double spring) const {
-    const double ft = -kt * spring - eta_t * ct;
-    const double cap = mu * std::abs(fn);
-    return std::abs(ft) > cap ? std::copysign(cap, ft) : ft;
+  W ReportedTangential(W fn, W ct, W spring) const {
+    const W ft = -kt * spring - eta_t * ct;
+    const W cap = mu * wide::Abs(fn);
+    return wide::Select(wide::Abs(ft) > cap, wide::CopySign(cap, ft), ft);
   }
 };
 

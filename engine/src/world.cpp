@@ -21,15 +21,6 @@ void ApplyOrder(std::vector<T>& v, const std::vector<std::uint32_t>& order,
   v.swap(scratch);
 }
 
-// v if keep, else +0.0, without a branch.
-double KeepIf(bool keep, double v) {
-  std::uint64_t bits;
-  std::memcpy(&bits, &v, sizeof bits);
-  bits &= -static_cast<std::uint64_t>(keep);
-  std::memcpy(&v, &bits, sizeof bits);
-  return v;
-}
-
 }  // namespace
 
 void World::Impl::Permute(const std::vector<std::uint32_t>& order) {
@@ -139,56 +130,33 @@ void World::Impl::UpdateDriveWalls() {
 
 template <bool kFriction, bool kObserve>
 void World::Impl::Forces(Accum* acc) {
-  const ContactLaw law(p.contact, p.dt);
-  const double lx = p.lx, ly = p.ly;
-  const std::size_t np = pairs.size();
-  const std::uint32_t* pi = pairs.i.data();
-  const std::uint32_t* pj = pairs.j.data();
-  const std::int8_t* imx = pairs.image_x.data();
-  const std::int8_t* imy = pairs.image_y.data();
-  double* hist = pairs.delta_t.data();
-  const Body* bd = body.data();
-  Load* ld = load.data();
   // Two passes per block of pairs. About 40% of listed pairs do not touch, in no pattern a
   // branch predictor can hold beyond a few thousand grains (and the pattern changes under
   // shear and at every rebuild), so the touch test is done without branches first, listing the
   // touching pairs; the contact law (pair_kernel.h) then computes their forces and adds them
   // into the loads in list order, so the bits are those of a plain loop.
-  const kernel::PairView view{pi, pj, hist, bd};
-  const bool avx2 = kernel::ActiveKernel() == ForceKernel::kAvx2;
+  double* spring = pairs.delta_t.data();
+  const kernel::PairView pair_view{pairs.i.data(),
+                                   pairs.j.data(),
+                                   pairs.image_x.data(),
+                                   pairs.image_y.data(),
+                                   spring,
+                                   body.data(),
+                                   p.lx,
+                                   p.ly};
+  const kernel::LawView law_view{body.data(), body.data(), load.data(), load.data(), spring};
+  const ForceKernel build = kernel::ActiveKernel();
   kernel::TouchBlock tb;
-  for (std::size_t k0 = 0; k0 < np; k0 += kernel::kBlock) {
-    const std::size_t k1 = std::min(np, k0 + kernel::kBlock);
-    tb.n = 0;
-    std::size_t k = k0;
-    if (avx2) k = kernel::TouchAvx2<kFriction>(view, imx, imy, lx, ly, k0, k1, &tb);
-    std::size_t nt = tb.n;
-    for (; k < k1; ++k) {
-      const Body& bi = bd[pi[k]];
-      const Body& bj = bd[pj[k]];
-      const double dx = bi.x - bj.x + imx[k] * lx;
-      const double dy = bi.y - bj.y + imy[k] * ly;
-      const double r2 = dx * dx + dy * dy;
-      const double sr = bi.rad + bj.rad;
-      const bool t = r2 < sr * sr;
-      tb.k[nt] = static_cast<std::uint32_t>(k);
-      tb.i[nt] = pi[k];
-      tb.j[nt] = pj[k];
-      tb.dx[nt] = dx;
-      tb.dy[nt] = dy;
-      tb.r2[nt] = r2;
-      nt += t;
-      if constexpr (kFriction) hist[k] = KeepIf(t, hist[k]);
-    }
-    tb.n = nt;
-    std::size_t done = 0;
-    if (avx2) done = kernel::LawAddAvx2<kFriction, kObserve>(law, view, &tb, ld);
-    kernel::LawAddScalar<kFriction, kObserve>(law, view, &tb, done, ld);
+  for (std::size_t k0 = 0; k0 < pairs.size(); k0 += kernel::kBlock) {
+    const std::size_t k1 = std::min(pairs.size(), k0 + kernel::kBlock);
+    kernel::Touch<kFriction>(build, pair_view, k0, k1, &tb);
+    kernel::LawAdd<kFriction, kObserve, kernel::Normal::kTimesReciprocal>(build, p.contact, p.dt,
+                                                                          law_view, &tb);
     if constexpr (kObserve) {
-      for (std::size_t c = 0; c < nt; ++c) {
+      for (std::size_t c = 0; c < tb.n; ++c) {
         const kernel::PairLoad& pl = tb.load[c];
         acc->AddContact(tb.dx[c], tb.dy[c], pl.fx, pl.fy, tb.delta[c]);
-        if constexpr (kFriction) acc->vt += hist[tb.k[c]] * hist[tb.k[c]];
+        if constexpr (kFriction) acc->vt += spring[tb.k[c]] * spring[tb.k[c]];
         ++acc->grain_contacts;
       }
     }
@@ -197,69 +165,73 @@ void World::Impl::Forces(Accum* acc) {
 
 template <bool kFriction, bool kObserve>
 void World::Impl::WallForces(int side, Accum* acc) {
-  const ContactLaw law(p.contact, p.dt);
   const double spacing = wall_spacing(), rw = wall_radius();
   const WallState& w = wall[side];
   const auto nw = static_cast<std::int64_t>(p.wall_disks);
-  double wfx = 0, wfy = 0;
-  std::uint32_t new_disk[kWallSlots];
-  double new_hist[kWallSlots];
   const std::vector<std::uint32_t>& cand = wall_cand[side];
   std::uint32_t* disks = wall_disk[side].data();
   double* hists = wall_hist[side].data();
+  // The grain-wall contacts go through the grains' law with the wall disk as the partner j: its
+  // spin -0.0 makes r_i om_i + r_w om_w exactly r_i om_i (x + -0.0 is x, signed zeros included),
+  // the seed's c_t at a wall, and its load is the grains' force on the wall. A contact's spring
+  // is its history slot: the candidate's old slots are read, then refilled with its touching
+  // disks in order.
+  const Body disk_body{0, 0, w.vx, w.vy, -0.0, rw};
+  Load wall_load{0, 0, 0, 0};
+  const kernel::LawView law_view{body.data(), &disk_body, load.data(), &wall_load, hists};
+  const ForceKernel build = kernel::ActiveKernel();
+  kernel::TouchBlock tb;
+  tb.n = 0;
+  auto apply_law = [&] {
+    tb.Pad();
+    kernel::LawAdd<kFriction, kObserve, kernel::Normal::kDivided>(build, p.contact, p.dt, law_view,
+                                                                  &tb);
+    if constexpr (kObserve) {
+      for (std::size_t c = 0; c < tb.n; ++c) {
+        acc->AddContact(tb.dx[c], tb.dy[c], tb.load[c].fx, tb.load[c].fy, tb.delta[c]);
+        if constexpr (kFriction) acc->vt += hists[tb.k[c]] * hists[tb.k[c]];
+        ++acc->wall_contacts;
+      }
+    }
+    tb.n = 0;
+  };
   for (std::size_t ci = 0; ci < cand.size(); ++ci) {
+    if (tb.n + kWallSlots > kernel::kBlock) apply_law();
     const std::uint32_t i = cand[ci];
     const Body& bi = body[i];
-    Load& li = load[i];
     const double u = bi.x - w.x;
     const double dy = bi.y - w.y;
     const auto q = static_cast<std::int64_t>(std::floor(u / spacing));
-    int m_new = 0;
+    std::uint32_t old_disk[kWallSlots];
+    double old_hist[kWallSlots];
+    if constexpr (kFriction) {
+      for (int m = 0; m < kWallSlots; ++m) {
+        old_disk[m] = std::exchange(disks[ci * kWallSlots + m], kNoDisk);
+        old_hist[m] = std::exchange(hists[ci * kWallSlots + m], 0.0);
+      }
+    }
+    std::size_t slot = ci * kWallSlots;
     for (std::int64_t kd = q - 1; kd <= q + 1; ++kd) {
       const double dx = u - (static_cast<double>(kd) + 0.5) * spacing;
       const double r2 = dx * dx + dy * dy;
       const double sr = bi.rad + rw;
       if (r2 >= sr * sr) continue;
-      const double r = std::sqrt(r2);
-      const double nx = dx / r, ny = dy / r;
-      const double delta = sr - r;
-      const double dvx = bi.vx - w.vx, dvy = bi.vy - w.vy;
-      const double fn = law.Normal(delta, dvx * nx + dvy * ny);
-      double ft = 0;
-      const auto disk = static_cast<std::uint32_t>(((kd % nw) + nw) % nw);
       if constexpr (kFriction) {
+        const auto disk = static_cast<std::uint32_t>(((kd % nw) + nw) % nw);
         double ht = 0;
         for (int m = 0; m < kWallSlots; ++m) {
-          if (disks[ci * kWallSlots + m] == disk) ht = hists[ci * kWallSlots + m];
+          if (old_disk[m] == disk) ht = old_hist[m];
         }
-        const double ct = dvy * nx - dvx * ny - bi.rad * bi.om;
-        ft = law.Tangential(fn, ct, &ht);
-        new_disk[m_new] = disk;
-        new_hist[m_new] = ht;
-        ++m_new;
-        li.tq -= law.Arm(bi.rad, delta) * ft;
-        if constexpr (kObserve) acc->vt += ht * ht;
+        disks[slot] = disk;
+        hists[slot] = ht;
       }
-      const double fxk = fn * nx - ft * ny;
-      const double fyk = fn * ny + ft * nx;
-      li.fx += fxk;
-      li.fy += fyk;
-      wfx -= fxk;
-      wfy -= fyk;
-      if constexpr (kObserve) {
-        acc->AddContact(dx, dy, fxk, fyk, delta);
-        ++acc->wall_contacts;
-      }
-    }
-    if constexpr (kFriction) {
-      for (int m = 0; m < kWallSlots; ++m) {
-        disks[ci * kWallSlots + m] = m < m_new ? new_disk[m] : kNoDisk;
-        hists[ci * kWallSlots + m] = m < m_new ? new_hist[m] : 0.0;
-      }
+      tb.Append(static_cast<std::uint32_t>(slot), i, 0, dx, dy, r2);
+      ++slot;
     }
   }
-  wall_f[side][0] = wfx;
-  wall_f[side][1] = wfy;
+  if (tb.n > 0) apply_law();
+  wall_f[side][0] = wall_load.fx;
+  wall_f[side][1] = wall_load.fy;
 }
 
 void World::Impl::ForcePass(Accum* acc, bool observe) {
@@ -288,12 +260,14 @@ bool World::Impl::Integrate() {
   const double dt = p.dt;
   const double half_skin2 = 0.25 * p.skin * p.skin;
   const auto nn = static_cast<std::size_t>(n());
-  const double max_d2 =
-      kernel::ActiveKernel() == ForceKernel::kAvx2
-          ? kernel::IntegrateAvx2(dt, inv_mass.data(), inv_inertia.data(), x_ref.data(),
-                                  y_ref.data(), load.data(), body.data(), nn)
-          : kernel::IntegrateScalar(dt, inv_mass.data(), inv_inertia.data(), x_ref.data(),
-                                    y_ref.data(), load.data(), body.data(), nn);
+  const kernel::Grains grains{inv_mass.data(),
+                              inv_inertia.data(),
+                              x_ref.data(),
+                              y_ref.data(),
+                              load.data(),
+                              body.data(),
+                              nn};
+  const double max_d2 = kernel::Integrate(kernel::ActiveKernel(), dt, grains);
   loads_zero = true;
   bool rebuild = max_d2 > half_skin2;
   if (p.walls == WallMode::kPressure) {

@@ -13,7 +13,7 @@ void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
   Accum acc;
   copy.ForcePass(&acc, false);
   const double mu = p.contact.mu;
-  const ContactLaw law(p.contact, p.dt);
+  const ContactLaw<double> law(p.contact, p.dt);
   for (std::size_t k = 0; k < copy.pairs.size(); ++k) {
     const std::uint32_t i = copy.pairs.i[k], j = copy.pairs.j[k];
     const double dx = copy.body[i].x - copy.body[j].x + copy.pairs.image_x[k] * p.lx;
