@@ -15,3 +15,6 @@ gs_add_gtest(NAME energy_drift_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/energy_dri
              LIBS dem_core LABEL physics)
 gs_add_gtest(NAME steady_state_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/steady_state_test.cpp
              LIBS dem_core LABEL unit)
+gs_add_gtest(NAME engine_wide_test SOURCES ${CMAKE_CURRENT_LIST_DIR}/engine_wide_test.cpp
+             LIBS dem_core LABEL unit)
+target_include_directories(engine_wide_test PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)
