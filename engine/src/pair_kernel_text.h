@@ -21,11 +21,12 @@
 
 namespace dem::kernel::text {
 
-// The touch test of w fours of pairs from list entry k of v (pair index first + k - ...): lanes
-// outside valid (a bit per lane of the last four) are not listed.
+// The touch test of w fours of pairs from entry k of v, the first of them pair `first` of the
+// list, appending the touching ones to b from entry *listed on; the lanes of the last four
+// outside valid (a bit per lane) are not listed.
 template <class W, bool kFriction, int w>
 [[gnu::always_inline]] inline void TouchFours(const PairView& v, std::size_t k, std::uint32_t first,
-                                              int valid, TouchBlock* b) {
+                                              int valid, TouchBlock* b, std::size_t* listed) {
   const W lx(v.lx), ly(v.ly);
   W dx[w], dy[w], r2[w];
   typename W::Mask touch[w];
@@ -57,15 +58,15 @@ template <class W, bool kFriction, int w>
   for (int h = 0; h < w; ++h) {
     const std::size_t kh = k + kLanes * static_cast<std::size_t>(h);
     const int bits = Bits(touch[h]) & (h == w - 1 ? valid : 0xF);
-    assert(b->n + kLanes <= kBlock);
-    const std::size_t n = b->n;
+    const std::size_t n = *listed;
+    assert(n + kLanes <= kBlock);
     StoreCompressed(dx[h], bits, &b->dx[n]);
     StoreCompressed(dy[h], bits, &b->dy[n]);
     StoreCompressed(r2[h], bits, &b->r2[n]);
     W::StoreCompressedIndex(first + static_cast<std::uint32_t>(kLanes * h), bits, &b->k[n]);
     W::StoreCompressed(&v.i[kh], bits, &b->i[n]);
     W::StoreCompressed(&v.j[kh], bits, &b->j[n]);
-    b->n = n + static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(bits)));
+    *listed = n + static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(bits)));
     if constexpr (kFriction) {
       Select(touch[h], W::Load(&v.spring[kh]), W(0.0)).Store(&v.spring[kh]);
     }
@@ -76,7 +77,7 @@ template <class W, bool kFriction, int w>
 // goes through the same test, and only their springs come back.
 template <class W, bool kFriction>
 [[gnu::always_inline]] inline void TouchTail(const PairView& v, std::size_t k, std::size_t k1,
-                                             TouchBlock* b) {
+                                             TouchBlock* b, std::size_t* listed) {
   std::uint32_t i[kLanes], j[kLanes];
   std::int8_t image_x[kLanes], image_y[kLanes];
   double spring[kLanes];
@@ -90,25 +91,28 @@ template <class W, bool kFriction>
   }
   const PairView four{i, j, image_x, image_y, spring, v.body, v.lx, v.ly};
   const int valid = (1 << (k1 - k)) - 1;
-  TouchFours<W, kFriction, 1>(four, 0, static_cast<std::uint32_t>(k), valid, b);
+  TouchFours<W, kFriction, 1>(four, 0, static_cast<std::uint32_t>(k), valid, b, listed);
   if constexpr (kFriction) {
     for (std::size_t q = 0; k + q < k1; ++q) v.spring[k + q] = spring[q];
   }
 }
 
 template <class W, bool kFriction>
-void Touch(const PairView& v, std::size_t k0, std::size_t k1, TouchBlock* b) {
+void Touch(const PairView& view, std::size_t k0, std::size_t k1, TouchBlock* b) {
   assert(k1 - k0 <= kBlock);
-  b->n = 0;
+  // Local copies, which the compiler keeps in registers: the stores into b could alias them.
+  const PairView v = view;
+  std::size_t listed = 0;
   std::size_t k = k0;
   for (; k + 2 * kLanes <= k1; k += 2 * kLanes) {
-    TouchFours<W, kFriction, 2>(v, k, static_cast<std::uint32_t>(k), 0xF, b);
+    TouchFours<W, kFriction, 2>(v, k, static_cast<std::uint32_t>(k), 0xF, b, &listed);
   }
   if (k + kLanes <= k1) {
-    TouchFours<W, kFriction, 1>(v, k, static_cast<std::uint32_t>(k), 0xF, b);
+    TouchFours<W, kFriction, 1>(v, k, static_cast<std::uint32_t>(k), 0xF, b, &listed);
     k += kLanes;
   }
-  if (k < k1) TouchTail<W, kFriction>(v, k, k1, b);
+  if (k < k1) TouchTail<W, kFriction>(v, k, k1, b, &listed);
+  b->n = listed;
   b->Pad();
 }
 
