@@ -52,4 +52,7 @@ struct ContactLaw {
   }
 };
 
+// One contact at a time unless said otherwise: ContactLaw law(contact, dt).
+ContactLaw(const ContactParams&, double)->ContactLaw<double>;
+
 }  // namespace dem

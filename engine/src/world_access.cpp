@@ -13,7 +13,7 @@ void World::Impl::CollectContacts(std::vector<ContactRecord>* out) const {
   Accum acc;
   copy.ForcePass(&acc, false);
   const double mu = p.contact.mu;
-  const ContactLaw<double> law(p.contact, p.dt);
+  const ContactLaw law(p.contact, p.dt);
   for (std::size_t k = 0; k < copy.pairs.size(); ++k) {
     const std::uint32_t i = copy.pairs.i[k], j = copy.pairs.j[k];
     const double dx = copy.body[i].x - copy.body[j].x + copy.pairs.image_x[k] * p.lx;
@@ -233,125 +233,6 @@ base::Status World::CheckHealth(double max_speed) const {
     }
   }
   return base::Status::Ok();
-}
-
-int World::size() const {
-  return impl_->n();
-}
-
-Particle World::ParticleById(std::uint32_t pid) const {
-  const Impl& m = *impl_;
-  const std::uint32_t k = m.slot_of_id[pid];
-  return {m.body[k].x,  m.body[k].y,   m.body[k].vx, m.body[k].vy,
-          m.body[k].om, m.body[k].rad, m.mass[k],    m.inertia[k]};
-}
-
-std::vector<Particle> World::ParticlesById() const {
-  std::vector<Particle> out;
-  out.reserve(size());
-  for (int k = 0; k < size(); ++k) out.push_back(ParticleById(static_cast<std::uint32_t>(k)));
-  return out;
-}
-
-const WorldParams& World::params() const {
-  return impl_->p;
-}
-WallState World::wall(int side) const {
-  return impl_->wall[side];
-}
-std::int64_t World::step_count() const {
-  return impl_->step;
-}
-double World::time() const {
-  return impl_->time;
-}
-double World::grain_area() const {
-  return impl_->grain_area;
-}
-const Drive& World::drive() const {
-  return impl_->drive;
-}
-std::int64_t World::neighbor_rebuilds() const {
-  return impl_->rebuilds;
-}
-std::size_t World::neighbor_pairs() const {
-  return impl_->pairs.size();
-}
-
-void World::SetFriction(double mu) {
-  impl_->p.contact.mu = mu;
-  // A frictionless stage leaves no tangential springs behind.
-  if (mu == 0) {
-    std::fill(impl_->pairs.delta_t.begin(), impl_->pairs.delta_t.end(), 0.0);
-    for (int s = 0; s < 2; ++s) {
-      std::fill(impl_->wall_hist[s].begin(), impl_->wall_hist[s].end(), 0.0);
-      std::fill(impl_->wall_disk[s].begin(), impl_->wall_disk[s].end(), kNoDisk);
-    }
-  }
-}
-void World::SetLeverArm(LeverArm arm) {
-  impl_->p.contact.lever_arm = arm;
-}
-void World::SetContactParams(const ContactParams& contact) {
-  const double mu = contact.mu;
-  impl_->p.contact = contact;
-  SetFriction(mu);
-}
-void World::SetWallMode(WallMode mode) {
-  if (mode != WallMode::kPressure) impl_->wall[0].vy = impl_->wall[1].vy = 0;
-  impl_->p.walls = mode;
-}
-void World::SetPressure(double pressure) {
-  impl_->p.pressure = pressure;
-}
-void World::SetDrive(const Drive& drive) {
-  impl_->drive = drive;
-  if (!drive.on) impl_->wall[0].vx = impl_->wall[1].vx = 0;
-}
-void World::SetDt(double dt) {
-  impl_->p.dt = dt;
-}
-void World::GrowRadii(double delta) {
-  Impl& m = *impl_;
-  m.grain_area = 0;
-  for (auto& b : m.body) {
-    b.rad += delta;
-    m.grain_area += std::numbers::pi * b.rad * b.rad;
-  }
-  m.needs_rebuild = true;
-}
-void World::SetRadii(std::span<const double> radius_by_id) {
-  Impl& m = *impl_;
-  m.grain_area = 0;
-  for (int k = 0; k < m.n(); ++k) {
-    m.body[k].rad = radius_by_id[m.id[k]];
-    m.grain_area += std::numbers::pi * m.body[k].rad * m.body[k].rad;
-  }
-  m.needs_rebuild = true;
-}
-void World::SetWallY(double y_bottom, double y_top) {
-  impl_->wall[0].y = y_bottom;
-  impl_->wall[1].y = y_top;
-  impl_->needs_rebuild = true;
-}
-void World::SetVelocitiesToZero() {
-  Impl& m = *impl_;
-  for (auto& b : m.body) b.vx = b.vy = b.om = 0.0;
-  m.wall[0].vy = m.wall[1].vy = 0;
-}
-
-void World::Momentum(double* px, double* py, double* lz) const {
-  const Impl& m = *impl_;
-  double a = 0, b = 0, l = 0;
-  for (int k = 0; k < m.n(); ++k) {
-    a += m.mass[k] * m.body[k].vx;
-    b += m.mass[k] * m.body[k].vy;
-    l += m.mass[k] * (m.body[k].x * m.body[k].vy - m.body[k].y * m.body[k].vx) +
-         m.inertia[k] * m.body[k].om;
-  }
-  *px = a;
-  *py = b;
-  *lz = l;
 }
 
 }  // namespace dem

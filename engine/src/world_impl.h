@@ -1,6 +1,7 @@
 // What the files of World share: its state (World::Impl) and the helpers of that state. The
-// files: world.cpp (the step: rebuild, forces, integration), world_access.cpp (reports and the
-// validation surface), world_state.cpp (Save and Load).
+// files: world.cpp (the step: rebuild, forces, walls, integration, whose kernel is pair_kernel.h;
+// the accessors and controls), world_access.cpp (reports, health and the validation surface),
+// world_state.cpp (Save and Load).
 #pragma once
 
 #include <cstdint>
