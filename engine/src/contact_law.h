@@ -27,14 +27,14 @@ struct ContactLaw {
         arm_shrink(c.lever_arm == LeverArm::kContactPoint ? 0.5 : 0.0) {}
 
   // The torque lever arm of a grain of radius r in a contact of overlap delta.
-  W Arm(W r, W delta) const { return r - arm_shrink * delta; }
+  [[gnu::always_inline]] W Arm(W r, W delta) const { return r - arm_shrink * delta; }
 
   // Normal force along n, dashpot included, not clipped at 0. vn = (v_i - v_j) . n.
-  W Normal(W delta, W vn) const { return kn * delta - eta_n * vn; }
+  [[gnu::always_inline]] W Normal(W delta, W vn) const { return kn * delta - eta_n * vn; }
 
   // Tangential force along t: the spring grows by ct dt, then the Coulomb cap mu |fn| applies
   // to spring plus dashpot together, and on slip the spring is reset to give exactly the cap.
-  W Tangential(W fn, W ct, W* spring) const {
+  [[gnu::always_inline]] W Tangential(W fn, W ct, W* spring) const {
     const W ht = *spring + ct * dt;
     const W ft = -kt * ht - eta_t * ct;
     const W cap = mu * wide::Abs(fn);
@@ -45,7 +45,7 @@ struct ContactLaw {
   }
 
   // The tangential force that a force pass produced, from the spring it left behind.
-  W ReportedTangential(W fn, W ct, W spring) const {
+  [[gnu::always_inline]] W ReportedTangential(W fn, W ct, W spring) const {
     const W ft = -kt * spring - eta_t * ct;
     const W cap = mu * wide::Abs(fn);
     return wide::Select(wide::Abs(ft) > cap, wide::CopySign(cap, ft), ft);

@@ -21,6 +21,10 @@
 
 namespace dem::kernel::text {
 
+// The lanes a 4-bit mask selects: a table, as a CPU without POPCNT (the scalar build's) would
+// call a library function for __builtin_popcount.
+inline constexpr std::size_t kSetBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
+
 // The touch test of w fours of pairs from entry k of v, the first of them pair `first` of the
 // list, appending the touching ones to b from entry *listed on; the lanes of the last four
 // outside valid (a bit per lane) are not listed.
@@ -66,7 +70,7 @@ template <class W, bool kFriction, int w>
     W::StoreCompressedIndex(first + static_cast<std::uint32_t>(kLanes * h), bits, &b->k[n]);
     W::StoreCompressed(&v.i[kh], bits, &b->i[n]);
     W::StoreCompressed(&v.j[kh], bits, &b->j[n]);
-    *listed = n + static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(bits)));
+    *listed = n + kSetBits[bits];
     if constexpr (kFriction) {
       Select(touch[h], W::Load(&v.spring[kh]), W(0.0)).Store(&v.spring[kh]);
     }

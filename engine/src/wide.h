@@ -67,13 +67,17 @@ struct Scalar {
   }
   // As StoreCompressed below for four indices, and for first + q in lane q.
   static void StoreCompressed(const std::uint32_t* src, int bits, std::uint32_t* dst) {
+    int o = 0;
     for (int q = 0; q < kLanes; ++q) {
-      if ((bits >> q) & 1) *dst++ = src[q];
+      dst[o] = src[q];
+      o += (bits >> q) & 1;
     }
   }
   static void StoreCompressedIndex(std::uint32_t first, int bits, std::uint32_t* dst) {
+    int o = 0;
     for (int q = 0; q < kLanes; ++q) {
-      if ((bits >> q) & 1) *dst++ = first + static_cast<std::uint32_t>(q);
+      dst[o] = first + static_cast<std::uint32_t>(q);
+      o += (bits >> q) & 1;
     }
   }
 };
@@ -159,10 +163,14 @@ inline void StoreRows2(Scalar c0, Scalar c1, double* const row[kLanes]) {
 inline void Scatter(Scalar a, double* base, const std::uint32_t* idx, int lanes) {
   for (int q = 0; q < lanes; ++q) base[idx[q]] = a.lane[q];
 }
-// Stores the lanes that bits selects, in order, from dst on; dst has room for four.
+// Stores the lanes that bits selects, in order, from dst on; dst has room for four, as every
+// lane is written (and overwritten by the next unless selected): no branch on the mask, which
+// is as unpredictable as the contacts.
 inline void StoreCompressed(Scalar a, int bits, double* dst) {
+  int o = 0;
   for (int q = 0; q < kLanes; ++q) {
-    if ((bits >> q) & 1) *dst++ = a.lane[q];
+    dst[o] = a.lane[q];
+    o += (bits >> q) & 1;
   }
 }
 // --- Avx2 -------------------------------------------------------------------------------------
