@@ -1,10 +1,10 @@
 #include "pair_kernel.h"
 
 #include <atomic>
-#include <cassert>
 #include <cstdlib>
 #include <cstring>
 
+#include "base/assert.h"
 #include "contact_law.h"
 #include "pair_kernel_avx2.h"
 #include "pair_kernel_text.h"
@@ -37,7 +37,7 @@ ForceKernel ActiveKernel() {
 
 void TouchBlock::Append(std::uint32_t spring, std::uint32_t bi, std::uint32_t bj, double bx,
                         double by, double br2) {
-  assert(n < kBlock);
+  GS_ASSERT(n < kBlock, "a touch block holds at most kBlock pairs");
   k[n] = spring;
   i[n] = bi;
   j[n] = bj;
@@ -48,7 +48,7 @@ void TouchBlock::Append(std::uint32_t spring, std::uint32_t bi, std::uint32_t bj
 }
 
 void TouchBlock::Pad() {
-  assert(Padded() <= kBlock);
+  GS_ASSERT(Padded() <= kBlock, "the padded block fits its arrays");
   for (std::size_t c = n; c < Padded(); ++c) {
     k[c] = k[n - 1];
     i[c] = i[n - 1];

@@ -9,12 +9,12 @@
 #include <immintrin.h>
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
 
+#include "base/assert.h"
 #include "dem/world.h"
 #include "pair_kernel.h"
 #include "wide.h"

@@ -11,10 +11,10 @@
 #pragma once
 
 #include <algorithm>
-#include <cassert>
 #include <cstddef>
 #include <cstdint>
 
+#include "base/assert.h"
 #include "contact_law.h"
 #include "pair_kernel.h"
 #include "wide.h"
@@ -63,7 +63,7 @@ template <class W, bool kFriction, int w>
     const std::size_t kh = k + kLanes * static_cast<std::size_t>(h);
     const int bits = Bits(touch[h]) & (h == w - 1 ? valid : 0xF);
     const std::size_t n = *listed;
-    assert(n + kLanes <= kBlock);
+    GS_ASSERT(n + kLanes <= kBlock, "a compressed store of a whole lane group fits the block");
     StoreCompressed(dx[h], bits, &b->dx[n]);
     StoreCompressed(dy[h], bits, &b->dy[n]);
     StoreCompressed(r2[h], bits, &b->r2[n]);
@@ -103,7 +103,7 @@ template <class W, bool kFriction>
 
 template <class W, bool kFriction>
 void Touch(const PairView& view, std::size_t k0, std::size_t k1, TouchBlock* b) {
-  assert(k1 - k0 <= kBlock);
+  GS_ASSERT(k1 - k0 <= kBlock, "a touch block covers at most kBlock listed pairs");
   // Local copies, which the compiler keeps in registers: the stores into b could alias them.
   const PairView v = view;
   std::size_t listed = 0;
@@ -211,7 +211,7 @@ template <class W, bool kFriction, bool kKeep, Normal kNormal, int w>
 
 template <class W, bool kFriction, bool kKeep, Normal kNormal>
 void LawAdd(const ContactParams& contact, double dt, const LawView& v, TouchBlock* b) {
-  assert(b->Padded() <= kBlock);
+  GS_ASSERT(b->Padded() <= kBlock, "the padded block fits its arrays");
   const ContactLaw<W> law(contact, dt);
   std::size_t c = 0;
   for (; c + 2 * kLanes <= b->n; c += 2 * kLanes) {
