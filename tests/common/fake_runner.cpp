@@ -44,14 +44,25 @@ int ReadCheckpoint(const fs::path& path) {
   return 0;
 }
 
-// Runs `steps` steps of `duration / steps` each, checkpointing after each.
+// Runs `steps` steps of `duration / steps` each, checkpointing after each; with `gate`, waits
+// at it after the first step.
 base::Status FakeSteps(const JobPaths& paths, const RunControl& control,
-                       const FakeRunnerOptions& options, const char* stage) {
+                       const FakeRunnerOptions& options, const char* stage, FakeGate* gate) {
   const fs::path checkpoint = fs::path(paths.job_dir) / "checkpoint";
   const int steps = std::max(1, options.steps);
-  int step = control.resume ? ReadCheckpoint(checkpoint) : 0;
+  int step = control.resume ? std::min(ReadCheckpoint(checkpoint), steps) : 0;
+  if (step > 0 && control.notice) {
+    control.notice("resumed from checkpoint at step " + std::to_string(step) + " of " +
+                   std::to_string(steps));
+  }
   const auto per_step = options.duration / steps;
   while (step < steps) {
+    if (gate && step == 1) {
+      GS_RETURN_IF_ERROR(WriteAtomically(fs::path(paths.job_dir) / "gate.reached", "1\n"));
+      if (!gate->Pass(control.cancel)) {
+        return base::Status::Aborted("cancelled at step " + std::to_string(step));
+      }
+    }
     if (control.cancel && control.cancel->load()) {
       return base::Status::Aborted("cancelled at step " + std::to_string(step));
     }
@@ -94,6 +105,31 @@ double Jitter(const dem::JobParams& job) {
 }
 
 }  // namespace
+
+void FakeGate::Open() {
+  base::MutexLock l(mu_);
+  open_ = true;
+  cv_.NotifyAll();
+}
+
+bool FakeGate::IsOpen() {
+  if (!open_ && !open_file_.empty()) {
+    std::error_code ec;
+    open_ = fs::exists(open_file_, ec);
+  }
+  return open_;
+}
+
+bool FakeGate::Pass(const std::atomic<bool>* cancel) {
+  ++reached_;
+  ++held_;
+  base::MutexLock l(mu_);
+  // A cancel is an atomic, not a notification, and the file is no notification either: look at
+  // both every few milliseconds.
+  while (!IsOpen() && !(cancel && cancel->load())) cv_.WaitFor(mu_, std::chrono::milliseconds(5));
+  --held_;
+  return IsOpen();
+}
 
 nlohmann::json FakeResult(const dem::JobParams& job) {
   const double p = job.pressure_hat;
@@ -147,7 +183,7 @@ JobRunner FakeRunner(FakeRunnerOptions options) {
   JobRunner r;
   r.prepare = [options](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
                         const RunControl& control) -> base::Result<JobOutput> {
-    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "compression"));
+    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "compression", nullptr));
     GS_RETURN_IF_ERROR(WriteAtomically(fs::path(paths.job_dir) / "prepared.done", "ok\n"));
     // Where the real runner leaves a packing: prepared/<prep key>.state and .h5.
     const fs::path stem = fs::path(paths.prepared_dir) / PrepKey(job);
@@ -169,7 +205,7 @@ JobRunner FakeRunner(FakeRunnerOptions options) {
       found << in.rdbuf();
       if (found.str() == text) return FakeShearFiles(paths, result);
     }
-    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear"));
+    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear", options.gate.get()));
     return FakeShearFiles(paths, result);
   };
   return r;

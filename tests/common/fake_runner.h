@@ -10,11 +10,19 @@
 // Its results say "engine_version": kFakeEngineVersion, and a binary that runs
 // it submits under store::SetKeyNamespace(kFakeEngineVersion) (tests/common/fake_main.cpp), so
 // that no fake result can ever be reused as the engine's.
+//
+// A resumed job says so through control.notice ("resumed from checkpoint at step K of N"), as the
+// real runner does, and its progress starts at step K + 1: a test can tell a resume from a
+// restart from zero, which the result (the same either way) cannot.
 #pragma once
 
+#include <atomic>
 #include <chrono>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <string>
 
+#include "base/thread_annotations.h"
 #include "dem/protocol_params.h"
 #include "pool/job_runner.h"
 
@@ -22,9 +30,43 @@ namespace gs::pool {
 
 inline constexpr const char* kFakeEngineVersion = "fake-test-runner";
 
+// A gate that holds a fake runner's shear jobs "running" until the test opens it, in place of a
+// job made long enough to outlast the test: each shear job stops after its first step (its first
+// checkpoint written, job_dir/gate.reached created) and waits there until the gate opens, or
+// returns kAborted at a cancel. A test waits on reached() (or on gate.reached) instead of
+// guessing how long a job takes. With `open_file`, the gate also opens when that file exists:
+// how a test opens the gate of a grainsweep-fake process (GRAINSWEEP_FAKE_GATE, fake_main.cpp).
+class FakeGate {
+ public:
+  FakeGate() = default;
+  explicit FakeGate(std::string open_file) : open_file_(std::move(open_file)) {}
+  FakeGate(const FakeGate&) = delete;
+  FakeGate& operator=(const FakeGate&) = delete;
+
+  void Open() GS_EXCLUDES(mu_);
+  int reached() const { return reached_.load(); }  // jobs that ever arrived at the gate
+  int held() const { return held_.load(); }        // jobs waiting at it now
+
+  // Waits at the gate: true once it is open, false at a cancel.
+  bool Pass(const std::atomic<bool>* cancel) GS_EXCLUDES(mu_);
+
+ private:
+  bool IsOpen() GS_REQUIRES(mu_);
+
+  const std::string open_file_;
+  base::Mutex mu_;
+  base::CondVar cv_;
+  bool open_ GS_GUARDED_BY(mu_) = false;
+  std::atomic<int> reached_{0}, held_{0};
+};
+
 struct FakeRunnerOptions {
+  FakeRunnerOptions() = default;
+  FakeRunnerOptions(std::chrono::milliseconds d, int s, std::shared_ptr<FakeGate> g = nullptr)
+      : duration(d), steps(s), gate(std::move(g)) {}
   std::chrono::milliseconds duration{200};
   int steps = 4;
+  std::shared_ptr<FakeGate> gate;  // null: no gate, jobs run through
 };
 JobRunner FakeRunner(FakeRunnerOptions options = {});
 

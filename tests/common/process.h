@@ -104,19 +104,19 @@ class Process {
     Reaped(st);
     return status_;
   }
-  // True, with the status, if the program exited within `seconds`.
+  // True, with the status, if the program exited within `seconds` (0: has it exited by now?).
   bool WaitFor(double seconds, int& status) {
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-    while (std::chrono::steady_clock::now() < until) {
+    for (;;) {
       int st = 0;
-      if (waitpid(pid_, &st, WNOHANG) == pid_) {
-        Reaped(st);
+      if (exited_ || waitpid(pid_, &st, WNOHANG) == pid_) {
+        if (!exited_) Reaped(st);
         status = status_;
         return true;
       }
+      if (std::chrono::steady_clock::now() >= until) return false;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    return false;
   }
   // The exit status within `seconds`, else -1; either way the process group is killed after,
   // so that no helper outlives the program.

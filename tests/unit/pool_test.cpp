@@ -24,6 +24,7 @@
 
 #include "common/fake_runner.h"
 #include "common/temp_dir.h"
+#include "common/wait.h"
 #include "pool/fits.h"
 #include "service/fits.h"
 #include "service/service.h"
@@ -542,11 +543,14 @@ TEST(PoolWithFakeRunner, MeasuresWorkerAndSchedulerCpu) {
   WorkerPool pool(*s, busy, FastOptions(dir, 1));
   ASSERT_TRUE(pool.Start().ok());
   ASSERT_TRUE(WaitFinished(*s, id));
+  spin();  // 100 ms more on this thread, no worker: the scheduler's share of the process
   PoolMetrics m = pool.Metrics();
   pool.Shutdown();
   EXPECT_GT(m.worker_cpu_s, 0.25);
-  EXPECT_GE(m.process_cpu_s, m.worker_cpu_s);
-  EXPECT_GE(m.scheduler_cpu_s, 0.0);
+  EXPECT_LT(m.worker_cpu_s, 0.25 + 0.1) << "the workers' own time, not this thread's";
+  EXPECT_GE(m.process_cpu_s, m.worker_cpu_s + 0.1);
+  EXPECT_GT(m.scheduler_cpu_s, 0.09) << "the time of the threads that are not workers";
+  EXPECT_NEAR(m.scheduler_cpu_s, m.process_cpu_s - m.worker_cpu_s, 1e-9);
   auto text = MetricsText(*s->CountAllJobs(), *s->QueueDepth(), 0, m);
   EXPECT_NE(text.find("grainsweep_jobs{state=\"done\"} 3"), std::string::npos) << text;
   EXPECT_NE(text.find("grainsweep_worker_cpu_seconds_total"), std::string::npos);
@@ -555,19 +559,21 @@ TEST(PoolWithFakeRunner, MeasuresWorkerAndSchedulerCpu) {
 
 TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameFakeResult) {
   TempDir dir;
-  JobRunner fake = FakeRunner({std::chrono::milliseconds(100), 10});
+  auto gate = std::make_shared<FakeGate>();
+  JobRunner fake = FakeRunner({std::chrono::milliseconds(100), 10, gate});
   dem::JobParams job;
   JobPaths paths{dir.File("job"), dir.File("prepared")};
   std::atomic<bool> cancel{false};
+  std::vector<std::string> notices;
+  std::vector<double> fractions;
   RunControl control;
   control.cancel = &cancel;
-  // Cancelled once it has written a checkpoint, however late the runner's thread starts.
+  control.notice = [&](const std::string& n) { notices.push_back(n); };
+  control.progress = [&](const JobProgress& p) { fractions.push_back(p.fraction); };
+  // Held at the gate after its first step (one checkpoint written), then cancelled there.
   std::thread stopper([&] {
-    const auto checkpoint = fs::path(paths.job_dir) / "checkpoint";
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-    while (!fs::exists(checkpoint) && std::chrono::steady_clock::now() < until) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
+    EXPECT_TRUE(gs::testing::WaitUntil([&] { return gate->held() == 1; }, std::chrono::seconds(30),
+                                       "the job at the gate"));
     cancel = true;
   });
   auto first = fake.shear(job, paths, {}, control);
@@ -575,13 +581,78 @@ TEST(FakeRunner, ResumesFromItsCheckpointWithTheSameFakeResult) {
   ASSERT_FALSE(first.ok());
   EXPECT_EQ(first.status().code(), base::StatusCode::kAborted);
   EXPECT_TRUE(fs::exists(fs::path(paths.job_dir) / "checkpoint"));
+  EXPECT_EQ(fractions, std::vector<double>{0.1});
+  EXPECT_TRUE(notices.empty()) << "nothing to resume from the first time";
   cancel = false;
+  fractions.clear();
+  gate->Open();
   auto second = fake.shear(job, paths, {}, control);
   ASSERT_TRUE(second.ok());
+  // From step 2, not from the start: a restart from zero gives the same result, but neither the
+  // notice nor a first step of 0.1.
+  ASSERT_EQ(notices, std::vector<std::string>{"resumed from checkpoint at step 1 of 10"});
+  ASSERT_FALSE(fractions.empty());
+  EXPECT_DOUBLE_EQ(fractions.front(), 0.2);
+  EXPECT_EQ(fractions.size(), 9u) << "the nine steps left, each once";
+  EXPECT_EQ(gate->reached(), 2) << "resumed where it was held, it passes the gate, open now";
   nlohmann::json expected = FakeResult(job);
   expected["job_key"] = "job";  // the folder's name, as the real runner's key
   EXPECT_EQ(second->result.dump(), expected.dump());
   EXPECT_EQ(second->result["engine_version"], kFakeEngineVersion);
+}
+
+// The start-up reclaim: a job whose lease expired while no pool ran (its owner on another host,
+// so not known dead) is pending again as soon as Start() returns, before any heartbeat.
+TEST(PoolWithFakeRunner, ReclaimsExpiredLeasesAtStartBeforeAnyHeartbeat) {
+  TempDir dir;
+  auto s = Open(dir);
+  Submit(*s, SpecText("expired-at-start", "[1e-3]", "[1e-5]"));
+  auto claimed = s->ClaimNext("elsewhere:1:1", 0.05);
+  ASSERT_TRUE(claimed.ok() && claimed->has_value());
+  const std::int64_t job = (*claimed)->id;
+  const double expires = (*claimed)->lease_expires_at;
+  ASSERT_TRUE(gs::testing::WaitUntil([&] { return s->Now() > expires; }, std::chrono::seconds(30),
+                                     "the lease to expire"));
+  PoolOptions o = FastOptions(dir, 0, MakeOwnerId());
+  o.heartbeat_seconds = 3600;  // no periodic reclaim within the test
+  WorkerPool pool(*s, Script().Runner(), o);
+  ASSERT_TRUE(pool.Start().ok());
+  auto j = s->GetJob(job);
+  pool.Shutdown();
+  ASSERT_TRUE(j.ok());
+  EXPECT_EQ(j->state, JobState::kPending);
+  EXPECT_EQ(j->interruptions, 1);
+}
+
+// The periodic reclaim, by the real clock: a job claimed while the pool runs, by an owner that
+// never renews it, stays its owner's until the lease expires and is then reclaimed by the
+// heartbeat thread.
+TEST(PoolWithFakeRunner, ReclaimsALeaseThatExpiresWhileItRunsAfterItExpiresNotBefore) {
+  TempDir dir;
+  auto s = Open(dir);
+  Submit(*s, SpecText("expires-later", "[1e-3]", "[1e-5]"));
+  WorkerPool pool(*s, Script().Runner(), FastOptions(dir, 0, MakeOwnerId()));
+  ASSERT_TRUE(pool.Start().ok());
+  constexpr double kLease = 0.5;
+  const auto claimed_at = std::chrono::steady_clock::now();
+  auto claimed = s->ClaimNext("elsewhere:1:1", kLease);
+  ASSERT_TRUE(claimed.ok() && claimed->has_value());
+  const std::int64_t job = (*claimed)->id;
+  auto state = [&] {
+    auto j = s->GetJob(job);
+    return j.ok() ? std::string(store::StateName(j->state)) : j.status().ToString();
+  };
+  EXPECT_TRUE(gs::testing::WaitUntil([&] { return state() != "running"; }, std::chrono::seconds(30),
+                                     "the expired lease reclaimed", state));
+  const double held =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - claimed_at).count();
+  pool.Shutdown();
+  EXPECT_EQ(state(), "pending");
+  EXPECT_GE(held, kLease - 0.01) << "reclaimed before its lease expired";
+  EXPECT_EQ(s->GetJob(job)->interruptions, 1);
+  EXPECT_EQ(*s->QueryTextForTest("SELECT reason FROM events WHERE job_id = " + std::to_string(job) +
+                                 " AND to_state = 'pending'"),
+            "lease expired; reclaimed");
 }
 
 }  // namespace
