@@ -164,18 +164,73 @@ TEST(StateImage, HeaderNamesFormatKindAndEngine) {
   EXPECT_EQ(sections[4].second, 1u + 6 * 8);
 }
 
-TEST(StateImage, JobSectionHoldsEveryJobField) {
-  JobParams job;
-  job.N = 16;
-  auto prep = Preparation::Start(job);
-  ASSERT_TRUE(prep.ok());
-  const std::string image = prep->Save();
+// The payload of a preparation image's JOB_ section.
+std::string JobSection(const std::string& image) {
   const std::size_t at = image.find("JOB_");
-  ASSERT_NE(at, std::string::npos);
+  if (at == std::string::npos) return "";
   base::ByteReader r(std::string_view(image).substr(at + 4, 8));
   std::uint64_t length = 0;
-  ASSERT_TRUE(r.GetU64(&length));
-  EXPECT_EQ(length, 161u);
+  if (!r.GetU64(&length)) return "";
+  return image.substr(at + 12, length);
+}
+
+// Each field of the job, changed alone, changes the JOB_ section, and a loaded image saves the
+// same section again: no field is left out of the image, none is lost by a load.
+TEST(StateImage, JobSectionHoldsEveryJobField) {
+  JobParams base;
+  base.N = 16;
+  const std::vector<std::pair<const char*, void (*)(JobParams&)>> changes = {
+      {"N", [](JobParams& j) { j.N = 20; }},
+      {"seed", [](JobParams& j) { j.seed = 2; }},
+      {"mu", [](JobParams& j) { j.mu = 0.5; }},
+      {"pressure_hat", [](JobParams& j) { j.pressure_hat = 3e-3; }},
+      {"gamma0_eff", [](JobParams& j) { j.gamma0_eff = 2e-3; }},
+      {"omega_hat_over_2pi", [](JobParams& j) { j.omega_hat_over_2pi = 2e-3; }},
+      {"lever_arm", [](JobParams& j) { j.lever_arm = LeverArm::kContactPoint; }},
+      {"prep.phi_ini", [](JobParams& j) { j.prep.phi_ini = 0.25; }},
+      {"prep.growth_increment", [](JobParams& j) { j.prep.growth_increment = 0.03; }},
+      {"prep.growth_vn_tol", [](JobParams& j) { j.prep.growth_vn_tol = 3e-7; }},
+      {"prep.growth_relax_cap", [](JobParams& j) { j.prep.growth_relax_cap = 2'000'001; }},
+      {"prep.compress_vn_rel_tol", [](JobParams& j) { j.prep.compress_vn_rel_tol = 2e-4; }},
+      {"prep.compress_window", [](JobParams& j) { j.prep.compress_window = 10'001; }},
+      {"prep.compress_wall_speed_tol", [](JobParams& j) { j.prep.compress_wall_speed_tol = 2e-6; }},
+      {"prep.compress_step_cap", [](JobParams& j) { j.prep.compress_step_cap = 4'000'001; }},
+      {"prep.mu_growth", [](JobParams& j) { j.prep.mu_growth = 0.1; }},
+      {"prep.mu_compression", [](JobParams& j) { j.prep.mu_compression = 0.1; }},
+      {"prep.dt", [](JobParams& j) { j.prep.dt = 0.04; }},
+      {"shear.cycles_discard", [](JobParams& j) { j.shear.cycles_discard = 11; }},
+      {"shear.cycles_average", [](JobParams& j) { j.shear.cycles_average = 11; }},
+      {"shear.samples_per_cycle", [](JobParams& j) { j.shear.samples_per_cycle = 400; }},
+      {"shear.dt", [](JobParams& j) { j.shear.dt = 0.04; }},
+      {"shear.angular_bins", [](JobParams& j) { j.shear.angular_bins = 18; }},
+      {"shear.snapshots", [](JobParams& j) { j.shear.snapshots = 0; }},
+      {"shear.steady.on", [](JobParams& j) { j.shear.steady.on = true; }},
+  };
+  // min and max are in the image only when the steady discard is on (an optional tail).
+  const std::vector<std::pair<const char*, void (*)(JobParams&)>> steady_changes = {
+      {"shear.steady.min", [](JobParams& j) { j.shear.steady.min = 5; }},
+      {"shear.steady.max", [](JobParams& j) { j.shear.steady.max = 11; }},
+  };
+  JobParams steady = base;
+  steady.shear.steady.on = true;
+  for (const auto& [from, list] : {std::pair{base, changes}, std::pair{steady, steady_changes}}) {
+    auto from_prep = Preparation::Start(from);
+    ASSERT_TRUE(from_prep.ok()) << from_prep.status().ToString();
+    const std::string from_job = JobSection(from_prep->Save());
+    ASSERT_FALSE(from_job.empty());
+    for (const auto& [field, change] : list) {
+      SCOPED_TRACE(field);
+      JobParams job = from;
+      change(job);
+      auto prep = Preparation::Start(job);
+      ASSERT_TRUE(prep.ok()) << prep.status().ToString();
+      const std::string image = prep->Save();
+      EXPECT_NE(JobSection(image), from_job) << "the field is not in the image";
+      auto loaded = Preparation::Load(image);
+      ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+      EXPECT_EQ(JobSection(loaded->Save()), JobSection(image)) << "the field is lost by a load";
+    }
+  }
 }
 
 TEST(Snapshot, SaveLoadSaveGivesTheSameBytes) {
