@@ -78,9 +78,12 @@ std::string NetworkFileSystemWarning(const std::string& path) {
   while (!fs::exists(p, ec) && p.has_parent_path() && p != p.parent_path()) p = p.parent_path();
   struct statfs st {};
   if (statfs(p.c_str(), &st) != 0) return "";
-  const auto type = static_cast<unsigned long>(st.f_type);
+  return NetworkFileSystemWarning(path, static_cast<unsigned long>(st.f_type));
+}
+
+std::string NetworkFileSystemWarning(const std::string& path, unsigned long f_type) {
   const char* name = nullptr;
-  switch (type) {
+  switch (f_type) {
     case NFS_SUPER_MAGIC:
       name = "NFS";
       break;

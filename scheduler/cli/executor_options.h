@@ -40,6 +40,9 @@ base::Status CheckExposure(const std::string& bind, bool has_token);
 // A warning (empty when none) when `path` lies on a network file system (NFS, Lustre, GPFS,
 // CIFS, ...), where SQLite's locking is unreliable.
 std::string NetworkFileSystemWarning(const std::string& path);
+// The same for a path whose file system has statfs type `f_type` (the part a test can reach
+// without a network mount).
+std::string NetworkFileSystemWarning(const std::string& path, unsigned long f_type);
 
 // The data directory exists (created if needed) and can be written: a file is created, synced
 // and removed there. Names the directory and the reason.

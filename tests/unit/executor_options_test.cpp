@@ -69,6 +69,28 @@ TEST(NetworkFileSystem, ALocalDiskGetsNoWarning) {
   EXPECT_EQ(NetworkFileSystemWarning(dir.File("not/yet/there/gs.db")), "");
 }
 
+// The warning fires for each network file system it knows, by the statfs type a network mount
+// reports (0x6969 is NFS_SUPER_MAGIC), and names the path and what to do; not for local ones.
+TEST(NetworkFileSystem, ANetworkMountGetsTheWarningNamingItAndThePath) {
+  const std::pair<unsigned long, const char*> network[] = {
+      {0x6969UL, "NFS"},          {0x0BD00BD0UL, "Lustre"}, {0x47504653UL, "GPFS"},
+      {0xFF534D42UL, "CIFS/SMB"}, {0x517BUL, "CIFS/SMB"},   {0x65735546UL, "FUSE"},
+      {0x6B414653UL, "AFS"},      {0x013111A8UL, "IBRIX"},  {0x19830326UL, "BeeGFS"},
+  };
+  for (const auto& [type, name] : network) {
+    SCOPED_TRACE(name);
+    const std::string warning = NetworkFileSystemWarning("/shared/gs.db", type);
+    EXPECT_NE(
+        warning.find(std::string("--db /shared/gs.db is on a network file system (") + name + ")"),
+        std::string::npos)
+        << warning;
+    EXPECT_NE(warning.find("keep the database on the daemon's local disk"), std::string::npos);
+  }
+  for (unsigned long local : {0xEF53UL /* ext4 */, 0x01021994UL /* tmpfs */, 0x9123683EUL}) {
+    EXPECT_EQ(NetworkFileSystemWarning("/local/gs.db", local), "") << std::hex << local;
+  }
+}
+
 // What serve derives ApiOptions::reads_need_token from: beyond loopback, reads need the token.
 TEST(Exposure, LoopbackIsLocalhost127Slash8AndColonColon1AndNothingElse) {
   for (const char* local : {"127.0.0.1", "127.0.0.2", "127.255.255.254", "::1", "localhost"}) {
