@@ -14,10 +14,12 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <set>
 #include <sstream>
 
+#include "common/wait.h"
 #include "e2e/e2e_common.h"
 
 namespace gs::e2e {
@@ -74,30 +76,77 @@ int Count(const std::string& db, const std::string& where) {
   return std::atoi(Sql(db, "SELECT COUNT(*) FROM events WHERE " + where).c_str());
 }
 
+// When the kills land: each after some share of the campaign's own progress, not after a time,
+// so that all of them land before it ends however fast or loaded the machine is. Kill k waits
+// until at least done_before[k] jobs are done (random targets, sorted, spread over the first
+// three quarters of the campaign: the last quarter is left for the kills to be outlasted), until
+// a job has written a checkpoint since the (re)start (so that there is something to resume
+// from, and the kill lands mid-job), and then for a random moment of up to a few checkpoint
+// periods more (so that kills fall at any point of a checkpoint's cycle, its rotation included).
+class KillPlan {
+ public:
+  KillPlan(std::uint32_t seed, std::string db, std::string data) : rng_(seed), db_(db) {
+    jobs_ = data + "/jobs";
+    std::uniform_int_distribution<int> target(0, kKillJobs * 3 / 4);
+    for (int& t : done_before_) t = target(rng_);
+    std::sort(std::begin(done_before_), std::end(done_before_));
+  }
+  static constexpr int kKills = 100;
+
+  // Waits until kill `k` is due after a (re)start at `started`, or `over()` (the campaign ended
+  // first, a test failure). False, having added the failure, if neither happened in time.
+  bool WaitForKill(int k, fs::file_time_type started, const std::function<bool()>& over) {
+    std::uniform_real_distribution<double> extra(0.0, 0.1);
+    const auto at_least = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(extra(rng_)));
+    const int target = done_before_[k];
+    auto due = [&] {
+      return over() || (Done() >= target && CheckpointedSince(started) && Clock::now() >= at_least);
+    };
+    auto seen = [&] {
+      return std::to_string(Done()) + " jobs done of the " + std::to_string(target) +
+             " this kill waits for; a checkpoint since the start: " +
+             (CheckpointedSince(started) ? "yes" : "no");
+    };
+    const auto result = gs::testing::WaitUntil(
+        due, std::chrono::seconds(600), "kill " + std::to_string(k + 1) + " to be due", seen);
+    EXPECT_TRUE(result);
+    return result;
+  }
+
+  int Done() const {
+    return std::atoi(Sql(db_, "SELECT COUNT(*) FROM jobs WHERE state = 'done'").c_str());
+  }
+
+ private:
+  bool CheckpointedSince(fs::file_time_type since) const {
+    std::error_code ec;
+    for (fs::directory_iterator it(jobs_, ec), end; !ec && it != end; it.increment(ec)) {
+      std::error_code stat_ec;
+      const auto written = fs::last_write_time(it->path() / "checkpoint", stat_ec);
+      if (!stat_ec && written >= since) return true;
+    }
+    return false;
+  }
+
+  std::mt19937 rng_;
+  std::string db_, jobs_;
+  int done_before_[kKills] = {};
+};
+
 class Faults : public ::testing::Test {
  protected:
   // One uninterrupted run of kKillSpec shared by the kill tests of this process.
   static const Outcome& KillReference() {
     static TempDir* dir = new TempDir;  // kept for the whole run
     static const Outcome ref = [] {
-      Outcome o = Reference(*dir, kKillSpec, &reference_seconds_);
-      std::printf("faults: uninterrupted reference run of %d jobs: %.1f s\n", kKillJobs,
-                  reference_seconds_);
+      double seconds = 0;
+      Outcome o = Reference(*dir, kKillSpec, &seconds);
+      std::printf("faults: uninterrupted reference run of %d jobs: %.1f s\n", kKillJobs, seconds);
       return o;
     }();
     return ref;
   }
-  // The wait before the next kill: the work left (the share of jobs not done, timed by the
-  // uninterrupted reference) spread over the kills left, drawn between 0.3 and 0.9 of that
-  // share. A kill can then never wait for the rest of the campaign, so all of them land before it
-  // ends whatever this machine's speed, and they spread over it rather than bunching at the start.
-  static double KillDelaySeconds(std::mt19937& rng, const std::string& db, int kills_left) {
-    const double done =
-        std::atof(Sql(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'").c_str()) / kKillJobs;
-    std::uniform_real_distribution<double> share(0.3, 0.9);
-    return share(rng) * std::max(0.0, 1 - done) * reference_seconds_ / kills_left;
-  }
-  static inline double reference_seconds_ = 0;
 };
 
 TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterruptedRun) {
@@ -105,7 +154,8 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
   ASSERT_EQ(ref.results.size(), 125u);
   TempDir dir;
   const std::string db = dir.File("db");
-  std::mt19937 rng(20240917);
+  KillPlan plan(20240917, db, dir.File("data"));
+  auto started = fs::file_time_type::clock::now();
   auto server =
       std::make_unique<Server>(dir, ServeConfig{2, 0, {}, true, {"--checkpoint-seconds", "0.03"}});
   auto client = std::make_unique<api::ApiClient>(server->Url());
@@ -114,17 +164,19 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
   const auto t0 = Clock::now();
   int kills = 0, integrity_failures = 0;
   bool finished = false;
-  while (kills < 100) {
-    std::this_thread::sleep_for(
-        std::chrono::duration<double>(KillDelaySeconds(rng, db, 100 - kills)));
-    auto r = client->Get("/api/campaigns/" + std::to_string(id));
-    if (r.ok() && r->status == 200 && Finished(r->json)) {
+  auto campaign_over = [&] {
+    return Sql(db, "SELECT COUNT(*) FROM jobs WHERE state IN ('pending', 'running')") == "0";
+  };
+  while (kills < KillPlan::kKills) {
+    ASSERT_TRUE(plan.WaitForKill(kills, started, campaign_over));
+    if (campaign_over()) {
       finished = true;
       break;
     }
     server->Kill9();
     ++kills;
     if (Sql(db, "PRAGMA integrity_check") != "ok") ++integrity_failures;
+    started = fs::file_time_type::clock::now();
     server->Start();
     client = std::make_unique<api::ApiClient>(server->Url());
   }
@@ -146,13 +198,13 @@ TEST_F(Faults, ServeKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterru
       rejected, Sql(db, "SELECT MAX(interruptions) FROM jobs").c_str());
   RecordProperty("kills", kills);
   RecordProperty("resumed", resumed);
-  EXPECT_EQ(kills, 100) << "the campaign should outlast the kills";
+  EXPECT_EQ(kills, KillPlan::kKills) << "the campaign should outlast the kills";
   EXPECT_GT(resumed, 0);
 }
 
-// A hundred kills cost little more than the campaign itself: the delays share out the work left
-// (KillDelaySeconds), and each restart resumes what the checkpoints kept, so the kills land while
-// the campaign runs and the last run finishes it.
+// A hundred kills cost little more than the campaign itself: each kill waits for the campaign's
+// progress (KillPlan), and each restart resumes what the checkpoints kept, so the kills land
+// while the campaign runs and the last run finishes it.
 TEST_F(Faults, RunKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterruptedRun) {
   const Outcome& ref = KillReference();
   TempDir dir;
@@ -161,16 +213,23 @@ TEST_F(Faults, RunKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterrupt
   const std::vector<std::string> args = {
       "run", dir.File("spec.json"),  "--db", db, "--data", dir.File("data"), "--workers",
       "2",   "--checkpoint-seconds", "0.03"};
-  std::mt19937 rng(7);
+  KillPlan plan(7, db, dir.File("data"));
   const auto t0 = Clock::now();
   int kills = 0, integrity_failures = 0, status = -1;
-  for (int round = 0;; ++round) {
+  bool finished_first = false;
+  for (;;) {
+    const auto started = fs::file_time_type::clock::now();
     Grainsweep run(args, {}, dir.File("run.out"), dir.File("run.err"));
-    if (kills >= 100) {
+    if (kills >= KillPlan::kKills) {
       ASSERT_TRUE(run.WaitFor(900, status));
       break;
     }
-    if (run.WaitFor(KillDelaySeconds(rng, db, 100 - kills), status)) break;  // finished first
+    auto exited = [&] { return run.WaitFor(0, status); };
+    ASSERT_TRUE(plan.WaitForKill(kills, started, exited));
+    if (exited()) {
+      finished_first = true;
+      break;
+    }
     run.Signal(SIGKILL);
     run.Wait();
     ++kills;
@@ -182,12 +241,13 @@ TEST_F(Faults, RunKilledAHundredTimesAtRandomLosesNothingAndMatchesAnUninterrupt
   ExpectSameAsReference(db, dir.File("data"), ref);
   const int resumed = Count(db, "to_state = 'notice' AND reason LIKE 'resumed from checkpoint%'");
   std::printf(
-      "faults: run killed %d times in %.1f s; %d resumes from a checkpoint; at most %s "
+      "faults: run killed %d times%s in %.1f s; %d resumes from a checkpoint; at most %s "
       "interruptions of one job; 0 lost, 0 done twice\n",
-      kills, wall, resumed, Sql(db, "SELECT MAX(interruptions) FROM jobs").c_str());
+      kills, finished_first ? " (the run ended first)" : "", wall, resumed,
+      Sql(db, "SELECT MAX(interruptions) FROM jobs").c_str());
   RecordProperty("kills", kills);
   RecordProperty("resumed", resumed);
-  EXPECT_EQ(kills, 100) << "the campaign should outlast the kills";
+  EXPECT_EQ(kills, KillPlan::kKills) << "the campaign should outlast the kills";
   EXPECT_GT(resumed, 0);
 }
 
@@ -262,14 +322,13 @@ TEST_F(Faults, DamagedCheckpointsAreReportedAndJobsResumeFromTheLastGoodOneOrThe
     Grainsweep run({"run", dir.File("spec.json"), "--db", db, "--data", dir.File("data"),
                     "--workers", "2", "--checkpoint-seconds", "0.2"},
                    {}, dir.File("run1.out"), dir.File("run1.err"));
-    const auto until = Clock::now() + std::chrono::seconds(300);
-    for (;;) {
-      ASSERT_LT(Clock::now(), until) << "no two checkpoints in time";
+    auto two_each = [&] {
       int ready = 0;
       for (const auto& [key, text] : ref.results) ready += both_checkpoints(key, started) ? 1 : 0;
-      if (ready == 2) break;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
+      return ready == 2;
+    };
+    ASSERT_TRUE(gs::testing::WaitUntil(two_each, std::chrono::seconds(300),
+                                       "two checkpoints of both shear jobs"));
     run.Signal(SIGKILL);
     run.Wait();
     bool ready = true;
