@@ -23,6 +23,7 @@
 #include "common/raw_http.h"
 #include "common/sql_text.h"
 #include "common/temp_dir.h"
+#include "common/wait.h"
 
 #ifndef GRAINSWEEP_BIN
 #error "GRAINSWEEP_BIN must name the grainsweep binary"
@@ -414,10 +415,20 @@ TEST(ReadOnlyDatabaseE2E, ServeRunAndSubmitRefuseADatabaseTheyCannotWriteNamingW
                        "-wal there)"),
             std::string::npos)
       << o.err;
-  // With both writable, the same user's serve starts (and stops on SIGTERM).
+  // With both writable, the same user's serve starts: it answers its health route, with the
+  // campaign in the database it opened (and stops on SIGTERM).
   gs::testing::Process serve(Unprivileged(commands[0]), {}, dir.File("ok.out"), dir.File("ok.err"));
+  api::ApiClient client("http://127.0.0.1:" + commands[0][6]);
   int status = -1;
-  EXPECT_FALSE(serve.WaitFor(2, status)) << "serve stopped: " << serve.Stderr();
+  auto answers = [&] {
+    auto r = client.Get("/api/campaigns");
+    return (r.ok() && r->status == 200) || serve.WaitFor(0, status);
+  };
+  ASSERT_TRUE(gs::testing::WaitUntil(answers, std::chrono::seconds(60), "serve to answer"));
+  ASSERT_FALSE(serve.WaitFor(0, status)) << "serve stopped: " << serve.Stderr();
+  auto campaigns = client.Get("/api/campaigns");
+  ASSERT_TRUE(campaigns.ok());
+  EXPECT_NE(campaigns->body.find("\"name\":\"ro\""), std::string::npos) << campaigns->body;
   serve.Signal(SIGTERM);
   EXPECT_EQ(serve.WaitOrKill(10), 0) << serve.Stderr();
 }
