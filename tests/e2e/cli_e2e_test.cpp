@@ -445,7 +445,7 @@ TEST(CommandLineE2E, CommandsThatOnlyReadNeverCreateADatabase) {
       {"export", "1", "--db", db}, {"cancel", "1", "--db", db},
       {"resume", "1", "--db", db}, {"extend", "1", dir.File("s.json"), "--db", db}};
   for (const auto& c : commands) {
-    Ran r = Cli(dir, c);
+    Ran r = Cli(dir, c, false);
     EXPECT_EQ(r.code, 2) << c[0] << ": " << r.err;
     EXPECT_TRUE(Has(r.err, "no database at " + db)) << c[0] << ": " << r.err;
     EXPECT_FALSE(fs::exists(db)) << c[0] << " created it";
@@ -456,10 +456,10 @@ TEST(CommandLineE2E, AServerUrlWithoutSchemeOrServerSaysWhy) {
   TempDir dir;
   WriteFile(dir.File("s.json"), SpecText("url", 3));
   const std::string port = std::to_string(FreePort());
-  Ran bare = Cli(dir, {"submit", dir.File("s.json"), "--server", "127.0.0.1:" + port});
+  Ran bare = Cli(dir, {"submit", dir.File("s.json"), "--server", "127.0.0.1:" + port}, false);
   EXPECT_EQ(bare.code, 2);
   EXPECT_TRUE(Has(bare.err, "the URL needs its scheme, e.g. http://127.0.0.1:" + port)) << bare.err;
-  Ran nobody = Cli(dir, {"status", "--server", "http://127.0.0.1:" + port});
+  Ran nobody = Cli(dir, {"status", "--server", "http://127.0.0.1:" + port}, false);
   EXPECT_EQ(nobody.code, 1);
   EXPECT_TRUE(Has(nobody.err, "the connection was refused or failed (is grainsweep serve running"))
       << nobody.err;
@@ -502,7 +502,10 @@ TEST(CommandLineE2E, StatusHasHeadersAndSubmitCancelResumeConfirmWithFakeRunner)
 
 TEST(CommandLineE2E, AfterAKillOfServeStatusSaysNoLiveProcessHoldsItsRunningJobsWithFakeRunner) {
   TempDir dir;
-  auto server = std::make_unique<Server>(dir, 2, 20000);  // jobs that outlast the test
+  // Shear jobs held running at the fake runner's gate, which this test never opens.
+  setenv("GRAINSWEEP_FAKE_GATE", dir.File("gate-never-opened").c_str(), 1);
+  auto server = std::make_unique<Server>(dir, 2, 300);
+  unsetenv("GRAINSWEEP_FAKE_GATE");
   api::ApiClient client(server->Url());
   const auto id = SubmitOk(client, SpecText("killed", 3));
   WaitCampaign(client, id, [](const json& s) { return s["jobs"]["running"].get<int>() > 0; });
