@@ -7,11 +7,13 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <mutex>
 #include <sstream>
 
+#include "common/wait.h"
 #include "e2e/e2e_common.h"
 
 namespace gs::e2e {
@@ -22,6 +24,17 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using gs::testing::ReadFile;
 using gs::testing::WriteFile;
+
+// The key of a running job (of `kind`, if given) with a checkpoint in its folder, or "".
+std::string RunningJobWithACheckpoint(const std::string& db, const std::string& data,
+                                      const std::string& kind = "") {
+  std::istringstream keys(Sql(db, "SELECT key FROM jobs WHERE state = 'running'" +
+                                      (kind.empty() ? "" : " AND kind = '" + kind + "'")));
+  for (std::string k; std::getline(keys, k);) {
+    if (!k.empty() && fs::exists(fs::path(data) / "jobs" / k / "checkpoint")) return k;
+  }
+  return "";
+}
 
 TEST(ServeE2E, SubmitWatchItFinishAndReadResultsWithFakeRunner) {
   TempDir dir;
@@ -70,7 +83,9 @@ TEST(ServeE2E, KilledTwiceMidRunItReclaimsAndFinishesWithIdenticalResultsWithFak
     WaitCampaign(*client, id, [&](const json& s) {
       return s["jobs"]["done"].get<int>() >= target && s["jobs"]["running"].get<int>() > 0;
     });
-    std::this_thread::sleep_for(std::chrono::milliseconds(150));  // mid-job, past a checkpoint
+    ASSERT_TRUE(gs::testing::WaitUntil(
+        [&] { return RunningJobWithACheckpoint(dir.File("db"), dir.File("data")) != ""; },
+        std::chrono::seconds(60), "a running job past a checkpoint"));
     server->Kill9();
     EXPECT_EQ(Sql(dir.File("db"), "PRAGMA integrity_check"), "ok");
     server->Start();
@@ -188,7 +203,15 @@ TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumesWithFakeRunner) {
       "--data", dir.File("data"),      "--workers", "2"};
   {
     FakeGrainsweep run(args, 400, dir.File("run1.out"), dir.File("run1.err"));
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    // Interrupted once some jobs are done and a running one has checkpointed: mid-campaign.
+    auto mid_campaign = [&] {
+      return std::atoi(
+                 Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs WHERE state = 'done'").c_str()) >=
+                 3 &&
+             RunningJobWithACheckpoint(dir.File("db"), dir.File("data")) != "";
+    };
+    ASSERT_TRUE(gs::testing::WaitUntil(mid_campaign, std::chrono::seconds(60),
+                                       "3 jobs done and a running one past a checkpoint"));
     run.Signal(SIGINT);
     int status = -1;
     ASSERT_TRUE(run.WaitFor(20, status)) << "run did not stop on SIGINT";
@@ -205,6 +228,11 @@ TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumesWithFakeRunner) {
     EXPECT_NE(run.Stderr().find("resuming"), std::string::npos) << run.Stderr();
     EXPECT_NE(run.Stdout().find("beta'"), std::string::npos) << run.Stdout();
   }
+  // From their checkpoints, not from zero (the fake's result is the same either way).
+  EXPECT_NE(Sql(dir.File("db"),
+                "SELECT COUNT(*) FROM events WHERE to_state = 'notice' AND reason LIKE "
+                "'resumed from checkpoint at step %'"),
+            "0");
   EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs WHERE state = 'done'"), "14");
   EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM campaigns"), "1");
   // status and fits read the same database.
@@ -302,9 +330,23 @@ TEST(EngineE2E, ATinyCampaignRunsThroughTheRealEngine) {
   const std::string key = Sql(db, "SELECT key FROM jobs WHERE kind = 'shear'");
   EXPECT_TRUE(fs::exists(fs::path(dir.File("data")) / "jobs" / key / "result.json"));
   EXPECT_TRUE(fs::exists(fs::path(dir.File("data")) / "jobs" / key / "job.h5"));
-  const std::string g = Sql(db, "SELECT storage_modulus FROM results");
-  EXPECT_FALSE(g.empty());
-  EXPECT_GT(std::atof(g.c_str()), 0.0) << g;
+  // The stored moduli are result.json's, and those are physical: near the seed paper's residual
+  // modulus 0.26 + 1.49 sqrt(P) at this small strain (gamma0/P = 0.1; a factor 3 either way for
+  // 64 grains and one cycle), G'' below G', the wall pressure the one asked for.
+  const json result =
+      json::parse(ReadFile(dir.File("data") + "/jobs/" + key + "/result.json"), nullptr, false);
+  ASSERT_TRUE(result.is_object());
+  const double g1 = result.value("storage_modulus", 0.0), g2 = result.value("loss_modulus", -1.0);
+  EXPECT_DOUBLE_EQ(
+      std::atof(Sql(db, "SELECT printf('%.17g', storage_modulus) FROM results").c_str()), g1);
+  EXPECT_DOUBLE_EQ(std::atof(Sql(db, "SELECT printf('%.17g', loss_modulus) FROM results").c_str()),
+                   g2);
+  const double seed = 0.26 + 1.49 * std::sqrt(2e-3);
+  EXPECT_GT(g1, seed / 3) << result.dump();
+  EXPECT_LT(g1, seed * 3) << result.dump();
+  EXPECT_GE(g2, 0.0) << result.dump();
+  EXPECT_LT(g2, g1) << result.dump();
+  EXPECT_NEAR(result.value("pressure_measured", 0.0) / 2e-3, 1.0, 0.05) << result.dump();
 }
 
 TEST(EngineE2E, ARefineCampaignAddsAmplitudesThroughTheRealEngineAndSaysHowManyJobsItTook) {
@@ -429,16 +471,19 @@ TEST(EngineE2E, ServeKilledMidShearResumesFromTheCheckpointWithByteIdenticalResu
   std::string key;
   const auto until = Clock::now() + std::chrono::seconds(300);
   while (key.empty() && Clock::now() < until) {
-    const std::string running =
-        Sql(db, "SELECT key FROM jobs WHERE kind = 'shear' AND state = 'running'");
-    std::istringstream keys(running);
-    for (std::string k; std::getline(keys, k);) {
-      if (!k.empty() && fs::exists(fs::path(dir.File("data")) / "jobs" / k / "checkpoint")) key = k;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    key = RunningJobWithACheckpoint(db, dir.File("data"), "shear");
+    if (key.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   ASSERT_FALSE(key.empty()) << "no shear job reached a checkpoint";
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  const fs::path checkpoint = fs::path(dir.File("data")) / "jobs" / key / "checkpoint";
+  std::error_code ec;
+  const auto first = fs::last_write_time(checkpoint, ec);
+  ASSERT_TRUE(gs::testing::WaitUntil(
+      [&] {
+        std::error_code e;
+        return fs::last_write_time(checkpoint, e) > first && !e;
+      },
+      std::chrono::seconds(300), "the job's next checkpoint"));
   server->Kill9();
   EXPECT_EQ(Sql(db, "SELECT state FROM jobs WHERE key = '" + key + "'"), "running");
   server->Start();
