@@ -132,9 +132,10 @@ TEST(Runner, CancelThenResumeIsBitIdentical) {
   const nlohmann::json straight = RunToEnd(SmallJob(), a, {});
   // Cancel at the first progress report, several times, then finish.
   int aborts = 0;
+  Notices notices;
   for (int attempt = 0; attempt < 50; ++attempt) {
     std::atomic<bool> cancel{true};
-    RunControl c;
+    RunControl c = notices.Control();
     c.cancel = &cancel;
     auto r = RunJob(SmallJob(), {b, b + "/prepared"}, CheckpointPolicy{0.0}, c);
     if (r.ok()) break;
@@ -143,8 +144,13 @@ TEST(Runner, CancelThenResumeIsBitIdentical) {
     ASSERT_TRUE(base::FileExists(b + "/checkpoint"));
   }
   EXPECT_GT(aborts, 1);
-  const nlohmann::json resumed = RunToEnd(SmallJob(), b, {});
+  const nlohmann::json resumed = RunToEnd(SmallJob(), b, notices.Control());
   EXPECT_EQ(straight.dump(), resumed.dump());
+  // Each run after the first went on from the checkpoint the one before left: a restart from
+  // zero would give the same bytes, but not these notices.
+  int resumes = 0;
+  for (const auto& line : notices.lines) resumes += line.rfind("resumed from checkpoint", 0) == 0;
+  EXPECT_EQ(resumes, aborts) << notices.All();
   // Every byte of every output, job.h5 included.
   for (const char* f : {"/result.json", "/job.h5", "/manifest"}) {
     EXPECT_EQ(*base::ReadWholeFile(a + f), *base::ReadWholeFile(b + f)) << f;
