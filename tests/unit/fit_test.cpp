@@ -463,6 +463,16 @@ TEST(ReadModuliCsv, FitsTheRealQuickN512Table) {
     EXPECT_TRUE(std::isfinite(Num((*x)["error"])));
     EXPECT_GT(Num((*x)["quality"]), 0);
   }
+  // Both exponents near 1 (the collapse on gamma0 / P): this table gives beta' = 0.994 +- 0.010
+  // and beta'' = 1.07 +- 0.12; the bands are about ten and three of those errors, so that a fit
+  // stuck at the edge of the beta range (0.5 or 2), or an error bar grown tenfold, fails.
+  EXPECT_NEAR(Num(bp["value"]), 1.0, 0.1);
+  EXPECT_LT(Num(bp["error"]), 0.05);
+  EXPECT_NEAR(Num(bpp["value"]), 1.0, 0.35);
+  EXPECT_LT(Num(bpp["error"]), 0.4);
+  // S_min is about 1 for curves that collapse within their errors; 12.8 here, with errors at
+  // their floor (amplitudes_at_floor below).
+  EXPECT_LT(Num(bp["quality"]), 30);
   // G'_mu is the P -> 0 intercept of plateaus that lie between 0.248 and 0.321 here; the band is
   // the paper's 0.26 widened to +-0.08 for N = 512 (finite size), Omega_hat/2pi = 1e-3 and three
   // cycles; it rejects a negative intercept or one above the lowest plateaus.
