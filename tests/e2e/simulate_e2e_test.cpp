@@ -106,6 +106,16 @@ TEST(SimulateE2E, KilledAndResumedIsBitIdentical) {
       RunToExit({bin, "simulate", d / "job.json", "--out", d / "killed", "--resume"}, d / "log2"),
       0)
       << ReadFile(d / "log2");
+  // The runs after a kill went on from its checkpoint (a restart from zero gives the same bytes):
+  // each says where it resumed. But for the last kill, which can land just after the run wrote its
+  // result (the removed checkpoint looks like a new one), so that the next run finds it finished.
+  const std::string log = ReadFile(d / "log2");
+  int resumes = 0;
+  for (std::size_t at = log.find("resumed from checkpoint"); at != std::string::npos;
+       at = log.find("resumed from checkpoint", at + 1)) {
+    ++resumes;
+  }
+  EXPECT_GE(resumes, kills - 1) << log;
   EXPECT_EQ(ReadFile(d / "straight/result.json"), ReadFile(d / "killed/result.json"));
   auto a = dem::h5::File::Open(d / "straight/job.h5");
   auto b = dem::h5::File::Open(d / "killed/job.h5");
