@@ -10,11 +10,13 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <sstream>
 
 #include "common/wait.h"
 #include "e2e/e2e_common.h"
+#include "service/export.h"
 
 namespace gs::e2e {
 namespace {
@@ -347,6 +349,73 @@ TEST(EngineE2E, ATinyCampaignRunsThroughTheRealEngine) {
   EXPECT_GE(g2, 0.0) << result.dump();
   EXPECT_LT(g2, g1) << result.dump();
   EXPECT_NEAR(result.value("pressure_measured", 0.0) / 2e-3, 1.0, 0.05) << result.dump();
+}
+
+// Export and extend through the real engine: the columns that only the engine fills (the
+// fake runner leaves storage_modulus_m, viscosity_m, the contact anisotropies, ... empty) are in
+// the export of a campaign grown by extend, equal to each job's result.json.
+TEST(EngineE2E, AnExtendedCampaignExportsEveryQuantityOfTheEnginesResults) {
+  TempDir dir;
+  auto spec = [](const std::string& gammas) {
+    return R"({"name": "engine-grow", "grid": {"pressure_hat": [2e-3], "gamma0_eff": )" + gammas +
+           R"(, "omega_hat_over_2pi": [1e-2], "mu": [1.0]}, "system": {"N": 64, "seeds": [1]},
+               "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
+  };
+  WriteFile(dir.File("a.json"), spec("[2e-4]"));
+  WriteFile(dir.File("b.json"), spec("[2e-4, 1e-3]"));
+  const std::string db = dir.File("db");
+  auto cli = [&](std::vector<std::string> args, const std::string& name) {
+    Grainsweep p(std::move(args), {}, dir.File(name + ".out"), dir.File(name + ".err"));
+    int status = -1;
+    EXPECT_TRUE(p.WaitFor(900, status)) << name << " took too long";
+    EXPECT_EQ(status, 0) << name << ": " << p.Stderr();
+    return p.Stdout();
+  };
+  const std::vector<std::string> where = {"--db", db, "--data", dir.File("data")};
+  auto with = [&](std::vector<std::string> args, bool data = true) {
+    args.insert(args.end(), where.begin(), data ? where.end() : where.begin() + 2);
+    return args;
+  };
+  cli(with({"run", dir.File("a.json"), "--workers", "1"}), "run-a");
+  const json extended = json::parse(
+      cli(with({"extend", "1", dir.File("b.json"), "--json"}, false), "extend"), nullptr, false);
+  EXPECT_EQ(extended.value("jobs_new", -1), 1) << extended.dump();
+  cli(with({"run", dir.File("b.json"), "--workers", "1"}), "run-b");
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM jobs WHERE kind = 'shear' AND state = 'done'"), "2");
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM campaigns"), "1");
+  cli(with({"export", "1", "--format", "json", "--out", dir.File("t.json")}, false), "export");
+  const json doc = json::parse(ReadFile(dir.File("t.json")), nullptr, false);
+  auto table = service::ExportFromJson(doc);
+  ASSERT_TRUE(table.ok()) << table.status().ToString();
+  ASSERT_EQ(table->rows.size(), 2u);
+  std::map<std::string, std::size_t> column;
+  for (std::size_t c = 0; c < table->columns.size(); ++c) column[table->columns[c].name] = c;
+  ASSERT_EQ(column.count("key"), 1u);
+  int engine_only = 0;
+  for (const auto& row : table->rows) {
+    const std::string key = row[column["key"]].get<std::string>();
+    const json result =
+        json::parse(ReadFile(dir.File("data") + "/jobs/" + key + "/result.json"), nullptr, false);
+    ASSERT_TRUE(result.is_object()) << key;
+    for (const char* quantity : service::kResultQuantities) {
+      for (const std::string& name : {std::string(quantity), std::string(quantity) + "_err"}) {
+        SCOPED_TRACE(key + " " + name);
+        ASSERT_EQ(column.count(name), 1u);
+        const json& cell = row[column[name]];
+        if (!result.contains(name) || !result[name].is_number()) {
+          EXPECT_TRUE(cell.is_null()) << cell;
+          continue;
+        }
+        ASSERT_TRUE(cell.is_number()) << cell;
+        EXPECT_DOUBLE_EQ(cell.get<double>(), result[name].get<double>());
+      }
+    }
+    for (const char* name : {"storage_modulus_m", "storage_modulus_l", "viscosity_m", "viscosity_l",
+                             "pressure_measured", "zeta_n_b_strain_zero"}) {
+      engine_only += row[column[name]].is_number() ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(engine_only, 12) << "the engine fills every one of these for both jobs";
 }
 
 TEST(EngineE2E, ARefineCampaignAddsAmplitudesThroughTheRealEngineAndSaysHowManyJobsItTook) {
