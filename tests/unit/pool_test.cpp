@@ -154,25 +154,27 @@ PoolOptions FastOptions(const TempDir& dir, int workers, const std::string& owne
   return o;
 }
 
-// Waits until the campaign has no pending or running job (or the timeout).
-bool WaitFinished(store::Store& s, std::int64_t id, double timeout_s = 20) {
-  auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < until) {
+// Waits until the campaign has no pending or running job (or the timeout, saying what it saw).
+::testing::AssertionResult WaitFinished(store::Store& s, std::int64_t id, double timeout_s = 20) {
+  auto counts = [&s, id] {
     auto sum = s.Summarize(id);
-    if (sum.ok() && sum->counts.pending + sum->counts.running == 0) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return false;
+    if (!sum.ok()) return sum.status().ToString();
+    return std::to_string(sum->counts.pending) + " pending, " +
+           std::to_string(sum->counts.running) + " running";
+  };
+  return gs::testing::WaitUntil(
+      [&s, id] {
+        auto sum = s.Summarize(id);
+        return sum.ok() && sum->counts.pending + sum->counts.running == 0;
+      },
+      std::chrono::duration<double>(timeout_s), "campaign " + std::to_string(id) + " to finish",
+      counts);
 }
 
 template <class F>
-bool WaitFor(F&& condition, double timeout_s = 10) {
-  auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < until) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return false;
+::testing::AssertionResult WaitFor(F&& condition, double timeout_s = 10) {
+  return gs::testing::WaitUntil(std::forward<F>(condition),
+                                std::chrono::duration<double>(timeout_s), "the condition");
 }
 
 std::string KeyOfState(store::Store& s, std::int64_t campaign, const char* kind, int index = 0) {
