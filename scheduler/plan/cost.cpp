@@ -65,6 +65,11 @@ std::string RangeText(const json& r, const std::function<std::string(double)>& f
 
 }  // namespace
 
+double JobMemoryBytes(int largest_n, int loops) {
+  return kJobMemoryBaseBytes +
+         std::max(loops, 1) * kJobMemoryPerGrainBytes * static_cast<double>(largest_n);
+}
+
 Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers) {
   Estimate e;
   e.workers = std::max(workers, 1);
@@ -80,6 +85,7 @@ Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers) {
   for (const dem::JobParams& job : Expand(spec)) {
     const double spc = static_cast<double>(dem::ShearStepsPerCycle(job));
     const double n = job.N;
+    e.largest_n = std::max(e.largest_n, job.N);
     const double avg = job.shear.cycles_average;
     lo.push_back(n * spc * (discard_lo + avg));
     hi.push_back(n * spc * (discard_hi + avg));
@@ -90,6 +96,7 @@ Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers) {
     }
   }
   e.jobs = static_cast<std::int64_t>(lo.size());
+  e.memory_bytes_per_job = JobMemoryBytes(e.largest_n);
   e.refine_jobs_max = static_cast<std::int64_t>(refine_hi.size());
   for (double v : refine_hi) e.refine_particle_steps_max += v;
   hi.insert(hi.end(), refine_hi.begin(), refine_hi.end());
@@ -120,6 +127,8 @@ json EstimateJson(const Estimate& e) {
           {"cpu_hours", RangeJson(e.cpu_hours)},
           {"wall_seconds", RangeJson(e.wall_seconds)},
           {"workers", e.workers},
+          {"largest_n", e.largest_n},
+          {"memory_bytes_per_job", e.memory_bytes_per_job},
           {"speed",
            {{"particle_steps_per_s", e.speed.particle_steps_per_s}, {"source", e.speed.source}}}};
 }
@@ -141,6 +150,12 @@ std::string FormatEstimate(const Estimate& e) {
   out += "CPU-hours       " + RangeText(j["cpu_hours"], Number) + "\n";
   out += "wall time       " + RangeText(j["wall_seconds"], Seconds) + " on " +
          std::to_string(e.workers) + " worker" + (e.workers == 1 ? "" : "s") + "\n";
+  out += "memory          " +
+         std::to_string(static_cast<long long>(e.memory_bytes_per_job / 1e6 + 0.5)) +
+         " MB per job at N = " + std::to_string(e.largest_n) + " (a Slurm pilot of K loops: " +
+         std::to_string(static_cast<long long>(kJobMemoryBaseBytes / 1e6 + 0.5)) + " MB + K x " +
+         std::to_string(static_cast<long long>(kJobMemoryPerGrainBytes * e.largest_n / 1e6 + 0.5)) +
+         " MB; --slurm-mem with headroom)\n";
   out += "engine speed    " + Number(e.speed.particle_steps_per_s) +
          " particle-steps/s per core (" + e.speed.source + ")\n";
   return out;

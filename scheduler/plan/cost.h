@@ -29,6 +29,14 @@ namespace gs::plan {
 // compression 50 000 - 170 000 steps, 138 000 in all on average.
 inline constexpr double kPreparationStepsEstimate = 140'000;
 
+// Memory of one job (one worker loop), from the largest N of the spec: the peak resident size of
+// `grainsweep simulate` measured at N = 512, 2000 and 8000 (22.9, 25.4 and 37.2 MB) is
+// 22 MB + 1.9 kB per grain to within 0.3 MB. A pilot of K loops is one process: the base once,
+// the per-grain part K times.
+inline constexpr double kJobMemoryBaseBytes = 22e6;
+inline constexpr double kJobMemoryPerGrainBytes = 1.9e3;
+double JobMemoryBytes(int largest_n, int loops = 1);
+
 struct Range {
   double lo = 0, hi = 0;
 };
@@ -45,6 +53,8 @@ struct Estimate {
   Range cpu_hours;
   Range wall_seconds;
   int workers = 1;
+  int largest_n = 0;                // the spec's largest system.N
+  double memory_bytes_per_job = 0;  // JobMemoryBytes(largest_n)
   Speed speed;
 };
 
@@ -54,6 +64,7 @@ Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers);
 // {"jobs", "refine_jobs_max", "preparations", "shear_particle_steps": {"lo", "hi"},
 // "preparation_particle_steps",
 //  "particle_steps": {...}, "cpu_hours": {...}, "wall_seconds": {...}, "workers",
+//  "largest_n", "memory_bytes_per_job",
 //  "speed": {"particle_steps_per_s", "source"}}
 nlohmann::json EstimateJson(const Estimate& e);
 // The lines `plan` prints.

@@ -10,8 +10,8 @@
 #include <system_error>
 #include <thread>
 
-#include "base/sha256.h"
 #include "runner/job_files.h"
+#include "spec/sha256.h"
 #include "spec/spec.h"
 
 namespace gs::pool {
@@ -44,15 +44,25 @@ int ReadCheckpoint(const fs::path& path) {
   return 0;
 }
 
-// Runs `steps` steps of `duration / steps` each, checkpointing after each.
+// Runs `steps` steps of `duration / steps` each, checkpointing after each; with `gate`, waits
+// at it after the first step.
 base::Status FakeSteps(const JobPaths& paths, const RunControl& control,
-                       const FakeRunnerOptions& options, const char* stage,
-                       const std::string& gate = "") {
+                       const FakeRunnerOptions& options, const char* stage, FakeGate* gate) {
   const fs::path checkpoint = fs::path(paths.job_dir) / "checkpoint";
   const int steps = std::max(1, options.steps);
-  int step = control.resume ? ReadCheckpoint(checkpoint) : 0;
+  int step = control.resume ? std::min(ReadCheckpoint(checkpoint), steps) : 0;
+  if (step > 0 && control.notice) {
+    control.notice("resumed from checkpoint at step " + std::to_string(step) + " of " +
+                   std::to_string(steps));
+  }
   const auto per_step = options.duration / steps;
   while (step < steps) {
+    if (gate && step == 1) {
+      GS_RETURN_IF_ERROR(WriteAtomically(fs::path(paths.job_dir) / "gate.reached", "1\n"));
+      if (!gate->Pass(control.cancel)) {
+        return base::Status::Aborted("cancelled at step " + std::to_string(step));
+      }
+    }
     if (control.cancel && control.cancel->load()) {
       return base::Status::Aborted("cancelled at step " + std::to_string(step));
     }
@@ -76,15 +86,6 @@ base::Status FakeSteps(const JobPaths& paths, const RunControl& control,
       p.eta_s = std::chrono::duration<double>(per_step * (steps - step)).count();
       control.progress(p);
     }
-    if (!gate.empty()) {
-      std::error_code ec;
-      while (!fs::exists(gate, ec)) {
-        if (control.cancel && control.cancel->load()) {
-          return base::Status::Aborted("cancelled at step " + std::to_string(step));
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      }
-    }
   }
   return base::Status::Ok();
 }
@@ -104,6 +105,31 @@ double Jitter(const dem::JobParams& job) {
 }
 
 }  // namespace
+
+void FakeGate::Open() {
+  base::MutexLock l(mu_);
+  open_ = true;
+  cv_.NotifyAll();
+}
+
+bool FakeGate::IsOpen() {
+  if (!open_ && !open_file_.empty()) {
+    std::error_code ec;
+    open_ = fs::exists(open_file_, ec);
+  }
+  return open_;
+}
+
+bool FakeGate::Pass(const std::atomic<bool>* cancel) {
+  ++reached_;
+  ++held_;
+  base::MutexLock l(mu_);
+  // A cancel is an atomic, not a notification, and the file is no notification either: look at
+  // both every few milliseconds.
+  while (!IsOpen() && !(cancel && cancel->load())) cv_.WaitFor(mu_, std::chrono::milliseconds(5));
+  --held_;
+  return IsOpen();
+}
 
 nlohmann::json FakeResult(const dem::JobParams& job) {
   const double p = job.pressure_hat;
@@ -131,8 +157,7 @@ namespace {
 base::Result<OutputFile> WriteOutput(const std::string& name, const fs::path& path,
                                      const std::string& text) {
   GS_RETURN_IF_ERROR(WriteAtomically(path, text));
-  return OutputFile{name, path.string(), base::Sha256Hex(text),
-                    static_cast<std::uint64_t>(text.size())};
+  return OutputFile{name, path.string(), Sha256Hex(text), static_cast<std::uint64_t>(text.size())};
 }
 
 // result.json, job.h5 (bytes standing in for HDF5: nobody parses a fake's) and the manifest,
@@ -154,11 +179,11 @@ base::Result<JobOutput> FakeShearFiles(const JobPaths& paths, const nlohmann::js
 
 }  // namespace
 
-JobRunner FakeRunner(FakeRunnerOptions options, std::string gate) {
+JobRunner FakeRunner(FakeRunnerOptions options) {
   JobRunner r;
   r.prepare = [options](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
                         const RunControl& control) -> base::Result<JobOutput> {
-    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "compression"));
+    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "compression", nullptr));
     GS_RETURN_IF_ERROR(WriteAtomically(fs::path(paths.job_dir) / "prepared.done", "ok\n"));
     // Where the real runner leaves a packing: prepared/<prep key>.state and .h5.
     const fs::path stem = fs::path(paths.prepared_dir) / PrepKey(job);
@@ -168,9 +193,8 @@ JobRunner FakeRunner(FakeRunnerOptions options, std::string gate) {
     if (!h5.ok()) return h5.status();
     return JobOutput{nlohmann::json(), {*state, *h5}};
   };
-  r.shear = [options, gate](const dem::JobParams& job, const JobPaths& paths,
-                            const CheckpointPolicy&,
-                            const RunControl& control) -> base::Result<JobOutput> {
+  r.shear = [options](const dem::JobParams& job, const JobPaths& paths, const CheckpointPolicy&,
+                      const RunControl& control) -> base::Result<JobOutput> {
     const fs::path result_path = fs::path(paths.job_dir) / "result.json";
     nlohmann::json result = FakeResult(job);
     result["job_key"] = fs::path(paths.job_dir).filename().string();
@@ -181,7 +205,7 @@ JobRunner FakeRunner(FakeRunnerOptions options, std::string gate) {
       found << in.rdbuf();
       if (found.str() == text) return FakeShearFiles(paths, result);
     }
-    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear", gate));
+    GS_RETURN_IF_ERROR(FakeSteps(paths, control, options, "shear", options.gate.get()));
     return FakeShearFiles(paths, result);
   };
   return r;

@@ -7,12 +7,16 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <sstream>
 
+#include "common/wait.h"
 #include "e2e/e2e_common.h"
+#include "service/export.h"
 
 namespace gs::e2e {
 namespace {
@@ -22,6 +26,17 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using gs::testing::ReadFile;
 using gs::testing::WriteFile;
+
+// The key of a running job (of `kind`, if given) with a checkpoint in its folder, or "".
+std::string RunningJobWithACheckpoint(const std::string& db, const std::string& data,
+                                      const std::string& kind = "") {
+  std::istringstream keys(Sql(db, "SELECT key FROM jobs WHERE state = 'running'" +
+                                      (kind.empty() ? "" : " AND kind = '" + kind + "'")));
+  for (std::string k; std::getline(keys, k);) {
+    if (!k.empty() && fs::exists(fs::path(data) / "jobs" / k / "checkpoint")) return k;
+  }
+  return "";
+}
 
 TEST(ServeE2E, SubmitWatchItFinishAndReadResultsWithFakeRunner) {
   TempDir dir;
@@ -70,7 +85,9 @@ TEST(ServeE2E, KilledTwiceMidRunItReclaimsAndFinishesWithIdenticalResultsWithFak
     WaitCampaign(*client, id, [&](const json& s) {
       return s["jobs"]["done"].get<int>() >= target && s["jobs"]["running"].get<int>() > 0;
     });
-    std::this_thread::sleep_for(std::chrono::milliseconds(150));  // mid-job, past a checkpoint
+    ASSERT_TRUE(gs::testing::WaitUntil(
+        [&] { return RunningJobWithACheckpoint(dir.File("db"), dir.File("data")) != ""; },
+        std::chrono::seconds(60), "a running job past a checkpoint"));
     server->Kill9();
     EXPECT_EQ(Sql(dir.File("db"), "PRAGMA integrity_check"), "ok");
     server->Start();
@@ -188,7 +205,15 @@ TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumesWithFakeRunner) {
       "--data", dir.File("data"),      "--workers", "2"};
   {
     FakeGrainsweep run(args, 400, dir.File("run1.out"), dir.File("run1.err"));
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    // Interrupted once some jobs are done and a running one has checkpointed: mid-campaign.
+    auto mid_campaign = [&] {
+      return std::atoi(
+                 Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs WHERE state = 'done'").c_str()) >=
+                 3 &&
+             RunningJobWithACheckpoint(dir.File("db"), dir.File("data")) != "";
+    };
+    ASSERT_TRUE(gs::testing::WaitUntil(mid_campaign, std::chrono::seconds(60),
+                                       "3 jobs done and a running one past a checkpoint"));
     run.Signal(SIGINT);
     int status = -1;
     ASSERT_TRUE(run.WaitFor(20, status)) << "run did not stop on SIGINT";
@@ -205,6 +230,11 @@ TEST(CliE2E, RunInterruptedCheckpointsAndRunningAgainResumesWithFakeRunner) {
     EXPECT_NE(run.Stderr().find("resuming"), std::string::npos) << run.Stderr();
     EXPECT_NE(run.Stdout().find("beta'"), std::string::npos) << run.Stdout();
   }
+  // From their checkpoints, not from zero (the fake's result is the same either way).
+  EXPECT_NE(Sql(dir.File("db"),
+                "SELECT COUNT(*) FROM events WHERE to_state = 'notice' AND reason LIKE "
+                "'resumed from checkpoint at step %'"),
+            "0");
   EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM jobs WHERE state = 'done'"), "14");
   EXPECT_EQ(Sql(dir.File("db"), "SELECT COUNT(*) FROM campaigns"), "1");
   // status and fits read the same database.
@@ -302,9 +332,90 @@ TEST(EngineE2E, ATinyCampaignRunsThroughTheRealEngine) {
   const std::string key = Sql(db, "SELECT key FROM jobs WHERE kind = 'shear'");
   EXPECT_TRUE(fs::exists(fs::path(dir.File("data")) / "jobs" / key / "result.json"));
   EXPECT_TRUE(fs::exists(fs::path(dir.File("data")) / "jobs" / key / "job.h5"));
-  const std::string g = Sql(db, "SELECT storage_modulus FROM results");
-  EXPECT_FALSE(g.empty());
-  EXPECT_GT(std::atof(g.c_str()), 0.0) << g;
+  // The stored moduli are result.json's, and those are physical: near the seed paper's residual
+  // modulus 0.26 + 1.49 sqrt(P) at this small strain (gamma0/P = 0.1; a factor 3 either way for
+  // 64 grains and one cycle), G'' below G', the wall pressure the one asked for.
+  const json result =
+      json::parse(ReadFile(dir.File("data") + "/jobs/" + key + "/result.json"), nullptr, false);
+  ASSERT_TRUE(result.is_object());
+  const double g1 = result.value("storage_modulus", 0.0), g2 = result.value("loss_modulus", -1.0);
+  EXPECT_DOUBLE_EQ(
+      std::atof(Sql(db, "SELECT printf('%.17g', storage_modulus) FROM results").c_str()), g1);
+  EXPECT_DOUBLE_EQ(std::atof(Sql(db, "SELECT printf('%.17g', loss_modulus) FROM results").c_str()),
+                   g2);
+  const double seed = 0.26 + 1.49 * std::sqrt(2e-3);
+  EXPECT_GT(g1, seed / 3) << result.dump();
+  EXPECT_LT(g1, seed * 3) << result.dump();
+  EXPECT_GE(g2, 0.0) << result.dump();
+  EXPECT_LT(g2, g1) << result.dump();
+  EXPECT_NEAR(result.value("pressure_measured", 0.0) / 2e-3, 1.0, 0.05) << result.dump();
+}
+
+// Export and extend through the real engine: the columns that only the engine fills (the
+// fake runner leaves storage_modulus_m, viscosity_m, the contact anisotropies, ... empty) are in
+// the export of a campaign grown by extend, equal to each job's result.json.
+TEST(EngineE2E, AnExtendedCampaignExportsEveryQuantityOfTheEnginesResults) {
+  TempDir dir;
+  auto spec = [](const std::string& gammas) {
+    return R"({"name": "engine-grow", "grid": {"pressure_hat": [2e-3], "gamma0_eff": )" + gammas +
+           R"(, "omega_hat_over_2pi": [1e-2], "mu": [1.0]}, "system": {"N": 64, "seeds": [1]},
+               "protocol": {"cycles_discard": 1, "cycles_average": 1}})";
+  };
+  WriteFile(dir.File("a.json"), spec("[2e-4]"));
+  WriteFile(dir.File("b.json"), spec("[2e-4, 1e-3]"));
+  const std::string db = dir.File("db");
+  auto cli = [&](std::vector<std::string> args, const std::string& name) {
+    Grainsweep p(std::move(args), {}, dir.File(name + ".out"), dir.File(name + ".err"));
+    int status = -1;
+    EXPECT_TRUE(p.WaitFor(900, status)) << name << " took too long";
+    EXPECT_EQ(status, 0) << name << ": " << p.Stderr();
+    return p.Stdout();
+  };
+  const std::vector<std::string> where = {"--db", db, "--data", dir.File("data")};
+  auto with = [&](std::vector<std::string> args, bool data = true) {
+    args.insert(args.end(), where.begin(), data ? where.end() : where.begin() + 2);
+    return args;
+  };
+  cli(with({"run", dir.File("a.json"), "--workers", "1"}), "run-a");
+  const json extended = json::parse(
+      cli(with({"extend", "1", dir.File("b.json"), "--json"}, false), "extend"), nullptr, false);
+  EXPECT_EQ(extended.value("jobs_new", -1), 1) << extended.dump();
+  cli(with({"run", dir.File("b.json"), "--workers", "1"}), "run-b");
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM jobs WHERE kind = 'shear' AND state = 'done'"), "2");
+  EXPECT_EQ(Sql(db, "SELECT COUNT(*) FROM campaigns"), "1");
+  cli(with({"export", "1", "--format", "json", "--out", dir.File("t.json")}, false), "export");
+  const json doc = json::parse(ReadFile(dir.File("t.json")), nullptr, false);
+  auto table = service::ExportFromJson(doc);
+  ASSERT_TRUE(table.ok()) << table.status().ToString();
+  ASSERT_EQ(table->rows.size(), 2u);
+  std::map<std::string, std::size_t> column;
+  for (std::size_t c = 0; c < table->columns.size(); ++c) column[table->columns[c].name] = c;
+  ASSERT_EQ(column.count("key"), 1u);
+  int engine_only = 0;
+  for (const auto& row : table->rows) {
+    const std::string key = row[column["key"]].get<std::string>();
+    const json result =
+        json::parse(ReadFile(dir.File("data") + "/jobs/" + key + "/result.json"), nullptr, false);
+    ASSERT_TRUE(result.is_object()) << key;
+    for (const char* quantity : service::kResultQuantities) {
+      for (const std::string& name : {std::string(quantity), std::string(quantity) + "_err"}) {
+        SCOPED_TRACE(key + " " + name);
+        ASSERT_EQ(column.count(name), 1u);
+        const json& cell = row[column[name]];
+        if (!result.contains(name) || !result[name].is_number()) {
+          EXPECT_TRUE(cell.is_null()) << cell;
+          continue;
+        }
+        ASSERT_TRUE(cell.is_number()) << cell;
+        EXPECT_DOUBLE_EQ(cell.get<double>(), result[name].get<double>());
+      }
+    }
+    for (const char* name : {"storage_modulus_m", "storage_modulus_l", "viscosity_m", "viscosity_l",
+                             "pressure_measured", "zeta_n_b_strain_zero"}) {
+      engine_only += row[column[name]].is_number() ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(engine_only, 12) << "the engine fills every one of these for both jobs";
 }
 
 TEST(EngineE2E, ARefineCampaignAddsAmplitudesThroughTheRealEngineAndSaysHowManyJobsItTook) {
@@ -429,16 +540,19 @@ TEST(EngineE2E, ServeKilledMidShearResumesFromTheCheckpointWithByteIdenticalResu
   std::string key;
   const auto until = Clock::now() + std::chrono::seconds(300);
   while (key.empty() && Clock::now() < until) {
-    const std::string running =
-        Sql(db, "SELECT key FROM jobs WHERE kind = 'shear' AND state = 'running'");
-    std::istringstream keys(running);
-    for (std::string k; std::getline(keys, k);) {
-      if (!k.empty() && fs::exists(fs::path(dir.File("data")) / "jobs" / k / "checkpoint")) key = k;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    key = RunningJobWithACheckpoint(db, dir.File("data"), "shear");
+    if (key.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   ASSERT_FALSE(key.empty()) << "no shear job reached a checkpoint";
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  const fs::path checkpoint = fs::path(dir.File("data")) / "jobs" / key / "checkpoint";
+  std::error_code ec;
+  const auto first = fs::last_write_time(checkpoint, ec);
+  ASSERT_TRUE(gs::testing::WaitUntil(
+      [&] {
+        std::error_code e;
+        return fs::last_write_time(checkpoint, e) > first && !e;
+      },
+      std::chrono::seconds(300), "the job's next checkpoint"));
   server->Kill9();
   EXPECT_EQ(Sql(db, "SELECT state FROM jobs WHERE key = '" + key + "'"), "running");
   server->Start();

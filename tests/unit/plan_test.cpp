@@ -35,6 +35,17 @@ TEST(Plan, CountsAndStepsMatchAHandComputation) {
   EXPECT_EQ(EstimateJson(e)["speed"]["source"], "fixed for the test");
 }
 
+TEST(Plan, MemoryPerJobFollowsTheLargestNAndPilotsScaleByTheirLoops) {
+  const Estimate e = EstimateCost(Parse(kSpec), {1e6, "test"}, 2);
+  EXPECT_EQ(e.largest_n, 64);
+  EXPECT_DOUBLE_EQ(e.memory_bytes_per_job, kJobMemoryBaseBytes + 64 * kJobMemoryPerGrainBytes);
+  EXPECT_DOUBLE_EQ(EstimateJson(e)["memory_bytes_per_job"].get<double>(), e.memory_bytes_per_job);
+  // N = 4000, as the seed's grid: 22 MB + 7.6 MB a loop.
+  EXPECT_DOUBLE_EQ(JobMemoryBytes(4000, 8), 22e6 + 8 * 7.6e6);
+  EXPECT_NE(FormatEstimate(e).find("memory          22 MB per job at N = 64"), std::string::npos)
+      << FormatEstimate(e);
+}
+
 TEST(Plan, CyclesDiscardAutoGivesTheRangeMinToMax) {
   std::string text = kSpec;
   text.replace(text.find("\"cycles_discard\": 1"), 19,
