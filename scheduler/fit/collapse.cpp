@@ -106,6 +106,19 @@ Quality CollapseQuality(std::span<const CollapseCurve> curves, double beta) {
   return {terms > 0 ? sum / terms : kNaN, terms};
 }
 
+std::vector<QualitySample> QualityCurve(std::span<const CollapseCurve> curves, double lo, double hi,
+                                        int samples) {
+  std::vector<QualitySample> out;
+  if (samples < 2 || !(hi > lo)) return out;
+  const std::vector<Quality> q = Scan(curves, lo, hi, samples - 1);
+  const std::vector<bool> ok = Admissible(q);
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    const double beta = lo + (hi - lo) * static_cast<double>(i) / (samples - 1);
+    out.push_back({beta, ok[i] ? q[i].s : kNaN, q[i].terms});
+  }
+  return out;
+}
+
 CollapseMinimum MinimiseQuality(std::span<const CollapseCurve> curves, double lo, double hi,
                                 int steps) {
   CollapseMinimum out;

@@ -35,6 +35,16 @@ struct CollapseMinimum {
   double scan_min = 0, scan_max = 0;  // S's smallest and largest over the admissible scan
 };
 
+// S at `samples` evenly spaced beta from lo to hi (both included): the quality curve shown beside
+// a fit. A sample with fewer than half the terms of the best-overlapping one is NaN, as the
+// minimisation does not consider it either.
+struct QualitySample {
+  double beta = 0, s = 0;
+  int terms = 0;
+};
+std::vector<QualitySample> QualityCurve(std::span<const CollapseCurve> curves, double lo, double hi,
+                                        int samples);
+
 // Dense scan of [lo, hi] in `steps` steps, finer scan around the best point, parabola through
 // the fine points within ~3 sigma of the minimum. An edge minimum is returned with at_edge set
 // (ok stays true, so local scans of bootstrap replicas can use it).

@@ -361,6 +361,7 @@ std::vector<PressureCurve> Usable(const std::vector<PressureCurve>& curves, cons
   }
   doc["skipped_pressures"] = skipped;
   doc["g_res"]["plateaus"] = plateaus;
+  doc["g_res"]["plateau_x_max"] = o.plateau_x_max;
   return kept;
 }
 
@@ -414,6 +415,63 @@ void ResidualModulus(const std::vector<PressureCurve>& curves, const std::vector
   doc["g_res"]["dof"] = f.dof;
 }
 
+// Per pressure, the amplitudes that enter a collapse (fit.h, "Fitting windows"), in gamma0/P;
+// a pressure left out of it has "points": 0 and null bounds.
+json WindowJson(const std::vector<PressureCurve>& curves, const std::vector<Estimate>& g_res,
+                bool loss, const detail::CollapseWindow& w) {
+  std::ostringstream rule;
+  if (loss) {
+    rule << "from the first amplitude with G'' >= " << w.loss_factor << " x its G'' plateau on";
+  } else {
+    rule << "from the first amplitude with G'/G'_res <= " << w.storage_level << " on";
+  }
+  json per_pressure = json::array();
+  for (std::size_t p = 0; p < curves.size(); ++p) {
+    const double ph = curves[p].pressure_hat;
+    const std::vector<detail::CollapseCurve> data =
+        detail::CollapseData({curves[p]}, {g_res[p].value}, loss, w);
+    json entry = {{"pressure_hat", ph}, {"x_min", nullptr}, {"x_max", nullptr}, {"points", 0}};
+    if (!data.empty()) {
+      const std::vector<double>& lg = data.front().log_gamma0;
+      entry["x_min"] = std::exp(lg.front()) / ph;
+      entry["x_max"] = std::exp(lg.back()) / ph;
+      entry["points"] = lg.size();
+    }
+    per_pressure.push_back(entry);
+  }
+  return {
+      {"rule", rule.str()}, {"units", "gamma0_eff/pressure_hat"}, {"per_pressure", per_pressure}};
+}
+
+// S(beta) beside the fit: around a fitted beta (six errors either side, at least 0.05, at most
+// a quarter of beta_range), else over the whole beta_range; null without two curves to compare.
+json QualityCurveJson(const std::vector<PressureCurve>& curves, const std::vector<Estimate>& g_res,
+                      bool loss, const detail::CollapseWindow& w, const detail::Exponent& x,
+                      bool fitted, const FitOptions& o) {
+  std::vector<double> plateaus;
+  for (const Estimate& e : g_res) plateaus.push_back(e.value);
+  const std::vector<detail::CollapseCurve> data = detail::CollapseData(curves, plateaus, loss, w);
+  if (data.size() < 2) return nullptr;
+  double lo = o.beta_min, hi = o.beta_max;
+  if (fitted && std::isfinite(x.minimum.beta)) {
+    const double sigma = std::isfinite(x.error) ? x.error : x.minimum.curvature_error;
+    const double half =
+        std::clamp(std::isfinite(sigma) ? 6 * sigma : 0.05, 0.05, 0.25 * (o.beta_max - o.beta_min));
+    lo = std::max(o.beta_min, x.minimum.beta - half);
+    hi = std::min(o.beta_max, x.minimum.beta + half);
+  }
+  json beta = json::array(), quality = json::array(), terms = json::array();
+  for (const detail::QualitySample& q : detail::QualityCurve(data, lo, hi, 61)) {
+    beta.push_back(q.beta);
+    quality.push_back(Num(q.s));
+    terms.push_back(q.terms);
+  }
+  return {{"range", fitted ? "around the fitted exponent" : "beta_range"},
+          {"beta", beta},
+          {"s", quality},
+          {"terms", terms}};
+}
+
 detail::ExponentOptions ExponentSettings(const FitOptions& o) {
   detail::ExponentOptions eo;
   eo.beta_min = o.beta_min;
@@ -451,11 +509,15 @@ void FitGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& o, 
     doc["g_res"]["status"] = fitted;
     doc["g_res"]["reason"] = nullptr;
   }
-  const detail::Exponents ex = detail::FitExponents(curves, ExponentSettings(o));
+  const detail::ExponentOptions settings = ExponentSettings(o);
+  const detail::Exponents ex = detail::FitExponents(curves, settings);
   std::vector<std::string> problems;
   auto exponent = [&](const char* name, const detail::Exponent& x, const char* key) {
     const std::string why = ExponentProblem(name, x.minimum, o);
+    const bool loss = &x == &ex.loss;
     json j = ExponentJson(x);
+    j["window"] = WindowJson(curves, g_res, loss, settings.window);
+    j["quality_curve"] = QualityCurveJson(curves, g_res, loss, settings.window, x, why.empty(), o);
     if (why.empty()) {
       j["status"] = fitted;
       j["reason"] = nullptr;

@@ -102,7 +102,9 @@ namespace gs::fit {
 inline constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
 
 // Changes whenever a fitting rule changes; stored fits of another version are refitted.
-inline constexpr const char* kFitVersion = "fit-3";
+// fit-4: the same rules as fit-3, with each exponent's "window" and "quality_curve" and
+// g_res's "plateau_x_max" in the output (so stored fit-3 fits are refitted to carry them).
+inline constexpr const char* kFitVersion = "fit-4";
 
 struct ModulusPoint {
   double mu = 1, omega_hat_over_2pi = 1e-4;  // NaN: unknown (a table without the column)
@@ -147,8 +149,15 @@ struct FitOptions {
 // (how point errors were obtained: assumed_relative_error, amplitudes_with_assumed_error,
 // seed_averaged_amplitudes, max_seeds, min_relative_error, amplitudes_at_floor),
 // "skipped_pressures" [{"pressure_hat","reason"}], "pressures" (used), per-pressure lists under
-// each derived quantity. A group with status "cannot_fit" may still carry its plateaus and G'_res
-// fit when only the exponents failed.
+// each derived quantity. Each exponent object of a group with two usable pressures also holds
+// "window" ({"rule", "units", "per_pressure": [{"pressure_hat", "x_min", "x_max", "points"}]}: the
+// gamma0/P range of each pressure's amplitudes that enter its collapse, "points": 0 for a pressure
+// left out) and "quality_curve" ({"range", "beta": [...], "s": [...], "terms": [...]}: S at 61
+// betas around the fitted one, six errors either side (at least 0.05, at most a quarter of
+// beta_range), or over all of beta_range when the exponent is not fitted; s null where too few
+// terms overlap; null with fewer than two curves); "g_res" holds "plateau_x_max". The rest:
+// A group with status "cannot_fit" may still carry its plateaus and G'_res fit when only the
+// exponents failed.
 nlohmann::json FitGroups(std::span<const ModulusPoint> points, const FitOptions& options);
 
 // CSV with a header line naming the columns (any order): pressure_hat, gamma0_eff,

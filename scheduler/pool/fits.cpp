@@ -88,7 +88,7 @@ base::Status FitGroupIfComplete(store::Store& store, std::int64_t c, double mu, 
                                 const Fitter& fitter, bool* stored) {
   auto counts = store.GroupCounts(c, mu, omega, n);
   if (!counts.ok()) return counts.status();
-  const store::FitGroup g{mu, omega, n, *counts};
+  const store::FitGroup g{mu, omega, n, *counts, {}};
   if (g.counts.pending + g.counts.running > 0 || g.counts.done == 0) return base::Status::Ok();
   auto campaign = store.GetCampaign(c);
   if (!campaign.ok()) return campaign.status();

@@ -6,9 +6,24 @@
 namespace gs::service {
 namespace {
 
+// A pressure is finished when none of its jobs is pending or running (failed ones count: they
+// will not add a point without a resume).
 void AddCounts(nlohmann::json& entry, const store::FitGroup& g) {
   entry["jobs_done"] = g.counts.done;
   entry["jobs_total"] = g.counts.total();
+  nlohmann::json per_pressure = nlohmann::json::array();
+  int finished = 0;
+  for (const store::PressureCounts& p : g.pressures) {
+    const bool done = p.counts.pending + p.counts.running == 0;
+    finished += done;
+    per_pressure.push_back({{"pressure_hat", p.pressure_hat},
+                            {"jobs_done", p.counts.done},
+                            {"jobs_total", p.counts.total()},
+                            {"finished", done}});
+  }
+  entry["pressures_total"] = g.pressures.size();
+  entry["pressures_finished"] = finished;
+  entry["pressure_jobs"] = per_pressure;
 }
 
 }  // namespace

@@ -54,7 +54,9 @@ class FitCache {
 // Every group of the campaign: the stored fit when it is current (same done jobs), otherwise a
 // provisional fit of the done results (status "provisional" — a quick fit is never "final" —
 // computed with `quick`, through `cache` when given), or a stub naming the group with "reason": "no
-// results yet". Each entry has "jobs_done" and "jobs_total" of its group.
+// results yet". Each entry has "jobs_done" and "jobs_total" of its group, "pressures_total" and
+// "pressures_finished" (no job of that pressure pending or running), and "pressure_jobs":
+// [{"pressure_hat", "jobs_done", "jobs_total", "finished"}] by ascending pressure.
 base::Result<nlohmann::json> CampaignFitsJson(store::Store& store, std::int64_t campaign_id,
                                               const Fitter& fitter, FitCache* cache = nullptr);
 

@@ -97,6 +97,8 @@ nlohmann::json ResultRowJson(const store::ResultRow& r) {
           {"params", ParsedOrText(r.params_json)},
           {"storage_modulus", Opt(c.storage_modulus)},
           {"loss_modulus", Opt(c.loss_modulus)},
+          {"storage_modulus_err", Opt(c.storage_modulus_err)},
+          {"loss_modulus_err", Opt(c.loss_modulus_err)},
           {"storage_modulus_h1", Opt(c.storage_modulus_h1)},
           {"loss_modulus_h1", Opt(c.loss_modulus_h1)},
           {"phi_mean", Opt(c.phi_mean)},

@@ -23,7 +23,8 @@ nlohmann::json CountsJson(const store::JobCounts& counts);
 // worker process runs it: "slurm_job", "node" (pool::PlaceOfWorker).
 nlohmann::json JobJson(const store::Job& job);
 
-// {"job_id","key","params":{...},"result":{...}} plus the indexed moduli at the top level.
+// {"job_id","key","params":{...},"result":{...}} plus the indexed moduli (and their errors,
+// "storage_modulus_err", "loss_modulus_err") at the top level.
 // A row whose indexed moduli disagree with its stored result (the database was damaged) has
 // them and "result" null and says so in "integrity_error": no number is served from it.
 nlohmann::json ResultRowJson(const store::ResultRow& row);

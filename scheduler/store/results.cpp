@@ -107,19 +107,20 @@ base::Result<std::vector<ResultRow>> Store::CampaignResults(std::int64_t campaig
 
 base::Result<std::vector<FitGroup>> Store::CampaignGroups(std::int64_t campaign_id) {
   static constexpr const char* kSql =
-      "SELECT j.mu, j.omega_hat_over_2pi, j.n, j.state, COUNT(*) FROM campaign_jobs cj "
-      "JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ? AND j.kind = 'shear' "
-      "GROUP BY j.mu, j.omega_hat_over_2pi, j.n, j.state "
-      "ORDER BY j.mu, j.omega_hat_over_2pi, j.n";
+      "SELECT j.mu, j.omega_hat_over_2pi, j.n, j.pressure_hat, j.state, COUNT(*) FROM "
+      "campaign_jobs cj JOIN jobs j ON j.id = cj.job_id WHERE cj.campaign_id = ? AND "
+      "j.kind = 'shear' GROUP BY j.mu, j.omega_hat_over_2pi, j.n, j.pressure_hat, j.state "
+      "ORDER BY j.mu, j.omega_hat_over_2pi, j.n, j.pressure_hat";
   struct GroupState {
     double mu, omega;
     int n;
+    double pressure_hat;
     std::string state;
     std::int64_t jobs;
   };
   auto rows = impl_->Read([&](Connection& c) {
     return CampaignRows(c, campaign_id, kSql, [](const Stmt& q) {
-      return GroupState{q.Real(0), q.Real(1), q.Int32(2), q.Text(3), q.Int(4)};
+      return GroupState{q.Real(0), q.Real(1), q.Int32(2), q.Real(3), q.Text(4), q.Int(5)};
     });
   });
   if (!rows.ok()) return rows.status();
@@ -127,9 +128,14 @@ base::Result<std::vector<FitGroup>> Store::CampaignGroups(std::int64_t campaign_
   for (const GroupState& r : *rows) {
     if (out.empty() || out.back().mu != r.mu || out.back().omega_hat_over_2pi != r.omega ||
         out.back().N != r.n) {
-      out.push_back(FitGroup{r.mu, r.omega, r.n, {}});
+      out.push_back(FitGroup{r.mu, r.omega, r.n, {}, {}});
     }
-    AddToCounts(out.back().counts, r.state, r.jobs);
+    FitGroup& g = out.back();
+    AddToCounts(g.counts, r.state, r.jobs);
+    if (g.pressures.empty() || g.pressures.back().pressure_hat != r.pressure_hat) {
+      g.pressures.push_back({r.pressure_hat, {}});
+    }
+    AddToCounts(g.pressures.back().counts, r.state, r.jobs);
   }
   return out;
 }

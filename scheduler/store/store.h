@@ -224,11 +224,18 @@ struct FitRow {
   double created_at = 0;
 };
 
+// The shear jobs of one pressure within a fit group.
+struct PressureCounts {
+  double pressure_hat = 0;
+  JobCounts counts;
+};
+
 // A fit group of a campaign: its shear jobs with the same (mu, omega, N).
 struct FitGroup {
   double mu = 0, omega_hat_over_2pi = 0;
   int N = 0;
   JobCounts counts;
+  std::vector<PressureCounts> pressures;  // ascending pressure_hat
 };
 std::string GroupKey(double mu, double omega_hat_over_2pi, int n);
 

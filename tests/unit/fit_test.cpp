@@ -147,6 +147,67 @@ TEST(FitGroups, RecoversTheResidualModulusLaw) {
   }
 }
 
+// What the status page marks: each pressure's fitting window, and S(beta) around the minimum.
+TEST(FitGroups, ExponentsCarryTheirWindowsAndQualityCurves) {
+  const std::vector<ModulusPoint> points = Generate(Sweep(1.05), 101);
+  const json g = FitOne(points);
+  ASSERT_EQ(g["status"], "final");
+  EXPECT_EQ(Num(g["g_res"]["plateau_x_max"]), 0.1);
+  for (const char* key : {"beta_prime", "beta_double_prime"}) {
+    const json& x = g[key];
+    SCOPED_TRACE(key);
+    ASSERT_EQ(x["window"]["per_pressure"].size(), 6u);
+    for (const json& w : x["window"]["per_pressure"]) {
+      const double p = Num(w["pressure_hat"]), lo = Num(w["x_min"]), hi = Num(w["x_max"]);
+      ASSERT_LT(lo, hi) << w;
+      // The window holds every amplitude of its pressure from x_min on, and nothing below.
+      int inside = 0, larger = 0;
+      for (const ModulusPoint& m : points) {
+        if (m.pressure_hat != p) continue;
+        const double xr = m.gamma0_eff / p;
+        inside += xr >= lo * (1 - 1e-9) && xr <= hi * (1 + 1e-9);
+        larger += xr >= lo * (1 - 1e-9);
+      }
+      EXPECT_EQ(w["points"], inside) << w;
+      EXPECT_EQ(inside, larger) << w;
+      EXPECT_GE(inside, 2) << w;
+    }
+    const json& curve = x["quality_curve"];
+    ASSERT_EQ(curve["beta"].size(), 61u);
+    ASSERT_EQ(curve["s"].size(), 61u);
+    EXPECT_EQ(curve["range"], "around the fitted exponent");
+    const double beta = Num(x["value"]);
+    EXPECT_LT(Num(curve["beta"].front()), beta - 5 * Num(x["error"]));
+    EXPECT_GT(Num(curve["beta"].back()), beta + 5 * Num(x["error"]));
+    // Its smallest sample lies next to the fitted beta, at about S_min; both ends are higher.
+    std::size_t best = 0;
+    for (std::size_t i = 0; i < 61; ++i) {
+      if (Num(curve["s"][i]) < Num(curve["s"][best])) best = i;
+    }
+    const double step = Num(curve["beta"][1]) - Num(curve["beta"][0]);
+    EXPECT_NEAR(Num(curve["beta"][best]), beta, step);
+    EXPECT_NEAR(Num(curve["s"][best]), Num(x["quality"]), 0.05 * Num(x["quality"]));
+    EXPECT_GT(Num(curve["s"].front()), 2 * Num(x["quality"]));
+    EXPECT_GT(Num(curve["s"].back()), 2 * Num(x["quality"]));
+  }
+}
+
+// An exponent that cannot be fitted shows S over all of beta_range: why it cannot (here S falls
+// all the way to the range's lower edge).
+TEST(FitGroups, UnfittedExponentShowsTheQualityOverTheWholeRange) {
+  FitOptions o;
+  o.beta_min = 1.3;
+  o.beta_max = 2.0;
+  const json g = FitOne(Generate(Sweep(1.0), 1), o);
+  ASSERT_EQ(g["beta_prime"]["status"], "cannot_fit");
+  const json& curve = g["beta_prime"]["quality_curve"];
+  ASSERT_TRUE(curve.is_object()) << g["beta_prime"];
+  EXPECT_EQ(curve["range"], "beta_range");
+  EXPECT_EQ(Num(curve["beta"].front()), 1.3);
+  EXPECT_EQ(Num(curve["beta"].back()), 2.0);
+  EXPECT_LT(Num(curve["s"].front()), Num(curve["s"].back()));
+}
+
 TEST(FitGroups, DerivesBendingPointLossPeakTailsAndCrossover) {
   const Synthetic s = Sweep(1.0);
   const json g = FitOne(Generate(s, 404));

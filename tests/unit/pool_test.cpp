@@ -501,6 +501,19 @@ TEST(PoolWithFakeRunner, StoresTheFitWhenAGroupCompletesAndShowsProvisionalFitsB
   EXPECT_EQ((*fits)[0]["status"], "provisional");
   EXPECT_EQ((*fits)[0]["jobs_done"], 3);
   EXPECT_EQ((*fits)[0]["jobs_total"], 4);
+  // The hanging job's pressure is the one not finished; the other has both its amplitudes.
+  const double hung_pressure = s->FindJobByKey(last).value()->point.pressure_hat;
+  EXPECT_EQ((*fits)[0]["pressures_total"], 2);
+  EXPECT_EQ((*fits)[0]["pressures_finished"], 1);
+  ASSERT_EQ((*fits)[0]["pressure_jobs"].size(), 2u);
+  for (const nlohmann::json& p : (*fits)[0]["pressure_jobs"]) {
+    const bool hung = p["pressure_hat"].get<double>() == hung_pressure;
+    EXPECT_EQ(p["finished"], !hung) << p;
+    EXPECT_EQ(p["jobs_done"], hung ? 1 : 2) << p;
+    EXPECT_EQ(p["jobs_total"], 2) << p;
+  }
+  EXPECT_LT((*fits)[0]["pressure_jobs"][0]["pressure_hat"].get<double>(),
+            (*fits)[0]["pressure_jobs"][1]["pressure_hat"].get<double>());
   script.release_hang = true;
   ASSERT_TRUE(WaitFinished(*s, id));
   ASSERT_TRUE(WaitFor([&] { return s->CampaignFits(id)->size() == 1; }));
@@ -511,6 +524,7 @@ TEST(PoolWithFakeRunner, StoresTheFitWhenAGroupCompletesAndShowsProvisionalFitsB
   fits = CampaignFitsJson(*s, id, fitter);
   EXPECT_EQ((*fits)[0]["status"], "final");
   EXPECT_EQ((*fits)[0]["jobs_done"], 4);
+  EXPECT_EQ((*fits)[0]["pressures_finished"], 2);
   EXPECT_EQ((*fits)[0]["beta_range"], nlohmann::json::array({0.5, 2.0}));
 }
 
