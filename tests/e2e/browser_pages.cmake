@@ -1,7 +1,9 @@
 # The status page as a user drives it: web/tests/*.test.mjs (node's test runner) click through
 # Debian's Chromium with playwright-core (web/package.json; scripts/setup.sh installs it) against
 # `grainsweep serve` processes: the campaign view with the fake runner, the job view with a tiny
-# real-engine campaign, the Slurm executor's line on the real cluster, the token prompt of a server whose reads need it, the degraded line. Screenshots of each page land in tests/browser-output/ of the build
+# real-engine campaign, the Slurm executor's line on the real cluster, the token prompt of a server whose reads need it, the degraded line, the campaign view's axes,
+# colours, fitting windows, S(beta), downloads and moduli (physicist_page), and web/plots.js's
+# helpers in node alone (plots). Screenshots of each page land in tests/browser-output/ of the build
 # directory. They skip when /usr/bin/chromium is absent.
 find_program(GS_NODE NAMES node nodejs)
 set(GS_PLAYWRIGHT ${PROJECT_SOURCE_DIR}/web/node_modules/playwright-core/package.json)
@@ -13,7 +15,9 @@ foreach(pair "CampaignViewPlotsCancelResumeWithFakeRunner=campaign_fake"
              "JobViewLoopCyclesAndForceChainsWithRealEngine=job_engine"
              "SlurmExecutorLineSaysWhatFailsAndThenCountsThePilots=executor_slurm"
              "StatusPageAsksForTheTokenAndThenShowsTheCampaigns=read_token"
-             "DegradedLineShowsTheHealthReasonsInRed=health_degraded")
+             "DegradedLineShowsTheHealthReasonsInRed=health_degraded"
+             "PhysicistReadsGridFillingLogAxesColoursWindowsQualityDownloads=physicist_page"
+             "PlotHelpersTicksLabelsNumbersAndColours=plots")
   string(REPLACE "=" ";" parts ${pair})
   list(GET parts 0 name)
   list(GET parts 1 file)

@@ -8,7 +8,7 @@ import fs from "node:fs";
 import path from "node:path";
 import { test } from "node:test";
 
-import { Browser, CHROMIUM, Server, chartData, env, fmt, inkedPixels, near, tempDir, until }
+import { Browser, CHROMIUM, GsPlots, Server, chartData, env, fmt, inkedPixels, near, tempDir, until }
   from "./common.mjs";
 
 const skip = fs.existsSync(CHROMIUM) ? false
@@ -45,7 +45,7 @@ test("BrowserPages.CampaignViewPlotsCancelResumeWithFakeRunner", { skip, timeout
     for (const k of ["loss", "collapse-storage", "collapse-loss", "gres"]) {
       assert.ok(await page.locator("#g0-" + k).count() === 1, "no canvas g0-" + k);
     }
-    assert.match(await page.locator("#g0-state").innerText(), /^(provisional fit|cannot fit)/);
+    assert.match(await page.locator("#g0-state").innerText(), /^(waiting for \d of 5 pressures|provisional fit)/);
 
     // While jobs are pending or running, Cancel is offered and Resume is not.
     await until("Cancel offered", async () => await visible(page, "#cancel"));
@@ -91,7 +91,7 @@ test("BrowserPages.CampaignViewPlotsCancelResumeWithFakeRunner", { skip, timeout
     for (const [chart, key] of [["g0-storage", "storage_modulus"], ["g0-loss", "loss_modulus"]]) {
       const c = await chartData(page, chart);
       assert.equal(c.type, "scatterWithErrorBars");
-      assert.deepEqual(c.datasets.map(d => d.label), pressures.map(p => "P̂ = " + fmt(p)));
+      assert.deepEqual(c.datasets.map(d => d.label), pressures.map(p => "P̂ = " + GsPlots.sci(p)));
       c.datasets.forEach((d, i) => {
         const rows = results.filter(r => r.params.pressure_hat === pressures[i])
           .sort((a, b) => a.params.gamma0_eff - b.params.gamma0_eff);

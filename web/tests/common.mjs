@@ -144,3 +144,7 @@ export function fmt(v, digits) {
 export function near(a, b, rel = 1e-12) {
   return Math.abs(a - b) <= rel * Math.max(Math.abs(a), Math.abs(b), 1e-300);
 }
+
+// web/plots.js (a plain script that sets globalThis.GsPlots), for the page's own formats.
+import "../plots.js";
+export const GsPlots = globalThis.GsPlots;
