@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -179,6 +180,9 @@ TEST(FitGroups, ExponentsCarryTheirWindowsAndQualityCurves) {
     const double beta = Num(x["value"]);
     EXPECT_LT(Num(curve["beta"].front()), beta - 5 * Num(x["error"]));
     EXPECT_GT(Num(curve["beta"].back()), beta + 5 * Num(x["error"]));
+    // Six errors either side (at least 0.05): a close look, not the whole beta_range.
+    const double half = std::clamp(6 * Num(x["error"]), 0.05, 0.375);
+    EXPECT_NEAR(Num(curve["beta"].back()) - Num(curve["beta"].front()), 2 * half, 1e-9);
     // Its smallest sample lies next to the fitted beta, at about S_min; both ends are higher.
     std::size_t best = 0;
     for (std::size_t i = 0; i < 61; ++i) {
