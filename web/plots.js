@@ -28,8 +28,8 @@ function sci(v, digits) {
   let n = Math.floor(Math.log10(a));
   let m = v / Math.pow(10, n);
   if (Math.abs(Number(m.toPrecision(digits))) >= 10) { m /= 10; n += 1; }
-  const mant = trim(m.toPrecision(digits));
-  return (mant === "1" ? "" : mant === "-1" ? "\u2212" : mant + "\u00d7") + power(n);
+  const mant = trim(m.toPrecision(digits)).replace(/^-/, "\u2212");
+  return (mant === "1" ? "" : mant === "\u22121" ? "\u2212" : mant + "\u00d7") + power(n);
 }
 
 // ---- log axes: whole decades, a labelled tick at every 10ⁿ (every other beyond 8 decades),
@@ -80,8 +80,8 @@ function linearLabel(v, step) {
     const n = Math.floor(Math.log10(a) + 1e-12);
     const m = v / Math.pow(10, n);
     const decimals = Math.max(0, Math.ceil(-Math.log10(step / Math.pow(10, n)) - 1e-9));
-    const mant = trim(m.toFixed(Math.min(decimals, 12)));
-    return (mant === "1" ? "" : mant === "-1" ? "\u2212" : mant + "\u00d7") + power(n);
+    const mant = trim(m.toFixed(Math.min(decimals, 12))).replace(/^-/, "\u2212");
+    return (mant === "1" ? "" : mant === "\u22121" ? "\u2212" : mant + "\u00d7") + power(n);
   }
   const decimals = Math.max(0, Math.ceil(-Math.log10(step) - 1e-9));
   return trim(v.toFixed(Math.min(decimals, 15))).replace(/^-/, "\u2212");

@@ -32,6 +32,7 @@ test("WebPlots.LinearLabelsCarryTheDigitsTheirStepNeeds", () => {
   assert.deepEqual([0, 1e-4, 2e-4].map(v => GsPlots.linearLabel(v, 1e-4)), ["0", "10⁻⁴", "2×10⁻⁴"]);
   assert.deepEqual([3e9, 3.5e9].map(v => GsPlots.linearLabel(v, 5e8)), ["3×10⁹", "3.5×10⁹"]);
   assert.equal(GsPlots.linearLabel(-0.5, 0.5), "−0.5");
+  assert.deepEqual([-2e-3, -1e-3].map(v => GsPlots.linearLabel(v, 1e-3)), ["−2×10⁻³", "−10⁻³"]);
 });
 
 test("WebPlots.NumbersInTextUseExponentsOutsideMilliToTenThousand", () => {
@@ -41,6 +42,7 @@ test("WebPlots.NumbersInTextUseExponentsOutsideMilliToTenThousand", () => {
   assert.equal(GsPlots.sci(0.2478), "0.248");
   assert.equal(GsPlots.sci(1234), "1230");
   assert.equal(GsPlots.sci(9.996e9), "10¹⁰");
+  assert.equal(GsPlots.sci(-2.5e-7), "−2.5×10⁻⁷");
 });
 
 test("WebPlots.PressureColourIsViridisOverLogPressureFromTenToMinusFiveToMinusOne", () => {
