@@ -8,12 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "base/numbers.h"
 #include "fit/collapse.h"
 #include "fit/least_squares.h"
 
 namespace gs::fit::detail {
 
-inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using base::kNaN;
 
 // One seed-averaged amplitude of one pressure.
 struct Amplitude {
@@ -84,8 +85,15 @@ struct Variant {
   double beta = kNaN;
 };
 
+// One pressure's part of a collapse: the amplitudes that entered it (gamma0 from..to, inclusive).
+struct WindowSpan {
+  double pressure_hat = kNaN, gamma0_from = kNaN, gamma0_to = kNaN;
+  int points = 0;
+};
+
 struct Exponent {
   CollapseMinimum minimum;
+  std::vector<WindowSpan> window;  // per pressure that entered the collapse
   double bootstrap_error = kNaN, jackknife_error = kNaN, systematic_error = kNaN;
   double error = kNaN;  // the reported statistical error (fit.h, "Errors")
   std::vector<Variant> variants;

@@ -28,6 +28,15 @@ std::vector<CollapseCurve> WindowData(const std::vector<PressureCurve>& curves,
   return CollapseData(curves, Plateaus(curves, w.plateau_x_max), loss, w);
 }
 
+std::vector<WindowSpan> Spans(const std::vector<CollapseCurve>& curves) {
+  std::vector<WindowSpan> spans;
+  for (const CollapseCurve& c : curves) {
+    spans.push_back({c.pressure_hat, std::exp(c.log_gamma0.front()), std::exp(c.log_gamma0.back()),
+                     static_cast<int>(c.log_gamma0.size())});
+  }
+  return spans;
+}
+
 double StdDev(const std::vector<double>& v) {
   if (v.size() < 2) return kNaN;
   double mean = 0;
@@ -199,6 +208,7 @@ std::vector<CollapseCurve> CollapseData(const std::vector<PressureCurve>& curves
     const double loss_level = w.loss_factor * LossPlateauLevel(curve, w.plateau_x_max);
     CollapseCurve c;
     c.log_p = std::log(curve.pressure_hat);
+    c.pressure_hat = curve.pressure_hat;
     bool inside = false;  // once an amplitude enters the window, all larger ones follow
     for (const Amplitude& a : curve.amps) {
       const double g = loss ? a.loss : a.storage;
@@ -221,6 +231,8 @@ Exponents FitExponents(const std::vector<PressureCurve>& curves, const ExponentO
   const std::vector<CollapseCurve> loss = WindowData(curves, o.window, true);
   e.storage.minimum = MinimiseQuality(storage, o.beta_min, o.beta_max, o.steps);
   e.loss.minimum = MinimiseQuality(loss, o.beta_min, o.beta_max, o.steps);
+  e.storage.window = Spans(storage);
+  e.loss.window = Spans(loss);
   // Without two pressures past the plateau there is nothing to collapse: not an overlap problem.
   if (storage.size() < 2) {
     e.storage.minimum.ok = false;

@@ -203,6 +203,13 @@ json ExponentJson(const detail::Exponent& x) {
   for (const detail::Variant& v : x.variants) {
     variants.push_back({{"window", v.window}, {"value", Num(v.beta)}});
   }
+  json window = json::array();
+  for (const detail::WindowSpan& w : x.window) {
+    window.push_back({{"pressure_hat", w.pressure_hat},
+                      {"gamma0_from", w.gamma0_from},
+                      {"gamma0_to", w.gamma0_to},
+                      {"points", w.points}});
+  }
   return {{"value", Num(m.beta)},
           {"error", Num(x.error)},
           {"quality", Num(m.quality)},
@@ -211,7 +218,8 @@ json ExponentJson(const detail::Exponent& x) {
           {"jackknife_error", Num(x.jackknife_error)},
           {"systematic_error", Num(x.systematic_error)},
           {"terms", m.terms},
-          {"variants", variants}};
+          {"variants", variants},
+          {"window", window}};
 }
 
 // Inverse-variance mean of per-pressure estimates, in ln when `log` (positive quantities).
@@ -415,34 +423,6 @@ void ResidualModulus(const std::vector<PressureCurve>& curves, const std::vector
   doc["g_res"]["dof"] = f.dof;
 }
 
-// Per pressure, the amplitudes that enter a collapse (fit.h, "Fitting windows"), in gamma0/P;
-// a pressure left out of it has "points": 0 and null bounds.
-json WindowJson(const std::vector<PressureCurve>& curves, const std::vector<Estimate>& g_res,
-                bool loss, const detail::CollapseWindow& w) {
-  std::ostringstream rule;
-  if (loss) {
-    rule << "from the first amplitude with G'' >= " << w.loss_factor << " x its G'' plateau on";
-  } else {
-    rule << "from the first amplitude with G'/G'_res <= " << w.storage_level << " on";
-  }
-  json per_pressure = json::array();
-  for (std::size_t p = 0; p < curves.size(); ++p) {
-    const double ph = curves[p].pressure_hat;
-    const std::vector<detail::CollapseCurve> data =
-        detail::CollapseData({curves[p]}, {g_res[p].value}, loss, w);
-    json entry = {{"pressure_hat", ph}, {"x_min", nullptr}, {"x_max", nullptr}, {"points", 0}};
-    if (!data.empty()) {
-      const std::vector<double>& lg = data.front().log_gamma0;
-      entry["x_min"] = std::exp(lg.front()) / ph;
-      entry["x_max"] = std::exp(lg.back()) / ph;
-      entry["points"] = lg.size();
-    }
-    per_pressure.push_back(entry);
-  }
-  return {
-      {"rule", rule.str()}, {"units", "gamma0_eff/pressure_hat"}, {"per_pressure", per_pressure}};
-}
-
 // S(beta) beside the fit: around a fitted beta (six errors either side, at least 0.05, at most
 // a quarter of beta_range), else over the whole beta_range; null without two curves to compare.
 json QualityCurveJson(const std::vector<PressureCurve>& curves, const std::vector<Estimate>& g_res,
@@ -516,7 +496,6 @@ void FitGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& o, 
     const std::string why = ExponentProblem(name, x.minimum, o);
     const bool loss = &x == &ex.loss;
     json j = ExponentJson(x);
-    j["window"] = WindowJson(curves, g_res, loss, settings.window);
     j["quality_curve"] = QualityCurveJson(curves, g_res, loss, settings.window, x, why.empty(), o);
     if (why.empty()) {
       j["status"] = fitted;

@@ -135,12 +135,12 @@ test("BrowserPages.PhysicistReadsGridFillingLogAxesColoursWindowsQualityDownload
       const fills = await page.evaluate(id => window.gsCharts[id].data.datasets.map(d => d.pointBackgroundColor), chart);
       let filled = 0, hollow = 0;
       pressures.forEach((p, i) => {
-        const w = f[key].window.per_pressure.find(e => near(e.pressure_hat, p));
+        const w = f[key].window.find(e => near(e.pressure_hat, p));
         const rows = results.filter(r => r.params.pressure_hat === p).sort((a, b) => a.params.gamma0_eff - b.params.gamma0_eff);
         rows.forEach((r, k) => {
-          const x = r.params.gamma0_eff / p;
-          const inside = w.points > 0 && x >= w.x_min * (1 - 1e-9) && x <= w.x_max * (1 + 1e-9);
-          assert.equal(fills[i][k] !== "#fff", inside, `${chart} P=${p} x=${x}`);
+          const g = r.params.gamma0_eff;
+          const inside = Boolean(w) && g >= w.gamma0_from * (1 - 1e-9) && g <= w.gamma0_to * (1 + 1e-9);
+          assert.equal(fills[i][k] !== "#fff", inside, `${chart} P=${p} gamma0=${g}`);
           inside ? ++filled : ++hollow;
         });
       });
