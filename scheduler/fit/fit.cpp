@@ -369,6 +369,7 @@ std::vector<PressureCurve> Usable(const std::vector<PressureCurve>& curves, cons
   }
   doc["skipped_pressures"] = skipped;
   doc["g_res"]["plateaus"] = plateaus;
+  doc["g_res"]["plateau_x_max"] = o.plateau_x_max;
   return kept;
 }
 
@@ -422,6 +423,35 @@ void ResidualModulus(const std::vector<PressureCurve>& curves, const std::vector
   doc["g_res"]["dof"] = f.dof;
 }
 
+// S(beta) beside the fit: around a fitted beta (six errors either side, at least 0.05, at most
+// a quarter of beta_range), else over the whole beta_range; null without two curves to compare.
+json QualityCurveJson(const std::vector<PressureCurve>& curves, const std::vector<Estimate>& g_res,
+                      bool loss, const detail::CollapseWindow& w, const detail::Exponent& x,
+                      bool fitted, const FitOptions& o) {
+  std::vector<double> plateaus;
+  for (const Estimate& e : g_res) plateaus.push_back(e.value);
+  const std::vector<detail::CollapseCurve> data = detail::CollapseData(curves, plateaus, loss, w);
+  if (data.size() < 2) return nullptr;
+  double lo = o.beta_min, hi = o.beta_max;
+  if (fitted && std::isfinite(x.minimum.beta)) {
+    const double sigma = std::isfinite(x.error) ? x.error : x.minimum.curvature_error;
+    const double half =
+        std::clamp(std::isfinite(sigma) ? 6 * sigma : 0.05, 0.05, 0.25 * (o.beta_max - o.beta_min));
+    lo = std::max(o.beta_min, x.minimum.beta - half);
+    hi = std::min(o.beta_max, x.minimum.beta + half);
+  }
+  json beta = json::array(), quality = json::array(), terms = json::array();
+  for (const detail::QualitySample& q : detail::QualityCurve(data, lo, hi, 61)) {
+    beta.push_back(q.beta);
+    quality.push_back(Num(q.s));
+    terms.push_back(q.terms);
+  }
+  return {{"range", fitted ? "around the fitted exponent" : "beta_range"},
+          {"beta", beta},
+          {"s", quality},
+          {"terms", terms}};
+}
+
 detail::ExponentOptions ExponentSettings(const FitOptions& o) {
   detail::ExponentOptions eo;
   eo.beta_min = o.beta_min;
@@ -459,11 +489,14 @@ void FitGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& o, 
     doc["g_res"]["status"] = fitted;
     doc["g_res"]["reason"] = nullptr;
   }
-  const detail::Exponents ex = detail::FitExponents(curves, ExponentSettings(o));
+  const detail::ExponentOptions settings = ExponentSettings(o);
+  const detail::Exponents ex = detail::FitExponents(curves, settings);
   std::vector<std::string> problems;
   auto exponent = [&](const char* name, const detail::Exponent& x, const char* key) {
     const std::string why = ExponentProblem(name, x.minimum, o);
+    const bool loss = &x == &ex.loss;
     json j = ExponentJson(x);
+    j["quality_curve"] = QualityCurveJson(curves, g_res, loss, settings.window, x, why.empty(), o);
     if (why.empty()) {
       j["status"] = fitted;
       j["reason"] = nullptr;

@@ -148,6 +148,54 @@ TEST(FitGroups, RecoversTheResidualModulusLaw) {
   }
 }
 
+// What the status page draws beside a fit: S(beta) around the minimum.
+TEST(FitGroups, ExponentsCarryTheirQualityCurves) {
+  const std::vector<ModulusPoint> points = Generate(Sweep(1.05), 101);
+  const json g = FitOne(points);
+  ASSERT_EQ(g["status"], "final");
+  EXPECT_EQ(Num(g["g_res"]["plateau_x_max"]), 0.1);
+  for (const char* key : {"beta_prime", "beta_double_prime"}) {
+    const json& x = g[key];
+    SCOPED_TRACE(key);
+    const json& curve = x["quality_curve"];
+    ASSERT_EQ(curve["beta"].size(), 61u);
+    ASSERT_EQ(curve["s"].size(), 61u);
+    EXPECT_EQ(curve["range"], "around the fitted exponent");
+    const double beta = Num(x["value"]);
+    EXPECT_LT(Num(curve["beta"].front()), beta - 5 * Num(x["error"]));
+    EXPECT_GT(Num(curve["beta"].back()), beta + 5 * Num(x["error"]));
+    // Six errors either side (at least 0.05): a close look, not the whole beta_range.
+    const double half = std::clamp(6 * Num(x["error"]), 0.05, 0.375);
+    EXPECT_NEAR(Num(curve["beta"].back()) - Num(curve["beta"].front()), 2 * half, 1e-9);
+    // Its smallest sample lies next to the fitted beta, at about S_min; both ends are higher.
+    std::size_t best = 0;
+    for (std::size_t i = 0; i < 61; ++i) {
+      if (Num(curve["s"][i]) < Num(curve["s"][best])) best = i;
+    }
+    const double step = Num(curve["beta"][1]) - Num(curve["beta"][0]);
+    EXPECT_NEAR(Num(curve["beta"][best]), beta, step);
+    EXPECT_NEAR(Num(curve["s"][best]), Num(x["quality"]), 0.05 * Num(x["quality"]));
+    EXPECT_GT(Num(curve["s"].front()), 2 * Num(x["quality"]));
+    EXPECT_GT(Num(curve["s"].back()), 2 * Num(x["quality"]));
+  }
+}
+
+// An exponent that cannot be fitted shows S over all of beta_range: why it cannot (here S falls
+// all the way to the range's lower edge).
+TEST(FitGroups, UnfittedExponentShowsTheQualityOverTheWholeRange) {
+  FitOptions o;
+  o.beta_min = 1.3;
+  o.beta_max = 2.0;
+  const json g = FitOne(Generate(Sweep(1.0), 1), o);
+  ASSERT_EQ(g["beta_prime"]["status"], "cannot_fit");
+  const json& curve = g["beta_prime"]["quality_curve"];
+  ASSERT_TRUE(curve.is_object()) << g["beta_prime"];
+  EXPECT_EQ(curve["range"], "beta_range");
+  EXPECT_EQ(Num(curve["beta"].front()), 1.3);
+  EXPECT_EQ(Num(curve["beta"].back()), 2.0);
+  EXPECT_LT(Num(curve["s"].front()), Num(curve["s"].back()));
+}
+
 TEST(FitGroups, DerivesBendingPointLossPeakTailsAndCrossover) {
   const Synthetic s = Sweep(1.0);
   const json g = FitOne(Generate(s, 404));
