@@ -79,15 +79,19 @@ nlohmann::json FitRows(const std::vector<store::ResultRow>& rows, const pool::Fi
     refine.target_beta_prime = request.refine->target_beta_prime;
     refine.target_beta_double_prime = request.refine->target_beta_double_prime;
     refine.batch = request.refine->batch;
+    refine.jobs_per_amplitude = request.refine->jobs_per_amplitude;
+    refine.min_relative_error = options.min_relative_error;
     for (nlohmann::json& group : groups) {
       const fit::RefinePlan plan =
           fit::ProposeAmplitudes(points, group, refine, request.refine->budget);
       nlohmann::json add = nlohmann::json::array();
       for (const fit::ProposedAmplitude& a : plan.add) {
-        add.push_back({{"pressure_hat", a.pressure_hat},
-                       {"gamma0_eff", a.gamma0_eff},
-                       {"exponent", a.exponent},
-                       {"reason", a.reason}});
+        nlohmann::json one = {{"pressure_hat", a.pressure_hat},
+                              {"gamma0_eff", a.gamma0_eff},
+                              {"exponent", a.exponent},
+                              {"reason", a.reason}};
+        if (a.packing) one["seed"] = a.seed;
+        add.push_back(std::move(one));
       }
       group["refine_plan"] = {{"done", plan.done}, {"why_done", plan.why_done}, {"add", add}};
     }

@@ -63,9 +63,14 @@
 //   not collapse within their error bars (S_min > 1) the stated errors are too small by about
 //   sqrt(S_min). The jackknife replaces it when it is larger beyond its own uncertainty (by a
 //   factor above 1 + 2/sqrt(2(n-1)) for n pressures): then the pressures disagree with each
-//   other more than the point errors allow. systematic_error: the largest change of beta when the
-//   fitting window is changed (the lowest or the highest quarter of the ln(gamma0/P) range dropped,
-//   plateau_x_max divided or multiplied by 3, storage_window_level 0.8 or 0.95,
+//   other more than the point errors allow. Calibration (fit_calibration_test): with a packing
+//   term of 3% (each packing's moduli, bending point and G'' peak moved at random) under cycle
+//   errors of 0.3%, 20 realisations of 6 pressures x 20 amplitudes, the reported errors of beta'
+//   and beta'' together held the true beta in 65% (1 packing a point), 80% (2), 65% (4) and 75%
+//   (8) of 40 cases, rms(deviation / error) 1.28, 0.87, 0.96, 1.01: about the 68% of a one-sigma
+//   error; one packing's errors run some 30% small. systematic_error: the largest change of beta
+//   when the fitting window is changed (the lowest or the highest quarter of the ln(gamma0/P) range
+//   dropped, plateau_x_max divided or multiplied by 3, storage_window_level 0.8 or 0.95,
 //   loss_window_factor 2 or 5); each variant is listed (a variant of one exponent's window leaves
 //   the other's unchanged).
 // * Derived, per pressure and in units of gamma0/P (so they can be set beside the paper's

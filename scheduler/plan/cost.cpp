@@ -74,7 +74,7 @@ Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers) {
   e.discard_auto = steady;
   const int discard_lo = steady ? spec.shear.steady.min : spec.shear.cycles_discard;
   const int discard_hi = steady ? spec.shear.steady.max : spec.shear.cycles_discard;
-  std::vector<double> lo, hi, prep, refine_hi;
+  std::vector<double> lo, hi, prep, refine_hi, refine_prep;
   std::set<std::string> packings;
   std::set<std::tuple<double, double, int>> groups;
   for (const dem::JobParams& job : Expand(spec)) {
@@ -87,10 +87,15 @@ Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers) {
     if (groups.insert({job.mu, job.omega_hat_over_2pi, job.N}).second) {
       const int share = RefineShare(spec, job.mu, job.omega_hat_over_2pi, job.N);
       refine_hi.insert(refine_hi.end(), static_cast<std::size_t>(share), hi.back());
+      refine_prep.insert(refine_prep.end(), static_cast<std::size_t>(share),
+                         n * kPreparationStepsEstimate);
     }
   }
   e.jobs = static_cast<std::int64_t>(lo.size());
   e.refine_jobs_max = static_cast<std::int64_t>(refine_hi.size());
+  e.refine_preparations_max = static_cast<std::int64_t>(refine_prep.size());
+  double refine_prep_steps = 0;
+  for (double v : refine_prep) refine_prep_steps += v;
   for (double v : refine_hi) e.refine_particle_steps_max += v;
   hi.insert(hi.end(), refine_hi.begin(), refine_hi.end());
   e.preparations = static_cast<std::int64_t>(packings.size());
@@ -98,21 +103,24 @@ Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers) {
   for (double v : hi) e.shear_particle_steps.hi += v;
   for (double v : prep) e.preparation_particle_steps += v;
   e.particle_steps = {e.shear_particle_steps.lo + e.preparation_particle_steps,
-                      e.shear_particle_steps.hi + e.preparation_particle_steps};
+                      e.shear_particle_steps.hi + e.preparation_particle_steps + refine_prep_steps};
   e.cpu_hours = {e.particle_steps.lo / per_s / 3600, e.particle_steps.hi / per_s / 3600};
   auto seconds = [per_s](std::vector<double> v) {
     for (double& d : v) d /= per_s;
     return v;
   };
   const double prep_wall = Makespan(seconds(prep), e.workers);
+  std::vector<double> prep_hi = prep;
+  prep_hi.insert(prep_hi.end(), refine_prep.begin(), refine_prep.end());
   e.wall_seconds = {prep_wall + Makespan(seconds(lo), e.workers),
-                    prep_wall + Makespan(seconds(hi), e.workers)};
+                    Makespan(seconds(prep_hi), e.workers) + Makespan(seconds(hi), e.workers)};
   return e;
 }
 
 json EstimateJson(const Estimate& e) {
   return {{"jobs", e.jobs},
           {"refine_jobs_max", e.refine_jobs_max},
+          {"refine_preparations_max", e.refine_preparations_max},
           {"preparations", e.preparations},
           {"shear_particle_steps", RangeJson(e.shear_particle_steps)},
           {"preparation_particle_steps", e.preparation_particle_steps},
@@ -129,8 +137,11 @@ std::string FormatEstimate(const Estimate& e) {
   std::string out;
   out += "jobs            " + std::to_string(e.jobs) + " shear jobs";
   if (e.refine_jobs_max > 0) {
-    out += ", and refine may add up to " + std::to_string(e.refine_jobs_max) + " (" +
-           Number(e.refine_particle_steps_max) + " particle-steps; the ranges below include them)";
+    out += ", and refine may add up to " + std::to_string(e.refine_jobs_max) +
+           " (new amplitudes, or new packings at existing ones: " +
+           Number(e.refine_particle_steps_max) + " particle-steps, and up to " +
+           std::to_string(e.refine_preparations_max) +
+           " preparations for the packings; the ranges below include them)";
   }
   out += "\n";
   out += "preparations    " + std::to_string(e.preparations) + " packings, shared by those jobs\n";

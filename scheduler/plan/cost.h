@@ -10,7 +10,9 @@
 // With "refine" the rounds add up to max_jobs more shear jobs, each costing what its group's jobs
 // cost (spec.h RefineShare): they raise every figure's hi, not its lo (refinement may add none),
 // and the wall time's hi counts them as if they ran beside the grid's jobs, although a round
-// waits for its group's fit.
+// waits for its group's fit. A refine job may be a new packing (a new seed at an existing
+// amplitude, fit/refine.h) rather than a new amplitude: the hi also counts one preparation for
+// each of them (refine_preparations_max), the most they can need, whichever the rule picks.
 // CPU-hours = particle-steps / speed / 3600. Wall time: preparations first, then the shear jobs,
 // each list placed longest first on the least loaded of W workers (one job per worker, as the
 // pool runs them).
@@ -34,14 +36,15 @@ struct Range {
 };
 
 struct Estimate {
-  std::int64_t jobs = 0;                  // shear jobs of the grid
-  std::int64_t refine_jobs_max = 0;       // shear jobs refine may add
-  std::int64_t preparations = 0;          // prepared packings, each shared by its shear jobs
-  Range shear_particle_steps;             // exact; hi with refine's jobs
-  double refine_particle_steps_max = 0;   // of those, refine's
-  bool discard_auto = false;              // cycles_discard "auto": lo..hi spans min..max
-  double preparation_particle_steps = 0;  // estimate
-  Range particle_steps;                   // both
+  std::int64_t jobs = 0;                     // shear jobs of the grid
+  std::int64_t refine_jobs_max = 0;          // shear jobs refine may add
+  std::int64_t refine_preparations_max = 0;  // preparations its new packings may need
+  std::int64_t preparations = 0;             // prepared packings, each shared by its shear jobs
+  Range shear_particle_steps;                // exact; hi with refine's jobs
+  double refine_particle_steps_max = 0;      // of those, refine's
+  bool discard_auto = false;                 // cycles_discard "auto": lo..hi spans min..max
+  double preparation_particle_steps = 0;     // estimate
+  Range particle_steps;                      // both
   Range cpu_hours;
   Range wall_seconds;
   int workers = 1;
@@ -51,8 +54,8 @@ struct Estimate {
 // workers >= 1; speed.particle_steps_per_s > 0.
 Estimate EstimateCost(const SweepSpec& spec, const Speed& speed, int workers);
 
-// {"jobs", "refine_jobs_max", "preparations", "shear_particle_steps": {"lo", "hi"},
-// "preparation_particle_steps",
+// {"jobs", "refine_jobs_max", "refine_preparations_max", "preparations", "shear_particle_steps":
+// {"lo", "hi"}, "preparation_particle_steps",
 //  "particle_steps": {...}, "cpu_hours": {...}, "wall_seconds": {...}, "workers",
 //  "speed": {"particle_steps_per_s", "source"}}
 nlohmann::json EstimateJson(const Estimate& e);

@@ -21,8 +21,9 @@ namespace gs::pool {
 // What a refine round asks of the fitter besides the fit (pool/refine.h).
 struct RefineAsk {
   double target_beta_prime = 0, target_beta_double_prime = 0;
-  int batch = 0;   // amplitudes a round; 0: one per pressure
-  int budget = 0;  // amplitudes that may still be added
+  int batch = 0;               // proposals a round; 0: one per pressure
+  int budget = 0;              // shear jobs that may still be added
+  int jobs_per_amplitude = 1;  // an added amplitude's jobs: one per seed of the spec
 };
 
 struct FitRequest {
@@ -30,8 +31,8 @@ struct FitRequest {
   bool provisional = false;               // the group is not complete
   bool quick = false;                     // a provisional view: cheaper error estimates
   // Set for a complete group of a campaign with "refine": the fitter adds to the group's entry
-  // "refine_plan": {"done", "why_done", "add": [{"pressure_hat", "gamma0_eff", "reason"}]}
-  // (gs::fit::ProposeAmplitudes).
+  // "refine_plan": {"done", "why_done", "add": [{"pressure_hat", "gamma0_eff", "reason"} and,
+  // for a packing at an existing amplitude, "seed"]} (gs::fit::ProposeAmplitudes).
   std::optional<RefineAsk> refine;
 };
 

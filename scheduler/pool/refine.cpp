@@ -65,7 +65,7 @@ base::Result<std::optional<RefineStep>> PlanRefineStep(store::Store& store,
     const std::int64_t left = std::max<std::int64_t>(0, step.share - step.added_before);
     step.ask =
         RefineAsk{spec.value.refine->target_beta_prime, spec.value.refine->target_beta_double_prime,
-                  spec.value.refine->batch, static_cast<int>(left / seeds)};
+                  spec.value.refine->batch, static_cast<int>(left), seeds};
   }
   step.spec = std::move(spec.value);
   return std::optional<RefineStep>(std::move(step));
@@ -103,13 +103,18 @@ base::Status StoreFitWithRound(store::Store& store, const RefineStep& step, json
       continue;
     }
     const std::string reason = RoundReason(round.round, a.value("reason", std::string()));
-    for (std::uint64_t seed : step.spec.seeds) {
+    // A packing: one job with its new seed at an existing amplitude; an amplitude: every seed.
+    std::vector<std::uint64_t> seeds = step.spec.seeds;
+    if (a.value("seed", json()).is_number_unsigned()) seeds = {a["seed"].get<std::uint64_t>()};
+    for (std::uint64_t seed : seeds) {
       points.push_back(JobOf(step.spec, row.N, seed, a["pressure_hat"].get<double>(), row.mu,
                              row.omega_hat_over_2pi, a["gamma0_eff"].get<double>()));
       reasons.push_back(reason);
     }
-    summary["adding"].push_back(
-        {{"pressure_hat", a["pressure_hat"]}, {"gamma0_eff", a["gamma0_eff"]}, {"reason", reason}});
+    json adding = {
+        {"pressure_hat", a["pressure_hat"]}, {"gamma0_eff", a["gamma0_eff"]}, {"reason", reason}};
+    if (a.contains("seed")) adding["seed"] = a["seed"];
+    summary["adding"].push_back(std::move(adding));
   }
   const bool done = points.empty();
   if (done) {

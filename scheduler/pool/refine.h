@@ -2,10 +2,12 @@
 // group, part of storing that fit (pool/fits.h), so the worker thread or remote worker that
 // completes a group runs it.
 //
-// A round reads the group's fit (with RefineAsk the fitter also proposes amplitudes,
+// A round reads the group's fit (with RefineAsk the fitter also proposes amplitudes and packings,
 // gs::fit::ProposeAmplitudes) and either adds the proposed (pressure_hat, gamma0_eff) points,
 // one shear job per seed of the spec with the spec's protocol and the pressure's preparation,
-// or ends refinement: "target reached", "budget spent", "no gap left to split". The fit, the
+// and the proposed packings, one shear job with the proposal's new seed at an existing amplitude
+// (and its preparation, unless that seed is prepared at that pressure already), or ends
+// refinement: "target reached", "budget spent", "no gap left to split". The fit, the
 // round and its jobs are one store transaction (Store::StoreFitAndRound), numbered per group and
 // written only once per fit, so that a kill -9 anywhere neither loses nor repeats a round: a group
 // killed before it has no current fit, and is fitted again (FitCompleteGroups) on restart.
@@ -19,8 +21,9 @@
 // The stored fit says where refinement stands, "refine": {"target_error", "max_jobs" (the
 // group's share), "round", "rounds" (rounds that added jobs), "jobs" (shear jobs of this fit),
 // "jobs_added" (by refinement so far), "done", "why_done", "adding" (this round's points and
-// reasons)}; each job a round added records "refine round R: <reason>" in its link to the
-// campaign (Store::CampaignRefineLinks).
+// reasons, a packing's with its "seed")}; max_jobs counts shear jobs of either kind; each job a
+// round added records "refine round R: <reason>" in its link to the campaign
+// (Store::CampaignRefineLinks).
 #pragma once
 
 #include <optional>

@@ -113,5 +113,52 @@ TEST(FitCalibration, CurvesThatDoNotCollapseWithinTheirErrorsGetAnHonestError) {
   EXPECT_GT(storage.Mean(storage.errors), 3 * curvature);
 }
 
+// A packing term of known size (fit_synthetic.h: 3% on the moduli, the bending point and the G''
+// peak of each packing) under cycle errors that know nothing of it (0.3%, raised to the 1% floor),
+// for k = 1, 2, 4, 8 packings a grid point. The fit averages a point's packings and takes the
+// larger of their standard error and the cycles' error; one packing leaves the spread to the
+// collapse's S_min and the jackknife. Coverage: the share of realisations whose reported error
+// holds the true beta, for beta' and beta'' together; 68% for an honest one-sigma error.
+double PackingCoverage(int packings, int realisations) {
+  const double beta = 1.0;
+  testing::Synthetic s;
+  s.beta = beta;
+  s.pressures = {1e-4, 2.5e-4, 6.3e-4, 1.6e-3, 4e-3, 1e-2};
+  s.amplitudes = 20;
+  s.gamma0_to = 1.0;
+  s.noise = 0.003;
+  s.packing = 0.03;
+  s.seeds.clear();
+  for (int k = 1; k <= packings; ++k) s.seeds.push_back(static_cast<std::uint64_t>(k));
+  int covered = 0, total = 0;
+  double z2 = 0;
+  for (int r = 0; r < realisations; ++r) {
+    const nlohmann::json g =
+        FitGroups(testing::Generate(s, 11000 + 100 * static_cast<std::uint64_t>(packings) + r), {})
+            .at(0);
+    EXPECT_EQ(g["status"], "final") << g["reason"];
+    if (g["status"] != "final") continue;
+    for (const char* key : {"beta_prime", "beta_double_prime"}) {
+      const double d = g[key]["value"].get<double>() - beta, e = g[key]["error"].get<double>();
+      covered += std::abs(d) <= e;
+      z2 += d * d / (e * e);
+      ++total;
+    }
+  }
+  const double rate = static_cast<double>(covered) / total;
+  std::printf("%d packings: the error covers the truth in %d of %d (%.0f%%), rms(d/error) %.2f\n",
+              packings, covered, total, 100 * rate, std::sqrt(z2 / total));
+  return rate;
+}
+
+TEST(FitCalibration, ErrorsCoverTheTruthAtTheirRateWithAPackingTermForOneToEightPackings) {
+  for (int packings : {1, 2, 4, 8}) {
+    SCOPED_TRACE(packings);
+    const double rate = PackingCoverage(packings, 20);
+    EXPECT_GE(rate, 0.5);
+    EXPECT_LE(rate, 0.95);
+  }
+}
+
 }  // namespace
 }  // namespace gs::fit

@@ -46,8 +46,9 @@ TEST(Plan, CyclesDiscardAutoGivesTheRangeMinToMax) {
   EXPECT_NE(FormatEstimate(e).find(".."), std::string::npos) << FormatEstimate(e);
 }
 
-// Refine's max_jobs raise the hi of every figure by what that many of the groups' jobs cost; 7
-// among the two fit groups (mu 1 and 0.5) is 4 + 3, all of one price here.
+// Refine's max_jobs raise the hi of every figure by what that many of the groups' jobs cost, and
+// by a preparation each (any of them may be a new packing); 7 among the two fit groups (mu 1 and
+// 0.5) is 4 + 3, all of one price here.
 TEST(Plan, RefineRaisesTheUpperEndByItsBudget) {
   std::string text = kSpec;
   text.insert(text.rfind('}'), R"(, "refine": {"target_error": 0.02, "max_jobs": 7})");
@@ -59,14 +60,18 @@ TEST(Plan, RefineRaisesTheUpperEndByItsBudget) {
   const Estimate plain = EstimateCost(Parse(kSpec), {1e6, "test"}, 1);
   EXPECT_EQ(e.jobs, 24);
   EXPECT_EQ(e.refine_jobs_max, 7);
-  const double job = 64 * 2000.0 * 3;
+  EXPECT_EQ(e.refine_preparations_max, 7);
+  const double job = 64 * 2000.0 * 3, packing = 64 * kPreparationStepsEstimate;
   EXPECT_EQ(e.shear_particle_steps.lo, plain.shear_particle_steps.lo);
   EXPECT_EQ(e.shear_particle_steps.hi, plain.shear_particle_steps.hi + 7 * job);
-  EXPECT_DOUBLE_EQ(e.cpu_hours.hi, plain.cpu_hours.hi + 7 * job / 1e6 / 3600);
-  EXPECT_DOUBLE_EQ(e.wall_seconds.hi, plain.wall_seconds.hi + 7 * job / 1e6);
+  EXPECT_EQ(e.particle_steps.lo, plain.particle_steps.lo);
+  EXPECT_DOUBLE_EQ(e.particle_steps.hi, plain.particle_steps.hi + 7 * (job + packing));
+  EXPECT_DOUBLE_EQ(e.cpu_hours.hi, plain.cpu_hours.hi + 7 * (job + packing) / 1e6 / 3600);
+  EXPECT_DOUBLE_EQ(e.wall_seconds.hi, plain.wall_seconds.hi + 7 * (job + packing) / 1e6);
   EXPECT_EQ(e.wall_seconds.lo, plain.wall_seconds.lo);
   const std::string text_out = FormatEstimate(e);
   EXPECT_NE(text_out.find("refine may add up to 7"), std::string::npos) << text_out;
+  EXPECT_NE(text_out.find("up to 7 preparations for the packings"), std::string::npos) << text_out;
   EXPECT_EQ(text_out.find("cycles_discard auto"), std::string::npos) << text_out;
   EXPECT_NE(FormatEstimateLine(EstimateJson(e)).find("+ up to 7 by refine"), std::string::npos);
 }

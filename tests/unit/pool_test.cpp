@@ -810,6 +810,82 @@ TEST(PoolWithFakeRunner, RefineAddsRoundsWithTheirReasonsWithinTheBudget) {
   EXPECT_TRUE((*CampaignStatus(*s, plain))["refine"].is_null());
 }
 
+// A fake of the fitter that asks for packings: while the budget (in jobs) lasts, one a round at
+// the first pressure's smallest amplitude, a seed above those measured there.
+Fitter FakePackingFitter(std::vector<RefineAsk>* asks) {
+  return [asks](const std::vector<store::ResultRow>& rows, const FitRequest& r) {
+    nlohmann::json group = {{"mu", rows.front().point.mu},
+                            {"omega_hat_over_2pi", rows.front().point.omega_hat_over_2pi},
+                            {"N", rows.front().point.N},
+                            {"status", r.provisional ? "provisional" : "final"},
+                            {"beta_prime", {{"value", 1.0}, {"error", 0.5}}},
+                            {"beta_double_prime", {{"value", 1.0}, {"error", 0.5}}}};
+    if (!r.refine) return nlohmann::json::array({group});
+    asks->push_back(*r.refine);
+    double p = INFINITY, g = INFINITY;
+    for (const auto& row : rows) p = std::min(p, row.point.pressure_hat);
+    for (const auto& row : rows) {
+      if (row.point.pressure_hat == p) g = std::min(g, row.point.gamma0_eff);
+    }
+    std::int64_t seed = 0;
+    for (const auto& row : rows) {
+      if (row.point.pressure_hat == p && row.point.gamma0_eff == g) {
+        seed = std::max(seed, row.point.seed);
+      }
+    }
+    nlohmann::json plan = {
+        {"done", true}, {"why_done", "budget spent"}, {"add", nlohmann::json::array()}};
+    if (r.refine->budget >= 1) {
+      plan = {{"done", false},
+              {"why_done", ""},
+              {"add",
+               {{{"pressure_hat", p},
+                 {"gamma0_eff", g},
+                 {"seed", static_cast<std::uint64_t>(seed + 1)},
+                 {"reason", "a packing at P = " + std::to_string(p)}}}}};
+    }
+    group["refine_plan"] = plan;
+    return nlohmann::json::array({group});
+  };
+}
+
+// Seeds [1, 2]: an amplitude would cost 2 jobs, a packing costs 1. The fitter is asked with the
+// budget in jobs (3) and the cost of an amplitude (2); each packing adds one job, with its seed.
+TEST(PoolWithFakeRunner, RefineAddsAPackingAsOneJobWithItsNewSeed) {
+  TempDir dir;
+  auto s = Open(dir);
+  nlohmann::json spec =
+      nlohmann::json::parse(SpecText("packings", "[1e-3, 2e-3]", "[1e-5, 1e-4]", "[1, 2]"));
+  spec["refine"] = {{"target_error", 0.01}, {"max_jobs", 3}};
+  const auto id = Submit(*s, spec.dump());
+  std::vector<RefineAsk> asks;
+  {
+    WorkerPool pool(*s, FakeRunner({std::chrono::milliseconds(5), 1}), FastOptions(dir, 1),
+                    FakePackingFitter(&asks));  // one worker: the fitter's calls one at a time
+    ASSERT_TRUE(pool.Start().ok());
+    ASSERT_TRUE(WaitFor([&] { return RefineEnded(*s, id); }, 30));
+    ASSERT_TRUE(WaitFinished(*s, id));
+  }
+  ASSERT_GE(asks.size(), 1u);
+  EXPECT_EQ(asks.front().budget, 3);
+  EXPECT_EQ(asks.front().jobs_per_amplitude, 2);
+  const auto links = *s->CampaignRefineLinks(id);
+  ASSERT_EQ(links.size(), 3u);
+  std::vector<std::int64_t> seeds;
+  for (const store::RefineLink& l : links) {
+    const store::Job job = *s->GetJob(l.job_id);
+    EXPECT_EQ(job.point.pressure_hat, 1e-3);
+    EXPECT_EQ(job.point.gamma0_eff, 1e-5);
+    seeds.push_back(job.point.seed);
+    EXPECT_NE(l.reason.find("a packing at P"), std::string::npos) << l.reason;
+  }
+  std::sort(seeds.begin(), seeds.end());
+  EXPECT_EQ(seeds, (std::vector<std::int64_t>{3, 4, 5}));
+  const auto fit = nlohmann::json::parse((*s->CampaignFits(id))[0].fit_json);
+  EXPECT_EQ(fit["refine"]["jobs_added"], 3);
+  EXPECT_EQ(fit["refine"]["why_done"], "budget spent");
+}
+
 TEST(PoolWithFakeRunner, RefineAddsTheSameJobsWhateverTheWorkersAndAfterARestart) {
   std::vector<std::tuple<double, double, std::string>> expected;
   {

@@ -1,12 +1,15 @@
-// Adaptive amplitudes (fit/refine.h) on synthetic master curves: the proposals stay inside the
-// fitting windows and between existing amplitudes, and a coarse grid refined by them is as good
-// as a uniform grid of the same cost.
+// Adaptive amplitudes and packings (fit/refine.h) on synthetic master curves: the proposals stay
+// inside the fitting windows and between existing amplitudes, a coarse grid refined by them is as
+// good as a uniform grid of the same cost, and where a packing term makes the pressures disagree
+// beyond the points' errors the rule asks for packings.
 #include "fit/refine.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <utility>
 
 #include "base/rng.h"
 #include "fit_synthetic.h"
@@ -16,25 +19,51 @@ namespace {
 
 using testing::Synthetic;
 
-ModulusPoint Measure(const Synthetic& s, double p, double gamma0, base::Normal& gauss) {
-  const double g_res = s.g_mu + s.a * std::sqrt(p);
-  const double x = gamma0 / std::pow(p, s.beta);
-  ModulusPoint m;
-  m.mu = s.mu;
-  m.omega_hat_over_2pi = s.omega_hat_over_2pi;
-  m.N = s.N;
-  m.seed = 1;
-  m.pressure_hat = p;
-  m.gamma0_eff = gamma0;
-  m.storage_modulus = g_res * testing::StorageMaster(s, x) * std::exp(s.noise * gauss());
-  m.loss_modulus = g_res * testing::LossMaster(s, x) * std::exp(s.noise * gauss());
-  m.storage_modulus_err = s.noise * m.storage_modulus;
-  m.loss_modulus_err = s.noise * m.loss_modulus;
-  char id[64];
-  std::snprintf(id, sizeof id, "p%g-g%.6g", p, gamma0);
-  m.job_id = id;
-  return m;
-}
+// Runs a "job": the point of packing (seed, p), each packing drawn once (fit_synthetic.h).
+struct Lab {
+  explicit Lab(const Synthetic& synthetic, std::uint64_t rng)
+      : s(synthetic), gauss(rng), packings(rng + 1) {}
+  ModulusPoint Measure(double p, double gamma0, std::uint64_t seed = 1) {
+    auto [it, fresh] = drawn.try_emplace({seed, p});
+    if (fresh) it->second = testing::DrawPacking(s, packings);
+    const testing::Packing& k = it->second;
+    const double g_res = (s.g_mu + s.a * std::sqrt(p)) * k.scale;
+    const double x = gamma0 / std::pow(p, s.beta);
+    ModulusPoint m;
+    m.mu = s.mu;
+    m.omega_hat_over_2pi = s.omega_hat_over_2pi;
+    m.N = s.N;
+    m.seed = seed;
+    m.pressure_hat = p;
+    m.gamma0_eff = gamma0;
+    m.storage_modulus = g_res * testing::StorageMaster(k.bend, x) * std::exp(s.noise * gauss());
+    m.loss_modulus = g_res * testing::LossMaster(s, k.peak, x) * std::exp(s.noise * gauss());
+    m.storage_modulus_err = s.noise * m.storage_modulus;
+    m.loss_modulus_err = s.noise * m.loss_modulus;
+    char id[64];
+    std::snprintf(id, sizeof id, "p%g-g%.6g-s%llu", p, gamma0,
+                  static_cast<unsigned long long>(seed));
+    m.job_id = id;
+    return m;
+  }
+  // A grid of `amplitudes` a pressure over the synthetic range, `seeds` packings each.
+  std::vector<ModulusPoint> Grid(int amplitudes, int seeds = 1) {
+    std::vector<ModulusPoint> out;
+    for (int seed = 1; seed <= seeds; ++seed) {
+      for (double p : s.pressures) {
+        for (int i = 0; i < amplitudes; ++i) {
+          const double g = s.gamma0_from * std::pow(s.gamma0_to / s.gamma0_from,
+                                                    static_cast<double>(i) / (amplitudes - 1));
+          out.push_back(Measure(p, g, static_cast<std::uint64_t>(seed)));
+        }
+      }
+    }
+    return out;
+  }
+  Synthetic s;
+  base::Normal gauss, packings;
+  std::map<std::pair<std::uint64_t, double>, testing::Packing> drawn;
+};
 
 nlohmann::json FitOne(const std::vector<ModulusPoint>& points) {
   const nlohmann::json groups = FitGroups(points, FitOptions{});
@@ -153,7 +182,7 @@ TEST(Refine, RefinedGridIsAsGoodAsAUniformGridOfTheSameCost) {
   Synthetic c = s;
   c.amplitudes = 5;
   std::vector<ModulusPoint> points = testing::Generate(c, 6);
-  base::Normal gauss(7);
+  Lab lab(s, 7);
   RefineOptions o;
   o.target_beta_prime = o.target_beta_double_prime = 0.5 * uniform_error;  // out of reach
   nlohmann::json fit = FitOne(points);
@@ -166,7 +195,8 @@ TEST(Refine, RefinedGridIsAsGoodAsAUniformGridOfTheSameCost) {
       break;
     }
     for (const ProposedAmplitude& a : plan.add) {
-      points.push_back(Measure(s, a.pressure_hat, a.gamma0_eff, gauss));
+      EXPECT_FALSE(a.packing) << "noise-limited points ask for no packing: " << a.reason;
+      points.push_back(lab.Measure(a.pressure_hat, a.gamma0_eff, a.packing ? a.seed : 1));
     }
     fit = FitOne(points);
     ASSERT_LT(++rounds, 50);
@@ -185,6 +215,184 @@ TEST(Refine, RefinedGridIsAsGoodAsAUniformGridOfTheSameCost) {
   EXPECT_NEAR(fit["beta_prime"]["value"].get<double>(), s.beta, 3 * ErrorOf(fit, "beta_prime"));
   EXPECT_NEAR(fit["beta_double_prime"]["value"].get<double>(), s.beta,
               3 * ErrorOf(fit, "beta_double_prime"));
+}
+
+// A sweep whose packings differ (3% on the moduli, the bending point and the peak) under cycle
+// errors of 0.3%: one packing a point, the pressures disagree beyond the points' errors, and the
+// gaps ask for packings: a new seed at an existing amplitude of the gap, one job each.
+Synthetic PackingLimited() {
+  Synthetic s;
+  s.amplitudes = 10;
+  s.noise = 0.003;
+  s.packing = 0.03;
+  return s;
+}
+
+TEST(Refine, PressuresThatDisagreeBeyondTheirErrorsAskForPackings) {
+  Lab lab(PackingLimited(), 21);
+  const std::vector<ModulusPoint> points = lab.Grid(10);
+  const nlohmann::json group = FitOne(points);
+  RefineOptions o;
+  o.target_beta_prime = o.target_beta_double_prime = 1e-4;
+  o.batch = 100;
+  const RefinePlan plan = ProposeAmplitudes(points, group, o, 1000);
+  ASSERT_FALSE(plan.done) << plan.why_done;
+  int packings = 0;
+  for (const ProposedAmplitude& a : plan.add) {
+    SCOPED_TRACE(a.reason);
+    if (!a.packing) continue;
+    ++packings;
+    EXPECT_EQ(a.seed, 2u);
+    EXPECT_GT(a.residual, o.packing_residual);
+    EXPECT_NE(a.reason.find("a packing (seed 2"), std::string::npos);
+    bool existing = false;
+    for (const ModulusPoint& m : points) {
+      existing |= m.pressure_hat == a.pressure_hat && m.gamma0_eff == a.gamma0_eff;
+    }
+    EXPECT_TRUE(existing) << "a packing goes to an amplitude that has been measured";
+  }
+  std::printf("%d of %zu proposals are packings\n", packings, plan.add.size());
+  EXPECT_GE(packings, 3);
+  for (std::size_t i = 0; i < plan.add.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      EXPECT_FALSE(plan.add[i].pressure_hat == plan.add[j].pressure_hat &&
+                   plan.add[i].gamma0_eff == plan.add[j].gamma0_eff &&
+                   plan.add[i].packing == plan.add[j].packing)
+          << "one proposal a point: " << plan.add[i].reason;
+    }
+  }
+  // Without the packing rule the same gaps would be split.
+  o.packing_residual = INFINITY;
+  for (const ProposedAmplitude& a : ProposeAmplitudes(points, group, o, 1000).add) {
+    EXPECT_FALSE(a.packing) << a.reason;
+  }
+}
+
+// The budget counts jobs: an amplitude costs one per seed of the spec, a packing one.
+TEST(Refine, TheBudgetCountsJobsAPackingOneAnAmplitudeOnePerSeed) {
+  Lab lab(PackingLimited(), 21);
+  const std::vector<ModulusPoint> points = lab.Grid(10);
+  const nlohmann::json group = FitOne(points);
+  RefineOptions o;
+  o.target_beta_prime = o.target_beta_double_prime = 1e-4;
+  o.batch = 100;
+  o.jobs_per_amplitude = 4;
+  const RefinePlan all = ProposeAmplitudes(points, group, o, 1000);
+  int cost = 0;
+  bool any_amplitude = false;
+  for (const ProposedAmplitude& a : all.add) {
+    cost += a.packing ? 1 : 4;
+    any_amplitude |= !a.packing;
+  }
+  ASSERT_TRUE(any_amplitude);
+  const RefinePlan three = ProposeAmplitudes(points, group, o, 3);
+  ASSERT_FALSE(three.done) << three.why_done;
+  EXPECT_LE(three.add.size(), 3u);
+  for (const ProposedAmplitude& a : three.add) EXPECT_TRUE(a.packing) << a.reason;
+  const RefinePlan capped = ProposeAmplitudes(points, group, o, cost - 1);
+  int capped_cost = 0;
+  for (const ProposedAmplitude& a : capped.add) capped_cost += a.packing ? 1 : 4;
+  EXPECT_LE(capped_cost, cost - 1);
+  // Only amplitudes asked for, and less budget than one costs: spent.
+  const std::vector<ModulusPoint> quiet = testing::Generate(SevenAmplitudes(), 11);
+  const RefinePlan none = ProposeAmplitudes(quiet, FitOne(quiet), o, 3);
+  EXPECT_TRUE(none.done);
+  EXPECT_EQ(none.why_done, "budget spent");
+}
+
+// A point that has its max_packings is split around instead, and a second packing at a point
+// takes the next seed.
+TEST(Refine, APointAtItsMaxPackingsIsNotAskedForMore) {
+  Lab lab(PackingLimited(), 21);
+  std::vector<ModulusPoint> points = lab.Grid(10);
+  RefineOptions o;
+  o.target_beta_prime = o.target_beta_double_prime = 1e-4;
+  o.batch = 100;
+  o.max_packings = 1;
+  for (const ProposedAmplitude& a : ProposeAmplitudes(points, FitOne(points), o, 1000).add) {
+    EXPECT_FALSE(a.packing) << a.reason;
+  }
+  o.max_packings = 8;
+  const RefinePlan first = ProposeAmplitudes(points, FitOne(points), o, 1000);
+  for (const ProposedAmplitude& a : first.add) {
+    if (a.packing) points.push_back(lab.Measure(a.pressure_hat, a.gamma0_eff, a.seed));
+  }
+  for (const ProposedAmplitude& a : ProposeAmplitudes(points, FitOne(points), o, 1000).add) {
+    if (!a.packing) continue;
+    std::uint64_t expected = 2;
+    for (const ProposedAmplitude& b : first.add) {
+      if (b.packing && b.pressure_hat == a.pressure_hat && b.gamma0_eff == a.gamma0_eff) {
+        expected = 3;
+      }
+    }
+    EXPECT_EQ(a.seed, expected) << a.reason;
+  }
+}
+
+// Refinement of a packing-limited sweep, with and without the packing rule, against a uniform
+// grid of the same cost (every point with two packings): the errors reached and whether they
+// hold the true beta (header: what was measured).
+TEST(Refine, PackingsWhereThePressuresDisagreeAgainstAUniformGrid) {
+  const Synthetic s = PackingLimited();
+  struct Outcome {
+    double error_prime = 0, error_double = 0, dev_prime = 0, dev_double = 0;
+  };
+  auto refine = [&](double packing_residual, std::uint64_t rng, int total) {
+    Lab lab(s, rng);
+    std::vector<ModulusPoint> points = lab.Grid(10);
+    RefineOptions o;
+    o.target_beta_prime = o.target_beta_double_prime = 1e-4;
+    o.batch = 10;
+    o.packing_residual = packing_residual;
+    nlohmann::json fit = FitOne(points);
+    for (int round = 0; round < 100; ++round) {
+      const int budget = total - static_cast<int>(points.size());
+      const RefinePlan plan = ProposeAmplitudes(points, fit, o, budget);
+      if (plan.done) break;
+      for (const ProposedAmplitude& a : plan.add) {
+        points.push_back(lab.Measure(a.pressure_hat, a.gamma0_eff, a.packing ? a.seed : 1));
+      }
+      fit = FitOne(points);
+    }
+    return Outcome{ErrorOf(fit, "beta_prime"), ErrorOf(fit, "beta_double_prime"),
+                   std::abs(fit["beta_prime"]["value"].get<double>() - s.beta),
+                   std::abs(fit["beta_double_prime"]["value"].get<double>() - s.beta)};
+  };
+  const int total = 2 * 10 * static_cast<int>(s.pressures.size());
+  Outcome with{}, without{}, uniform{};
+  int covered_with = 0, covered_without = 0, covered_uniform = 0;
+  const int realisations = 6;
+  auto add = [](Outcome& sum, const Outcome& o, int& covered) {
+    sum.error_prime += o.error_prime;
+    sum.error_double += o.error_double;
+    sum.dev_prime += o.dev_prime * o.dev_prime;
+    sum.dev_double += o.dev_double * o.dev_double;
+    covered += (o.dev_prime <= o.error_prime) + (o.dev_double <= o.error_double);
+  };
+  for (int r = 0; r < realisations; ++r) {
+    add(with, refine(4.0, 300 + r, total), covered_with);
+    add(without, refine(INFINITY, 300 + r, total), covered_without);
+    Lab lab(s, 300 + r);
+    const nlohmann::json u = FitOne(lab.Grid(10, 2));
+    add(uniform,
+        Outcome{ErrorOf(u, "beta_prime"), ErrorOf(u, "beta_double_prime"),
+                std::abs(u["beta_prime"]["value"].get<double>() - s.beta),
+                std::abs(u["beta_double_prime"]["value"].get<double>() - s.beta)},
+        covered_uniform);
+  }
+  auto print = [&](const char* name, const Outcome& o, int covered) {
+    std::printf("%-28s mean error %.4f %.4f, rms deviation %.4f %.4f, covered %d of %d\n", name,
+                o.error_prime / realisations, o.error_double / realisations,
+                std::sqrt(o.dev_prime / realisations), std::sqrt(o.dev_double / realisations),
+                covered, 2 * realisations);
+  };
+  print("refined, with packings", with, covered_with);
+  print("refined, amplitudes only", without, covered_without);
+  print("uniform, 2 packings a point", uniform, covered_uniform);
+  // Fixed seeds: what was measured, with the errors still honest.
+  EXPECT_LE(std::max(with.dev_prime, with.dev_double),
+            std::max(without.dev_prime, without.dev_double));
+  EXPECT_GE(covered_with, realisations);
 }
 
 }  // namespace
