@@ -553,6 +553,18 @@ base::Result<JobOutput> RunJob(const dem::JobParams& job, const JobPaths& jp,
   return Finish(job, key, paths, info, *shear);
 }
 
+base::Status ReplacePreparedWorld(const dem::JobParams& job, const JobPaths& jp,
+                                  const dem::World& world) {
+  const std::string prep_key = PrepKey(job);
+  const Paths paths = MakePaths(jp, prep_key);
+  dem::World old;
+  double l0 = 0;
+  PreparationInfo info{prep_key};
+  GS_RETURN_IF_ERROR(LoadPrepared(paths, prep_key, &old, &l0, &info));
+  return base::WriteFramedFile(paths.prepared_state, std::string_view(kPreparedMagic, 8),
+                               EncodePrepared(prep_key, l0, info, world));
+}
+
 base::Result<dem::World> ReadStoredWorld(const std::string& path) {
   if (auto packed = base::ReadFramedFile(path, std::string_view(kPreparedMagic, 8)); packed.ok()) {
     base::ByteReader r(*packed);

@@ -81,6 +81,12 @@ base::Result<JobOutput> RunJob(const dem::JobParams& job, const JobPaths& paths,
 base::Result<JobOutput> RunPreparation(const dem::JobParams& job, const JobPaths& paths,
                                        const CheckpointPolicy& policy, const RunControl& control);
 
+// For tests that need a job to start from a state made by hand: replaces the world of the job's
+// prepared state (made by RunPreparation) by `world`, keeping its key, box length and step
+// counts, and writes it as the preparation does.
+base::Status ReplacePreparedWorld(const dem::JobParams& job, const JobPaths& paths,
+                                  const dem::World& world);
+
 // The engine world in a stored file: a prepared packing (DATA/prepared/<prep-key>.state) or a
 // job's checkpoint (its preparation or shear at that moment). kNotFound when absent,
 // kCorruption when damaged or neither.

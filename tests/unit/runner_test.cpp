@@ -408,5 +408,33 @@ TEST(Runner, FinishedJobIsNotRedoneAndPackingIsShared) {
   EXPECT_EQ(r->result["compression_steps"], first["compression_steps"]);
 }
 
+// The spin bound (World::CheckHealth: rim speed |omega| r above the speed bound) at job level: a
+// frictionless job (mu 0: no tangential force, so no torque, and a spin stays what it is) whose
+// prepared packing has one grain spinning at rim speed 20 > 10, the centres as the preparation
+// left them, fails at its first health check with the spin reason; without the spin it finishes.
+TEST(Runner, AGrainSpinningPastTheBoundFailsTheJobWithTheSpinReason) {
+  dem::JobParams job = SmallJob();
+  job.mu = 0;
+  const std::string dir = TempDir("spin");
+  const JobPaths paths{dir + "/job", dir + "/prepared"};
+  ASSERT_TRUE(RunPreparation(job, paths, {}, {}).ok());
+  auto world = ReadStoredWorld(dir + "/prepared/" + PrepKey(job) + ".state");
+  ASSERT_TRUE(world.ok()) << world.status().ToString();
+  dem::Particle grain = world->ParticleById(7);
+  grain.omega = 20 / grain.radius;
+  ASSERT_TRUE(world->PlaceGrain(7, grain).ok());
+  ASSERT_TRUE(ReplacePreparedWorld(job, paths, *world).ok());
+  const auto failed = RunJob(job, paths, {}, {});
+  ASSERT_FALSE(failed.ok());
+  EXPECT_NE(failed.status().message().find("particle 7 spins at |omega| r = 20"), std::string::npos)
+      << failed.status().ToString();
+  EXPECT_NE(failed.status().message().find("spin instability"), std::string::npos);
+
+  const std::string plain = TempDir("no_spin");
+  const JobPaths plain_paths{plain + "/job", plain + "/prepared"};
+  const auto finished = RunJob(job, plain_paths, {}, {});
+  EXPECT_TRUE(finished.ok()) << finished.status().ToString();
+}
+
 }  // namespace
 }  // namespace gs
