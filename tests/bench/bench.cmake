@@ -16,3 +16,9 @@ add_dependencies(export_bench grainsweep)
 #   build/<preset>/tests/hash_bench [--repeat R]
 add_executable(hash_bench ${CMAKE_CURRENT_LIST_DIR}/hash_bench.cpp)
 target_link_libraries(hash_bench PRIVATE gs_spec gs_base gs_options)
+#   build/<preset>/tests/pilot_load_bench [--workers W] [--jobs J] [--seconds S] [--pilots P] ...
+add_executable(pilot_load_bench ${CMAKE_CURRENT_LIST_DIR}/pilot_load_bench.cpp)
+target_link_libraries(pilot_load_bench PRIVATE gs_api gs_pool gs_store gs_fake_runner PkgConfig::HTTPLIB gs_options)
+target_include_directories(pilot_load_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(pilot_load_bench PRIVATE GRAINSWEEP_FAKE_BIN="$<TARGET_FILE:grainsweep-fake>")
+add_dependencies(pilot_load_bench grainsweep-fake)
