@@ -25,8 +25,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstdio>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -252,7 +252,7 @@ class SimWorker {
     backoff_ = 0.5;
     if (recorded.ok() && *recorded == "done") {
       record_.Finished(job_->id);
-    } else if (!recorded.ok() && recorded.status().code() == gs::base::StatusCode::kNotFound) {
+    } else if (!recorded.ok() && recorded.status().code() == base::StatusCode::kNotFound) {
       record_.Lost();
     } else {
       record_.Refused();
