@@ -130,7 +130,15 @@ enum class Op { kClaim, kBeat, kFinish };
 class Record {
  public:
   explicit Record(Clock::time_point t0) : t0_(t0) {}
-  void Add(Op op, Clock::time_point start, bool ok) {
+  void Add(Op op, Clock::time_point start, const base::Status& status) {
+    const bool ok = status.ok();
+    if (!ok && said_.fetch_add(1) < 10) {
+      std::fprintf(stderr, "t=%.2f %s: %s\n", Now(),
+                   op == Op::kClaim  ? "claim"
+                   : op == Op::kBeat ? "heartbeat"
+                                     : "finish",
+                   status.message().c_str());
+    }
     Sample s{std::chrono::duration<double>(start - t0_).count(),
              1e3 * std::chrono::duration<double>(Clock::now() - start).count(), ok};
     base::MutexLock lock(mu_);
@@ -143,6 +151,8 @@ class Record {
   }
   void Lost() { lost_.fetch_add(1); }
   void Refused() { refused_.fetch_add(1); }
+  void ReplyLost() { replies_lost_.fetch_add(1); }
+  long replies_lost() const { return replies_lost_.load(); }
   long done() {
     base::MutexLock lock(mu_);
     return done_;
@@ -168,7 +178,7 @@ class Record {
   std::vector<Sample> samples_[3] GS_GUARDED_BY(mu_);
   std::map<std::int64_t, int> finishes_ GS_GUARDED_BY(mu_);
   long done_ GS_GUARDED_BY(mu_) = 0;
-  std::atomic<long> lost_{0}, refused_{0};
+  std::atomic<long> lost_{0}, refused_{0}, replies_lost_{0}, said_{0};
 };
 
 bool Retryable(const base::Status& s) {
@@ -211,7 +221,7 @@ class SimWorker {
   Clock::time_point Claim() {
     const auto t0 = Clock::now();
     auto claimed = calls_.Claim(std::nullopt);
-    record_.Add(Op::kClaim, t0, claimed.ok());
+    record_.Add(Op::kClaim, t0, claimed.status());
     if (!claimed.ok()) {
       if (!Retryable(claimed.status())) record_.Refused();
       return RetryLater();
@@ -232,7 +242,7 @@ class SimWorker {
     b.steps_per_s = 1000;
     const auto t0 = Clock::now();
     auto renewal = beats_.Beat({{b, job_->lease}});
-    record_.Add(Op::kBeat, t0, renewal.ok());
+    record_.Add(Op::kBeat, t0, renewal.status());
     if (renewal.ok() &&
         std::find(renewal->lost.begin(), renewal->lost.end(), job_->id) != renewal->lost.end()) {
       record_.Lost();
@@ -247,19 +257,37 @@ class SimWorker {
     if (!report_) report_ = Run();
     const auto t0 = Clock::now();
     auto recorded = calls_.Finish(*job_, *report_);
-    record_.Add(Op::kFinish, t0, recorded.ok());
-    if (!recorded.ok() && Retryable(recorded.status())) return RetryLater();
+    record_.Add(Op::kFinish, t0, recorded.status());
+    if (!recorded.ok() && Retryable(recorded.status())) {
+      finish_retried_ = true;
+      return RetryLater();
+    }
     backoff_ = 0.5;
+    const bool refused_as_not_held =
+        !recorded.ok() && recorded.status().code() == base::StatusCode::kNotFound;
     if (recorded.ok() && *recorded == "done") {
       record_.Finished(job_->id);
-    } else if (!recorded.ok() && recorded.status().code() == base::StatusCode::kNotFound) {
+    } else if (refused_as_not_held && finish_retried_ && StoredAsDone()) {
+      // The daemon recorded the finish and died before it answered: the retry is refused
+      // because the job is done already. A reply lost, not an update.
+      record_.ReplyLost();
+      record_.Finished(job_->id);
+    } else if (refused_as_not_held) {
       record_.Lost();
     } else {
       record_.Refused();
     }
     job_.reset();
     report_.reset();
+    finish_retried_ = false;
     return Clock::now();
+  }
+
+  bool StoredAsDone() {
+    gs::api::ApiClient client(cycle_.url, kToken);
+    auto r = client.Get("/api/jobs/" + std::to_string(job_->id));
+    return r.ok() && r->status == 200 && r->json.is_object() &&
+           r->json.value("state", "") == "done";
   }
 
   // The job's files written by the fake runner, as `grainsweep worker` runs it, and the report
@@ -292,6 +320,7 @@ class SimWorker {
   std::optional<gs::pool::RemoteReport> report_;
   Clock::time_point job_ends_;
   double backoff_ = 0.5;
+  bool finish_retried_ = false;
 };
 
 // N threads run the workers' steps in the order of their due times.
@@ -496,9 +525,9 @@ void PrintTally(const char* phase, const Tally& t, long expected, Record& record
   const bool once = t.done == expected && t.not_done == 0 && record.Twice() == 0;
   std::printf(
       "%s jobs_expected=%ld done=%ld not_done=%ld attempts_gt1=%ld finished_twice=%ld "
-      "lost_updates=%ld refused=%ld %s\n",
+      "lost_updates=%ld refused=%ld finish_replies_lost=%ld %s\n",
       phase, expected, t.done, t.not_done, t.retried, record.Twice(), record.lost(),
-      record.refused(), once && record.lost() == 0 ? "ok" : "WRONG");
+      record.refused(), record.replies_lost(), once && record.lost() == 0 ? "ok" : "WRONG");
 }
 
 // Phases 1 and 2. True when every figure met its target.
