@@ -116,6 +116,9 @@ struct Sample {
   double at = 0;
   double ms = 0;
   bool ok = false;
+  // Started at or after `from` and answered before `to`: a request cut by the kill belongs to
+  // the restart, not to the phase before it.
+  bool Within(double from, double to) const { return at >= from && at + ms / 1e3 < to; }
 };
 
 double Quantile(std::vector<double> ms, double q) {
@@ -430,7 +433,7 @@ std::string Figures(const std::vector<Sample>& samples, double from, double to) 
   std::vector<double> ms;
   long errors = 0;
   for (const Sample& s : samples) {
-    if (s.at < from || s.at >= to) continue;
+    if (!s.Within(from, to)) continue;
     if (s.ok) {
       ms.push_back(s.ms);
     } else {
@@ -446,7 +449,7 @@ std::string Figures(const std::vector<Sample>& samples, double from, double to) 
 double P99Between(const std::vector<Sample>& samples, double from, double to) {
   std::vector<double> ms;
   for (const Sample& s : samples) {
-    if (s.at >= from && s.at < to && s.ok) ms.push_back(s.ms);
+    if (s.Within(from, to) && s.ok) ms.push_back(s.ms);
   }
   return Quantile(ms, 0.99);
 }
