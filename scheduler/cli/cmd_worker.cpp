@@ -17,13 +17,11 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -31,6 +29,7 @@
 
 #include "api/server.h"
 #include "api/worker_client.h"
+#include "base/thread_annotations.h"
 #include "cli/commands.h"
 #include "cli/shared.h"
 #include "pool/pool.h"
@@ -144,7 +143,7 @@ class JobRun {
     control.cancel = &cancel_;
     control.resume = true;
     control.progress = [this](const JobProgress& p) {
-      std::lock_guard<std::mutex> lock(mu_);
+      base::MutexLock lock(mu_);
       progress_ = p;
     };
     control.notice = [this, &calls](const std::string& text) {
@@ -159,10 +158,10 @@ class JobRun {
     const base::Status& status = run.status;
     const std::optional<JobOutput>& output = run.output;
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      base::MutexLock lock(mu_);
       done_ = true;
     }
-    cv_.notify_all();
+    cv_.NotifyAll();
     beat.join();
 
     if (lost_.load()) return std::nullopt;
@@ -198,10 +197,10 @@ class JobRun {
     auto next = Clock::now();
     for (;;) {
       {
-        std::unique_lock<std::mutex> lock(mu_);
+        base::MutexLock lock(mu_);
         // Wakes at the cadence, and at once for a signal (checked every 100 ms).
         while (!done_ && Clock::now() < next) {
-          cv_.wait_for(lock, std::chrono::milliseconds(100));
+          cv_.WaitFor(mu_, std::chrono::milliseconds(100));
           if (g_signal.load() != 0) Stop();
         }
         if (done_) return;
@@ -211,7 +210,7 @@ class JobRun {
       store::Heartbeat b;
       b.job_id = job_.id;
       {
-        std::lock_guard<std::mutex> lock(mu_);
+        base::MutexLock lock(mu_);
         b.progress = progress_.fraction;
         b.stage = progress_.stage;
         b.steps_per_s = progress_.steps_per_s;
@@ -250,10 +249,10 @@ class JobRun {
   std::string checkpoint_;
   std::atomic<bool> cancel_{false}, cancelled_{false}, lost_{false};
   bool beat_failing_ = false;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  bool done_ = false;
-  JobProgress progress_;
+  base::Mutex mu_;
+  base::CondVar cv_;
+  bool done_ GS_GUARDED_BY(mu_) = false;
+  JobProgress progress_ GS_GUARDED_BY(mu_);
 };
 
 // One loop: claims, runs and reports jobs until nothing is left to claim for --idle-exit
