@@ -1,6 +1,8 @@
 # gs_cli: the subcommands, shared by the grainsweep binary (build/<preset>/grainsweep, with the
 # engine) and test binaries that inject another job runner (tests/common/fake_main.cpp).
-add_library(gs_cli STATIC cli.cpp cmd_simulate.cpp cmd_bench.cpp cmd_fit.cpp cmd_campaign.cpp
+add_library(gs_cli STATIC cli.cpp cmd_simulate.cpp cmd_bench.cpp cmd_fit.cpp cmd_run.cpp cmd_serve.cpp
+                          cmd_submit.cpp cmd_status.cpp cmd_control.cpp cmd_fits.cpp
+                          campaigns.cpp watch.cpp
                           cmd_verify.cpp cmd_worker.cpp
                           executor_options.cpp cmd_export.cpp cmd_extend.cpp shared.cpp
                           cmd_export_packing.cpp cmd_plan.cpp)

@@ -110,7 +110,12 @@ void AddCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
   AddBenchCommand(app, exit_code);
   AddPlanCommand(app, exit_code);
   AddFitCommand(app, exit_code);
-  AddCampaignCommands(app, exit_code, hooks);
+  AddRunCommand(app, exit_code, hooks);
+  AddServeCommand(app, exit_code, hooks);
+  AddSubmitCommand(app, exit_code);
+  AddStatusCommand(app, exit_code);
+  AddControlCommands(app, exit_code);
+  AddFitsCommand(app, exit_code);
   AddVerifyCommand(app, exit_code);
   AddExportCommand(app, exit_code);
   AddExtendCommand(app, exit_code);

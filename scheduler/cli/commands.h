@@ -15,11 +15,16 @@ void AddSimulateCommand(CLI::App& app, int& exit_code);  // cmd_simulate.cpp
 void AddBenchCommand(CLI::App& app, int& exit_code);     // cmd_bench.cpp
 void AddPlanCommand(CLI::App& app, int& exit_code);      // cmd_plan.cpp
 void AddFitCommand(CLI::App& app, int& exit_code);       // cmd_fit.cpp
-// run, serve, submit, status, cancel, resume, fits; run and serve use hooks.runner
-void AddCampaignCommands(CLI::App& app, int& exit_code, const Hooks& hooks);  // cmd_campaign.cpp
-void AddVerifyCommand(CLI::App& app, int& exit_code);                         // cmd_verify.cpp
-void AddExportCommand(CLI::App& app, int& exit_code);                         // cmd_export.cpp
-void AddExtendCommand(CLI::App& app, int& exit_code);                         // cmd_extend.cpp
+// The campaign commands; run and serve work with hooks.runner.
+void AddRunCommand(CLI::App& app, int& exit_code, const Hooks& hooks);    // cmd_run.cpp
+void AddServeCommand(CLI::App& app, int& exit_code, const Hooks& hooks);  // cmd_serve.cpp
+void AddSubmitCommand(CLI::App& app, int& exit_code);                     // cmd_submit.cpp
+void AddStatusCommand(CLI::App& app, int& exit_code);                     // cmd_status.cpp
+void AddControlCommands(CLI::App& app, int& exit_code);       // cancel, resume: cmd_control.cpp
+void AddFitsCommand(CLI::App& app, int& exit_code);           // cmd_fits.cpp
+void AddVerifyCommand(CLI::App& app, int& exit_code);         // cmd_verify.cpp
+void AddExportCommand(CLI::App& app, int& exit_code);         // cmd_export.cpp
+void AddExtendCommand(CLI::App& app, int& exit_code);         // cmd_extend.cpp
 void AddExportPackingCommand(CLI::App& app, int& exit_code);  // cmd_export_packing.cpp
 // worker: a daemon's jobs over HTTP, run with hooks.runner
 void AddWorkerCommand(CLI::App& app, int& exit_code, const Hooks& hooks);  // cmd_worker.cpp
