@@ -30,8 +30,12 @@ def fitted(args, discard, average, loss, storage):
     with tempfile.NamedTemporaryFile("w", suffix=".csv", delete=False) as f:
         f.write(table)
     try:
-        out = subprocess.run([args.grainsweep, "fit", f.name, "--json"], check=True,
-                             capture_output=True, text=True).stdout
+        # Exit 4: no group could be fitted; its JSON says why, and the table shows a dash.
+        ran = subprocess.run([args.grainsweep, "fit", f.name, "--json"], capture_output=True,
+                             text=True)
+        if ran.returncode not in (0, 4):
+            sys.exit(f"grainsweep fit failed ({ran.returncode}): {ran.stderr}")
+        out = ran.stdout
     finally:
         os.unlink(f.name)
     groups = json.loads(out)

@@ -18,8 +18,12 @@ struct Hooks {
   std::string runner_version;
 };
 
+// `grainsweep fit`'s exit status when no group of the table could be fitted (grainsweep worker
+// exits 3 when its daemon stays out of reach).
+inline constexpr int kNothingFitted = 4;
+
 // Parses argv and runs one subcommand; returns the exit status: 0 success, 2 bad usage or
-// invalid input, 1 a runtime failure.
+// invalid input, 1 a runtime failure; kNothingFitted from fit, 3 from worker (see above).
 int Main(int argc, char** argv, const Hooks& hooks = {});
 
 }  // namespace gs::cli

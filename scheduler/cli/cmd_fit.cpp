@@ -1,4 +1,5 @@
-// grainsweep fit TABLE.csv [--json]: the collapse fit of a table of moduli (gs::fit).
+// grainsweep fit TABLE.csv [--json]: the collapse fit of a table of moduli (gs::fit). Exits
+// kNothingFitted (cli.h) when no group could be fitted, the table printed all the same.
 #include <iostream>
 #include <memory>
 #include <string>
@@ -16,6 +17,15 @@ struct FitCommandOptions {
   double beta_min = 0.5, beta_max = 2.0;
   double relative_error = 0.05;
 };
+
+// No group, or none but cannot_fit ones.
+bool NothingFitted(const nlohmann::json& groups) {
+  if (!groups.is_array()) return true;
+  for (const nlohmann::json& g : groups) {
+    if (!g.is_object() || g.value("status", std::string()) != "cannot_fit") return false;
+  }
+  return true;
+}
 
 int RunFit(const FitCommandOptions& o) {
   if (!(o.beta_min < o.beta_max)) {
@@ -37,6 +47,11 @@ int RunFit(const FitCommandOptions& o) {
   } else {
     std::cout << fit::FormatFitTable(groups);
   }
+  if (NothingFitted(groups)) {
+    std::cerr << "grainsweep fit: nothing could be fitted in " << o.table
+              << " (each group's reason is above)\n";
+    return kNothingFitted;
+  }
   return 0;
 }
 
@@ -50,6 +65,9 @@ void AddFitCommand(CLI::App& app, int& exit_code) {
                   "mu,omega_hat_over_2pi,N,storage_modulus_err,loss_modulus_err")
       ->required();
   cmd->add_flag("--json", o->json, "JSON output (a list of fit groups)");
+  cmd->footer("Exit status " + std::to_string(kNothingFitted) +
+              " when no group could be fitted (the table still says why), 2 for a table it "
+              "cannot read as moduli, 1 when the file cannot be read.");
   cmd->add_option("--beta-min", o->beta_min, "lower end of the beta scan")->capture_default_str();
   cmd->add_option("--beta-max", o->beta_max, "upper end of the beta scan")->capture_default_str();
   cmd->add_option("--relative-error", o->relative_error,

@@ -481,6 +481,19 @@ void FitGroup(const std::vector<const ModulusPoint*>& pts, const FitOptions& o, 
   doc["reason"] = o.provisional ? json("the campaign's grid is not complete yet") : json(nullptr);
 }
 
+// A job id in JSON: an integer when it is one (a campaign's ids, a table's job_id column of
+// numbers), as the rest of the API gives ids; the text otherwise.
+json IdJson(const std::string& id) {
+  if (JobIdOrder::Numeric(id) && id.size() <= 18) return std::stoll(id);
+  return id;
+}
+
+json IdsJson(const std::set<std::string, JobIdOrder>& ids) {
+  json out = json::array();
+  for (const std::string& id : ids) out.push_back(IdJson(id));
+  return out;
+}
+
 json EmptyGroup(const ModulusPoint& key, const std::vector<const ModulusPoint*>& pts) {
   std::set<std::string, JobIdOrder> ids;
   for (const ModulusPoint* p : pts) {
@@ -501,7 +514,7 @@ json EmptyGroup(const ModulusPoint& key, const std::vector<const ModulusPoint*>&
       {"g_loss_plateau", nullptr},
       {"x_c", nullptr},
       {"across_omega", nullptr},
-      {"job_ids", json(std::vector<std::string>(ids.begin(), ids.end()))},
+      {"job_ids", IdsJson(ids)},
       {"points", pts.size()}};
   return doc;
 }
@@ -647,7 +660,7 @@ std::vector<const ModulusPoint*> WithoutNonPositive(const std::vector<const Modu
       kept.push_back(p);
       continue;
     }
-    excluded->push_back({{"job_id", p->job_id},
+    excluded->push_back({{"job_id", IdJson(p->job_id)},
                          {"pressure_hat", p->pressure_hat},
                          {"gamma0_eff", p->gamma0_eff},
                          {"seed", p->seed},

@@ -130,11 +130,13 @@ void Group(std::ostringstream& out, const json& g) {
   Exponent(out, "beta' ", At(g, "beta_prime"), "1.00 ± 0.03");
   Exponent(out, "beta''", At(g, "beta_double_prime"), "1.05 ± 0.01");
   const json& res = At(g, "g_res");
+  // The paper's G'_res is at mu = 1: said beside a group whose mu is known, and only there.
+  const std::string at_mu = At(g, "mu").is_number() ? " (mu = 1)" : "";
   if (const std::string no = NotFitted(res, "G'_res"); !no.empty()) {
-    Line(out, "G'_res = " + no, "G'_mu = 0.26 ± 0.01, a = 1.49 ± 0.12 (mu = 1)");
+    Line(out, "G'_res = " + no, "G'_mu = 0.26 ± 0.01, a = 1.49 ± 0.12" + at_mu);
   } else if (res.is_object() && At(res, "offset").is_object()) {
-    Line(out, "G'_mu  = " + Pm(At(res, "offset")), "0.26 ± 0.01 (mu = 1)");
-    Line(out, "a      = " + Pm(At(res, "sqrt_coeff")), "1.49 ± 0.12 (mu = 1)");
+    Line(out, "G'_mu  = " + Pm(At(res, "offset")), "0.26 ± 0.01" + at_mu);
+    Line(out, "a      = " + Pm(At(res, "sqrt_coeff")), "1.49 ± 0.12" + at_mu);
   }
   const json& b = At(g, "bending_point");
   Line(out, "bending point of G'   gamma0/P = " + Pm(b), "1 < gamma0/P < 2");

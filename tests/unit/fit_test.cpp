@@ -382,7 +382,8 @@ TEST(FitGroups, JobIdsAreInNumericOrder) {
   o.bootstrap_replicas = 0;
   const json ids = FitOne(points, o)["job_ids"];
   ASSERT_EQ(ids.size(), points.size());
-  for (std::size_t k = 0; k < ids.size(); ++k) EXPECT_EQ(ids[k], std::to_string(k + 1));
+  // Integers in JSON, as every other id the API gives.
+  for (std::size_t k = 0; k < ids.size(); ++k) EXPECT_EQ(ids[k], static_cast<std::int64_t>(k + 1));
 }
 
 TEST(FitGroups, MinimumOnTheEdgeOfBetaRangeCannotBeFitted) {
