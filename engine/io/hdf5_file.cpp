@@ -432,8 +432,10 @@ base::Result<Handle> OpenOrCreateObject(hid_t file, const std::string& file_path
   return object;
 }
 
-base::Status WriteScalarAttribute(hid_t file, const std::string& file_path, const std::string& path,
-                                  std::string_view name, TypePair types, const void* value) {
+// An attribute of `dims` elements (none: a scalar), replacing one of that name.
+base::Status WriteAttributeOfShape(hid_t file, const std::string& file_path,
+                                   const std::string& path, std::string_view name, TypePair types,
+                                   const std::vector<hsize_t>& dims, const void* value) {
   base::Result<Handle> object = OpenOrCreateObject(file, file_path, path);
   if (!object.ok()) return object.status();
   const std::string attr_name(name);
@@ -447,7 +449,9 @@ base::Status WriteScalarAttribute(hid_t file, const std::string& file_path, cons
     return Failure(base::StatusCode::kIOError, file_path, "cannot replace attribute", where,
                    Hdf5Reason());
   }
-  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  Handle space(dims.empty() ? H5Screate(H5S_SCALAR)
+                            : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+               H5Sclose);
   Handle attr(H5Acreate2(object->get(), attr_name.c_str(), types.file, space.get(), H5P_DEFAULT,
                          H5P_DEFAULT),
               H5Aclose);
@@ -456,6 +460,11 @@ base::Status WriteScalarAttribute(hid_t file, const std::string& file_path, cons
                    Hdf5Reason());
   }
   return base::Status::Ok();
+}
+
+base::Status WriteScalarAttribute(hid_t file, const std::string& file_path, const std::string& path,
+                                  std::string_view name, TypePair types, const void* value) {
+  return WriteAttributeOfShape(file, file_path, path, name, types, {}, value);
 }
 
 // An open attribute together with the object it belongs to (closed in reverse order).
@@ -663,6 +672,17 @@ base::Status File::WriteAttribute(std::string_view object_path, std::string_view
     const char* data = text.c_str();
     Handle type = Utf8StringType();
     return WriteScalarAttribute(id_, path_, path, name, {type.get(), type.get()}, &data);
+  });
+}
+
+base::Status File::WriteStringArrayAttribute(std::string_view object_path, std::string_view name,
+                                             std::span<const std::string> values) {
+  return Access(object_path, true, [&](const std::string& path) {
+    std::vector<const char*> texts;
+    for (const std::string& v : values) texts.push_back(v.c_str());
+    Handle type = Utf8StringType();
+    return WriteAttributeOfShape(id_, path_, path, name, {type.get(), type.get()},
+                                 {static_cast<hsize_t>(values.size())}, texts.data());
   });
 }
 

@@ -77,6 +77,9 @@ class File {
                               const char* value) {
     return WriteAttribute(object_path, name, std::string_view(value));
   }
+  // A one-dimensional attribute of UTF-8 strings (h5py reads it as a list of str).
+  base::Status WriteStringArrayAttribute(std::string_view object_path, std::string_view name,
+                                         std::span<const std::string> values);
   // Other integer types (int, std::size_t, ...) are stored as int64.
   template <OtherInteger T>
   base::Status WriteAttribute(std::string_view object_path, std::string_view name, T value) {

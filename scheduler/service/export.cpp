@@ -371,10 +371,10 @@ base::Status WriteExportH5(const std::string& path, const ExportTable& t) {
   auto file = dem::h5::File::Create(path);
   if (!file.ok()) return file.status();
   dem::h5::File& f = *file;
-  std::string names;
+  std::vector<std::string> names;
   for (std::size_t c = 0; c < t.columns.size(); ++c) {
     const ExportTable::Column& col = t.columns[c];
-    names += (c ? "," : "") + col.name;
+    names.push_back(col.name);
     const std::string dataset = "/" + col.name;
     if (col.type == Type::kText) {
       std::vector<std::string> v;
@@ -396,7 +396,7 @@ base::Status WriteExportH5(const std::string& path, const ExportTable& t) {
   }
   GS_RETURN_IF_ERROR(f.WriteAttribute("/", "campaign_id", t.campaign_id));
   GS_RETURN_IF_ERROR(f.WriteAttribute("/", "name", t.campaign_name));
-  GS_RETURN_IF_ERROR(f.WriteAttribute("/", "columns", names));
+  GS_RETURN_IF_ERROR(f.WriteStringArrayAttribute("/", "columns", names));
   return f.Close();
 }
 

@@ -134,9 +134,9 @@ base::Status WriteExportTable(const ExportTable& table, ExportFormat format,
                               const ExportWriter::Sink& sink);
 // HDF5 at `path` (written atomically): one dataset per column at the root, of the column's
 // length (int64; float64 with NaN for a missing value, also for an integer column with gaps;
-// or variable-length UTF-8 strings), and
-// the root attributes campaign_id, name and columns (the column names, comma-separated, in
-// order).
+// or variable-length UTF-8 strings: h5py reads them as bytes, f['state'].asstr() as str), and
+// the root attributes campaign_id, name (UTF-8) and columns (the column names in order, an
+// array of UTF-8 strings: h5py's f.attrs['columns'] is a list of str).
 base::Status WriteExportH5(const std::string& path, const ExportTable& table);
 
 }  // namespace gs::service
