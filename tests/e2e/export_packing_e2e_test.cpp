@@ -13,6 +13,7 @@
 #include "dem/lammps_data.h"
 #include "runner/runner.h"
 #include "spec/spec.h"
+#include "store/store.h"
 
 namespace gs {
 namespace {
@@ -100,6 +101,51 @@ TEST(ExportPackingE2E, APreparedPackingRoundTripsThroughALammpsDataFile) {
       << ReadText(tmp.File("log.txt"));
   const std::string log = ReadText(tmp.File("log.txt"));
   EXPECT_NE(log.find(std::to_string(parsed->atoms.size()) + " atoms"), std::string::npos) << log;
+}
+
+// export-packing JOB_ID --db: the packing of a campaign's job, named by its id; before it is
+// prepared, and for an id that is no job, a message that says so.
+TEST(ExportPackingE2E, AJobIdNamesItsPackingThroughTheDatabase) {
+  testing::TempDir tmp("gs-export-packing-id");
+  {
+    std::ofstream f(tmp.File("spec.json"));
+    f << R"({"name": "by-id", "grid": {"pressure_hat": [2e-3], "gamma0_eff": [0.02],
+             "omega_hat_over_2pi": [0.01], "mu": [1.0]}, "system": {"N": 64, "seeds": [4]}})";
+  }
+  const std::string bin = GRAINSWEEP_BIN;
+  const std::string db = tmp.File("db"), data = tmp.File("data");
+  ASSERT_EQ(Shell(bin + " submit " + tmp.File("spec.json") + " --db " + db + " > /dev/null"), 0);
+  auto store = store::Store::Open(db);
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  auto job = (*store)->GetJob(1);
+  ASSERT_TRUE(job.ok()) << job.status().ToString();
+  const auto params = ParseJobSpecText(job->params_json);
+  ASSERT_TRUE(params.ok());
+  const std::string err = tmp.File("err");
+
+  EXPECT_EQ(Shell(bin + " export-packing 1 --db " + db + " --data " + data + " 2> " + err), 2);
+  EXPECT_NE(ReadText(err).find("1: its packing is not prepared yet (no " + data + "/prepared/" +
+                               PrepKey(params.value) + ".state): run or simulate it first"),
+            std::string::npos)
+      << ReadText(err);
+  EXPECT_EQ(Shell(bin + " export-packing 999 --db " + db + " 2> " + err), 2);
+  EXPECT_NE(ReadText(err).find("job 999 does not exist in " + db), std::string::npos)
+      << ReadText(err);
+  EXPECT_EQ(Shell(bin + " export-packing 1 --db " + tmp.File("none.db") + " 2> " + err), 2);
+  EXPECT_NE(ReadText(err).find("no database at"), std::string::npos) << ReadText(err);
+
+  auto prep = RunPreparation(params.value, {data + "/jobs/x", data + "/prepared"}, {}, {});
+  ASSERT_TRUE(prep.ok()) << prep.status().ToString();
+  ASSERT_EQ(Shell(bin + " export-packing 1 --db " + db + " --data " + data + " -o " +
+                  tmp.File("by_id.data")),
+            0);
+  ASSERT_EQ(Shell(bin + " export-packing " + PrepKey(params.value) + " --data " + data + " -o " +
+                  tmp.File("by_key.data")),
+            0);
+  const std::string by_id = ReadText(tmp.File("by_id.data"));
+  const std::string by_key = ReadText(tmp.File("by_key.data"));
+  ASSERT_FALSE(by_id.empty());
+  EXPECT_EQ(by_id.substr(by_id.find('\n')), by_key.substr(by_key.find('\n')));
 }
 
 }  // namespace
