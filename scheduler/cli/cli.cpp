@@ -103,6 +103,68 @@ int Unexpected(CLI::App& app, const CLI::ParseError& e) {
   return 2;
 }
 
+// "an integer" for an option of integers, "a number" for one of reals.
+std::string KindOfValue(const CLI::Option* o) {
+  const std::string type = o == nullptr ? "" : o->get_type_name();
+  if (type.find("INT") != std::string::npos) return "an integer";
+  if (type.find("FLOAT") != std::string::npos || type.find("POSITIVE") != std::string::npos) {
+    return "a number";
+  }
+  return "a valid value";
+}
+
+// ": its description" of the option `name` of cmd, or "".
+std::string Described(const CLI::App& cmd, const std::string& name) {
+  const CLI::Option* o = cmd.get_option_no_throw(name);
+  return o == nullptr || o->get_description().empty() ? "" : " (" + o->get_description() + ")";
+}
+
+// CLI11's refusals said in this program's words: a missing argument or value, a value of the
+// wrong kind, two options that exclude each other.
+std::string InOurWords(const CLI::App& cmd, const CLI::ParseError& e) {
+  const std::string what = e.what();
+  if (dynamic_cast<const CLI::RequiredError*>(&e) != nullptr) {
+    const std::size_t at = what.find(" is required");
+    if (at != std::string::npos) {
+      const std::string name = what.substr(0, at);
+      return name + " is missing" + Described(cmd, name);
+    }
+  }
+  if (dynamic_cast<const CLI::ArgumentMismatch*>(&e) != nullptr) {
+    const std::string name = what.substr(0, what.find(':'));
+    if (what.find(" missing") != std::string::npos) {
+      return name + " needs a value" + Described(cmd, name);
+    }
+    return name + ": more values than it takes" + Described(cmd, name);
+  }
+  if (dynamic_cast<const CLI::ConversionError*>(&e) != nullptr) {
+    const std::string prefix = "Could not convert: ";
+    const std::size_t eq = what.find(" = ");
+    if (what.rfind(prefix, 0) == 0 && eq != std::string::npos) {
+      const std::string name = what.substr(prefix.size(), eq - prefix.size());
+      return name + ": '" + what.substr(eq + 3) + "' is not " +
+             KindOfValue(cmd.get_option_no_throw(name)) + Described(cmd, name);
+    }
+  }
+  if (dynamic_cast<const CLI::ExcludesError*>(&e) != nullptr) {
+    const std::size_t at = what.find(" excludes ");
+    if (at != std::string::npos) {
+      return what.substr(0, at) + " and " + what.substr(at + 10) + " cannot go together: give one";
+    }
+  }
+  return what;
+}
+
+// A refused command line: the message, and where to read more. Exit status 2.
+int Refused(CLI::App& app, const CLI::ParseError& e) {
+  const CLI::App* cmd = &app;
+  for (const CLI::App* sub : app.get_subcommands()) cmd = sub;
+  const std::string name = cmd == &app ? "" : cmd->get_name();
+  std::cerr << "grainsweep" << (name.empty() ? "" : " " + name) << ": " << InOurWords(*cmd, e)
+            << "\n(grainsweep help " << name << " says more)\n";
+  return 2;
+}
+
 void AddCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
   app.require_subcommand(1);
   app.fallthrough(false);
@@ -121,6 +183,12 @@ void AddCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
   AddExtendCommand(app, exit_code);
   AddExportPackingCommand(app, exit_code);
   AddWorkerCommand(app, exit_code, hooks);
+  app.footer(
+      "Exit status: 0 success; 2 bad usage or invalid input (the message names the field or "
+      "option); 1 a runtime failure (a database, a file, the network); fit: " +
+      std::to_string(kNothingFitted) +
+      " when no group of the table could be fitted; worker: 3 when its daemon stayed out of "
+      "reach.\ngrainsweep help COMMAND says more of each command.");
 }
 
 // What is answered before CLI11 parses anything: no command, --version, help [COMMAND], and a
@@ -161,8 +229,8 @@ int Parse(CLI::App& app, int argc, char** argv, const int& exit_code) {
   } catch (const CLI::ExtrasError& e) {
     return Unexpected(app, e);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
+    if (e.get_exit_code() != 0) return Refused(app, e);
+    return app.exit(e);  // --help
   } catch (const std::exception& e) {
     std::cerr << "grainsweep: " << e.what() << "\n";
     return 1;
