@@ -717,41 +717,52 @@ struct Server::Impl {
   }
 
   base::Status Bind() {
-    addrinfo hints{};
-    hints.ai_family = AF_UNSPEC;
-    hints.ai_socktype = SOCK_STREAM;
-    hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
-    addrinfo* found = nullptr;
-    const std::string where = options.bind + ":" + std::to_string(options.port);
-    const std::string service = std::to_string(options.port);
-    if (const int rc = getaddrinfo(options.bind.c_str(), service.c_str(), &hints, &found)) {
-      return base::Status::IOError("cannot bind " + where + ": " + gai_strerror(rc));
-    }
-    const addrinfo& a = *found;
-    listen_fd = socket(a.ai_family, a.ai_socktype | SOCK_NONBLOCK | SOCK_CLOEXEC, a.ai_protocol);
-    int error = listen_fd < 0 ? errno : 0;
-    if (error == 0) {
-      const int yes = 1;
-      setsockopt(listen_fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
-      if (bind(listen_fd, a.ai_addr, a.ai_addrlen) != 0) error = errno;
-    }
-    const bool v6 = a.ai_family == AF_INET6;
-    freeaddrinfo(found);
-    if (error == 0 && listen(listen_fd, limits().listen_backlog) != 0) error = errno;
-    if (error != 0) {
-      if (listen_fd >= 0) close(listen_fd);
-      listen_fd = -1;
-      return base::Status::IOError("cannot bind " + where + ": " + std::strerror(error) +
-                                   (error == EADDRINUSE ? " (in use?)" : ""));
+    if (options.listen_fd >= 0) {
+      listen_fd = options.listen_fd;
+    } else {
+      auto opened = Listen(options.bind, options.port, limits().listen_backlog);
+      if (!opened.ok()) return opened.status();
+      listen_fd = *opened;
     }
     sockaddr_storage bound{};
     socklen_t len = sizeof bound;
     getsockname(listen_fd, reinterpret_cast<sockaddr*>(&bound), &len);
-    port = ntohs(v6 ? reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port
-                    : reinterpret_cast<sockaddr_in*>(&bound)->sin_port);
+    port = ntohs(bound.ss_family == AF_INET6 ? reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port
+                                             : reinterpret_cast<sockaddr_in*>(&bound)->sin_port);
     return base::Status::Ok();
   }
 };
+
+base::Result<int> Listen(const std::string& bind, int port, int backlog) {
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_STREAM;
+  hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
+  addrinfo* found = nullptr;
+  const std::string where = bind + ":" + std::to_string(port);
+  const std::string service = std::to_string(port);
+  if (const int rc = getaddrinfo(bind.c_str(), service.c_str(), &hints, &found)) {
+    return base::Status::IOError("cannot listen on " + where + ": " + gai_strerror(rc));
+  }
+  const addrinfo& a = *found;
+  int fd = socket(a.ai_family, a.ai_socktype | SOCK_NONBLOCK | SOCK_CLOEXEC, a.ai_protocol);
+  int error = fd < 0 ? errno : 0;
+  if (error == 0) {
+    const int yes = 1;
+    setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    if (::bind(fd, a.ai_addr, a.ai_addrlen) != 0) error = errno;
+  }
+  freeaddrinfo(found);
+  if (error == 0 && listen(fd, backlog) != 0) error = errno;
+  if (error == 0) return fd;
+  if (fd >= 0) close(fd);
+  if (error == EADDRINUSE) {
+    return base::Status::IOError("cannot listen on " + where +
+                                 ": another process listens there already (another grainsweep "
+                                 "serve? --port names another port)");
+  }
+  return base::Status::IOError("cannot listen on " + where + ": " + std::strerror(error));
+}
 
 Server::Server(Router router, ServerOptions options)
     : impl_(std::make_unique<Impl>(std::move(router), std::move(options))) {}

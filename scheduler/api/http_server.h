@@ -150,6 +150,9 @@ struct Limits {
 struct ServerOptions {
   std::string bind = "127.0.0.1";  // a numeric address or a host name
   int port = 0;                    // 0: any free port (see Server::port())
+  // A socket Listen() opened, that Start() takes over (closing it at Stop) instead of binding
+  // bind:port itself; -1: none.
+  int listen_fd = -1;
   Limits limits;
   // The body of the replies the server makes itself (400, 404, 405, 411, 413, 501, 503, 500);
   // the default is text/plain.
@@ -179,6 +182,11 @@ Admission Admit(const Router& router, Request& request, const ServerOptions& opt
 std::size_t MaxBodyBytes(const Router::Route& route, const Limits& limits);
 Response Handle(const Router::Route& route, const Request& request, const ServerOptions& options);
 Response ServeInProcess(const Router& router, Request request, const ServerOptions& options);
+
+// A listening socket on bind:port (SO_REUSEADDR, not SO_REUSEPORT: a port in use fails), for
+// a process that must know it can listen before it creates anything (ServerOptions::listen_fd).
+// kIOError naming the address, and saying so when another process listens there.
+base::Result<int> Listen(const std::string& bind, int port, int backlog = Limits{}.listen_backlog);
 
 class Server {
  public:

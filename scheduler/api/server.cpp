@@ -246,7 +246,7 @@ struct ApiServer::Impl {
                            {"problems", ProblemsJson(spec.problems)}});
   }
   Response ExportReply(std::int64_t id, const std::string& format);
-  // Cancel and resume: the change, then the campaign's status afterwards.
+  // Cancel, resume, archive and unarchive: the change, then the campaign's status afterwards.
   using ChangeOp = base::Status (*)(store::Store&, std::int64_t, const std::string&);
   Response CampaignChange(const Request& req, ChangeOp change, const char* reason);
 
@@ -260,6 +260,8 @@ struct ApiServer::Impl {
   Response Fits(const Request& req);
   Response Cancel(const Request& req);
   Response Resume(const Request& req);
+  Response Archive(const Request& req);
+  Response Unarchive(const Request& req);
   Response Extend(const Request& req);
   Response Health(const Request& req);
   // options.executor_state's answer, null without one (service: threads).
@@ -290,8 +292,12 @@ Response ApiServer::Impl::Submit(const Request& req) {
   return JsonReply(submitted->created ? 201 : 200, out);
 }
 
-Response ApiServer::Impl::ListCampaigns(const Request&) {
-  return JsonOrError(service::CampaignList(store));
+Response ApiServer::Impl::ListCampaigns(const Request& req) {
+  std::int64_t archived = 0;
+  if (!QueryInt(req, "archived", 0, archived) || archived > 1) {
+    return ErrorReply(400, "archived must be 0 or 1");
+  }
+  return JsonOrError(service::CampaignList(store, archived == 1));
 }
 
 Response ApiServer::Impl::GetCampaign(const Request& req) {
@@ -375,6 +381,14 @@ Response ApiServer::Impl::Cancel(const Request& req) {
 
 Response ApiServer::Impl::Resume(const Request& req) {
   return CampaignChange(req, service::Resume, "resumed through the API");
+}
+
+Response ApiServer::Impl::Archive(const Request& req) {
+  return CampaignChange(req, service::Archive, "archived through the API");
+}
+
+Response ApiServer::Impl::Unarchive(const Request& req) {
+  return CampaignChange(req, service::Unarchive, "unarchived through the API");
 }
 
 Response ApiServer::Impl::CampaignChange(const Request& req, ChangeOp change, const char* reason) {
@@ -625,6 +639,8 @@ constexpr Route kRoutes[] = {
     {"GET", "/api/jobs/*/snapshot", &I::JobSnapshot, false},
     {"POST", "/api/campaigns/*/cancel", &I::Cancel, true, http::Body::kSmall},
     {"POST", "/api/campaigns/*/resume", &I::Resume, true, http::Body::kSmall},
+    {"POST", "/api/campaigns/*/archive", &I::Archive, true, http::Body::kSmall},
+    {"POST", "/api/campaigns/*/unarchive", &I::Unarchive, true, http::Body::kSmall},
     {"POST", "/api/campaigns/*/extend", &I::Extend, true},
     {"POST", "/api/workers/claim", &I::WorkerClaim, true},
     {"POST", "/api/workers/heartbeat", &I::WorkerBeat, true},
@@ -669,6 +685,7 @@ http::ServerOptions ApiServer::Impl::HttpOptions() const {
   http::ServerOptions so;
   so.bind = options.bind;
   so.port = options.port;
+  so.listen_fd = options.listen_fd;
   so.limits = options.limits;
   so.error = ErrorReply;
   return so;

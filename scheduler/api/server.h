@@ -3,12 +3,12 @@
 // .../jobs?state=&offset=&limit=, .../results[?format=csv|json], .../fits, /api/jobs/ID,
 // .../files, .../loop, .../snapshot?index=, /metrics, /api/health, and the page's files /,
 // /index.html, /web/NAME. The mutating routes (POST, the token when one is set): /api/campaigns
-// (submit), /api/campaigns/ID/cancel, .../resume, .../extend. GET /api/health is 200 whenever it
-// answers (a load balancer reads "status"): {"status": "ok" | "degraded", "problems": [{"what":
-// "data_disk" | "database" | "executor", "reason", "since"}] (empty when ok), "schema_version",
-// "workers", "owner", "executor"} (service::Health says when each problem is live). The routes of
-// worker processes (`grainsweep worker`, pool/remote.h), all POST with a JSON body and the token
-// when one is set:
+// (submit), /api/campaigns/ID/cancel, .../resume, .../archive, .../unarchive, .../extend. GET
+// /api/health is 200 whenever it answers (a load balancer reads "status"): {"status": "ok" |
+// "degraded", "problems": [{"what": "data_disk" | "database" | "executor", "reason", "since"}]
+// (empty when ok), "schema_version", "workers", "owner", "executor"} (service::Health says when
+// each problem is live). The routes of worker processes (`grainsweep worker`, pool/remote.h), all
+// POST with a JSON body and the token when one is set:
 //   /api/workers/claim     {"worker", "campaign"?} -> {"job": {"id", "kind", "key",
 //                          "params_json", "attempts", "lease"} | null, "lease_seconds"}
 //   /api/workers/heartbeat {"worker", "jobs": [{"id", "lease", "progress", "stage",
@@ -40,10 +40,11 @@
 // that differ, a GET with a body, a control byte in the path or query), 401 missing/wrong bearer
 // token on a route that needs it (nothing is changed, and the body is not read), 404 unknown id
 // or route, 405 a known route with another method, 409 a campaign state that forbids
-// cancel/resume (or, for extend, another campaign that is the spec already), or a job file that
-// does not match the SHA-256 and size recorded with its result (it is never served), 411 a POST
-// without Content-Length, 413 a body over limits.max_body_bytes, or over 4 KiB for cancel and
-// resume (chunked too, as soon as it passes it), 422 an invalid spec ({"error", "problems":
+// cancel/resume/archive/unarchive (or, for extend, another campaign that is the spec already), or a
+// job file that does not match the SHA-256 and size recorded with its result (it is never served),
+// 411 a POST without Content-Length, 413 a body over limits.max_body_bytes, or over 4 KiB for
+// cancel, resume, archive and unarchive (chunked too, as soon as it passes it), 422 an invalid spec
+// ({"error", "problems":
 // [{"field", "reason"}]}; for extend also a spec that differs from the campaign's in more than
 // its grid, the field named), 501 a Transfer-Encoding other than chunked, 503 store busy or
 // full, or the server busy (every handler thread taken and the queue full, or too many bodies at
@@ -72,8 +73,9 @@ namespace gs::api {
 
 struct ApiOptions {
   std::string bind = "127.0.0.1";
-  int port = 8321;    // 0: any free port (see ApiServer::port())
-  std::string token;  // "": no token; else required on every mutating route
+  int port = 8321;     // 0: any free port (see ApiServer::port())
+  int listen_fd = -1;  // a socket http::Listen opened, listened on instead of bind:port
+  std::string token;   // "": no token; else required on every mutating route
   // With a token: the read routes (GETs) need it too, all but GET /api/health and the status
   // page's own files (/, /index.html, /web/*: they hold no data, and the page asks for the
   // token). `grainsweep serve` sets it when --bind is not a loopback address, unless

@@ -129,6 +129,7 @@ void PrintCampaignLine(const json& c) {
   std::cout << buf;
   if (jobs.value("failed", 0LL)) std::cout << "  failed " << jobs.value("failed", 0LL);
   if (jobs.value("cancelled", 0LL)) std::cout << "  cancelled " << jobs.value("cancelled", 0LL);
+  if (c.value("archived", false)) std::cout << "  archived";
   std::cout << "\n";
   if (const std::int64_t unheld = c.value("running_unheld", 0LL); unheld > 0) {
     std::cout << "      " << unheld << " of its running jobs are held by no live process (the "

@@ -62,6 +62,9 @@ base::Result<std::int64_t> SubmitOrResume(store::Store& store, const SweepSpec& 
   auto submitted = service::Submit(store, spec, max_attempts);
   if (!submitted.ok()) return submitted.status();
   const std::int64_t id = submitted->campaign_id;
+  if (!submitted->warning.empty()) {
+    std::cerr << "grainsweep run: warning: " << submitted->warning << "\n";
+  }
   if (submitted->created) {
     std::cerr << "campaign " << id << " (" << spec.name << "): " << submitted->jobs_total
               << " jobs, " << submitted->jobs_new << " new\n";

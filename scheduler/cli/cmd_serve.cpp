@@ -1,10 +1,14 @@
 // grainsweep serve: the workers and the HTTP API over one database, until a stop signal.
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <iostream>
 #include <string>
 #include <thread>
+#include <utility>
 
+#include "api/http_server.h"
 #include "api/server.h"
 #include "cli/campaigns.h"
 #include "cli/commands.h"
@@ -33,6 +37,15 @@ struct ServeOptions {
   ExecutorFlags executor;
 };
 
+// The socket of http::Listen until the API server takes it over.
+struct ListenSocket {
+  int fd = -1;
+  ~ListenSocket() {
+    if (fd >= 0) close(fd);
+  }
+  int Release() { return std::exchange(fd, -1); }
+};
+
 int Serve(const ServeOptions& o, const Hooks& hooks) {
   api::ApiOptions ao;
   if (!o.token_file.empty()) {
@@ -44,6 +57,10 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
     return Report("serve", s);
   }
   const bool slurm = o.executor.executor == "slurm";
+  // The port first: a serve that cannot listen leaves no database or data directory behind.
+  auto listening = http::Listen(o.bind, o.port);
+  if (!listening.ok()) return Report("serve", listening.status());
+  ListenSocket listener{*listening};
   if (base::Status s = CheckDataDir(o.data); !s.ok()) return Report("serve", s);
   if (std::string warning = NetworkFileSystemWarning(o.db); !warning.empty()) {
     std::cerr << "grainsweep serve: warning: " << warning << std::endl;
@@ -71,6 +88,7 @@ int Serve(const ServeOptions& o, const Hooks& hooks) {
   ao.estimate_workers = workers.workers() > 0
                             ? workers.workers()
                             : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  ao.listen_fd = listener.Release();
   DaemonApi daemon(store, workers, CampaignFitter(), o.data);
   started = daemon.Start(ao, slurm ? &o.executor : nullptr,
                          {o.db, o.data, o.token_file, o.bind, 0, o.checkpoint_seconds});

@@ -1,6 +1,7 @@
 // grainsweep status [ID]: the campaigns, or one campaign, their progress, and the daemon's health.
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -91,7 +92,7 @@ void PrintSlurmExecutor(const json& e) {
   if (!error.empty()) std::cout << "slurm: last cycle: " << error << "\n";
 }
 
-int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
+int Status(std::optional<std::int64_t> id, bool as_json, bool archived, const Target& t) {
   json out;
   int rc = 0;
   if (id) {
@@ -105,9 +106,9 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
         out);
   } else {
     rc = Show(
-        "status", t, "/api/campaigns",
+        "status", t, archived ? "/api/campaigns?archived=1" : "/api/campaigns",
         [&](store::Store& s) -> base::Result<json> {
-          auto all = service::CampaignList(s);
+          auto all = service::CampaignList(s, archived);
           if (all.ok()) {
             for (json& c : (*all)["campaigns"]) service::AddHolders(s, c);
           }
@@ -209,7 +210,7 @@ int Status(std::optional<std::int64_t> id, bool as_json, const Target& t) {
     }
   } else {
     if (out["campaigns"].empty()) {
-      std::cout << "no campaigns\n";
+      std::cout << (archived ? "no archived campaigns\n" : "no campaigns\n");
       return 0;
     }
     PrintCampaignHeader();
@@ -226,9 +227,13 @@ void AddStatusCommand(CLI::App& app, int& exit_code) {
   auto t = std::make_shared<Target>();
   CLI::App* cmd = app.add_subcommand("status", "campaigns, or one campaign, and their progress");
   cmd->add_option("ID", *id, "a campaign id");
+  auto archived = std::make_shared<bool>(false);
   cmd->add_flag("--json", *as_json, "JSON output");
+  cmd->add_flag("--archived", *archived,
+                "list the archived campaigns (grainsweep archive) instead of the others");
   AddTargetOptionsTo(cmd, *t);
-  cmd->callback([id, as_json, t, &exit_code] { exit_code = Status(*id, *as_json, *t); });
+  cmd->callback(
+      [id, as_json, archived, t, &exit_code] { exit_code = Status(*id, *as_json, *archived, *t); });
 }
 
 }  // namespace gs::cli

@@ -20,16 +20,25 @@ namespace {
 
 using nlohmann::json;
 
-// {"id", "created", "jobs", "jobs_new"}, as the API's reply to a submission.
+// {"id", "created", "jobs", "jobs_new", "warning"?}, as the API's reply to a submission. The
+// same spec again is its campaign, with nothing to estimate; the warning goes to stderr.
 void PrintSubmitted(const json& r, bool as_json) {
+  if (r["warning"].is_string()) {
+    std::cerr << "grainsweep submit: warning: " << r["warning"].get<std::string>() << "\n";
+  }
   if (as_json) {
     std::cout << r.dump(2) << "\n";
     return;
   }
-  std::cout << "campaign " << r.value("id", 0LL)
-            << (r.value("created", false) ? " submitted: " : " was submitted before: ")
-            << r.value("jobs", 0LL) << " jobs, " << r.value("jobs_new", 0LL)
-            << " new (grainsweep status " << r.value("id", 0LL) << " follows it)\n";
+  const std::int64_t id = r.value("id", 0LL);
+  if (!r.value("created", false)) {
+    std::cout << "campaign " << id
+              << " was submitted before with this spec: it is that campaign, nothing is added ("
+              << r.value("jobs", 0LL) << " jobs; grainsweep status " << id << " follows it)\n";
+    return;
+  }
+  std::cout << "campaign " << id << " submitted: " << r.value("jobs", 0LL) << " jobs, "
+            << r.value("jobs_new", 0LL) << " new (grainsweep status " << id << " follows it)\n";
   if (const std::string line = plan::FormatEstimateLine(r.value("estimate", json()));
       !line.empty()) {
     std::cout << line << "\n";

@@ -36,16 +36,47 @@ json EventJson(const store::Event& e) {
 
 }  // namespace
 
+namespace {
+
+// "campaign 3 is named NAME too, with another spec: ..." when a campaign other than `id` has
+// the name; "" otherwise.
+base::Result<std::string> SameNameWarning(store::Store& store, const std::string& name,
+                                          std::int64_t id) {
+  auto all = store.ListCampaigns();
+  if (!all.ok()) return all.status();
+  std::string others;
+  std::int64_t first = 0, count = 0;
+  for (const store::Campaign& c : *all) {
+    if (c.name != name || c.id == id) continue;
+    others += (others.empty() ? "" : ", ") + std::to_string(c.id);
+    if (first == 0) first = c.id;
+    ++count;
+  }
+  if (others.empty()) return std::string();
+  return (count == 1 ? "campaign " + others + " is" : "campaigns " + others + " are") + " named " +
+         name + " too, with another spec; this one is new (to add grid points to campaign " +
+         std::to_string(first) + " instead: grainsweep extend " + std::to_string(first) +
+         " SPEC.json)";
+}
+
+}  // namespace
+
 base::Result<store::SubmitResult> Submit(store::Store& store, const SweepSpec& spec,
                                          int max_attempts) {
-  return store::SubmitSpec(store, spec, max_attempts);
+  auto submitted = store::SubmitSpec(store, spec, max_attempts);
+  if (!submitted.ok() || !submitted->created) return submitted;
+  auto warning = SameNameWarning(store, spec.name, submitted->campaign_id);
+  if (warning.ok()) submitted->warning = std::move(*warning);
+  return submitted;
 }
 
 json SubmittedJson(const store::SubmitResult& s) {
-  return {{"id", s.campaign_id},
-          {"created", s.created},
-          {"jobs", s.jobs_total},
-          {"jobs_new", s.jobs_new}};
+  json out = {{"id", s.campaign_id},
+              {"created", s.created},
+              {"jobs", s.jobs_total},
+              {"jobs_new", s.jobs_new}};
+  if (!s.warning.empty()) out["warning"] = s.warning;
+  return out;
 }
 
 base::Result<store::ExtendResult> Extend(store::Store& store, std::int64_t id,
@@ -59,6 +90,14 @@ base::Status Cancel(store::Store& store, std::int64_t id, const std::string& rea
 
 base::Status Resume(store::Store& store, std::int64_t id, const std::string& reason) {
   return store.ResumeCampaign(id, reason);
+}
+
+base::Status Archive(store::Store& store, std::int64_t id, const std::string& reason) {
+  return store.SetCampaignArchived(id, true, reason);
+}
+
+base::Status Unarchive(store::Store& store, std::int64_t id, const std::string& reason) {
+  return store.SetCampaignArchived(id, false, reason);
 }
 
 namespace {
@@ -117,11 +156,13 @@ base::Result<json> CampaignStatus(store::Store& store, std::int64_t id) {
   return out;
 }
 
-base::Result<json> CampaignList(store::Store& store) {
+base::Result<json> CampaignList(store::Store& store, bool archived) {
   auto all = store.SummarizeAll();
   if (!all.ok()) return all.status();
   json list = json::array();
-  for (const auto& s : *all) list.push_back(CampaignJson(s));
+  for (const auto& s : *all) {
+    if (s.campaign.archived == archived) list.push_back(CampaignJson(s));
+  }
   return json{{"campaigns", list}};
 }
 

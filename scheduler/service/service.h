@@ -27,10 +27,11 @@ namespace gs::service {
 // ---- campaigns ------------------------------------------------------------------------------
 
 // Stores the campaign of a validated spec (store::SubmitSpec): the same name and spec give the
-// same campaign, not a second one (`created` false).
+// same campaign, not a second one (`created` false). A new campaign whose name another one has
+// (with another spec) gets `warning` saying which, and that extend grows that one instead.
 base::Result<store::SubmitResult> Submit(store::Store& store, const SweepSpec& spec,
                                          int max_attempts = 3);
-// {"id", "created", "jobs", "jobs_new"}
+// {"id", "created", "jobs", "jobs_new"}, and "warning" when there is one
 nlohmann::json SubmittedJson(const store::SubmitResult& submitted);
 
 // Grows campaign `id` to the grid of `spec` (store::ExtendSpec); kInvalidArgument naming the
@@ -43,6 +44,11 @@ base::Result<store::ExtendResult> Extend(store::Store& store, std::int64_t id,
 // it; `reason` goes into the jobs' events. CampaignStatus says what the campaign is afterwards.
 base::Status Cancel(store::Store& store, std::int64_t id, const std::string& reason);
 base::Status Resume(store::Store& store, std::int64_t id, const std::string& reason);
+// Archive: the campaign leaves the listings (CampaignList without `archived`), its jobs and
+// results kept, for they may be another campaign's too; Unarchive lists it again.
+// kFailedPrecondition when it already is (or is not) archived.
+base::Status Archive(store::Store& store, std::int64_t id, const std::string& reason);
+base::Status Unarchive(store::Store& store, std::int64_t id, const std::string& reason);
 
 // The status of campaign `id` (CampaignJson) with "refine": null without "refine" in its spec,
 // else the spec's refine object with "rounds" and "jobs_added" (rounds that added jobs, and their
@@ -50,7 +56,8 @@ base::Status Resume(store::Store& store, std::int64_t id, const std::string& rea
 // and "latest" [{"job_id", "round", "reason"}] (the last jobs refinement added); and the status
 // of every campaign: {"campaigns": [...]}.
 base::Result<nlohmann::json> CampaignStatus(store::Store& store, std::int64_t id);
-base::Result<nlohmann::json> CampaignList(store::Store& store);
+// The list holds the campaigns not archived, or (`archived` true) the archived ones only.
+base::Result<nlohmann::json> CampaignList(store::Store& store, bool archived = false);
 
 // For a reader of the database that holds no job itself (`status --db`): "running_unheld", the
 // campaign's running jobs held by no live process (a serve or run killed with kill -9 keeps its

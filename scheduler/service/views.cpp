@@ -31,6 +31,7 @@ nlohmann::json CampaignJson(const store::CampaignSummary& s) {
           {"name", s.campaign.name},
           {"state", s.state},
           {"cancelled", s.campaign.cancelled},
+          {"archived", s.campaign.archived},
           {"created_at", s.campaign.created_at},
           {"updated_at", s.campaign.updated_at},
           {"progress", s.progress},

@@ -10,11 +10,13 @@ namespace gs::store {
 
 namespace {
 
-#define GS_CAMPAIGN_COLUMNS "c.id, c.name, c.spec_json, c.cancelled, c.created_at, c.updated_at"
+#define GS_CAMPAIGN_COLUMNS \
+  "c.id, c.name, c.spec_json, c.cancelled, c.created_at, c.updated_at, c.archived"
 
 // The columns in the order of GS_CAMPAIGN_COLUMNS, which is Campaign's.
 Campaign ReadCampaign(const Stmt& s) {
-  return Campaign{s.Int(0), s.Text(1), s.Text(2), s.Int(3) != 0, s.Real(4), s.Real(5)};
+  return Campaign{s.Int(0),  s.Text(1), s.Text(2),    s.Int(3) != 0,
+                  s.Real(4), s.Real(5), s.Int(6) != 0};
 }
 
 // The job counts of a summary, from the counts kept by triggers (schema 0002): a few rows
@@ -181,6 +183,23 @@ base::Status Store::CancelCampaign(std::int64_t id, const std::string& reason) {
       GS_RETURN_IF_ERROR(up.Bind(now).Bind(id).Run());
     }
     return AddEvent(c, now, std::nullopt, id, summary->state.c_str(), "cancelled", reason);
+  });
+}
+
+base::Status Store::SetCampaignArchived(std::int64_t id, bool archived, const std::string& reason) {
+  const double now = Now();
+  return impl_->Write([&](Connection& c) -> base::Status {
+    auto campaign = LoadCampaign(c, id);
+    if (!campaign.ok()) return campaign.status();
+    if (campaign->archived == archived) {
+      return base::Status::FailedPrecondition(
+          "campaign " + std::to_string(id) +
+          (archived ? " is archived already" : " is not archived"));
+    }
+    Stmt up(c, "UPDATE campaigns SET archived = ?, updated_at = ? WHERE id = ?");
+    GS_RETURN_IF_ERROR(up.Bind(archived ? 1 : 0).Bind(now).Bind(id).Run());
+    return AddEvent(c, now, std::nullopt, id, archived ? "listed" : "archived",
+                    archived ? "archived" : "listed", reason);
   });
 }
 

@@ -112,6 +112,7 @@ struct Campaign {
   bool cancelled = false;
   double created_at = 0;
   double updated_at = 0;
+  bool archived = false;  // hidden from the listings (schema 0008); its jobs are kept
 };
 
 struct JobCounts {
@@ -138,6 +139,7 @@ struct SubmitResult {
   std::int64_t jobs_total = 0;     // jobs linked to the campaign (prep + shear)
   std::int64_t jobs_new = 0;       // rows added to `jobs`
   std::int64_t jobs_requeued = 0;  // failed/cancelled shared jobs put back to pending
+  std::string warning;             // service::Submit's: another campaign has this name
 };
 
 struct ExtendResult {
@@ -354,6 +356,9 @@ class Store {
   // Puts the campaign's failed and cancelled jobs back to pending with attempts reset, and
   // clears its cancelled flag. kFailedPrecondition when there is nothing to resume.
   base::Status ResumeCampaign(std::int64_t id, const std::string& reason);
+  // Archives the campaign (archived true) or brings it back: only its flag changes, never a
+  // job or result (which other campaigns may share). kFailedPrecondition when it already is.
+  base::Status SetCampaignArchived(std::int64_t id, bool archived, const std::string& reason);
 
   // ---- jobs ----
 

@@ -169,13 +169,20 @@ TEST(ExportE2E, JsonAndHdf5HoldTheSameTableWithFakeRunner) {
   EXPECT_EQ(dump.code, 0) << dump.out;
   EXPECT_NE(dump.out.find("DATASPACE  SIMPLE { ( 24 ) / ( 24 ) }"), std::string::npos) << dump.out;
   Ran py = Shell("/usr/bin/python3 -c \"import h5py; f = h5py.File('" + dir.File("t.h5") +
-                 "', 'r'); print(len(f['job_id']), f['state'][0].decode(), "
-                 "'%.17g' % f['storage_modulus'][0], f.attrs['columns'].split(',')[0])\"");
+                 "', 'r'); c = list(f.attrs['columns']); print(len(f['job_id']), "
+                 "f['state'].asstr()[0], '%.17g' % f['storage_modulus'][0], c[0], "
+                 "type(c[0]).__name__, len(c), type(f.attrs['name']).__name__)\"");
   EXPECT_EQ(py.code, 0) << py.out;
-  char expected[128];
-  std::snprintf(expected, sizeof expected, "24 done %.17g job_id\n",
-                first["storage_modulus"].get<double>());
+  // The column names are an array of str (not one comma-joined string), in the table's order.
+  char expected[160];
+  std::snprintf(expected, sizeof expected, "24 done %.17g job_id str %zu str\n",
+                first["storage_modulus"].get<double>(), doc["columns"].size());
   EXPECT_EQ(py.out, expected);
+  Ran attrs = Shell("h5dump -a /columns -a /name " + dir.File("t.h5"));
+  EXPECT_NE(attrs.out.find("CSET H5T_CSET_UTF8"), std::string::npos) << attrs.out;
+  EXPECT_NE(attrs.out.find("DATASPACE  SIMPLE { ( " + std::to_string(doc["columns"].size())),
+            std::string::npos)
+      << attrs.out;
 
   Ran no_out = Cli(dir, {"export", "1", "--db", dir.File("db"), "--format", "hdf5"});
   EXPECT_EQ(no_out.code, 2);
@@ -517,6 +524,200 @@ TEST(CommandLineE2E, AfterAKillOfServeStatusSaysNoLiveProcessHoldsItsRunningJobs
   Ran text = Cli(dir, {"status", std::to_string(id), "--db", dir.File("db")});
   EXPECT_TRUE(Has(text.out, "of its running jobs are held by no live process")) << text.out;
   EXPECT_TRUE(Has(Lines(text.out)[1], "  -")) << "no ETA: " << text.out;
+}
+
+TEST(CommandLineE2E, TheSameSpecAgainIsItsCampaignAndAnotherSpecUnderItsNameWarnsWithFakeRunner) {
+  TempDir dir;
+  const std::string db = dir.File("db");
+  WriteFile(dir.File("s.json"), SpecText("twice", 3));
+  ASSERT_EQ(Cli(dir, {"submit", dir.File("s.json"), "--db", db}).code, 0);
+  Ran again = Cli(dir, {"submit", dir.File("s.json"), "--db", db});
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(again.out,
+            "campaign 1 was submitted before with this spec: it is that campaign, nothing is "
+            "added (8 jobs; grainsweep status 1 follows it)\n");
+  EXPECT_TRUE(again.err.empty()) << again.err;
+  EXPECT_EQ(Lines(Cli(dir, {"status", "--db", db}).out).size(), 2u) << "one campaign";
+
+  WriteFile(dir.File("other.json"), SpecText("twice", 4));
+  Ran other = Cli(dir, {"submit", dir.File("other.json"), "--db", db});
+  EXPECT_EQ(other.code, 0) << other.err;
+  EXPECT_TRUE(Has(other.out, "campaign 2 submitted")) << other.out;
+  EXPECT_TRUE(Has(other.err,
+                  "grainsweep submit: warning: campaign 1 is named twice too, with another "
+                  "spec; this one is new (to add grid points to campaign 1 instead: grainsweep "
+                  "extend 1 SPEC.json)"))
+      << other.err;
+  // Through the API the reply carries the warning.
+  Server server(dir);
+  WriteFile(dir.File("third.json"), SpecText("twice", 5));
+  Ran third = Cli(dir, {"submit", dir.File("third.json"), "--server", server.Url(), "--json"});
+  EXPECT_EQ(third.code, 0) << third.err;
+  const json reply = json::parse(third.out);
+  EXPECT_EQ(reply["id"], 3);
+  EXPECT_TRUE(Has(reply.value("warning", ""), "campaigns 1, 2 are named twice too")) << reply;
+  Ran same = Cli(dir, {"submit", dir.File("third.json"), "--server", server.Url(), "--json"});
+  EXPECT_FALSE(json::parse(same.out).contains("warning")) << same.out;
+}
+
+TEST(CommandLineE2E, ArchiveHidesACampaignAndKeepsTheResultsItSharesWithFakeRunner) {
+  TempDir dir;
+  const std::string db = dir.File("db");
+  RunSmallCampaign(dir, "first");
+  // The same grid under another name: every job is campaign 1's too.
+  WriteFile(dir.File("second.json"), SpecText("second", 8, "[1e-3, 2e-3, 4e-3]"));
+  Ran second = Cli(dir, {"run", dir.File("second.json"), "--db", db, "--data", dir.File("data")});
+  ASSERT_EQ(second.code, 0) << second.err;
+
+  Ran archive = Cli(dir, {"archive", "1", "--db", db});
+  EXPECT_EQ(archive.code, 0) << archive.err;
+  EXPECT_TRUE(Has(archive.out,
+                  "campaign 1 (first) archived: status and the status page no "
+                  "longer list it; its jobs and results are kept"))
+      << archive.out;
+  Ran listed = Cli(dir, {"status", "--db", db, "--json"});
+  ASSERT_EQ(listed.code, 0) << listed.err;
+  const json campaigns = json::parse(listed.out)["campaigns"];
+  ASSERT_EQ(campaigns.size(), 1u) << listed.out;
+  EXPECT_EQ(campaigns[0]["id"], 2);
+  Ran archived = Cli(dir, {"status", "--db", db, "--archived"});
+  EXPECT_TRUE(Has(archived.out, "first")) << archived.out;
+  EXPECT_FALSE(Has(archived.out, "second")) << archived.out;
+  // Campaign 2's results, which are campaign 1's too, are all there; so are campaign 1's.
+  for (const char* id : {"1", "2"}) {
+    Ran csv = Cli(dir, {"export", id, "--db", db});
+    EXPECT_EQ(csv.code, 0) << csv.err;
+    EXPECT_EQ(Lines(csv.out).size(), 25u) << id;
+    EXPECT_FALSE(Has(csv.out, ",pending,")) << id;
+  }
+  Ran twice = Cli(dir, {"archive", "1", "--db", db});
+  EXPECT_EQ(twice.code, 1);
+  EXPECT_TRUE(Has(twice.err, "grainsweep archive: campaign 1 is archived already")) << twice.err;
+
+  // Through the API: the list omits it (so the page does), ?archived=1 lists it, unarchive
+  // brings it back.
+  Server server(dir);
+  api::ApiClient client(server.Url());
+  EXPECT_EQ(GetJson(client, "/api/campaigns")["campaigns"].size(), 1u);
+  const json only = GetJson(client, "/api/campaigns?archived=1")["campaigns"];
+  ASSERT_EQ(only.size(), 1u);
+  EXPECT_EQ(only[0]["archived"], true);
+  auto bad = client.Get("/api/campaigns?archived=yes");
+  ASSERT_TRUE(bad.ok());
+  EXPECT_EQ(bad->status, 400);
+  Ran back = Cli(dir, {"unarchive", "1", "--server", server.Url()});
+  EXPECT_EQ(back.code, 0) << back.err;
+  EXPECT_TRUE(Has(back.out, "campaign 1 (first) unarchived")) << back.out;
+  EXPECT_EQ(GetJson(client, "/api/campaigns")["campaigns"].size(), 2u);
+  auto again = client.Post("/api/campaigns/1/unarchive", "");
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->status, 409) << again->body;
+  auto none = client.Post("/api/campaigns/99/archive", "");
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(none->status, 404) << none->body;
+}
+
+TEST(CommandLineE2E, ArchiveThroughTheApiNeedsTheTokenWithFakeRunner) {
+  TempDir dir;
+  WriteFile(dir.File("token"), "s3cret-token-of-the-test\n");
+  Server server(dir, 1, 20, dir.File("token"));
+  api::ApiClient with(server.Url(), "s3cret-token-of-the-test");
+  const auto id = SubmitOk(with, SpecText("guarded", 3));
+  api::ApiClient without(server.Url());
+  auto refused = without.Post("/api/campaigns/" + std::to_string(id) + "/archive", "");
+  ASSERT_TRUE(refused.ok());
+  EXPECT_EQ(refused->status, 401);
+  EXPECT_EQ(GetJson(with, "/api/campaigns")["campaigns"].size(), 1u) << "nothing changed";
+  Ran archived = Cli(dir, {"archive", std::to_string(id), "--server", server.Url(), "--token-file",
+                           dir.File("token"), "--json"});
+  EXPECT_EQ(archived.code, 0) << archived.err;
+  EXPECT_EQ(json::parse(archived.out)["archived"], true) << archived.out;
+  EXPECT_EQ(GetJson(with, "/api/campaigns")["campaigns"].size(), 0u);
+}
+
+TEST(CommandLineE2E, ServeOnAPortInUseCreatesNothingWithFakeRunner) {
+  TempDir dir;
+  Server server(dir);
+  const std::string db = dir.File("other.db"), data = dir.File("other-data");
+  Ran busy =
+      Cli(dir, {"serve", "--db", db, "--data", data, "--port", std::to_string(server.port())});
+  EXPECT_EQ(busy.code, 1);
+  EXPECT_TRUE(Has(busy.err,
+                  "grainsweep serve: cannot listen on 127.0.0.1:" + std::to_string(server.port()) +
+                      ": another process listens there already"))
+      << busy.err;
+  EXPECT_FALSE(fs::exists(db)) << "the database was created";
+  EXPECT_FALSE(fs::exists(data)) << "the data directory was created";
+}
+
+TEST(CommandLineE2E, ParseErrorsAreInOurWords) {
+  TempDir dir;
+  Ran id = Cli(dir, {"cancel"}, false);
+  EXPECT_EQ(id.code, 2);
+  EXPECT_EQ(id.err,
+            "grainsweep cancel: ID is missing (the campaign id)\n"
+            "(grainsweep help cancel says more)\n");
+  Ran db = Cli(dir, {"status", "--db"}, false);
+  EXPECT_EQ(db.code, 2);
+  EXPECT_TRUE(Has(db.err, "grainsweep status: --db needs a value (the SQLite database")) << db.err;
+  Ran word = Cli(dir, {"status", "abc"}, false);
+  EXPECT_EQ(word.code, 2);
+  EXPECT_TRUE(Has(word.err, "grainsweep status: ID: 'abc' is not an integer")) << word.err;
+  Ran both = Cli(dir, {"status", "--db", "x", "--server", "http://x"}, false);
+  EXPECT_EQ(both.code, 2);
+  EXPECT_TRUE(Has(both.err, "cannot go together: give one")) << both.err;
+  for (const Ran& r : {id, db, word, both}) {
+    EXPECT_FALSE(Has(r.err, "Run with --help")) << r.err;
+    EXPECT_FALSE(Has(r.err, "required")) << r.err;
+  }
+  Ran help = Cli(dir, {"help"}, false);
+  EXPECT_TRUE(Has(help.out, "Exit status: 0 success; 2 bad usage or invalid input")) << help.out;
+  EXPECT_TRUE(Has(help.out, "fit: 4 when no group of the table could be fitted")) << help.out;
+}
+
+TEST(FitE2E, NothingFittedExitsFourAndMuIsSaidOnlyWhenKnownWithFakeRunner) {
+  TempDir dir;
+  WriteFile(dir.File("few.csv"),
+            "pressure_hat,gamma0_eff,storage_modulus,loss_modulus\n"
+            "1e-3,1e-4,0.5,0.01\n1e-3,2e-4,0.49,0.012\n");
+  Ran few = Cli(dir, {"fit", dir.File("few.csv")}, false);
+  EXPECT_EQ(few.code, 4) << few.err;
+  EXPECT_TRUE(Has(few.err, "grainsweep fit: nothing could be fitted in")) << few.err;
+  EXPECT_TRUE(Has(few.out, "cannot_fit")) << few.out;
+  EXPECT_FALSE(Has(few.out, "(mu = 1)")) << "the table has no mu: " << few.out;
+  EXPECT_EQ(Cli(dir, {"fit", dir.File("few.csv"), "--json"}, false).code, 4);
+
+  // A table that fits, with its mu and without: the paper's "(mu = 1)" only beside a known mu.
+  RunSmallCampaign(dir);
+  ASSERT_EQ(Cli(dir, {"export", "1", "--db", dir.File("db"), "--out", dir.File("t.csv")}).code, 0);
+  Ran with_mu = Cli(dir, {"fit", dir.File("t.csv")}, false);
+  EXPECT_EQ(with_mu.code, 0) << with_mu.err;
+  EXPECT_TRUE(Has(with_mu.out, "(mu = 1)")) << with_mu.out;
+  const auto lines = Lines(ReadFile(dir.File("t.csv")));
+  const std::size_t mu = Column(Cells(lines[0]), "mu");
+  std::string without;
+  for (const std::string& line : lines) {
+    auto cells = Cells(line);
+    cells.erase(cells.begin() + static_cast<std::ptrdiff_t>(mu));
+    for (std::size_t i = 0; i < cells.size(); ++i) without += (i ? "," : "") + cells[i];
+    without += "\n";
+  }
+  WriteFile(dir.File("nomu.csv"), without);
+  Ran no_mu = Cli(dir, {"fit", dir.File("nomu.csv")}, false);
+  EXPECT_EQ(no_mu.code, 0) << no_mu.err;
+  EXPECT_TRUE(Has(no_mu.out, "mu=unknown")) << no_mu.out;
+  EXPECT_TRUE(Has(no_mu.out, "G'_mu  = ")) << no_mu.out;
+  EXPECT_FALSE(Has(no_mu.out, "(mu = 1)")) << no_mu.out;
+}
+
+TEST(FitE2E, TheFitsGiveJobIdsAsIntegersWithFakeRunner) {
+  TempDir dir;
+  RunSmallCampaign(dir);
+  Ran fits = Cli(dir, {"fits", "1", "--db", dir.File("db"), "--json"});
+  ASSERT_EQ(fits.code, 0) << fits.err;
+  const json ids = json::parse(fits.out)[0]["job_ids"];
+  ASSERT_EQ(ids.size(), 24u);
+  for (const json& id : ids) EXPECT_TRUE(id.is_number_integer()) << id;
 }
 
 }  // namespace

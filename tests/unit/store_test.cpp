@@ -551,6 +551,35 @@ TEST(Campaigns, CancelSparesJobsAnotherActiveCampaignHolds) {
   EXPECT_EQ(s->Summarize(b->campaign_id)->counts.pending, 3);
 }
 
+// Archiving changes the campaign's flag and nothing else: no job, link or result goes, not even
+// those it alone holds; unarchiving sets it back. Each is one event.
+TEST(Campaigns, ArchiveOnlyFlagsTheCampaignAndKeepsEveryJob) {
+  TempDir dir;
+  auto s = OpenOrDie(dir.File("db"));
+  ASSERT_TRUE(s);
+  auto a = SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5, 1e-4]")));
+  auto b = SubmitSpec(*s, Spec(SpecText("b", "[1e-3]", "[1e-4, 1e-3]")));
+  ASSERT_TRUE(a.ok() && b.ok());
+  const auto jobs = Count(*s, "jobs"), links = Count(*s, "campaign_jobs");
+  ASSERT_TRUE(s->SetCampaignArchived(a->campaign_id, true, "test").ok());
+  EXPECT_TRUE(s->GetCampaign(a->campaign_id)->archived);
+  EXPECT_FALSE(s->GetCampaign(b->campaign_id)->archived);
+  EXPECT_EQ(Count(*s, "jobs"), jobs);
+  EXPECT_EQ(Count(*s, "campaign_jobs"), links);
+  EXPECT_EQ(s->Summarize(a->campaign_id)->counts.pending, 3);
+  EXPECT_EQ(s->SetCampaignArchived(a->campaign_id, true, "again").code(),
+            base::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(s->SetCampaignArchived(42, true, "x").code(), base::StatusCode::kNotFound);
+  ASSERT_TRUE(s->SetCampaignArchived(a->campaign_id, false, "test").ok());
+  EXPECT_FALSE(s->GetCampaign(a->campaign_id)->archived);
+  EXPECT_EQ(s->SetCampaignArchived(a->campaign_id, false, "again").code(),
+            base::StatusCode::kFailedPrecondition);
+  auto events = s->QueryTextForTest(
+      "SELECT group_concat(to_state) FROM events WHERE campaign_id = " +
+      std::to_string(a->campaign_id) + " AND to_state IN ('archived', 'listed')");
+  EXPECT_EQ(*events, "archived,listed");
+}
+
 TEST(Store, FullDiskIsAStatusAndLosesNothingCommitted) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
