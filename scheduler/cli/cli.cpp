@@ -188,7 +188,7 @@ void AddCommands(CLI::App& app, int& exit_code, const Hooks& hooks) {
       "option); 1 a runtime failure (a database, a file, the network); fit: " +
       std::to_string(kNothingFitted) +
       " when no group of the table could be fitted; worker: 3 when its daemon stayed out of "
-      "reach.\ngrainsweep help COMMAND says more of each command.");
+      "reach.\ngrainsweep help COMMAND says more of each command.\n");
 }
 
 // What is answered before CLI11 parses anything: no command, --version, help [COMMAND], and a

@@ -776,7 +776,8 @@ TEST(PlanE2E, SubmitReportsTheSameEstimateWithFakeRunner) {
   const json reply = json::parse(r.out);
   EXPECT_EQ(reply["estimate"]["jobs"], 24);
   EXPECT_EQ(reply["estimate"]["shear_particle_steps"]["hi"].get<double>(), 24.0 * 64 * 2000 * 3);
-  Ran text = Cli(dir, {"submit", dir.File("spec.json"), "--db", dir.File("db")});
+  // A new campaign's text says it too (the same spec again is its campaign: nothing to estimate).
+  Ran text = Cli(dir, {"submit", dir.File("spec.json"), "--db", dir.File("db2")});
   ASSERT_EQ(text.code, 0) << text.err;
   EXPECT_NE(text.out.find("estimate: 24 jobs"), std::string::npos) << text.out;
 }
