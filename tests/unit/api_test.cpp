@@ -596,7 +596,8 @@ TEST_F(ApiTest, ASecondServerOnAPortInUseIsRefused) {
   ApiServer second(*store_, nullptr, ao);
   base::Status s = second.Start();
   EXPECT_FALSE(s.ok());
-  EXPECT_NE(s.ToString().find("in use"), std::string::npos) << s.ToString();
+  EXPECT_NE(s.ToString().find("another process listens there already"), std::string::npos)
+      << s.ToString();
   EXPECT_EQ(client_->Get("/api/health")->status, 200);
 }
 
