@@ -15,8 +15,6 @@
 
 namespace gs::cli {
 
-inline constexpr const char* kDefaultDb = "grainsweep.db";
-inline constexpr const char* kDefaultData = "grainsweep-data";
 
 // `write`: the command changes the database, so a file it could only read is refused here, by
 // name, rather than failing at every write later.

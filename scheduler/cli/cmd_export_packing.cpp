@@ -23,7 +23,7 @@ struct ExportPackingOptions {
   std::string source;
   std::string format = "lammps";
   std::string out;
-  std::string data = "grainsweep-data";
+  std::string data = kDefaultData;
   Target target;  // where a job id's parameters are
 };
 

@@ -16,7 +16,7 @@ namespace {
 struct PlanOptions {
   std::string spec_file;
   int workers = 0;  // 0: the cores, as run and serve
-  std::string data = "grainsweep-data";
+  std::string data = kDefaultData;
   bool json = false;
 };
 

@@ -35,8 +35,8 @@ using nlohmann::json;
 
 struct VerifyOptions {
   std::optional<std::int64_t> campaign;
-  std::string db = "grainsweep.db";
-  std::string data = "grainsweep-data";
+  std::string db = kDefaultDb;
+  std::string data = kDefaultData;
   bool as_json = false;
   bool repair = false;
 };

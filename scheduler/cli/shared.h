@@ -15,6 +15,10 @@
 
 namespace gs::cli {
 
+// Where every command looks for the database and the data directory unless told.
+inline constexpr const char* kDefaultDb = "grainsweep.db";
+inline constexpr const char* kDefaultData = "grainsweep-data";
+
 // A subcommand and the options it parses into: once they are parsed, exit_code = run(*options).
 // The caller adds the subcommand's options to `cmd`.
 template <class Options>
@@ -33,7 +37,7 @@ Command<Options> AddCommand(CLI::App& app, const std::string& name, const std::s
 
 struct Target {
   std::string server;  // http://host:port, or "" for the database
-  std::string db = "grainsweep.db";
+  std::string db = kDefaultDb;
   std::string token_file;
 };
 
