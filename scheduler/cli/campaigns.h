@@ -15,7 +15,6 @@
 
 namespace gs::cli {
 
-
 // `write`: the command changes the database, so a file it could only read is refused here, by
 // name, rather than failing at every write later.
 // A command that only reads (`write` false) never creates the database: "no database at PATH".
