@@ -19,8 +19,13 @@
 #include "pair_kernel.h"
 #include "wide.h"
 
+// GCC's pragma; clang (the fuzz build) has its own form of the same region.
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx2"))), apply_to = function)
+#else
 #pragma GCC push_options
 #pragma GCC target("avx2")
+#endif
 #include "contact_law.h"
 #include "pair_kernel_text.h"
 
@@ -41,7 +46,11 @@ double IntegrateBuild(double dt, const Grains& g) {
 
 }  // namespace
 }  // namespace dem::kernel::avx2
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
 #pragma GCC pop_options
+#endif
 
 namespace dem::kernel::avx2 {
 
