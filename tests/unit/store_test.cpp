@@ -557,8 +557,8 @@ TEST(Campaigns, ArchiveOnlyFlagsTheCampaignAndKeepsEveryJob) {
   TempDir dir;
   auto s = OpenOrDie(dir.File("db"));
   ASSERT_TRUE(s);
-  auto a = SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5, 1e-4]")));
-  auto b = SubmitSpec(*s, Spec(SpecText("b", "[1e-3]", "[1e-4, 1e-3]")));
+  auto a = graph::SubmitSpec(*s, Spec(SpecText("a", "[1e-3]", "[1e-5, 1e-4]")));
+  auto b = graph::SubmitSpec(*s, Spec(SpecText("b", "[1e-3]", "[1e-4, 1e-3]")));
   ASSERT_TRUE(a.ok() && b.ok());
   const auto jobs = Count(*s, "jobs"), links = Count(*s, "campaign_jobs");
   ASSERT_TRUE(s->SetCampaignArchived(a->campaign_id, true, "test").ok());
