@@ -506,7 +506,7 @@ TEST_F(HttpServerTest, ASecondServerOnThePortFailsToBind) {
   Server second(Router{}, o);
   const base::Status s = second.Start();
   EXPECT_FALSE(s.ok());
-  EXPECT_NE(s.ToString().find("in use"), std::string::npos) << s.ToString();
+  EXPECT_NE(s.ToString().find("another process listens there"), std::string::npos) << s.ToString();
 }
 
 }  // namespace
