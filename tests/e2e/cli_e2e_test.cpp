@@ -145,7 +145,7 @@ TEST(ExportE2E, CsvHasARowPerJobAndFeedsFitToTheSameExponentsWithFakeRunner) {
   Ran figures = Shell("/usr/bin/python3 " GS_SOURCE_DIR "/scripts/figures.py " + dir.File("t.csv") +
                       " --out " + dir.File("figs"));
   EXPECT_EQ(figures.code, 0) << figures.out;
-  EXPECT_TRUE(fs::exists(dir.File("figs/mu=1-omega=0.001-N=64-moduli.png"))) << figures.out;
+  EXPECT_TRUE(fs::exists(dir.File("figs/storage_modulus_omega1e-3_mu1_N64.png"))) << figures.out;
 }
 
 TEST(ExportE2E, JsonAndHdf5HoldTheSameTableWithFakeRunner) {
