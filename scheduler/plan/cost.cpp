@@ -161,11 +161,10 @@ std::string FormatEstimate(const Estimate& e) {
   out += "CPU-hours       " + RangeText(j["cpu_hours"], Number) + "\n";
   out += "wall time       " + RangeText(j["wall_seconds"], Seconds) + " on " +
          std::to_string(e.workers) + " worker" + (e.workers == 1 ? "" : "s") + "\n";
-  out += "memory          " +
-         std::to_string(static_cast<long long>(e.memory_bytes_per_job / 1e6 + 0.5)) +
-         " MB per job at N = " + std::to_string(e.largest_n) + " (a Slurm pilot of K loops: " +
-         std::to_string(static_cast<long long>(kJobMemoryBaseBytes / 1e6 + 0.5)) + " MB + K x " +
-         std::to_string(static_cast<long long>(kJobMemoryPerGrainBytes * e.largest_n / 1e6 + 0.5)) +
+  out += "memory          " + std::to_string(std::lround(e.memory_bytes_per_job / 1e6)) +
+         " MB per job at N = " + std::to_string(e.largest_n) +
+         " (a Slurm pilot of K loops: " + std::to_string(std::lround(kJobMemoryBaseBytes / 1e6)) +
+         " MB + K x " + std::to_string(std::lround(kJobMemoryPerGrainBytes * e.largest_n / 1e6)) +
          " MB; --slurm-mem with headroom)\n";
   out += "engine speed    " + Number(e.speed.particle_steps_per_s) +
          " particle-steps/s per core (" + e.speed.source + ")\n";

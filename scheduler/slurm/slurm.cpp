@@ -456,7 +456,11 @@ base::Status CommandSlurmClient::TestSubmit(const std::string& job_name,
   GS_RETURN_IF_ERROR(WritePilotScript(script, PilotScript(worker_argv, options_.setup)));
   std::vector<std::string> argv = SbatchArgv(options_, job_name, script);
   argv.insert(argv.begin() + 1, "--test-only");
-  auto out = RunCommand(argv, options_.command_deadline);
+  // At start-up, before serve says it listens: a controller that answers says yes or no within
+  // a second, and one that does not answer is no refusal (the executor retries), so waiting the
+  // whole command deadline for it would only delay the start.
+  constexpr std::chrono::milliseconds kTestOnlyDeadline{5000};
+  auto out = RunCommand(argv, std::min(options_.command_deadline, kTestOnlyDeadline));
   ::unlink(script.c_str());
   if (!out.ok()) return out.status();
   return ParseTestOnly(*out);
