@@ -8,8 +8,11 @@
 find_program(GS_NODE NAMES node nodejs)
 set(GS_PLAYWRIGHT ${PROJECT_SOURCE_DIR}/web/node_modules/playwright-core/package.json)
 if(NOT GS_NODE OR NOT EXISTS ${GS_PLAYWRIGHT})
-  message(FATAL_ERROR "The browser tests need Node.js and web/node_modules/playwright-core: "
-                      "run scripts/setup.sh (or: cd web && npm ci).")
+  # The first command's setup installs the page's library only (npm ci --omit=dev); the test
+  # command's `scripts/setup.sh --test` installs the driver too.
+  message(WARNING "The browser tests need Node.js and web/node_modules/playwright-core: "
+                  "left out (scripts/setup.sh --test, or: cd web && npm ci).")
+  return()
 endif()
 foreach(pair "CampaignViewPlotsCancelResumeWithFakeRunner=campaign_fake"
              "JobViewLoopCyclesAndForceChainsWithRealEngine=job_engine"
